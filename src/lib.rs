@@ -1,0 +1,61 @@
+//! # fbrms — flexible base redundant manipulator system
+//!
+//! A planar robot arm with more joints than its task needs, mounted on a springy base.
+//! The arm tracks an end-effector path while its spare (null-space) motion shapes the
+//! reaction it puts on the base: to zero (MBDF), to a damping force (BEDP), or to the
+//! optimum of an LQR on the base's energy and reaction (LQR).
+//!
+//! The crate is layered: [`model`] (physics), [`redundancy`] and [`riccati`] (numerics),
+//! [`control`] (the laws), [`trajectory`], [`sim`] and [`metrics`] are plain Rust; [`capi`]
+//! (C ABI) and [`fmi`] (FMI 2.0 co-simulation) are thin adapters on top.
+//!
+//! ```
+//! use fbrms::{scenario, Law, RunParams};
+//! let params = RunParams { duration: 1.0, ..RunParams::default() };
+//! let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+//! sim.run_until(1.0, |_| {}).unwrap();
+//! assert!(sim.metrics().max_error < 1e-3);
+//! ```
+
+pub mod capi;
+pub mod control;
+pub mod error;
+pub mod fmi;
+pub mod metrics;
+pub mod model;
+pub mod params;
+pub mod redundancy;
+pub mod riccati;
+pub mod scenario;
+pub mod sim;
+pub mod trajectory;
+
+pub use control::{ControlOutput, Controller, ControllerConfig, Law};
+pub use error::{Error, Result};
+pub use metrics::RunMetrics;
+pub use model::{Coordinates, Data, Model, State};
+pub use params::{BodyParams, FigureEightParams, GainParams, RunParams, SystemParams};
+pub use sim::{SimConfig, Simulation};
+pub use trajectory::{TaskPoint, Trajectory};
+
+/// Largest arm the runtime-sized front ends (CLI, C ABI) instantiate.
+pub const MAX_ARM_LINKS: usize = 6;
+
+/// Runs `$body` with the const `$nm` set to the runtime arm size `$n` (2..=6), or returns
+/// an error for other sizes. `$body` must evaluate to a `fbrms::Result`.
+#[macro_export]
+macro_rules! with_arm_links {
+    ($n:expr, $nm:ident => $body:expr) => {
+        match $n {
+            2 => { const $nm: usize = 2; $body }
+            3 => { const $nm: usize = 3; $body }
+            4 => { const $nm: usize = 4; $body }
+            5 => { const $nm: usize = 5; $body }
+            6 => { const $nm: usize = 6; $body }
+            n => Err($crate::Error::InvalidParameter {
+                name: "links".into(),
+                reason: format!("arms of {} links are not supported (2..={})", n, $crate::MAX_ARM_LINKS),
+            }),
+        }
+    };
+}

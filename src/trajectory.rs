@@ -1,0 +1,188 @@
+//! Task-space references: a small trait and the scenario's figure-eight, a fixed point,
+//! and a sampled table (natural cubic spline) for users' own paths.
+
+use nalgebra::Vector2;
+
+use crate::error::{check_all_finite, Error, Result};
+use crate::params::FigureEightParams;
+
+/// Desired tip position, velocity and acceleration at one time (m, m/s, m/s^2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskPoint {
+    pub position: Vector2<f64>,
+    pub velocity: Vector2<f64>,
+    pub acceleration: Vector2<f64>,
+}
+
+impl TaskPoint {
+    /// A point held still.
+    pub fn at_rest(position: Vector2<f64>) -> Self {
+        TaskPoint { position, velocity: Vector2::zeros(), acceleration: Vector2::zeros() }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.position.iter().chain(self.velocity.iter()).chain(self.acceleration.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// A task-space reference. Implementations must be cheap and must not allocate in `sample`.
+pub trait Trajectory {
+    fn sample(&self, t: f64) -> TaskPoint;
+}
+
+impl<T: Trajectory + ?Sized> Trajectory for &T {
+    fn sample(&self, t: f64) -> TaskPoint {
+        (**self).sample(t)
+    }
+}
+
+impl<T: Trajectory + ?Sized> Trajectory for Box<T> {
+    fn sample(&self, t: f64) -> TaskPoint {
+        (**self).sample(t)
+    }
+}
+
+/// The scenario's rest-to-rest time scaling `s = 10 u^3 - 15 u^4 + 6 u^5`, `u = t/T`,
+/// clamped to `[0, 1]`: returns `(s, ds/dt, d2s/dt2)`.
+pub fn quintic_scaling(t: f64, period: f64) -> (f64, f64, f64) {
+    if t <= 0.0 {
+        return (0.0, 0.0, 0.0);
+    }
+    if t >= period {
+        return (1.0, 0.0, 0.0);
+    }
+    let u = t / period;
+    let u2 = u * u;
+    let s = u2 * u * (10.0 - 15.0 * u + 6.0 * u2);
+    let ds = 30.0 * u2 * (1.0 - 2.0 * u + u2) / period;
+    let dds = 60.0 * u * (1.0 - 3.0 * u + 2.0 * u2) / (period * period);
+    (s, ds, dds)
+}
+
+/// One cycle of the 1:2 Lissajous figure-eight centred on `center`, then held:
+/// `x = x0 + A_x sin(4 pi s)`, `y = y0 + A_y sin(2 pi s)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureEight {
+    pub center: Vector2<f64>,
+    pub params: FigureEightParams,
+}
+
+impl FigureEight {
+    pub fn new(center: Vector2<f64>, params: FigureEightParams) -> Result<Self> {
+        params.validate()?;
+        check_all_finite("center", center.as_slice())?;
+        Ok(FigureEight { center, params })
+    }
+}
+
+impl Trajectory for FigureEight {
+    fn sample(&self, t: f64) -> TaskPoint {
+        use std::f64::consts::PI;
+        let (s, ds, dds) = quintic_scaling(t, self.params.period);
+        let axis = |amplitude: f64, omega: f64| {
+            let (sin, cos) = (omega * s).sin_cos();
+            (amplitude * sin, amplitude * omega * cos * ds, amplitude * omega * (cos * dds - omega * sin * ds * ds))
+        };
+        let (x, xd, xdd) = axis(self.params.amplitude_x, 4.0 * PI);
+        let (y, yd, ydd) = axis(self.params.amplitude_y, 2.0 * PI);
+        TaskPoint {
+            position: self.center + Vector2::new(x, y),
+            velocity: Vector2::new(xd, yd),
+            acceleration: Vector2::new(xdd, ydd),
+        }
+    }
+}
+
+/// A fixed point (the free-vibration case).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldPoint(pub Vector2<f64>);
+
+impl Trajectory for HoldPoint {
+    fn sample(&self, _t: f64) -> TaskPoint {
+        TaskPoint::at_rest(self.0)
+    }
+}
+
+/// A reference given as a table of times and positions, interpolated by a natural cubic
+/// spline per axis (continuous velocity and acceleration), held at the ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledTrajectory {
+    times: Vec<f64>,
+    points: Vec<Vector2<f64>>,
+    /// Second derivatives at the knots.
+    curvature: Vec<Vector2<f64>>,
+}
+
+impl SampledTrajectory {
+    /// At least two samples, strictly increasing finite times, finite positions.
+    pub fn new(times: Vec<f64>, points: Vec<Vector2<f64>>) -> Result<Self> {
+        if times.len() != points.len() {
+            return Err(Error::WrongSize { name: "points".into(), expected: times.len(), got: points.len() });
+        }
+        if times.len() < 2 {
+            return Err(Error::InvalidParameter { name: "times".into(), reason: "a sampled trajectory needs at least two samples".into() });
+        }
+        check_all_finite("times", &times)?;
+        for p in &points {
+            check_all_finite("points", p.as_slice())?;
+        }
+        if times.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(Error::InvalidParameter { name: "times".into(), reason: "must be strictly increasing".into() });
+        }
+        let curvature = natural_spline_curvature(&times, &points);
+        Ok(SampledTrajectory { times, points, curvature })
+    }
+}
+
+/// Solves the tridiagonal system of a natural cubic spline (Thomas algorithm).
+fn natural_spline_curvature(t: &[f64], p: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+    let n = t.len();
+    let mut m = vec![Vector2::zeros(); n];
+    if n < 3 {
+        return m;
+    }
+    let mut diag = vec![0.0; n];
+    let mut rhs = vec![Vector2::zeros(); n];
+    let mut upper = vec![0.0; n];
+    for i in 1..n - 1 {
+        let h0 = t[i] - t[i - 1];
+        let h1 = t[i + 1] - t[i];
+        let lower = h0 / 6.0;
+        let mut d = (h0 + h1) / 3.0;
+        let mut r = (p[i + 1] - p[i]) / h1 - (p[i] - p[i - 1]) / h0;
+        if i > 1 {
+            let w = lower / diag[i - 1];
+            d -= w * upper[i - 1];
+            r -= rhs[i - 1] * w;
+        }
+        diag[i] = d;
+        upper[i] = h1 / 6.0;
+        rhs[i] = r;
+    }
+    for i in (1..n - 1).rev() {
+        let next = if i + 1 < n - 1 { m[i + 1] * upper[i] } else { Vector2::zeros() };
+        m[i] = (rhs[i] - next) / diag[i];
+    }
+    m
+}
+
+impl Trajectory for SampledTrajectory {
+    fn sample(&self, t: f64) -> TaskPoint {
+        let n = self.times.len();
+        if t <= self.times[0] {
+            return TaskPoint::at_rest(self.points[0]);
+        }
+        if t >= self.times[n - 1] {
+            return TaskPoint::at_rest(self.points[n - 1]);
+        }
+        let i = self.times.partition_point(|&ti| ti <= t) - 1;
+        let (t0, t1) = (self.times[i], self.times[i + 1]);
+        let h = t1 - t0;
+        let (a, b) = ((t1 - t) / h, (t - t0) / h);
+        let (p0, p1, m0, m1) = (self.points[i], self.points[i + 1], self.curvature[i], self.curvature[i + 1]);
+        let position = p0 * a + p1 * b + (m0 * (a * a * a - a) + m1 * (b * b * b - b)) * (h * h / 6.0);
+        let velocity = (p1 - p0) / h + (m1 * (3.0 * b * b - 1.0) - m0 * (3.0 * a * a - 1.0)) * (h / 6.0);
+        let acceleration = m0 * a + m1 * b;
+        TaskPoint { position, velocity, acceleration }
+    }
+}
