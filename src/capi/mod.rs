@@ -1,1 +1,3 @@
 //! C ABI: see `include/fbrms.h`.
+
+pub mod install;

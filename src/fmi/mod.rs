@@ -1,1 +1,3 @@
 //! FMI 2.0 co-simulation layer.
+
+pub mod package;
