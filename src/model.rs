@@ -412,6 +412,18 @@ pub fn forward_dynamics<const NM: usize>(
     compute_kinematics(model, data, &state.q);
     compute_mass_matrix(model, data);
     compute_velocity_terms(model, data, &state.qd);
+    accelerations_from_terms(model, data, state, tau, f_base)
+}
+
+/// The second half of [`forward_dynamics`]: `data` must already hold `H` and `C` at
+/// `state` (e.g. after the controller's [`compute_all_terms`]), so they are not recomputed.
+pub fn accelerations_from_terms<const NM: usize>(
+    model: &Model<NM>,
+    data: &Data<NM>,
+    state: &State<NM>,
+    tau: &SVector<f64, NM>,
+    f_base: &Vector3<f64>,
+) -> Result<Coordinates<NM>> {
     let rhs = Coordinates { base: f_base - model.base_spring_force(state) - data.c_b, arm: tau - data.c_m };
     solve_mass_matrix(data, &rhs)
 }

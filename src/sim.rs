@@ -11,7 +11,7 @@ use nalgebra::{SVector, Vector2, Vector3};
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::{check_all_finite, Error, Result};
 use crate::metrics::{MetricsAccumulator, RunMetrics, Sample};
-use crate::model::{forward_dynamics, Coordinates, Data, Model, State};
+use crate::model::{accelerations_from_terms, forward_dynamics, Coordinates, Data, Model, State};
 use crate::params::GainParams;
 use crate::trajectory::{TaskPoint, Trajectory};
 
@@ -162,11 +162,12 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
             return Err(Error::NonFinite { name: format!("reference at t = {time}") });
         }
         let control = *self.controller.compute(&self.model, &mut self.data, state, &reference, time)?;
-        let qdd = forward_dynamics(&self.model, &mut self.data, state, &control.tau, &self.base_force)?;
+        // The controller just filled `data` with H and C at `state`.
+        let qdd = accelerations_from_terms(&self.model, &self.data, state, &control.tau, &self.base_force)?;
         if !qdd.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite acceleration".into() });
         }
-        // F_ext = H_bm qdd_m + C_b (eq 7), with the terms forward_dynamics just computed at `state`.
+        // F_ext = H_bm qdd_m + C_b (eq 7).
         let reaction = self.data.h_bm * qdd.arm + self.data.c_b;
         Ok(Evaluation { control, reference, qdd, reaction })
     }
@@ -345,3 +346,47 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     }
 }
 
+
+/// Plain-number export/import of everything that evolves during a run (state, time, step
+/// count, inputs, the current evaluation, the controller's memory and the metrics), so a
+/// saved run continues bitwise. The model, law, gains, config and trajectory are not
+/// included: restore into a simulation built from the same parameters, trajectory set first.
+impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        for c in [&self.state.q, &self.state.qd, &self.qdd] {
+            out.put_all(c.base.as_slice());
+            out.put_all(c.arm.as_slice());
+        }
+        out.put(self.time);
+        out.put(self.start_time);
+        out.put_u64(self.steps);
+        out.put_all(self.base_force.as_slice());
+        self.control.export_plain(out);
+        for v in [&self.reference.position, &self.reference.velocity, &self.reference.acceleration] {
+            out.put_all(v.as_slice());
+        }
+        out.put_all(self.reaction.as_slice());
+        out.put_bool(self.stale);
+        self.controller.export_plain(out);
+        self.metrics.export_plain(out);
+    }
+
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        for c in [&mut self.state.q, &mut self.state.qd, &mut self.qdd] {
+            input.take_into(c.base.as_mut_slice())?;
+            input.take_into(c.arm.as_mut_slice())?;
+        }
+        self.time = input.take()?;
+        self.start_time = input.take()?;
+        self.steps = input.take_u64()?;
+        input.take_into(self.base_force.as_mut_slice())?;
+        self.control.import_plain(input)?;
+        for v in [&mut self.reference.position, &mut self.reference.velocity, &mut self.reference.acceleration] {
+            input.take_into(v.as_mut_slice())?;
+        }
+        input.take_into(self.reaction.as_mut_slice())?;
+        self.stale = input.take_bool()?;
+        self.controller.import_plain(input)?;
+        self.metrics.import_plain(input)
+    }
+}
