@@ -24,6 +24,7 @@ pub mod fmi;
 pub mod metrics;
 pub mod model;
 pub mod params;
+pub mod recorder;
 pub mod redundancy;
 pub mod riccati;
 pub mod scenario;

@@ -1,0 +1,308 @@
+//! Time series of a run at a chosen output interval, and their CSV form.
+//!
+//! The recorder keeps plain rows in memory while the simulation runs and writes nothing
+//! until asked: the step loop stays free of I/O. Its capacity is reserved up front for
+//! the planned span, so recording never reallocates; a row past that span is counted as
+//! dropped instead of growing the buffer (see [`Recorder::dropped`]).
+
+use std::io::{self, Write};
+
+use nalgebra::{SVector, Vector2, Vector3};
+
+use crate::error::{Error, Result};
+use crate::model::State;
+use crate::sim::{Simulation, Snapshot};
+use crate::trajectory::Trajectory;
+
+/// The scenario's output interval, s.
+pub const DEFAULT_OUTPUT_INTERVAL: f64 = 0.01;
+
+/// One recorded instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Row<const NM: usize> {
+    /// Simulation time, s.
+    pub time: f64,
+    pub state: State<NM>,
+    /// Tip position `x`, m.
+    pub tip: Vector2<f64>,
+    /// Reference position `x_d`, m.
+    pub reference: Vector2<f64>,
+    /// Base reaction of the arm `F_ext` (N, N, N m).
+    pub reaction: Vector3<f64>,
+    /// `E_b`, J.
+    pub base_energy: f64,
+    /// `integral E_b dt` from the start of the run, J s.
+    pub base_energy_integral: f64,
+    /// Joint torques, N m.
+    pub tau: SVector<f64, NM>,
+}
+
+impl<const NM: usize> Row<NM> {
+    /// Tracking error `x - x_d`, m.
+    pub fn error(&self) -> Vector2<f64> {
+        self.tip - self.reference
+    }
+
+    /// `|(x_b, y_b)|`, m.
+    pub fn base_translation(&self) -> f64 {
+        self.state.q.base.xy().norm()
+    }
+}
+
+/// Takes a row at `start + k * interval` for k = 0, 1, ...: the first state at or after
+/// each such time. Targets are computed from `k`, never accumulated, so they do not drift.
+#[derive(Debug, Clone)]
+pub struct Recorder<const NM: usize> {
+    start_time: f64,
+    interval: f64,
+    /// `k` of the next target time.
+    next_index: u64,
+    /// How close below a target a time may be and still count as reaching it (rounding of
+    /// `start + n dt` against `start + k interval`).
+    tolerance: f64,
+    rows: Vec<Row<NM>>,
+    dropped: u64,
+}
+
+impl<const NM: usize> Recorder<NM> {
+    /// A recorder for a run over `[start_time, end_time]`, sampled every `interval` seconds.
+    pub fn new(start_time: f64, end_time: f64, interval: f64) -> Result<Self> {
+        if !(interval > 0.0 && interval.is_finite()) {
+            return Err(Error::InvalidParameter { name: "output interval".into(), reason: format!("must be positive and finite, got {interval}") });
+        }
+        if !(start_time.is_finite() && end_time.is_finite() && end_time >= start_time) {
+            return Err(Error::InvalidParameter { name: "recording span".into(), reason: format!("needs finite start <= end, got [{start_time}, {end_time}]") });
+        }
+        let tolerance = 1e-9 * interval;
+        let capacity = ((end_time - start_time + tolerance) / interval).floor() as usize + 1;
+        Ok(Recorder { start_time, interval, next_index: 0, tolerance, rows: Vec::with_capacity(capacity), dropped: 0 })
+    }
+
+    fn target(&self, index: u64) -> f64 {
+        self.start_time + index as f64 * self.interval
+    }
+
+    /// Offers the simulation's current state; takes a row when a target time is due.
+    /// Returns whether a row was taken. Call once before the run (for t = start) and then
+    /// after every step.
+    pub fn observe<T: Trajectory>(&mut self, sim: &Simulation<NM, T>) -> bool {
+        if !self.is_due(sim.time()) {
+            return false;
+        }
+        self.take(&sim.snapshot(), sim.base_energy_integral())
+    }
+
+    /// Whether a row is due at `time`.
+    pub fn is_due(&self, time: f64) -> bool {
+        time >= self.target(self.next_index) - self.tolerance
+    }
+
+    /// Offers one snapshot with the energy integral up to its time (for callers that drive
+    /// the simulation themselves); takes a row when due.
+    pub fn record(&mut self, snapshot: &Snapshot<'_, NM>, base_energy_integral: f64) -> bool {
+        if !self.is_due(snapshot.time) {
+            return false;
+        }
+        self.take(snapshot, base_energy_integral)
+    }
+
+    fn take(&mut self, s: &Snapshot<'_, NM>, base_energy_integral: f64) -> bool {
+        // A step longer than the interval passes several targets at once: skip to the
+        // first target after this time.
+        let passed = ((s.time - self.start_time + self.tolerance) / self.interval).floor();
+        self.next_index = (passed.max(0.0) as u64 + 1).max(self.next_index + 1);
+        if self.rows.len() == self.rows.capacity() {
+            self.dropped += 1;
+            return false;
+        }
+        self.rows.push(Row {
+            time: s.time,
+            state: *s.state,
+            tip: s.control.tip,
+            reference: s.reference.position,
+            reaction: s.reaction,
+            base_energy: s.control.base_energy,
+            base_energy_integral,
+            tau: s.control.tau,
+        });
+        true
+    }
+
+    pub fn rows(&self) -> &[Row<NM>] {
+        &self.rows
+    }
+
+    pub fn interval(&self) -> f64 {
+        self.interval
+    }
+
+    /// Rows reserved for the planned span.
+    pub fn capacity(&self) -> usize {
+        self.rows.capacity()
+    }
+
+    /// Rows that were due after the planned span was full (0 for a run within its span).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Writes the rows as CSV with a header row (see [`csv_header`]). Pass a buffered writer.
+    pub fn write_csv<W: Write>(&self, out: W) -> io::Result<()> {
+        write_csv(&self.rows, out)
+    }
+}
+
+/// Column names, with units, in the order [`write_csv`] writes them.
+pub fn csv_header<const NM: usize>() -> Vec<String> {
+    let mut columns: Vec<String> = vec!["t_s".into(), "x_b_m".into(), "y_b_m".into(), "th_b_rad".into()];
+    columns.extend((1..=NM).map(|i| format!("q{i}_rad")));
+    columns.extend(["xd_b_m_per_s".to_string(), "yd_b_m_per_s".into(), "thd_b_rad_per_s".into()]);
+    columns.extend((1..=NM).map(|i| format!("qd{i}_rad_per_s")));
+    for name in ["tip_x_m", "tip_y_m", "ref_x_m", "ref_y_m", "err_x_m", "err_y_m", "err_norm_m", "F_ext_x_N", "F_ext_y_N", "F_ext_z_Nm", "E_b_J", "E_b_integral_Js"] {
+        columns.push(name.into());
+    }
+    columns.extend((1..=NM).map(|i| format!("tau{i}_Nm")));
+    columns
+}
+
+/// Writes `rows` as CSV with a header row. Numbers use the shortest form that reads back
+/// to the same `f64`.
+pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io::Result<()> {
+    writeln!(out, "{}", csv_header::<NM>().join(","))?;
+    let mut line = String::with_capacity(32 * (20 + 3 * NM));
+    for row in rows {
+        line.clear();
+        let error = row.error();
+        let q = &row.state.q;
+        let qd = &row.state.qd;
+        let fields = std::iter::once(row.time)
+            .chain(q.base.iter().copied())
+            .chain(q.arm.iter().copied())
+            .chain(qd.base.iter().copied())
+            .chain(qd.arm.iter().copied())
+            .chain([row.tip.x, row.tip.y, row.reference.x, row.reference.y, error.x, error.y, error.norm()])
+            .chain(row.reaction.iter().copied())
+            .chain([row.base_energy, row.base_energy_integral])
+            .chain(row.tau.iter().copied());
+        for (i, v) in fields.enumerate() {
+            if i > 0 {
+                line.push(',');
+            }
+            use std::fmt::Write as _;
+            write!(line, "{v}").expect("writing to a String cannot fail");
+        }
+        line.push('\n');
+        out.write_all(line.as_bytes())?;
+    }
+    out.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{scenario, Law, RunParams};
+
+    #[test]
+    fn rows_land_on_the_first_step_at_or_after_each_multiple_without_drift() {
+        // dt = 3 ms does not divide 10 ms: rows fall at 0, 12, 21, 30, 42, ... ms.
+        let params = RunParams { duration: 1.0, dt: 0.003, ..RunParams::default() };
+        let mut sim = scenario::tracking::<3>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::<3>::new(0.0, 1.0, 0.01).unwrap();
+        rec.observe(&sim);
+        sim.run_until(1.0, |s| {
+            rec.observe(s);
+        })
+        .unwrap();
+        let times: Vec<f64> = rec.rows().iter().map(|r| r.time).collect();
+        assert_eq!(times.len(), 101);
+        assert_eq!(rec.dropped(), 0);
+        for (k, t) in times.iter().enumerate() {
+            let target = k as f64 * 0.01;
+            assert!(*t >= target - 1e-12 && *t < target + 0.003 - 1e-12, "row {k} at {t}");
+            // The run's last step is shortened to land on 1 s.
+            let expected = ((target / 0.003 - 1e-9).ceil() * 0.003).min(1.0);
+            assert!((t - expected).abs() < 1e-12, "row {k} at {t}, expected {expected}");
+        }
+    }
+
+    #[test]
+    fn capacity_is_reserved_up_front_and_never_grows() {
+        let params = RunParams { duration: 2.0, ..RunParams::default() };
+        let mut sim = scenario::tracking::<3>(&params, Law::Mbdf, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::<3>::new(0.0, 2.0, 0.01).unwrap();
+        let reserved = rec.capacity();
+        assert_eq!(reserved, 201);
+        rec.observe(&sim);
+        sim.run_until(2.0, |s| {
+            rec.observe(s);
+        })
+        .unwrap();
+        assert_eq!(rec.rows().len(), 201);
+        assert_eq!(rec.capacity(), reserved);
+        // Running past the planned span drops rows rather than reallocating.
+        sim.run_until(2.05, |s| {
+            rec.observe(s);
+        })
+        .unwrap();
+        assert_eq!(rec.capacity(), reserved);
+        assert_eq!(rec.dropped(), 5);
+    }
+
+    #[test]
+    fn rows_carry_the_snapshot_and_the_integral() {
+        let params = RunParams { duration: 0.5, ..RunParams::default() };
+        let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::<3>::new(0.0, 0.5, 0.1).unwrap();
+        rec.observe(&sim);
+        sim.run_until(0.5, |s| {
+            rec.observe(s);
+        })
+        .unwrap();
+        let last = rec.rows().last().unwrap();
+        let snap = sim.snapshot();
+        assert!((last.time - 0.5).abs() < 1e-12);
+        assert_eq!(last.state, *snap.state);
+        assert_eq!(last.tau, snap.control.tau);
+        assert_eq!(last.reaction, snap.reaction);
+        assert_eq!(last.base_energy_integral, sim.base_energy_integral());
+        assert!(last.base_energy_integral > 0.0);
+    }
+
+    #[test]
+    fn csv_has_a_header_and_one_line_per_row_with_matching_columns() {
+        let params = RunParams { duration: 0.2, ..RunParams::default() };
+        let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::<3>::new(0.0, 0.2, 0.01).unwrap();
+        rec.observe(&sim);
+        sim.run_until(0.2, |s| {
+            rec.observe(s);
+        })
+        .unwrap();
+        let mut bytes = Vec::new();
+        rec.write_csv(&mut bytes).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let header: Vec<&str> = lines[0].split(',').collect();
+        assert_eq!(header.len(), 1 + 6 + 6 + 7 + 3 + 2 + 3);
+        assert_eq!(header[0], "t_s");
+        assert_eq!(lines.len(), 1 + 21);
+        let idx = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        for (line, row) in lines[1..].iter().zip(rec.rows()) {
+            let values: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+            assert_eq!(values.len(), header.len());
+            assert_eq!(values[idx("t_s")], row.time);
+            assert_eq!(values[idx("q2_rad")], row.state.q.arm[1]);
+            assert_eq!(values[idx("E_b_J")], row.base_energy);
+            assert_eq!(values[idx("tau3_Nm")], row.tau[2]);
+            let e = (values[idx("err_x_m")].powi(2) + values[idx("err_y_m")].powi(2)).sqrt();
+            assert!((e - values[idx("err_norm_m")]).abs() <= 1e-15);
+        }
+    }
+
+    #[test]
+    fn bad_intervals_are_refused() {
+        assert!(Recorder::<3>::new(0.0, 1.0, 0.0).is_err());
+        assert!(Recorder::<3>::new(0.0, 1.0, f64::NAN).is_err());
+        assert!(Recorder::<3>::new(1.0, 0.0, 0.01).is_err());
+    }
+}
