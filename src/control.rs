@@ -230,6 +230,13 @@ impl<const NM: usize> Controller<NM> {
     /// Torques for `state` tracking `reference`. Fills `data` with every dynamics term at
     /// `state`. `time` is only used to name the moment in an error.
     pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
+        // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
+        if !state.is_finite() {
+            return Err(Error::NonFinite { name: format!("state at t = {time}") });
+        }
+        if !reference.is_finite() {
+            return Err(Error::NonFinite { name: format!("reference at t = {time}") });
+        }
         compute_all_terms(model, data, state);
         let g = &self.gains;
         let xdd_r = reference.acceleration + (reference.velocity - data.tip_velocity) * g.kd + (reference.position - data.tip) * g.kp;

@@ -409,6 +409,10 @@ pub fn forward_dynamics<const NM: usize>(
     tau: &SVector<f64, NM>,
     f_base: &Vector3<f64>,
 ) -> Result<Coordinates<NM>> {
+    // A NaN here would otherwise surface as a misleading "not positive definite".
+    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite())) {
+        return Err(Error::NonFinite { name: "plant state or input".into() });
+    }
     compute_kinematics(model, data, &state.q);
     compute_mass_matrix(model, data);
     compute_velocity_terms(model, data, &state.qd);

@@ -1,0 +1,135 @@
+//! No heap allocation in the per-step paths. A counting global allocator (this binary
+//! only) counts allocations made on the current thread while counting is switched on, so
+//! the test harness's own threads do not disturb the count.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use fbrms::model::{compute_all_terms, forward_dynamics, Data, Model, State};
+use fbrms::{scenario, Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint};
+use nalgebra::{SVector, Vector3};
+
+struct Counting;
+
+thread_local! {
+    static ACTIVE: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note_allocation() {
+    // try_with: the allocator can run while thread-locals are being torn down.
+    let _ = ACTIVE.try_with(|active| {
+        if active.get() {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations_in<R>(f: impl FnOnce() -> R) -> (u64, R) {
+    COUNT.with(|c| c.set(0));
+    ACTIVE.with(|a| a.set(true));
+    let r = f();
+    ACTIVE.with(|a| a.set(false));
+    (COUNT.with(|c| c.get()), r)
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    let (n, v) = allocations_in(|| vec![1.0f64; 100]);
+    assert!(n >= 1 && v.len() == 100, "the counting allocator is blind");
+    let (n, _) = allocations_in(|| 2 + 2);
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn simulation_steps_allocate_nothing() {
+    let params = RunParams::default();
+    for law in Law::ALL {
+        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        sim.step().unwrap();
+        let (n, result) = allocations_in(|| {
+            for _ in 0..1000 {
+                sim.step()?;
+            }
+            let m = sim.metrics();
+            Ok::<_, fbrms::Error>(m.rms_error)
+        });
+        result.unwrap();
+        assert_eq!(n, 0, "{law}: {n} allocations in 1000 steps");
+        // Inputs changing between steps (an FMU master's pattern) allocate nothing either.
+        let (n, result) = allocations_in(|| {
+            for k in 0..100 {
+                sim.set_base_force(Vector3::new(k as f64, 0.0, 0.0))?;
+                sim.refresh()?;
+                sim.step()?;
+            }
+            Ok::<_, fbrms::Error>(())
+        });
+        result.unwrap();
+        assert_eq!(n, 0, "{law}: {n} allocations with changing inputs");
+    }
+}
+
+#[test]
+fn control_and_plant_evaluations_allocate_nothing() {
+    let model = Model::<3>::new(&SystemParams::default()).unwrap();
+    let state = State {
+        q: fbrms::Coordinates { base: Vector3::new(0.01, -0.01, 0.001), arm: scenario::initial_arm_angles() },
+        qd: fbrms::Coordinates { base: Vector3::new(0.01, 0.02, -0.001), arm: SVector::from([0.1, -0.2, 0.05]) },
+    };
+    let reference = TaskPoint::at_rest(scenario::tip_position(&model, &state) + nalgebra::Vector2::new(0.001, 0.0));
+    for law in Law::ALL {
+        let mut ctl = Controller::new(&model, law, &GainParams::default(), ControllerConfig::default()).unwrap();
+        let mut data = Data::new();
+        ctl.compute(&model, &mut data, &state, &reference, 0.0).unwrap();
+        let (n, result) = allocations_in(|| {
+            let mut s = state;
+            for k in 0..1000 {
+                // Different states, so that LQR's Riccati update really iterates.
+                s.q.arm[1] = state.q.arm[1] + 1e-4 * k as f64;
+                let tau = ctl.compute(&model, &mut data, &s, &reference, 0.0)?.tau;
+                forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros())?;
+                compute_all_terms(&model, &mut data, &s);
+            }
+            Ok::<_, fbrms::Error>(())
+        });
+        result.unwrap();
+        assert_eq!(n, 0, "{law}: {n} allocations in 1000 control + plant evaluations");
+    }
+    let stats = {
+        let mut ctl = Controller::new(&model, Law::Lqr, &GainParams::default(), ControllerConfig::default()).unwrap();
+        let mut data = Data::new();
+        let mut s = state;
+        for k in 0..100 {
+            s.q.arm[1] = state.q.arm[1] + 1e-4 * k as f64;
+            ctl.compute(&model, &mut data, &s, &reference, 0.0).unwrap();
+        }
+        ctl.riccati_stats().unwrap()
+    };
+    assert!(stats.warm_iterations > 0, "the LQR path under test never iterated: {stats:?}");
+}

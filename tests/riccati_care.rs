@@ -1,0 +1,177 @@
+//! The Riccati solver against the CARE itself and against an independent solver (the matrix
+//! sign function of the Hamiltonian), and the accuracy of the P that LQR uses along a run.
+
+mod common;
+
+use common::Rng;
+use fbrms::model::{compute_kinematics, compute_mass_matrix, Data, Model};
+use fbrms::riccati::{solve_care, BaseRegulator, BaseSystem, Matrix6};
+use fbrms::{scenario, Law, RunParams, SystemParams};
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// A, B, Q of the base written out from eqs 31-34, as dense matrices.
+fn base_matrices(h_b: &Matrix3<f64>, k: &Matrix3<f64>, d: &Matrix3<f64>) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let h_inv = h_b.try_inverse().unwrap();
+    let mut a = DMatrix::zeros(6, 6);
+    let mut b = DMatrix::zeros(6, 3);
+    let mut q = DMatrix::zeros(6, 6);
+    for r in 0..3 {
+        a[(r, 3 + r)] = 1.0;
+        for c in 0..3 {
+            a[(3 + r, c)] = -(h_inv * k)[(r, c)];
+            a[(3 + r, 3 + c)] = -(h_inv * d)[(r, c)];
+            b[(3 + r, c)] = -h_inv[(r, c)];
+            q[(r, c)] = k[(r, c)];
+            q[(3 + r, 3 + c)] = h_b[(r, c)];
+        }
+    }
+    (a, b, q)
+}
+
+/// Stabilizing CARE solution from the sign function of the Hamiltonian
+/// `Z = [[A, -B R^-1 B^T], [-Q, -A^T]]` (Roberts; determinant-scaled Newton iteration):
+/// `(sign Z + I) [I; P] = 0`, solved in least squares.
+fn care_by_sign_function(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, w: f64) -> DMatrix<f64> {
+    let n = a.nrows();
+    let g = b * b.transpose() / w;
+    let mut z = DMatrix::zeros(2 * n, 2 * n);
+    z.view_mut((0, 0), (n, n)).copy_from(a);
+    z.view_mut((0, n), (n, n)).copy_from(&(-&g));
+    z.view_mut((n, 0), (n, n)).copy_from(&(-q));
+    z.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
+    for _ in 0..100 {
+        let inv = z.clone().try_inverse().unwrap();
+        let c = z.determinant().abs().powf(1.0 / (2 * n) as f64);
+        let next = (&z / c + inv * c) * 0.5;
+        let change = (&next - &z).norm() / next.norm();
+        z = next;
+        if change < 1e-14 {
+            break;
+        }
+    }
+    let lhs = {
+        let mut m = DMatrix::zeros(2 * n, n);
+        m.view_mut((0, 0), (n, n)).copy_from(&z.view((0, n), (n, n)));
+        m.view_mut((n, 0), (n, n)).copy_from(&(z.view((n, n), (n, n)) + DMatrix::identity(n, n)));
+        m
+    };
+    let rhs = {
+        let mut m = DMatrix::zeros(2 * n, n);
+        m.view_mut((0, 0), (n, n)).copy_from(&(-(z.view((0, 0), (n, n)) + DMatrix::identity(n, n))));
+        m.view_mut((n, 0), (n, n)).copy_from(&(-z.view((n, 0), (n, n))));
+        m
+    };
+    let p = lhs.svd(true, true).solve(&rhs, 1e-14).unwrap();
+    (&p + p.transpose()) * 0.5
+}
+
+fn dense6(m: &Matrix6) -> DMatrix<f64> {
+    DMatrix::from_column_slice(6, 6, m.as_slice())
+}
+
+/// H_b at a few configurations of the scenario's arm.
+fn sample_base_inertias(count: usize) -> Vec<Matrix3<f64>> {
+    let model = Model::<3>::new(&SystemParams::default()).unwrap();
+    let mut rng = Rng::new(77);
+    (0..count)
+        .map(|i| {
+            let mut q = fbrms::Coordinates { base: Vector3::zeros(), arm: scenario::initial_arm_angles() };
+            if i > 0 {
+                q.arm += rng.vector::<3>(1.0);
+                q.base = rng.vector(0.02);
+            }
+            let mut data = Data::new();
+            compute_kinematics(&model, &mut data, &q);
+            compute_mass_matrix(&model, &mut data);
+            data.h_b
+        })
+        .collect()
+}
+
+#[test]
+fn care_solution_is_the_stabilizing_one() {
+    let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    for (i, h_b) in sample_base_inertias(8).iter().enumerate() {
+        for d in [Matrix3::zeros(), Matrix3::from_diagonal(&Vector3::new(30.0, 12.0, 400.0))] {
+            let w = 1e-3;
+            let sys = BaseSystem::new(h_b, &k, &d, w).unwrap();
+            let (p, iterations) = solve_care(&sys).unwrap();
+            let (a, b, q) = base_matrices(h_b, &k, &d);
+            assert!(common::rel_diff(&dense6(&sys.a), &a) < 1e-14 && common::rel_diff(&dense6(&sys.q), &q) < 1e-14);
+            let pd = dense6(&p);
+            let residual = a.transpose() * &pd + &pd * &a - &pd * &b * b.transpose() * &pd / w + &q;
+            let scale = q.norm() + (a.transpose() * &pd).norm();
+            assert!(residual.norm() < 1e-11 * scale, "state {i}: CARE residual {:e} (scale {scale:e})", residual.norm());
+            assert!((&pd - pd.transpose()).norm() < 1e-13 * pd.norm(), "P not symmetric");
+            let eig = pd.clone().symmetric_eigen().eigenvalues;
+            assert!(eig.min() > 0.0, "P not positive definite: {eig:?}");
+            let gain = b.transpose() * &pd / w;
+            let lambda = (&a - &b * &gain).complex_eigenvalues();
+            let worst = lambda.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+            assert!(worst < 0.0, "A - B K not stable: eigenvalues {lambda:?}");
+            let reference = care_by_sign_function(&a, &b, &q, w);
+            let err = common::rel_diff(&pd, &reference);
+            assert!(err < 1e-8, "state {i}: Newton-Kleinman and sign function differ by {err:e} ({iterations} iterations)");
+        }
+    }
+}
+
+/// The regulator's update policy (reuse, warm Newton steps, cold solve) keeps the promised
+/// accuracy for every size of change in H_b, not only the small ones of a smooth run.
+#[test]
+fn regulator_updates_stay_within_tolerance() {
+    let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    let d = Matrix3::zeros();
+    let tolerance = 1e-6;
+    let inertias = sample_base_inertias(6);
+    let mut reg = BaseRegulator::new(&inertias[0], &k, &d, 1e-3, tolerance).unwrap();
+    let mut rng = Rng::new(3);
+    let mut worst: f64 = 0.0;
+    for step in 0..300 {
+        let base = inertias[step % inertias.len()];
+        let relative = 10f64.powi(-(step as i32 % 7)) * rng.unit();
+        let perturbation = Matrix3::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let h_b = base + (perturbation + perturbation.transpose()) * (0.5 * relative * base.norm() / 3.0);
+        if h_b.cholesky().is_none() {
+            continue;
+        }
+        reg.update(&h_b).unwrap();
+        let (cold, _) = solve_care(&BaseSystem::new(&h_b, &k, &d, 1e-3).unwrap()).unwrap();
+        let err = (reg.solution() - cold).norm() / cold.norm();
+        worst = worst.max(err);
+    }
+    println!("regulator updates: worst relative error {worst:.3e}, stats {:?}", reg.stats);
+    assert!(worst <= tolerance, "regulator P off by {worst:e}");
+    assert!(reg.stats.reuses + reg.stats.warm_iterations > 0);
+}
+
+/// Along the full 100 s LQR scenario the P behind every control step is within 1e-6 of a
+/// cold solve at that step's H_b.
+#[test]
+fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
+    let params = RunParams::default();
+    let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let model = sim.model().clone();
+    let (k, d, w) = (model.stiffness_matrix(), model.damping_matrix(), params.gains.lqr_weight);
+    let mut data = Data::new();
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    let mut check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64)| {
+        compute_kinematics(&model, &mut data, &sim.state().q);
+        compute_mass_matrix(&model, &mut data);
+        let (cold, _) = solve_care(&BaseSystem::new(&data.h_b, &k, &d, w).unwrap()).unwrap();
+        let used = sim.controller().riccati_regulator().unwrap().solution();
+        let err = (used - cold).norm() / cold.norm();
+        if err > worst.0 {
+            *worst = (err, sim.time());
+        }
+    };
+    check(&sim, &mut worst);
+    while sim.time() < params.duration - 1e-9 {
+        sim.step().unwrap();
+        check(&sim, &mut worst);
+    }
+    let stats = sim.controller().riccati_stats().unwrap();
+    println!("LQR 100 s: max relative error of P {:.3e} at t = {:.3} s; {} steps, stats {stats:?}", worst.0, worst.1, sim.steps());
+    assert_eq!(sim.steps(), 100_000);
+    assert!(worst.0 <= 1e-6, "P off by {:e} at t = {}", worst.0, worst.1);
+}
