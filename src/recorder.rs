@@ -165,6 +165,15 @@ pub fn csv_header<const NM: usize>() -> Vec<String> {
     columns
 }
 
+/// Shortest text that reads back to the same `f64`, in exponent form for tiny or huge
+/// magnitudes (plain `Display` spells 1e-11 with eleven zeros).
+fn write_number(line: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let magnitude = v.abs();
+    let written = if v != 0.0 && !(1e-4..1e15).contains(&magnitude) { write!(line, "{v:e}") } else { write!(line, "{v}") };
+    written.expect("writing to a String cannot fail");
+}
+
 /// Writes `rows` as CSV with a header row. Numbers use the shortest form that reads back
 /// to the same `f64`.
 pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io::Result<()> {
@@ -188,8 +197,7 @@ pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io:
             if i > 0 {
                 line.push(',');
             }
-            use std::fmt::Write as _;
-            write!(line, "{v}").expect("writing to a String cannot fail");
+            write_number(&mut line, v);
         }
         line.push('\n');
         out.write_all(line.as_bytes())?;

@@ -1,0 +1,204 @@
+//! The `fbrms` command line: argument definitions and dispatch to one module per job.
+
+mod paper;
+mod plots;
+mod progress;
+mod report;
+mod run;
+mod simulate;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use clap::{Parser, Subcommand, ValueEnum};
+use fbrms::{Law, RunParams};
+
+/// Flexible-base redundant manipulator: simulation and null-space reaction control.
+///
+/// A 3-link planar arm on a 3-DoF spring base tracks a figure-eight while its spare
+/// (null-space) motion shapes the reaction on the base: NONE (baseline), MBDF (zero
+/// reaction), BEDP (damping reaction) or LQR (optimal reaction). Defaults are the
+/// reference scenario; `fbrms defaults` prints them as a parameter file.
+#[derive(Debug, Parser)]
+#[command(name = "fbrms", version, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the paper's scenario: the 100 s tracking run and the 60 s free vibration, for
+    /// all four laws in parallel; print the comparison tables and write metrics, CSV
+    /// series and SVG plots.
+    ///
+    /// Writes into DIR: metrics.json (keys `none`, `mbdf`, `bedp`, `lqr` for the tracking
+    /// run and `free_vibration` for the second case), `<law>.csv` and
+    /// `free_vibration_<law>.csv` (10 ms series), and fig3..fig7 and free_vibration_*.svg.
+    /// Exits non-zero, writing no metrics, if any run fails.
+    Paper {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/paper")]
+        out: PathBuf,
+        /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
+        /// The tracking run lasts the file's `duration`; the free vibration always 60 s.
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
+    },
+    /// One run of one law; writes DIR/<law>.csv and DIR/metrics.json and prints the metrics.
+    ///
+    /// metrics.json is `{"<law>": {...}}` with, for the tracking case, `rms_error_mm`,
+    /// `max_error_mm`, `peak_base_translation_mm`, `peak_base_rotation_mrad`,
+    /// `base_energy_<T1>s_J`, `base_energy_<T2>s_J`, `base_energy_integral_Js` and
+    /// `peak_torque_Nm` (one per joint); T1 is the end of the figure-eight
+    /// (min(period, duration), 40 by default) and T2 the duration (100 by default), one key
+    /// if they coincide. For the free-vibration case: `base_energy_0s_J`,
+    /// `base_energy_40s_J` (when the run reaches 40 s), `base_energy_<duration>s_J` and
+    /// `base_energy_integral_Js`. Times print without a trailing `.0` (`10`, `2.5`).
+    Simulate {
+        /// Null-space law.
+        #[arg(long, value_enum)]
+        law: LawArg,
+        /// Which case of the scenario.
+        #[arg(long, value_enum, default_value_t = CaseArg::Tracking)]
+        case: CaseArg,
+        /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
+        /// The arm's number of links (2..=6) comes from this file.
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
+        /// Simulated time, s [default: the file's `duration` (100) for tracking, 60 for
+        /// the free vibration].
+        #[arg(long, value_name = "S")]
+        duration: Option<f64>,
+        /// Integration step, s [default: the file's `dt` (0.001)].
+        #[arg(long, value_name = "S")]
+        dt: Option<f64>,
+        /// Interval of the CSV rows, s.
+        #[arg(long, value_name = "S", default_value_t = fbrms::recorder::DEFAULT_OUTPUT_INTERVAL)]
+        output_interval: f64,
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/simulate")]
+        out: PathBuf,
+    },
+    /// Print the default run parameters as JSON (a starting point for --params).
+    Defaults,
+    /// Build the FMI 2.0 co-simulation FMU into DIR and print its path.
+    Fmu {
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/fmu")]
+        out: PathBuf,
+    },
+    /// Install the C library (shared and static), its header and a pkg-config file under a prefix.
+    Install {
+        /// Installation prefix (gets lib/, include/, lib/pkgconfig/).
+        #[arg(long, value_name = "DIR")]
+        prefix: PathBuf,
+    },
+}
+
+/// The null-space laws as command-line values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum LawArg {
+    /// xi = 0: no reaction control, only the joint damping D_mc.
+    None,
+    /// Minimum base deflection force: drive the base reaction to zero.
+    Mbdf,
+    /// Base energy dissipation path: drive the reaction to G qd_b.
+    Bedp,
+    /// Optimal reaction from an LQR on the base state.
+    Lqr,
+}
+
+impl From<LawArg> for Law {
+    fn from(law: LawArg) -> Law {
+        match law {
+            LawArg::None => Law::None,
+            LawArg::Mbdf => Law::Mbdf,
+            LawArg::Bedp => Law::Bedp,
+            LawArg::Lqr => Law::Lqr,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum CaseArg {
+    /// The figure-eight (40 s), then holding the point.
+    Tracking,
+    /// The base released from a 10 mm, 10 mm, 1 mrad deflection, tip held still.
+    FreeVibration,
+}
+
+/// A failure of a command, already worded for the user.
+#[derive(Debug)]
+pub struct CliError(pub String);
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl From<fbrms::Error> for CliError {
+    fn from(e: fbrms::Error) -> Self {
+        CliError(e.to_string())
+    }
+}
+
+/// Adds what was being done to an error.
+trait Context<T> {
+    fn context(self, what: impl FnOnce() -> String) -> Result<T, CliError>;
+}
+
+impl<T, E: fmt::Display> Context<T> for Result<T, E> {
+    fn context(self, what: impl FnOnce() -> String) -> Result<T, CliError> {
+        self.map_err(|e| CliError(format!("{}: {e}", what())))
+    }
+}
+
+/// Reads and validates a parameter file, or the scenario's defaults without one.
+fn load_params(path: Option<&Path>) -> Result<RunParams, CliError> {
+    match path {
+        None => Ok(RunParams::default()),
+        Some(path) => {
+            let text = std::fs::read_to_string(path).context(|| format!("cannot read parameter file {}", path.display()))?;
+            RunParams::from_json(&text).context(|| format!("parameter file {}", path.display()))
+        }
+    }
+}
+
+fn create_dir(dir: &Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).context(|| format!("cannot create output directory {}", dir.display()))
+}
+
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Paper { out, params } => paper::run(&load_params(params.as_deref())?, &out),
+        Command::Simulate { law, case, params, duration, dt, output_interval, out } => {
+            let mut params = load_params(params.as_deref())?;
+            if let Some(dt) = dt {
+                params.dt = dt;
+            }
+            let case = match case {
+                CaseArg::Tracking => fbrms::scenario::Case::Tracking,
+                CaseArg::FreeVibration => fbrms::scenario::Case::FreeVibration,
+            };
+            let request = simulate::Request { law: law.into(), case, duration, output_interval };
+            simulate::run(params, request, &out)
+        }
+        Command::Defaults => {
+            println!("{}", RunParams::default().to_json());
+            Ok(())
+        }
+        Command::Fmu { out } => {
+            create_dir(&out)?;
+            let path = fbrms::fmi::package::build_fmu(&out)?;
+            println!("{}", path.display());
+            Ok(())
+        }
+        Command::Install { prefix } => {
+            fbrms::capi::install::install(&prefix)?;
+            println!("installed under {}", prefix.display());
+            Ok(())
+        }
+    }
+}

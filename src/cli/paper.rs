@@ -1,0 +1,135 @@
+//! `fbrms paper`: both cases of the scenario for the four laws, run in parallel, then the
+//! tables, metrics.json, the CSV series and the figures.
+
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::{Law, RunParams};
+
+use super::progress::Progress;
+use super::run::{execute, RunOutput, RunSpec};
+use super::{create_dir, plots, report, CliError, Context};
+
+/// How often the terminal line is redrawn.
+const REDRAW_PERIOD: Duration = Duration::from_millis(100);
+
+pub fn run(params: &RunParams, out: &Path) -> Result<(), CliError> {
+    create_dir(out)?;
+    fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(run_sized::<NM>(params, out)))?
+}
+
+fn csv_path(out: &Path, spec: &RunSpec) -> PathBuf {
+    match spec.case {
+        Case::Tracking => out.join(format!("{}.csv", spec.law.name())),
+        Case::FreeVibration => out.join(format!("free_vibration_{}.csv", spec.law.name())),
+    }
+}
+
+fn jobs(params: &RunParams) -> Vec<RunSpec> {
+    let interval = fbrms::recorder::DEFAULT_OUTPUT_INTERVAL;
+    let mut jobs = Vec::new();
+    for law in Law::ALL {
+        jobs.push(RunSpec { case: Case::Tracking, law, duration: params.duration, output_interval: interval });
+    }
+    for law in Law::ALL {
+        jobs.push(RunSpec { case: Case::FreeVibration, law, duration: FREE_VIBRATION_DURATION, output_interval: interval });
+    }
+    jobs
+}
+
+/// Rough cost of a run, to start the longest first so that the threads finish together
+/// (LQR's Riccati updates make it about twice as slow per step).
+fn expected_cost(spec: &RunSpec) -> f64 {
+    spec.duration * if spec.law == Law::Lqr { 2.0 } else { 1.0 }
+}
+
+/// Runs every job on at most `available_parallelism` threads; results in job order.
+fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) -> Vec<Result<RunOutput, CliError>> {
+    let threads = std::thread::available_parallelism().map(NonZeroUsize::get).unwrap_or(1).min(jobs.len());
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|a, b| expected_cost(&jobs[*b]).total_cmp(&expected_cost(&jobs[*a])));
+    let progress = Progress::new(jobs.iter().map(RunSpec::label).collect(), threads);
+    let next = AtomicUsize::new(0);
+    let mut results: Vec<Option<Result<RunOutput, CliError>>> = jobs.iter().map(|_| None).collect();
+    let (sender, receiver) = mpsc::channel();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            let sender = sender.clone();
+            let (order, next, progress) = (&order, &next, &progress);
+            scope.spawn(move || loop {
+                let Some(&job) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                let spec = jobs[job];
+                let started = Instant::now();
+                let result = execute::<NM>(params, spec, &csv_path(out, &spec), |f| progress.set(job, f));
+                if sender.send((job, result, started.elapsed())).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(sender);
+        loop {
+            match receiver.recv_timeout(REDRAW_PERIOD) {
+                Ok((job, result, elapsed)) => {
+                    progress.finished(job, elapsed, result.is_ok());
+                    results[job] = Some(result);
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => progress.redraw(),
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+    });
+    progress.close();
+    results
+        .into_iter()
+        .zip(jobs)
+        .map(|(r, spec)| r.unwrap_or_else(|| Err(CliError(format!("{}: the worker thread stopped without a result", spec.label())))))
+        .collect()
+}
+
+fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliError> {
+    let jobs = jobs(params);
+    let results = run_all::<NM>(params, out, &jobs);
+    let failures: Vec<&CliError> = results.iter().filter_map(|r| r.as_ref().err()).collect();
+    if !failures.is_empty() {
+        for e in &failures {
+            eprintln!("error: {e}");
+        }
+        return Err(CliError(format!("{} of {} runs failed; no metrics or plots written", failures.len(), jobs.len())));
+    }
+    let outputs: Vec<RunOutput> = results.into_iter().map(|r| r.expect("failures were handled above")).collect();
+    let (tracking, free_vibration): (Vec<&RunOutput>, Vec<&RunOutput>) = outputs.iter().partition(|o| o.summary.spec.case == Case::Tracking);
+    let summaries = |runs: &[&RunOutput]| runs.iter().map(|o| o.summary.clone()).collect::<Vec<_>>();
+    let (tracking_summaries, free_summaries) = (summaries(&tracking), summaries(&free_vibration));
+
+    println!(
+        "Tracking: figure-eight {} s, then hold; {} s at dt = {} s, {} links",
+        params.trajectory.period,
+        params.duration,
+        params.dt,
+        NM
+    );
+    print!("{}", report::tracking_table(&tracking_summaries));
+    println!();
+    println!("Free vibration: base released from (10 mm, 10 mm, 1 mrad), tip held; {FREE_VIBRATION_DURATION} s");
+    print!("{}", report::free_vibration_table(&free_summaries));
+    println!();
+
+    let metrics_path = out.join("metrics.json");
+    let json = serde_json::to_string_pretty(&report::paper_json(&tracking_summaries, &free_summaries)).expect("JSON values always serialize");
+    std::fs::write(&metrics_path, json + "\n").context(|| format!("cannot write {}", metrics_path.display()))?;
+    let figures = plots::paper_figures(out, &tracking, &free_vibration)?;
+
+    println!("wrote into {}:", out.display());
+    println!("  metrics.json");
+    for spec in &jobs {
+        println!("  {}", csv_path(out, spec).file_name().unwrap_or_default().to_string_lossy());
+    }
+    for figure in figures {
+        println!("  {}", figure.file_name().unwrap_or_default().to_string_lossy());
+    }
+    Ok(())
+}

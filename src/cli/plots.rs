@@ -1,0 +1,283 @@
+//! SVG figures in the manner of the paper's Figs. 3-7, the four laws overlaid, and the
+//! free-vibration base energy. Line styles follow the paper (MBDF dotted blue, BEDP dashed
+//! red, LQR solid black) with the NONE baseline in grey.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use fbrms::Law;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+
+use super::run::{RunOutput, Trace};
+use super::CliError;
+
+const SIZE: (u32, u32) = (960, 600);
+const FONT: &str = "sans-serif";
+/// Pixels taken by the caption, margins and axis label areas around the plotting area.
+const MARGIN: u32 = 15;
+const X_LABEL_AREA: u32 = 50;
+const Y_LABEL_AREA: u32 = 80;
+const CAPTION_AREA: u32 = 40;
+
+/// Line pattern of one curve.
+#[derive(Clone, Copy)]
+enum Pattern {
+    Solid,
+    Dashed { dash: i32, gap: i32 },
+}
+
+#[derive(Clone, Copy)]
+struct LineStyle {
+    color: RGBColor,
+    width: u32,
+    pattern: Pattern,
+}
+
+fn law_style(law: Law) -> LineStyle {
+    match law {
+        Law::None => LineStyle { color: RGBColor(140, 140, 140), width: 2, pattern: Pattern::Solid },
+        Law::Mbdf => LineStyle { color: RGBColor(20, 60, 220), width: 2, pattern: Pattern::Dashed { dash: 2, gap: 4 } },
+        Law::Bedp => LineStyle { color: RGBColor(210, 30, 30), width: 2, pattern: Pattern::Dashed { dash: 10, gap: 6 } },
+        Law::Lqr => LineStyle { color: BLACK, width: 2, pattern: Pattern::Solid },
+    }
+}
+
+struct Curve {
+    label: String,
+    style: LineStyle,
+    points: Vec<(f64, f64)>,
+}
+
+struct Figure<'a> {
+    file: &'a str,
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    legend: SeriesLabelPosition,
+    curves: Vec<Curve>,
+}
+
+fn drawing_error(path: &Path, e: impl std::fmt::Display) -> CliError {
+    CliError(format!("cannot draw {}: {e}", path.display()))
+}
+
+/// Bounds of the curves' values on one axis, padded by 5 % so that lines clear the frame.
+fn padded_range(values: impl Iterator<Item = f64>) -> Range<f64> {
+    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+    (lo - 0.05 * span)..(hi + 0.05 * span)
+}
+
+/// Tick labels with as many decimals as about ten ticks over `span` need, and no `-0`.
+fn tick_format(span: f64) -> impl Fn(&f64) -> String {
+    let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 12.0) as usize;
+    move |v: &f64| {
+        let text = format!("{v:.decimals$}");
+        if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+            text.trim_start_matches('-').to_string()
+        } else {
+            text
+        }
+    }
+}
+
+fn draw<Y>(path: &Path, figure: &Figure, size: (u32, u32), x: Range<f64>, y: Y, y_format: &dyn Fn(&f64) -> String) -> Result<(), CliError>
+where
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let error = |e| drawing_error(path, e);
+    let x_format = tick_format(x.end - x.start);
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(error)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(figure.title, (FONT, 22))
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x, y)
+        .map_err(error)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(figure.x_label)
+        .y_desc(figure.y_label)
+        .x_label_formatter(&x_format)
+        .y_label_formatter(y_format)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .light_line_style(RGBColor(235, 235, 235));
+    mesh.draw().map_err(error)?;
+    for curve in &figure.curves {
+        let s = curve.style;
+        let shape = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: s.width };
+        let points = curve.points.iter().copied();
+        let drawn = match s.pattern {
+            Pattern::Solid => chart.draw_series(LineSeries::new(points, shape)),
+            Pattern::Dashed { dash, gap } => chart.draw_series(DashedLineSeries::new(points, dash, gap, shape)),
+        }
+        .map_err(error)?;
+        drawn.label(&curve.label).legend(move |(px, py)| -> DynElement<'static, _, _> {
+            let ends = vec![(px, py), (px + 30, py)];
+            match s.pattern {
+                Pattern::Solid => PathElement::new(ends, shape).into_dyn(),
+                Pattern::Dashed { dash, gap } => DashedPathElement::new(ends, dash, gap, shape).into_dyn(),
+            }
+        });
+    }
+    chart
+        .configure_series_labels()
+        .position(figure.legend.clone())
+        .background_style(WHITE.mix(0.9))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, 15))
+        .legend_area_size(40)
+        .draw()
+        .map_err(error)?;
+    root.present().map_err(error)
+}
+
+/// From the start of the runs (t = 0) to the latest recorded time.
+fn time_span(figure: &Figure) -> Range<f64> {
+    let end = figure.curves.iter().flat_map(|c| c.points.last()).map(|p| p.0).fold(0.0, f64::max);
+    0.0..if end > 0.0 { end } else { 1.0 }
+}
+
+/// A figure over time on linear axes.
+fn time_figure(out: &Path, figure: &Figure) -> Result<PathBuf, CliError> {
+    let path = out.join(figure.file);
+    let y = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)));
+    let y_format = tick_format(y.end - y.start);
+    draw(&path, figure, SIZE, time_span(figure), y, &y_format)?;
+    Ok(path)
+}
+
+/// A figure over time with a logarithmic value axis; values at or below zero are clipped
+/// to the floor of the axis, which spans at most twelve decades below the largest value.
+fn log_time_figure(out: &Path, mut figure: Figure) -> Result<PathBuf, CliError> {
+    let path = out.join(figure.file);
+    let values = || figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).filter(|v| v.is_finite() && *v > 0.0);
+    let top = values().fold(f64::MIN_POSITIVE, f64::max);
+    let floor = values().fold(top, f64::min).max(top * 1e-12);
+    for curve in &mut figure.curves {
+        for p in &mut curve.points {
+            p.1 = p.1.max(floor);
+        }
+    }
+    let y = ((floor / 2.0)..(top * 2.0)).log_scale();
+    let format = |v: &f64| format!("{v:.0e}");
+    draw(&path, &figure, SIZE, time_span(&figure), y, &format)?;
+    Ok(path)
+}
+
+/// The X-Y plane at equal scale on both axes.
+fn path_figure(out: &Path, figure: &Figure) -> Result<PathBuf, CliError> {
+    let path = out.join(figure.file);
+    let x = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)));
+    let y = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)));
+    let height = 820;
+    let plot_height = (height - 2 * MARGIN - X_LABEL_AREA - CAPTION_AREA) as f64;
+    let mut plot_width = plot_height * (x.end - x.start) / (y.end - y.start);
+    let mut x = x;
+    // A narrow figure-eight leaves no room for the legend and the title: widen the x range instead.
+    let min_plot_width = 520.0;
+    if plot_width < min_plot_width {
+        let centre = 0.5 * (x.start + x.end);
+        let half = 0.5 * (x.end - x.start) * min_plot_width / plot_width;
+        x = (centre - half)..(centre + half);
+        plot_width = min_plot_width;
+    }
+    let width = plot_width as u32 + 2 * MARGIN + Y_LABEL_AREA;
+    let y_format = tick_format(y.end - y.start);
+    draw(&path, figure, (width, height), x, y, &y_format)?;
+    Ok(path)
+}
+
+/// Most points drawn per curve: the 10 ms series hold 10 000 points over 100 s, far more
+/// than a figure's width resolves, and the base's periods are seconds long.
+const MAX_POINTS: usize = 2500;
+
+fn thinned(points: impl ExactSizeIterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
+    let n = points.len();
+    let stride = n.div_ceil(MAX_POINTS).max(1);
+    let mut kept: Vec<(f64, f64)> = Vec::with_capacity(n / stride + 2);
+    let mut last = None;
+    for (i, p) in points.enumerate() {
+        if i % stride == 0 {
+            kept.push(p);
+        }
+        last = Some((i, p));
+    }
+    // Keep the final point so that curves reach the end of the run.
+    if let Some((i, p)) = last {
+        if i % stride != 0 {
+            kept.push(p);
+        }
+    }
+    kept
+}
+
+fn law_curves(runs: &[&RunOutput], value: impl Fn(&Trace, usize) -> f64) -> Vec<Curve> {
+    runs.iter()
+        .map(|run| {
+            let law = run.summary.spec.law;
+            let t = &run.trace;
+            Curve { label: law.name().to_uppercase(), style: law_style(law), points: thinned((0..t.time.len()).map(|i| (t.time[i], value(t, i)))) }
+        })
+        .collect()
+}
+
+/// Writes the tracking figures (Figs. 3-7 and the tracking error) and the free-vibration
+/// figures; returns their paths.
+pub fn paper_figures(out: &Path, tracking: &[&RunOutput], free_vibration: &[&RunOutput]) -> Result<Vec<PathBuf>, CliError> {
+    let mut written = Vec::new();
+    if let Some(first) = tracking.first() {
+        let mut curves = vec![Curve {
+            label: "planned".into(),
+            style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid },
+            points: thinned(first.trace.reference.iter().copied()),
+        }];
+        for run in tracking {
+            let law = run.summary.spec.law;
+            curves.push(Curve { label: format!("actual, {}", law.name().to_uppercase()), style: law_style(law), points: thinned(run.trace.tip.iter().copied()) });
+        }
+        let figure = Figure { file: "fig3_xy_path.svg", title: "Fig. 3: end-effector path in the X-Y plane", x_label: "x (m)", y_label: "y (m)", legend: SeriesLabelPosition::MiddleRight, curves };
+        written.push(path_figure(out, &figure)?);
+
+        use SeriesLabelPosition::{UpperLeft, UpperRight};
+        let figures = [
+            ("fig4_base_translation.svg", "Fig. 4: base translation deflection |(x_b, y_b)|", "|(x_b, y_b)| (mm)", UpperRight, law_curves(tracking, |t, i| t.base_translation[i] * 1e3)),
+            ("fig5_base_rotation.svg", "Fig. 5: base rotation deflection th_b", "th_b (mrad)", UpperRight, law_curves(tracking, |t, i| t.base_rotation[i] * 1e3)),
+            ("fig6_base_energy.svg", "Fig. 6: instantaneous base energy E_b", "E_b (J)", UpperRight, law_curves(tracking, |t, i| t.base_energy[i])),
+            ("fig7_base_energy_integral.svg", "Fig. 7: time integral of the base energy", "integral of E_b dt (J s)", UpperLeft, law_curves(tracking, |t, i| t.base_energy_integral[i])),
+            ("tracking_error.svg", "End-effector tracking error |x - x_d|", "|x - x_d| (mm)", UpperRight, law_curves(tracking, |t, i| t.tracking_error[i] * 1e3)),
+        ];
+        for (file, title, y_label, legend, curves) in figures {
+            written.push(time_figure(out, &Figure { file, title, x_label: "time (s)", y_label, legend, curves })?);
+        }
+    }
+    if !free_vibration.is_empty() {
+        let energy = Figure {
+            file: "free_vibration_base_energy.svg",
+            title: "Free vibration: base energy E_b (log scale)",
+            x_label: "time (s)",
+            y_label: "E_b (J)",
+            legend: SeriesLabelPosition::UpperRight,
+            curves: law_curves(free_vibration, |t, i| t.base_energy[i]),
+        };
+        written.push(log_time_figure(out, energy)?);
+        let integral = Figure {
+            file: "free_vibration_base_energy_integral.svg",
+            title: "Free vibration: time integral of the base energy",
+            x_label: "time (s)",
+            y_label: "integral of E_b dt (J s)",
+            legend: SeriesLabelPosition::LowerRight,
+            curves: law_curves(free_vibration, |t, i| t.base_energy_integral[i]),
+        };
+        written.push(time_figure(out, &integral)?);
+    }
+    Ok(written)
+}

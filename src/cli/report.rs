@@ -1,0 +1,199 @@
+//! The one place where run summaries become user-facing numbers: the metrics.json key
+//! names (read by other tools, so keep them exact) and the printed tables. Converts the
+//! library's SI figures to mm and mrad here and nowhere else.
+
+use serde_json::{Map, Value};
+
+use super::run::Summary;
+use fbrms::scenario::Case;
+
+const MM_PER_M: f64 = 1e3;
+const MRAD_PER_RAD: f64 = 1e3;
+
+/// Key of the paper's free-vibration object in metrics.json.
+pub const FREE_VIBRATION_KEY: &str = "free_vibration";
+
+/// A checkpoint time as it appears in key names: `40`, `100`, `2.5`.
+pub fn seconds_label(t: f64) -> String {
+    if t.fract() == 0.0 && t.abs() < 1e15 {
+        format!("{}", t as i64)
+    } else {
+        format!("{t}")
+    }
+}
+
+/// `base_energy_<t>s_J`.
+pub fn energy_key(t: f64) -> String {
+    format!("base_energy_{}s_J", seconds_label(t))
+}
+
+fn number(v: f64) -> Value {
+    // Summaries are checked finite before they get here; from_f64 only fails on NaN/inf.
+    serde_json::Number::from_f64(v).map(Value::Number).unwrap_or(Value::Null)
+}
+
+fn energy_entries(s: &Summary, object: &mut Map<String, Value>) {
+    for &(t, e) in &s.base_energy_at {
+        object.insert(energy_key(t), number(e));
+    }
+    object.insert("base_energy_integral_Js".into(), number(s.base_energy_integral));
+}
+
+/// The metrics object of one run: tracking keys or free-vibration keys by its case.
+pub fn summary_json(s: &Summary) -> Value {
+    let mut object = Map::new();
+    if s.spec.case == Case::Tracking {
+        object.insert("rms_error_mm".into(), number(s.rms_error * MM_PER_M));
+        object.insert("max_error_mm".into(), number(s.max_error * MM_PER_M));
+        object.insert("peak_base_translation_mm".into(), number(s.peak_base_translation * MM_PER_M));
+        object.insert("peak_base_rotation_mrad".into(), number(s.peak_base_rotation * MRAD_PER_RAD));
+        energy_entries(s, &mut object);
+        object.insert("peak_torque_Nm".into(), Value::Array(s.peak_torque.iter().map(|&v| number(v)).collect()));
+    } else {
+        energy_entries(s, &mut object);
+    }
+    Value::Object(object)
+}
+
+/// `{"<law>": {...}}` for the given runs.
+pub fn laws_json(summaries: &[Summary]) -> Map<String, Value> {
+    summaries.iter().map(|s| (s.spec.law.name().to_string(), summary_json(s))).collect()
+}
+
+/// The paper job's metrics.json: tracking runs keyed by law, free vibration under its own key.
+pub fn paper_json(tracking: &[Summary], free_vibration: &[Summary]) -> Value {
+    let mut root = laws_json(tracking);
+    root.insert(FREE_VIBRATION_KEY.into(), Value::Object(laws_json(free_vibration)));
+    Value::Object(root)
+}
+
+/// About four significant digits, switching to exponent form for very small or large values.
+fn significant(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let magnitude = v.abs().log10().floor();
+    if (-3.0..5.0).contains(&magnitude) {
+        let decimals = (3.0 - magnitude).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// Right-aligned columns under a header, the first column left-aligned.
+fn table(header: &[String], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..header.len()).map(|c| rows.iter().map(|r| r[c].len()).chain([header[c].len()]).max().unwrap_or(0)).collect();
+    let line = |cells: &[String]| -> String {
+        let parts: Vec<String> = cells
+            .iter()
+            .enumerate()
+            .map(|(c, cell)| if c == 0 { format!("{cell:<w$}", w = widths[c]) } else { format!("{cell:>w$}", w = widths[c]) })
+            .collect();
+        parts.join("  ").trim_end().to_string()
+    };
+    let mut out = line(header);
+    out.push('\n');
+    out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
+    out.push('\n');
+    for r in rows {
+        out.push_str(&line(r));
+        out.push('\n');
+    }
+    out
+}
+
+fn energy_headers(s: &Summary) -> Vec<String> {
+    s.base_energy_at.iter().map(|(t, _)| format!("E_b({} s) J", seconds_label(*t))).collect()
+}
+
+/// The tracking comparison: one row per law.
+pub fn tracking_table(summaries: &[Summary]) -> String {
+    let Some(first) = summaries.first() else { return String::new() };
+    let mut header: Vec<String> = ["law", "RMS err mm", "max err mm", "base transl mm", "base rot mrad"].map(String::from).to_vec();
+    header.extend(energy_headers(first));
+    header.push(format!("int E_b 0-{} s J s", seconds_label(first.spec.duration)));
+    header.push("peak |tau| N m".into());
+    let rows: Vec<Vec<String>> = summaries
+        .iter()
+        .map(|s| {
+            let mut row = vec![
+                s.spec.law.name().to_uppercase(),
+                format!("{:.4}", s.rms_error * MM_PER_M),
+                format!("{:.4}", s.max_error * MM_PER_M),
+                significant(s.peak_base_translation * MM_PER_M),
+                significant(s.peak_base_rotation * MRAD_PER_RAD),
+            ];
+            row.extend(s.base_energy_at.iter().map(|(_, e)| significant(*e)));
+            row.push(significant(s.base_energy_integral));
+            row.push(s.peak_torque.iter().map(|t| format!("{t:.1}")).collect::<Vec<_>>().join(" / "));
+            row
+        })
+        .collect();
+    table(&header, &rows)
+}
+
+/// The free-vibration comparison: base energy at the checkpoints and its integral.
+pub fn free_vibration_table(summaries: &[Summary]) -> String {
+    let Some(first) = summaries.first() else { return String::new() };
+    let mut header = vec!["law".to_string()];
+    header.extend(energy_headers(first));
+    header.push(format!("int E_b 0-{} s J s", seconds_label(first.spec.duration)));
+    let rows: Vec<Vec<String>> = summaries
+        .iter()
+        .map(|s| {
+            let mut row = vec![s.spec.law.name().to_uppercase()];
+            row.extend(s.base_energy_at.iter().map(|(_, e)| significant(*e)));
+            row.push(significant(s.base_energy_integral));
+            row
+        })
+        .collect();
+    table(&header, &rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::run::RunSpec;
+    use fbrms::Law;
+
+    fn summary(case: Case, checkpoints: &[(f64, f64)]) -> Summary {
+        Summary {
+            spec: RunSpec { case, law: Law::Lqr, duration: checkpoints.last().unwrap().0, output_interval: 0.01 },
+            rms_error: 0.000322,
+            max_error: 0.001,
+            peak_base_translation: 0.25,
+            peak_base_rotation: 0.012,
+            base_energy_at: checkpoints.to_vec(),
+            base_energy_integral: 12.5,
+            peak_torque: vec![100.0, 50.0, 25.0],
+        }
+    }
+
+    #[test]
+    fn tracking_keys_are_exact_and_converted_to_mm_and_mrad() {
+        let v = summary_json(&summary(Case::Tracking, &[(40.0, 1.0), (100.0, 0.5)]));
+        let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+        let mut expected = ["rms_error_mm", "max_error_mm", "peak_base_translation_mm", "peak_base_rotation_mrad", "base_energy_40s_J", "base_energy_100s_J", "base_energy_integral_Js", "peak_torque_Nm"];
+        expected.sort();
+        assert_eq!(keys, expected);
+        assert!((v["rms_error_mm"].as_f64().unwrap() - 0.322).abs() < 1e-12);
+        assert!((v["peak_base_rotation_mrad"].as_f64().unwrap() - 12.0).abs() < 1e-12);
+        assert_eq!(v["peak_torque_Nm"].as_array().unwrap().len(), 3);
+    }
+
+    #[test]
+    fn free_vibration_keys_and_fractional_times() {
+        let v = summary_json(&summary(Case::FreeVibration, &[(0.0, 2.0), (2.5, 1.0)]));
+        let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["base_energy_0s_J", "base_energy_2.5s_J", "base_energy_integral_Js"]);
+    }
+
+    #[test]
+    fn significant_digits() {
+        assert_eq!(significant(0.0), "0");
+        assert_eq!(significant(12.3456), "12.35");
+        assert_eq!(significant(0.0123456), "0.01235");
+        assert_eq!(significant(1234567.0), "1.235e6");
+    }
+}

@@ -1,0 +1,166 @@
+//! One run of one case and law: simulate, record, write its CSV, and reduce it to the
+//! arm-size-independent summary and trace that tables, JSON and plots use.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use fbrms::recorder::Recorder;
+use fbrms::scenario::{self, Case};
+use fbrms::trajectory::Trajectory;
+use fbrms::{Law, RunMetrics, RunParams, Simulation};
+
+use super::{CliError, Context};
+
+/// Time after which the free vibration's middle checkpoint is reported, s (the scenario's 40 s).
+const FREE_VIBRATION_MIDPOINT: f64 = 40.0;
+
+/// What to run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSpec {
+    pub case: Case,
+    pub law: Law,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// CSV row interval, s.
+    pub output_interval: f64,
+}
+
+impl RunSpec {
+    /// `case/law`, how runs are named in messages.
+    pub fn label(&self) -> String {
+        format!("{}/{}", self.case.name(), self.law.name())
+    }
+
+    /// Times at which the base energy is reported: the end of the figure-eight and of the
+    /// run when tracking; 0, 40 s (if reached) and the end in free vibration.
+    fn energy_checkpoints(&self, params: &RunParams) -> Vec<f64> {
+        let mut times = match self.case {
+            Case::Tracking => vec![params.trajectory.period.min(self.duration), self.duration],
+            Case::FreeVibration => vec![0.0, FREE_VIBRATION_MIDPOINT, self.duration],
+        };
+        times.retain(|t| *t <= self.duration);
+        times.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        times
+    }
+}
+
+/// A run's figures of merit, SI units, any arm size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    pub spec: RunSpec,
+    pub rms_error: f64,
+    pub max_error: f64,
+    pub peak_base_translation: f64,
+    pub peak_base_rotation: f64,
+    /// `(t, E_b(t))` at the checkpoints, s and J.
+    pub base_energy_at: Vec<(f64, f64)>,
+    /// `integral E_b dt` over the run, J s.
+    pub base_energy_integral: f64,
+    /// Peak `|tau_i|` per joint, N m.
+    pub peak_torque: Vec<f64>,
+}
+
+/// The recorded series the plots need, SI units.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    pub time: Vec<f64>,
+    pub tip: Vec<(f64, f64)>,
+    pub reference: Vec<(f64, f64)>,
+    pub tracking_error: Vec<f64>,
+    pub base_translation: Vec<f64>,
+    /// Signed `th_b`, rad.
+    pub base_rotation: Vec<f64>,
+    pub base_energy: Vec<f64>,
+    pub base_energy_integral: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    pub summary: Summary,
+    pub trace: Trace,
+}
+
+/// Runs `spec` with an arm of `NM` links, writes the CSV to `csv_path` after the run, and
+/// calls `progress` with the completed fraction after every step.
+pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: &Path, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+    let run = || -> Result<RunOutput, CliError> {
+        match spec.case {
+            Case::Tracking => {
+                let params = RunParams { duration: spec.duration, ..params.clone() };
+                let sim = scenario::tracking::<NM>(&params, spec.law, scenario::sim_config(&params))?;
+                simulate_and_record(sim, &params, spec, csv_path, progress)
+            }
+            Case::FreeVibration => {
+                // The scenario fixes 60 s; a longer hold of a constant point stays reachable.
+                let sim = scenario::free_vibration::<NM>(params, spec.law, scenario::sim_config(params))?;
+                simulate_and_record(sim, params, spec, csv_path, progress)
+            }
+        }
+    };
+    run().map_err(|e| CliError(format!("{}: {e}", spec.label())))
+}
+
+fn simulate_and_record<const NM: usize, T: Trajectory>(mut sim: Simulation<NM, T>, params: &RunParams, spec: RunSpec, csv_path: &Path, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+    let mut recorder = Recorder::<NM>::new(0.0, spec.duration, spec.output_interval)?;
+    recorder.observe(&sim);
+    sim.run_until(spec.duration, |s| {
+        recorder.observe(s);
+        progress(s.time() / spec.duration);
+    })?;
+    if recorder.dropped() > 0 {
+        return Err(CliError(format!("recorder overflow: {} rows past the planned {} s were dropped", recorder.dropped(), spec.duration)));
+    }
+    let file = File::create(csv_path).context(|| format!("cannot create {}", csv_path.display()))?;
+    recorder.write_csv(BufWriter::new(file)).context(|| format!("cannot write {}", csv_path.display()))?;
+    let summary = summarize(&sim.metrics(), params, spec)?;
+    Ok(RunOutput { summary, trace: trace(&recorder) })
+}
+
+fn summarize<const NM: usize>(m: &RunMetrics<NM>, params: &RunParams, spec: RunSpec) -> Result<Summary, CliError> {
+    let mut base_energy_at = Vec::new();
+    for t in spec.energy_checkpoints(params) {
+        let at_end = (t - m.end_time).abs() < 1e-9;
+        let energy = m.base_energy_at(t).or(at_end.then_some(m.final_base_energy));
+        match energy {
+            Some(e) => base_energy_at.push((t, e)),
+            None => return Err(CliError(format!("no sample of the base energy at t = {t} s (run ended at {} s)", m.end_time))),
+        }
+    }
+    let summary = Summary {
+        spec,
+        rms_error: m.rms_error,
+        max_error: m.max_error,
+        peak_base_translation: m.peak_base_translation,
+        peak_base_rotation: m.peak_base_rotation,
+        base_energy_at,
+        base_energy_integral: m.base_energy_integral,
+        peak_torque: m.peak_torque.iter().copied().collect(),
+    };
+    // A run that ends cleanly but reports non-finite figures must not pass for a result.
+    let finite = [summary.rms_error, summary.max_error, summary.peak_base_translation, summary.peak_base_rotation, summary.base_energy_integral]
+        .iter()
+        .chain(summary.base_energy_at.iter().map(|(_, e)| e))
+        .chain(summary.peak_torque.iter())
+        .all(|v| v.is_finite());
+    if !finite {
+        return Err(CliError("metrics are not finite".into()));
+    }
+    Ok(summary)
+}
+
+fn trace<const NM: usize>(recorder: &Recorder<NM>) -> Trace {
+    let rows = recorder.rows();
+    let mut t = Trace::default();
+    for r in rows {
+        t.time.push(r.time);
+        t.tip.push((r.tip.x, r.tip.y));
+        t.reference.push((r.reference.x, r.reference.y));
+        t.tracking_error.push(r.error().norm());
+        t.base_translation.push(r.base_translation());
+        t.base_rotation.push(r.state.q.base.z);
+        t.base_energy.push(r.base_energy);
+        t.base_energy_integral.push(r.base_energy_integral);
+    }
+    t
+}

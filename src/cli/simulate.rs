@@ -1,0 +1,59 @@
+//! `fbrms simulate`: one run of one law and case, any supported arm size.
+
+use std::path::Path;
+
+use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::{Law, RunParams};
+
+use super::run::{execute, RunSpec};
+use super::{create_dir, report, CliError, Context};
+
+#[derive(Debug, Clone, Copy)]
+pub struct Request {
+    pub law: Law,
+    pub case: Case,
+    /// Overrides the case's duration, s.
+    pub duration: Option<f64>,
+    pub output_interval: f64,
+}
+
+pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), CliError> {
+    let duration = request.duration.unwrap_or(match request.case {
+        Case::Tracking => params.duration,
+        Case::FreeVibration => FREE_VIBRATION_DURATION,
+    });
+    if !(duration > 0.0 && duration.is_finite()) {
+        return Err(CliError(format!("--duration must be positive and finite, got {duration}")));
+    }
+    if !(params.dt > 0.0 && params.dt <= duration) {
+        return Err(CliError(format!("the step dt = {} s must be positive and no longer than the run ({duration} s)", params.dt)));
+    }
+    if !(request.output_interval > 0.0 && request.output_interval.is_finite()) {
+        return Err(CliError(format!("--output-interval must be positive and finite, got {}", request.output_interval)));
+    }
+    if request.case == Case::Tracking {
+        params.duration = duration;
+    }
+    params.validate()?;
+    create_dir(out)?;
+    let spec = RunSpec { case: request.case, law: request.law, duration, output_interval: request.output_interval };
+    let csv_path = out.join(format!("{}.csv", spec.law.name()));
+    let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<NM>(&params, spec, &csv_path, |_| {})))??;
+
+    let summaries = [output.summary];
+    match spec.case {
+        Case::Tracking => {
+            println!("Tracking, {} links, {duration} s at dt = {} s", params.system.arm_links(), params.dt);
+            print!("{}", report::tracking_table(&summaries));
+        }
+        Case::FreeVibration => {
+            println!("Free vibration, {} links, {duration} s at dt = {} s", params.system.arm_links(), params.dt);
+            print!("{}", report::free_vibration_table(&summaries));
+        }
+    }
+    let metrics_path = out.join("metrics.json");
+    let json = serde_json::to_string_pretty(&serde_json::Value::Object(report::laws_json(&summaries))).expect("JSON values always serialize");
+    std::fs::write(&metrics_path, json + "\n").context(|| format!("cannot write {}", metrics_path.display()))?;
+    println!("wrote {} and {}", csv_path.display(), metrics_path.display());
+    Ok(())
+}
