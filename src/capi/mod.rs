@@ -1,3 +1,64 @@
-//! C ABI: see `include/fbrms.h`.
+//! C ABI: a thin adapter over the core, declared in `include/fbrms.h` (generated from this
+//! module by cbindgen; `tests/capi_header.rs` keeps the committed header in sync).
+//!
+//! Conventions: every function returns an [`FbrmsStatus`] (0 = success) and leaves the
+//! reason of a failure in the thread-local `fbrms_last_error_message()`; pointers are
+//! checked, non-finite inputs refused, and no panic crosses the boundary. Arrays are
+//! `double`, matrices column-major, sized by `fbrms_model_dims`. Handles are opaque; one
+//! handle is used by one thread at a time, different handles from any threads.
 
+mod arm;
+pub mod controller;
 pub mod install;
+pub mod model;
+pub mod sim;
+pub mod status;
+
+use std::ffi::c_char;
+
+pub use controller::*;
+pub use model::*;
+pub use sim::*;
+pub use status::FbrmsStatus;
+
+/// Largest number of arm links a model may have; sizes the per-joint arrays of the structs.
+pub const FBRMS_MAX_ARM_LINKS: usize = 6;
+const _: () = assert!(FBRMS_MAX_ARM_LINKS == crate::MAX_ARM_LINKS);
+
+/// Major version of the library this header belongs to.
+pub const FBRMS_VERSION_MAJOR: u32 = 0;
+/// Minor version of the library this header belongs to.
+pub const FBRMS_VERSION_MINOR: u32 = 1;
+/// Patch version of the library this header belongs to.
+pub const FBRMS_VERSION_PATCH: u32 = 0;
+/// Version of the library this header belongs to, as text. cbindgen cannot emit string
+/// constants: `cbindgen.toml` writes the macro, and `tests/capi_header.rs` checks it.
+pub const FBRMS_VERSION_STRING: &str = "0.1.0";
+
+const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
+
+/// Version of the library actually loaded, `"MAJOR.MINOR.PATCH"`: compare with
+/// `FBRMS_VERSION_STRING` to detect a header/library mismatch. Static storage, never freed.
+/// Thread-safe.
+#[no_mangle]
+pub extern "C" fn fbrms_version() -> *const c_char {
+    VERSION_NUL.as_ptr().cast()
+}
+
+/// The reason of the last failed call on the calling thread, NUL-terminated UTF-8; `""`
+/// before any failure. Successful calls leave it unchanged. Owned by the library: valid
+/// until the next failing call on this thread; copy it to keep it. Thread-safe (one message
+/// per thread).
+#[no_mangle]
+pub extern "C" fn fbrms_last_error_message() -> *const c_char {
+    status::last_error_ptr()
+}
+
+/// The enumerator name of a status code (`"FBRMS_STATUS_NULL_POINTER"`...), or
+/// `"FBRMS_STATUS_UNKNOWN"` for a code this library does not define. Static storage.
+/// Thread-safe.
+#[no_mangle]
+pub extern "C" fn fbrms_status_name(status: i32) -> *const c_char {
+    let name = usize::try_from(status).ok().and_then(|i| FbrmsStatus::ALL.get(i)).map_or("FBRMS_STATUS_UNKNOWN\0", |s| s.c_name());
+    name.as_ptr().cast()
+}

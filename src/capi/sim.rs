@@ -1,0 +1,264 @@
+//! The simulation handle: the scenario's closed-loop tracking run (figure-eight centred on
+//! the initial tip, RK4, the torque held over each step) and its metrics in C form.
+
+use super::arm::{arm_dispatch, arm_sized_enum};
+use super::controller::{law_from_code, FbrmsDiagnostics, FbrmsGains};
+use super::model::FbrmsModel;
+use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, release, store, Fault, FbrmsStatus};
+use super::FBRMS_MAX_ARM_LINKS;
+use crate::control::Law;
+use crate::error::{check_all_finite, check_finite, Error};
+use crate::metrics::{RunMetrics, MAX_CHECKPOINTS};
+use crate::model::N_B;
+use crate::params::{GainParams, RunParams};
+use crate::scenario;
+use crate::sim::Simulation;
+use crate::trajectory::FigureEight;
+use crate::with_arm_links;
+
+/// Most base-energy checkpoints a run reports.
+pub const FBRMS_MAX_CHECKPOINTS: usize = 4;
+const _: () = assert!(FBRMS_MAX_CHECKPOINTS == MAX_CHECKPOINTS);
+
+/// The scenario's figures of merit over every state reached so far (t = 0 included), SI units.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FbrmsMetrics {
+    /// Number of states sampled (steps + 1).
+    pub samples: u64,
+    /// Time of the first and the last sample, s.
+    pub start_time: f64,
+    pub end_time: f64,
+    /// RMS of the tracking error `|x - x_d|` over the samples, m.
+    pub rms_error: f64,
+    /// Largest tracking error, m.
+    pub max_error: f64,
+    /// Largest base translation `|(x_b, y_b)|`, m.
+    pub peak_base_translation: f64,
+    /// Largest base rotation `|th_b|`, rad.
+    pub peak_base_rotation: f64,
+    /// Time integral of the base energy `E_b`, trapezoidal rule, J s.
+    pub base_energy_integral: f64,
+    /// `E_b` at the last sample, J.
+    pub final_base_energy: f64,
+    /// Checkpoints in use (the tracking run has two: the end of the figure-eight, 40 s, and 100 s).
+    pub checkpoint_count: usize,
+    /// Time of each checkpoint, s.
+    pub checkpoint_time: [f64; FBRMS_MAX_CHECKPOINTS],
+    /// `E_b` at each checkpoint, J; meaningful only where `checkpoint_reached` is 1.
+    pub checkpoint_energy: [f64; FBRMS_MAX_CHECKPOINTS],
+    /// 1 once a sample landed on the checkpoint, else 0.
+    pub checkpoint_reached: [i32; FBRMS_MAX_CHECKPOINTS],
+    /// Number of arm joints: entries used in `peak_torque`.
+    pub n_m: usize,
+    /// Largest `|tau_i|` per joint, N m.
+    pub peak_torque: [f64; FBRMS_MAX_ARM_LINKS],
+}
+
+impl FbrmsMetrics {
+    pub(crate) fn from_run<const NM: usize>(m: &RunMetrics<NM>) -> Self {
+        let mut out = FbrmsMetrics {
+            samples: m.samples,
+            start_time: m.start_time,
+            end_time: m.end_time,
+            rms_error: m.rms_error,
+            max_error: m.max_error,
+            peak_base_translation: m.peak_base_translation,
+            peak_base_rotation: m.peak_base_rotation,
+            base_energy_integral: m.base_energy_integral,
+            final_base_energy: m.final_base_energy,
+            checkpoint_count: m.checkpoint_count,
+            checkpoint_time: [0.0; FBRMS_MAX_CHECKPOINTS],
+            checkpoint_energy: [0.0; FBRMS_MAX_CHECKPOINTS],
+            checkpoint_reached: [0; FBRMS_MAX_CHECKPOINTS],
+            n_m: NM,
+            peak_torque: [0.0; FBRMS_MAX_ARM_LINKS],
+        };
+        for (i, c) in m.checkpoints[..m.checkpoint_count].iter().enumerate() {
+            out.checkpoint_time[i] = c.time;
+            if let Some(e) = c.energy {
+                out.checkpoint_energy[i] = e;
+                out.checkpoint_reached[i] = 1;
+            }
+        }
+        out.peak_torque[..NM].copy_from_slice(m.peak_torque.as_slice());
+        out
+    }
+}
+
+type Tracking<const NM: usize> = Simulation<NM, FigureEight>;
+
+arm_sized_enum!(
+    /// A tracking simulation of any supported arm size.
+    ArmSim of Tracking
+);
+
+/// Opaque handle to a closed-loop simulation. Create with `fbrms_sim_new` or
+/// `fbrms_sim_new_with_angles`, free with `fbrms_sim_free`. One thread per handle at a time;
+/// different handles are independent.
+pub struct FbrmsSim {
+    arm: ArmSim,
+}
+
+fn new_sim(model: &FbrmsModel, law: Law, gains: GainParams, dt: f64, arm_angles: Option<Vec<f64>>) -> Result<FbrmsSim, Fault> {
+    check_finite("dt", dt)?;
+    let defaults = RunParams::default();
+    let params = RunParams {
+        system: model.params(),
+        gains,
+        initial_arm_angles: arm_angles.unwrap_or(defaults.initial_arm_angles.clone()),
+        dt,
+        ..defaults
+    };
+    let n = params.system.arm_links();
+    let arm = with_arm_links!(n, NM => scenario::tracking::<NM>(&params, law, scenario::sim_config(&params)).map(ArmSim::from))?;
+    Ok(FbrmsSim { arm })
+}
+
+/// Creates the scenario's tracking run for a 3-link model: at rest at the scenario's initial
+/// angles `(-19.71, 45, -60.08)` deg with the base undeflected, tracking one figure-eight
+/// (`A_x = 0.3 m`, `A_y = 0.8 m`, 40 s) centred on the initial tip, then holding it. The
+/// reach is checked over the scenario's 100 s; base-energy checkpoints at 40 s and 100 s.
+/// `law`: an `FBRMS_LAW_*` code; `gains` as for `fbrms_controller_new`; `dt`: the RK4 step, s
+/// (the scenario uses 1e-3). For other arm sizes use `fbrms_sim_new_with_angles`
+/// (`FBRMS_STATUS_WRONG_SIZE` here).
+///
+/// `sim` (out): a new handle for `fbrms_sim_free`, NULL on failure. The model and gains are
+/// copied. Thread-safe given distinct out-pointers and no concurrent use of `model`.
+///
+/// # Safety
+/// `model` a live handle or NULL; `gains` NULL or readable; `sim` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_new(model: *const FbrmsModel, law: i32, gains: *const FbrmsGains, dt: f64, sim: *mut *mut FbrmsSim) -> FbrmsStatus {
+    guard(|| {
+        check_ptr(sim, "sim")?;
+        store(sim, std::ptr::null_mut());
+        let m = handle(model, "model")?;
+        let gains = handle(gains, "gains")?.to_params()?;
+        let law = law_from_code(law)?;
+        if m.arm_links() != 3 {
+            return Err(Error::WrongSize { name: "model links (fbrms_sim_new has initial angles for 3; use fbrms_sim_new_with_angles)".into(), expected: 3, got: m.arm_links() }.into());
+        }
+        hand_out(sim, new_sim(m, law, gains, dt, None)?);
+        Ok(())
+    })
+}
+
+/// As `fbrms_sim_new`, for any arm size, starting at rest at `arm_angles` (`n_m` joint
+/// angles, rad, relative, counter-clockwise positive) with the base undeflected.
+///
+/// # Safety
+/// As `fbrms_sim_new`; `arm_angles` NULL or `n_m` readable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_new_with_angles(
+    model: *const FbrmsModel,
+    law: i32,
+    gains: *const FbrmsGains,
+    dt: f64,
+    arm_angles: *const f64,
+    sim: *mut *mut FbrmsSim,
+) -> FbrmsStatus {
+    guard(|| {
+        check_ptr(sim, "sim")?;
+        store(sim, std::ptr::null_mut());
+        let m = handle(model, "model")?;
+        let gains = handle(gains, "gains")?.to_params()?;
+        let law = law_from_code(law)?;
+        check_ptr(arm_angles, "arm_angles")?;
+        let angles = std::slice::from_raw_parts(arm_angles, m.arm_links()).to_vec();
+        check_all_finite("arm_angles", &angles)?;
+        hand_out(sim, new_sim(m, law, gains, dt, Some(angles))?);
+        Ok(())
+    })
+}
+
+/// Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated).
+/// Stops at the first failure (divergence, singularity...) and returns its status; the
+/// simulation then stays at the last good state, with metrics up to it.
+/// One thread per handle at a time.
+///
+/// # Safety
+/// `sim` must be NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_step(sim: *mut FbrmsSim, steps: u64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle_mut(sim, "sim")?;
+        arm_dispatch!(ArmSim, &mut s.arm, run => {
+            for _ in 0..steps {
+                run.step()?;
+            }
+        });
+        Ok(())
+    })
+}
+
+/// The simulated time, s, into `time`.
+///
+/// # Safety
+/// `sim` a live handle or NULL; `time` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_time(sim: *const FbrmsSim, time: *mut f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle(sim, "sim")?;
+        check_ptr(time, "time")?;
+        store(time, arm_dispatch!(ArmSim, &s.arm, run => run.time()));
+        Ok(())
+    })
+}
+
+/// The current state: `q` and `qd` (out), `n = n_b + n_m` doubles each, base first.
+///
+/// # Safety
+/// `sim` a live handle or NULL; `q`, `qd` NULL or `n` writable doubles each.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_state(sim: *const FbrmsSim, q: *mut f64, qd: *mut f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle(sim, "sim")?;
+        check_ptr(q, "q")?;
+        check_ptr(qd, "qd")?;
+        arm_dispatch!(ArmSim, &s.arm, run => {
+            let n = N_B + run.model().links.len();
+            let state = run.state();
+            state.q.write_to(output(q, n));
+            state.qd.write_to(output(qd, n));
+        });
+        Ok(())
+    })
+}
+
+/// The run's metrics so far (see `FbrmsMetrics`), over every state from t = 0 to now.
+///
+/// # Safety
+/// `sim` a live handle or NULL; `metrics` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_metrics(sim: *const FbrmsSim, metrics: *mut FbrmsMetrics) -> FbrmsStatus {
+    guard(|| {
+        let s = handle(sim, "sim")?;
+        check_ptr(metrics, "metrics")?;
+        store(metrics, arm_dispatch!(ArmSim, &s.arm, run => FbrmsMetrics::from_run(&run.metrics())));
+        Ok(())
+    })
+}
+
+/// The controller's diagnostics at the current state (see `FbrmsDiagnostics`).
+///
+/// # Safety
+/// `sim` a live handle or NULL; `diagnostics` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_diagnostics(sim: *const FbrmsSim, diagnostics: *mut FbrmsDiagnostics) -> FbrmsStatus {
+    guard(|| {
+        let s = handle(sim, "sim")?;
+        check_ptr(diagnostics, "diagnostics")?;
+        store(diagnostics, arm_dispatch!(ArmSim, &s.arm, run => FbrmsDiagnostics::from_output(run.snapshot().control)));
+        Ok(())
+    })
+}
+
+/// Releases a simulation handle. NULL is ignored. The handle must not be used afterwards.
+///
+/// # Safety
+/// `sim` must be NULL or a live handle from `fbrms_sim_new*`, freed only once.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_free(sim: *mut FbrmsSim) {
+    release(sim);
+}
