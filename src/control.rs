@@ -305,3 +305,53 @@ impl<const NM: usize> Controller<NM> {
         Ok(&self.output)
     }
 }
+
+/// Plain-number export/import of the evolving part of [`ControlOutput`] and [`Controller`]
+/// (the last output and the LQR's Riccati solution), for saved simulation states.
+impl<const NM: usize> ControlOutput<NM> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        for v in [self.tau.as_slice(), self.xi.as_slice(), self.ydd.as_slice()] {
+            out.put_all(v);
+        }
+        for v in [self.xdd_r.as_slice(), self.target_reaction.as_slice(), self.predicted_reaction.as_slice()] {
+            out.put_all(v);
+        }
+        out.put_all(&[self.health, self.relative_health, self.jm_sigma_min]);
+        out.put_all(self.tip.as_slice());
+        out.put_all(self.reference.as_slice());
+        out.put(self.base_energy);
+    }
+
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        input.take_into(self.tau.as_mut_slice())?;
+        input.take_into(self.xi.as_mut_slice())?;
+        input.take_into(self.ydd.as_mut_slice())?;
+        input.take_into(self.xdd_r.as_mut_slice())?;
+        input.take_into(self.target_reaction.as_mut_slice())?;
+        input.take_into(self.predicted_reaction.as_mut_slice())?;
+        self.health = input.take()?;
+        self.relative_health = input.take()?;
+        self.jm_sigma_min = input.take()?;
+        input.take_into(self.tip.as_mut_slice())?;
+        input.take_into(self.reference.as_mut_slice())?;
+        self.base_energy = input.take()?;
+        Ok(())
+    }
+}
+
+impl<const NM: usize> Controller<NM> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        self.output.export_plain(out);
+        out.put_bool(self.regulator.is_some());
+        if let Some(reg) = &self.regulator {
+            reg.export_plain(out);
+        }
+    }
+
+    /// Restores what [`Controller::export_plain`] wrote into a controller built with the same law and gains.
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        self.output.import_plain(input)?;
+        self.regulator = if input.take_bool()? { Some(BaseRegulator::import_plain(input)?) } else { None };
+        Ok(())
+    }
+}

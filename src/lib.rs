@@ -29,6 +29,7 @@ pub mod redundancy;
 pub mod riccati;
 pub mod scenario;
 pub mod sim;
+pub mod state_io;
 pub mod trajectory;
 
 pub use control::{ControlOutput, Controller, ControllerConfig, Law};

@@ -142,3 +142,54 @@ impl<const NM: usize> MetricsAccumulator<NM> {
         m
     }
 }
+
+/// Plain-number export/import of the accumulator, for saved simulation states.
+impl<const NM: usize> MetricsAccumulator<NM> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        let m = &self.folded;
+        out.put_u64(m.samples);
+        out.put_all(&[m.start_time, m.end_time, m.rms_error, m.max_error, m.peak_base_translation, m.peak_base_rotation, m.base_energy_integral, m.final_base_energy]);
+        for c in &m.checkpoints {
+            out.put(c.time);
+            out.put_bool(c.energy.is_some());
+            out.put(c.energy.unwrap_or(0.0));
+        }
+        out.put_u64(m.checkpoint_count as u64);
+        out.put_all(m.peak_torque.as_slice());
+        out.put(self.sum_squared_error);
+        out.put_bool(self.pending.is_some());
+        let p = self.pending.unwrap_or(Sample { time: 0.0, tracking_error: 0.0, base_translation: 0.0, base_rotation: 0.0, base_energy: 0.0, tau: SVector::zeros() });
+        out.put_all(&[p.time, p.tracking_error, p.base_translation, p.base_rotation, p.base_energy]);
+        out.put_all(p.tau.as_slice());
+        out.put(self.checkpoint_tolerance);
+    }
+
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> crate::error::Result<()> {
+        let m = &mut self.folded;
+        m.samples = input.take_u64()?;
+        let mut scalars = [0.0; 8];
+        input.take_into(&mut scalars)?;
+        [m.start_time, m.end_time, m.rms_error, m.max_error, m.peak_base_translation, m.peak_base_rotation, m.base_energy_integral, m.final_base_energy] = scalars;
+        for c in m.checkpoints.iter_mut() {
+            c.time = input.take()?;
+            let present = input.take_bool()?;
+            let energy = input.take()?;
+            c.energy = present.then_some(energy);
+        }
+        let count = input.take_u64()?;
+        m.checkpoint_count = usize::try_from(count).ok().filter(|c| *c <= MAX_CHECKPOINTS).ok_or_else(|| crate::error::Error::InvalidParameter {
+            name: "saved state".into(),
+            reason: format!("{count} energy checkpoints, at most {MAX_CHECKPOINTS}"),
+        })?;
+        input.take_into(m.peak_torque.as_mut_slice())?;
+        self.sum_squared_error = input.take()?;
+        let present = input.take_bool()?;
+        let mut s = [0.0; 5];
+        input.take_into(&mut s)?;
+        let mut tau = SVector::<f64, NM>::zeros();
+        input.take_into(tau.as_mut_slice())?;
+        self.pending = present.then_some(Sample { time: s[0], tracking_error: s[1], base_translation: s[2], base_rotation: s[3], base_energy: s[4], tau });
+        self.checkpoint_tolerance = input.take()?;
+        Ok(())
+    }
+}

@@ -252,3 +252,50 @@ impl BaseRegulator {
         self.sys.h_inv * (p21 * q_b + p22 * qd_b) / self.w
     }
 }
+
+/// Plain-number export/import of the regulator, for saved simulation states.
+impl BaseRegulator {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.stiffness.as_slice());
+        out.put_all(self.damping.as_slice());
+        out.put(self.w);
+        out.put_all(self.p.as_slice());
+        out.put_all(self.sys.a.as_slice());
+        out.put_all(self.sys.b.as_slice());
+        out.put_all(self.sys.q.as_slice());
+        out.put(self.sys.w);
+        out.put_all(self.sys.h_inv.as_slice());
+        out.put(self.sensitivity);
+        out.put(self.tolerance);
+        out.put_u64(self.stats.cold_solves);
+        out.put_u64(self.stats.warm_iterations);
+        out.put_u64(self.stats.reuses);
+    }
+
+    /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
+    pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
+        let mut reg = BaseRegulator {
+            stiffness: Matrix3::zeros(),
+            damping: Matrix3::zeros(),
+            w: 0.0,
+            p: Matrix6::zeros(),
+            sys: BaseSystem { a: Matrix6::zeros(), b: Matrix6x3::zeros(), q: Matrix6::zeros(), w: 0.0, h_inv: Matrix3::zeros() },
+            sensitivity: 0.0,
+            tolerance: 0.0,
+            stats: RiccatiStats::default(),
+        };
+        input.take_into(reg.stiffness.as_mut_slice())?;
+        input.take_into(reg.damping.as_mut_slice())?;
+        reg.w = input.take()?;
+        input.take_into(reg.p.as_mut_slice())?;
+        input.take_into(reg.sys.a.as_mut_slice())?;
+        input.take_into(reg.sys.b.as_mut_slice())?;
+        input.take_into(reg.sys.q.as_mut_slice())?;
+        reg.sys.w = input.take()?;
+        input.take_into(reg.sys.h_inv.as_mut_slice())?;
+        reg.sensitivity = input.take()?;
+        reg.tolerance = input.take()?;
+        reg.stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, reuses: input.take_u64()? };
+        Ok(reg)
+    }
+}

@@ -1,10 +1,112 @@
-//! Packaging of `FBRMS.fmu`. (Interim signature: the FMU work replaces this body.)
+//! Packaging of `FBRMS.fmu`: `modelDescription.xml`, the cdylib renamed to
+//! `binaries/linux64/FBRMS.so`, and `documentation/index.html` generated from the table.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
-/// Builds `out_dir/FBRMS.fmu` from the crate's cdylib found next to the running executable.
+use super::description::{model_description_xml, MODEL_IDENTIFIER};
+use super::variables::{variables, Access, Causality, VarType};
+
+/// File name cargo gives the crate's cdylib.
+pub const CDYLIB_NAME: &str = "libfbrms.so";
+
+/// Builds `out_dir/FBRMS.fmu` from the crate's cdylib found next to the running executable
+/// (or one directory up, where cargo puts it for examples, tests and benches).
 pub fn build_fmu(out_dir: &Path) -> Result<PathBuf> {
-    Err(Error::Io(format!("FMU packaging is not implemented yet (asked for {})", out_dir.display())))
+    let exe = std::env::current_exe()?;
+    let here = exe.parent().ok_or_else(|| Error::Io(format!("{} has no parent directory", exe.display())))?;
+    let candidates = [here.join(CDYLIB_NAME), here.parent().map(|p| p.join(CDYLIB_NAME)).unwrap_or_default()];
+    let library = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
+        Error::Io(format!("{CDYLIB_NAME} not found next to {} (looked at {:?}); build the library first (cargo build --release)", exe.display(), candidates))
+    })?;
+    build_fmu_from(library, out_dir)
+}
+
+/// Builds `out_dir/FBRMS.fmu` around the given shared library.
+pub fn build_fmu_from(library: &Path, out_dir: &Path) -> Result<PathBuf> {
+    let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
+    std::fs::create_dir_all(out_dir)?;
+    let path = out_dir.join(format!("{MODEL_IDENTIFIER}.fmu"));
+    let file = std::fs::File::create(&path).map_err(|e| Error::Io(format!("creating {}: {e}", path.display())))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let zip_err = |e: zip::result::ZipError| Error::Io(format!("writing {}: {e}", path.display()));
+    let html = documentation();
+    let entries: [(String, &[u8]); 3] = [
+        ("modelDescription.xml".into(), model_description_xml().as_bytes()),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &binary),
+        ("documentation/index.html".into(), html.as_bytes()),
+    ];
+    for (name, bytes) in entries.iter() {
+        zip.start_file(name.as_str(), options).map_err(zip_err)?;
+        zip.write_all(bytes)?;
+    }
+    zip.finish().map_err(zip_err)?;
+    Ok(path)
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// `documentation/index.html`: every variable with its unit and meaning, and a usage example.
+pub fn documentation() -> String {
+    let mut rows = String::new();
+    for v in variables() {
+        let kind = match v.ty {
+            VarType::Real => "Real".to_string(),
+            VarType::Enumeration(e) => format!("Enumeration {} ({})", e.name, e.items.iter().enumerate().map(|(i, (n, _))| format!("{i} = {n}")).collect::<Vec<_>>().join(", ")),
+        };
+        let start = match &v.access {
+            Access::Output(_) => String::new(),
+            _ => v.start().map(|s| format!("{s}")).unwrap_or_default(),
+        };
+        rows.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            escape(&v.name),
+            v.value_reference,
+            v.causality.name(),
+            escape(&kind),
+            escape(v.unit.unwrap_or("1")),
+            start,
+            escape(&v.description)
+        ));
+    }
+    let inputs: Vec<&str> = variables().iter().filter(|v| v.causality == Causality::Input).map(|v| v.name.as_str()).collect();
+    format!(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>FBRMS FMU</title>
+<style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}</style>
+</head><body>
+<h1>FBRMS: flexible-base redundant manipulator (FMI 2.0 co-simulation)</h1>
+<p>A 3-link planar arm on a 3-DoF spring base (x, y, rotation). The controller tracks an
+end-effector reference by resolved acceleration and uses the arm's one redundant degree of
+freedom to shape the reaction on the base: not at all (<code>none</code>), to zero
+(<code>mbdf</code>), to a damping force (<code>bedp</code>) or to an LQR optimum on the
+base's energy (<code>lqr</code>). Defaults reproduce the reference scenario: a figure-eight
+in 40 s, then a hold, 100 s in all.</p>
+<h2>Stepping</h2>
+<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
+(default 1 ms) at times <code>t + k dt</code>, the last one landing on <code>t + h</code>;
+the joint torques are held over each internal step. Inputs ({inputs}) are held over the
+communication step. A diverging run or a singular configuration makes <code>fmi2DoStep</code>
+return <code>fmi2Discard</code> with <code>fmi2Terminated</code> true and a logged reason.
+FMU states can be saved, restored and serialized; a restored run continues bitwise.</p>
+<h2>Example (Python, fmpy)</h2>
+<pre>
+from fmpy import simulate_fmu
+result = simulate_fmu('FBRMS.fmu', stop_time=100.0, step_size=1e-3, output_interval=1e-3,
+                      start_values={{'controller': 3}},       # 0 none, 1 mbdf, 2 bedp, 3 lqr
+                      output=['tracking_error', 'base_energy', 'base_energy_integral'])
+print(result['base_energy'][-1])
+</pre>
+<h2>Variables</h2>
+<table><tr><th>name</th><th>value reference</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
+{rows}</table>
+</body></html>
+"#,
+        inputs = inputs.join(", ")
+    )
 }

@@ -1,0 +1,398 @@
+//! `modelDescription.xml`, generated from the variable table with quick-xml + serde, and the
+//! GUID: a hash of the whole description (with the GUID left out), so it changes exactly
+//! when the interface does.
+
+use std::sync::LazyLock;
+
+use serde::Serialize;
+
+use super::logging::Category;
+use super::variables::{variables, Causality, InitialDependencies, VarType, Variable, LAW_TYPE, REFERENCE_SOURCE_TYPE};
+
+pub const MODEL_IDENTIFIER: &str = "FBRMS";
+/// Where the committed copy lives, relative to the crate root.
+pub const COMMITTED_PATH: &str = "fmu/modelDescription.xml";
+
+#[derive(Serialize)]
+#[serde(rename = "fmiModelDescription")]
+struct ModelDescription {
+    #[serde(rename = "@fmiVersion")]
+    fmi_version: &'static str,
+    #[serde(rename = "@modelName")]
+    model_name: &'static str,
+    #[serde(rename = "@guid")]
+    guid: String,
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "@version")]
+    version: &'static str,
+    #[serde(rename = "@generationTool")]
+    generation_tool: String,
+    #[serde(rename = "@variableNamingConvention")]
+    naming: &'static str,
+    #[serde(rename = "@numberOfEventIndicators")]
+    event_indicators: u32,
+    #[serde(rename = "CoSimulation")]
+    co_simulation: CoSimulation,
+    #[serde(rename = "UnitDefinitions")]
+    units: UnitDefinitions,
+    #[serde(rename = "TypeDefinitions")]
+    types: TypeDefinitions,
+    #[serde(rename = "LogCategories")]
+    log_categories: LogCategories,
+    #[serde(rename = "DefaultExperiment")]
+    default_experiment: DefaultExperiment,
+    #[serde(rename = "ModelVariables")]
+    model_variables: ModelVariables,
+    #[serde(rename = "ModelStructure")]
+    model_structure: ModelStructure,
+}
+
+#[derive(Serialize)]
+struct CoSimulation {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
+    variable_step: bool,
+    #[serde(rename = "@canInterpolateInputs")]
+    interpolate_inputs: bool,
+    #[serde(rename = "@maxOutputDerivativeOrder")]
+    max_output_derivative_order: u32,
+    #[serde(rename = "@canRunAsynchronuously")]
+    asynchronous: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    only_once: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    no_memory_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    get_set_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    serialize_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    directional_derivative: bool,
+}
+
+/// The capabilities the binary implements; the exported functions answer accordingly.
+const CAPABILITIES: CoSimulation = CoSimulation {
+    model_identifier: MODEL_IDENTIFIER,
+    needs_execution_tool: false,
+    variable_step: true,
+    interpolate_inputs: false,
+    max_output_derivative_order: 0,
+    asynchronous: false,
+    only_once: false,
+    no_memory_functions: true,
+    get_set_state: true,
+    serialize_state: true,
+    directional_derivative: false,
+};
+
+#[derive(Serialize)]
+struct UnitDefinitions {
+    #[serde(rename = "Unit")]
+    units: Vec<Unit>,
+}
+
+#[derive(Serialize)]
+struct Unit {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "BaseUnit")]
+    base: BaseUnit,
+}
+
+#[derive(Serialize, Default)]
+struct BaseUnit {
+    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
+    kg: i32,
+    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
+    m: i32,
+    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
+    s: i32,
+    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
+    rad: i32,
+}
+
+fn is_zero(v: &i32) -> bool {
+    *v == 0
+}
+
+/// Every unit the table uses, in SI base units `(kg, m, s, rad)`.
+const UNITS: [(&str, [i32; 4]); 18] = [
+    ("kg", [1, 0, 0, 0]),
+    ("m", [0, 1, 0, 0]),
+    ("s", [0, 0, 1, 0]),
+    ("rad", [0, 0, 0, 1]),
+    ("kg.m2", [1, 2, 0, 0]),
+    ("m/s", [0, 1, -1, 0]),
+    ("m/s2", [0, 1, -2, 0]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("1/s", [0, 0, -1, 0]),
+    ("1/s2", [0, 0, -2, 0]),
+    ("N", [1, 1, -2, 0]),
+    ("N.m", [1, 2, -2, 0]),
+    ("N/m", [1, 0, -2, 0]),
+    ("N.m/rad", [1, 2, -2, -1]),
+    ("N.s/m", [1, 0, -1, 0]),
+    ("N.m.s/rad", [1, 2, -1, -1]),
+    ("1/(N2.s)", [-2, -2, 3, 0]),
+    ("J.s", [1, 2, -1, 0]),
+];
+/// The joule, declared apart because it shares its base units with the newton metre.
+const JOULE: (&str, [i32; 4]) = ("J", [1, 2, -2, 0]);
+
+fn all_units() -> impl Iterator<Item = (&'static str, [i32; 4])> {
+    UNITS.into_iter().chain(std::iter::once(JOULE))
+}
+
+#[derive(Serialize)]
+struct TypeDefinitions {
+    #[serde(rename = "SimpleType")]
+    types: Vec<SimpleType>,
+}
+
+#[derive(Serialize)]
+struct SimpleType {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description")]
+    description: &'static str,
+    #[serde(rename = "Enumeration")]
+    enumeration: EnumerationType,
+}
+
+#[derive(Serialize)]
+struct EnumerationType {
+    #[serde(rename = "Item")]
+    items: Vec<Item>,
+}
+
+#[derive(Serialize)]
+struct Item {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@value")]
+    value: i32,
+    #[serde(rename = "@description")]
+    description: &'static str,
+}
+
+#[derive(Serialize)]
+struct LogCategories {
+    #[serde(rename = "Category")]
+    categories: Vec<CategoryEntry>,
+}
+
+#[derive(Serialize)]
+struct CategoryEntry {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description")]
+    description: &'static str,
+}
+
+#[derive(Serialize)]
+struct DefaultExperiment {
+    #[serde(rename = "@startTime")]
+    start: &'static str,
+    #[serde(rename = "@stopTime")]
+    stop: &'static str,
+    #[serde(rename = "@stepSize")]
+    step: &'static str,
+}
+
+#[derive(Serialize)]
+struct ModelVariables {
+    #[serde(rename = "ScalarVariable")]
+    variables: Vec<ScalarVariable>,
+}
+
+#[derive(Serialize)]
+struct ScalarVariable {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    #[serde(rename = "@description")]
+    description: String,
+    #[serde(rename = "@causality")]
+    causality: &'static str,
+    #[serde(rename = "@variability")]
+    variability: &'static str,
+    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
+    initial: Option<&'static str>,
+    #[serde(rename = "Real", skip_serializing_if = "Option::is_none")]
+    real: Option<RealAttributes>,
+    #[serde(rename = "Enumeration", skip_serializing_if = "Option::is_none")]
+    enumeration: Option<EnumerationAttributes>,
+}
+
+#[derive(Serialize)]
+struct RealAttributes {
+    #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
+    unit: Option<&'static str>,
+    #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+    min: Option<String>,
+    #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+    max: Option<String>,
+    #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+    start: Option<String>,
+}
+
+#[derive(Serialize)]
+struct EnumerationAttributes {
+    #[serde(rename = "@declaredType")]
+    declared_type: &'static str,
+    #[serde(rename = "@start")]
+    start: i32,
+}
+
+#[derive(Serialize)]
+struct ModelStructure {
+    #[serde(rename = "Outputs")]
+    outputs: Unknowns,
+    #[serde(rename = "InitialUnknowns")]
+    initial_unknowns: Unknowns,
+}
+
+#[derive(Serialize)]
+struct Unknowns {
+    #[serde(rename = "Unknown")]
+    unknowns: Vec<Unknown>,
+}
+
+#[derive(Serialize)]
+struct Unknown {
+    #[serde(rename = "@index")]
+    index: usize,
+    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
+    dependencies: Option<String>,
+}
+
+/// Shortest text that parses back to the same `f64`.
+fn number(v: f64) -> String {
+    format!("{v}")
+}
+
+fn scalar_variable(v: &Variable) -> ScalarVariable {
+    let start = v.start();
+    let (real, enumeration) = match v.ty {
+        VarType::Real => (Some(RealAttributes { unit: v.unit, min: v.min.map(number), max: v.max.map(number), start: start.map(number) }), None),
+        VarType::Enumeration(e) => (None, Some(EnumerationAttributes { declared_type: e.name, start: start.expect("enumerations are parameters") as i32 })),
+    };
+    ScalarVariable {
+        name: v.name.clone(),
+        value_reference: v.value_reference,
+        description: v.description.clone(),
+        causality: v.causality.name(),
+        variability: v.variability.name(),
+        initial: v.initial.map(|i| i.name()),
+        real,
+        enumeration,
+    }
+}
+
+/// 1-based position in `ModelVariables` of the variable called `name`.
+fn index_of(name: &str) -> usize {
+    variables().iter().position(|v| v.name == name).unwrap_or_else(|| panic!("dependency on unknown variable `{name}`")) + 1
+}
+
+fn index_list(names: &[&str]) -> String {
+    let mut indices: Vec<usize> = names.iter().map(|n| index_of(n)).collect();
+    indices.sort_unstable();
+    indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+fn model_structure() -> ModelStructure {
+    let outputs: Vec<(usize, &Variable)> = variables().iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, v)| (i + 1, v)).collect();
+    ModelStructure {
+        outputs: Unknowns { unknowns: outputs.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(index_list(&v.output_dependencies)) }).collect() },
+        // Every output is `initial="calculated"`, so every output is an initial unknown.
+        initial_unknowns: Unknowns {
+            unknowns: outputs
+                .iter()
+                .map(|(i, v)| Unknown {
+                    index: *i,
+                    dependencies: match &v.initial_dependencies {
+                        InitialDependencies::All => None,
+                        InitialDependencies::On(names) => Some(index_list(&names.iter().map(String::as_str).collect::<Vec<_>>())),
+                    },
+                })
+                .collect(),
+        },
+    }
+}
+
+fn enum_type(e: &'static super::variables::EnumType) -> SimpleType {
+    SimpleType {
+        name: e.name,
+        description: e.description,
+        enumeration: EnumerationType { items: e.items.iter().enumerate().map(|(i, (name, description))| Item { name, value: i as i32, description }).collect() },
+    }
+}
+
+fn description_with_guid(guid: String) -> ModelDescription {
+    ModelDescription {
+        fmi_version: "2.0",
+        model_name: "FBRMS",
+        guid,
+        description: "Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)",
+        version: env!("CARGO_PKG_VERSION"),
+        generation_tool: format!("fbrms {}", env!("CARGO_PKG_VERSION")),
+        naming: "structured",
+        event_indicators: 0,
+        co_simulation: CAPABILITIES,
+        units: UnitDefinitions {
+            units: all_units().map(|(name, [kg, m, s, rad])| Unit { name, base: BaseUnit { kg, m, s, rad } }).collect(),
+        },
+        types: TypeDefinitions { types: vec![enum_type(&LAW_TYPE), enum_type(&REFERENCE_SOURCE_TYPE)] },
+        log_categories: LogCategories { categories: Category::ALL.iter().map(|c| CategoryEntry { name: c.name(), description: c.description() }).collect() },
+        default_experiment: DefaultExperiment { start: "0", stop: "100", step: "0.001" },
+        model_variables: ModelVariables { variables: variables().iter().map(scalar_variable).collect() },
+        model_structure: model_structure(),
+    }
+}
+
+fn render(d: &ModelDescription) -> String {
+    let mut body = String::new();
+    let mut ser = quick_xml::se::Serializer::new(&mut body);
+    ser.indent(' ', 2);
+    d.serialize(ser).expect("the description is plain data");
+    format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}\n")
+}
+
+/// FNV-1a, 64 bit, from a given offset basis: stable across platforms and releases.
+pub fn fnv1a(bytes: &[u8], basis: u64) -> u64 {
+    bytes.iter().fold(basis, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// The GUID of a description text (rendered with an empty GUID).
+pub fn guid_of(text: &str) -> String {
+    let a = fnv1a(text.as_bytes(), 0xcbf2_9ce4_8422_2325);
+    let b = fnv1a(text.as_bytes(), a ^ 0x9e37_79b9_7f4a_7c15);
+    let hex = format!("{a:016x}{b:016x}");
+    format!("{{{}-{}-{}-{}-{}}}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+}
+
+struct Generated {
+    guid: String,
+    xml: String,
+}
+
+static GENERATED: LazyLock<Generated> = LazyLock::new(|| {
+    let guid = guid_of(&render(&description_with_guid(String::new())));
+    let xml = render(&description_with_guid(guid.clone()));
+    Generated { guid, xml }
+});
+
+/// The GUID the binary accepts in `fmi2Instantiate`.
+pub fn guid() -> &'static str {
+    &GENERATED.guid
+}
+
+/// The full `modelDescription.xml` text.
+pub fn model_description_xml() -> &'static str {
+    &GENERATED.xml
+}

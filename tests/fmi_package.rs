@@ -1,0 +1,28 @@
+//! Builds `FBRMS.fmu` around the cdylib cargo built next to this test binary and checks its
+//! contents. With `FBRMS_FMU_OUT=DIR` the FMU is left in DIR (the Python tests use it).
+
+use std::io::Read;
+
+use fbrms::fmi::description::model_description_xml;
+use fbrms::fmi::package::build_fmu;
+
+#[test]
+fn the_fmu_holds_description_binary_and_documentation() {
+    let out = std::env::var_os("FBRMS_FMU_OUT").map(std::path::PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join(format!("fbrms-fmu-test-{}", std::process::id())));
+    let path = build_fmu(&out).expect("the cdylib is built with the tests");
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
+    let mut text = String::new();
+    zip.by_name("modelDescription.xml").unwrap().read_to_string(&mut text).unwrap();
+    assert_eq!(text, model_description_xml());
+    let mut so = Vec::new();
+    zip.by_name("binaries/linux64/FBRMS.so").unwrap().read_to_end(&mut so).unwrap();
+    assert_eq!(&so[..4], b"\x7fELF");
+    let mut html = String::new();
+    zip.by_name("documentation/index.html").unwrap().read_to_string(&mut html).unwrap();
+    for name in ["tracking_error", "base_energy_integral", "F_base_x", "controller"] {
+        assert!(html.contains(&format!("<code>{name}</code>")), "documentation misses {name}");
+    }
+    if std::env::var_os("FBRMS_FMU_OUT").is_none() {
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
