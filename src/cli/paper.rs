@@ -3,7 +3,7 @@
 
 use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -47,25 +47,46 @@ fn expected_cost(spec: &RunSpec) -> f64 {
     spec.duration * if spec.law == Law::Lqr { 2.0 } else { 1.0 }
 }
 
-/// Runs every job on at most `available_parallelism` threads; results in job order.
-fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) -> Vec<Result<RunOutput, CliError>> {
+/// How one job ended.
+enum Outcome {
+    Done(Box<RunOutput>),
+    Failed(CliError),
+    /// Not started because another run had failed.
+    Skipped,
+}
+
+/// Runs every job on at most `available_parallelism` threads; outcomes in job order.
+fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) -> Vec<Outcome> {
     let threads = std::thread::available_parallelism().map(NonZeroUsize::get).unwrap_or(1).min(jobs.len());
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|a, b| expected_cost(&jobs[*b]).total_cmp(&expected_cost(&jobs[*a])));
     let progress = Progress::new(jobs.iter().map(RunSpec::label).collect(), threads);
     let next = AtomicUsize::new(0);
-    let mut results: Vec<Option<Result<RunOutput, CliError>>> = jobs.iter().map(|_| None).collect();
+    let failed = AtomicBool::new(false);
+    let mut outcomes: Vec<Option<Outcome>> = jobs.iter().map(|_| None).collect();
     let (sender, receiver) = mpsc::channel();
     std::thread::scope(|scope| {
         for _ in 0..threads {
             let sender = sender.clone();
             let (order, next, progress) = (&order, &next, &progress);
+            let failed = &failed;
             scope.spawn(move || loop {
                 let Some(&job) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
                 let spec = jobs[job];
                 let started = Instant::now();
-                let result = execute::<NM>(params, spec, &csv_path(out, &spec), |f| progress.set(job, f));
-                if sender.send((job, result, started.elapsed())).is_err() {
+                // The command fails as a whole once one run has failed: start no more.
+                let outcome = if failed.load(Ordering::Relaxed) {
+                    Outcome::Skipped
+                } else {
+                    match execute::<NM>(params, spec, &csv_path(out, &spec), |f| progress.set(job, f)) {
+                        Ok(output) => Outcome::Done(Box::new(output)),
+                        Err(e) => {
+                            failed.store(true, Ordering::Relaxed);
+                            Outcome::Failed(e)
+                        }
+                    }
+                };
+                if sender.send((job, outcome, started.elapsed())).is_err() {
                     break;
                 }
             });
@@ -73,9 +94,14 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
         drop(sender);
         loop {
             match receiver.recv_timeout(REDRAW_PERIOD) {
-                Ok((job, result, elapsed)) => {
-                    progress.finished(job, elapsed, result.is_ok());
-                    results[job] = Some(result);
+                Ok((job, outcome, elapsed)) => {
+                    let how = match outcome {
+                        Outcome::Done(_) => "finished",
+                        Outcome::Failed(_) => "failed",
+                        Outcome::Skipped => "skipped",
+                    };
+                    progress.ended(job, elapsed, how);
+                    outcomes[job] = Some(outcome);
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => progress.redraw(),
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -83,24 +109,34 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
         }
     });
     progress.close();
-    results
+    outcomes
         .into_iter()
         .zip(jobs)
-        .map(|(r, spec)| r.unwrap_or_else(|| Err(CliError(format!("{}: the worker thread stopped without a result", spec.label())))))
+        .map(|(o, spec)| o.unwrap_or_else(|| Outcome::Failed(CliError(format!("{}: the worker thread stopped without a result", spec.label())))))
         .collect()
 }
 
 fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliError> {
     let jobs = jobs(params);
-    let results = run_all::<NM>(params, out, &jobs);
-    let failures: Vec<&CliError> = results.iter().filter_map(|r| r.as_ref().err()).collect();
-    if !failures.is_empty() {
-        for e in &failures {
-            eprintln!("error: {e}");
+    let mut outputs = Vec::new();
+    let mut failures = 0;
+    let mut skipped = Vec::new();
+    for (outcome, spec) in run_all::<NM>(params, out, &jobs).into_iter().zip(&jobs) {
+        match outcome {
+            Outcome::Done(output) => outputs.push(*output),
+            Outcome::Failed(e) => {
+                eprintln!("error: {e}");
+                failures += 1;
+            }
+            Outcome::Skipped => skipped.push(spec.label()),
         }
-        return Err(CliError(format!("{} of {} runs failed; no metrics or plots written", failures.len(), jobs.len())));
     }
-    let outputs: Vec<RunOutput> = results.into_iter().map(|r| r.expect("failures were handled above")).collect();
+    if failures > 0 || !skipped.is_empty() {
+        if !skipped.is_empty() {
+            eprintln!("not run after the failure: {}", skipped.join(", "));
+        }
+        return Err(CliError(format!("{failures} of {} runs failed; no metrics or plots written", jobs.len())));
+    }
     let (tracking, free_vibration): (Vec<&RunOutput>, Vec<&RunOutput>) = outputs.iter().partition(|o| o.summary.spec.case == Case::Tracking);
     let summaries = |runs: &[&RunOutput]| runs.iter().map(|o| o.summary.clone()).collect::<Vec<_>>();
     let (tracking_summaries, free_summaries) = (summaries(&tracking), summaries(&free_vibration));

@@ -57,14 +57,13 @@ impl Progress {
         }
     }
 
-    /// Marks a run finished; without a terminal, says so on its own line.
-    pub fn finished(&self, job: usize, elapsed: Duration, ok: bool) {
+    /// Marks a run ended (`how`: finished, failed, skipped); without a terminal, says so on its own line.
+    pub fn ended(&self, job: usize, elapsed: Duration, how: &str) {
         self.done[job].store(true, Ordering::Relaxed);
         if self.terminal {
             self.redraw();
         } else {
-            let outcome = if ok { "finished" } else { "FAILED" };
-            eprintln!("{} {outcome} after {:.2} s", self.labels[job], elapsed.as_secs_f64());
+            eprintln!("{} {how} after {:.2} s", self.labels[job], elapsed.as_secs_f64());
         }
     }
 
