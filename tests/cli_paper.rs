@@ -52,7 +52,8 @@ fn paper_writes_exact_metrics_series_and_figures() {
     let mut top: Vec<&str> = LAWS.to_vec();
     top.push("free_vibration");
     assert_eq!(sorted_keys(&json), sorted(&top));
-    let tracking_keys = sorted(&["rms_error_mm", "max_error_mm", "peak_base_translation_mm", "peak_base_rotation_mrad", "base_energy_40s_J", "base_energy_100s_J", "base_energy_integral_Js", "peak_torque_Nm"]);
+    let tracking_keys =
+        sorted(&["rms_error_mm", "max_error_mm", "peak_base_translation_mm", "peak_base_rotation_mrad", "base_energy_40s_J", "base_energy_100s_J", "base_energy_integral_Js", "peak_torque_Nm"]);
     let free_keys = sorted(&["base_energy_0s_J", "base_energy_40s_J", "base_energy_60s_J", "base_energy_integral_Js"]);
     assert_eq!(sorted_keys(&json["free_vibration"]), sorted(&LAWS));
     for law in LAWS {
@@ -74,7 +75,8 @@ fn paper_writes_exact_metrics_series_and_figures() {
         let (_, rows) = csv_rows(&out.join(format!("free_vibration_{law}.csv")));
         assert_eq!(rows, 6_001, "{law}: 0..=60 s every 10 ms");
     }
-    for figure in ["fig3_xy_path", "fig4_base_translation", "fig5_base_rotation", "fig6_base_energy", "fig7_base_energy_integral", "free_vibration_base_energy", "free_vibration_base_energy_integral"] {
+    for figure in ["fig3_xy_path", "fig4_base_translation", "fig5_base_rotation", "fig6_base_energy", "fig7_base_energy_integral", "free_vibration_base_energy", "free_vibration_base_energy_integral"]
+    {
         let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).unwrap_or_else(|e| panic!("{figure}: {e}"));
         assert!(svg.starts_with("<svg"), "{figure}");
         for label in ["MBDF", "BEDP", "LQR", "NONE"] {

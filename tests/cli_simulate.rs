@@ -94,8 +94,34 @@ fn csv_has_the_header_and_a_row_every_10_ms() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (header, rows) = read_csv(&dir.join("bedp.csv"));
     let expected_header = [
-        "t_s", "x_b_m", "y_b_m", "th_b_rad", "q1_rad", "q2_rad", "q3_rad", "xd_b_m_per_s", "yd_b_m_per_s", "thd_b_rad_per_s", "qd1_rad_per_s", "qd2_rad_per_s", "qd3_rad_per_s", "tip_x_m", "tip_y_m", "ref_x_m",
-        "ref_y_m", "err_x_m", "err_y_m", "err_norm_m", "F_ext_x_N", "F_ext_y_N", "F_ext_z_Nm", "E_b_J", "E_b_integral_Js", "tau1_Nm", "tau2_Nm", "tau3_Nm",
+        "t_s",
+        "x_b_m",
+        "y_b_m",
+        "th_b_rad",
+        "q1_rad",
+        "q2_rad",
+        "q3_rad",
+        "xd_b_m_per_s",
+        "yd_b_m_per_s",
+        "thd_b_rad_per_s",
+        "qd1_rad_per_s",
+        "qd2_rad_per_s",
+        "qd3_rad_per_s",
+        "tip_x_m",
+        "tip_y_m",
+        "ref_x_m",
+        "ref_y_m",
+        "err_x_m",
+        "err_y_m",
+        "err_norm_m",
+        "F_ext_x_N",
+        "F_ext_y_N",
+        "F_ext_z_Nm",
+        "E_b_J",
+        "E_b_integral_Js",
+        "tau1_Nm",
+        "tau2_Nm",
+        "tau3_Nm",
     ];
     assert_eq!(header, expected_header);
     assert_eq!(rows.len(), 201, "0, 0.01, ..., 2.00 s");

@@ -70,24 +70,25 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
             let sender = sender.clone();
             let (order, next, progress) = (&order, &next, &progress);
             let failed = &failed;
-            scope.spawn(move || loop {
-                let Some(&job) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                let spec = jobs[job];
-                let started = Instant::now();
-                // The command fails as a whole once one run has failed: start no more.
-                let outcome = if failed.load(Ordering::Relaxed) {
-                    Outcome::Skipped
-                } else {
-                    match execute::<NM>(params, spec, &csv_path(out, &spec), |f| progress.set(job, f)) {
-                        Ok(output) => Outcome::Done(Box::new(output)),
-                        Err(e) => {
-                            failed.store(true, Ordering::Relaxed);
-                            Outcome::Failed(e)
+            scope.spawn(move || {
+                while let Some(&job) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                    let spec = jobs[job];
+                    let started = Instant::now();
+                    // The command fails as a whole once one run has failed: start no more.
+                    let outcome = if failed.load(Ordering::Relaxed) {
+                        Outcome::Skipped
+                    } else {
+                        match execute::<NM>(params, spec, &csv_path(out, &spec), |f| progress.set(job, f)) {
+                            Ok(output) => Outcome::Done(Box::new(output)),
+                            Err(e) => {
+                                failed.store(true, Ordering::Relaxed);
+                                Outcome::Failed(e)
+                            }
                         }
+                    };
+                    if sender.send((job, outcome, started.elapsed())).is_err() {
+                        break;
                     }
-                };
-                if sender.send((job, outcome, started.elapsed())).is_err() {
-                    break;
                 }
             });
         }
@@ -109,11 +110,7 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
         }
     });
     progress.close();
-    outcomes
-        .into_iter()
-        .zip(jobs)
-        .map(|(o, spec)| o.unwrap_or_else(|| Outcome::Failed(CliError(format!("{}: the worker thread stopped without a result", spec.label())))))
-        .collect()
+    outcomes.into_iter().zip(jobs).map(|(o, spec)| o.unwrap_or_else(|| Outcome::Failed(CliError(format!("{}: the worker thread stopped without a result", spec.label()))))).collect()
 }
 
 fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliError> {
@@ -141,13 +138,7 @@ fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliE
     let summaries = |runs: &[&RunOutput]| runs.iter().map(|o| o.summary.clone()).collect::<Vec<_>>();
     let (tracking_summaries, free_summaries) = (summaries(&tracking), summaries(&free_vibration));
 
-    println!(
-        "Tracking: figure-eight {} s, then hold; {} s at dt = {} s, {} links",
-        params.trajectory.period,
-        params.duration,
-        params.dt,
-        NM
-    );
+    println!("Tracking: figure-eight {} s, then hold; {} s at dt = {} s, {} links", params.trajectory.period, params.duration, params.dt, NM);
     print!("{}", report::tracking_table(&tracking_summaries));
     println!();
     println!("Free vibration: base released from (10 mm, 10 mm, 1 mrad), tip held; {FREE_VIBRATION_DURATION} s");

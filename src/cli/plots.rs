@@ -95,13 +95,7 @@ where
     let x_format = tick_format(x.end - x.start);
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(error)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(figure.title, (FONT, 22))
-        .margin(MARGIN)
-        .x_label_area_size(X_LABEL_AREA)
-        .y_label_area_size(Y_LABEL_AREA)
-        .build_cartesian_2d(x, y)
-        .map_err(error)?;
+    let mut chart = ChartBuilder::on(&root).caption(figure.title, (FONT, 22)).margin(MARGIN).x_label_area_size(X_LABEL_AREA).y_label_area_size(Y_LABEL_AREA).build_cartesian_2d(x, y).map_err(error)?;
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(figure.x_label)
         .y_desc(figure.y_label)
@@ -235,11 +229,8 @@ fn law_curves(runs: &[&RunOutput], value: impl Fn(&Trace, usize) -> f64) -> Vec<
 pub fn paper_figures(out: &Path, tracking: &[&RunOutput], free_vibration: &[&RunOutput]) -> Result<Vec<PathBuf>, CliError> {
     let mut written = Vec::new();
     if let Some(first) = tracking.first() {
-        let mut curves = vec![Curve {
-            label: "planned".into(),
-            style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid },
-            points: thinned(first.trace.reference.iter().copied()),
-        }];
+        let mut curves =
+            vec![Curve { label: "planned".into(), style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid }, points: thinned(first.trace.reference.iter().copied()) }];
         for run in tracking {
             let law = run.summary.spec.law;
             curves.push(Curve { label: format!("actual, {}", law.name().to_uppercase()), style: law_style(law), points: thinned(run.trace.tip.iter().copied()) });

@@ -85,11 +85,7 @@ fn significant(v: f64) -> String {
 fn table(header: &[String], rows: &[Vec<String>]) -> String {
     let widths: Vec<usize> = (0..header.len()).map(|c| rows.iter().map(|r| r[c].len()).chain([header[c].len()]).max().unwrap_or(0)).collect();
     let line = |cells: &[String]| -> String {
-        let parts: Vec<String> = cells
-            .iter()
-            .enumerate()
-            .map(|(c, cell)| if c == 0 { format!("{cell:<w$}", w = widths[c]) } else { format!("{cell:>w$}", w = widths[c]) })
-            .collect();
+        let parts: Vec<String> = cells.iter().enumerate().map(|(c, cell)| if c == 0 { format!("{cell:<w$}", w = widths[c]) } else { format!("{cell:>w$}", w = widths[c]) }).collect();
         parts.join("  ").trim_end().to_string()
     };
     let mut out = line(header);
@@ -174,7 +170,8 @@ mod tests {
     fn tracking_keys_are_exact_and_converted_to_mm_and_mrad() {
         let v = summary_json(&summary(Case::Tracking, &[(40.0, 1.0), (100.0, 0.5)]));
         let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
-        let mut expected = ["rms_error_mm", "max_error_mm", "peak_base_translation_mm", "peak_base_rotation_mrad", "base_energy_40s_J", "base_energy_100s_J", "base_energy_integral_Js", "peak_torque_Nm"];
+        let mut expected =
+            ["rms_error_mm", "max_error_mm", "peak_base_translation_mm", "peak_base_rotation_mrad", "base_energy_40s_J", "base_energy_100s_J", "base_energy_integral_Js", "peak_torque_Nm"];
         expected.sort();
         assert_eq!(keys, expected);
         assert!((v["rms_error_mm"].as_f64().unwrap() - 0.322).abs() < 1e-12);
