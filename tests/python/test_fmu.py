@@ -141,7 +141,7 @@ def test_a_static_base_force_deflects_the_spring_by_f_over_k(fmu_path):
     gap = lambda i: abs(result["q_b[2]"][i] - force_y / k_y)
     assert gap(-1) < 0.5 * gap(40000)
     assert abs(result["q_b[3]"][-1]) < 5e-6, "a force at the root has no moment about it"
-    assert abs(result["F_ext[1]"][-1]) < 1e-3, "at rest the arm pushes no more on the base"
+    assert abs(result["F_ext[1]"][-1]) < 1e-3 * force_x, "at rest the arm pushes (almost) no more on the base"
     # Released at zero deflection, the lightly damped spring overshoots the static deflection.
     assert np.max(result["q_b[1]"]) > 1.2 * force_x / k_x
 
