@@ -45,7 +45,8 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
     },
-    /// One run of one law; writes DIR/<law>.csv and DIR/metrics.json and prints the metrics.
+    /// One run of one law; writes DIR/<law>.csv, DIR/metrics.json and the case's SVG
+    /// figures (as `paper` does, for this law alone) and prints the metrics.
     ///
     /// metrics.json is `{"<law>": {...}}` with, for the tracking case, `rms_error_mm`,
     /// `max_error_mm`, `peak_base_translation_mm`, `peak_base_rotation_mrad`,

@@ -6,7 +6,7 @@ use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
 use fbrms::{Law, RunParams};
 
 use super::run::{execute, RunSpec};
-use super::{create_dir, report, CliError, Context};
+use super::{create_dir, plots, report, CliError, Context};
 
 #[derive(Debug, Clone, Copy)]
 pub struct Request {
@@ -40,7 +40,7 @@ pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), Cl
     let csv_path = out.join(format!("{}.csv", spec.law.name()));
     let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<NM>(&params, spec, &csv_path, |_| {})))??;
 
-    let summaries = [output.summary];
+    let summaries = [output.summary.clone()];
     match spec.case {
         Case::Tracking => {
             println!("Tracking, {} links, {duration} s at dt = {} s", params.system.arm_links(), params.dt);
@@ -54,6 +54,10 @@ pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), Cl
     let metrics_path = out.join("metrics.json");
     let json = serde_json::to_string_pretty(&serde_json::Value::Object(report::laws_json(&summaries))).expect("JSON values always serialize");
     std::fs::write(&metrics_path, json + "\n").context(|| format!("cannot write {}", metrics_path.display()))?;
-    println!("wrote {} and {}", csv_path.display(), metrics_path.display());
+    let figures = match spec.case {
+        Case::Tracking => plots::paper_figures(out, &[&output], &[])?,
+        Case::FreeVibration => plots::paper_figures(out, &[], &[&output])?,
+    };
+    println!("wrote into {}: {}, metrics.json and {} figures", out.display(), csv_path.file_name().unwrap_or_default().to_string_lossy(), figures.len());
     Ok(())
 }
