@@ -35,7 +35,9 @@ enum Command {
     /// Writes into DIR: metrics.json (keys `none`, `mbdf`, `bedp`, `lqr` for the tracking
     /// run and `free_vibration` for the second case), `<law>.csv` and
     /// `free_vibration_<law>.csv` (10 ms series), and fig3..fig7 and free_vibration_*.svg.
-    /// Exits non-zero, writing no metrics, if any run fails.
+    /// With a --params file whose `duration` is not 100 s, the tracking energy keys are
+    /// named by their times as in `simulate`. Exits non-zero, writing no metrics, if any
+    /// run fails.
     Paper {
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/paper")]
