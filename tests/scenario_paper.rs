@@ -141,7 +141,8 @@ fn a_figure_outside_the_workspace_is_refused_before_the_run() {
     params.trajectory.amplitude_y = 1.0;
     for law in Law::ALL {
         match scenario::tracking::<3>(&params, law, scenario::sim_config(&params)) {
-            Err(Error::Unreachable { time, distance, limit, .. }) => {
+            Err(Error::Unreachable { time, distance, limit, point }) => {
+                println!("{law}: unreachable at t = {time:.3} s, point {point:?}, {distance:.4} m > {limit:.4} m");
                 assert!((8.0..10.0).contains(&time), "{law}: first unreachable time {time} s");
                 assert!(distance > limit);
             }
