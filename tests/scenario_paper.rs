@@ -166,6 +166,14 @@ fn a_figure_ten_percent_larger_stops_the_reaction_laws_with_an_error() {
                     // Reachable: the refusal must come from the run, not from the reach check.
                     let mut sim = scenario::tracking::<3>(params, law, scenario::sim_config(params)).unwrap();
                     let outcome = sim.run_until(params.duration, |_| {});
+                    // Without the health floor the same run really blows up: the guard names a
+                    // divergence that is coming, it does not stop a healthy run.
+                    let mut unguarded = scenario::sim_config(params);
+                    unguarded.controller.relative_health_floor = 0.0;
+                    let mut sim2 = scenario::tracking::<3>(params, law, unguarded).unwrap();
+                    let blow_up = sim2.run_until(params.duration, |_| {});
+                    assert!(matches!(blow_up, Err(Error::Diverged { .. })), "{law}: without the floor: {blow_up:?}");
+                    println!("{law}: without the health floor: {}", blow_up.unwrap_err());
                     (law, outcome, sim.time(), sim.state().is_finite())
                 })
             })
