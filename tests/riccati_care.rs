@@ -91,6 +91,7 @@ fn sample_base_inertias(count: usize) -> Vec<Matrix3<f64>> {
 #[test]
 fn care_solution_is_the_stabilizing_one() {
     let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    let (mut worst_residual, mut worst_vs_sign): (f64, f64) = (0.0, 0.0);
     for (i, h_b) in sample_base_inertias(8).iter().enumerate() {
         for d in [Matrix3::zeros(), Matrix3::from_diagonal(&Vector3::new(30.0, 12.0, 400.0))] {
             let w = 1e-3;
@@ -101,6 +102,7 @@ fn care_solution_is_the_stabilizing_one() {
             let pd = dense6(&p);
             let residual = a.transpose() * &pd + &pd * &a - &pd * &b * b.transpose() * &pd / w + &q;
             let scale = q.norm() + (a.transpose() * &pd).norm();
+            worst_residual = worst_residual.max(residual.norm() / scale);
             assert!(residual.norm() < 1e-11 * scale, "state {i}: CARE residual {:e} (scale {scale:e})", residual.norm());
             assert!((&pd - pd.transpose()).norm() < 1e-13 * pd.norm(), "P not symmetric");
             let eig = pd.clone().symmetric_eigen().eigenvalues;
@@ -111,9 +113,11 @@ fn care_solution_is_the_stabilizing_one() {
             assert!(worst < 0.0, "A - B K not stable: eigenvalues {lambda:?}");
             let reference = care_by_sign_function(&a, &b, &q, w);
             let err = common::rel_diff(&pd, &reference);
-            assert!(err < 1e-8, "state {i}: Newton-Kleinman and sign function differ by {err:e} ({iterations} iterations)");
+            worst_vs_sign = worst_vs_sign.max(err);
+            assert!(err < 1e-10, "state {i}: Newton-Kleinman and sign function differ by {err:e} ({iterations} iterations)");
         }
     }
+    println!("CARE: worst relative residual {worst_residual:.2e}, worst difference from the sign-function solution {worst_vs_sign:.2e}");
 }
 
 /// The regulator's update policy (reuse, warm Newton steps, cold solve) keeps the promised
