@@ -48,7 +48,7 @@ impl fmt::Display for Error {
             ),
             Error::Unreachable { time, point, distance, limit } => write!(
                 f,
-                "trajectory unreachable at t = {time:.4} s: point ({:.4}, {:.4}) m is {distance:.4} m from the first joint, the usable reach is {limit:.4} m",
+                "trajectory unreachable at t = {time:.4} s: point ({:.4}, {:.4}) m is {distance:.6} m from the first joint, past the usable limit of {limit:.6} m (the reach less its margin)",
                 point[0], point[1]
             ),
             Error::Diverged { time, cause } => write!(f, "simulation diverged at t = {time:.4} s: {cause}"),
