@@ -208,12 +208,16 @@ impl Instance {
         Ok(v)
     }
 
-    /// Reads the variables `vrs` of a type `accept`s into `out` (same length).
+    /// Reads the variables `vrs` of a type `accept`s into `out` (same length). Allocates
+    /// nothing unless it refuses, since masters call it at every communication point.
     pub fn get_values(&mut self, function: &str, vrs: &[u32], accept: fn(&VarType) -> bool, kind: &str, mut out: impl FnMut(usize, f64)) -> Status {
         let result = (|| {
             self.require(&GET_PHASES)?;
-            let vars = vrs.iter().map(|vr| self.lookup(*vr, accept, kind)).collect::<Result<Vec<_>, _>>()?;
-            for (i, v) in vars.iter().enumerate() {
+            for vr in vrs {
+                self.lookup(*vr, accept, kind)?;
+            }
+            for (i, vr) in vrs.iter().enumerate() {
+                let v = by_reference(*vr).expect("looked up above");
                 let value = match &v.access {
                     Access::Parameter { get, .. } => get(&self.state.params),
                     Access::Input { get, .. } => get(&self.state.inputs),
@@ -240,34 +244,35 @@ impl Instance {
     }
 
     /// Sets the variables `vrs` to `values`, all or none: every value is checked first.
+    /// Setting inputs allocates nothing (masters do it at every communication point).
     pub fn set_values(&mut self, function: &str, vrs: &[u32], values: &[f64], accept: fn(&VarType) -> bool, kind: &str) -> Status {
         let result = (|| {
             self.require(&[Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete])?;
-            let vars = vrs.iter().map(|vr| self.lookup(*vr, accept, kind)).collect::<Result<Vec<_>, _>>()?;
-            for (v, value) in vars.iter().zip(values) {
+            let mut any_parameter = false;
+            for (vr, value) in vrs.iter().zip(values) {
+                let v = self.lookup(*vr, accept, kind)?;
                 self.check_settable(v)?;
                 v.check_value(*value)?;
+                any_parameter |= v.causality == Causality::Parameter;
             }
-            let mut params = self.state.params.clone();
+            let mut params = any_parameter.then(|| self.state.params.clone());
             let mut inputs = self.state.inputs;
-            let mut params_changed = false;
-            for (v, value) in vars.iter().zip(values) {
-                match &v.access {
-                    Access::Parameter { set, .. } => {
-                        set(&mut params, *value);
-                        params_changed = true;
-                    }
+            for (vr, value) in vrs.iter().zip(values) {
+                match &by_reference(*vr).expect("looked up above").access {
+                    Access::Parameter { set, .. } => set(params.as_mut().expect("cloned when a parameter is set"), *value),
                     Access::Input { set, .. } => set(&mut inputs, *value),
                     Access::Output(_) => unreachable!("refused above"),
                 }
             }
-            if params_changed {
+            if any_parameter {
                 // Only before initialization ends (checked above): a preview no longer holds.
                 self.state.sim = None;
             } else if let Some(sim) = self.state.sim.as_mut() {
                 apply_inputs(sim, &inputs).map_err(|e| e.to_string())?;
             }
-            self.state.params = params;
+            if let Some(params) = params {
+                self.state.params = params;
+            }
             self.state.inputs = inputs;
             Ok(Status::Ok)
         })();

@@ -175,10 +175,6 @@ impl Builder {
             Causality::Input => (Variability::Continuous, None),
             Causality::Output => (Variability::Continuous, Some(Initial::Calculated)),
         };
-        let variability = match (ty, variability) {
-            (VarType::Enumeration(_), Variability::Continuous) => unreachable!("enumerations here are parameters"),
-            (_, v) => v,
-        };
         let value_reference = self.0.len() as u32;
         self.0.push(Variable {
             name,

@@ -1,0 +1,151 @@
+//! The FMU layer's cost: one `fmi2DoStep` of 1 ms (one RK4 step, LQR) through the C
+//! signature beside the native `Simulation::step`, on the same 1000 consecutive states of
+//! the scenario from t = 10 s; and the whole 100 s run both ways. The overhead ratio is
+//! printed at the end (target: under 10 %).
+//!
+//! ```text
+//! cargo bench --bench fmu
+//! ```
+
+use std::ffi::CString;
+use std::hint::black_box;
+use std::ptr::null_mut;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fbrms::fmi::description::guid;
+use fbrms::fmi::exports::*;
+use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
+use fbrms::fmi::variables::by_name;
+use fbrms::{scenario, Law, RunParams};
+
+const STEPS: u64 = 1000;
+const START: f64 = 10.0;
+const DT: f64 = 1e-3;
+
+fn instantiate() -> Fmi2Component {
+    let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+    let g = CString::new(guid()).unwrap();
+    let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
+    assert!(!c.is_null());
+    let law = by_name("controller").unwrap().value_reference;
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(fmi2EnterInitializationMode(c), 0);
+        assert_eq!(fmi2SetInteger(c, &law, 1, &Law::Lqr.code()), 0);
+        assert_eq!(fmi2ExitInitializationMode(c), 0);
+    }
+    c
+}
+
+/// Steps the FMU from `k0` to `k1` (1 ms steps at `t = k dt`, as a master computes them).
+fn fmu_steps(c: Fmi2Component, k0: u64, k1: u64) {
+    for k in k0..k1 {
+        let t = k as f64 * DT;
+        assert_eq!(fmi2DoStep(c, t, (k + 1) as f64 * DT - t, 1), 0);
+    }
+}
+
+fn per_step(c: &mut Criterion) -> (f64, f64) {
+    let params = RunParams::default();
+    let mut native = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    native.run_until(START, |_| {}).unwrap();
+    let fmu = instantiate();
+    let k0 = (START / DT).round() as u64;
+    fmu_steps(fmu, 0, k0);
+    let mut saved: Fmi2FmuState = null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(fmu, &mut saved) }, 0);
+
+    let mut group = c.benchmark_group("one 1 ms step, LQR");
+    group.measurement_time(Duration::from_secs(10));
+    let mut native_ns = 0.0;
+    let mut fmu_ns = 0.0;
+    group.bench_function("native Simulation::step", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters.div_ceil(STEPS) {
+                let mut sim = native.clone();
+                let t = Instant::now();
+                for _ in 0..STEPS {
+                    sim.step().unwrap();
+                }
+                total += t.elapsed();
+                black_box(sim.state());
+            }
+            native_ns = total.as_nanos() as f64 / (iters.div_ceil(STEPS) * STEPS) as f64;
+            total.mul_f64(iters as f64 / (iters.div_ceil(STEPS) * STEPS) as f64)
+        })
+    });
+    group.bench_function("fmi2DoStep", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters.div_ceil(STEPS) {
+                assert_eq!(unsafe { fmi2SetFMUstate(fmu, saved) }, 0);
+                let t = Instant::now();
+                fmu_steps(fmu, k0, k0 + STEPS);
+                total += t.elapsed();
+            }
+            fmu_ns = total.as_nanos() as f64 / (iters.div_ceil(STEPS) * STEPS) as f64;
+            total.mul_f64(iters as f64 / (iters.div_ceil(STEPS) * STEPS) as f64)
+        })
+    });
+    group.finish();
+    unsafe {
+        fmi2FreeFMUstate(fmu, &mut saved);
+        fmi2FreeInstance(fmu);
+    }
+    (native_ns, fmu_ns)
+}
+
+fn whole_run(c: &mut Criterion) {
+    let params = RunParams::default();
+    let mut group = c.benchmark_group("100 s LQR run");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(20));
+    group.bench_function("native run_until", |b| {
+        b.iter(|| {
+            let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+            sim.run_until(100.0, |_| {}).unwrap();
+            black_box(sim.metrics())
+        })
+    });
+    group.bench_function("fmi2DoStep x 100000", |b| {
+        b.iter(|| {
+            let fmu = instantiate();
+            fmu_steps(fmu, 0, 100_000);
+            unsafe { fmi2FreeInstance(fmu) };
+        })
+    });
+    group.finish();
+}
+
+/// The best of a few alternating 100 s runs each way: on a shared machine, alternating
+/// keeps both sides under the same load, and the minimum is the least disturbed.
+fn alternating_whole_runs() -> (f64, f64) {
+    let params = RunParams::default();
+    let (mut native, mut fmu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..4 {
+        let t = Instant::now();
+        let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+        sim.run_until(100.0, |_| {}).unwrap();
+        black_box(sim.metrics());
+        native = native.min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let c = instantiate();
+        fmu_steps(c, 0, 100_000);
+        unsafe { fmi2FreeInstance(c) };
+        fmu = fmu.min(t.elapsed().as_secs_f64());
+    }
+    (native, fmu)
+}
+
+fn benches(c: &mut Criterion) {
+    let (native, fmu) = per_step(c);
+    whole_run(c);
+    let (native_run, fmu_run) = alternating_whole_runs();
+    println!("\nper 1 ms LQR step (criterion means): native {native:.0} ns, fmi2DoStep {fmu:.0} ns, FMU overhead {:+.1} %", 100.0 * (fmu / native - 1.0));
+    println!("100 s LQR run (best of 4, alternating): native {:.3} s, 100000 x fmi2DoStep {:.3} s, FMU overhead {:+.1} %", native_run, fmu_run, 100.0 * (fmu_run / native_run - 1.0));
+}
+
+criterion_group!(fmu_benches, benches);
+criterion_main!(fmu_benches);
