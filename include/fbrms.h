@@ -621,6 +621,16 @@ FbrmsStatus fbrms_sim_time(const FbrmsSim *sim, double *time);
 FbrmsStatus fbrms_sim_state(const FbrmsSim *sim, double *q, double *qd);
 
 /**
+ * The reference at the current time: `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2), 2 doubles
+ * each (out) — what the simulation's controller tracks now, e.g. to drive a separate
+ * `FbrmsController` alongside it.
+ *
+ * # Safety
+ * `sim` a live handle or NULL; the arrays NULL or 2 writable doubles each.
+ */
+FbrmsStatus fbrms_sim_reference(const FbrmsSim *sim, double *x_d, double *xd_d, double *xdd_d);
+
+/**
  * The run's metrics so far (see `FbrmsMetrics`), over every state from t = 0 to now.
  *
  * # Safety

@@ -5,7 +5,7 @@ use std::ptr;
 
 use fbrms::capi::*;
 use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
-use fbrms::{scenario, Law, RunParams, SystemParams};
+use fbrms::{scenario, Law, RunParams, SystemParams, Trajectory};
 use nalgebra::{SVector, Vector3};
 
 fn last_message() -> String {
@@ -261,6 +261,80 @@ fn other_arm_sizes_work_through_json() {
     assert!(metrics.max_error < 1e-3, "4-link arm tracks: max error {} m", metrics.max_error);
     assert!(q.iter().chain(qd.iter()).all(|v| v.is_finite()));
     assert!((q[3] - angles[0]).abs() < 0.1 && q[3] != angles[0], "the arm moved a little");
+    unsafe { fbrms_sim_free(sim) };
+    unsafe { fbrms_model_free(m) };
+}
+
+#[test]
+fn simulation_reports_its_reference_state_and_diagnostics() {
+    let m = default_model();
+    let gains = default_gains();
+    let mut sim = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_sim_new(m, FBRMS_LAW_BEDP, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
+    assert_eq!(unsafe { fbrms_sim_step(sim, 1234) }, FbrmsStatus::Ok);
+    let params = RunParams::default();
+    let mut rust = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    for _ in 0..1234 {
+        rust.step().unwrap();
+    }
+    let expected = rust.trajectory().sample(1.234);
+    let (mut x, mut v, mut a) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    assert_eq!(unsafe { fbrms_sim_reference(sim, x.as_mut_ptr(), v.as_mut_ptr(), a.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!((x, v, a), (expected.position.into(), expected.velocity.into(), expected.acceleration.into()));
+    assert!(v != [0.0; 2], "the figure-eight is moving at 1.234 s");
+    let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
+    assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(q, flat(&rust.state().q));
+    assert_eq!(qd, flat(&rust.state().qd));
+    let mut d = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+    assert_eq!(unsafe { fbrms_sim_diagnostics(sim, d.as_mut_ptr()) }, FbrmsStatus::Ok);
+    let d = unsafe { d.assume_init() };
+    let control = rust.snapshot().control;
+    assert_eq!(&d.tau[..3], control.tau.as_slice());
+    assert_eq!(d.health, control.health);
+    assert_eq!(d.reference, x);
+    // A NULL output refuses the call without touching the others.
+    assert_eq!(unsafe { fbrms_sim_reference(sim, x.as_mut_ptr(), ptr::null_mut(), a.as_mut_ptr()) }, FbrmsStatus::NullPointer);
+    assert!(last_message().contains("xd_d"));
+    unsafe { fbrms_sim_free(sim) };
+    unsafe { fbrms_model_free(m) };
+}
+
+#[test]
+fn a_failed_step_keeps_the_last_good_state() {
+    // A 4-link arm whose self-motion under MBDF drifts until H_bm S collapses, a little after 3.1 s.
+    let json = CString::new(
+        "{\"links\": [{\"mass\": 50, \"inertia\": 10, \"length\": 1.6, \"com\": 0.8}, {\"mass\": 60, \"inertia\": 12, \"length\": 1.6, \"com\": 0.7}, \
+         {\"mass\": 40, \"inertia\": 8, \"length\": 1.2, \"com\": 0.6}, {\"mass\": 200, \"inertia\": 30, \"length\": 0.8, \"com\": 0.4}]}",
+    )
+    .unwrap();
+    let mut m = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_model_new_from_json(json.as_ptr(), &mut m) }, FbrmsStatus::Ok, "{}", last_message());
+    let mut gains = default_gains();
+    gains.joint_damping[3] = 80.0;
+    gains.joint_damping_count = 4;
+    let angles = [-0.6, 0.4, 0.9, 0.4];
+    let mut sim = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_sim_new_with_angles(m, FBRMS_LAW_MBDF, &gains, 1e-3, angles.as_ptr(), &mut sim) }, FbrmsStatus::Ok, "{}", last_message());
+    assert_eq!(unsafe { fbrms_sim_step(sim, 10_000) }, FbrmsStatus::RedundancySingular);
+    let message = last_message();
+    assert!(message.starts_with("redundancy resolution singular at t = 3.1"), "{message}");
+    let mut t = 0.0;
+    assert_eq!(unsafe { fbrms_sim_time(sim, &mut t) }, FbrmsStatus::Ok);
+    assert!(t > 3.0 && t < 3.2, "stopped at {t} s");
+    let (mut q, mut qd) = ([0.0; 7], [0.0; 7]);
+    assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert!(q.iter().chain(&qd).all(|v| v.is_finite()));
+    let mut metrics = std::mem::MaybeUninit::<FbrmsMetrics>::uninit();
+    assert_eq!(unsafe { fbrms_sim_metrics(sim, metrics.as_mut_ptr()) }, FbrmsStatus::Ok);
+    let metrics = unsafe { metrics.assume_init() };
+    assert_eq!(metrics.end_time, t);
+    assert_eq!(metrics.samples, (t / 1e-3).round() as u64 + 1);
+    // The simulation stays at the last good state: the next step fails the same way.
+    assert_eq!(unsafe { fbrms_sim_step(sim, 1) }, FbrmsStatus::RedundancySingular);
+    let mut t2 = 0.0;
+    assert_eq!(unsafe { fbrms_sim_time(sim, &mut t2) }, FbrmsStatus::Ok);
+    assert_eq!(t2, t);
     unsafe { fbrms_sim_free(sim) };
     unsafe { fbrms_model_free(m) };
 }

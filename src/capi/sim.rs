@@ -226,6 +226,27 @@ pub unsafe extern "C" fn fbrms_sim_state(sim: *const FbrmsSim, q: *mut f64, qd: 
     })
 }
 
+/// The reference at the current time: `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2), 2 doubles
+/// each (out) — what the simulation's controller tracks now, e.g. to drive a separate
+/// `FbrmsController` alongside it.
+///
+/// # Safety
+/// `sim` a live handle or NULL; the arrays NULL or 2 writable doubles each.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_reference(sim: *const FbrmsSim, x_d: *mut f64, xd_d: *mut f64, xdd_d: *mut f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle(sim, "sim")?;
+        check_ptr(x_d, "x_d")?;
+        check_ptr(xd_d, "xd_d")?;
+        check_ptr(xdd_d, "xdd_d")?;
+        let reference = arm_dispatch!(ArmSim, &s.arm, run => *run.snapshot().reference);
+        output(x_d, 2).copy_from_slice(reference.position.as_slice());
+        output(xd_d, 2).copy_from_slice(reference.velocity.as_slice());
+        output(xdd_d, 2).copy_from_slice(reference.acceleration.as_slice());
+        Ok(())
+    })
+}
+
 /// The run's metrics so far (see `FbrmsMetrics`), over every state from t = 0 to now.
 ///
 /// # Safety

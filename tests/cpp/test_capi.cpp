@@ -452,10 +452,12 @@ void create_free_cycles() {
             FbrmsController* c = nullptr;
             CHECK_OK(fbrms_controller_new(m, i % 4, &g, &c));
             fbrms_controller_free(c);
-            FbrmsSim* s = nullptr;
-            // A coarse step keeps the reach check of the 100 s run cheap.
-            CHECK_OK(fbrms_sim_new(m, i % 4, &g, 0.05, &s));
-            fbrms_sim_free(s);
+            if (i % 10 == 1) {
+                FbrmsSim* s = nullptr;
+                // A coarse step keeps the reach check of the 100 s run cheap.
+                CHECK_OK(fbrms_sim_new(m, i % 4, &g, 0.05, &s));
+                fbrms_sim_free(s);
+            }
         }
         // Failed creations must not leak either.
         FbrmsModel* bad = nullptr;

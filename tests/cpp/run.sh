@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# The C ABI's C and C++ tests: builds the library (cargo build --release, honouring
+# CARGO_TARGET_DIR), builds the tests and examples with make, and runs
+#   - the C++17 tests against Debian's Eigen, with the Rust run's metrics as reference,
+#   - the C99 test, and both under valgrind (no error, no leak),
+#   - the C and C++ examples, the install into a temporary prefix with pkg-config,
+#   - the FMU dlopen example when `fbrms fmu` can build the FMU.
+# Installs what it needs (Eigen, valgrind, pkg-config, make, g++) when missing, as root on
+# Debian. Exits non-zero on any failure; the last line is "N passed, N failed".
+# `run.sh --bench` also runs the C++ bench.
+set -uo pipefail
+
+HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+ROOT="$(cd "$HERE/../.." && pwd)"
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+LIB_DIR="$TARGET_DIR/release"
+BUILD="$HERE/build"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+
+passed=0
+failed=0
+step() { # step NAME COMMAND...: runs one check, counts it
+    local name="$1"
+    shift
+    echo "=== $name"
+    if "$@"; then
+        passed=$((passed + 1))
+        echo "--- ok: $name"
+    else
+        failed=$((failed + 1))
+        echo "--- FAILED: $name"
+        return 1
+    fi
+}
+finish() {
+    echo "$passed passed, $failed failed"
+    [ "$failed" -eq 0 ]
+    exit $?
+}
+
+# --- tools
+missing=()
+command -v make >/dev/null || missing+=(make)
+command -v g++ >/dev/null || missing+=(g++)
+command -v pkg-config >/dev/null || missing+=(pkg-config)
+command -v valgrind >/dev/null || missing+=(valgrind)
+command -v unzip >/dev/null || missing+=(unzip)
+[ -f /usr/include/eigen3/Eigen/Dense ] || missing+=(libeigen3-dev)
+if [ "${#missing[@]}" -gt 0 ]; then
+    echo "installing: ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    if ! { apt-get update -qq && apt-get install -y -qq "${missing[@]}" >/dev/null; }; then
+        echo "cannot install ${missing[*]}"
+        failed=$((failed + 1))
+        finish
+    fi
+fi
+
+# --- the library, the CLI (for install and fmu) and the Rust reference run
+cd "$ROOT" || exit 1
+if ! cargo build --release || ! cargo build --release --example capi_reference; then
+    echo "cargo build failed"
+    failed=$((failed + 1))
+    finish
+fi
+REF_FULL="$WORK/reference_100s.txt"
+REF_SHORT="$WORK/reference_0.5s.txt"
+step "Rust reference metrics (pure Rust core, 100 s and 0.5 s)" \
+    bash -c "'$TARGET_DIR/release/examples/capi_reference' 100 > '$REF_FULL' && '$TARGET_DIR/release/examples/capi_reference' 0.5 > '$REF_SHORT'"
+
+step "build C/C++ tests, examples, bench (make)" make -s -C "$HERE" FBRMS_LIB_DIR="$LIB_DIR" BUILD="$BUILD" all || finish
+
+VALGRIND=(valgrind -q --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect)
+step "C++ tests (Eigen), closed loop vs Rust over 100 s" "$BUILD/test_capi" "$REF_FULL"
+step "C99 test" "$BUILD/test_c"
+step "C99 test under valgrind" "${VALGRIND[@]}" "$BUILD/test_c"
+step "C++ tests under valgrind (closed loop over 0.5 s)" "${VALGRIND[@]}" "$BUILD/test_capi" "$REF_SHORT"
+
+check_example_output() { # the four laws' lines, with the scenario's RMS errors (mm)
+    local out
+    out="$("$@")" || return 1
+    echo "$out"
+    for law in NONE MBDF BEDP LQR; do
+        grep -q "^$law " <<<"$out" || { echo "no line for $law"; return 1; }
+    done
+}
+step "C example: scenario through the ABI (100 s)" check_example_output "$BUILD/example_c" 100
+step "C++ example: scenario with Eigen::Map (10 s)" check_example_output "$BUILD/example_cpp" 10
+
+install_test() {
+    local prefix="$WORK/prefix"
+    "$TARGET_DIR/release/fbrms" install --prefix "$prefix" || return 1
+    for f in lib/libfbrms.so lib/libfbrms.a include/fbrms.h lib/pkgconfig/fbrms.pc; do
+        [ -f "$prefix/$f" ] || { echo "missing $f"; return 1; }
+    done
+    cmp -s "$prefix/include/fbrms.h" "$ROOT/include/fbrms.h" || { echo "installed header differs"; return 1; }
+    export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
+    [ "$(pkg-config --modversion fbrms)" = "$(sed -n 's/^version = "\(.*\)"/\1/p' "$ROOT/Cargo.toml" | head -1)" ] || { echo "pkg-config version"; return 1; }
+    # Shared: found at run time through the rpath, from the prefix (not the build tree).
+    cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags --libs fbrms) -o "$WORK/app_shared" || return 1
+    ldd "$WORK/app_shared" | grep -q "$prefix/lib/libfbrms.so" || { ldd "$WORK/app_shared"; echo "not linked to the installed .so"; return 1; }
+    "$WORK/app_shared" 1 || return 1
+    # Static: the archive and the system libraries it needs.
+    cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags fbrms) "$prefix/lib/libfbrms.a" $(pkg-config --static --libs-only-other --libs-only-l fbrms | sed 's/-lfbrms//') -o "$WORK/app_static" || return 1
+    ! ldd "$WORK/app_static" | grep -q libfbrms || { echo "static build still needs libfbrms.so"; return 1; }
+    "$WORK/app_static" 1
+}
+step "install into a prefix, build with pkg-config (shared and static)" install_test
+
+fmu_test() {
+    local out="$WORK/fmu"
+    if ! "$TARGET_DIR/release/fbrms" fmu --out "$out"; then
+        echo "fbrms fmu could not build the FMU"
+        return 1
+    fi
+    mkdir -p "$out/unpacked" && (cd "$out/unpacked" && unzip -q ../FBRMS.fmu) || return 1
+    "$BUILD/fmu_dlopen" "$out/unpacked"
+}
+step "FMU binary loaded with dlopen and stepped through fmi2 functions" fmu_test
+
+if [ "${1:-}" = "--bench" ]; then
+    step "C++ bench" "$BUILD/bench_capi"
+fi
+finish
