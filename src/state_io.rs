@@ -63,10 +63,13 @@ impl<'a> PlainSource<'a> {
     }
 
     pub fn take_bool(&mut self) -> Result<bool> {
-        match self.take()? {
-            v if v == 1.0 => Ok(true),
-            v if v == 0.0 => Ok(false),
-            v => Err(Error::InvalidParameter { name: "saved state".into(), reason: format!("a flag holds {v}, not 0 or 1") }),
+        let v = self.take()?;
+        if v == 1.0 {
+            Ok(true)
+        } else if v == 0.0 {
+            Ok(false)
+        } else {
+            Err(Error::InvalidParameter { name: "saved state".into(), reason: format!("a flag holds {v}, not 0 or 1") })
         }
     }
 

@@ -354,7 +354,7 @@ fn fmu_state_restores_bitwise_and_serializes_into_another_instance() {
     f.run(1.0, 1.5, 1e-3);
     let first = f.outputs();
     assert_eq!(unsafe { fmi2SetFMUstate(f.c, saved) }, OK);
-    assert_eq!(f.real("base_energy_integral").to_bits() != first[13], true, "restored to 1 s");
+    assert_ne!(f.real("base_energy_integral").to_bits(), first[13], "restored to 1 s");
     f.run(1.0, 1.5, 1e-3);
     assert_eq!(f.outputs(), first, "the continuation after a restore is bitwise the same");
 

@@ -73,7 +73,7 @@ fn model_structure_lists_every_output_in_order() {
     let section = |tag: &str| {
         let start = xml.find(&format!("<{tag}>")).unwrap();
         let end = xml.find(&format!("</{tag}>")).unwrap();
-        xml[start..end].matches("index=\"").map(|m| m.len()).count()
+        xml[start..end].matches("index=\"").count()
     };
     assert_eq!(section("Outputs"), outputs.len());
     assert_eq!(section("InitialUnknowns"), outputs.len());

@@ -152,7 +152,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let fail = |text: &str| {
             if let Some(logger) = callbacks.logger {
                 let shown = name.clone().unwrap_or_else(|| CString::new("?").expect("no NUL"));
-                emit(logger, callbacks.component_environment, &shown, Status::Error, Category::Error, &format!("fmi2Instantiate: {text}"));
+                // SAFETY: the callbacks are the master's, valid during this call.
+                unsafe { emit(logger, callbacks.component_environment, &shown, Status::Error, Category::Error, &format!("fmi2Instantiate: {text}")) };
             }
             std::ptr::null_mut()
         };

@@ -85,16 +85,20 @@ impl Log {
             return;
         }
         if let Some(logger) = self.logger {
-            emit(logger, self.environment, &self.instance_name, status, category, text);
+            // SAFETY: the master promised a valid logger and environment for the instance's lifetime (FMI 2.0 §2.1.5).
+            unsafe { emit(logger, self.environment, &self.instance_name, status, category, text) };
         }
     }
 }
 
 /// Calls the logger with `"%s"` as the format, so `%` and `#` in the text are harmless.
-pub fn emit(logger: Logger, environment: Fmi2ComponentEnvironment, instance_name: &CString, status: Status, category: Category, text: &str) {
+///
+/// # Safety
+/// `logger` must be callable with `environment` (the master's callbacks, still valid).
+pub unsafe fn emit(logger: Logger, environment: Fmi2ComponentEnvironment, instance_name: &CString, status: Status, category: Category, text: &str) {
     let text = CString::new(text.replace('\0', " ")).expect("NULs removed");
     let category = CString::new(category.name()).expect("no NUL in category names");
-    // SAFETY: the master promised a valid logger for the instance's lifetime (FMI 2.0 §2.1.5);
-    // every string passed is NUL-terminated and outlives the call.
+    // SAFETY: the caller vouches for logger and environment; every string passed is
+    // NUL-terminated and outlives the call.
     unsafe { logger(environment, instance_name.as_ptr(), status as i32, category.as_ptr(), c"%s".as_ptr(), text.as_ptr()) };
 }

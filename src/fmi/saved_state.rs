@@ -157,23 +157,22 @@ pub fn deserialize(bytes: &[u8]) -> Result<ModelState, String> {
     }
     if input.take_bool().map_err(e)? {
         let mut sim = build_simulation(&state.params, &state.inputs, state.start_time).map_err(|err| format!("cannot rebuild the saved simulation: {err}"))?;
-        let reference = match input.take().map_err(e)? {
-            tag if tag == 0.0 => {
-                let mut n = [0.0; 5];
-                input.take_into(&mut n).map_err(e)?;
-                let params = FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4] };
-                Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params).map_err(e)?)
+        let tag = input.take().map_err(e)?;
+        let reference = if tag == 0.0 {
+            let mut n = [0.0; 5];
+            input.take_into(&mut n).map_err(e)?;
+            let params = FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4] };
+            Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params).map_err(e)?)
+        } else if tag == 1.0 {
+            let mut n = [0.0; 6];
+            input.take_into(&mut n).map_err(e)?;
+            let point = TaskPoint { position: Vector2::new(n[0], n[1]), velocity: Vector2::new(n[2], n[3]), acceleration: Vector2::new(n[4], n[5]) };
+            if !point.is_finite() {
+                return Err("the saved external reference is not finite".into());
             }
-            tag if tag == 1.0 => {
-                let mut n = [0.0; 6];
-                input.take_into(&mut n).map_err(e)?;
-                let point = TaskPoint { position: Vector2::new(n[0], n[1]), velocity: Vector2::new(n[2], n[3]), acceleration: Vector2::new(n[4], n[5]) };
-                if !point.is_finite() {
-                    return Err("the saved external reference is not finite".into());
-                }
-                Reference::External(point)
-            }
-            tag => return Err(format!("unknown reference kind {tag}")),
+            Reference::External(point)
+        } else {
+            return Err(format!("unknown reference kind {tag}"));
         };
         if std::mem::discriminant(&reference) != std::mem::discriminant(sim.trajectory()) {
             return Err("the saved reference kind contradicts the saved reference_source".into());
