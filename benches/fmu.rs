@@ -6,13 +6,17 @@
 //! ```text
 //! cargo bench --bench fmu
 //! ```
+//!
+//! Timings on a shared machine are noisy; instruction counts are not. With
+//! `FBRMS_BENCH_RUN=native` (or `fmu`) the bench binary makes one 100 s LQR run that way
+//! and exits, for `perf stat -e instructions:u target/release/deps/fmu-*`.
 
 use std::ffi::CString;
 use std::hint::black_box;
 use std::ptr::null_mut;
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
@@ -147,5 +151,30 @@ fn benches(c: &mut Criterion) {
     println!("100 s LQR run (best of 4, alternating): native {:.3} s, 100000 x fmi2DoStep {:.3} s, FMU overhead {:+.1} %", native_run, fmu_run, 100.0 * (fmu_run / native_run - 1.0));
 }
 
+fn one_run(kind: &str) {
+    match kind {
+        "native" => {
+            let params = RunParams::default();
+            let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+            sim.run_until(100.0, |_| {}).unwrap();
+            black_box(sim.metrics());
+        }
+        "fmu" => {
+            let c = instantiate();
+            fmu_steps(c, 0, 100_000);
+            unsafe { fmi2FreeInstance(c) };
+        }
+        other => panic!("FBRMS_BENCH_RUN must be native or fmu, got {other}"),
+    }
+}
+
 criterion_group!(fmu_benches, benches);
-criterion_main!(fmu_benches);
+
+fn main() {
+    if let Ok(kind) = std::env::var("FBRMS_BENCH_RUN") {
+        one_run(&kind);
+        return;
+    }
+    fmu_benches();
+    Criterion::default().configure_from_args().final_summary();
+}

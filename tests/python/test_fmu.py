@@ -153,3 +153,12 @@ def test_bad_start_value_is_refused_with_a_logged_reason(fmu_path):
     with pytest.raises(Exception):
         simulate_fmu(fmu_path, stop_time=0.01, step_size=1e-3, start_values={"m_base": -1.0}, logger=logger, timeout=TIMEOUT_S)
     assert any("m_base" in m for m in messages), messages
+
+
+def test_a_run_that_cannot_go_on_stops_early_with_finite_outputs(fmu_path):
+    # A reference 3 m beyond reach: the FMU discards the step and reports termination, so
+    # fmpy ends the run at the last good time instead of repeating the step forever.
+    result = simulate(fmu_path, stop_time=20.0, start_values={"reference_source": 1, "x_d": 9.0, "y_d": 0.0})
+    assert result["time"][-1] < 20.0
+    for name in OUTPUTS:
+        assert np.all(np.isfinite(result[name])), name
