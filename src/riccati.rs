@@ -12,7 +12,7 @@
 //! The 6x6 Lyapunov equation is solved through its 21 unknowns `P_ij, i <= j`, a fixed-size
 //! LU on the stack: for this size that beats Bartels-Stewart, which needs a real Schur form.
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, Vector3};
 
 type Matrix3 = nalgebra::Matrix3<f64>;
 
@@ -48,23 +48,143 @@ const PACKING: ([(usize, usize); SYM], [[usize; 6]; 6]) = packing();
 /// Solves `Ac^T X + X Ac + M = 0` for symmetric `X`; `None` when `Ac` has eigenvalues
 /// `a + b = 0` (the operator is singular, e.g. `Ac` not stable).
 pub fn solve_lyapunov(ac: &Matrix6, m: &Matrix6) -> Option<Matrix6> {
+    let top_is_integrator = (0..3).all(|r| (0..6).all(|c| ac[(r, c)] == if c == r + 3 { 1.0 } else { 0.0 }));
+    if top_is_integrator {
+        return solve_lyapunov_second_order(ac, m);
+    }
     let (pairs, index) = &PACKING;
-    let mut op = SMatrix::<f64, SYM, SYM>::zeros();
-    let mut rhs = SVector::<f64, SYM>::zeros();
+    let mut op = [[0.0; SYM]; SYM];
+    let mut x = [0.0; SYM];
     for (row, &(i, j)) in pairs.iter().enumerate() {
         for k in 0..6 {
-            op[(row, index[k][j])] += ac[(k, i)];
-            op[(row, index[i][k])] += ac[(k, j)];
+            op[row][index[k][j]] += ac[(k, i)];
+            op[row][index[i][k]] += ac[(k, j)];
         }
-        rhs[row] = -m[(i, j)];
+        x[row] = -m[(i, j)];
     }
-    let x = op.lu().solve(&rhs)?;
+    if !solve_in_place(&mut op, &mut x) {
+        return None;
+    }
     let mut out = Matrix6::zeros();
     for (n, &(i, j)) in pairs.iter().enumerate() {
         out[(i, j)] = x[n];
         out[(j, i)] = x[n];
     }
     out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// [`solve_lyapunov`] for the base's closed loop `Ac = [[0, I], [X, Y]]` (any gain keeps the
+/// top block row, because `B`'s is zero). With `P = [[P11, P12], [P12^T, P22]]` the blocks read
+/// `X^T P12^T + P12 X + M11 = 0`, `P12 + P12^T + Y^T P22 + P22 Y + M22 = 0` and
+/// `P11 = -(X^T P22 + P12 Y + M12)`, which must be symmetric. That leaves 15 unknowns (`P12`,
+/// `P22`) instead of 21: the elimination, the LQR step's hot spot, costs a third.
+fn solve_lyapunov_second_order(ac: &Matrix6, m: &Matrix6) -> Option<Matrix6> {
+    const N: usize = 15;
+    // Unknowns: P12[a][b] at 3a + b, then P22 packed over a <= b.
+    const fn p22(a: usize, b: usize) -> usize {
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        9 + [[0, 1, 2], [1, 3, 4], [2, 4, 5]][a][b]
+    }
+    const fn p12(a: usize, b: usize) -> usize {
+        3 * a + b
+    }
+    let x = |r: usize, c: usize| ac[(3 + r, c)];
+    let y = |r: usize, c: usize| ac[(3 + r, 3 + c)];
+    let mut op = [[0.0; N]; N];
+    let mut rhs = [0.0; N];
+    let mut row = 0;
+    for a in 0..3 {
+        for b in a..3 {
+            // (1,1) block.
+            for c in 0..3 {
+                op[row][p12(b, c)] += x(c, a);
+                op[row][p12(a, c)] += x(c, b);
+            }
+            rhs[row] = -m[(a, b)];
+            // (2,2) block.
+            let r2 = row + 6;
+            op[r2][p12(a, b)] += 1.0;
+            op[r2][p12(b, a)] += 1.0;
+            for c in 0..3 {
+                op[r2][p22(c, b)] += y(c, a);
+                op[r2][p22(a, c)] += y(c, b);
+            }
+            rhs[r2] = -m[(3 + a, 3 + b)];
+            row += 1;
+        }
+    }
+    // Symmetry of P11: the antisymmetric part of X^T P22 + P12 Y + M12 vanishes.
+    let mut r3 = 12;
+    for a in 0..3 {
+        for b in a + 1..3 {
+            for c in 0..3 {
+                op[r3][p22(c, b)] += x(c, a);
+                op[r3][p12(a, c)] += y(c, b);
+                op[r3][p22(c, a)] -= x(c, b);
+                op[r3][p12(b, c)] -= y(c, a);
+            }
+            rhs[r3] = -(m[(a, 3 + b)] - m[(b, 3 + a)]);
+            r3 += 1;
+        }
+    }
+    if !solve_in_place(&mut op, &mut rhs) {
+        return None;
+    }
+    let mut out = Matrix6::zeros();
+    for a in 0..3 {
+        for b in 0..3 {
+            out[(a, 3 + b)] = rhs[p12(a, b)];
+            out[(3 + b, a)] = rhs[p12(a, b)];
+            out[(3 + a, 3 + b)] = rhs[p22(a, b)];
+        }
+    }
+    let p12m = out.fixed_view::<3, 3>(0, 3).into_owned();
+    let p22m = out.fixed_view::<3, 3>(3, 3).into_owned();
+    let xm = ac.fixed_view::<3, 3>(3, 0);
+    let ym = ac.fixed_view::<3, 3>(3, 3);
+    let e = -(xm.transpose() * p22m + p12m * ym + m.fixed_view::<3, 3>(0, 3));
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(&((e + e.transpose()) * 0.5));
+    out.iter().all(|v| v.is_finite()).then_some(out)
+}
+
+/// Solves `a x = b` by Gaussian elimination with partial pivoting, overwriting both; `false`
+/// when a pivot vanishes (or is NaN). Row-major on the stack: nalgebra's generic LU spent
+/// most of the LQR step's time on copies and permutation bookkeeping at this size (profiled).
+fn solve_in_place<const N: usize>(a: &mut [[f64; N]; N], b: &mut [f64; N]) -> bool {
+    for k in 0..N {
+        let mut pivot_row = k;
+        let mut largest = a[k][k].abs();
+        for (i, row) in a.iter().enumerate().skip(k + 1) {
+            if row[k].abs() > largest {
+                largest = row[k].abs();
+                pivot_row = i;
+            }
+        }
+        if !(largest > 0.0) {
+            return false;
+        }
+        a.swap(k, pivot_row);
+        b.swap(k, pivot_row);
+        let (done, rest) = a.split_at_mut(k + 1);
+        let pivot = &done[k];
+        for (offset, row) in rest.iter_mut().enumerate() {
+            let factor = row[k] / pivot[k];
+            if factor != 0.0 {
+                for j in k + 1..N {
+                    row[j] -= factor * pivot[j];
+                }
+                b[k + 1 + offset] -= factor * b[k];
+            }
+        }
+    }
+    for k in (0..N).rev() {
+        let mut sum = b[k];
+        for j in k + 1..N {
+            sum -= a[k][j] * b[j];
+        }
+        b[k] = sum / a[k][k];
+    }
+    true
 }
 
 /// The base's linear model at one configuration: `xdot = A x + B u`, cost `x^T Q x + u^T R u`.
@@ -132,14 +252,18 @@ pub fn solve_care(sys: &BaseSystem) -> Result<(Matrix6, usize)> {
     let g = (sys.q.fixed_view::<3, 3>(0, 0).trace() * sys.q.fixed_view::<3, 3>(3, 3).trace()).sqrt().max(1e-12);
     let mut k = sys.damping_gain(g);
     let mut p = Matrix6::zeros();
+    let mut last_change = f64::INFINITY;
     for iteration in 1..=100 {
         let next = sys.newton_step(&k).ok_or_else(|| Error::Riccati { reason: "closed loop lost stability during Newton-Kleinman".into() })?;
         let change = relative_change(&next, &p);
         p = next;
         k = sys.gain(&p);
-        if change < 1e-14 {
+        // Quadratic convergence: once the change is small and stops shrinking, it is rounding
+        // noise (which can sit above 1e-14 for a badly scaled H_b) and P is converged.
+        if change < 1e-14 || (change < 1e-10 && change >= last_change) {
             return Ok((p, iteration));
         }
+        last_change = change;
     }
     Err(Error::Riccati { reason: "Newton-Kleinman did not converge in 100 iterations".into() })
 }

@@ -5,7 +5,7 @@ mod common;
 
 use common::Rng;
 use fbrms::model::{compute_kinematics, compute_mass_matrix, Data, Model};
-use fbrms::riccati::{solve_care, BaseRegulator, BaseSystem, Matrix6};
+use fbrms::riccati::{solve_care, solve_lyapunov, BaseRegulator, BaseSystem, Matrix6};
 use fbrms::{scenario, Law, RunParams, SystemParams};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
@@ -178,4 +178,40 @@ fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     println!("LQR 100 s: max relative error of P {:.3e} at t = {:.3} s; {} steps, stats {stats:?}", worst.0, worst.1, sim.steps());
     assert_eq!(sim.steps(), 100_000);
     assert!(worst.0 <= 1e-6, "P off by {:e} at t = {}", worst.0, worst.1);
+}
+
+/// `Ac^T X + X Ac + M = 0` by the Kronecker form `(I (x) Ac^T + Ac^T (x) I) vec X = -vec M`.
+fn lyapunov_by_kronecker(ac: &DMatrix<f64>, m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = ac.nrows();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let op = eye.kronecker(&ac.transpose()) + ac.transpose().kronecker(&eye);
+    let rhs = -DMatrix::from_column_slice(n * n, 1, m.as_slice());
+    let x = op.lu().solve(&rhs).unwrap();
+    DMatrix::from_column_slice(n, n, x.as_slice())
+}
+
+#[test]
+fn lyapunov_solver_matches_the_kronecker_form_on_both_paths() {
+    let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    let mut rng = Rng::new(91);
+    for (i, h_b) in sample_base_inertias(5).iter().enumerate() {
+        let sys = BaseSystem::new(h_b, &k, &Matrix3::from_diagonal(&Vector3::new(5.0, 0.0, 50.0)), 1e-3).unwrap();
+        let (p, _) = solve_care(&sys).unwrap();
+        let m_half = nalgebra::Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let m = m_half * m_half.transpose() * 100.0;
+        // The base's closed loops, [[0, I], [X, Y]] (the fast path), at two gains, and a
+        // general stable matrix (the full 21-unknown path).
+        let general = nalgebra::Matrix6::from_fn(|r, c| if r == c { -3.0 } else { 0.0 }) + nalgebra::Matrix6::from_fn(|_, _| rng.range(-0.4, 0.4));
+        for (what, ac) in [("optimal loop", sys.a - sys.b * sys.gain(&p)), ("damping loop", sys.a - sys.b * sys.damping_gain(400.0)), ("general", general)] {
+            let got = solve_lyapunov(&ac, &m).unwrap();
+            let want = lyapunov_by_kronecker(&dense6(&ac), &dense6(&m));
+            let err = common::rel_diff(&dense6(&got), &want);
+            assert!(err < 1e-9, "state {i}, {what}: Lyapunov solution off by {err:e}");
+            assert!((got - got.transpose()).norm() <= 1e-14 * got.norm());
+        }
+    }
+    // An unstable loop with eigenvalues a + b = 0 has no unique solution: refused, not garbage.
+    let mut marginal = nalgebra::Matrix6::zeros();
+    marginal.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+    assert!(solve_lyapunov(&marginal, &Matrix6::identity()).is_none());
 }
