@@ -160,7 +160,7 @@ fn solve_in_place<const N: usize>(a: &mut [[f64; N]; N], b: &mut [f64; N]) -> bo
                 pivot_row = i;
             }
         }
-        if !(largest > 0.0) {
+        if largest.is_nan() || largest == 0.0 {
             return false;
         }
         a.swap(k, pivot_row);

@@ -37,12 +37,12 @@ fn controller_refuses_non_finite_states_and_references() {
         let mut data = Data::new();
         let tip = scenario::tip_position(&model, &start());
         for s in poisoned_states() {
-            let r = ctl.compute(&model, &mut data, &s, &TaskPoint::at_rest(tip), 0.0).map(|o| *o);
+            let r = ctl.compute(&model, &mut data, &s, &TaskPoint::at_rest(tip), 0.0).copied();
             assert!(matches!(r, Err(Error::NonFinite { .. })), "{law}: state {s:?} gave {r:?}");
         }
         let mut bad_ref = TaskPoint::at_rest(tip);
         bad_ref.velocity.y = f64::NAN;
-        let r = ctl.compute(&model, &mut data, &start(), &bad_ref, 0.0).map(|o| *o);
+        let r = ctl.compute(&model, &mut data, &start(), &bad_ref, 0.0).copied();
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{law}: NaN reference gave {r:?}");
         // And the controller still works after refusing.
         ctl.compute(&model, &mut data, &start(), &TaskPoint::at_rest(tip), 0.0).unwrap();
