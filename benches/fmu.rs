@@ -8,7 +8,8 @@
 //! ```
 //!
 //! Timings on a shared machine are noisy; instruction counts are not. With
-//! `FBRMS_BENCH_RUN=native` (or `fmu`) the bench binary makes one 100 s LQR run that way
+//! `FBRMS_BENCH_RUN=native` (or `adapted`: the FMU's simulation type stepped natively, or
+//! `fmu`) the bench binary makes one 100 s LQR run that way
 //! and exits, for `perf stat -e instructions:u target/release/deps/fmu-*`.
 
 use std::ffi::CString;
@@ -17,6 +18,7 @@ use std::ptr::null_mut;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
+use fbrms::fmi::adapter::{build_simulation, FmuInputs, FmuParams};
 use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
@@ -50,7 +52,7 @@ fn fmu_steps(c: Fmi2Component, k0: u64, k1: u64) {
     }
 }
 
-fn per_step(c: &mut Criterion) -> (f64, f64) {
+fn per_step(c: &mut Criterion) {
     let params = RunParams::default();
     let mut native = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
     native.run_until(START, |_| {}).unwrap();
@@ -62,8 +64,6 @@ fn per_step(c: &mut Criterion) -> (f64, f64) {
 
     let mut group = c.benchmark_group("one 1 ms step, LQR");
     group.measurement_time(Duration::from_secs(10));
-    let mut native_ns = 0.0;
-    let mut fmu_ns = 0.0;
     group.bench_function("native Simulation::step", |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
@@ -76,7 +76,6 @@ fn per_step(c: &mut Criterion) -> (f64, f64) {
                 total += t.elapsed();
                 black_box(sim.state());
             }
-            native_ns = total.as_nanos() as f64 / (iters.div_ceil(STEPS) * STEPS) as f64;
             total.mul_f64(iters as f64 / (iters.div_ceil(STEPS) * STEPS) as f64)
         })
     });
@@ -89,16 +88,42 @@ fn per_step(c: &mut Criterion) -> (f64, f64) {
                 fmu_steps(fmu, k0, k0 + STEPS);
                 total += t.elapsed();
             }
-            fmu_ns = total.as_nanos() as f64 / (iters.div_ceil(STEPS) * STEPS) as f64;
             total.mul_f64(iters as f64 / (iters.div_ceil(STEPS) * STEPS) as f64)
         })
     });
     group.finish();
+
+    // Alternating blocks from the same state, best of many: robust to a loaded machine.
+    // The adapter's own simulation type, stepped natively, separates the cost of the
+    // reference enum from the cost of the FMI layer.
+    let mut adapted = build_simulation(&FmuParams::default(), &FmuInputs::default(), 0.0).unwrap();
+    adapted.run_until(START, |_| {}).unwrap();
+    let (mut native_ns, mut adapted_ns, mut fmu_ns) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..200 {
+        let mut sim = adapted.clone();
+        let t = Instant::now();
+        for _ in 0..STEPS {
+            sim.step().unwrap();
+        }
+        adapted_ns = adapted_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+        black_box(sim.state());
+        let mut sim = native.clone();
+        let t = Instant::now();
+        for _ in 0..STEPS {
+            sim.step().unwrap();
+        }
+        native_ns = native_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+        black_box(sim.state());
+        assert_eq!(unsafe { fmi2SetFMUstate(fmu, saved) }, 0);
+        let t = Instant::now();
+        fmu_steps(fmu, k0, k0 + STEPS);
+        fmu_ns = fmu_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+    }
     unsafe {
         fmi2FreeFMUstate(fmu, &mut saved);
         fmi2FreeInstance(fmu);
     }
-    (native_ns, fmu_ns)
+    println!("\nper 1 ms LQR step (best of 200 alternating blocks of 1000 steps from t = 10 s): native {native_ns:.0} ns, native Simulation<3, Reference> {adapted_ns:.0} ns, fmi2DoStep {fmu_ns:.0} ns: FMU overhead {:+.1} % over the native step, {:+.1} % over the same simulation type", 100.0 * (fmu_ns / native_ns - 1.0), 100.0 * (fmu_ns / adapted_ns - 1.0));
 }
 
 fn whole_run(c: &mut Criterion) {
@@ -123,32 +148,43 @@ fn whole_run(c: &mut Criterion) {
     group.finish();
 }
 
-/// The best of a few alternating 100 s runs each way: on a shared machine, alternating
+/// The best of six alternating 100 s runs each way: on a shared machine, alternating
 /// keeps both sides under the same load, and the minimum is the least disturbed.
 fn alternating_whole_runs() -> (f64, f64) {
     let params = RunParams::default();
     let (mut native, mut fmu) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..4 {
+    let run_native = || {
         let t = Instant::now();
         let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
         sim.run_until(100.0, |_| {}).unwrap();
         black_box(sim.metrics());
-        native = native.min(t.elapsed().as_secs_f64());
+        t.elapsed().as_secs_f64()
+    };
+    let run_fmu = || {
         let t = Instant::now();
         let c = instantiate();
         fmu_steps(c, 0, 100_000);
         unsafe { fmi2FreeInstance(c) };
-        fmu = fmu.min(t.elapsed().as_secs_f64());
+        t.elapsed().as_secs_f64()
+    };
+    // Which goes first alternates too, so neither always runs in the other's wake.
+    for i in 0..6 {
+        if i % 2 == 0 {
+            native = native.min(run_native());
+            fmu = fmu.min(run_fmu());
+        } else {
+            fmu = fmu.min(run_fmu());
+            native = native.min(run_native());
+        }
     }
     (native, fmu)
 }
 
 fn benches(c: &mut Criterion) {
-    let (native, fmu) = per_step(c);
+    per_step(c);
     whole_run(c);
     let (native_run, fmu_run) = alternating_whole_runs();
-    println!("\nper 1 ms LQR step (criterion means): native {native:.0} ns, fmi2DoStep {fmu:.0} ns, FMU overhead {:+.1} %", 100.0 * (fmu / native - 1.0));
-    println!("100 s LQR run (best of 4, alternating): native {:.3} s, 100000 x fmi2DoStep {:.3} s, FMU overhead {:+.1} %", native_run, fmu_run, 100.0 * (fmu_run / native_run - 1.0));
+    println!("100 s LQR run (best of 6, alternating): native {:.3} s, 100000 x fmi2DoStep {:.3} s, FMU overhead {:+.1} %", native_run, fmu_run, 100.0 * (fmu_run / native_run - 1.0));
 }
 
 fn one_run(kind: &str) {
@@ -159,12 +195,17 @@ fn one_run(kind: &str) {
             sim.run_until(100.0, |_| {}).unwrap();
             black_box(sim.metrics());
         }
+        "adapted" => {
+            let mut sim = build_simulation(&FmuParams::default(), &FmuInputs::default(), 0.0).unwrap();
+            sim.run_until(100.0, |_| {}).unwrap();
+            black_box(sim.metrics());
+        }
         "fmu" => {
             let c = instantiate();
             fmu_steps(c, 0, 100_000);
             unsafe { fmi2FreeInstance(c) };
         }
-        other => panic!("FBRMS_BENCH_RUN must be native or fmu, got {other}"),
+        other => panic!("FBRMS_BENCH_RUN must be native, adapted or fmu, got {other}"),
     }
 }
 
