@@ -43,20 +43,20 @@ size_t ping_pong(size_t k, size_t len) {
     return (k / len) % 2 == 0 ? k % len : len - 1 - k % len;
 }
 
-// Median over repetitions of the mean time per call, ns.
+// Best time per call over many short batches, ns: on a loaded machine some batches run
+// undisturbed (the same statistic as the interleaved report of `cargo bench --bench capi`).
 template <class F>
-double ns_per_call(F&& call) {
-    const size_t calls = 200000;
-    for (size_t k = 0; k < calls / 10; ++k) call(k);  // warm-up
-    std::vector<double> samples;
-    for (int rep = 0; rep < 9; ++rep) {
+double ns_per_call(F&& call, size_t calls_per_batch) {
+    size_t k = 0;
+    for (size_t i = 0; i < 10 * calls_per_batch; ++i) call(k++);  // warm-up
+    double best = 1e300;
+    for (int batch = 0; batch < 300; ++batch) {
         auto t0 = std::chrono::steady_clock::now();
-        for (size_t k = 0; k < calls; ++k) call(k);
+        for (size_t i = 0; i < calls_per_batch; ++i) call(k++);
         auto t1 = std::chrono::steady_clock::now();
-        samples.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / calls);
+        best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count() / calls_per_batch);
     }
-    std::sort(samples.begin(), samples.end());
-    return samples[samples.size() / 2];
+    return best;
 }
 
 volatile double sink;
@@ -78,27 +78,27 @@ int main() {
     const double t_mass = ns_per_call([&](size_t k) {
         failures += fbrms_model_mass_matrix(m, states[ping_pong(k, len)].q, h) != FBRMS_STATUS_OK;
         sink = h[7];
-    });
+    }, 2000);
     double qdd[6];
     const double tau0[3] = {100.0, -50.0, 5.0};
     const double t_fd = ns_per_call([&](size_t k) {
         const auto& s = states[ping_pong(k, len)];
         failures += fbrms_model_forward_dynamics(m, s.q, s.qd, tau0, nullptr, qdd) != FBRMS_STATUS_OK;
         sink = qdd[4];
-    });
+    }, 2000);
     double tau[3];
     const double t_lqr = ns_per_call([&](size_t k) {
         const auto& s = states[ping_pong(k, len)];
         failures += fbrms_controller_torque(lqr, s.q, s.qd, s.x_d, s.xd_d, s.xdd_d, tau) != FBRMS_STATUS_OK;
         sink = tau[1];
-    });
+    }, 200);
     fbrms_controller_free(lqr);
     fbrms_model_free(m);
     if (failures) {
         std::fprintf(stderr, "%d calls failed\n", failures);
         return 1;
     }
-    std::printf("C++ through the C ABI, ns per call (median of 9 x 200000 calls):\n");
+    std::printf("C++ through the C ABI, ns per call (best of 300 batches):\n");
     std::printf("  fbrms_model_mass_matrix       %8.1f\n", t_mass);
     std::printf("  fbrms_model_forward_dynamics  %8.1f\n", t_fd);
     std::printf("  fbrms_controller_torque (LQR) %8.1f\n", t_lqr);

@@ -99,11 +99,12 @@ install_test() {
     [ "$(pkg-config --modversion fbrms)" = "$(sed -n 's/^version = "\(.*\)"/\1/p' "$ROOT/Cargo.toml" | head -1)" ] || { echo "pkg-config version"; return 1; }
     # Shared: found at run time through the rpath, from the prefix (not the build tree).
     cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags --libs fbrms) -o "$WORK/app_shared" || return 1
-    ldd "$WORK/app_shared" | grep -q "$prefix/lib/libfbrms.so" || { ldd "$WORK/app_shared"; echo "not linked to the installed .so"; return 1; }
+    # (grep on a here-string: `ldd | grep -q` fails under pipefail when grep exits first)
+    grep -q "$prefix/lib/libfbrms.so" <<<"$(ldd "$WORK/app_shared")" || { ldd "$WORK/app_shared"; echo "not linked to the installed .so"; return 1; }
     "$WORK/app_shared" 1 || return 1
     # Static: the archive and the system libraries it needs.
     cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags fbrms) "$prefix/lib/libfbrms.a" $(pkg-config --static --libs-only-other --libs-only-l fbrms | sed 's/-lfbrms//') -o "$WORK/app_static" || return 1
-    ! ldd "$WORK/app_static" | grep -q libfbrms || { echo "static build still needs libfbrms.so"; return 1; }
+    ! grep -q libfbrms <<<"$(ldd "$WORK/app_static")" || { echo "static build still needs libfbrms.so"; return 1; }
     "$WORK/app_static" 1
 }
 step "install into a prefix, build with pkg-config (shared and static)" install_test
