@@ -8,6 +8,10 @@
  * joints, n = n_b + n_m generalized coordinates (base first), n_t = 2 task coordinates:
  * read them with fbrms_model_dims. Inputs must be finite. Handles are opaque; a handle is
  * used by one thread at a time, different handles from any threads at once.
+ *
+ * Install: `cargo build --release && target/release/fbrms install --prefix DIR` puts
+ * lib/libfbrms.so, lib/libfbrms.a, include/fbrms.h and lib/pkgconfig/fbrms.pc under DIR;
+ * then PKG_CONFIG_PATH=DIR/lib/pkgconfig cc app.c $(pkg-config --cflags --libs fbrms).
  */
 
 #ifndef FBRMS_H

@@ -6,6 +6,8 @@
 macro_rules! arm_sized_enum {
     ($(#[$meta:meta])* $name:ident of $inner:ident) => {
         $(#[$meta])*
+        // The handle boxes the whole enum once; boxing each variant would add an indirection per call.
+        #[allow(clippy::large_enum_variant)]
         pub(crate) enum $name {
             N2($inner<2>),
             N3($inner<3>),

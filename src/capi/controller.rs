@@ -63,7 +63,7 @@ impl FbrmsGains {
     }
 
     /// The core's gains; sizes and values are checked where they are used.
-    pub(crate) fn to_params(&self) -> Result<GainParams, Fault> {
+    pub(crate) fn to_params(self) -> Result<GainParams, Fault> {
         if self.joint_damping_count > FBRMS_MAX_ARM_LINKS {
             return Err(Error::WrongSize { name: "joint_damping_count".into(), expected: FBRMS_MAX_ARM_LINKS, got: self.joint_damping_count }.into());
         }

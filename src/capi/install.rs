@@ -33,6 +33,10 @@ pub fn install_from(lib_dir: &Path, prefix: &Path) -> Result<()> {
             )));
         }
     }
+    // Checked before anything is written, so that a refused prefix is left untouched.
+    if prefix.to_string_lossy().chars().any(char::is_whitespace) {
+        return Err(Error::Io(format!("prefix `{}` contains white space, which pkg-config files cannot hold", prefix.display())));
+    }
     let lib_out = prefix.join("lib");
     let pkgconfig = lib_out.join("pkgconfig");
     let include = prefix.join("include");

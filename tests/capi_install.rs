@@ -1,0 +1,67 @@
+//! `install_from` lays out a prefix that pkg-config and a C compiler can use. (run.sh also
+//! installs through the CLI and compiles and runs a program with pkg-config.)
+
+use std::fs;
+use std::path::PathBuf;
+
+use fbrms::capi::install::{install_from, pkg_config_file};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fbrms-capi-install-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn installs_libraries_header_and_pkg_config_file() {
+    let build = scratch("build");
+    // Stand-ins for the built libraries: install must copy them byte for byte.
+    fs::write(build.join("libfbrms.so"), b"shared object bytes").unwrap();
+    fs::write(build.join("libfbrms.a"), b"archive bytes").unwrap();
+    let prefix = scratch("prefix").join("nested/usr");
+    install_from(&build, &prefix).unwrap();
+
+    assert_eq!(fs::read(prefix.join("lib/libfbrms.so")).unwrap(), b"shared object bytes");
+    assert_eq!(fs::read(prefix.join("lib/libfbrms.a")).unwrap(), b"archive bytes");
+    let header = fs::read_to_string(prefix.join("include/fbrms.h")).unwrap();
+    let committed = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/include/fbrms.h")).unwrap();
+    assert_eq!(header, committed);
+
+    let pc = fs::read_to_string(prefix.join("lib/pkgconfig/fbrms.pc")).unwrap();
+    let absolute = fs::canonicalize(&prefix).unwrap();
+    assert!(pc.starts_with(&format!("prefix={}\n", absolute.display())), "{pc}");
+    assert!(pc.contains(&format!("Version: {}\n", env!("CARGO_PKG_VERSION"))));
+    assert!(pc.contains("Cflags: -I${includedir}\n"));
+    assert!(pc.contains("Libs: -L${libdir} -Wl,-rpath,${libdir} -lfbrms\n"));
+    assert!(pc.contains("Libs.private: ") && pc.contains("-lpthread"));
+
+    // Installing again over an existing prefix replaces the files.
+    fs::write(build.join("libfbrms.so"), b"newer").unwrap();
+    install_from(&build, &prefix).unwrap();
+    assert_eq!(fs::read(prefix.join("lib/libfbrms.so")).unwrap(), b"newer");
+}
+
+#[test]
+fn refuses_without_built_libraries_or_with_a_spaced_prefix() {
+    let build = scratch("empty");
+    let err = install_from(&build, &scratch("p1")).unwrap_err().to_string();
+    assert!(err.contains("libfbrms.so not found") && err.contains("cargo build --release"), "{err}");
+
+    fs::write(build.join("libfbrms.so"), b"x").unwrap();
+    let err = install_from(&build, &scratch("p2")).unwrap_err().to_string();
+    assert!(err.contains("libfbrms.a not found"), "{err}");
+
+    fs::write(build.join("libfbrms.a"), b"x").unwrap();
+    let spaced = scratch("p3").join("with space");
+    let err = install_from(&build, &spaced).unwrap_err().to_string();
+    assert!(err.contains("white space"), "{err}");
+    assert!(!spaced.exists(), "a refused prefix is left untouched");
+}
+
+#[test]
+fn pkg_config_variables_are_relative_to_the_prefix() {
+    let pc = pkg_config_file("/opt/fbrms");
+    let lines: Vec<&str> = pc.lines().collect();
+    assert_eq!(&lines[..3], ["prefix=/opt/fbrms", "libdir=${prefix}/lib", "includedir=${prefix}/include"]);
+}
