@@ -166,7 +166,11 @@ fn set_last_error(message: String) {
 /// Pointer to the calling thread's last message, valid until the next failing call on it.
 pub(crate) fn last_error_ptr() -> *const c_char {
     // The CString lives in the thread-local until replaced, so the pointer outlives this borrow.
-    LAST_ERROR.with(|slot| slot.borrow().as_ptr())
+    // During thread teardown the slot may be gone: answer "" rather than panic into C.
+    catch_unwind(|| LAST_ERROR.try_with(|slot| slot.borrow().as_ptr()).ok())
+        .ok()
+        .flatten()
+        .unwrap_or(c"".as_ptr())
 }
 
 /// Runs an ABI body: converts its fault into a status and message, and stops any panic here.
