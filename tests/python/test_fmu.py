@@ -1,6 +1,8 @@
 """The FMU as a strict FMI 2.0 importer (fmpy 0.3) sees it, against the native library."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -146,13 +148,31 @@ def test_a_static_base_force_deflects_the_spring_by_f_over_k(fmu_path):
     assert np.max(result["q_b[1]"]) > 1.2 * force_x / k_x
 
 
+# fmpy formats log messages through a native proxy that keeps the last Python logger in a
+# process-wide static; once that logger is garbage collected, the next FMU that logs in the
+# same process jumps into freed memory. A custom logger therefore runs in its own process.
+REFUSAL_SCRIPT = """
+import sys
+from fmpy import simulate_fmu
+messages = []
+def logger(env, name, status, category, message):
+    messages.append(message.decode())
+try:
+    simulate_fmu(sys.argv[1], stop_time=0.01, step_size=1e-3, start_values={"m_base": -1.0}, logger=logger, timeout=float(sys.argv[2]))
+    print("ACCEPTED")
+except Exception as e:
+    print("REFUSED", type(e).__name__)
+for m in messages:
+    print("LOG", m)
+"""
+
+
 def test_bad_start_value_is_refused_with_a_logged_reason(fmu_path):
-    messages = []
-    def logger(env, name, status, category, message):
-        messages.append(message.decode())
-    with pytest.raises(Exception):
-        simulate_fmu(fmu_path, stop_time=0.01, step_size=1e-3, start_values={"m_base": -1.0}, logger=logger, timeout=TIMEOUT_S)
-    assert any("m_base" in m for m in messages), messages
+    run = subprocess.run([sys.executable, "-c", REFUSAL_SCRIPT, str(fmu_path), str(TIMEOUT_S)], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert lines and lines[0].startswith("REFUSED"), run.stdout
+    assert any(line.startswith("LOG") and "m_base" in line for line in lines), run.stdout
 
 
 def test_a_run_that_cannot_go_on_stops_early_with_finite_outputs(fmu_path):
