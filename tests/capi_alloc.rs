@@ -1,40 +1,14 @@
 //! The per-call paths of the C ABI allocate nothing on success: a counting global allocator
 //! watches `fbrms_model_*`, `fbrms_controller_torque` (every law) and `fbrms_sim_step`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::ptr;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fbrms::capi::*;
 
-struct Counting;
+#[path = "common/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, p: *mut u8, layout: Layout) {
-        System.dealloc(p, layout)
-    }
-    unsafe fn realloc(&self, p: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        System.realloc(p, layout, size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
-}
-
-// One test function: the counter is global, and parallel tests would count each other.
 #[test]
 fn per_call_paths_do_not_allocate() {
     let mut m = ptr::null_mut();
@@ -46,7 +20,7 @@ fn per_call_paths_do_not_allocate() {
     let qd = [0.02, 0.01, -0.003, 0.1, -0.2, 0.3];
     let tau = [10.0, 5.0, -1.0];
     let (mut h, mut c, mut j, mut x, mut a, mut qdd, mut e) = ([0.0; 36], [0.0; 6], [0.0; 12], [0.0; 2], [0.0; 2], [0.0; 6], 0.0);
-    let n = allocations_during(|| unsafe {
+    let (n, ()) = allocations_in(|| unsafe {
         for _ in 0..100 {
             assert_eq!(fbrms_model_mass_matrix(m, q.as_ptr(), h.as_mut_ptr()), FbrmsStatus::Ok);
             assert_eq!(fbrms_model_bias_forces(m, q.as_ptr(), qd.as_ptr(), c.as_mut_ptr()), FbrmsStatus::Ok);
@@ -67,7 +41,7 @@ fn per_call_paths_do_not_allocate() {
         let mut diag = std::mem::MaybeUninit::uninit();
         // The first LQR call solves the Riccati equation from scratch; count the updates after it.
         assert_eq!(unsafe { fbrms_controller_torque(ctrl, q.as_ptr(), qd.as_ptr(), x_d.as_ptr(), v.as_ptr(), acc.as_ptr(), out.as_mut_ptr()) }, FbrmsStatus::Ok);
-        let n = allocations_during(|| unsafe {
+        let (n, ()) = allocations_in(|| unsafe {
             let mut qk = q;
             for k in 0..100 {
                 qk[3] = q[3] + 1e-4 * k as f64; // drift so that LQR's H_b changes
@@ -83,7 +57,7 @@ fn per_call_paths_do_not_allocate() {
     assert_eq!(unsafe { fbrms_sim_new(m, FBRMS_LAW_LQR, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
     let mut metrics = std::mem::MaybeUninit::uninit();
     let mut t = 0.0;
-    let n = allocations_during(|| unsafe {
+    let (n, ()) = allocations_in(|| unsafe {
         assert_eq!(fbrms_sim_step(sim, 2000), FbrmsStatus::Ok);
         assert_eq!(fbrms_sim_metrics(sim, metrics.as_mut_ptr()), FbrmsStatus::Ok);
         assert_eq!(fbrms_sim_time(sim, &mut t), FbrmsStatus::Ok);

@@ -1,7 +1,5 @@
 //! A master's per-step calls (set inputs, fmi2DoStep, get outputs) allocate nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::ffi::CString;
 use std::ptr::null_mut;
 
@@ -10,52 +8,9 @@ use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, FMI2_CO_SIMULATION};
 use fbrms::fmi::variables::{by_name, variables, Causality};
 
-struct Counting;
-
-thread_local! {
-    static ACTIVE: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note_allocation() {
-    let _ = ACTIVE.try_with(|active| {
-        if active.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note_allocation();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note_allocation();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_in(f: impl FnOnce()) -> u64 {
-    COUNT.with(|c| c.set(0));
-    ACTIVE.with(|a| a.set(true));
-    f();
-    ACTIVE.with(|a| a.set(false));
-    COUNT.with(|c| c.get())
-}
+#[path = "common/counting_allocator.rs"]
+mod counting_allocator;
+use counting_allocator::allocations_in;
 
 #[test]
 fn per_step_calls_allocate_nothing() {
@@ -75,7 +30,7 @@ fn per_step_calls_allocate_nothing() {
         let mut output_values = vec![0.0; outputs.len()];
         unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_mut_ptr()) };
         let mut status = 0;
-        let count = allocations_in(|| {
+        let (count, ()) = allocations_in(|| {
             for k in 0..200u32 {
                 let t = f64::from(k) * 1e-3;
                 input_values[6] = 0.1 * f64::from(k % 7); // F_base_x changes every step
