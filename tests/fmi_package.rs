@@ -26,3 +26,15 @@ fn the_fmu_holds_description_binary_and_documentation() {
         std::fs::remove_dir_all(&out).unwrap();
     }
 }
+
+#[test]
+fn a_library_from_other_sources_is_recognised() {
+    use fbrms::fmi::package::{is_from_these_sources, SOURCE_MARK};
+    assert!(is_from_these_sources(format!("\x7fELF...{SOURCE_MARK}...").as_bytes()));
+    let (prefix, hash) = SOURCE_MARK.split_once(':').unwrap();
+    let flipped: String = hash.chars().map(|c| if c == '0' { '1' } else if c.is_ascii_hexdigit() { '0' } else { c }).collect();
+    let other = format!("{prefix}:{flipped}");
+    assert_ne!(other, SOURCE_MARK);
+    assert!(!is_from_these_sources(format!("\x7fELF...{other}...").as_bytes()), "a foreign mark must not pass");
+    assert!(!is_from_these_sources(b"\x7fELF without any mark"));
+}

@@ -12,6 +12,31 @@ use super::variables::{variables, Access, Causality, VarType};
 /// File name cargo gives the crate's cdylib.
 pub const CDYLIB_NAME: &str = "libfbrms.so";
 
+/// Marks the sources a binary was built from (hash set by build.rs).
+pub const SOURCE_MARK: &str = concat!("fbrms-source-mark:", env!("FBRMS_SOURCE_HASH"), ";");
+
+const fn mark_bytes<const N: usize>(text: &str) -> [u8; N] {
+    let bytes = text.as_bytes();
+    let mut out = [0u8; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = bytes[i];
+        i += 1;
+    }
+    out
+}
+
+/// The same mark as bytes in the cdylib: exported, so that the linker keeps it.
+#[doc(hidden)]
+#[no_mangle]
+pub static fbrms_source_mark: [u8; SOURCE_MARK.len()] = mark_bytes(SOURCE_MARK);
+
+/// Whether `binary` (a shared library's bytes) was built from the same sources as this program.
+pub fn is_from_these_sources(binary: &[u8]) -> bool {
+    let mark = SOURCE_MARK.as_bytes();
+    binary.windows(mark.len()).any(|w| w == mark)
+}
+
 /// Builds `out_dir/FBRMS.fmu` from the crate's cdylib found next to the running executable
 /// (or one directory up, where cargo puts it for examples, tests and benches).
 pub fn build_fmu(out_dir: &Path) -> Result<PathBuf> {
@@ -21,6 +46,13 @@ pub fn build_fmu(out_dir: &Path) -> Result<PathBuf> {
     let library = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
         Error::Io(format!("{CDYLIB_NAME} not found next to {} (looked at {:?}); build the library first (cargo build --release)", exe.display(), candidates))
     })?;
+    let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
+    if !is_from_these_sources(&binary) {
+        return Err(Error::Io(format!(
+            "{} was built from other sources than this program (cargo run rebuilds the program, not the library); run `cargo build --release` first",
+            library.display()
+        )));
+    }
     build_fmu_from(library, out_dir)
 }
 
