@@ -1,35 +1,15 @@
 //! `fbrms paper`: the full scenario job, its metrics.json, series and figures, and its
 //! refusal to report anything when a run fails.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use serde_json::Value;
 
+#[path = "common/cli.rs"]
+mod cli;
+use cli::*;
+
 const LAWS: [&str; 4] = ["none", "mbdf", "bedp", "lqr"];
-
-fn fbrms(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fbrms")).args(args).output().expect("the fbrms binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_paper").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn sorted_keys(v: &Value) -> Vec<String> {
-    let mut keys: Vec<String> = v.as_object().expect("an object").keys().cloned().collect();
-    keys.sort();
-    keys
-}
-
-fn sorted(keys: &[&str]) -> Vec<String> {
-    let mut keys: Vec<String> = keys.iter().map(|k| k.to_string()).collect();
-    keys.sort();
-    keys
-}
 
 fn csv_rows(path: &Path) -> (String, usize) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -43,7 +23,7 @@ fn csv_rows(path: &Path) -> (String, usize) {
 #[test]
 #[cfg_attr(debug_assertions, ignore = "simulates 640 s; run with --release")]
 fn paper_writes_exact_metrics_series_and_figures() {
-    let out = scratch("full");
+    let out = scratch("cli_paper", "full");
     let o = fbrms(&["paper", "--out", out.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -91,7 +71,7 @@ fn paper_writes_exact_metrics_series_and_figures() {
 
 #[test]
 fn paper_fails_as_a_whole_when_a_run_fails_and_reports_nothing() {
-    let out = scratch("unreachable");
+    let out = scratch("cli_paper", "unreachable");
     let params = out.join("params.json");
     std::fs::write(&params, r#"{"trajectory": {"amplitude_x": 0.5, "amplitude_y": 1.0}}"#).unwrap();
     let o = fbrms(&["paper", "--params", params.to_str().unwrap(), "--out", out.to_str().unwrap()]);

@@ -1,51 +1,18 @@
 //! The `fbrms` binary's `simulate`, `defaults` and error paths, run as a user would.
 //! Short simulated durations keep these fast in debug builds too.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 use serde_json::Value;
 
-fn fbrms(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fbrms")).args(args).output().expect("the fbrms binary runs")
-}
-
-/// A fresh directory per test under the target dir (removed first if a previous run left it).
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_simulate").join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+#[path = "common/cli.rs"]
+mod cli;
+use cli::*;
 
 fn write_params(dir: &Path, json: &str) -> String {
     let path = dir.join("params.json");
     std::fs::write(&path, json).unwrap();
     path.to_string_lossy().into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn sorted_keys(v: &Value) -> Vec<String> {
-    let mut keys: Vec<String> = v.as_object().expect("an object").keys().cloned().collect();
-    keys.sort();
-    keys
-}
-
-fn sorted(keys: &[&str]) -> Vec<String> {
-    let mut keys: Vec<String> = keys.iter().map(|k| k.to_string()).collect();
-    keys.sort();
-    keys
 }
 
 /// Parses a CSV into its header and numeric rows.
@@ -59,7 +26,7 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 #[test]
 fn tracking_metrics_have_exactly_the_keys_named_by_checkpoint_times() {
-    let dir = scratch("keys");
+    let dir = scratch("cli_simulate", "keys");
     // A small 2 s figure-eight in a 3 s run: checkpoints at the end of the cycle and of the
     // run, as 40 s and 100 s are in the scenario.
     let params = write_params(&dir, r#"{"trajectory": {"amplitude_x": 0.002, "amplitude_y": 0.005, "period": 2.0}}"#);
@@ -89,7 +56,7 @@ fn tracking_metrics_have_exactly_the_keys_named_by_checkpoint_times() {
 
 #[test]
 fn csv_has_the_header_and_a_row_every_10_ms() {
-    let dir = scratch("csv");
+    let dir = scratch("cli_simulate", "csv");
     let o = fbrms(&["simulate", "--law", "bedp", "--duration", "2", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (header, rows) = read_csv(&dir.join("bedp.csv"));
@@ -146,7 +113,7 @@ fn csv_has_the_header_and_a_row_every_10_ms() {
 
 #[test]
 fn free_vibration_case_reports_energy_at_start_and_end() {
-    let dir = scratch("free");
+    let dir = scratch("cli_simulate", "free");
     let o = fbrms(&["simulate", "--law", "lqr", "--case", "free-vibration", "--duration", "1.5", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let json = read_json(&dir.join("metrics.json"));
@@ -161,7 +128,7 @@ fn free_vibration_case_reports_energy_at_start_and_end() {
 
 #[test]
 fn a_bad_parameter_file_is_a_clear_error_with_exit_code_1() {
-    let dir = scratch("bad");
+    let dir = scratch("cli_simulate", "bad");
     let cases = [
         (r#"{"gains": {"kp": -1.0}}"#, "kp"),
         (r#"{"sytem": {}}"#, "sytem"),
@@ -187,7 +154,7 @@ fn a_bad_parameter_file_is_a_clear_error_with_exit_code_1() {
 
 #[test]
 fn an_unreachable_trajectory_fails_naming_the_time_and_writes_no_metrics() {
-    let dir = scratch("unreachable");
+    let dir = scratch("cli_simulate", "unreachable");
     let params = write_params(&dir, r#"{"trajectory": {"amplitude_x": 0.5, "amplitude_y": 1.0}}"#);
     let out = dir.join("out");
     let o = fbrms(&["simulate", "--law", "lqr", "--params", &params, "--out", out.to_str().unwrap()]);
@@ -217,7 +184,7 @@ const FOUR_LINKS: &str = r#"{
 
 #[test]
 fn a_four_link_arm_from_the_parameter_file_runs() {
-    let dir = scratch("four");
+    let dir = scratch("cli_simulate", "four");
     let params = write_params(&dir, FOUR_LINKS);
     for law in ["none", "lqr"] {
         let o = fbrms(&["simulate", "--law", law, "--params", &params, "--duration", "1", "--out", dir.to_str().unwrap()]);
@@ -234,7 +201,7 @@ fn a_four_link_arm_from_the_parameter_file_runs() {
 
 #[test]
 fn defaults_print_a_parameter_file_that_reads_back() {
-    let dir = scratch("defaults");
+    let dir = scratch("cli_simulate", "defaults");
     let o = fbrms(&["defaults"]);
     assert!(o.status.success());
     let json: Value = serde_json::from_slice(&o.stdout).unwrap();
