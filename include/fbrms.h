@@ -609,6 +609,18 @@ FbrmsStatus fbrms_sim_new_with_angles(const FbrmsModel *model,
 FbrmsStatus fbrms_sim_step(FbrmsSim *sim, uint64_t steps);
 
 /**
+ * Applies an external force/torque `f_base = (F_x N, F_y N, M_z N m)` (3 doubles, world
+ * frame, at the base root where the springs attach) from the next step on, held until
+ * changed: how a larger structural simulation couples its motion to this base. The
+ * controller does not know it (it only sees its effect on the state). A non-finite entry
+ * is refused with `FBRMS_STATUS_NON_FINITE` and the force in use is kept.
+ *
+ * # Safety
+ * `sim` a live handle or NULL; `f_base` NULL or 3 readable doubles.
+ */
+FbrmsStatus fbrms_sim_set_base_force(FbrmsSim *sim, const double *f_base);
+
+/**
  * The simulated time, s, into `time`.
  *
  * # Safety

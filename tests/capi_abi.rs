@@ -338,3 +338,37 @@ fn a_failed_step_keeps_the_last_good_state() {
     unsafe { fbrms_sim_free(sim) };
     unsafe { fbrms_model_free(m) };
 }
+
+#[test]
+fn a_base_force_through_the_abi_drives_the_core_simulation_alike() {
+    let force = [40.0, -25.0, 6.0];
+    let steps = 2000;
+    let m = default_model();
+    let gains = default_gains();
+    let mut sim = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_sim_new(m, Law::Lqr.code(), &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok, "{}", last_message());
+    unsafe { fbrms_model_free(m) };
+    assert_eq!(unsafe { fbrms_sim_set_base_force(sim, ptr::null()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_base_force(ptr::null_mut(), force.as_ptr()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_base_force(sim, [f64::NAN, 0.0, 0.0].as_ptr()) }, FbrmsStatus::NonFinite);
+    assert!(last_message().contains("force"), "{}", last_message());
+    assert_eq!(unsafe { fbrms_sim_set_base_force(sim, force.as_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(unsafe { fbrms_sim_step(sim, steps) }, FbrmsStatus::Ok, "{}", last_message());
+    let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
+    assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
+    unsafe { fbrms_sim_free(sim) };
+
+    let params = RunParams::default();
+    let mut forced = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    forced.set_base_force(Vector3::from(force)).unwrap();
+    let mut free = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    for _ in 0..steps {
+        forced.step().unwrap();
+        free.step().unwrap();
+    }
+    assert_eq!(q, flat(&forced.state().q), "the refused NaN force must not have been applied");
+    assert_eq!(qd, flat(&forced.state().qd));
+    // The force really acts: after 2 s the base has moved measurably off the unforced run.
+    let dx = (forced.state().q.base - free.state().q.base).xy().norm();
+    assert!(dx > 1e-4, "base moved only {dx} m off the unforced run");
+}

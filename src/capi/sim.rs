@@ -192,6 +192,25 @@ pub unsafe extern "C" fn fbrms_sim_step(sim: *mut FbrmsSim, steps: u64) -> Fbrms
     })
 }
 
+/// Applies an external force/torque `f_base = (F_x N, F_y N, M_z N m)` (3 doubles, world
+/// frame, at the base root where the springs attach) from the next step on, held until
+/// changed: how a larger structural simulation couples its motion to this base. The
+/// controller does not know it (it only sees its effect on the state). A non-finite entry
+/// is refused with `FBRMS_STATUS_NON_FINITE` and the force in use is kept.
+///
+/// # Safety
+/// `sim` a live handle or NULL; `f_base` NULL or 3 readable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_set_base_force(sim: *mut FbrmsSim, f_base: *const f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle_mut(sim, "sim")?;
+        check_ptr(f_base, "f_base")?;
+        let force = nalgebra::Vector3::from_column_slice(std::slice::from_raw_parts(f_base, 3));
+        arm_dispatch!(ArmSim, &mut s.arm, run => run.set_base_force(force))?;
+        Ok(())
+    })
+}
+
 /// The simulated time, s, into `time`.
 ///
 /// # Safety
