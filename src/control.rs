@@ -92,13 +92,16 @@ pub struct ControllerConfig {
     pub kinematic_floor: f64,
     /// Health of `H_bm S` relative to `||H_bm||` below which the reaction laws refuse to go on.
     pub relative_health_floor: f64,
+    /// Directions of `H_bm S` weaker than this fraction of the strongest are dropped (arms of
+    /// 4 or more links only; 0 keeps all `min(3, N_m - 2)`, the exact laws).
+    pub relative_rank_cutoff: f64,
     /// Relative accuracy of the Riccati solution kept at every control step.
     pub riccati_tolerance: f64,
 }
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        ControllerConfig { kinematic_floor: 1e-3, relative_health_floor: 5e-3, riccati_tolerance: 1e-6 }
+        ControllerConfig { kinematic_floor: 1e-3, relative_health_floor: 5e-3, relative_rank_cutoff: 0.0, riccati_tolerance: 1e-6 }
     }
 }
 
@@ -186,6 +189,9 @@ impl<const NM: usize> Controller<NM> {
                 return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be finite and non-negative, got {v}") });
             }
         }
+        if !(config.relative_rank_cutoff >= 0.0 && config.relative_rank_cutoff < 1.0) {
+            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", config.relative_rank_cutoff) });
+        }
         if !(config.riccati_tolerance > 0.0 && config.riccati_tolerance < 1.0) {
             return Err(Error::InvalidParameter { name: "riccati_tolerance".into(), reason: "must be in (0, 1)".into() });
         }
@@ -247,7 +253,7 @@ impl<const NM: usize> Controller<NM> {
         })?;
         let s = &arm.projector;
         let a = arm.pinv * (xdd_r - data.jdot_qd);
-        let reaction = ReactionPseudoInverse::new(&(data.h_bm * s));
+        let reaction = ReactionPseudoInverse::truncated(&(data.h_bm * s), self.config.relative_rank_cutoff);
         let h_bm_norm = data.h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;

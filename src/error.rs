@@ -44,7 +44,7 @@ impl fmt::Display for Error {
             ),
             Error::RedundancySingular { time, health, floor } => write!(
                 f,
-                "redundancy resolution singular at t = {time:.4} s: smallest retained singular value of H_bm S is {health:.3e}, below the floor {floor:.3e}"
+                "redundancy resolution singular at t = {time:.4} s: smallest retained singular value of H_bm S is {health:.3e}, below the floor {floor:.3e} (for arms of 4 or more links, a relative_rank_cutoff such as 0.2 drops weak directions instead)"
             ),
             Error::Unreachable { time, point, distance, limit } => write!(
                 f,

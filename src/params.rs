@@ -206,6 +206,9 @@ pub struct RunParams {
     pub duration: f64,
     /// Integration step, s.
     pub dt: f64,
+    /// Arms of 4 or more links: drop directions of `H_bm S` weaker than this fraction of the
+    /// strongest (0, the default, keeps them all: the exact laws). See `ControllerConfig`.
+    pub relative_rank_cutoff: f64,
 }
 
 /// The scenario's initial arm angles, deg (the paper prints +19.71 for q1; only -19.71
@@ -222,6 +225,7 @@ impl Default for RunParams {
             trajectory: FigureEightParams::default(),
             duration: 100.0,
             dt: 1e-3,
+            relative_rank_cutoff: 0.0,
         }
     }
 }
@@ -242,6 +246,9 @@ impl RunParams {
         check_finite("dt", self.dt)?;
         if self.duration <= 0.0 {
             return Err(Error::InvalidParameter { name: "duration".into(), reason: "must be positive".into() });
+        }
+        if !(self.relative_rank_cutoff >= 0.0 && self.relative_rank_cutoff < 1.0) {
+            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", self.relative_rank_cutoff) });
         }
         if !(self.dt > 0.0 && self.dt <= self.duration) {
             return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be in (0, duration], got {}", self.dt) });

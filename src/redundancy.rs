@@ -5,7 +5,9 @@
 //! so its remaining singular values are rounding noise. The policy is explicit: keep the
 //! `r` largest singular values, drop the rest, and report the smallest kept one as the
 //! health figure. A relative floor on it turns a collapse into an error instead of a
-//! pseudo-inverse that amplifies noise.
+//! pseudo-inverse that amplifies noise. For arms of 4 or more links (`r >= 2`) an optional
+//! relative cut-off also drops real but weak directions (`sigma_i < cutoff * sigma_1`): a
+//! truncated SVD, which trades exact optimality for null-space accelerations that stay bounded.
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SymmetricEigen};
 
@@ -63,30 +65,45 @@ pub struct ReactionPseudoInverse<const NM: usize> {
     pub health: f64,
     /// Largest singular value of `H_bm S`; `health / largest` is the conditioning of the resolution.
     pub largest: f64,
+    /// Number of singular directions kept (at most `min(3, NM - 2)`).
+    pub kept: usize,
 }
 
 impl<const NM: usize> ReactionPseudoInverse<NM> {
     /// `A^+ = A^T U_r diag(1/sigma_i^2) U_r^T` from the eigen-decomposition of the
     /// symmetric 3x3 `A A^T = U diag(sigma_i^2) U^T`, keeping the `r` largest.
     pub fn new(a: &SMatrix<f64, 3, NM>) -> Self {
+        Self::truncated(a, 0.0)
+    }
+
+    /// As [`ReactionPseudoInverse::new`], also dropping the kept directions whose singular
+    /// value is below `relative_cutoff * sigma_1` (the largest is always kept).
+    pub fn truncated(a: &SMatrix<f64, 3, NM>, relative_cutoff: f64) -> Self {
         let rank = reaction_rank(NM);
         if rank == 0 {
-            return ReactionPseudoInverse { pinv: SMatrix::zeros(), health: 0.0, largest: 0.0 };
+            return ReactionPseudoInverse { pinv: SMatrix::zeros(), health: 0.0, largest: 0.0, kept: 0 };
         }
         let gram: Matrix3<f64> = a * a.transpose();
         let eig = SymmetricEigen::new(gram);
         let mut order = [0usize, 1, 2];
         order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+        let largest_eigenvalue = eig.eigenvalues[order[0]];
+        let threshold = relative_cutoff * relative_cutoff * largest_eigenvalue;
         let mut core = Matrix3::zeros();
-        for &i in order.iter().take(rank) {
-            let u = eig.eigenvectors.column(i);
+        let mut kept = 0;
+        for (n, &i) in order.iter().take(rank).enumerate() {
             let lambda = eig.eigenvalues[i];
+            if n > 0 && lambda < threshold {
+                break;
+            }
             if lambda > 0.0 {
+                let u = eig.eigenvectors.column(i);
                 core += u * u.transpose() / lambda;
             }
+            kept += 1;
         }
-        let health = eig.eigenvalues[order[rank - 1]].max(0.0).sqrt();
-        let largest = eig.eigenvalues[order[0]].max(0.0).sqrt();
-        ReactionPseudoInverse { pinv: a.transpose() * core, health, largest }
+        let health = eig.eigenvalues[order[kept - 1]].max(0.0).sqrt();
+        let largest = largest_eigenvalue.max(0.0).sqrt();
+        ReactionPseudoInverse { pinv: a.transpose() * core, health, largest, kept }
     }
 }

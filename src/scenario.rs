@@ -2,7 +2,7 @@
 
 use nalgebra::{SVector, Vector3};
 
-use crate::control::Law;
+use crate::control::{ControllerConfig, Law};
 use crate::error::Result;
 use crate::model::{compute_kinematics, Data, Model, State};
 use crate::params::{RunParams, INITIAL_ARM_ANGLES_DEG};
@@ -41,7 +41,8 @@ impl Case {
 
 /// The sim configuration a run uses: defaults with the run's `dt`.
 pub fn sim_config(params: &RunParams) -> SimConfig {
-    SimConfig { dt: params.dt, ..SimConfig::default() }
+    let defaults = SimConfig::default();
+    SimConfig { dt: params.dt, controller: ControllerConfig { relative_rank_cutoff: params.relative_rank_cutoff, ..defaults.controller }, ..defaults }
 }
 
 fn initial_state<const NM: usize>(params: &RunParams, base: [f64; 3]) -> State<NM> {
