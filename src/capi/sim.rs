@@ -4,7 +4,7 @@
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::controller::{law_from_code, FbrmsDiagnostics, FbrmsGains};
 use super::model::FbrmsModel;
-use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, release, store, Fault, FbrmsStatus};
+use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, read_vector, release, store, Fault, FbrmsStatus};
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::Law;
 use crate::error::{check_all_finite, check_finite, Error};
@@ -204,8 +204,7 @@ pub unsafe extern "C" fn fbrms_sim_step(sim: *mut FbrmsSim, steps: u64) -> Fbrms
 pub unsafe extern "C" fn fbrms_sim_set_base_force(sim: *mut FbrmsSim, f_base: *const f64) -> FbrmsStatus {
     guard(|| {
         let s = handle_mut(sim, "sim")?;
-        check_ptr(f_base, "f_base")?;
-        let force = nalgebra::Vector3::from_column_slice(std::slice::from_raw_parts(f_base, 3));
+        let force = read_vector::<3>(f_base, "f_base (base force)")?;
         arm_dispatch!(ArmSim, &mut s.arm, run => run.set_base_force(force))?;
         Ok(())
     })
