@@ -66,6 +66,11 @@
 #define FBRMS_LAW_LQR 3
 
 /**
+ * Most steps one `fbrms_sim_step` call runs (about an hour of computing).
+ */
+#define FBRMS_MAX_STEPS 1000000000
+
+/**
  * Most base-energy checkpoints a run reports.
  */
 #define FBRMS_MAX_CHECKPOINTS 4
@@ -88,7 +93,8 @@ typedef enum {
    */
   FBRMS_STATUS_MISALIGNED_POINTER = 2,
   /**
-   * An input number is NaN or infinite.
+   * An input number is NaN or infinite, or a result would be (the inputs are too extreme
+   * for the model); nothing is written then.
    */
   FBRMS_STATUS_NON_FINITE = 3,
   /**
@@ -143,6 +149,21 @@ typedef enum {
    * A bug: the library panicked. The handle involved should be freed.
    */
   FBRMS_STATUS_PANIC = 16,
+  /**
+   * A handle argument is not a live handle of its type (already freed, never made by this
+   * library, or a handle of another type); nothing was done.
+   */
+  FBRMS_STATUS_INVALID_HANDLE = 17,
+  /**
+   * A handle is in use by another thread right now (a handle serves one thread at a time;
+   * read-only uses may share it). Nothing was done: retry, or give each thread its own.
+   */
+  FBRMS_STATUS_HANDLE_BUSY = 18,
+  /**
+   * The request would take more work or memory than the library's documented limit
+   * (e.g. more than 1e9 steps in one call); nothing was done.
+   */
+  FBRMS_STATUS_LIMIT_EXCEEDED = 19,
 } FbrmsStatus;
 
 /**
@@ -155,8 +176,11 @@ typedef struct FbrmsController FbrmsController;
 /**
  * Opaque handle to a system model: the base, the arm's links and the base springs, plus a
  * workspace. Create with `fbrms_model_new_default` or `fbrms_model_new_from_json`, free with
- * `fbrms_model_free`. The computing functions write into the workspace, so one handle must
- * not be used by two threads at once; different handles are independent.
+ * `fbrms_model_free`. The computing functions write into the workspace: a call on a model
+ * that another thread is using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`.
+ * Functions that only read it (`fbrms_model_dims`, `fbrms_model_base_spring`, and making
+ * controllers and simulations from it) may share it between threads. Different handles
+ * are independent.
  */
 typedef struct FbrmsModel FbrmsModel;
 
@@ -407,7 +431,8 @@ FbrmsStatus fbrms_controller_diagnostics(const FbrmsController *controller,
                                          FbrmsDiagnostics *diagnostics);
 
 /**
- * Releases a controller handle. NULL is ignored. The handle must not be used afterwards.
+ * Releases a controller handle. NULL is ignored. The handle must not be used afterwards (a
+ * pointer that is not a live controller, or one in use by another thread, is left alone).
  *
  * # Safety
  * `controller` must be NULL or a live handle from `fbrms_controller_new`, freed only once.
@@ -431,20 +456,27 @@ FbrmsStatus fbrms_model_new_default(FbrmsModel **model);
  * (`{"mass": kg, "inertia": kg m^2 about the CoM, "length": m, "com": m from the proximal
  * joint}`), `links` (an array of 2 to `FBRMS_MAX_ARM_LINKS` such bodies, proximal first),
  * `base_stiffness` (`[N/m, N/m, N m/rad]`) and `base_damping` (`[N s/m, N s/m, N m s/rad]`).
- * Missing fields take the scenario's values; unknown fields are refused.
+ * Missing fields take the scenario's values; unknown fields (at any depth) and arrays where
+ * an object is meant are refused, named by their path (`links[1].mas`). Each number must be
+ * in its documented range (masses 1e-6..1e9 kg, inertias 1e-12..1e12 kg m^2, lengths
+ * 1e-4..1e4 m, springs and dampers 0..1e12) and the mass matrix at q = 0 usable.
  *
  * `json`: NUL-terminated UTF-8 text, read only during the call. `model` (out): a new handle
  * for `fbrms_model_free`, NULL on failure. Fails with `FBRMS_STATUS_JSON` on malformed text,
- * `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` on bad numbers. Thread-safe.
+ * `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` / `FBRMS_STATUS_NOT_POSITIVE_DEFINITE`
+ * on bad numbers. Thread-safe.
  *
  * # Safety
  * `json` must be NULL or a NUL-terminated string; `model` NULL or writable.
  */
-FbrmsStatus fbrms_model_new_from_json(const char *json, FbrmsModel **model);
+FbrmsStatus fbrms_model_new_from_json(const char *json,
+                                      FbrmsModel **model);
 
 /**
  * Releases a model handle. NULL is ignored. Controllers and simulations made from it keep
- * their own copy and stay valid. The handle must not be used afterwards.
+ * their own copy and stay valid. The handle must not be used afterwards; a pointer that is
+ * not a live model (already freed, say) or one in use by another thread is left alone, with
+ * the reason in `fbrms_last_error_message()`.
  *
  * # Safety
  * `model` must be NULL or a live handle from `fbrms_model_new_*`, freed only once.
@@ -598,7 +630,8 @@ FbrmsStatus fbrms_sim_new_with_angles(const FbrmsModel *model,
                                       FbrmsSim **sim);
 
 /**
- * Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated).
+ * Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated), at most
+ * `FBRMS_MAX_STEPS` (1e9) per call (`FBRMS_STATUS_LIMIT_EXCEEDED` past it, before any step).
  * Stops at the first failure (divergence, singularity...) and returns its status; the
  * simulation then stays at the last good state, with metrics up to it.
  * One thread per handle at a time.

@@ -186,11 +186,11 @@ impl<const NM: usize> Controller<NM> {
         }
         for (name, v) in [("kinematic_floor", config.kinematic_floor), ("relative_health_floor", config.relative_health_floor)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be finite and non-negative, got {v}") });
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be finite and non-negative, got {}", crate::error::g(v)) });
             }
         }
         if !(config.relative_rank_cutoff >= 0.0 && config.relative_rank_cutoff < 1.0) {
-            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", config.relative_rank_cutoff) });
+            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", crate::error::g(config.relative_rank_cutoff)) });
         }
         if !(config.riccati_tolerance > 0.0 && config.riccati_tolerance < 1.0) {
             return Err(Error::InvalidParameter { name: "riccati_tolerance".into(), reason: "must be in (0, 1)".into() });
@@ -238,10 +238,10 @@ impl<const NM: usize> Controller<NM> {
     pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
         // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
         if !state.is_finite() {
-            return Err(Error::NonFinite { name: format!("state at t = {time}") });
+            return Err(Error::NonFinite { name: format!("state at t = {}", crate::error::g(time)) });
         }
         if !reference.is_finite() {
-            return Err(Error::NonFinite { name: format!("reference at t = {time}") });
+            return Err(Error::NonFinite { name: format!("reference at t = {}", crate::error::g(time)) });
         }
         compute_all_terms(model, data, state);
         let g = &self.gains;

@@ -1,7 +1,73 @@
 //! The one error type of the library. Every fallible call returns it; the C ABI and the
 //! FMI layer translate it into their own status codes and messages.
+//!
+//! Every message is one line of at most [`MAX_MESSAGE_CHARS`] characters, its numbers in
+//! the compact form of [`g`] (C's `%g`): a user's 1e308 prints as `1e+308`, not as 309 digits.
 
-use std::fmt;
+use std::fmt::{self, Write as _};
+
+/// Longest message an [`Error`] displays, in characters (longer text is cut with `...`).
+pub const MAX_MESSAGE_CHARS: usize = 199;
+
+/// A number in the compact form of C's `%g` (6 significant digits, exponent form below
+/// 1e-4 and from 1e6 on, no trailing zeros): `1748`, `0.001`, `1.5e-07`, `1e+308`, `NaN`,
+/// `inf`. Every number in an error message goes through this.
+pub fn g(value: f64) -> G {
+    G(value)
+}
+
+/// See [`g`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct G(pub f64);
+
+impl fmt::Display for G {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        const SIGNIFICANT: i32 = 6;
+        let v = self.0;
+        if v.is_nan() {
+            return f.write_str("NaN");
+        }
+        if v.is_infinite() {
+            return f.write_str(if v > 0.0 { "inf" } else { "-inf" });
+        }
+        if v == 0.0 {
+            return f.write_str(if v.is_sign_negative() { "-0" } else { "0" });
+        }
+        // The decimal exponent after rounding to SIGNIFICANT digits, as %g decides it.
+        let rounded = format!("{:.*e}", (SIGNIFICANT - 1) as usize, v);
+        let (mantissa, exponent) = rounded.split_once('e').expect("exponent form has an e");
+        let exponent: i32 = exponent.parse().expect("exponent form has an integer exponent");
+        if exponent < -4 || exponent >= SIGNIFICANT {
+            let mantissa = trim_zeros(mantissa);
+            write!(f, "{mantissa}e{}{:02}", if exponent < 0 { '-' } else { '+' }, exponent.abs())
+        } else {
+            let decimals = (SIGNIFICANT - 1 - exponent).max(0) as usize;
+            f.write_str(trim_zeros(&format!("{v:.decimals$}")))
+        }
+    }
+}
+
+fn trim_zeros(text: &str) -> &str {
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        text
+    }
+}
+
+/// `text` as one line (line breaks and tabs become spaces) of at most `max` characters.
+pub fn one_line(text: &str, max: usize) -> String {
+    let mut out = String::with_capacity(text.len().min(4 * max));
+    for (count, c) in text.chars().enumerate() {
+        if count == max {
+            // Cut at a character boundary, leaving room for the mark.
+            let keep: String = out.chars().take(max.saturating_sub(3)).collect();
+            return keep + "...";
+        }
+        out.push(if c.is_control() { ' ' } else { c });
+    }
+    out
+}
 
 /// What went wrong, with enough context to act on it.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,35 +94,52 @@ pub enum Error {
     Json(String),
     /// File system error (CLI and packaging).
     Io(String),
+    /// A request would take more work or memory than the documented limit allows
+    /// (see [`crate::limits`]); refused before it starts.
+    LimitExceeded { what: String, value: f64, limit: f64 },
 }
 
-impl fmt::Display for Error {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl Error {
+    /// The message before it is made one line and capped.
+    fn write_raw(&self, f: &mut String) -> fmt::Result {
         match self {
             Error::InvalidParameter { name, reason } => write!(f, "invalid parameter `{name}`: {reason}"),
-            Error::WrongSize { name, expected, got } => {
-                write!(f, "`{name}` has {got} entries, expected {expected}")
-            }
+            Error::WrongSize { name, expected, got } => write!(f, "`{name}` has {got} entries, expected {expected}"),
             Error::NonFinite { name } => write!(f, "`{name}` is NaN or infinite"),
-            Error::KinematicSingularity { time, sigma_min } => write!(
-                f,
-                "kinematic singularity at t = {time:.4} s: smallest singular value of J_m is {sigma_min:.3e} m"
-            ),
+            Error::KinematicSingularity { time, sigma_min } => {
+                write!(f, "kinematic singularity at t = {} s: smallest singular value of J_m is {} m", g(*time), g(*sigma_min))
+            }
             Error::RedundancySingular { time, health, floor } => write!(
                 f,
-                "redundancy resolution singular at t = {time:.4} s: smallest retained singular value of H_bm S is {health:.3e}, below the floor {floor:.3e} (for arms of 4 or more links, a relative_rank_cutoff such as 0.2 drops weak directions instead)"
+                "redundancy resolution singular at t = {} s: smallest kept singular value of H_bm S {} < floor {} (4+ links: relative_rank_cutoff 0.2 drops weak directions)",
+                g(*time),
+                g(*health),
+                g(*floor)
             ),
             Error::Unreachable { time, point, distance, limit } => write!(
                 f,
-                "trajectory unreachable at t = {time:.4} s: point ({:.4}, {:.4}) m is {distance:.6} m from the first joint, past the usable limit of {limit:.6} m (the reach less its margin)",
-                point[0], point[1]
+                "trajectory unreachable at t = {} s: point ({}, {}) m is {} m from the first joint, past the usable limit {} m (reach less margin)",
+                g(*time),
+                g(point[0]),
+                g(point[1]),
+                g(*distance),
+                g(*limit)
             ),
-            Error::Diverged { time, cause } => write!(f, "simulation diverged at t = {time:.4} s: {cause}"),
+            Error::Diverged { time, cause } => write!(f, "simulation diverged at t = {} s: {cause}", g(*time)),
             Error::Riccati { reason } => write!(f, "Riccati solver failed: {reason}"),
             Error::NotPositiveDefinite { what } => write!(f, "{what} is not positive definite"),
             Error::Json(msg) => write!(f, "JSON error: {msg}"),
             Error::Io(msg) => write!(f, "I/O error: {msg}"),
+            Error::LimitExceeded { what, value, limit } => write!(f, "{what}: {} exceeds the limit of {}", g(*value), g(*limit)),
         }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut raw = String::new();
+        self.write_raw(&mut raw)?;
+        f.write_str(&one_line(&raw, MAX_MESSAGE_CHARS))
     }
 }
 

@@ -20,10 +20,13 @@
 pub mod capi;
 pub mod control;
 pub mod error;
+pub(crate) mod ffi_guard;
 pub mod fmi;
+pub mod limits;
 pub mod metrics;
 pub mod model;
 pub mod params;
+pub mod reach;
 pub mod recorder;
 pub mod redundancy;
 pub mod riccati;

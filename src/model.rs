@@ -128,15 +128,50 @@ impl<const NM: usize> Model<NM> {
         let arm_reach: f64 = links.iter().map(|l| l.length).sum();
         let longest = links.iter().map(|l| l.length).fold(0.0, f64::max);
         let arm_inner_reach = (2.0 * longest - arm_reach).max(0.0);
-        Ok(Model {
+        let model = Model {
             base: Body::from(&params.base),
             links,
             stiffness: Vector3::from(params.base_stiffness),
             damping: Vector3::from(params.base_damping),
             arm_reach,
             arm_inner_reach,
-        })
+        };
+        model.check_usable()?;
+        Ok(model)
     }
+
+    /// Refuses numbers that are each in range but together give an unusable plant: the
+    /// mass matrix at `q = 0` must be finite and positive definite with pivots no smaller
+    /// than [`Model::MIN_RELATIVE_PIVOT`] of its largest diagonal entry (else forward
+    /// dynamics would divide by rounding noise), and the reach finite.
+    fn check_usable(&self) -> Result<()> {
+        if !(self.arm_reach.is_finite() && self.arm_reach > 0.0) {
+            return Err(Error::NonFinite { name: "arm reach (sum of the link lengths)".into() });
+        }
+        let mut data = Data::new();
+        compute_kinematics(self, &mut data, &Coordinates::zeros());
+        compute_mass_matrix(self, &mut data);
+        if !data.h_b.iter().chain(data.h_bm.iter()).chain(data.h_m.iter()).all(|v| v.is_finite()) {
+            return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
+        }
+        let not_pd = || Error::NotPositiveDefinite { what: "mass matrix at q = 0 (masses and inertias)".into() };
+        let chol_m = data.h_m.cholesky().ok_or_else(not_pd)?;
+        let schur = data.h_b - data.h_bm * chol_m.solve(&data.h_bm.transpose());
+        let chol_s = schur.cholesky().ok_or_else(not_pd)?;
+        let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
+        let smallest_pivot = chol_m.l_dirty().diagonal().iter().chain(chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v));
+        if !(smallest_pivot >= Self::MIN_RELATIVE_PIVOT * largest) {
+            return Err(Error::InvalidParameter {
+                name: "system".into(),
+                reason: format!("mass matrix at q = 0 is numerically singular (pivot {} against diagonal {}): masses, inertias or lengths too far apart", crate::error::g(smallest_pivot), crate::error::g(largest)),
+            });
+        }
+        Ok(())
+    }
+
+    /// Smallest Cholesky pivot of the mass matrix, relative to its largest diagonal entry,
+    /// that [`Model::new`] accepts (about the reciprocal of the condition number).
+    pub const MIN_RELATIVE_PIVOT: f64 = 1e-14;
 
     pub fn stiffness_matrix(&self) -> Matrix3<f64> {
         Matrix3::from_diagonal(&self.stiffness)

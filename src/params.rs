@@ -2,9 +2,12 @@
 //! Defaults are the reference scenario (paper Table I and Section V, with the corrections
 //! of the scenario specification). Everything is in SI units, angles in radians.
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
-use crate::error::{check_all_finite, check_finite, Error, Result};
+use crate::error::{check_all_finite, check_finite, g, Error, Result};
+use crate::limits::{self, Range};
 
 /// One rigid body of the planar chain.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -25,18 +28,16 @@ impl BodyParams {
         for (field, v) in [("mass", self.mass), ("inertia", self.inertia), ("length", self.length), ("com", self.com)] {
             check_finite(&format!("{name}.{field}"), v)?;
         }
-        for (field, v) in [("mass", self.mass), ("inertia", self.inertia), ("length", self.length)] {
+        for (field, v, range) in [("mass", self.mass, limits::MASS), ("inertia", self.inertia, limits::INERTIA), ("length", self.length, limits::LENGTH)] {
             if v <= 0.0 {
-                return Err(Error::InvalidParameter {
-                    name: format!("{name}.{field}"),
-                    reason: format!("must be positive, got {v}"),
-                });
+                return Err(Error::InvalidParameter { name: format!("{name}.{field}"), reason: format!("must be positive, got {}", g(v)) });
             }
+            range.check(&format!("{name}.{field}"), v)?;
         }
         if !(0.0..=self.length).contains(&self.com) {
             return Err(Error::InvalidParameter {
                 name: format!("{name}.com"),
-                reason: format!("centre of mass {} m lies outside the body [0, {}] m", self.com, self.length),
+                reason: format!("centre of mass {} m lies outside the body [0, {}] m", g(self.com), g(self.length)),
             });
         }
         Ok(())
@@ -90,8 +91,9 @@ impl SystemParams {
         check_all_finite("base_damping", &self.base_damping)?;
         for (name, values) in [("base_stiffness", &self.base_stiffness), ("base_damping", &self.base_damping)] {
             if let Some(v) = values.iter().find(|v| **v < 0.0) {
-                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {v}") });
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {}", g(*v)) });
             }
+            check_all_in(name, values, limits::COEFFICIENT)?;
         }
         Ok(())
     }
@@ -99,6 +101,13 @@ impl SystemParams {
     /// Number of arm joints `N_m`.
     pub fn arm_links(&self) -> usize {
         self.links.len()
+    }
+
+    /// Parses JSON as [`RunParams::from_json`] does and validates it.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let params: SystemParams = parse_json(text)?;
+        params.validate()?;
+        Ok(params)
     }
 }
 
@@ -148,16 +157,28 @@ impl GainParams {
             return Err(Error::WrongSize { name: "joint_damping".into(), expected: arm_links, got: self.joint_damping.len() });
         }
         if let Some(v) = self.joint_damping.iter().find(|v| **v < 0.0) {
-            return Err(Error::InvalidParameter { name: "joint_damping".into(), reason: format!("must not be negative, got {v}") });
+            return Err(Error::InvalidParameter { name: "joint_damping".into(), reason: format!("must not be negative, got {}", g(*v)) });
         }
         if let Some(v) = self.energy_gain.iter().find(|v| **v < 0.0) {
-            return Err(Error::InvalidParameter { name: "energy_gain".into(), reason: format!("must not be negative, got {v}") });
+            return Err(Error::InvalidParameter { name: "energy_gain".into(), reason: format!("must not be negative, got {}", g(*v)) });
         }
         if self.lqr_weight <= 0.0 {
             return Err(Error::InvalidParameter { name: "lqr_weight".into(), reason: "W must be positive definite".into() });
         }
-        Ok(())
+        limits::COEFFICIENT.check("kp", self.kp)?;
+        limits::COEFFICIENT.check("kd", self.kd)?;
+        check_all_in("joint_damping", &self.joint_damping, limits::COEFFICIENT)?;
+        check_all_in("energy_gain", &self.energy_gain, limits::COEFFICIENT)?;
+        limits::LQR_WEIGHT.check("lqr_weight", self.lqr_weight)
     }
+}
+
+/// Refuses the first entry of `values` outside `range`, naming the array and the index.
+fn check_all_in(name: &str, values: &[f64], range: Range) -> Result<()> {
+    for (i, v) in values.iter().enumerate() {
+        range.check(&format!("{name}[{i}]"), *v)?;
+    }
+    Ok(())
 }
 
 /// The figure-eight task of the scenario: a 1:2 Lissajous curve centred on the start point.
@@ -186,7 +207,10 @@ impl FigureEightParams {
         if self.period <= 0.0 {
             return Err(Error::InvalidParameter { name: "period".into(), reason: "must be positive".into() });
         }
-        Ok(())
+        let amplitude = Range { min: -limits::LENGTH.max, ..limits::LENGTH };
+        amplitude.check("amplitude_x", self.amplitude_x)?;
+        amplitude.check("amplitude_y", self.amplitude_y)?;
+        limits::TIME.check("period", self.period)
     }
 }
 
@@ -248,22 +272,94 @@ impl RunParams {
             return Err(Error::InvalidParameter { name: "duration".into(), reason: "must be positive".into() });
         }
         if !(self.relative_rank_cutoff >= 0.0 && self.relative_rank_cutoff < 1.0) {
-            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", self.relative_rank_cutoff) });
+            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", g(self.relative_rank_cutoff)) });
         }
         if !(self.dt > 0.0 && self.dt <= self.duration) {
-            return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be in (0, duration], got {}", self.dt) });
+            return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be in (0, duration], got {}", g(self.dt)) });
         }
-        Ok(())
+        check_all_in("initial_arm_angles", &self.initial_arm_angles, limits::ANGLE)?;
+        check_all_in("initial_base_deflection", &self.initial_base_deflection, limits::DEFLECTION)?;
+        limits::TIME.check("duration", self.duration)?;
+        limits::TIME.check("dt", self.dt)?;
+        limits::check_steps("duration", self.duration, self.dt).map(|_| ())
     }
 
-    /// Parses JSON and validates it.
+    /// Parses JSON (objects where the parameters have objects, no unknown field at any
+    /// depth) and validates it.
     pub fn from_json(text: &str) -> Result<Self> {
-        let params: RunParams = serde_json::from_str(text)?;
+        let params: RunParams = parse_json(text)?;
         params.validate()?;
         Ok(params)
     }
 
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain data always serializes")
+    }
+}
+
+/// Parses JSON into a parameter type, stricter than serde's derive: a JSON array is refused
+/// where the type has an object (the derive would read `[]` as all defaults and `{"system":
+/// [...]}` positionally), and every unknown field, wrong kind of value or bad array entry is
+/// named by its path (`system.links[1].mas`). The shape is that of `T::default()` serialized,
+/// so it follows the types without a second description of them.
+pub fn parse_json<T: Serialize + DeserializeOwned + Default>(text: &str) -> Result<T> {
+    let given: Value = serde_json::from_str(text)?;
+    let template = serde_json::to_value(T::default()).expect("plain data always serializes");
+    check_shape(&template, &given, &mut String::new())?;
+    // Parsed again from the text (not the tree), so that a duplicated key is still refused.
+    Ok(serde_json::from_str(text)?)
+}
+
+fn kind_of(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+fn shape_error(path: &str, what: String) -> Error {
+    let place = if path.is_empty() { "the top level".to_string() } else { format!("`{path}`") };
+    Error::Json(format!("{place} {what}"))
+}
+
+fn check_shape(template: &Value, given: &Value, path: &mut String) -> Result<()> {
+    match template {
+        Value::Object(fields) => {
+            let Value::Object(entries) = given else { return Err(shape_error(path, format!("must be an object, got {}", kind_of(given)))) };
+            for (key, value) in entries {
+                let Some(field) = fields.get(key) else {
+                    let known: Vec<&str> = fields.keys().map(String::as_str).collect();
+                    return Err(shape_error(path, format!("has unknown field `{key}` (known: {})", known.join(", "))));
+                };
+                let len = path.len();
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(key);
+                check_shape(field, value, path)?;
+                path.truncate(len);
+            }
+            Ok(())
+        }
+        Value::Array(items) => {
+            let Value::Array(entries) = given else { return Err(shape_error(path, format!("must be an array, got {}", kind_of(given)))) };
+            if let Some(item) = items.first() {
+                for (i, entry) in entries.iter().enumerate() {
+                    let len = path.len();
+                    path.push_str(&format!("[{i}]"));
+                    check_shape(item, entry, path)?;
+                    path.truncate(len);
+                }
+            }
+            Ok(())
+        }
+        Value::Number(_) if !given.is_number() => Err(shape_error(path, format!("must be a number, got {}", kind_of(given)))),
+        Value::Bool(_) if !given.is_boolean() => Err(shape_error(path, format!("must be a boolean, got {}", kind_of(given)))),
+        Value::String(_) if !given.is_string() => Err(shape_error(path, format!("must be a string, got {}", kind_of(given)))),
+        _ => Ok(()),
     }
 }

@@ -3,19 +3,47 @@
 //! The recorder keeps plain rows in memory while the simulation runs and writes nothing
 //! until asked: the step loop stays free of I/O. Its capacity is reserved up front for
 //! the planned span, so recording never reallocates; a row past that span is counted as
-//! dropped instead of growing the buffer (see [`Recorder::dropped`]).
+//! dropped instead of growing the buffer (see [`Recorder::dropped`]). A plan of more than
+//! [`MAX_RECORDED_ROWS`] rows is refused when the recorder is made, before the run, instead
+//! of reserving gigabytes (or aborting on a failed allocation).
 
 use std::io::{self, Write};
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::error::{Error, Result};
+use crate::error::{g, Error, Result};
+pub use crate::limits::MAX_RECORDED_ROWS;
 use crate::model::State;
 use crate::sim::{Simulation, Snapshot};
 use crate::trajectory::Trajectory;
 
 /// The scenario's output interval, s.
 pub const DEFAULT_OUTPUT_INTERVAL: f64 = 0.01;
+
+/// How close below a target time a state may be and still count as reaching it.
+fn row_tolerance(interval: f64) -> f64 {
+    1e-9 * interval
+}
+
+/// The rows a recording of `[start_time, end_time]` every `interval` seconds holds, refused
+/// past [`MAX_RECORDED_ROWS`]: what [`Recorder::new`] checks, without reserving anything.
+pub fn planned_rows(start_time: f64, end_time: f64, interval: f64) -> Result<usize> {
+    if !(interval > 0.0 && interval.is_finite()) {
+        return Err(Error::InvalidParameter { name: "output interval".into(), reason: format!("must be positive and finite, got {}", g(interval)) });
+    }
+    if !(start_time.is_finite() && end_time.is_finite() && end_time >= start_time && (end_time - start_time).is_finite()) {
+        return Err(Error::InvalidParameter { name: "recording span".into(), reason: format!("needs finite start <= end, got [{}, {}]", g(start_time), g(end_time)) });
+    }
+    let rows = ((end_time - start_time + row_tolerance(interval)) / interval).floor() + 1.0;
+    if rows > MAX_RECORDED_ROWS as f64 {
+        return Err(Error::LimitExceeded {
+            what: format!("recorded rows ({} s every {} s; use a longer output interval)", g(end_time - start_time), g(interval)),
+            value: rows,
+            limit: MAX_RECORDED_ROWS as f64,
+        });
+    }
+    Ok(rows as usize)
+}
 
 /// One recorded instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,16 +94,10 @@ pub struct Recorder<const NM: usize> {
 
 impl<const NM: usize> Recorder<NM> {
     /// A recorder for a run over `[start_time, end_time]`, sampled every `interval` seconds.
+    /// Refuses a plan of more than [`MAX_RECORDED_ROWS`] rows (see [`planned_rows`]).
     pub fn new(start_time: f64, end_time: f64, interval: f64) -> Result<Self> {
-        if !(interval > 0.0 && interval.is_finite()) {
-            return Err(Error::InvalidParameter { name: "output interval".into(), reason: format!("must be positive and finite, got {interval}") });
-        }
-        if !(start_time.is_finite() && end_time.is_finite() && end_time >= start_time) {
-            return Err(Error::InvalidParameter { name: "recording span".into(), reason: format!("needs finite start <= end, got [{start_time}, {end_time}]") });
-        }
-        let tolerance = 1e-9 * interval;
-        let capacity = ((end_time - start_time + tolerance) / interval).floor() as usize + 1;
-        Ok(Recorder { start_time, interval, next_index: 0, tolerance, rows: Vec::with_capacity(capacity), dropped: 0 })
+        let rows = planned_rows(start_time, end_time, interval)?;
+        Ok(Recorder { start_time, interval, next_index: 0, tolerance: row_tolerance(interval), rows: Vec::with_capacity(rows), dropped: 0 })
     }
 
     fn target(&self, index: u64) -> f64 {
@@ -312,5 +334,20 @@ mod tests {
         assert!(Recorder::<3>::new(0.0, 1.0, 0.0).is_err());
         assert!(Recorder::<3>::new(0.0, 1.0, f64::NAN).is_err());
         assert!(Recorder::<3>::new(1.0, 0.0, 0.01).is_err());
+        assert!(Recorder::<3>::new(-1e308, 1e308, 0.01).is_err());
+    }
+
+    #[test]
+    fn plans_past_the_row_limit_are_refused_before_reserving() {
+        // What aborted with "memory allocation failed" before: 1e11 and 1e308 rows.
+        for (end, interval) in [(100.0, 1e-9), (1e308, 0.01), (1e9, 0.01)] {
+            let e = Recorder::<3>::new(0.0, end, interval).unwrap_err();
+            assert!(matches!(e, Error::LimitExceeded { limit, .. } if limit == MAX_RECORDED_ROWS as f64), "{e:?}");
+            let text = e.to_string();
+            assert!(text.len() < 200 && text.contains("exceeds the limit of 1e+06"), "{text}");
+        }
+        // The limit itself is allowed: 1e6 rows.
+        let at_limit = Recorder::<3>::new(0.0, (MAX_RECORDED_ROWS - 1) as f64 * 0.01, 0.01).unwrap();
+        assert_eq!(at_limit.capacity(), MAX_RECORDED_ROWS as usize);
     }
 }

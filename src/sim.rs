@@ -13,6 +13,7 @@ use crate::error::{check_all_finite, Error, Result};
 use crate::metrics::{MetricsAccumulator, RunMetrics, Sample};
 use crate::model::{accelerations_from_terms, forward_dynamics, Coordinates, Data, Model, State};
 use crate::params::GainParams;
+pub use crate::reach::check_reach;
 use crate::trajectory::{TaskPoint, Trajectory};
 
 /// Bounds past which a run is declared diverged.
@@ -47,26 +48,6 @@ impl Default for SimConfig {
     fn default() -> Self {
         SimConfig { dt: 1e-3, limits: DivergenceLimits::default(), controller: ControllerConfig::default(), reach_margin: 0.01 }
     }
-}
-
-/// Refuses a trajectory that leaves the arm's annular workspace around joint 1 (at zero
-/// base deflection), shrunk by `margin * reach` on both sides. Checks every `dt` over
-/// `[t0, t1]` and names the first unreachable time and point.
-pub fn check_reach<const NM: usize>(model: &Model<NM>, trajectory: &impl Trajectory, t0: f64, t1: f64, dt: f64, margin: f64) -> Result<()> {
-    let shoulder = Vector2::new(model.base.length, 0.0);
-    let outer = model.arm_reach * (1.0 - margin);
-    let inner = model.arm_inner_reach + model.arm_reach * margin;
-    let steps = ((t1 - t0) / dt).ceil() as u64;
-    for k in 0..=steps {
-        let t = (t0 + k as f64 * dt).min(t1);
-        let p = trajectory.sample(t).position;
-        let d = (p - shoulder).norm();
-        if !(d <= outer && d >= inner) {
-            let limit = if d > outer || !d.is_finite() { outer } else { inner };
-            return Err(Error::Unreachable { time: t, point: [p.x, p.y], distance: d, limit });
-        }
-    }
-    Ok(())
 }
 
 /// The closed loop of one model, one law and one reference.

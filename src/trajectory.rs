@@ -26,19 +26,50 @@ impl TaskPoint {
 }
 
 /// A task-space reference. Implementations must be cheap and must not allocate in `sample`.
+///
+/// The two bounds are optional and let the reach check ([`crate::reach`]) prove the whole
+/// path reachable with a bounded number of samples, whatever the run's length; without them
+/// it samples every `dt` of the run instead. They must be true bounds, not estimates.
 pub trait Trajectory {
     fn sample(&self, t: f64) -> TaskPoint;
+
+    /// A time `T` such that the position is the same at every `t >= T` as at `T` (the
+    /// reference holds still from then on), if there is one.
+    fn settle_time(&self) -> Option<f64> {
+        None
+    }
+
+    /// An upper bound of the speed `|velocity|` over `[t0, t1]`, m/s, if known.
+    fn speed_bound(&self, _t0: f64, _t1: f64) -> Option<f64> {
+        None
+    }
 }
 
 impl<T: Trajectory + ?Sized> Trajectory for &T {
     fn sample(&self, t: f64) -> TaskPoint {
         (**self).sample(t)
     }
+
+    fn settle_time(&self) -> Option<f64> {
+        (**self).settle_time()
+    }
+
+    fn speed_bound(&self, t0: f64, t1: f64) -> Option<f64> {
+        (**self).speed_bound(t0, t1)
+    }
 }
 
 impl<T: Trajectory + ?Sized> Trajectory for Box<T> {
     fn sample(&self, t: f64) -> TaskPoint {
         (**self).sample(t)
+    }
+
+    fn settle_time(&self) -> Option<f64> {
+        (**self).settle_time()
+    }
+
+    fn speed_bound(&self, t0: f64, t1: f64) -> Option<f64> {
+        (**self).speed_bound(t0, t1)
     }
 }
 
@@ -91,6 +122,28 @@ impl Trajectory for FigureEight {
             acceleration: Vector2::new(xdd, ydd),
         }
     }
+
+    /// The cycle ends at `period` (and nothing moves before 0).
+    fn settle_time(&self) -> Option<f64> {
+        Some(self.params.period)
+    }
+
+    /// `|dx/ds| <= 4 pi |A_x|`, `|dy/ds| <= 2 pi |A_y|`, times the largest `ds/dt` over the
+    /// interval: `30 u^2 (1 - u)^2 / T` rises to its peak at `u = 1/2` and falls after, so
+    /// over `[u0, u1]` it is largest at the point of the interval closest to `1/2`.
+    fn speed_bound(&self, t0: f64, t1: f64) -> Option<f64> {
+        use std::f64::consts::PI;
+        if t0.is_nan() || t1.is_nan() {
+            return None;
+        }
+        let period = self.params.period;
+        let u0 = (t0.min(t1) / period).clamp(0.0, 1.0);
+        let u1 = (t0.max(t1) / period).clamp(0.0, 1.0);
+        let u = 0.5_f64.clamp(u0, u1);
+        let ds_max = 30.0 * u * u * (1.0 - u) * (1.0 - u) / period;
+        let path_speed = (4.0 * PI * self.params.amplitude_x).hypot(2.0 * PI * self.params.amplitude_y);
+        Some(path_speed * ds_max)
+    }
 }
 
 /// A fixed point (the free-vibration case).
@@ -100,6 +153,14 @@ pub struct HoldPoint(pub Vector2<f64>);
 impl Trajectory for HoldPoint {
     fn sample(&self, _t: f64) -> TaskPoint {
         TaskPoint::at_rest(self.0)
+    }
+
+    fn settle_time(&self) -> Option<f64> {
+        Some(f64::NEG_INFINITY)
+    }
+
+    fn speed_bound(&self, _t0: f64, _t1: f64) -> Option<f64> {
+        Some(0.0)
     }
 }
 
@@ -184,5 +245,24 @@ impl Trajectory for SampledTrajectory {
         let velocity = (p1 - p0) / h + (m1 * (3.0 * b * b - 1.0) - m0 * (3.0 * a * a - 1.0)) * (h / 6.0);
         let acceleration = m0 * a + m1 * b;
         TaskPoint { position, velocity, acceleration }
+    }
+
+    fn settle_time(&self) -> Option<f64> {
+        self.times.last().copied()
+    }
+
+    /// Per segment, from the velocity formula above with `|3 b^2 - 1|, |3 a^2 - 1| <= 2`:
+    /// `|v| <= |p1 - p0| / h + (|m0| + |m1|) h / 3`; the largest over the segments met.
+    fn speed_bound(&self, t0: f64, t1: f64) -> Option<f64> {
+        let (t0, t1) = (t0.min(t1), t0.max(t1));
+        let first = self.times.partition_point(|&ti| ti <= t0).saturating_sub(1);
+        let last = self.times.partition_point(|&ti| ti < t1).min(self.times.len() - 1);
+        let mut bound: f64 = 0.0;
+        for i in first..last {
+            let h = self.times[i + 1] - self.times[i];
+            let chord = (self.points[i + 1] - self.points[i]).norm() / h;
+            bound = bound.max(chord + (self.curvature[i].norm() + self.curvature[i + 1].norm()) * h / 3.0);
+        }
+        Some(bound)
     }
 }

@@ -5,7 +5,8 @@ use nalgebra::Vector2;
 
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::model::{ArmModel, FbrmsModel};
-use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, read_coordinates, read_vector, release, store, Fault, FbrmsStatus};
+use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
+use crate::ffi_guard::{self, Kind};
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::Error;
@@ -133,6 +134,16 @@ impl FbrmsDiagnostics {
             base_energy: o.base_energy,
         }
     }
+
+    /// Refuses diagnostics with a non-finite number in use.
+    pub(crate) fn check_finite(&self) -> Result<(), Fault> {
+        let n = self.n_m.min(FBRMS_MAX_ARM_LINKS);
+        let scalars = [self.health, self.relative_health, self.jm_sigma_min, self.base_energy];
+        for part in [&self.tau[..n], &self.xi[..n], &self.ydd[..n], &self.xdd_r, &self.target_reaction, &self.predicted_reaction, &self.tip, &self.reference, &scalars] {
+            ffi_guard::check_output("diagnostics", part)?;
+        }
+        Ok(())
+    }
 }
 
 /// Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
@@ -171,6 +182,10 @@ pub struct FbrmsController {
     arm: ArmController,
 }
 
+impl Handle for FbrmsController {
+    const KIND: Kind = Kind::Controller;
+}
+
 fn new_work<const NM: usize>(model: &Model<NM>, law: Law, gains: &GainParams) -> crate::Result<ControllerWork<NM>> {
     let controller = Controller::new(model, law, gains, ControllerConfig::default())?;
     Ok(ControllerWork { model: model.clone(), data: Data::new(), controller, evaluated: false })
@@ -192,7 +207,7 @@ pub unsafe extern "C" fn fbrms_controller_new(model: *const FbrmsModel, law: i32
         check_ptr(controller, "controller")?;
         store(controller, std::ptr::null_mut());
         let m = handle(model, "model")?;
-        let gains = handle(gains, "gains")?.to_params()?;
+        let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
         let arm = arm_dispatch!(ArmModel, &m.arm, w => new_work(&w.model, law, &gains).map(ArmController::from))?;
         hand_out(controller, FbrmsController { arm });
@@ -244,7 +259,7 @@ unsafe fn torque<const NM: usize>(
     // A failed evaluation may leave a half-written output behind: diagnostics must not show it.
     w.evaluated = false;
     let out = w.controller.compute(&w.model, &mut w.data, &state, &reference, 0.0)?;
-    output(tau, NM).copy_from_slice(out.tau.as_slice());
+    emit(tau, NM, "tau", |t| t.copy_from_slice(out.tau.as_slice()))?;
     w.evaluated = true;
     Ok(())
 }
@@ -266,16 +281,18 @@ pub unsafe extern "C" fn fbrms_controller_diagnostics(controller: *const FbrmsCo
             }
             FbrmsDiagnostics::from_output(w.controller.output())
         });
+        d.check_finite()?;
         store(diagnostics, d);
         Ok(())
     })
 }
 
-/// Releases a controller handle. NULL is ignored. The handle must not be used afterwards.
+/// Releases a controller handle. NULL is ignored. The handle must not be used afterwards (a
+/// pointer that is not a live controller, or one in use by another thread, is left alone).
 ///
 /// # Safety
 /// `controller` must be NULL or a live handle from `fbrms_controller_new`, freed only once.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_controller_free(controller: *mut FbrmsController) {
-    release(controller);
+    release(controller, "controller");
 }

@@ -6,7 +6,8 @@ use std::ffi::{c_char, CStr};
 use nalgebra::Vector3;
 
 use super::arm::{arm_dispatch, arm_sized_enum};
-use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, read_coordinates, read_vector, release, store, Fault, FbrmsStatus};
+use super::status::{check_ptr, emit, guard, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
+use crate::ffi_guard::{self, Kind};
 use crate::model::{self as core, Data, Model, State, N_B, N_T};
 use crate::params::SystemParams;
 use crate::with_arm_links;
@@ -24,10 +25,17 @@ arm_sized_enum!(
 
 /// Opaque handle to a system model: the base, the arm's links and the base springs, plus a
 /// workspace. Create with `fbrms_model_new_default` or `fbrms_model_new_from_json`, free with
-/// `fbrms_model_free`. The computing functions write into the workspace, so one handle must
-/// not be used by two threads at once; different handles are independent.
+/// `fbrms_model_free`. The computing functions write into the workspace: a call on a model
+/// that another thread is using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`.
+/// Functions that only read it (`fbrms_model_dims`, `fbrms_model_base_spring`, and making
+/// controllers and simulations from it) may share it between threads. Different handles
+/// are independent.
 pub struct FbrmsModel {
     pub(crate) arm: ArmModel,
+}
+
+impl Handle for FbrmsModel {
+    const KIND: Kind = Kind::Model;
 }
 
 impl FbrmsModel {
@@ -70,11 +78,15 @@ pub unsafe extern "C" fn fbrms_model_new_default(model: *mut *mut FbrmsModel) ->
 /// (`{"mass": kg, "inertia": kg m^2 about the CoM, "length": m, "com": m from the proximal
 /// joint}`), `links` (an array of 2 to `FBRMS_MAX_ARM_LINKS` such bodies, proximal first),
 /// `base_stiffness` (`[N/m, N/m, N m/rad]`) and `base_damping` (`[N s/m, N s/m, N m s/rad]`).
-/// Missing fields take the scenario's values; unknown fields are refused.
+/// Missing fields take the scenario's values; unknown fields (at any depth) and arrays where
+/// an object is meant are refused, named by their path (`links[1].mas`). Each number must be
+/// in its documented range (masses 1e-6..1e9 kg, inertias 1e-12..1e12 kg m^2, lengths
+/// 1e-4..1e4 m, springs and dampers 0..1e12) and the mass matrix at q = 0 usable.
 ///
 /// `json`: NUL-terminated UTF-8 text, read only during the call. `model` (out): a new handle
 /// for `fbrms_model_free`, NULL on failure. Fails with `FBRMS_STATUS_JSON` on malformed text,
-/// `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` on bad numbers. Thread-safe.
+/// `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` / `FBRMS_STATUS_NOT_POSITIVE_DEFINITE`
+/// on bad numbers. Thread-safe.
 ///
 /// # Safety
 /// `json` must be NULL or a NUL-terminated string; `model` NULL or writable.
@@ -85,20 +97,22 @@ pub unsafe extern "C" fn fbrms_model_new_from_json(json: *const c_char, model: *
         store(model, std::ptr::null_mut());
         check_ptr(json, "json")?;
         let text = CStr::from_ptr(json).to_str().map_err(|e| Fault::Json(format!("the text is not UTF-8: {e}")))?;
-        let params: SystemParams = serde_json::from_str(text).map_err(|e| Fault::Json(e.to_string()))?;
+        let params = SystemParams::from_json(text)?;
         hand_out(model, FbrmsModel::from_params(&params)?);
         Ok(())
     })
 }
 
 /// Releases a model handle. NULL is ignored. Controllers and simulations made from it keep
-/// their own copy and stay valid. The handle must not be used afterwards.
+/// their own copy and stay valid. The handle must not be used afterwards; a pointer that is
+/// not a live model (already freed, say) or one in use by another thread is left alone, with
+/// the reason in `fbrms_last_error_message()`.
 ///
 /// # Safety
 /// `model` must be NULL or a live handle from `fbrms_model_new_*`, freed only once.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_free(model: *mut FbrmsModel) {
-    release(model);
+    release(model, "model");
 }
 
 /// The model's sizes: `n_b` base coordinates (3: x_b, y_b, th_b), `n_m` arm joints, `n_t`
@@ -133,8 +147,8 @@ pub unsafe extern "C" fn fbrms_model_base_spring(model: *const FbrmsModel, stiff
         check_ptr(stiffness, "stiffness")?;
         check_ptr(damping, "damping")?;
         let p = m.params();
-        output(stiffness, 3).copy_from_slice(&p.base_stiffness);
-        output(damping, 3).copy_from_slice(&p.base_damping);
+        ffi_guard::write_finite(stiffness, "stiffness", &p.base_stiffness)?;
+        ffi_guard::write_finite(damping, "damping", &p.base_damping)?;
         Ok(())
     })
 }
@@ -158,8 +172,7 @@ unsafe fn mass_matrix<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, h: 
     core::compute_kinematics(&w.model, &mut w.data, &q);
     core::compute_mass_matrix(&w.model, &mut w.data);
     let n = N_B + NM;
-    w.data.write_mass_matrix(output(h, n * n));
-    Ok(())
+    emit(h, n * n, "H", |out| w.data.write_mass_matrix(out))
 }
 
 /// Velocity terms `C(q, qd)` of `H qdd + C + [K_b q_b + D_b qd_b; 0] = [f_base; tau]`:
@@ -182,10 +195,10 @@ unsafe fn bias_forces<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, qd:
     let qd = read_coordinates::<NM>(qd, "qd")?;
     core::compute_kinematics(&w.model, &mut w.data, &q);
     core::compute_velocity_terms(&w.model, &mut w.data, &qd);
-    let out = output(c, N_B + NM);
-    out[..N_B].copy_from_slice(w.data.c_b.as_slice());
-    out[N_B..].copy_from_slice(w.data.c_m.as_slice());
-    Ok(())
+    emit(c, N_B + NM, "c", |out| {
+        out[..N_B].copy_from_slice(w.data.c_b.as_slice());
+        out[N_B..].copy_from_slice(w.data.c_m.as_slice());
+    })
 }
 
 /// End-effector position `x = (x_E, y_E)`, m, world frame.
@@ -203,8 +216,7 @@ unsafe fn end_effector<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, x:
     check_ptr(x, "x")?;
     let q = read_coordinates::<NM>(q, "q")?;
     core::compute_kinematics(&w.model, &mut w.data, &q);
-    output(x, N_T).copy_from_slice(w.data.tip.as_slice());
-    Ok(())
+    emit(x, N_T, "x", |out| out.copy_from_slice(w.data.tip.as_slice()))
 }
 
 /// Task Jacobian `J = dx/dq = [J_b J_m]`, `n_t x n` = `2 x n` column-major (column `k` is
@@ -225,8 +237,7 @@ unsafe fn jacobian<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, j: *mu
     let qd = core::Coordinates::zeros();
     core::compute_kinematics(&w.model, &mut w.data, &q);
     core::compute_task_terms(&w.model, &mut w.data, &qd);
-    w.data.write_jacobian(output(j, N_T * (N_B + NM)));
-    Ok(())
+    emit(j, N_T * (N_B + NM), "J", |out| w.data.write_jacobian(out))
 }
 
 /// `Jdot(q, qd) qd`, the tip acceleration at zero `qdd`, m/s^2 (2 doubles).
@@ -246,8 +257,7 @@ unsafe fn jacobian_dot_qd<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64,
     let qd = read_coordinates::<NM>(qd, "qd")?;
     core::compute_kinematics(&w.model, &mut w.data, &q);
     core::compute_task_terms(&w.model, &mut w.data, &qd);
-    output(a, N_T).copy_from_slice(w.data.jdot_qd.as_slice());
-    Ok(())
+    emit(a, N_T, "a", |out| out.copy_from_slice(w.data.jdot_qd.as_slice()))
 }
 
 /// Forward dynamics: `qdd` solving `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C(q, qd)`.
@@ -283,8 +293,7 @@ unsafe fn forward_dynamics<const NM: usize>(
     let tau = read_vector::<NM>(tau, "tau")?;
     let f_base = if f_base.is_null() { Vector3::zeros() } else { read_vector::<3>(f_base, "f_base")? };
     let acc = core::forward_dynamics(&w.model, &mut w.data, &state, &tau, &f_base)?;
-    acc.write_to(output(qdd, N_B + NM));
-    Ok(())
+    emit(qdd, N_B + NM, "qdd", |out| acc.write_to(out))
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b(q) qd_b + 1/2 q_b^T K_b q_b`, J (paper eq 25).
@@ -303,6 +312,5 @@ unsafe fn base_energy<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, qd:
     let state = State { q: read_coordinates::<NM>(q, "q")?, qd: read_coordinates::<NM>(qd, "qd")? };
     core::compute_kinematics(&w.model, &mut w.data, &state.q);
     core::compute_mass_matrix(&w.model, &mut w.data);
-    store(energy, core::base_energy(&w.model, &w.data, &state));
-    Ok(())
+    Ok(ffi_guard::write_finite(energy, "energy", &[core::base_energy(&w.model, &w.data, &state)])?)
 }

@@ -4,10 +4,12 @@
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::controller::{law_from_code, FbrmsDiagnostics, FbrmsGains};
 use super::model::FbrmsModel;
-use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, read_vector, release, store, Fault, FbrmsStatus};
+use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
+use crate::ffi_guard::{self, Kind};
+use crate::limits;
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::Law;
-use crate::error::{check_all_finite, check_finite, Error};
+use crate::error::{check_finite, Error};
 use crate::metrics::{RunMetrics, MAX_CHECKPOINTS};
 use crate::model::N_B;
 use crate::params::{GainParams, RunParams};
@@ -15,6 +17,10 @@ use crate::scenario;
 use crate::sim::Simulation;
 use crate::trajectory::FigureEight;
 use crate::with_arm_links;
+
+/// Most steps one `fbrms_sim_step` call runs (about an hour of computing).
+pub const FBRMS_MAX_STEPS: u64 = 1_000_000_000;
+const _: () = assert!(FBRMS_MAX_STEPS == limits::MAX_STEPS);
 
 /// Most base-energy checkpoints a run reports.
 pub const FBRMS_MAX_CHECKPOINTS: usize = 4;
@@ -84,6 +90,16 @@ impl FbrmsMetrics {
         out.peak_torque[..NM].copy_from_slice(m.peak_torque.as_slice());
         out
     }
+
+    /// Refuses metrics with a non-finite number in use.
+    pub(crate) fn check_finite(&self) -> Result<(), Fault> {
+        let scalars = [self.start_time, self.end_time, self.rms_error, self.max_error, self.peak_base_translation, self.peak_base_rotation, self.base_energy_integral, self.final_base_energy];
+        let (c, n) = (self.checkpoint_count.min(FBRMS_MAX_CHECKPOINTS), self.n_m.min(FBRMS_MAX_ARM_LINKS));
+        for part in [&scalars[..], &self.checkpoint_time[..c], &self.checkpoint_energy[..c], &self.peak_torque[..n]] {
+            ffi_guard::check_output("metrics", part)?;
+        }
+        Ok(())
+    }
 }
 
 type Tracking<const NM: usize> = Simulation<NM, FigureEight>;
@@ -98,6 +114,10 @@ arm_sized_enum!(
 /// different handles are independent.
 pub struct FbrmsSim {
     arm: ArmSim,
+}
+
+impl Handle for FbrmsSim {
+    const KIND: Kind = Kind::Simulation;
 }
 
 fn new_sim(model: &FbrmsModel, law: Law, gains: GainParams, dt: f64, arm_angles: Option<Vec<f64>>) -> Result<FbrmsSim, Fault> {
@@ -134,12 +154,12 @@ pub unsafe extern "C" fn fbrms_sim_new(model: *const FbrmsModel, law: i32, gains
         check_ptr(sim, "sim")?;
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
-        let gains = handle(gains, "gains")?.to_params()?;
+        let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
         if m.arm_links() != 3 {
             return Err(Error::WrongSize { name: "model links (fbrms_sim_new has initial angles for 3; use fbrms_sim_new_with_angles)".into(), expected: 3, got: m.arm_links() }.into());
         }
-        hand_out(sim, new_sim(m, law, gains, dt, None)?);
+        hand_out(sim, new_sim(&m, law, gains, dt, None)?);
         Ok(())
     })
 }
@@ -162,17 +182,16 @@ pub unsafe extern "C" fn fbrms_sim_new_with_angles(
         check_ptr(sim, "sim")?;
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
-        let gains = handle(gains, "gains")?.to_params()?;
+        let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
-        check_ptr(arm_angles, "arm_angles")?;
-        let angles = std::slice::from_raw_parts(arm_angles, m.arm_links()).to_vec();
-        check_all_finite("arm_angles", &angles)?;
-        hand_out(sim, new_sim(m, law, gains, dt, Some(angles))?);
+        let angles = ffi_guard::finite_slice(arm_angles, m.arm_links(), "arm_angles")?.to_vec();
+        hand_out(sim, new_sim(&m, law, gains, dt, Some(angles))?);
         Ok(())
     })
 }
 
-/// Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated).
+/// Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated), at most
+/// `FBRMS_MAX_STEPS` (1e9) per call (`FBRMS_STATUS_LIMIT_EXCEEDED` past it, before any step).
 /// Stops at the first failure (divergence, singularity...) and returns its status; the
 /// simulation then stays at the last good state, with metrics up to it.
 /// One thread per handle at a time.
@@ -182,7 +201,8 @@ pub unsafe extern "C" fn fbrms_sim_new_with_angles(
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_sim_step(sim: *mut FbrmsSim, steps: u64) -> FbrmsStatus {
     guard(|| {
-        let s = handle_mut(sim, "sim")?;
+        let mut s = handle_mut(sim, "sim")?;
+        limits::check_count("fbrms_sim_step: steps in one call", steps, FBRMS_MAX_STEPS)?;
         arm_dispatch!(ArmSim, &mut s.arm, run => {
             for _ in 0..steps {
                 run.step()?;
@@ -203,7 +223,7 @@ pub unsafe extern "C" fn fbrms_sim_step(sim: *mut FbrmsSim, steps: u64) -> Fbrms
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_sim_set_base_force(sim: *mut FbrmsSim, f_base: *const f64) -> FbrmsStatus {
     guard(|| {
-        let s = handle_mut(sim, "sim")?;
+        let mut s = handle_mut(sim, "sim")?;
         let force = read_vector::<3>(f_base, "f_base (base force)")?;
         arm_dispatch!(ArmSim, &mut s.arm, run => run.set_base_force(force))?;
         Ok(())
@@ -219,7 +239,7 @@ pub unsafe extern "C" fn fbrms_sim_time(sim: *const FbrmsSim, time: *mut f64) ->
     guard(|| {
         let s = handle(sim, "sim")?;
         check_ptr(time, "time")?;
-        store(time, arm_dispatch!(ArmSim, &s.arm, run => run.time()));
+        ffi_guard::write_finite(time, "time", &[arm_dispatch!(ArmSim, &s.arm, run => run.time())])?;
         Ok(())
     })
 }
@@ -237,10 +257,11 @@ pub unsafe extern "C" fn fbrms_sim_state(sim: *const FbrmsSim, q: *mut f64, qd: 
         arm_dispatch!(ArmSim, &s.arm, run => {
             let n = N_B + run.model().links.len();
             let state = run.state();
-            state.q.write_to(output(q, n));
-            state.qd.write_to(output(qd, n));
-        });
-        Ok(())
+            // Both checked before either is written.
+            ffi_guard::check_output("qd", &{ let mut v = [0.0; N_B + FBRMS_MAX_ARM_LINKS]; state.qd.write_to(&mut v); v }[..n])?;
+            emit(q, n, "q", |out| state.q.write_to(out))?;
+            emit(qd, n, "qd", |out| state.qd.write_to(out))
+        })
     })
 }
 
@@ -258,9 +279,12 @@ pub unsafe extern "C" fn fbrms_sim_reference(sim: *const FbrmsSim, x_d: *mut f64
         check_ptr(xd_d, "xd_d")?;
         check_ptr(xdd_d, "xdd_d")?;
         let reference = arm_dispatch!(ArmSim, &s.arm, run => *run.snapshot().reference);
-        output(x_d, 2).copy_from_slice(reference.position.as_slice());
-        output(xd_d, 2).copy_from_slice(reference.velocity.as_slice());
-        output(xdd_d, 2).copy_from_slice(reference.acceleration.as_slice());
+        if !reference.is_finite() {
+            return Err(ffi_guard::Refusal::NonFiniteOutput("reference").into());
+        }
+        ffi_guard::write_finite(x_d, "x_d", reference.position.as_slice())?;
+        ffi_guard::write_finite(xd_d, "xd_d", reference.velocity.as_slice())?;
+        ffi_guard::write_finite(xdd_d, "xdd_d", reference.acceleration.as_slice())?;
         Ok(())
     })
 }
@@ -274,7 +298,9 @@ pub unsafe extern "C" fn fbrms_sim_metrics(sim: *const FbrmsSim, metrics: *mut F
     guard(|| {
         let s = handle(sim, "sim")?;
         check_ptr(metrics, "metrics")?;
-        store(metrics, arm_dispatch!(ArmSim, &s.arm, run => FbrmsMetrics::from_run(&run.metrics())));
+        let m = arm_dispatch!(ArmSim, &s.arm, run => FbrmsMetrics::from_run(&run.metrics()));
+        m.check_finite()?;
+        store(metrics, m);
         Ok(())
     })
 }
@@ -288,7 +314,9 @@ pub unsafe extern "C" fn fbrms_sim_diagnostics(sim: *const FbrmsSim, diagnostics
     guard(|| {
         let s = handle(sim, "sim")?;
         check_ptr(diagnostics, "diagnostics")?;
-        store(diagnostics, arm_dispatch!(ArmSim, &s.arm, run => FbrmsDiagnostics::from_output(run.snapshot().control)));
+        let d = arm_dispatch!(ArmSim, &s.arm, run => FbrmsDiagnostics::from_output(run.snapshot().control));
+        d.check_finite()?;
+        store(diagnostics, d);
         Ok(())
     })
 }
@@ -299,5 +327,5 @@ pub unsafe extern "C" fn fbrms_sim_diagnostics(sim: *const FbrmsSim, diagnostics
 /// `sim` must be NULL or a live handle from `fbrms_sim_new*`, freed only once.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_sim_free(sim: *mut FbrmsSim) {
-    release(sim);
+    release(sim, "sim");
 }

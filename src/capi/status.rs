@@ -1,13 +1,16 @@
-//! Status codes, the thread-local error message, the panic guard and the pointer checks that
-//! every exported function goes through.
+//! Status codes, the thread-local error message, and the C ABI's side of the shared
+//! [`crate::ffi_guard`]: the panic guard, pointer and finiteness checks in and out, and the
+//! live-handle registry that every exported function goes through.
 
 use std::cell::RefCell;
 use std::ffi::{c_char, CString};
+use std::ops::{Deref, DerefMut};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use nalgebra::SVector;
 
 use crate::error::Error;
+use crate::ffi_guard::{self, Access, Kind, Lease, Refusal};
 use crate::model::{Coordinates, N_B};
 
 /// Outcome of a call: `FBRMS_STATUS_OK` (0) or the kind of failure. The reason, in words, is
@@ -21,7 +24,8 @@ pub enum FbrmsStatus {
     NullPointer = 1,
     /// A `double` array is not aligned to `double`.
     MisalignedPointer = 2,
-    /// An input number is NaN or infinite.
+    /// An input number is NaN or infinite, or a result would be (the inputs are too extreme
+    /// for the model); nothing is written then.
     NonFinite = 3,
     /// A parameter is out of its valid range.
     InvalidParameter = 4,
@@ -49,11 +53,20 @@ pub enum FbrmsStatus {
     NotReady = 15,
     /// A bug: the library panicked. The handle involved should be freed.
     Panic = 16,
+    /// A handle argument is not a live handle of its type (already freed, never made by this
+    /// library, or a handle of another type); nothing was done.
+    InvalidHandle = 17,
+    /// A handle is in use by another thread right now (a handle serves one thread at a time;
+    /// read-only uses may share it). Nothing was done: retry, or give each thread its own.
+    HandleBusy = 18,
+    /// The request would take more work or memory than the library's documented limit
+    /// (e.g. more than 1e9 steps in one call); nothing was done.
+    LimitExceeded = 19,
 }
 
 impl FbrmsStatus {
     /// Every status, in code order.
-    pub const ALL: [FbrmsStatus; 17] = [
+    pub const ALL: [FbrmsStatus; 20] = [
         FbrmsStatus::Ok,
         FbrmsStatus::NullPointer,
         FbrmsStatus::MisalignedPointer,
@@ -71,6 +84,9 @@ impl FbrmsStatus {
         FbrmsStatus::Io,
         FbrmsStatus::NotReady,
         FbrmsStatus::Panic,
+        FbrmsStatus::InvalidHandle,
+        FbrmsStatus::HandleBusy,
+        FbrmsStatus::LimitExceeded,
     ];
 
     /// The header's name of the status, NUL-terminated.
@@ -93,6 +109,9 @@ impl FbrmsStatus {
             FbrmsStatus::Io => "FBRMS_STATUS_IO\0",
             FbrmsStatus::NotReady => "FBRMS_STATUS_NOT_READY\0",
             FbrmsStatus::Panic => "FBRMS_STATUS_PANIC\0",
+            FbrmsStatus::InvalidHandle => "FBRMS_STATUS_INVALID_HANDLE\0",
+            FbrmsStatus::HandleBusy => "FBRMS_STATUS_HANDLE_BUSY\0",
+            FbrmsStatus::LimitExceeded => "FBRMS_STATUS_LIMIT_EXCEEDED\0",
         }
     }
 }
@@ -100,8 +119,7 @@ impl FbrmsStatus {
 /// Why an ABI call failed: the core's errors plus the failures only a C caller can cause.
 #[derive(Debug)]
 pub(crate) enum Fault {
-    Null(&'static str),
-    Misaligned(&'static str),
+    Guard(Refusal),
     BadLaw(i32),
     Json(String),
     NotReady(&'static str),
@@ -115,11 +133,23 @@ impl From<Error> for Fault {
     }
 }
 
+impl From<Refusal> for Fault {
+    fn from(r: Refusal) -> Self {
+        Fault::Guard(r)
+    }
+}
+
 impl Fault {
     fn status(&self) -> FbrmsStatus {
         match self {
-            Fault::Null(_) => FbrmsStatus::NullPointer,
-            Fault::Misaligned(_) => FbrmsStatus::MisalignedPointer,
+            Fault::Guard(r) => match r {
+                Refusal::Null(_) => FbrmsStatus::NullPointer,
+                Refusal::Misaligned(_) => FbrmsStatus::MisalignedPointer,
+                Refusal::TooLong { .. } => FbrmsStatus::LimitExceeded,
+                Refusal::NotLive { .. } => FbrmsStatus::InvalidHandle,
+                Refusal::Busy { .. } => FbrmsStatus::HandleBusy,
+                Refusal::NonFiniteInput(_) | Refusal::NonFiniteOutput(_) => FbrmsStatus::NonFinite,
+            },
             Fault::BadLaw(_) => FbrmsStatus::BadLaw,
             Fault::Json(_) => FbrmsStatus::Json,
             Fault::NotReady(_) => FbrmsStatus::NotReady,
@@ -136,20 +166,22 @@ impl Fault {
                 Error::NotPositiveDefinite { .. } => FbrmsStatus::NotPositiveDefinite,
                 Error::Json(_) => FbrmsStatus::Json,
                 Error::Io(_) => FbrmsStatus::Io,
+                Error::LimitExceeded { .. } => FbrmsStatus::LimitExceeded,
             },
         }
     }
 
+    /// The message, one line and capped like the core's.
     fn message(&self) -> String {
-        match self {
-            Fault::Null(name) => format!("`{name}` is a null pointer"),
-            Fault::Misaligned(name) => format!("`{name}` is not aligned to double"),
+        let text = match self {
+            Fault::Guard(r) => r.to_string(),
             Fault::BadLaw(code) => format!("law code {code} is not one of FBRMS_LAW_NONE (0), _MBDF (1), _BEDP (2), _LQR (3)"),
             Fault::Json(msg) => format!("JSON error: {msg}"),
             Fault::NotReady(what) => what.to_string(),
-            Fault::Core(e) => e.to_string(),
+            Fault::Core(e) => return e.to_string(),
             Fault::Panic(msg) => format!("internal error (panic): {msg}"),
-        }
+        };
+        crate::error::one_line(&text, crate::error::MAX_MESSAGE_CHARS)
     }
 }
 
@@ -175,17 +207,10 @@ pub(crate) fn last_error_ptr() -> *const c_char {
 
 /// Runs an ABI body: converts its fault into a status and message, and stops any panic here.
 pub(crate) fn guard(body: impl FnOnce() -> Result<(), Fault>) -> FbrmsStatus {
-    let fault = match catch_unwind(AssertUnwindSafe(body)) {
+    let fault = match ffi_guard::catch(body) {
         Ok(Ok(())) => return FbrmsStatus::Ok,
         Ok(Err(fault)) => fault,
-        Err(payload) => {
-            let msg = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic payload".into());
-            Fault::Panic(msg)
-        }
+        Err(text) => Fault::Panic(text),
     };
     let status = fault.status();
     // Even recording the message must not unwind into C.
@@ -195,13 +220,7 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<(), Fault>) -> FbrmsStatus {
 
 /// Checks a non-null, aligned pointer.
 pub(crate) fn check_ptr<T>(ptr: *const T, name: &'static str) -> Result<(), Fault> {
-    if ptr.is_null() {
-        Err(Fault::Null(name))
-    } else if !ptr.is_aligned() {
-        Err(Fault::Misaligned(name))
-    } else {
-        Ok(())
-    }
+    Ok(ffi_guard::check_ptr(ptr, name)?)
 }
 
 /// Reads `3 + NM` finite numbers, base first.
@@ -209,12 +228,7 @@ pub(crate) fn check_ptr<T>(ptr: *const T, name: &'static str) -> Result<(), Faul
 /// # Safety
 /// `ptr`, if not null and aligned, must point to `3 + NM` readable doubles.
 pub(crate) unsafe fn read_coordinates<const NM: usize>(ptr: *const f64, name: &'static str) -> Result<Coordinates<NM>, Fault> {
-    check_ptr(ptr, name)?;
-    let values = std::slice::from_raw_parts(ptr, N_B + NM);
-    if !values.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFinite { name: name.into() }.into());
-    }
-    Ok(Coordinates::from_slice(values))
+    Ok(Coordinates::from_slice(ffi_guard::finite_slice(ptr, N_B + NM, name)?))
 }
 
 /// Reads `N` finite numbers.
@@ -222,21 +236,22 @@ pub(crate) unsafe fn read_coordinates<const NM: usize>(ptr: *const f64, name: &'
 /// # Safety
 /// `ptr`, if not null and aligned, must point to `N` readable doubles.
 pub(crate) unsafe fn read_vector<const N: usize>(ptr: *const f64, name: &'static str) -> Result<SVector<f64, N>, Fault> {
-    check_ptr(ptr, name)?;
-    let values = std::slice::from_raw_parts(ptr, N);
-    if !values.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFinite { name: name.into() }.into());
-    }
-    Ok(SVector::from_column_slice(values))
+    Ok(SVector::from_column_slice(ffi_guard::finite_slice(ptr, N, name)?))
 }
 
-/// The output array at `ptr`, once every input has been copied out (so that an output
-/// overlapping an input is never aliased by a live reference).
+/// Most doubles one output array holds: the mass matrix of the largest arm.
+pub(crate) const MAX_OUTPUT: usize = (N_B + crate::MAX_ARM_LINKS) * (N_B + crate::MAX_ARM_LINKS);
+
+/// Computes an output of `len` doubles with `fill` into a stack buffer and copies it to
+/// `ptr` only when every entry is finite: a NaN never reaches the caller behind an OK.
 ///
 /// # Safety
-/// `ptr` must have passed [`check_ptr`] and point to `len` writable doubles.
-pub(crate) unsafe fn output<'a>(ptr: *mut f64, len: usize) -> &'a mut [f64] {
-    std::slice::from_raw_parts_mut(ptr, len)
+/// `ptr` must be NULL or point to `len` writable doubles.
+pub(crate) unsafe fn emit(ptr: *mut f64, len: usize, name: &'static str, fill: impl FnOnce(&mut [f64])) -> Result<(), Fault> {
+    let mut buffer = [0.0; MAX_OUTPUT];
+    let values = &mut buffer[..len];
+    fill(values);
+    Ok(ffi_guard::write_finite(ptr, name, values)?)
 }
 
 /// Writes a value through a checked out-pointer.
@@ -247,41 +262,97 @@ pub(crate) unsafe fn store<T>(ptr: *mut T, value: T) {
     ptr.write(value);
 }
 
-/// The object behind a handle, for reading.
+/// Copies a plain struct argument (such as `FbrmsGains`) out of a checked pointer.
 ///
 /// # Safety
-/// `ptr`, if not null, must be a live handle of this type from this library.
-pub(crate) unsafe fn handle<'a, T>(ptr: *const T, name: &'static str) -> Result<&'a T, Fault> {
+/// `ptr`, if not null and aligned, must point to a readable, initialized `T`.
+pub(crate) unsafe fn read_struct<T: Copy>(ptr: *const T, name: &'static str) -> Result<T, Fault> {
     check_ptr(ptr, name)?;
-    Ok(&*ptr)
+    Ok(ptr.read())
 }
 
-/// The object behind a handle, for changing.
+/// A C ABI handle type, with its kind in the registry.
+pub(crate) trait Handle {
+    const KIND: Kind;
+}
+
+/// The object behind a handle, shared for reading while this lives.
+pub(crate) struct Shared<'a, T> {
+    value: &'a T,
+    _lease: Lease,
+}
+
+impl<T> Deref for Shared<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        self.value
+    }
+}
+
+/// The object behind a handle, held for changing while this lives.
+pub(crate) struct Exclusive<'a, T> {
+    value: &'a mut T,
+    _lease: Lease,
+}
+
+impl<T> Deref for Exclusive<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        self.value
+    }
+}
+
+impl<T> DerefMut for Exclusive<'_, T> {
+    fn deref_mut(&mut self) -> &mut T {
+        self.value
+    }
+}
+
+/// The object behind a handle, for reading: refused unless `ptr` is a live handle of this
+/// type that no thread is changing.
 ///
 /// # Safety
-/// `ptr`, if not null, must be a live handle of this type, used by no other thread now.
-pub(crate) unsafe fn handle_mut<'a, T>(ptr: *mut T, name: &'static str) -> Result<&'a mut T, Fault> {
-    check_ptr(ptr, name)?;
-    Ok(&mut *ptr)
+/// None beyond the C contract: any pointer value is checked against the registry.
+pub(crate) unsafe fn handle<'a, T: Handle>(ptr: *const T, name: &'static str) -> Result<Shared<'a, T>, Fault> {
+    let lease = ffi_guard::lease(ptr, T::KIND, Access::Read, name)?;
+    Ok(Shared { value: &*ptr, _lease: lease })
 }
 
-/// Hands a new object to C through `out`.
+/// The object behind a handle, for changing: refused unless `ptr` is a live handle of this
+/// type that no other thread is using.
+///
+/// # Safety
+/// As [`handle`].
+pub(crate) unsafe fn handle_mut<'a, T: Handle>(ptr: *mut T, name: &'static str) -> Result<Exclusive<'a, T>, Fault> {
+    let lease = ffi_guard::lease(ptr, T::KIND, Access::Write, name)?;
+    Ok(Exclusive { value: &mut *ptr, _lease: lease })
+}
+
+/// Hands a new object to C through `out`, entering it in the registry.
 ///
 /// # Safety
 /// `out` must have passed [`check_ptr`].
-pub(crate) unsafe fn hand_out<T>(out: *mut *mut T, value: T) {
-    store(out, Box::into_raw(Box::new(value)));
+pub(crate) unsafe fn hand_out<T: Handle>(out: *mut *mut T, value: T) {
+    let ptr = Box::into_raw(Box::new(value));
+    ffi_guard::register(ptr, T::KIND, std::ptr::null());
+    store(out, ptr);
 }
 
-/// Takes back and drops an object handed out by [`hand_out`]; NULL is ignored.
+/// Takes back and drops an object handed out by [`hand_out`]; NULL is ignored. A pointer
+/// that is not a live handle of this type, or one in use by another thread, is left alone
+/// and the reason recorded as the thread's last error.
 ///
 /// # Safety
-/// `ptr` must be NULL or a live handle of this type, not used afterwards.
-pub(crate) unsafe fn release<T>(ptr: *mut T) {
-    if !ptr.is_null() {
-        // A panicking destructor must not unwind into C; there is nothing to report it to.
-        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(ptr))));
+/// None beyond the C contract: any pointer value is checked against the registry.
+pub(crate) unsafe fn release<T: Handle>(ptr: *mut T, name: &'static str) {
+    if ptr.is_null() {
+        return;
     }
+    let _ = guard(|| {
+        ffi_guard::unregister(ptr, T::KIND, name)?;
+        drop(Box::from_raw(ptr));
+        Ok(())
+    });
 }
 
 #[cfg(test)]
@@ -311,15 +382,33 @@ mod tests {
             Error::NotPositiveDefinite { what: "x".into() },
             Error::Json("x".into()),
             Error::Io("x".into()),
+            Error::LimitExceeded { what: "x".into(), value: 2.0, limit: 1.0 },
         ];
         let mut seen: Vec<FbrmsStatus> = errors.into_iter().map(|e| Fault::Core(e).status()).collect();
-        seen.extend([Fault::Null("p"), Fault::Misaligned("p"), Fault::BadLaw(9), Fault::Json("x".into()), Fault::NotReady("x"), Fault::Panic("x".into())].iter().map(Fault::status));
+        seen.extend(
+            [
+                Fault::Guard(Refusal::Null("p")),
+                Fault::Guard(Refusal::Misaligned("p")),
+                Fault::Guard(Refusal::NotLive { name: "p", kind: Kind::Model }),
+                Fault::Guard(Refusal::Busy { name: "p", kind: Kind::Model }),
+                Fault::BadLaw(9),
+                Fault::Json("x".into()),
+                Fault::NotReady("x"),
+                Fault::Panic("x".into()),
+            ]
+            .iter()
+            .map(Fault::status),
+        );
         assert!(!seen.contains(&FbrmsStatus::Ok));
         let mut codes: Vec<i32> = seen.iter().map(|s| *s as i32).collect();
         codes.sort();
         codes.dedup();
         // Json is reachable both from the core and from the ABI's own parsing: one code.
         assert_eq!(codes.len(), seen.len() - 1);
+        assert_eq!(codes.len(), FbrmsStatus::ALL.len() - 1, "every failure status is reachable");
+        // Input and output non-finiteness share a code; an array past its limit is a limit.
+        assert_eq!(Fault::Guard(Refusal::NonFiniteOutput("H")).status(), FbrmsStatus::NonFinite);
+        assert_eq!(Fault::Guard(Refusal::TooLong { name: "v", len: 2, limit: 1 }).status(), FbrmsStatus::LimitExceeded);
         for (i, s) in FbrmsStatus::ALL.iter().enumerate() {
             assert_eq!(*s as usize, i);
             assert!(s.c_name().ends_with('\0'));

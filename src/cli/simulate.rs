@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::error::g;
 use fbrms::{Law, RunParams};
 
 use super::run::{execute, RunSpec};
@@ -23,14 +24,17 @@ pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), Cl
         Case::FreeVibration => FREE_VIBRATION_DURATION,
     });
     if !(duration > 0.0 && duration.is_finite()) {
-        return Err(CliError(format!("--duration must be positive and finite, got {duration}")));
+        return Err(CliError(format!("--duration must be positive and finite, got {}", g(duration))));
     }
     if !(params.dt > 0.0 && params.dt <= duration) {
-        return Err(CliError(format!("the step dt = {} s must be positive and no longer than the run ({duration} s)", params.dt)));
+        return Err(CliError(format!("the step dt = {} s must be positive and no longer than the run ({} s)", g(params.dt), g(duration))));
     }
     if !(request.output_interval > 0.0 && request.output_interval.is_finite()) {
-        return Err(CliError(format!("--output-interval must be positive and finite, got {}", request.output_interval)));
+        return Err(CliError(format!("--output-interval must be positive and finite, got {}", g(request.output_interval))));
     }
+    // Both bounds before any work: the run's steps and the rows it would record.
+    fbrms::limits::check_steps("--duration", duration, params.dt)?;
+    fbrms::recorder::planned_rows(0.0, duration, request.output_interval)?;
     if request.case == Case::Tracking {
         params.duration = duration;
     }

@@ -48,6 +48,20 @@ impl Trajectory for Reference {
             Reference::External(p) => *p,
         }
     }
+
+    fn settle_time(&self) -> Option<f64> {
+        match self {
+            Reference::FigureEight(f) => f.settle_time(),
+            Reference::External(_) => Some(f64::NEG_INFINITY),
+        }
+    }
+
+    fn speed_bound(&self, t0: f64, t1: f64) -> Option<f64> {
+        match self {
+            Reference::FigureEight(f) => f.speed_bound(t0, t1),
+            Reference::External(_) => Some(0.0),
+        }
+    }
 }
 
 pub type FmuSimulation = Simulation<ARM_LINKS, Reference>;

@@ -1,13 +1,17 @@
-//! The FMI 2.0 common and co-simulation functions with their C signatures. Each body runs
-//! inside `catch_unwind`; a component or FMU-state pointer is used only when this library
-//! handed it out and has not freed it (a registry of live pointers), so a stale or foreign
-//! pointer gives `fmi2Error` instead of undefined behaviour.
+//! The FMI 2.0 common and co-simulation functions with their C signatures. Every body runs
+//! under the shared [`crate::ffi_guard`], as the C ABI's do: a component or FMU-state pointer
+//! is used only while it is a live handle of this library (a stale or foreign pointer gives
+//! `fmi2Error` instead of undefined behaviour), arrays are checked for null, alignment and
+//! length, and a panic becomes `fmi2Fatal` with the panic's text logged.
+//!
+//! Thread safety: any number of instances may be used from any threads at once. One
+//! instance serves one thread at a time (FMI 2.0 forbids concurrent calls on it); a call
+//! made while another thread is inside a call on the same instance is refused with
+//! `fmi2Error` (not logged: the logger belongs to the busy call), never a data race.
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
 use std::ffi::{c_char, c_int, CStr, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Mutex, MutexGuard};
 
 use super::description::guid;
 use super::ffi::*;
@@ -15,69 +19,50 @@ use super::instance::{Instance, ModelState, Phase};
 use super::logging::{emit, Category, Log};
 use super::saved_state;
 use super::variables::VarType;
+use crate::ffi_guard::{self, Access, Kind, Lease, Refusal};
+use crate::limits::{self, MAX_VALUE_REFERENCES};
 
-/// Live instances and FMU states (addresses), with the owner of each state.
-static INSTANCES: Mutex<Vec<usize>> = Mutex::new(Vec::new());
-static STATES: Mutex<Vec<(usize, usize)>> = Mutex::new(Vec::new());
-
-fn lock<T>(m: &'static Mutex<T>) -> MutexGuard<'static, T> {
-    m.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-}
-
-fn is_live_instance(c: Fmi2Component) -> bool {
-    !c.is_null() && lock(&INSTANCES).contains(&(c as usize))
-}
-
-fn is_live_state(s: Fmi2FmuState) -> bool {
-    !s.is_null() && lock(&STATES).iter().any(|(p, _)| *p == s as usize)
-}
-
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    payload.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| payload.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into())
-}
+/// Largest serialized FMU state accepted (a real one is a few kilobytes).
+const MAX_SERIALIZED_STATE_BYTES: usize = 1 << 26;
 
 /// Runs `body` on a live instance. A panic marks the instance fatal: its invariants can no
 /// longer be trusted, and only `fmi2FreeInstance` is accepted afterwards.
 fn with_instance(c: Fmi2Component, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> c_int {
-    if !is_live_instance(c) {
+    let Ok(_lease) = ffi_guard::lease(c, Kind::FmuInstance, Access::Write, "c") else {
         return Status::Error as c_int;
-    }
-    // SAFETY: `c` is a live `Box<Instance>` made by fmi2Instantiate (checked above); FMI
-    // forbids concurrent calls on one instance, so this is the only reference.
+    };
+    // SAFETY: `c` is a live `Box<Instance>` made by fmi2Instantiate (checked above), and the
+    // write lease makes this the only reference until it is dropped.
     let instance = unsafe { &mut *(c as *mut Instance) };
     if instance.phase() == Phase::Fatal {
         instance.refuse(function, "the instance is in the fatal state; only fmi2FreeInstance is allowed");
         return Status::Error as c_int;
     }
-    match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+    match ffi_guard::catch(|| body(instance)) {
         Ok(status) => status as c_int,
-        Err(payload) => {
+        Err(text) => {
             let instance = unsafe { &mut *(c as *mut Instance) };
             instance.state.phase = Phase::Fatal;
-            instance.log.log(Status::Fatal, Category::Error, &format!("{function}: internal error ({}); the instance is unusable", panic_text(&*payload)));
+            let _ = ffi_guard::catch(|| instance.log.log(Status::Fatal, Category::Error, &format!("{function}: internal error ({text}); the instance is unusable")));
             Status::Fatal as c_int
         }
     }
 }
 
-/// A slice from a C array; `None` for a null pointer with a non-zero length.
-unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if ptr.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts(ptr, n))
-    }
+/// A C array argument of `n` entries, checked by the guard (NULL allowed for `n` = 0).
+unsafe fn slice<'a, T>(ptr: *const T, n: usize, name: &'static str) -> Result<&'a [T], Refusal> {
+    ffi_guard::slice(ptr, n, name, MAX_VALUE_REFERENCES)
 }
 
-unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if ptr.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts_mut(ptr, n))
+unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize, name: &'static str) -> Result<&'a mut [T], Refusal> {
+    ffi_guard::slice_mut(ptr, n, name, MAX_VALUE_REFERENCES)
+}
+
+/// Both array arguments, or the refusal of the first bad one (logged).
+fn both<A, B>(inst: &Instance, function: &str, a: Result<A, Refusal>, b: Result<B, Refusal>) -> Result<(A, B), Status> {
+    match (a, b) {
+        (Ok(a), Ok(b)) => Ok((a, b)),
+        (Err(r), _) | (_, Err(r)) => Err(inst.refuse(function, &r.to_string())),
     }
 }
 
@@ -108,7 +93,10 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(c: Fmi2Component, logging_on: Fmi2Boolean, n_categories: usize, categories: *const Fmi2String) -> c_int {
     with_instance(c, "fmi2SetDebugLogging", |inst| {
-        let Some(names) = slice(categories, n_categories) else { return inst.refuse("fmi2SetDebugLogging", "categories is NULL") };
+        let names = match slice(categories, n_categories, "categories") {
+            Ok(names) => names,
+            Err(r) => return inst.refuse("fmi2SetDebugLogging", &r.to_string()),
+        };
         let mut parsed = Vec::with_capacity(names.len());
         for &name in names {
             if name.is_null() {
@@ -142,8 +130,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: Fmi2Boolean,
     logging_on: Fmi2Boolean,
 ) -> Fmi2Component {
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        if functions.is_null() {
+    let result = ffi_guard::catch(|| {
+        if functions.is_null() || !functions.is_aligned() {
             return std::ptr::null_mut();
         }
         // The callbacks are valid only during this call: copy them.
@@ -171,39 +159,22 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE));
         instance.trace(|| format!("fmi2Instantiate: GUID {given}"));
         let ptr = Box::into_raw(Box::new(instance));
-        lock(&INSTANCES).push(ptr as usize);
+        ffi_guard::register(ptr, Kind::FmuInstance, std::ptr::null());
         ptr as Fmi2Component
-    }));
+    });
     result.unwrap_or(std::ptr::null_mut())
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        let removed = {
-            let mut live = lock(&INSTANCES);
-            match live.iter().position(|p| *p == c as usize) {
-                Some(i) => {
-                    live.swap_remove(i);
-                    true
-                }
-                None => false,
-            }
-        };
-        if !removed {
-            return;
-        }
-        let owned: Vec<usize> = {
-            let mut states = lock(&STATES);
-            let (mine, others): (Vec<_>, Vec<_>) = states.drain(..).partition(|(_, owner)| *owner == c as usize);
-            *states = others;
-            mine.into_iter().map(|(p, _)| p).collect()
-        };
-        for p in owned {
+    let _ = ffi_guard::catch(|| {
+        // Not live (already freed, foreign) or in use by another thread: leave it alone.
+        let Ok(states) = ffi_guard::unregister(c, Kind::FmuInstance, "c") else { return };
+        for p in ffi_guard::release_children(states) {
             drop(Box::from_raw(p as *mut ModelState));
         }
         drop(Box::from_raw(c as *mut Instance));
-    }));
+    });
 }
 
 #[no_mangle]
@@ -239,7 +210,10 @@ pub extern "C" fn fmi2Reset(c: Fmi2Component) -> c_int {
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Real) -> c_int {
     with_instance(c, "fmi2GetReal", |inst| {
-        let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else { return inst.refuse("fmi2GetReal", "vr or value is NULL") };
+        let (vrs, out) = match both(inst, "fmi2GetReal", slice(vr, nvr, "vr"), slice_mut(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.get_values("fmi2GetReal", vrs, is_real, "Real", |i, v| out[i] = v)
     })
 }
@@ -247,7 +221,10 @@ pub unsafe extern "C" fn fmi2GetReal(c: Fmi2Component, vr: *const Fmi2ValueRefer
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Integer) -> c_int {
     with_instance(c, "fmi2GetInteger", |inst| {
-        let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else { return inst.refuse("fmi2GetInteger", "vr or value is NULL") };
+        let (vrs, out) = match both(inst, "fmi2GetInteger", slice(vr, nvr, "vr"), slice_mut(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.get_values("fmi2GetInteger", vrs, is_integer, "Integer or Enumeration", |i, v| out[i] = v as Fmi2Integer)
     })
 }
@@ -255,7 +232,10 @@ pub unsafe extern "C" fn fmi2GetInteger(c: Fmi2Component, vr: *const Fmi2ValueRe
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2Boolean) -> c_int {
     with_instance(c, "fmi2GetBoolean", |inst| {
-        let (Some(vrs), Some(_)) = (slice(vr, nvr), slice_mut(value, nvr)) else { return inst.refuse("fmi2GetBoolean", "vr or value is NULL") };
+        let (vrs, _) = match both(inst, "fmi2GetBoolean", slice(vr, nvr, "vr"), slice_mut(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.get_values("fmi2GetBoolean", vrs, is_none, "Boolean (this FMU has none)", |_, _| {})
     })
 }
@@ -263,7 +243,10 @@ pub unsafe extern "C" fn fmi2GetBoolean(c: Fmi2Component, vr: *const Fmi2ValueRe
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *mut Fmi2String) -> c_int {
     with_instance(c, "fmi2GetString", |inst| {
-        let (Some(vrs), Some(_)) = (slice(vr, nvr), slice_mut(value, nvr)) else { return inst.refuse("fmi2GetString", "vr or value is NULL") };
+        let (vrs, _) = match both(inst, "fmi2GetString", slice(vr, nvr, "vr"), slice_mut(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.get_values("fmi2GetString", vrs, is_none, "String (this FMU has none)", |_, _| {})
     })
 }
@@ -271,7 +254,10 @@ pub unsafe extern "C" fn fmi2GetString(c: Fmi2Component, vr: *const Fmi2ValueRef
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Real) -> c_int {
     with_instance(c, "fmi2SetReal", |inst| {
-        let (Some(vrs), Some(values)) = (slice(vr, nvr), slice(value, nvr)) else { return inst.refuse("fmi2SetReal", "vr or value is NULL") };
+        let (vrs, values) = match both(inst, "fmi2SetReal", slice(vr, nvr, "vr"), slice(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.trace(|| format!("fmi2SetReal({vrs:?}, {values:?})"));
         inst.set_values("fmi2SetReal", vrs, values, is_real, "Real")
     })
@@ -280,7 +266,10 @@ pub unsafe extern "C" fn fmi2SetReal(c: Fmi2Component, vr: *const Fmi2ValueRefer
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Integer) -> c_int {
     with_instance(c, "fmi2SetInteger", |inst| {
-        let (Some(vrs), Some(values)) = (slice(vr, nvr), slice(value, nvr)) else { return inst.refuse("fmi2SetInteger", "vr or value is NULL") };
+        let (vrs, values) = match both(inst, "fmi2SetInteger", slice(vr, nvr, "vr"), slice(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         let values: Vec<f64> = values.iter().map(|v| f64::from(*v)).collect();
         inst.set_values("fmi2SetInteger", vrs, &values, is_integer, "Integer or Enumeration")
     })
@@ -289,7 +278,10 @@ pub unsafe extern "C" fn fmi2SetInteger(c: Fmi2Component, vr: *const Fmi2ValueRe
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2Boolean) -> c_int {
     with_instance(c, "fmi2SetBoolean", |inst| {
-        let (Some(vrs), Some(values)) = (slice(vr, nvr), slice(value, nvr)) else { return inst.refuse("fmi2SetBoolean", "vr or value is NULL") };
+        let (vrs, values) = match both(inst, "fmi2SetBoolean", slice(vr, nvr, "vr"), slice(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         let values: Vec<f64> = values.iter().map(|v| f64::from(*v)).collect();
         inst.set_values("fmi2SetBoolean", vrs, &values, is_none, "Boolean (this FMU has none)")
     })
@@ -298,7 +290,10 @@ pub unsafe extern "C" fn fmi2SetBoolean(c: Fmi2Component, vr: *const Fmi2ValueRe
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueReference, nvr: usize, value: *const Fmi2String) -> c_int {
     with_instance(c, "fmi2SetString", |inst| {
-        let (Some(vrs), Some(_)) = (slice(vr, nvr), slice(value, nvr)) else { return inst.refuse("fmi2SetString", "vr or value is NULL") };
+        let (vrs, _) = match both(inst, "fmi2SetString", slice(vr, nvr, "vr"), slice(value, nvr, "value")) {
+            Ok(pair) => pair,
+            Err(status) => return status,
+        };
         inst.set_values("fmi2SetString", vrs, &vec![0.0; vrs.len()], is_none, "String (this FMU has none)")
     })
 }
@@ -307,28 +302,31 @@ pub unsafe extern "C" fn fmi2SetString(c: Fmi2Component, vr: *const Fmi2ValueRef
 
 /// Stores `state` in `*slot`: into the FMU state already there (which must be live), or a new one owned by `owner`.
 unsafe fn store_state(inst: &Instance, function: &str, owner: Fmi2Component, slot: *mut Fmi2FmuState, state: ModelState) -> Status {
-    if slot.is_null() {
-        return inst.refuse(function, "the FMUstate pointer is NULL");
+    if let Err(r) = ffi_guard::check_ptr(slot, "FMUstate") {
+        return inst.refuse(function, &r.to_string());
     }
     let existing = *slot;
     if existing.is_null() {
         let ptr = Box::into_raw(Box::new(state));
-        lock(&STATES).push((ptr as usize, owner as usize));
+        ffi_guard::register(ptr, Kind::FmuState, owner);
         *slot = ptr as Fmi2FmuState;
-    } else if is_live_state(existing) {
-        *(existing as *mut ModelState) = state;
-    } else {
-        return inst.refuse(function, "*FMUstate is neither NULL nor a live FMU state of this FMU");
+        return Status::Ok;
     }
-    Status::Ok
+    match ffi_guard::lease(existing, Kind::FmuState, Access::Write, "*FMUstate") {
+        Ok(_lease) => {
+            *(existing as *mut ModelState) = state;
+            Status::Ok
+        }
+        Err(r) => inst.refuse(function, &format!("{r}; pass NULL in *FMUstate for a new state")),
+    }
 }
 
-fn saved<'a>(inst: &Instance, function: &str, s: Fmi2FmuState) -> Result<&'a ModelState, Status> {
-    if is_live_state(s) {
-        // SAFETY: live states are `Box<ModelState>` made by this module.
-        Ok(unsafe { &*(s as *const ModelState) })
-    } else {
-        Err(inst.refuse(function, "FMUstate is NULL or not a live FMU state of this FMU"))
+/// A live FMU state, leased for reading while the lease lives.
+fn saved<'a>(inst: &Instance, function: &str, s: Fmi2FmuState) -> Result<(Lease, &'a ModelState), Status> {
+    match ffi_guard::lease(s, Kind::FmuState, Access::Read, "FMUstate") {
+        // SAFETY: live FMU states are `Box<ModelState>` made by this module; the lease keeps it alive.
+        Ok(lease) => Ok((lease, unsafe { &*(s as *const ModelState) })),
+        Err(r) => Err(inst.refuse(function, &r.to_string())),
     }
 }
 
@@ -340,7 +338,7 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuSt
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> c_int {
     with_instance(c, "fmi2SetFMUstate", |inst| match saved(inst, "fmi2SetFMUstate", state) {
-        Ok(s) => {
+        Ok((_lease, s)) => {
             inst.state = s.clone();
             Status::Ok
         }
@@ -351,19 +349,15 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> c_int {
     with_instance(c, "fmi2FreeFMUstate", |inst| {
-        if state.is_null() {
-            return inst.refuse("fmi2FreeFMUstate", "the FMUstate pointer is NULL");
+        if let Err(r) = ffi_guard::check_ptr(state, "FMUstate") {
+            return inst.refuse("fmi2FreeFMUstate", &r.to_string());
         }
         let s = *state;
         if s.is_null() {
             return Status::Ok;
         }
-        let removed = {
-            let mut states = lock(&STATES);
-            states.iter().position(|(p, _)| *p == s as usize).map(|i| states.swap_remove(i))
-        };
-        if removed.is_none() {
-            return inst.refuse("fmi2FreeFMUstate", "not a live FMU state of this FMU");
+        if let Err(r) = ffi_guard::unregister(s, Kind::FmuState, "*FMUstate") {
+            return inst.refuse("fmi2FreeFMUstate", &r.to_string());
         }
         drop(Box::from_raw(s as *mut ModelState));
         *state = std::ptr::null_mut();
@@ -374,11 +368,11 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: Fmi2Component, state: *mut Fmi2FmuS
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, state: Fmi2FmuState, size: *mut usize) -> c_int {
     with_instance(c, "fmi2SerializedFMUstateSize", |inst| {
-        if size.is_null() {
-            return inst.refuse("fmi2SerializedFMUstateSize", "size is NULL");
+        if let Err(r) = ffi_guard::check_ptr(size, "size") {
+            return inst.refuse("fmi2SerializedFMUstateSize", &r.to_string());
         }
         match saved(inst, "fmi2SerializedFMUstateSize", state) {
-            Ok(s) => {
+            Ok((_lease, s)) => {
                 *size = saved_state::serialize(s).len();
                 Status::Ok
             }
@@ -390,8 +384,8 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: Fmi2Component, state: Fmi
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FmuState, bytes: *mut Fmi2Byte, size: usize) -> c_int {
     with_instance(c, "fmi2SerializeFMUstate", |inst| {
-        let s = match saved(inst, "fmi2SerializeFMUstate", state) {
-            Ok(s) => s,
+        let (_lease, s) = match saved(inst, "fmi2SerializeFMUstate", state) {
+            Ok(pair) => pair,
             Err(status) => return status,
         };
         let blob = saved_state::serialize(s);
@@ -406,7 +400,10 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FmuS
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, state: *mut Fmi2FmuState) -> c_int {
     with_instance(c, "fmi2DeSerializeFMUstate", |inst| {
-        let Some(blob) = slice(bytes as *const u8, size) else { return inst.refuse("fmi2DeSerializeFMUstate", "serializedState is NULL") };
+        let blob = match ffi_guard::slice(bytes as *const u8, size, "serializedState", MAX_SERIALIZED_STATE_BYTES) {
+            Ok(blob) => blob,
+            Err(r) => return inst.refuse("fmi2DeSerializeFMUstate", &r.to_string()),
+        };
         match saved_state::deserialize(blob) {
             Ok(s) => store_state(inst, "fmi2DeSerializeFMUstate", c, state, s),
             Err(reason) => inst.refuse("fmi2DeSerializeFMUstate", &format!("refused: {reason}")),
@@ -443,6 +440,11 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(c: Fmi2Component, _vr: *const Fmi
 pub extern "C" fn fmi2DoStep(c: Fmi2Component, current_communication_point: f64, communication_step_size: f64, _no_set_fmu_state_prior: Fmi2Boolean) -> c_int {
     with_instance(c, "fmi2DoStep", |inst| {
         inst.trace(|| format!("fmi2DoStep(t = {current_communication_point}, h = {communication_step_size})"));
+        if communication_step_size.is_finite() && communication_step_size > 0.0 {
+            if let Err(e) = limits::check_steps("communication step", communication_step_size, inst.state.params.run.dt) {
+                return inst.refuse("fmi2DoStep", &e.to_string());
+            }
+        }
         inst.do_step(current_communication_point, communication_step_size)
     })
 }
@@ -460,14 +462,14 @@ fn no_pending_step(inst: &Instance, function: &str) -> Status {
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: Fmi2Component, _kind: c_int, value: *mut c_int) -> c_int {
-    with_instance(c, "fmi2GetStatus", |inst| if value.is_null() { inst.refuse("fmi2GetStatus", "value is NULL") } else { no_pending_step(inst, "fmi2GetStatus") })
+    with_instance(c, "fmi2GetStatus", |inst| if let Err(r) = ffi_guard::check_ptr(value, "value") { inst.refuse("fmi2GetStatus", &r.to_string()) } else { no_pending_step(inst, "fmi2GetStatus") })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: c_int, value: *mut Fmi2Real) -> c_int {
     with_instance(c, "fmi2GetRealStatus", |inst| {
-        if value.is_null() {
-            return inst.refuse("fmi2GetRealStatus", "value is NULL");
+        if let Err(r) = ffi_guard::check_ptr(value, "value") {
+            return inst.refuse("fmi2GetRealStatus", &r.to_string());
         }
         if kind != FMI2_LAST_SUCCESSFUL_TIME {
             return no_pending_step(inst, "fmi2GetRealStatus");
@@ -484,14 +486,14 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: Fmi2Component, kind: c_int, value:
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(c: Fmi2Component, _kind: c_int, value: *mut Fmi2Integer) -> c_int {
-    with_instance(c, "fmi2GetIntegerStatus", |inst| if value.is_null() { inst.refuse("fmi2GetIntegerStatus", "value is NULL") } else { no_pending_step(inst, "fmi2GetIntegerStatus") })
+    with_instance(c, "fmi2GetIntegerStatus", |inst| if let Err(r) = ffi_guard::check_ptr(value, "value") { inst.refuse("fmi2GetIntegerStatus", &r.to_string()) } else { no_pending_step(inst, "fmi2GetIntegerStatus") })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, kind: c_int, value: *mut Fmi2Boolean) -> c_int {
     with_instance(c, "fmi2GetBooleanStatus", |inst| {
-        if value.is_null() {
-            return inst.refuse("fmi2GetBooleanStatus", "value is NULL");
+        if let Err(r) = ffi_guard::check_ptr(value, "value") {
+            return inst.refuse("fmi2GetBooleanStatus", &r.to_string());
         }
         if kind != FMI2_TERMINATED {
             return no_pending_step(inst, "fmi2GetBooleanStatus");
@@ -508,5 +510,5 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, kind: c_int, val
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: Fmi2Component, _kind: c_int, value: *mut Fmi2String) -> c_int {
-    with_instance(c, "fmi2GetStringStatus", |inst| if value.is_null() { inst.refuse("fmi2GetStringStatus", "value is NULL") } else { no_pending_step(inst, "fmi2GetStringStatus") })
+    with_instance(c, "fmi2GetStringStatus", |inst| if let Err(r) = ffi_guard::check_ptr(value, "value") { inst.refuse("fmi2GetStringStatus", &r.to_string()) } else { no_pending_step(inst, "fmi2GetStringStatus") })
 }

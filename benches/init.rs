@@ -1,0 +1,86 @@
+//! Cost of starting a run, the Monte Carlo user's loop: `fmi2Reset`, set the law,
+//! `fmi2EnterInitializationMode`, then the timed `fmi2ExitInitializationMode` (which builds
+//! the closed loop: model, reach check, controller, first evaluation); and the same for the
+//! C ABI's `fbrms_sim_new`. Target: under 50 us per initialisation.
+//!
+//! ```text
+//! cargo bench --bench init -- --warm-up-time 1 --measurement-time 3
+//! ```
+//!
+//! Only exported C functions are called, so the same file builds against an older tree
+//! and gives the before/after ratio.
+
+use std::ffi::CString;
+use std::hint::black_box;
+use std::ptr::null_mut;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fbrms::capi::*;
+use fbrms::fmi::description::guid;
+use fbrms::fmi::exports::*;
+use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, FMI2_CO_SIMULATION};
+use fbrms::fmi::variables::by_name;
+use fbrms::Law;
+
+fn instantiate() -> Fmi2Component {
+    let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+    let g = CString::new(guid()).unwrap();
+    let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
+    assert!(!c.is_null());
+    c
+}
+
+/// Resets `c` and brings it into initialization mode with law `law` (untimed).
+fn prepare(c: Fmi2Component, law: Law) {
+    let vr = by_name("controller").unwrap().value_reference;
+    unsafe {
+        assert_eq!(fmi2Reset(c), 0);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 100.0), 0);
+        assert_eq!(fmi2EnterInitializationMode(c), 0);
+        assert_eq!(fmi2SetInteger(c, &vr, 1, &law.code()), 0);
+    }
+}
+
+fn fmu_init(c: &mut Criterion) {
+    let fmu = instantiate();
+    let mut group = c.benchmark_group("init");
+    for law in [Law::None, Law::Lqr] {
+        group.bench_function(format!("fmi2ExitInitializationMode/{}", law.name()), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    prepare(fmu, law);
+                    let t = Instant::now();
+                    let status = fmi2ExitInitializationMode(fmu);
+                    total += t.elapsed();
+                    assert_eq!(status, 0);
+                }
+                total
+            })
+        });
+    }
+    unsafe { fmi2FreeInstance(fmu) };
+
+    let mut model: *mut FbrmsModel = null_mut();
+    let mut gains = std::mem::MaybeUninit::<FbrmsGains>::uninit();
+    unsafe {
+        assert_eq!(fbrms_model_new_default(&mut model), FbrmsStatus::Ok);
+        assert_eq!(fbrms_gains_default(gains.as_mut_ptr()), FbrmsStatus::Ok);
+    }
+    let gains = unsafe { gains.assume_init() };
+    for (law, code) in [(Law::None, FBRMS_LAW_NONE), (Law::Lqr, FBRMS_LAW_LQR)] {
+        group.bench_function(format!("fbrms_sim_new/{}", law.name()), |b| {
+            b.iter(|| {
+                let mut sim: *mut FbrmsSim = null_mut();
+                assert_eq!(unsafe { fbrms_sim_new(model, code, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
+                unsafe { fbrms_sim_free(black_box(sim)) };
+            })
+        });
+    }
+    unsafe { fbrms_model_free(model) };
+    group.finish();
+}
+
+criterion_group!(benches, fmu_init);
+criterion_main!(benches);
