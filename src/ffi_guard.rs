@@ -61,7 +61,7 @@ impl fmt::Display for Refusal {
         match self {
             Refusal::Null(name) => write!(f, "`{name}` is a null pointer"),
             Refusal::Misaligned(name) => write!(f, "`{name}` is not aligned to its element type"),
-            Refusal::TooLong { name, len, limit } => write!(f, "`{name}` has {len} entries, more than the limit of {limit}"),
+            Refusal::TooLong { name, len, limit } => write!(f, "`{name}` has {} entries, more than the limit of {}", crate::error::g(*len as f64), crate::error::g(*limit as f64)),
             Refusal::NotLive { name, kind } => write!(f, "`{name}` is not a live {} handle (freed, foreign or of another kind)", kind.name()),
             Refusal::Busy { name, kind } => write!(f, "`{name}` ({}) is in use by another thread; a handle serves one thread at a time", kind.name()),
             Refusal::NonFiniteInput(name) => write!(f, "`{name}` is NaN or infinite"),

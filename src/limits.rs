@@ -7,6 +7,8 @@
 //! that the mass matrix and the velocity terms cannot overflow at a sane state: with masses
 //! up to 1e9 kg and 6 links of up to 1e4 m, `H` stays below 1e19.
 
+use std::fmt;
+
 use crate::error::{g, Error, Result};
 
 /// Most RK4 steps one request may run: a run's `duration / dt`, one `fbrms_sim_step` call,
@@ -46,13 +48,14 @@ pub const DEFLECTION: Range = Range { min: -1e6, max: 1e6, unit: "m or rad" };
 pub const TIME: Range = Range { min: 1e-9, max: 1e9, unit: "s" };
 
 impl Range {
-    /// Refuses `value` outside the range, naming `name`, the value and the range.
-    pub fn check(&self, name: &str, value: f64) -> Result<()> {
+    /// Refuses `value` outside the range, naming `name` (formatted only then), the value and
+    /// the range.
+    pub fn check(&self, name: impl fmt::Display, value: f64) -> Result<()> {
         if value.is_nan() {
-            return Err(Error::NonFinite { name: name.into() });
+            return Err(Error::NonFinite { name: name.to_string() });
         }
         if value < self.min || value > self.max {
-            return Err(Error::InvalidParameter { name: name.into(), reason: format!("{} is outside [{}, {}] {}", g(value), g(self.min), g(self.max), self.unit) });
+            return Err(Error::InvalidParameter { name: name.to_string(), reason: format!("{} is outside [{}, {}] {}", g(value), g(self.min), g(self.max), self.unit) });
         }
         Ok(())
     }

@@ -24,15 +24,17 @@ pub struct BodyParams {
 }
 
 impl BodyParams {
-    pub(crate) fn validate(&self, name: &str) -> Result<()> {
+    pub(crate) fn validate(&self, name: impl std::fmt::Display) -> Result<()> {
         for (field, v) in [("mass", self.mass), ("inertia", self.inertia), ("length", self.length), ("com", self.com)] {
-            check_finite(&format!("{name}.{field}"), v)?;
+            if !v.is_finite() {
+                return Err(Error::NonFinite { name: format!("{name}.{field}") });
+            }
         }
         for (field, v, range) in [("mass", self.mass, limits::MASS), ("inertia", self.inertia, limits::INERTIA), ("length", self.length, limits::LENGTH)] {
             if v <= 0.0 {
                 return Err(Error::InvalidParameter { name: format!("{name}.{field}"), reason: format!("must be positive, got {}", g(v)) });
             }
-            range.check(&format!("{name}.{field}"), v)?;
+            range.check(format_args!("{name}.{field}"), v)?;
         }
         if !(0.0..=self.length).contains(&self.com) {
             return Err(Error::InvalidParameter {
@@ -85,7 +87,7 @@ impl SystemParams {
             });
         }
         for (i, link) in self.links.iter().enumerate() {
-            link.validate(&format!("links[{i}]"))?;
+            link.validate(format_args!("links[{i}]"))?;
         }
         check_all_finite("base_stiffness", &self.base_stiffness)?;
         check_all_finite("base_damping", &self.base_damping)?;
@@ -176,7 +178,7 @@ impl GainParams {
 /// Refuses the first entry of `values` outside `range`, naming the array and the index.
 fn check_all_in(name: &str, values: &[f64], range: Range) -> Result<()> {
     for (i, v) in values.iter().enumerate() {
-        range.check(&format!("{name}[{i}]"), *v)?;
+        range.check(format_args!("{name}[{i}]"), *v)?;
     }
     Ok(())
 }

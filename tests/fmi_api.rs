@@ -7,34 +7,17 @@ use std::sync::Mutex;
 
 use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Logger, Status, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
+use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Status, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
 use fbrms::fmi::variables::by_name;
 use fbrms::{scenario, Law, RunParams};
+
+#[path = "common/fmu_logger.rs"]
+mod fmu_logger;
+use fmu_logger::{logger, Sink};
 
 const OK: c_int = Status::Ok as c_int;
 const ERROR: c_int = Status::Error as c_int;
 const DISCARD: c_int = Status::Discard as c_int;
-
-/// Messages logged, per test (the environment pointer names the sink).
-struct Sink(Mutex<Vec<(c_int, String, String)>>);
-
-/// The logger's fixed arguments, which is all an FMU passes besides the one `%s` argument.
-/// Stable Rust cannot define a C-variadic function; on x86-64 System V (the only target of
-/// this FMU) a non-variadic callee with the same leading integer/pointer arguments receives
-/// them identically, so the test logger is declared with the `%s` argument spelled out.
-extern "C" fn record(env: *mut c_void, _name: *const c_char, status: c_int, category: *const c_char, format: *const c_char, text: *const c_char) {
-    unsafe {
-        assert_eq!(CStr::from_ptr(format).to_str().unwrap(), "%s", "the message must never be the format");
-        let sink = &*(env as *const Sink);
-        sink.0.lock().unwrap().push((status, CStr::from_ptr(category).to_string_lossy().into_owned(), CStr::from_ptr(text).to_string_lossy().into_owned()));
-    }
-}
-
-fn logger() -> Logger {
-    type Fixed = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, *const c_char);
-    // SAFETY: see `record`; both are the C calling convention with the same leading arguments.
-    unsafe { std::mem::transmute::<Fixed, Logger>(record as Fixed) }
-}
 
 struct Fmu {
     c: Fmi2Component,
