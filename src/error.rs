@@ -55,6 +55,33 @@ fn trim_zeros(text: &str) -> &str {
     }
 }
 
+/// `text` as one line, with every number written with more digits than a double holds (more
+/// than [`MOST_DIGITS`] after its leading zeros, as Rust's `{}` writes 1e17 or 1e300) or with
+/// more than 7 leading zeros (1e-30) rewritten in exponent form (`1e17`, `1e300`, `1e-30`): for text formatted elsewhere (the FMU's
+/// refusals name exact time points, so they keep the shortest round-trip digits rather than
+/// `%g`'s six).
+pub fn tidy_message(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        let (before, from) = rest.split_at(start);
+        out.push_str(before);
+        let len = from.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(from.len());
+        let (number, after) = from.split_at(len);
+        match number.parse::<f64>() {
+            Ok(v) if number.len() > MOST_DIGITS + 7 || number.replace('.', "").trim_start_matches('0').len() > MOST_DIGITS => write!(out, "{v:e}").expect("writing to a String cannot fail"),
+            _ => out.push_str(number),
+        }
+        rest = after;
+    }
+    out.push_str(rest);
+    out.chars().map(|c| if c.is_control() { ' ' } else { c }).collect()
+}
+
+/// Most digits [`tidy_message`] leaves in a number: what a double's shortest round-trip
+/// form can need.
+pub const MOST_DIGITS: usize = 17;
+
 /// `text` as one line (line breaks and tabs become spaces) of at most `max` characters.
 pub fn one_line(text: &str, max: usize) -> String {
     let mut out = String::with_capacity(text.len().min(4 * max));
@@ -139,7 +166,8 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let mut raw = String::new();
         self.write_raw(&mut raw)?;
-        f.write_str(&one_line(&raw, MAX_MESSAGE_CHARS))
+        // Text the callers formatted (names, reasons, causes) may hold a number in full.
+        f.write_str(&one_line(&tidy_message(&raw), MAX_MESSAGE_CHARS))
     }
 }
 
@@ -175,5 +203,81 @@ pub(crate) fn check_all_finite(name: &str, values: &[f64]) -> Result<()> {
         Ok(())
     } else {
         Err(Error::NonFinite { name: name.to_string() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_like_c_percent_g() {
+        // Each against what C's printf("%g") prints.
+        for (v, c) in [
+            (1748.0, "1748"),
+            (0.001, "0.001"),
+            (1e-5, "1e-05"),
+            (1.5e-7, "1.5e-07"),
+            (123456.0, "123456"),
+            (1234567.0, "1.23457e+06"),
+            (1e308, "1e+308"),
+            (-1e308, "-1e+308"),
+            (f64::MAX, "1.79769e+308"),
+            (5e-324, "4.94066e-324"),
+            (9.045, "9.045"),
+            (0.30000000000000004, "0.3"),
+            (-2.5, "-2.5"),
+            (99999.95, "99999.9"),
+            (999999.5, "1e+06"),
+            (0.0001, "0.0001"),
+            (0.0, "0"),
+        ] {
+            assert_eq!(g(v).to_string(), c, "{v:e}");
+        }
+        assert_eq!(g(f64::NAN).to_string(), "NaN");
+        assert_eq!(g(f64::NEG_INFINITY).to_string(), "-inf");
+    }
+
+    #[test]
+    fn every_message_is_one_line_under_the_cap_whatever_it_carries() {
+        let long = "x\ny".repeat(300);
+        let extremes = [f64::MAX, -f64::MAX, 5e-324, f64::NAN, f64::INFINITY, 1e300];
+        for v in extremes {
+            let errors = [
+                Error::InvalidParameter { name: long.clone(), reason: long.clone() },
+                Error::WrongSize { name: long.clone(), expected: usize::MAX, got: 0 },
+                Error::NonFinite { name: long.clone() },
+                Error::KinematicSingularity { time: v, sigma_min: v },
+                Error::RedundancySingular { time: v, health: v, floor: v },
+                Error::Unreachable { time: v, point: [v, v], distance: v, limit: v },
+                Error::Diverged { time: v, cause: long.clone() },
+                Error::Riccati { reason: long.clone() },
+                Error::NotPositiveDefinite { what: long.clone() },
+                Error::Json(long.clone()),
+                Error::Io(long.clone()),
+                Error::LimitExceeded { what: long.clone(), value: v, limit: v },
+            ];
+            for e in errors {
+                let text = e.to_string();
+                assert!(text.chars().count() <= MAX_MESSAGE_CHARS, "{} characters: {text}", text.chars().count());
+                assert!(!text.contains('\n'), "{text}");
+            }
+            // Without long strings, the numbers alone keep a message short and whole.
+            let text = Error::Unreachable { time: v, point: [v, v], distance: v, limit: v }.to_string();
+            assert!(!text.ends_with("..."), "{text}");
+        }
+        // Cut at a character boundary.
+        assert_eq!(one_line(&"é".repeat(300), 10), format!("{}...", "é".repeat(7)));
+        assert_eq!(one_line("a\tb\r\nc", 100), "a b  c");
+    }
+
+    #[test]
+    fn logged_text_keeps_exact_numbers_but_not_three_hundred_digits() {
+        let full = format!("stop time {} and step {}", 1e300, 0.11341519824463457);
+        assert_eq!(tidy_message(&full), "stop time 1e300 and step 0.11341519824463457");
+        assert_eq!(tidy_message("t = 1.5, 2\nvr 12"), "t = 1.5, 2 vr 12");
+        assert_eq!(tidy_message("version 1.2.3"), "version 1.2.3");
+        assert_eq!(tidy_message("Kp = -100000000000000000 and 0.018520863057952846"), "Kp = -1e17 and 0.018520863057952846");
+        assert_eq!(tidy_message(&format!("{}", -1e-238)), "-1e-238");
     }
 }

@@ -9,7 +9,7 @@
 use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
-use crate::error::{check_all_finite, Error, Result};
+use crate::error::{check_all_finite, g, Error, Result};
 use crate::metrics::{MetricsAccumulator, RunMetrics, Sample};
 use crate::model::{accelerations_from_terms, forward_dynamics, Coordinates, Data, Model, State};
 use crate::params::GainParams;
@@ -103,7 +103,7 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
             return Err(Error::NonFinite { name: "initial state".into() });
         }
         if !(config.dt > 0.0 && config.dt.is_finite()) {
-            return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be positive and finite, got {}", config.dt) });
+            return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be positive and finite, got {}", g(config.dt)) });
         }
         let controller = Controller::new(&model, law, gains, config.controller)?;
         let mut sim = Simulation {
@@ -140,7 +140,7 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     fn evaluate(&mut self, state: &State<NM>, time: f64) -> Result<Evaluation<NM>> {
         let reference = self.trajectory.sample(time);
         if !reference.is_finite() {
-            return Err(Error::NonFinite { name: format!("reference at t = {time}") });
+            return Err(Error::NonFinite { name: format!("reference at t = {}", g(time)) });
         }
         let control = *self.controller.compute(&self.model, &mut self.data, state, &reference, time)?;
         // The controller just filled `data` with H and C at `state`.
@@ -225,11 +225,11 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         }
         let translation = s.q.base.xy().norm();
         if translation > self.config.limits.max_base_translation {
-            return Err(Error::Diverged { time, cause: format!("base translation {translation:.4} m exceeds the bound {} m", self.config.limits.max_base_translation) });
+            return Err(Error::Diverged { time, cause: format!("base translation {} m exceeds the bound {} m", g(translation), g(self.config.limits.max_base_translation)) });
         }
         let rotation = s.q.base.z.abs();
         if rotation > self.config.limits.max_base_rotation {
-            return Err(Error::Diverged { time, cause: format!("base rotation {rotation:.4} rad exceeds the bound {} rad", self.config.limits.max_base_rotation) });
+            return Err(Error::Diverged { time, cause: format!("base rotation {} rad exceeds the bound {} rad", g(rotation), g(self.config.limits.max_base_rotation)) });
         }
         Ok(())
     }

@@ -91,12 +91,14 @@ impl Log {
     }
 }
 
-/// Calls the logger with `"%s"` as the format, so `%` and `#` in the text are harmless.
+/// Calls the logger with `"%s"` as the format, so `%` and `#` in the text are harmless. The
+/// text is made one line, with numbers written in full beyond 24 characters shortened
+/// (see [`crate::error::tidy_message`]).
 ///
 /// # Safety
 /// `logger` must be callable with `environment` (the master's callbacks, still valid).
 pub unsafe fn emit(logger: Logger, environment: Fmi2ComponentEnvironment, instance_name: &CString, status: Status, category: Category, text: &str) {
-    let text = CString::new(text.replace('\0', " ")).expect("NULs removed");
+    let text = CString::new(crate::error::tidy_message(text).replace('\0', " ")).expect("NULs removed");
     let category = CString::new(category.name()).expect("no NUL in category names");
     // SAFETY: the caller vouches for logger and environment; every string passed is
     // NUL-terminated and outlives the call.
