@@ -6,8 +6,24 @@
  * and a distinct code per kind of failure, with the reason in fbrms_last_error_message().
  * Arrays are double, SI units, matrices column-major; n_b = 3 base coordinates, n_m arm
  * joints, n = n_b + n_m generalized coordinates (base first), n_t = 2 task coordinates:
- * read them with fbrms_model_dims. Inputs must be finite. Handles are opaque; a handle is
- * used by one thread at a time, different handles from any threads at once.
+ * read them with fbrms_model_dims. Inputs must be finite; an output that would not be
+ * (inputs too extreme for the model) is FBRMS_STATUS_NON_FINITE with nothing written, never
+ * OK. Messages are one line under 200 characters.
+ *
+ * Threads: every function is thread-safe. Any number of handles may be used from any number
+ * of threads at once (Monte Carlo: one simulation per run, as many in parallel as you like);
+ * each gives bitwise the result it gives alone. A handle serves one thread at a time: a call
+ * on a handle that another thread is changing at that moment returns
+ * FBRMS_STATUS_HANDLE_BUSY (nothing done), never a data race; calls that only read a model
+ * (fbrms_model_dims, fbrms_model_base_spring, fbrms_controller_new, fbrms_sim_new*) may
+ * share it. A pointer that is not a live handle of the expected type (freed, foreign, of
+ * another type) is FBRMS_STATUS_INVALID_HANDLE, not undefined behaviour.
+ *
+ * Limits (FBRMS_STATUS_LIMIT_EXCEEDED or _INVALID_PARAMETER, checked before any work):
+ * FBRMS_MAX_STEPS steps per fbrms_sim_step call; masses 1e-6..1e9 kg, inertias
+ * 1e-12..1e12 kg m^2, lengths 1e-4..1e4 m, springs, dampers and gains 0..1e12, LQR weight
+ * 1e-12..1e12; the mass matrix at q = 0 must be positive definite and not numerically
+ * singular.
  *
  * Install: `cargo build --release && target/release/fbrms install --prefix DIR` puts
  * lib/libfbrms.so, lib/libfbrms.a, include/fbrms.h and lib/pkgconfig/fbrms.pc under DIR;

@@ -143,15 +143,19 @@ impl Error {
                 g(*health),
                 g(*floor)
             ),
-            Error::Unreachable { time, point, distance, limit } => write!(
-                f,
-                "trajectory unreachable at t = {} s: point ({}, {}) m is {} m from the first joint, past the usable limit {} m (reach less margin)",
-                g(*time),
-                g(point[0]),
-                g(point[1]),
-                g(*distance),
-                g(*limit)
-            ),
+            Error::Unreachable { time, point, distance, limit } => {
+                let side = if distance < limit { "short of the usable inner limit" } else { "beyond the usable limit" };
+                write!(
+                    f,
+                    "trajectory unreachable at t = {} s: point ({}, {}) m is {} m from the first joint, {} m {side} {} m (reach and margin)",
+                    g(*time),
+                    g(point[0]),
+                    g(point[1]),
+                    g(*distance),
+                    g((distance - limit).abs()),
+                    g(*limit)
+                )
+            }
             Error::Diverged { time, cause } => write!(f, "simulation diverged at t = {} s: {cause}", g(*time)),
             Error::Riccati { reason } => write!(f, "Riccati solver failed: {reason}"),
             Error::NotPositiveDefinite { what } => write!(f, "{what} is not positive definite"),

@@ -4,8 +4,10 @@
 //! Conventions: every function returns an [`FbrmsStatus`] (0 = success) and leaves the
 //! reason of a failure in the thread-local `fbrms_last_error_message()`; pointers are
 //! checked, non-finite inputs refused, and no panic crosses the boundary. Arrays are
-//! `double`, matrices column-major, sized by `fbrms_model_dims`. Handles are opaque; one
-//! handle is used by one thread at a time, different handles from any threads.
+//! `double`, matrices column-major, sized by `fbrms_model_dims`. Handles are opaque and
+//! checked against the live-handle registry of [`crate::ffi_guard`] (shared with the FMU):
+//! different handles from any threads at once; one handle used by two threads at once is
+//! refused with `FBRMS_STATUS_HANDLE_BUSY`; outputs are checked finite before they are written.
 
 mod arm;
 pub mod controller;
