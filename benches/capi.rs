@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
 use fbrms::capi::*;
-use fbrms::model::{compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
+use fbrms::model::{Mount, compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
 use fbrms::{scenario, Controller, Law, RunParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
 
@@ -88,7 +88,7 @@ fn abi_overhead(c: &mut Criterion) {
         b.iter(|| {
             let s = &states[ping_pong(k, len)];
             k += 1;
-            let acc = forward_dynamics(&model, &mut data, black_box(&s.state), &SVector::from(tau), &Vector3::zeros()).unwrap();
+            let acc = forward_dynamics(&model, &mut data, black_box(&s.state), &SVector::from(tau), &Vector3::zeros(), &Mount::FIXED).unwrap();
             acc.write_to(&mut qdd);
             black_box(&qdd);
         })
@@ -185,7 +185,7 @@ fn interleaved_overhead() {
                 black_box(&h);
             }),
             best_ns(1, 2_000, |k| {
-                let acc = forward_dynamics(&model, &mut data, black_box(&states[ping_pong(k, len)].state), &SVector::from(tau), &Vector3::zeros()).unwrap();
+                let acc = forward_dynamics(&model, &mut data, black_box(&states[ping_pong(k, len)].state), &SVector::from(tau), &Vector3::zeros(), &Mount::FIXED).unwrap();
                 acc.write_to(&mut qdd);
                 black_box(&qdd);
             }),

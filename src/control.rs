@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::model::{base_energy, compute_all_terms, Data, Model, State};
+use crate::model::{base_energy, compute_all_terms, Data, Model, Mount, State};
 use crate::params::GainParams;
 use crate::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use crate::riccati::{BaseRegulator, RiccatiStats};
@@ -233,9 +233,18 @@ impl<const NM: usize> Controller<NM> {
         self.regulator.as_ref()
     }
 
-    /// Torques for `state` tracking `reference`. Fills `data` with every dynamics term at
-    /// `state`. `time` is only used to name the moment in an error.
+    /// Torques for `state` tracking `reference` on the fixed mount (the paper's ground).
+    /// Fills `data` with every dynamics term at `state`. `time` is only used to name the
+    /// moment in an error.
     pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
+        self.compute_on(model, data, state, &Mount::FIXED, reference, time)
+    }
+
+    /// Torques for `state` on a measured `mount`, tracking `reference` given in the mount's
+    /// frame (a worksite that moves with the station). The laws act on the base's deflection
+    /// from the mount and its rate relative to it; the reported tip and reference are in the
+    /// inertial frame.
+    pub fn compute_on(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, mount: &Mount, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
         // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
         if !state.is_finite() {
             return Err(Error::NonFinite { name: format!("state at t = {time}") });
@@ -243,6 +252,14 @@ impl<const NM: usize> Controller<NM> {
         if !reference.is_finite() {
             return Err(Error::NonFinite { name: format!("reference at t = {time}") });
         }
+        if !mount.is_finite() {
+            return Err(Error::NonFinite { name: format!("mount at t = {time}") });
+        }
+        let (position, velocity, acceleration) = mount.point_to_inertial(&reference.position, &reference.velocity, &reference.acceleration);
+        let reference = &TaskPoint { position, velocity, acceleration };
+        // The base's deflection from the mount and its rate, in the mount's axes: the frame
+        // of the springs, where BEDP's G and the LQR's base model are diagonal.
+        let (deflection, deflection_rate) = mount.deflection(state);
         compute_all_terms(model, data, state);
         let g = &self.gains;
         let xdd_r = reference.acceleration + (reference.velocity - data.tip_velocity) * g.kd + (reference.position - data.tip) * g.kp;
@@ -261,16 +278,17 @@ impl<const NM: usize> Controller<NM> {
         let target = match self.law {
             Law::None => unshaped,
             Law::Mbdf => Vector3::zeros(),
-            Law::Bedp => g.energy_gain.component_mul(&state.qd.base),
+            Law::Bedp => mount.to_inertial(&g.energy_gain.component_mul(&deflection_rate)),
             Law::Lqr => {
+                let h_b = mount.matrix_to_mount_axes(&data.h_b);
                 let reg = match &mut self.regulator {
                     Some(reg) => {
-                        reg.update(&data.h_b)?;
+                        reg.update(&h_b)?;
                         reg
                     }
-                    slot @ None => slot.insert(BaseRegulator::new(&data.h_b, &self.stiffness, &self.damping, g.lqr_weight, self.config.riccati_tolerance)?),
+                    slot @ None => slot.insert(BaseRegulator::new(&h_b, &self.stiffness, &self.damping, g.lqr_weight, self.config.riccati_tolerance)?),
                 };
-                reg.desired_reaction(&state.q.base, &state.qd.base)
+                mount.to_inertial(&reg.desired_reaction(&deflection, &deflection_rate))
             }
         };
         let xi = if self.law == Law::None {
@@ -288,7 +306,7 @@ impl<const NM: usize> Controller<NM> {
         let coupled = data.h_b - data.h_bm * gamma;
         let coupled_inv = coupled.try_inverse().ok_or_else(|| Error::Diverged { time, cause: "H_b - H_bm Gamma is singular".into() })?;
         let m: SMatrix<f64, NM, 3> = (data.h_bm.transpose() - data.h_m * gamma) * coupled_inv;
-        let base_load = model.base_spring_force(state) + data.c_b;
+        let base_load = model.base_spring_force(state, mount) + data.c_b;
         let tau = (data.h_m - m * data.h_bm) * ydd - m * base_load + data.c_m - g.joint_damping.component_mul(&state.qd.arm);
 
         self.output = ControlOutput {
@@ -303,7 +321,7 @@ impl<const NM: usize> Controller<NM> {
             jm_sigma_min: arm.sigma_min,
             tip: data.tip,
             reference: reference.position,
-            base_energy: base_energy(model, data, state),
+            base_energy: base_energy(model, data, state, mount),
         };
         if !self.output.tau.iter().all(|v| v.is_finite()) {
             return Err(Error::Diverged { time, cause: "non-finite joint torque".into() });

@@ -62,6 +62,19 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+impl Error {
+    /// The same error with the parameter it names placed under `prefix` (`links[0].mass`
+    /// becomes `controller_system.links[0].mass`), for a parameter set checked inside another.
+    pub fn within(self, prefix: &str) -> Self {
+        match self {
+            Error::InvalidParameter { name, reason } => Error::InvalidParameter { name: format!("{prefix}.{name}"), reason },
+            Error::WrongSize { name, expected, got } => Error::WrongSize { name: format!("{prefix}.{name}"), expected, got },
+            Error::NonFinite { name } => Error::NonFinite { name: format!("{prefix}.{name}") },
+            other => other,
+        }
+    }
+}
+
 impl From<serde_json::Error> for Error {
     fn from(e: serde_json::Error) -> Self {
         Error::Json(e.to_string())

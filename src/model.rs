@@ -157,10 +157,135 @@ impl<const NM: usize> Model<NM> {
         }
     }
 
-    /// Spring and damper force on the base, `K_b q_b + D_b qd_b`.
+    /// Spring and damper load on the base, `K_b d + D_b d'` with `d` the deflection from
+    /// the mount in the mount's axes, turned into the inertial frame: the generalized force
+    /// the springs exert on the base is its negative. For the fixed mount this is
+    /// `K_b q_b + D_b qd_b`, the paper's ground.
     #[inline]
-    pub fn base_spring_force(&self, state: &State<NM>) -> Vector3<f64> {
-        self.stiffness.component_mul(&state.q.base) + self.damping.component_mul(&state.qd.base)
+    pub fn base_spring_force(&self, state: &State<NM>, mount: &Mount) -> Vector3<f64> {
+        let (d, d_rate) = mount.deflection(state);
+        mount.to_inertial(&(self.stiffness.component_mul(&d) + self.damping.component_mul(&d_rate)))
+    }
+
+    /// Spring energy `1/2 d^T K_b d` of the deflection `d` from the mount.
+    #[inline]
+    pub fn spring_energy(&self, state: &State<NM>, mount: &Mount) -> f64 {
+        let (d, _) = mount.deflection(state);
+        0.5 * d.dot(&self.stiffness.component_mul(&d))
+    }
+
+    /// What the springs and dampers put on the mount, `(F_x, F_y, M_z)` in the inertial
+    /// frame: the opposite of their force on the base, and a moment. Besides the torsional
+    /// spring's `k_th d_th + d_th d_th'`, the translational springs turn with the mount, so a
+    /// deflection off their axes twists it: `-dV/dtheta_mount = -(k_x - k_y) d_x d_y`
+    /// (the dampers' frame is taken to turn without such a moment).
+    pub fn mount_reaction(&self, state: &State<NM>, mount: &Mount) -> Vector3<f64> {
+        let (d, _) = mount.deflection(state);
+        let load = self.base_spring_force(state, mount);
+        let twist = -(self.stiffness.x - self.stiffness.y) * d.x * d.y;
+        Vector3::new(load.x, load.y, load.z + twist)
+    }
+}
+
+/// The far end of the base springs: the point of a larger structure (a station) the base is
+/// mounted on. `pose = (x, y, theta)` and `velocity = (vx, vy, omega)` in the inertial frame,
+/// held over a step like every input. The springs act along the mount's own axes on the
+/// deflection `q_b - pose`; `q_b` stays the base root's pose in the inertial frame. The
+/// default, [`Mount::FIXED`], is the paper's ground: at rest at the origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mount {
+    pub pose: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+}
+
+impl Default for Mount {
+    fn default() -> Self {
+        Mount::FIXED
+    }
+}
+
+impl Mount {
+    /// At rest at the origin: the mount frame is the inertial frame.
+    pub const FIXED: Mount = Mount { pose: Vector3::new(0.0, 0.0, 0.0), velocity: Vector3::new(0.0, 0.0, 0.0) };
+
+    pub fn is_finite(&self) -> bool {
+        self.pose.iter().chain(self.velocity.iter()).all(|v| v.is_finite())
+    }
+
+    /// Rotation of the mount's axes, when they are turned at all. Exactly zero takes no
+    /// trigonometry, so the fixed mount reproduces the ground-anchored plant bit for bit.
+    #[inline]
+    fn rotation(&self) -> Option<(f64, f64)> {
+        (self.pose.z != 0.0).then(|| self.pose.z.sin_cos())
+    }
+
+    /// `(x, y, th)` in the inertial frame to the mount's axes (the angle is unchanged).
+    #[inline]
+    pub fn to_mount_axes(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self.rotation() {
+            None => *v,
+            Some((s, c)) => Vector3::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z),
+        }
+    }
+
+    /// `(x, y, th)` in the mount's axes to the inertial frame.
+    #[inline]
+    pub fn to_inertial(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self.rotation() {
+            None => *v,
+            Some((s, c)) => Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z),
+        }
+    }
+
+    /// A matrix over `(x, y, th)` (such as `H_b`) from the inertial axes to the mount's:
+    /// `R^T M R` with `R` the mount's rotation.
+    pub fn matrix_to_mount_axes(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+        match self.rotation() {
+            None => *m,
+            Some((s, c)) => {
+                let r = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+                r.transpose() * m * r
+            }
+        }
+    }
+
+    /// Deflection of the base root from the mount and its rate, both in the mount's axes.
+    /// The rate is the relative velocity turned into those axes (what a damper between the
+    /// two points sees).
+    #[inline]
+    pub fn deflection<const NM: usize>(&self, state: &State<NM>) -> (Vector3<f64>, Vector3<f64>) {
+        (self.to_mount_axes(&(state.q.base - self.pose)), self.to_mount_axes(&(state.qd.base - self.velocity)))
+    }
+
+    /// A base pose given relative to the mount (deflection in the mount's axes) in the inertial frame.
+    pub fn base_pose(&self, deflection: &Vector3<f64>) -> Vector3<f64> {
+        self.pose + self.to_inertial(deflection)
+    }
+
+    /// A point, velocity and acceleration given in the mount frame (a worksite on the
+    /// station) in the inertial frame. The mount's own acceleration is not an input, so the
+    /// acceleration holds the rotating frame's Coriolis and centripetal terms only.
+    pub fn point_to_inertial(&self, p: &Vector2<f64>, v: &Vector2<f64>, a: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+        if *self == Mount::FIXED {
+            return (*p, *v, *a);
+        }
+        let turn = |u: &Vector2<f64>| {
+            let w = self.to_inertial(&Vector3::new(u.x, u.y, 0.0));
+            Vector2::new(w.x, w.y)
+        };
+        let cross = |w: f64, u: &Vector2<f64>| Vector2::new(-w * u.y, w * u.x);
+        let omega = self.velocity.z;
+        let (rp, rv, ra) = (turn(p), turn(v), turn(a));
+        let position = self.pose.xy() + rp;
+        let velocity = self.velocity.xy() + cross(omega, &rp) + rv;
+        let acceleration = ra + cross(2.0 * omega, &rv) - rp * (omega * omega);
+        (position, velocity, acceleration)
+    }
+
+    /// The opposite of [`Mount::point_to_inertial`] for a position.
+    pub fn point_to_mount(&self, p: &Vector2<f64>) -> Vector2<f64> {
+        let w = self.to_mount_axes(&Vector3::new(p.x - self.pose.x, p.y - self.pose.y, 0.0));
+        Vector2::new(w.x, w.y)
     }
 }
 
@@ -399,7 +524,8 @@ pub fn solve_mass_matrix<const NM: usize>(data: &Data<NM>, rhs: &Coordinates<NM>
     Ok(Coordinates { base: qdd_b, arm: qdd_m })
 }
 
-/// Joint accelerations of the plant: `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C`.
+/// Joint accelerations of the plant: `H qdd = [f_base - K_b d - D_b d'; tau] - C`, with `d`
+/// the base's deflection from the `mount` (`q_b` itself for [`Mount::FIXED`]).
 /// `f_base` is an external force/torque `(F_x, F_y, M_z)` on the base at its root, world
 /// frame. Fills `data` with kinematics, `H` and `C` (not `J`).
 pub fn forward_dynamics<const NM: usize>(
@@ -408,15 +534,16 @@ pub fn forward_dynamics<const NM: usize>(
     state: &State<NM>,
     tau: &SVector<f64, NM>,
     f_base: &Vector3<f64>,
+    mount: &Mount,
 ) -> Result<Coordinates<NM>> {
     // A NaN here would otherwise surface as a misleading "not positive definite".
-    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite())) {
+    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite()) && mount.is_finite()) {
         return Err(Error::NonFinite { name: "plant state or input".into() });
     }
     compute_kinematics(model, data, &state.q);
     compute_mass_matrix(model, data);
     compute_velocity_terms(model, data, &state.qd);
-    accelerations_from_terms(model, data, state, tau, f_base)
+    accelerations_from_terms(model, data, state, tau, f_base, mount)
 }
 
 /// The second half of [`forward_dynamics`]: `data` must already hold `H` and `C` at
@@ -427,16 +554,19 @@ pub fn accelerations_from_terms<const NM: usize>(
     state: &State<NM>,
     tau: &SVector<f64, NM>,
     f_base: &Vector3<f64>,
+    mount: &Mount,
 ) -> Result<Coordinates<NM>> {
-    let rhs = Coordinates { base: f_base - model.base_spring_force(state) - data.c_b, arm: tau - data.c_m };
+    let rhs = Coordinates { base: f_base - model.base_spring_force(state, mount) - data.c_b, arm: tau - data.c_m };
     solve_mass_matrix(data, &rhs)
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b` (eq 25), with `H_b` from
-/// `data` (current configuration).
-pub fn base_energy<const NM: usize>(model: &Model<NM>, data: &Data<NM>, state: &State<NM>) -> f64 {
-    let qd_b = &state.qd.base;
-    0.5 * qd_b.dot(&(data.h_b * qd_b)) + 0.5 * state.q.base.dot(&model.stiffness.component_mul(&state.q.base))
+/// `data` (current configuration). On a moving mount it is the energy of the base's
+/// vibration relative to the mount: `qd_b` is the rate relative to the mount and `q_b` the
+/// deflection from it (for [`Mount::FIXED`], the paper's `E_b` exactly).
+pub fn base_energy<const NM: usize>(model: &Model<NM>, data: &Data<NM>, state: &State<NM>, mount: &Mount) -> f64 {
+    let rate = state.qd.base - mount.velocity;
+    0.5 * rate.dot(&(data.h_b * rate)) + model.spring_energy(state, mount)
 }
 
 /// Kinetic energy `1/2 qd^T H qd`, with `H` from `data`.
@@ -444,7 +574,7 @@ pub fn kinetic_energy<const NM: usize>(data: &Data<NM>, qd: &Coordinates<NM>) ->
     0.5 * (qd.base.dot(&(data.h_b * qd.base)) + 2.0 * qd.base.dot(&(data.h_bm * qd.arm)) + qd.arm.dot(&(data.h_m * qd.arm)))
 }
 
-/// Kinetic plus spring energy of the whole system.
-pub fn total_energy<const NM: usize>(model: &Model<NM>, data: &Data<NM>, state: &State<NM>) -> f64 {
-    kinetic_energy(data, &state.qd) + 0.5 * state.q.base.dot(&model.stiffness.component_mul(&state.q.base))
+/// Kinetic (inertial frame) plus spring energy of the whole system.
+pub fn total_energy<const NM: usize>(model: &Model<NM>, data: &Data<NM>, state: &State<NM>, mount: &Mount) -> f64 {
+    kinetic_energy(data, &state.qd) + model.spring_energy(state, mount)
 }

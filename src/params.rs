@@ -209,6 +209,11 @@ pub struct RunParams {
     /// Arms of 4 or more links: drop directions of `H_bm S` weaker than this fraction of the
     /// strongest (0, the default, keeps them all: the exact laws). See `ControllerConfig`.
     pub relative_rank_cutoff: f64,
+    /// The controller's own model of the system, when it differs from `system` (model
+    /// mismatch: `system` is the plant, the truth). Absent or `null`: the controller knows
+    /// the plant exactly. Same number of links as `system`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_system: Option<SystemParams>,
 }
 
 /// The scenario's initial arm angles, deg (the paper prints +19.71 for q1; only -19.71
@@ -226,6 +231,7 @@ impl Default for RunParams {
             duration: 100.0,
             dt: 1e-3,
             relative_rank_cutoff: 0.0,
+            controller_system: None,
         }
     }
 }
@@ -235,6 +241,12 @@ impl RunParams {
     pub fn validate(&self) -> Result<()> {
         self.system.validate()?;
         let n = self.system.arm_links();
+        if let Some(own) = &self.controller_system {
+            own.validate().map_err(|e| e.within("controller_system"))?;
+            if own.arm_links() != n {
+                return Err(Error::WrongSize { name: "controller_system.links".into(), expected: n, got: own.arm_links() });
+            }
+        }
         self.gains.validate(n)?;
         if self.initial_arm_angles.len() != n {
             return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: n, got: self.initial_arm_angles.len() });

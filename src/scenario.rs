@@ -1,13 +1,15 @@
-//! The reference scenario's two cases, built from [`RunParams`] (defaults = the scenario).
+//! The one builder of closed loops and plants from [`RunParams`], and the reference
+//! scenario's two cases built with it (defaults = the scenario).
 
 use nalgebra::{SVector, Vector3};
 
 use crate::control::{ControllerConfig, Law};
 use crate::error::Result;
-use crate::model::{compute_kinematics, Data, Model, State};
+use crate::model::{compute_kinematics, Data, Model, Mount, State};
 use crate::params::{RunParams, INITIAL_ARM_ANGLES_DEG};
-use crate::sim::{SimConfig, Simulation};
-use crate::trajectory::{FigureEight, HoldPoint};
+use crate::plant::Plant;
+use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
+use crate::trajectory::{FigureEight, HoldPoint, Trajectory};
 
 /// Base deflection that starts the free-vibration case: 10 mm, 10 mm, 1 mrad.
 pub const FREE_VIBRATION_DEFLECTION: [f64; 3] = [0.010, 0.010, 0.001];
@@ -45,8 +47,10 @@ pub fn sim_config(params: &RunParams) -> SimConfig {
     SimConfig { dt: params.dt, controller: ControllerConfig { relative_rank_cutoff: params.relative_rank_cutoff, ..defaults.controller }, ..defaults }
 }
 
-fn initial_state<const NM: usize>(params: &RunParams, base: [f64; 3]) -> State<NM> {
-    State::at_rest(Vector3::from(base), SVector::from_column_slice(&params.initial_arm_angles))
+/// The initial state of `params` on `mount`: at rest, the base deflected from the mount by
+/// `base_deflection` (in the mount's axes), the arm at its initial angles.
+pub fn initial_state<const NM: usize>(params: &RunParams, base_deflection: [f64; 3], mount: &Mount) -> State<NM> {
+    State::at_rest(mount.base_pose(&Vector3::from(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles))
 }
 
 /// Tip position of a state by forward kinematics.
@@ -56,25 +60,79 @@ pub fn tip_position<const NM: usize>(model: &Model<NM>, state: &State<NM>) -> na
     data.tip
 }
 
+/// Tip position at the initial arm angles with the base undeflected on the fixed mount: the
+/// figure-eight's centre, in the mount's frame.
+pub fn start_tip<const NM: usize>(params: &RunParams, model: &Model<NM>) -> nalgebra::Vector2<f64> {
+    tip_position(model, &initial_state(params, [0.0; 3], &Mount::FIXED))
+}
+
+/// How [`closed_loop`] starts a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopStart<'a> {
+    pub start_time: f64,
+    /// Initial base deflection from the mount (mount axes).
+    pub base_deflection: [f64; 3],
+    /// The mount at the start (held until changed).
+    pub mount: Mount,
+    /// Check that the reference stays reachable over `[start_time, check_reach_until]`.
+    pub check_reach_until: Option<f64>,
+    pub energy_checkpoints: &'a [f64],
+}
+
+/// The one builder of closed loops (CLI, C ABI, FMU and the scenario's cases): the plant
+/// from `params.system`, the controller from `params.controller_system` when it is given
+/// (model mismatch) else the same, `reference` in the mount's frame.
+pub fn closed_loop<const NM: usize, T: Trajectory>(params: &RunParams, law: Law, config: SimConfig, reference: T, start: LoopStart<'_>) -> Result<Simulation<NM, T>> {
+    params.validate()?;
+    let plant_model = Model::<NM>::new(&params.system)?;
+    let controller_model = params.controller_system.as_ref().map(Model::<NM>::new).transpose()?;
+    if let Some(until) = start.check_reach_until {
+        // The controller aims the arm; its own idea of the arm's reach is the one that matters.
+        check_reach(controller_model.as_ref().unwrap_or(&plant_model), &reference, start.start_time, until, config.dt, config.reach_margin)?;
+    }
+    let initial = initial_state::<NM>(params, start.base_deflection, &start.mount);
+    Simulation::build(LoopParts {
+        plant_model,
+        controller_model,
+        law,
+        gains: &params.gains,
+        trajectory: reference,
+        initial,
+        start_time: start.start_time,
+        mount: start.mount,
+        config,
+        energy_checkpoints: start.energy_checkpoints,
+    })
+}
+
+/// The plant of `params` alone (no controller) at `start_time`, on `mount`.
+pub fn plant<const NM: usize>(params: &RunParams, start_time: f64, mount: &Mount, config: &SimConfig) -> Result<Plant<NM>> {
+    params.validate()?;
+    let model = Model::<NM>::new(&params.system)?;
+    let initial = initial_state::<NM>(params, params.initial_base_deflection, mount);
+    let mut plant = Plant::new(model, initial, start_time, config.limits)?;
+    plant.set_mount(*mount)?;
+    Ok(plant)
+}
+
 /// The tracking case: the figure-eight centred on the initial tip position, reach checked
 /// over the whole run, base energy recorded at the end of the cycle and of the run.
 pub fn tracking<const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<NM, FigureEight>> {
     params.validate()?;
-    let model = Model::<NM>::new(&params.system)?;
-    let initial = initial_state::<NM>(params, params.initial_base_deflection);
-    let center = tip_position(&model, &State::at_rest(Vector3::zeros(), initial.q.arm));
-    let trajectory = FigureEight::new(center, params.trajectory)?;
+    let model = Model::<NM>::new(params.controller_system.as_ref().unwrap_or(&params.system))?;
+    let trajectory = FigureEight::new(start_tip(params, &model), params.trajectory)?;
     let checkpoints = [params.trajectory.period.min(params.duration), params.duration];
-    Simulation::checked(model, law, &params.gains, trajectory, initial, 0.0, params.duration, config, &checkpoints)
+    let start = LoopStart { start_time: 0.0, base_deflection: params.initial_base_deflection, mount: Mount::FIXED, check_reach_until: Some(params.duration), energy_checkpoints: &checkpoints };
+    closed_loop(params, law, config, trajectory, start)
 }
 
 /// The free-vibration case: base deflected by [`FREE_VIBRATION_DEFLECTION`], tip held at its
 /// initial position for [`FREE_VIBRATION_DURATION`].
 pub fn free_vibration<const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<NM, HoldPoint>> {
     params.validate()?;
-    let model = Model::<NM>::new(&params.system)?;
-    let initial = initial_state::<NM>(params, FREE_VIBRATION_DEFLECTION);
-    let hold = HoldPoint(tip_position(&model, &initial));
+    let model = Model::<NM>::new(params.controller_system.as_ref().unwrap_or(&params.system))?;
+    let hold = HoldPoint(tip_position(&model, &initial_state(params, FREE_VIBRATION_DEFLECTION, &Mount::FIXED)));
     let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
-    Simulation::checked(model, law, &params.gains, hold, initial, 0.0, FREE_VIBRATION_DURATION, config, &checkpoints)
+    let start = LoopStart { start_time: 0.0, base_deflection: FREE_VIBRATION_DEFLECTION, mount: Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
+    closed_loop(params, law, config, hold, start)
 }

@@ -1,36 +1,24 @@
-//! Closed-loop simulation: fixed-step RK4 with the control torque held over each step,
-//! divergence detection, a workspace check before the run, and the scenario's metrics.
+//! The closed loop: a [`Plant`] (fixed-step RK4, inputs held over each step) under a
+//! [`Controller`] that samples it at every step, the reference it tracks, a workspace check
+//! before the run, and the scenario's metrics.
 //!
 //! Every state the simulation reaches is evaluated once, eagerly: the control at that
 //! state and the plant's acceleration under it (which is also RK4's first stage of the
-//! next step), so outputs, recording and metrics cost no extra dynamics evaluation.
+//! next step), so outputs, recording and metrics cost no extra dynamics evaluation; when
+//! the controller uses the plant's own model, the plant reuses the `H` and `C` it computed.
 //! A step is transactional: when it fails, the simulation stays at the last good state.
 
-use nalgebra::{SVector, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::{check_all_finite, Error, Result};
 use crate::metrics::{MetricsAccumulator, RunMetrics, Sample};
-use crate::model::{accelerations_from_terms, forward_dynamics, Coordinates, Data, Model, State};
+use crate::model::{Coordinates, Data, Model, Mount, State};
+use crate::plant::Plant;
 use crate::params::GainParams;
 use crate::trajectory::{TaskPoint, Trajectory};
 
-/// Bounds past which a run is declared diverged.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DivergenceLimits {
-    /// Largest base translation `|(x_b, y_b)|`, m.
-    pub max_base_translation: f64,
-    /// Largest base rotation `|th_b|`, rad.
-    pub max_base_rotation: f64,
-}
-
-impl Default for DivergenceLimits {
-    fn default() -> Self {
-        // Four times the scenario's worst peaks (about 0.25 m and 12 mrad, LQR): past these
-        // the linear springs and the small-deflection picture no longer mean anything.
-        DivergenceLimits { max_base_translation: 1.0, max_base_rotation: 0.05 }
-    }
-}
+pub use crate::plant::DivergenceLimits;
 
 /// How a simulation runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,36 +57,48 @@ pub fn check_reach<const NM: usize>(model: &Model<NM>, trajectory: &impl Traject
     Ok(())
 }
 
-/// The closed loop of one model, one law and one reference.
+/// The controller's own model of the system, when it differs from the plant's (model
+/// mismatch): the controller then fills its own workspace.
 #[derive(Debug, Clone)]
-pub struct Simulation<const NM: usize, T: Trajectory> {
+struct ControllerModel<const NM: usize> {
     model: Model<NM>,
     data: Data<NM>,
+}
+
+/// Everything [`Simulation::build`] needs. The plant's model is the truth; the controller
+/// uses `controller_model` when given, else the plant's.
+#[derive(Debug, Clone)]
+pub struct LoopParts<'a, const NM: usize, T: Trajectory> {
+    pub plant_model: Model<NM>,
+    pub controller_model: Option<Model<NM>>,
+    pub law: Law,
+    pub gains: &'a GainParams,
+    pub trajectory: T,
+    pub initial: State<NM>,
+    pub start_time: f64,
+    pub mount: Mount,
+    pub config: SimConfig,
+    pub energy_checkpoints: &'a [f64],
+}
+
+/// The closed loop: a [`Plant`], a [`Controller`] sampling it at every step and holding
+/// its torque over the step, and the reference the controller tracks (in the mount's
+/// frame). The torque is computed from the state at the start of each step.
+#[derive(Debug, Clone)]
+pub struct Simulation<const NM: usize, T: Trajectory> {
+    plant: Plant<NM>,
     controller: Controller<NM>,
+    controller_model: Option<Box<ControllerModel<NM>>>,
     trajectory: T,
     config: SimConfig,
-    state: State<NM>,
-    time: f64,
     start_time: f64,
     steps: u64,
-    base_force: Vector3<f64>,
-    /// Evaluation at the current state: control, reference, plant acceleration.
+    /// Evaluation at the current state: control and reference (the plant keeps the rest).
     control: ControlOutput<NM>,
     reference: TaskPoint,
-    qdd: Coordinates<NM>,
-    reaction: Vector3<f64>,
     /// Inputs changed since the current state was evaluated.
     stale: bool,
     metrics: MetricsAccumulator<NM>,
-}
-
-/// The evaluation of one state: control, reference, plant acceleration and base reaction.
-#[derive(Debug, Clone, Copy)]
-struct Evaluation<const NM: usize> {
-    control: ControlOutput<NM>,
-    reference: TaskPoint,
-    qdd: Coordinates<NM>,
-    reaction: Vector3<f64>,
 }
 
 /// Everything the simulation knows at its current time.
@@ -107,44 +107,55 @@ pub struct Snapshot<'a, const NM: usize> {
     pub time: f64,
     pub state: &'a State<NM>,
     pub control: &'a ControlOutput<NM>,
+    /// The reference as the trajectory gives it (mount frame); `control.reference` is the
+    /// same point in the inertial frame.
     pub reference: &'a TaskPoint,
     pub qdd: &'a Coordinates<NM>,
     /// Actual base reaction of the arm `F_ext = H_bm qdd_m + C_b` (eq 7).
     pub reaction: Vector3<f64>,
     pub base_force: &'a Vector3<f64>,
+    pub mount: &'a Mount,
+    /// What the springs and dampers put on the mount.
+    pub mount_force: Vector3<f64>,
+    /// The plant's base energy relative to the mount, J.
+    pub base_energy: f64,
 }
 
 impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
-    /// Builds the loop at `start_time`. Does not check reach (see [`check_reach`] and
-    /// [`Simulation::checked`]); fails if the initial state cannot be controlled.
+    /// Builds the loop at `start_time` on the fixed mount, the controller using the plant's
+    /// model. Does not check reach (see [`check_reach`] and [`Simulation::checked`]); fails
+    /// if the initial state cannot be controlled.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(model: Model<NM>, law: Law, gains: &GainParams, trajectory: T, initial: State<NM>, start_time: f64, config: SimConfig, energy_checkpoints: &[f64]) -> Result<Self> {
+        Self::build(LoopParts { plant_model: model, controller_model: None, law, gains, trajectory, initial, start_time, mount: Mount::FIXED, config, energy_checkpoints })
+    }
+
+    /// Builds the loop from its parts. Does not check reach.
+    pub fn build(parts: LoopParts<'_, NM, T>) -> Result<Self> {
+        let LoopParts { plant_model, controller_model, law, gains, trajectory, initial, start_time, mount, config, energy_checkpoints } = parts;
         if !initial.is_finite() {
             return Err(Error::NonFinite { name: "initial state".into() });
         }
         if !(config.dt > 0.0 && config.dt.is_finite()) {
             return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be positive and finite, got {}", config.dt) });
         }
-        let controller = Controller::new(&model, law, gains, config.controller)?;
+        let controller = Controller::new(controller_model.as_ref().unwrap_or(&plant_model), law, gains, config.controller)?;
+        let mut plant = Plant::new(plant_model, initial, start_time, config.limits)?;
+        plant.set_mount(mount)?;
         let mut sim = Simulation {
-            model,
-            data: Data::new(),
+            plant,
             controller,
+            controller_model: controller_model.map(|model| Box::new(ControllerModel { model, data: Data::new() })),
             trajectory,
             config,
-            state: initial,
-            time: start_time,
             start_time,
             steps: 0,
-            base_force: Vector3::zeros(),
             control: ControlOutput::zeros(),
             reference: TaskPoint::at_rest(Vector2::zeros()),
-            qdd: Coordinates::zeros(),
-            reaction: Vector3::zeros(),
             stale: true,
             metrics: MetricsAccumulator::new(energy_checkpoints, config.dt),
         };
-        let evaluation = sim.evaluate(&initial, start_time)?;
-        sim.commit_evaluation(evaluation);
+        sim.evaluate_and_commit(initial, start_time)?;
         sim.metrics.record(sim.sample());
         Ok(sim)
     }
@@ -156,115 +167,95 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         Self::new(model, law, gains, trajectory, initial, start_time, config, energy_checkpoints)
     }
 
-    fn evaluate(&mut self, state: &State<NM>, time: f64) -> Result<Evaluation<NM>> {
+    /// Evaluates the controller at `next` (time `time`), then the plant under its torque, and
+    /// takes both; on an error nothing changes.
+    fn evaluate_and_commit(&mut self, next: State<NM>, time: f64) -> Result<()> {
         let reference = self.trajectory.sample(time);
         if !reference.is_finite() {
             return Err(Error::NonFinite { name: format!("reference at t = {time}") });
         }
-        let control = *self.controller.compute(&self.model, &mut self.data, state, &reference, time)?;
-        // The controller just filled `data` with H and C at `state`.
-        let qdd = accelerations_from_terms(&self.model, &self.data, state, &control.tau, &self.base_force)?;
-        if !qdd.is_finite() {
-            return Err(Error::Diverged { time, cause: "non-finite acceleration".into() });
-        }
-        // F_ext = H_bm qdd_m + C_b (eq 7).
-        let reaction = self.data.h_bm * qdd.arm + self.data.c_b;
-        Ok(Evaluation { control, reference, qdd, reaction })
-    }
-
-    fn commit_evaluation(&mut self, e: Evaluation<NM>) {
-        self.control = e.control;
-        self.reference = e.reference;
-        self.qdd = e.qdd;
-        self.reaction = e.reaction;
+        let mount = self.plant.inputs().mount;
+        let control = match self.controller_model.as_deref_mut() {
+            Some(own) => *self.controller.compute_on(&own.model, &mut own.data, &next, &mount, &reference, time)?,
+            None => {
+                // The controller fills the plant's workspace with H and C at `next`, which the
+                // plant's accelerations then reuse.
+                let (model, data) = self.plant.model_and_workspace();
+                *self.controller.compute_on(model, data, &next, &mount, &reference, time)?
+            }
+        };
+        self.plant.commit_evaluated(next, time, control.tau, self.controller_model.is_none())?;
+        self.control = control;
+        self.reference = reference;
         self.stale = false;
+        Ok(())
     }
 
     fn sample(&self) -> Sample<NM> {
+        let outputs = self.plant.last_outputs();
+        let (deflection, _) = self.plant.inputs().mount.deflection(self.plant.state());
         Sample {
-            time: self.time,
+            time: self.plant.time(),
             tracking_error: self.control.tracking_error(),
-            base_translation: self.state.q.base.xy().norm(),
-            base_rotation: self.state.q.base.z.abs(),
-            base_energy: self.control.base_energy,
+            base_translation: deflection.xy().norm(),
+            base_rotation: deflection.z.abs(),
+            base_energy: outputs.base_energy,
             tau: self.control.tau,
         }
     }
 
-    /// Re-evaluates the current state after an input changed (reference or base force).
+    /// Re-evaluates the current state after an input changed (reference, base force or mount).
     pub fn refresh(&mut self) -> Result<()> {
         if self.stale {
-            let state = self.state;
-            let evaluation = self.evaluate(&state, self.time)?;
-            self.commit_evaluation(evaluation);
+            let (state, time) = (*self.plant.state(), self.plant.time());
+            self.evaluate_and_commit(state, time)?;
             self.metrics.amend(self.sample());
         }
         Ok(())
     }
 
-    fn derivative(&mut self, s: &State<NM>, tau: &SVector<f64, NM>) -> Result<Coordinates<NM>> {
-        forward_dynamics(&self.model, &mut self.data, s, tau, &self.base_force)
-    }
-
     /// One RK4 step to `t_next` (any `t_next > time`), the torque held from the current state.
     pub fn advance_to(&mut self, t_next: f64) -> Result<()> {
-        let h = t_next - self.time;
+        let h = t_next - self.plant.time();
         if !(h > 0.0 && h.is_finite()) {
-            return Err(Error::InvalidParameter { name: "t_next".into(), reason: format!("must be after the current time {}, got {t_next}", self.time) });
+            return Err(Error::InvalidParameter { name: "t_next".into(), reason: format!("must be after the current time {}, got {t_next}", self.plant.time()) });
         }
         self.refresh()?;
-        let x0 = self.state;
-        let tau = self.control.tau;
-        let stage = |k_q: &Coordinates<NM>, k_qd: &Coordinates<NM>, c: f64| State { q: x0.q.add_scaled(c, k_q), qd: x0.qd.add_scaled(c, k_qd) };
-        let (k1q, k1v) = (x0.qd, self.qdd);
-        let s2 = stage(&k1q, &k1v, 0.5 * h);
-        let k2v = self.derivative(&s2, &tau)?;
-        let s3 = stage(&s2.qd, &k2v, 0.5 * h);
-        let k3v = self.derivative(&s3, &tau)?;
-        let s4 = stage(&s3.qd, &k3v, h);
-        let k4v = self.derivative(&s4, &tau)?;
-        let w = h / 6.0;
-        let next = State {
-            q: x0.q.add_scaled(w, &k1q).add_scaled(2.0 * w, &s2.qd).add_scaled(2.0 * w, &s3.qd).add_scaled(w, &s4.qd),
-            qd: x0.qd.add_scaled(w, &k1v).add_scaled(2.0 * w, &k2v).add_scaled(2.0 * w, &k3v).add_scaled(w, &k4v),
-        };
-        self.check_limits(&next, t_next)?;
-        let evaluation = self.evaluate(&next, t_next)?;
-        self.state = next;
-        self.time = t_next;
+        let next = self.plant.integrate(h)?;
+        self.evaluate_and_commit(next, t_next)?;
         self.steps += 1;
-        self.commit_evaluation(evaluation);
         self.metrics.record(self.sample());
         Ok(())
     }
 
-    fn check_limits(&self, s: &State<NM>, time: f64) -> Result<()> {
-        if !s.is_finite() {
-            return Err(Error::Diverged { time, cause: "non-finite state".into() });
+    /// The first point of the grid `start + k dt` after the current time. A run that landed
+    /// between grid points (see [`Simulation::run_until`]) goes back onto the grid with a
+    /// shorter step: no step is ever longer than `dt`.
+    fn next_grid_time(&self) -> f64 {
+        let dt = self.config.dt;
+        let eps = 1e-9 * dt;
+        let time = self.plant.time();
+        let k = ((time - self.start_time) / dt).floor() + 1.0;
+        let t = self.start_time + k * dt;
+        if t <= time + eps {
+            self.start_time + (k + 1.0) * dt
+        } else {
+            t
         }
-        let translation = s.q.base.xy().norm();
-        if translation > self.config.limits.max_base_translation {
-            return Err(Error::Diverged { time, cause: format!("base translation {translation:.4} m exceeds the bound {} m", self.config.limits.max_base_translation) });
-        }
-        let rotation = s.q.base.z.abs();
-        if rotation > self.config.limits.max_base_rotation {
-            return Err(Error::Diverged { time, cause: format!("base rotation {rotation:.4} rad exceeds the bound {} rad", self.config.limits.max_base_rotation) });
-        }
-        Ok(())
     }
 
-    /// One step of the configured `dt`; times are `start + k dt`, never accumulated.
+    /// One step to the next point of the grid `start + k dt`; times are never accumulated.
     pub fn step(&mut self) -> Result<()> {
-        let t_next = self.start_time + (self.steps + 1) as f64 * self.config.dt;
+        let t_next = self.next_grid_time();
         self.advance_to(t_next)
     }
 
-    /// Steps until `end_time` (the last step shortened to land on it exactly), calling
-    /// `observe` after every step.
+    /// Steps along the grid until `end_time` (the last step shortened to land on it exactly),
+    /// calling `observe` after every step.
     pub fn run_until(&mut self, end_time: f64, mut observe: impl FnMut(&Self)) -> Result<()> {
         let eps = 1e-9 * self.config.dt;
-        while self.time < end_time - eps {
-            let t_next = self.start_time + (self.steps + 1) as f64 * self.config.dt;
+        while self.plant.time() < end_time - eps {
+            let t_next = self.next_grid_time();
             if t_next > end_time + eps {
                 self.advance_to(end_time)?;
             } else {
@@ -276,7 +267,7 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     }
 
     pub fn time(&self) -> f64 {
-        self.time
+        self.plant.time()
     }
 
     pub fn steps(&self) -> u64 {
@@ -284,11 +275,21 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     }
 
     pub fn state(&self) -> &State<NM> {
-        &self.state
+        self.plant.state()
     }
 
+    /// The plant's model (the truth).
     pub fn model(&self) -> &Model<NM> {
-        &self.model
+        self.plant.model()
+    }
+
+    /// The controller's model: its own when it was given one, else the plant's.
+    pub fn controller_model(&self) -> &Model<NM> {
+        self.controller_model.as_ref().map_or(self.plant.model(), |own| &own.model)
+    }
+
+    pub fn plant(&self) -> &Plant<NM> {
+        &self.plant
     }
 
     pub fn controller(&self) -> &Controller<NM> {
@@ -313,25 +314,45 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     /// External force/torque `(F_x, F_y, M_z)` on the base root, held until changed.
     pub fn set_base_force(&mut self, force: Vector3<f64>) -> Result<()> {
         check_all_finite("base force", force.as_slice())?;
-        self.base_force = force;
-        self.stale = true;
+        if force != self.plant.inputs().base_force {
+            self.plant.set_base_force(force)?;
+            self.stale = true;
+        }
         Ok(())
     }
 
     pub fn base_force(&self) -> &Vector3<f64> {
-        &self.base_force
+        &self.plant.inputs().base_force
+    }
+
+    /// The mount's pose and velocity, held until changed; both the plant and the controller
+    /// (which measures it) see it.
+    pub fn set_mount(&mut self, mount: Mount) -> Result<()> {
+        if mount != self.plant.inputs().mount {
+            self.plant.set_mount(mount)?;
+            self.stale = true;
+        }
+        Ok(())
+    }
+
+    pub fn mount(&self) -> &Mount {
+        &self.plant.inputs().mount
     }
 
     /// The current state with its evaluation. Call [`Simulation::refresh`] first after changing an input.
     pub fn snapshot(&self) -> Snapshot<'_, NM> {
+        let outputs = self.plant.last_outputs();
         Snapshot {
-            time: self.time,
-            state: &self.state,
+            time: self.plant.time(),
+            state: self.plant.state(),
             control: &self.control,
             reference: &self.reference,
-            qdd: &self.qdd,
-            reaction: self.reaction,
-            base_force: &self.base_force,
+            qdd: &outputs.qdd,
+            reaction: outputs.reaction,
+            base_force: &self.plant.inputs().base_force,
+            mount: &self.plant.inputs().mount,
+            mount_force: outputs.mount_force,
+            base_energy: outputs.base_energy,
         }
     }
 
@@ -353,38 +374,26 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
 /// included: restore into a simulation built from the same parameters, trajectory set first.
 impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
-        for c in [&self.state.q, &self.state.qd, &self.qdd] {
-            out.put_all(c.base.as_slice());
-            out.put_all(c.arm.as_slice());
-        }
-        out.put(self.time);
+        self.plant.export_plain(out);
         out.put(self.start_time);
         out.put_u64(self.steps);
-        out.put_all(self.base_force.as_slice());
         self.control.export_plain(out);
         for v in [&self.reference.position, &self.reference.velocity, &self.reference.acceleration] {
             out.put_all(v.as_slice());
         }
-        out.put_all(self.reaction.as_slice());
         out.put_bool(self.stale);
         self.controller.export_plain(out);
         self.metrics.export_plain(out);
     }
 
     pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
-        for c in [&mut self.state.q, &mut self.state.qd, &mut self.qdd] {
-            input.take_into(c.base.as_mut_slice())?;
-            input.take_into(c.arm.as_mut_slice())?;
-        }
-        self.time = input.take()?;
+        self.plant.import_plain(input)?;
         self.start_time = input.take()?;
         self.steps = input.take_u64()?;
-        input.take_into(self.base_force.as_mut_slice())?;
         self.control.import_plain(input)?;
         for v in [&mut self.reference.position, &mut self.reference.velocity, &mut self.reference.acceleration] {
             input.take_into(v.as_mut_slice())?;
         }
-        input.take_into(self.reaction.as_mut_slice())?;
         self.stale = input.take_bool()?;
         self.controller.import_plain(input)?;
         self.metrics.import_plain(input)

@@ -3,7 +3,7 @@
 //! the test harness's own threads do not disturb the count.
 
 
-use fbrms::model::{compute_all_terms, forward_dynamics, Data, Model, State};
+use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Data, Model, State};
 use fbrms::{scenario, Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint};
 use nalgebra::{SVector, Vector3};
 
@@ -66,7 +66,7 @@ fn control_and_plant_evaluations_allocate_nothing() {
                 // Different states, so that LQR's Riccati update really iterates.
                 s.q.arm[1] = state.q.arm[1] + 1e-4 * k as f64;
                 let tau = ctl.compute(&model, &mut data, &s, &reference, 0.0)?.tau;
-                forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros())?;
+                forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros(), &Mount::FIXED)?;
                 compute_all_terms(&model, &mut data, &s);
             }
             Ok::<_, fbrms::Error>(())

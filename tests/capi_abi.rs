@@ -4,7 +4,7 @@ use std::ffi::{CStr, CString};
 use std::ptr;
 
 use fbrms::capi::*;
-use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::{scenario, Law, RunParams, SystemParams, Trajectory};
 use nalgebra::{SVector, Vector3};
 
@@ -84,19 +84,19 @@ fn dims_and_physics_match_the_core() {
     let f = [1.0, 2.0, -3.0];
     let mut qdd = [0.0; 6];
     assert_eq!(unsafe { fbrms_model_forward_dynamics(m, q.as_ptr(), qd.as_ptr(), tau.as_ptr(), f.as_ptr(), qdd.as_mut_ptr()) }, FbrmsStatus::Ok);
-    let expected = forward_dynamics(&model, &mut data, &s, &SVector::from(tau), &Vector3::from(f)).unwrap();
+    let expected = forward_dynamics(&model, &mut data, &s, &SVector::from(tau), &Vector3::from(f), &Mount::FIXED).unwrap();
     assert_eq!(qdd, flat(&expected));
     // NULL f_base is a zero force, which must change the answer here.
     let mut qdd0 = [0.0; 6];
     assert_eq!(unsafe { fbrms_model_forward_dynamics(m, q.as_ptr(), qd.as_ptr(), tau.as_ptr(), ptr::null(), qdd0.as_mut_ptr()) }, FbrmsStatus::Ok);
-    let expected0 = forward_dynamics(&model, &mut data, &s, &SVector::from(tau), &Vector3::zeros()).unwrap();
+    let expected0 = forward_dynamics(&model, &mut data, &s, &SVector::from(tau), &Vector3::zeros(), &Mount::FIXED).unwrap();
     assert_eq!(qdd0, flat(&expected0));
     assert_ne!(qdd0, qdd);
 
     let mut e = 0.0;
     assert_eq!(unsafe { fbrms_model_base_energy(m, q.as_ptr(), qd.as_ptr(), &mut e) }, FbrmsStatus::Ok);
     compute_all_terms(&model, &mut data, &s);
-    assert_eq!(e, fbrms::model::base_energy(&model, &data, &s));
+    assert_eq!(e, fbrms::model::base_energy(&model, &data, &s, &Mount::FIXED));
     unsafe { fbrms_model_free(m) };
 }
 
@@ -371,4 +371,49 @@ fn a_base_force_through_the_abi_drives_the_core_simulation_alike() {
     // The force really acts: after 2 s the base has moved measurably off the unforced run.
     let dx = (forced.state().q.base - free.state().q.base).xy().norm();
     assert!(dx > 1e-4, "base moved only {dx} m off the unforced run");
+}
+
+#[test]
+fn a_mount_through_the_abi_drives_the_core_simulation_alike() {
+    let pose = [0.02, -0.01, 0.003];
+    let velocity = [0.05, 0.02, -0.004];
+    let steps = 1500;
+    let m = default_model();
+    let gains = default_gains();
+    let mut sim = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_sim_new(m, Law::Bedp.code(), &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok, "{}", last_message());
+    unsafe { fbrms_model_free(m) };
+    let mut force = [0.0; 3];
+    assert_eq!(unsafe { fbrms_sim_mount_force(sim, force.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(force, [0.0; 3], "at rest on the fixed mount the springs are slack");
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, ptr::null(), velocity.as_ptr()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, pose.as_ptr(), ptr::null()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_mount(ptr::null_mut(), pose.as_ptr(), velocity.as_ptr()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, [0.0, f64::INFINITY, 0.0].as_ptr(), velocity.as_ptr()) }, FbrmsStatus::NonFinite);
+    assert!(last_message().contains("mount"), "{}", last_message());
+    assert_eq!(unsafe { fbrms_sim_mount_force(sim, ptr::null_mut()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, pose.as_ptr(), velocity.as_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(unsafe { fbrms_sim_step(sim, steps) }, FbrmsStatus::Ok, "{}", last_message());
+    let (mut q, mut qd) = ([0.0; 6], [0.0; 6]);
+    assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(unsafe { fbrms_sim_mount_force(sim, force.as_mut_ptr()) }, FbrmsStatus::Ok);
+    unsafe { fbrms_sim_free(sim) };
+
+    let params = RunParams::default();
+    let mount = fbrms::Mount { pose: Vector3::from(pose), velocity: Vector3::from(velocity) };
+    let mut core = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    core.set_mount(mount).unwrap();
+    for _ in 0..steps {
+        core.step().unwrap();
+    }
+    assert_eq!(q, flat(&core.state().q), "the refused infinite mount must not have been applied");
+    assert_eq!(qd, flat(&core.state().qd));
+    // The springs' pull on the mount is the spring law at the state the ABI reported.
+    let model = Model::<3>::new(&SystemParams::default()).unwrap();
+    let deflection = Vector3::from_column_slice(&q[..3]) - mount.pose;
+    let (s, c) = mount.pose.z.sin_cos();
+    let local = Vector3::new(c * deflection.x + s * deflection.y, -s * deflection.x + c * deflection.y, deflection.z);
+    let k = model.stiffness;
+    let spring = Vector3::new(c * k.x * local.x - s * k.y * local.y, s * k.x * local.x + c * k.y * local.y, k.z * local.z - (k.x - k.y) * local.x * local.y);
+    assert!((Vector3::from(force) - spring).norm() < 1e-9 * spring.norm(), "mount force {force:?} vs the spring law {spring:?}");
 }

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{jacobian, made_up_params, to_dvector, Rng};
-use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::redundancy::{ArmPseudoInverse, ReactionPseudoInverse};
 use fbrms::{scenario, Controller, ControllerConfig, Error, GainParams, Law, SystemParams, TaskPoint};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector2, Vector3};
@@ -320,7 +320,7 @@ fn closed_loop_task_error<const NM: usize>(model: &Model<NM>, gains: &GainParams
         let j = jacobian(&data);
         let jdot_qd = data.jdot_qd;
         let mut plant = Data::new();
-        let qdd = forward_dynamics(model, &mut plant, &s, &out.tau, &Vector3::zeros()).unwrap();
+        let qdd = forward_dynamics(model, &mut plant, &s, &out.tau, &Vector3::zeros(), &Mount::FIXED).unwrap();
         let jqdd = &j * to_dvector(&qdd);
         let xdd = Vector2::new(jqdd[0], jqdd[1]) + jdot_qd;
         let scale = j.norm() * to_dvector(&qdd).norm() + jdot_qd.norm() + out.xdd_r.norm();

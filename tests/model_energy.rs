@@ -4,7 +4,7 @@
 mod common;
 
 use common::rk4_step;
-use fbrms::model::{compute_all_terms, total_energy, Coordinates, Data, Model, State};
+use fbrms::model::{Mount, compute_all_terms, total_energy, Coordinates, Data, Model, State};
 use fbrms::{scenario, Law, RunParams, SystemParams};
 use nalgebra::{SVector, Vector3};
 
@@ -13,7 +13,7 @@ fn max_energy_drift<const NM: usize>(model: &Model<NM>, start: State<NM>, dt: f6
     let mut data = Data::new();
     let energy = |data: &mut Data<NM>, s: &State<NM>| {
         compute_all_terms(model, data, s);
-        total_energy(model, data, s)
+        total_energy(model, data, s, &Mount::FIXED)
     };
     let e0 = energy(&mut data, &start);
     let steps = (duration / dt).round() as usize;

@@ -2,7 +2,7 @@
 //! laws' base damping, refusal of an unreachable figure, and divergence reported as an
 //! error for a figure just past the edge. The metrics are re-derived here from the states.
 
-use fbrms::model::{base_energy, compute_kinematics, compute_mass_matrix, Data};
+use fbrms::model::{Mount, base_energy, compute_kinematics, compute_mass_matrix, Data};
 use fbrms::{scenario, Error, Law, RunParams, Simulation, Trajectory};
 
 /// Metrics recomputed from each state the run passes through (not from the core's accumulator).
@@ -23,7 +23,7 @@ impl Independent {
         compute_kinematics(sim.model(), data, &s.q);
         compute_mass_matrix(sim.model(), data);
         let error = (data.tip - sim.trajectory().sample(sim.time()).position).norm();
-        let e_b = base_energy(sim.model(), data, s);
+        let e_b = base_energy(sim.model(), data, s, &Mount::FIXED);
         self.samples += 1;
         self.sum_sq += error * error;
         self.max_error = self.max_error.max(error);

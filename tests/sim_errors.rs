@@ -1,7 +1,7 @@
 //! Non-finite inputs give errors, not panics or NaN numbers; a failed step leaves the
 //! simulation exactly where it was; divergence is detected and named.
 
-use fbrms::model::{forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::model::{Mount, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::trajectory::{FigureEight, HoldPoint};
 use fbrms::{scenario, Controller, ControllerConfig, Error, GainParams, Law, RunParams, SimConfig, Simulation, SystemParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
@@ -54,12 +54,12 @@ fn plant_refuses_non_finite_states_and_inputs() {
     let model = model();
     let mut data = Data::new();
     for s in poisoned_states() {
-        let r = forward_dynamics(&model, &mut data, &s, &SVector::zeros(), &Vector3::zeros());
+        let r = forward_dynamics(&model, &mut data, &s, &SVector::zeros(), &Vector3::zeros(), &Mount::FIXED);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "state {s:?} gave {r:?}");
     }
-    let r = forward_dynamics(&model, &mut data, &start(), &SVector::from([0.0, f64::NAN, 0.0]), &Vector3::zeros());
+    let r = forward_dynamics(&model, &mut data, &start(), &SVector::from([0.0, f64::NAN, 0.0]), &Vector3::zeros(), &Mount::FIXED);
     assert!(matches!(r, Err(Error::NonFinite { .. })), "NaN torque gave {r:?}");
-    let r = forward_dynamics(&model, &mut data, &start(), &SVector::zeros(), &Vector3::new(f64::INFINITY, 0.0, 0.0));
+    let r = forward_dynamics(&model, &mut data, &start(), &SVector::zeros(), &Vector3::new(f64::INFINITY, 0.0, 0.0), &Mount::FIXED);
     assert!(matches!(r, Err(Error::NonFinite { .. })), "infinite base force gave {r:?}");
 }
 

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::status::{check_ptr, guard, hand_out, handle, handle_mut, output, read_coordinates, read_vector, release, store, Fault, FbrmsStatus};
-use crate::model::{self as core, Data, Model, State, N_B, N_T};
+use crate::model::{self as core, Data, Model, Mount, State, N_B, N_T};
 use crate::params::SystemParams;
 use crate::with_arm_links;
 
@@ -282,7 +282,7 @@ unsafe fn forward_dynamics<const NM: usize>(
     let state = State { q: read_coordinates::<NM>(q, "q")?, qd: read_coordinates::<NM>(qd, "qd")? };
     let tau = read_vector::<NM>(tau, "tau")?;
     let f_base = if f_base.is_null() { Vector3::zeros() } else { read_vector::<3>(f_base, "f_base")? };
-    let acc = core::forward_dynamics(&w.model, &mut w.data, &state, &tau, &f_base)?;
+    let acc = core::forward_dynamics(&w.model, &mut w.data, &state, &tau, &f_base, &Mount::FIXED)?;
     acc.write_to(output(qdd, N_B + NM));
     Ok(())
 }
@@ -303,6 +303,6 @@ unsafe fn base_energy<const NM: usize>(w: &mut ModelWork<NM>, q: *const f64, qd:
     let state = State { q: read_coordinates::<NM>(q, "q")?, qd: read_coordinates::<NM>(qd, "qd")? };
     core::compute_kinematics(&w.model, &mut w.data, &state.q);
     core::compute_mass_matrix(&w.model, &mut w.data);
-    store(energy, core::base_energy(&w.model, &w.data, &state));
+    store(energy, core::base_energy(&w.model, &w.data, &state, &Mount::FIXED));
     Ok(())
 }

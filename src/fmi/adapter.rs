@@ -5,10 +5,10 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::model::{Model, State};
+use crate::model::{Model, Mount};
 use crate::params::RunParams;
-use crate::scenario::tip_position;
-use crate::sim::{SimConfig, Simulation};
+use crate::scenario::{self, start_tip, LoopStart};
+use crate::sim::Simulation;
 use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
 
 /// The FMU is built for the scenario's 3-link arm.
@@ -87,17 +87,12 @@ impl Default for FmuInputs {
 pub fn default_start_tip() -> Vector2<f64> {
     let params = RunParams::default();
     let model = Model::<ARM_LINKS>::new(&params.system).expect("the default system is valid");
-    tip_position(&model, &initial_state(&params, false))
+    start_tip(&params, &model)
 }
 
-fn initial_state(run: &RunParams, with_base_deflection: bool) -> State<ARM_LINKS> {
-    let base = if with_base_deflection { Vector3::from(run.initial_base_deflection) } else { Vector3::zeros() };
-    State::at_rest(base, nalgebra::SVector::from_column_slice(&run.initial_arm_angles))
-}
-
-/// Builds the closed loop at `start_time`, as `scenario::tracking` does for the internal
-/// figure-eight (same centre, same reach check over the whole cycle), so an FMU run and a
-/// native run take the same steps.
+/// Builds the closed loop at `start_time` with the one builder `scenario::closed_loop`, as
+/// `scenario::tracking` does for the internal figure-eight (same centre, same reach check
+/// over the whole cycle), so an FMU run and a native run take the same steps.
 pub fn build_simulation(params: &FmuParams, inputs: &FmuInputs, start_time: f64) -> Result<FmuSimulation> {
     if !start_time.is_finite() {
         return Err(Error::NonFinite { name: "start time".into() });
@@ -106,24 +101,23 @@ pub fn build_simulation(params: &FmuParams, inputs: &FmuInputs, start_time: f64)
     // RunParams wants a duration of at least one step; the FMU's span is the master's business.
     run.duration = run.dt.max(run.trajectory.period);
     run.validate()?;
-    let model = Model::<ARM_LINKS>::new(&run.system)?;
-    let initial = initial_state(&run, true);
-    let config = SimConfig { dt: run.dt, ..SimConfig::default() };
-    let mut sim = match params.reference_source {
+    let config = scenario::sim_config(&run);
+    let (reference, check_reach_until) = match params.reference_source {
         ReferenceSource::FigureEight => {
-            let center = tip_position(&model, &initial_state(&run, false));
-            let path = Reference::FigureEight(FigureEight::new(center, run.trajectory)?);
+            let model = Model::<ARM_LINKS>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
+            let path = Reference::FigureEight(FigureEight::new(start_tip(&run, &model), run.trajectory)?);
             // The figure-eight holds still after its period, so checking up to then covers any run.
-            let check_end = run.trajectory.period.max(start_time + run.dt);
-            Simulation::checked(model, params.law, &run.gains, path, initial, start_time, check_end, config, &[])?
+            (path, Some(run.trajectory.period.max(start_time + run.dt)))
         }
         ReferenceSource::External => {
             if !inputs.reference.is_finite() {
                 return Err(Error::NonFinite { name: "external reference".into() });
             }
-            Simulation::new(model, params.law, &run.gains, Reference::External(inputs.reference), initial, start_time, config, &[])?
+            (Reference::External(inputs.reference), None)
         }
     };
+    let start = LoopStart { start_time, base_deflection: run.initial_base_deflection, mount: Mount::FIXED, check_reach_until, energy_checkpoints: &[] };
+    let mut sim = scenario::closed_loop(&run, params.law, config, reference, start)?;
     // Only a non-zero force re-evaluates the initial state, so a run without one is
     // bitwise the native run.
     if inputs.base_force != Vector3::zeros() {

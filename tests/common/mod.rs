@@ -3,7 +3,7 @@
 //! few dense-matrix conversions. Each test binary uses a different subset.
 #![allow(dead_code)]
 
-use fbrms::model::{compute_mass_matrix, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::model::{Mount, compute_mass_matrix, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::params::{BodyParams, SystemParams};
 use nalgebra::{DMatrix, DVector, SVector, Vector2, Vector3};
 
@@ -139,7 +139,7 @@ pub fn kinetic_energy_from_bodies<const NM: usize>(model: &Model<NM>, q: &Coordi
 /// Classical RK4 over the core's `forward_dynamics`, torque and base force held, written
 /// out in the textbook form (independent of `Simulation`'s arrangement of the stages).
 pub fn rk4_step<const NM: usize>(model: &Model<NM>, data: &mut Data<NM>, s: &State<NM>, tau: &SVector<f64, NM>, f_base: &Vector3<f64>, h: f64) -> State<NM> {
-    let mut f = |x: &State<NM>| -> (Coordinates<NM>, Coordinates<NM>) { (x.qd, forward_dynamics(model, data, x, tau, f_base).expect("plant evaluates")) };
+    let mut f = |x: &State<NM>| -> (Coordinates<NM>, Coordinates<NM>) { (x.qd, forward_dynamics(model, data, x, tau, f_base, &Mount::FIXED).expect("plant evaluates")) };
     let shift = |x: &State<NM>, k: &(Coordinates<NM>, Coordinates<NM>), c: f64| State { q: x.q.add_scaled(c, &k.0), qd: x.qd.add_scaled(c, &k.1) };
     let k1 = f(s);
     let k2 = f(&shift(s, &k1, h / 2.0));

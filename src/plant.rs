@@ -1,0 +1,310 @@
+//! The plant on its own: the model, its state, fixed-step RK4 and the inputs it holds over
+//! each step (joint torques, an external base force, the mount's pose and velocity).
+//! Nothing here knows of a controller: the closed loop ([`crate::sim::Simulation`]) and the
+//! plant FMU both drive it through [`Plant::set_inputs`] and [`Plant::advance_to`].
+//!
+//! Outputs at the current state (tip, base energy, the arm's reaction on the base, what the
+//! springs put on the mount) are evaluated once, lazily, after a step or an input change.
+
+use nalgebra::{SVector, Vector2, Vector3};
+
+use crate::error::{check_all_finite, Error, Result};
+use crate::model::{accelerations_from_terms, base_energy, forward_dynamics, Coordinates, Data, Model, Mount, State};
+
+/// Bounds past which a run is declared diverged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DivergenceLimits {
+    /// Largest base deflection `|(x_b, y_b) - mount|`, m.
+    pub max_base_translation: f64,
+    /// Largest base rotation relative to the mount, rad.
+    pub max_base_rotation: f64,
+}
+
+impl Default for DivergenceLimits {
+    fn default() -> Self {
+        // Four times the scenario's worst peaks (about 0.25 m and 12 mrad, LQR): past these
+        // the linear springs and the small-deflection picture no longer mean anything.
+        DivergenceLimits { max_base_translation: 1.0, max_base_rotation: 0.05 }
+    }
+}
+
+/// What the plant holds over a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantInputs<const NM: usize> {
+    /// Joint torques, N m.
+    pub tau: SVector<f64, NM>,
+    /// External force/torque `(F_x, F_y, M_z)` on the base root, inertial frame.
+    pub base_force: Vector3<f64>,
+    /// The springs' far end.
+    pub mount: Mount,
+}
+
+impl<const NM: usize> Default for PlantInputs<NM> {
+    fn default() -> Self {
+        PlantInputs { tau: SVector::zeros(), base_force: Vector3::zeros(), mount: Mount::FIXED }
+    }
+}
+
+impl<const NM: usize> PlantInputs<NM> {
+    pub fn check_finite(&self) -> Result<()> {
+        check_all_finite("tau", self.tau.as_slice())?;
+        check_all_finite("base force", self.base_force.as_slice())?;
+        check_all_finite("mount pose", self.mount.pose.as_slice())?;
+        check_all_finite("mount velocity", self.mount.velocity.as_slice())
+    }
+}
+
+/// The plant's outputs at its current state under its current inputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantOutputs<const NM: usize> {
+    /// Accelerations `qdd` (also RK4's first stage of the next step).
+    pub qdd: Coordinates<NM>,
+    /// Tip position, inertial frame, m.
+    pub tip: Vector2<f64>,
+    /// Base energy relative to the mount, J (see [`crate::model::base_energy`]).
+    pub base_energy: f64,
+    /// Reaction of the arm on the base, `F_ext = H_bm qdd_m + C_b` (eq 7).
+    pub reaction: Vector3<f64>,
+    /// What the springs and dampers put on the mount (see [`Model::mount_reaction`]).
+    pub mount_force: Vector3<f64>,
+}
+
+impl<const NM: usize> PlantOutputs<NM> {
+    fn zeros() -> Self {
+        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, reaction: Vector3::zeros(), mount_force: Vector3::zeros() }
+    }
+}
+
+/// One plant: model, workspace, state, time, held inputs and the outputs at the state.
+#[derive(Debug, Clone)]
+pub struct Plant<const NM: usize> {
+    model: Model<NM>,
+    data: Data<NM>,
+    state: State<NM>,
+    time: f64,
+    inputs: PlantInputs<NM>,
+    limits: DivergenceLimits,
+    outputs: PlantOutputs<NM>,
+    /// The inputs or the state changed since `outputs` were evaluated.
+    stale: bool,
+}
+
+impl<const NM: usize> Plant<NM> {
+    /// The plant at `time` in `initial`, with zero torque and force on the fixed mount.
+    pub fn new(model: Model<NM>, initial: State<NM>, time: f64, limits: DivergenceLimits) -> Result<Self> {
+        if !initial.is_finite() {
+            return Err(Error::NonFinite { name: "initial state".into() });
+        }
+        if !time.is_finite() {
+            return Err(Error::NonFinite { name: "start time".into() });
+        }
+        Ok(Plant { model, data: Data::new(), state: initial, time, inputs: PlantInputs::default(), limits, outputs: PlantOutputs::zeros(), stale: true })
+    }
+
+    pub fn model(&self) -> &Model<NM> {
+        &self.model
+    }
+
+    pub fn state(&self) -> &State<NM> {
+        &self.state
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn inputs(&self) -> &PlantInputs<NM> {
+        &self.inputs
+    }
+
+    pub fn limits(&self) -> &DivergenceLimits {
+        &self.limits
+    }
+
+    /// Holds new inputs from the current time on (all checked before any is taken).
+    pub fn set_inputs(&mut self, inputs: PlantInputs<NM>) -> Result<()> {
+        inputs.check_finite()?;
+        if inputs != self.inputs {
+            self.inputs = inputs;
+            self.stale = true;
+        }
+        Ok(())
+    }
+
+    pub fn set_torque(&mut self, tau: SVector<f64, NM>) -> Result<()> {
+        self.set_inputs(PlantInputs { tau, ..self.inputs })
+    }
+
+    pub fn set_base_force(&mut self, base_force: Vector3<f64>) -> Result<()> {
+        self.set_inputs(PlantInputs { base_force, ..self.inputs })
+    }
+
+    pub fn set_mount(&mut self, mount: Mount) -> Result<()> {
+        self.set_inputs(PlantInputs { mount, ..self.inputs })
+    }
+
+    /// The outputs at the current state, evaluated if an input or the state changed.
+    pub fn outputs(&mut self) -> Result<&PlantOutputs<NM>> {
+        if self.stale {
+            let qdd = forward_dynamics(&self.model, &mut self.data, &self.state, &self.inputs.tau, &self.inputs.base_force, &self.inputs.mount)?;
+            self.commit_outputs(qdd, self.time)?;
+        }
+        Ok(&self.outputs)
+    }
+
+    /// The outputs of the last evaluation, without evaluating (they may predate an input change).
+    pub fn last_outputs(&self) -> &PlantOutputs<NM> {
+        &self.outputs
+    }
+
+    /// Whether [`Plant::last_outputs`] belong to the current state and inputs.
+    pub fn is_evaluated(&self) -> bool {
+        !self.stale
+    }
+
+    /// For a controller whose model is this plant's: the model and workspace, to be filled at
+    /// `state` (see [`Plant::commit_evaluated`]), so the plant does not compute `H` and `C` again.
+    pub(crate) fn model_and_workspace(&mut self) -> (&Model<NM>, &mut Data<NM>) {
+        (&self.model, &mut self.data)
+    }
+
+    /// Takes `next` as the state at `time` and `tau` as the held torque, after evaluating
+    /// the outputs there; on an error nothing is taken. `terms_in_workspace`: a controller
+    /// with this plant's model has just filled the workspace at `next`, so `H` and `C` are
+    /// not computed again.
+    pub(crate) fn commit_evaluated(&mut self, next: State<NM>, time: f64, tau: SVector<f64, NM>, terms_in_workspace: bool) -> Result<()> {
+        check_all_finite("tau", tau.as_slice())?;
+        let PlantInputs { base_force, mount, .. } = self.inputs;
+        let qdd = if terms_in_workspace {
+            accelerations_from_terms(&self.model, &self.data, &next, &tau, &base_force, &mount)?
+        } else {
+            forward_dynamics(&self.model, &mut self.data, &next, &tau, &base_force, &mount)?
+        };
+        let outputs = self.evaluate_outputs(&next, qdd, time)?;
+        self.state = next;
+        self.time = time;
+        self.inputs.tau = tau;
+        self.outputs = outputs;
+        self.stale = false;
+        Ok(())
+    }
+
+    fn commit_outputs(&mut self, qdd: Coordinates<NM>, time: f64) -> Result<()> {
+        self.outputs = self.evaluate_outputs(&self.state, qdd, time)?;
+        self.stale = false;
+        Ok(())
+    }
+
+    /// The outputs at `state` from its accelerations and the terms in the workspace.
+    fn evaluate_outputs(&self, state: &State<NM>, qdd: Coordinates<NM>, time: f64) -> Result<PlantOutputs<NM>> {
+        if !qdd.is_finite() {
+            return Err(Error::Diverged { time, cause: "non-finite acceleration".into() });
+        }
+        let mount = &self.inputs.mount;
+        Ok(PlantOutputs {
+            qdd,
+            tip: self.data.tip,
+            base_energy: base_energy(&self.model, &self.data, state, mount),
+            // F_ext = H_bm qdd_m + C_b (eq 7).
+            reaction: self.data.h_bm * qdd.arm + self.data.c_b,
+            mount_force: self.model.mount_reaction(state, mount),
+        })
+    }
+
+    /// The state one RK4 step of `h` ahead with the inputs held, not taken: the first stage
+    /// is the current evaluation. Checked against the divergence limits.
+    pub fn integrate(&mut self, h: f64) -> Result<State<NM>> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(Error::InvalidParameter { name: "step".into(), reason: format!("must be positive and finite, got {h}") });
+        }
+        let k1v = self.outputs()?.qdd;
+        let x0 = self.state;
+        let PlantInputs { tau, base_force, mount } = self.inputs;
+        let (model, data) = (&self.model, &mut self.data);
+        let mut derivative = |s: &State<NM>| forward_dynamics(model, data, s, &tau, &base_force, &mount);
+        let stage = |k_q: &Coordinates<NM>, k_qd: &Coordinates<NM>, c: f64| State { q: x0.q.add_scaled(c, k_q), qd: x0.qd.add_scaled(c, k_qd) };
+        let k1q = x0.qd;
+        let s2 = stage(&k1q, &k1v, 0.5 * h);
+        let k2v = derivative(&s2)?;
+        let s3 = stage(&s2.qd, &k2v, 0.5 * h);
+        let k3v = derivative(&s3)?;
+        let s4 = stage(&s3.qd, &k3v, h);
+        let k4v = derivative(&s4)?;
+        let w = h / 6.0;
+        let next = State {
+            q: x0.q.add_scaled(w, &k1q).add_scaled(2.0 * w, &s2.qd).add_scaled(2.0 * w, &s3.qd).add_scaled(w, &s4.qd),
+            qd: x0.qd.add_scaled(w, &k1v).add_scaled(2.0 * w, &k2v).add_scaled(2.0 * w, &k3v).add_scaled(w, &k4v),
+        };
+        self.check_limits(&next, self.time + h)?;
+        Ok(next)
+    }
+
+    /// Takes `next` (from [`Plant::integrate`]) as the state at `time`; outputs are evaluated lazily.
+    pub fn commit(&mut self, next: State<NM>, time: f64) {
+        self.state = next;
+        self.time = time;
+        self.stale = true;
+    }
+
+    /// One RK4 step to `t_next` with the inputs held. An error leaves the plant as it was.
+    pub fn advance_to(&mut self, t_next: f64) -> Result<()> {
+        let next = self.integrate(t_next - self.time)?;
+        self.commit(next, t_next);
+        Ok(())
+    }
+
+    fn check_limits(&self, s: &State<NM>, time: f64) -> Result<()> {
+        if !s.is_finite() {
+            return Err(Error::Diverged { time, cause: "non-finite state".into() });
+        }
+        let (deflection, _) = self.inputs.mount.deflection(s);
+        let translation = deflection.xy().norm();
+        if translation > self.limits.max_base_translation {
+            return Err(Error::Diverged { time, cause: format!("base translation {translation:.4} m exceeds the bound {} m", self.limits.max_base_translation) });
+        }
+        let rotation = deflection.z.abs();
+        if rotation > self.limits.max_base_rotation {
+            return Err(Error::Diverged { time, cause: format!("base rotation {rotation:.4} rad exceeds the bound {} rad", self.limits.max_base_rotation) });
+        }
+        Ok(())
+    }
+}
+
+/// Plain-number export/import of the plant's evolving part (state, time, inputs, the
+/// outputs and whether they are current), so a saved plant continues bitwise.
+impl<const NM: usize> Plant<NM> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        for c in [&self.state.q, &self.state.qd, &self.outputs.qdd] {
+            out.put_all(c.base.as_slice());
+            out.put_all(c.arm.as_slice());
+        }
+        out.put(self.time);
+        out.put_all(self.inputs.tau.as_slice());
+        out.put_all(self.inputs.base_force.as_slice());
+        out.put_all(self.inputs.mount.pose.as_slice());
+        out.put_all(self.inputs.mount.velocity.as_slice());
+        out.put_all(self.outputs.tip.as_slice());
+        out.put(self.outputs.base_energy);
+        out.put_all(self.outputs.reaction.as_slice());
+        out.put_all(self.outputs.mount_force.as_slice());
+        out.put_bool(self.stale);
+    }
+
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        for c in [&mut self.state.q, &mut self.state.qd, &mut self.outputs.qdd] {
+            input.take_into(c.base.as_mut_slice())?;
+            input.take_into(c.arm.as_mut_slice())?;
+        }
+        self.time = input.take()?;
+        input.take_into(self.inputs.tau.as_mut_slice())?;
+        input.take_into(self.inputs.base_force.as_mut_slice())?;
+        input.take_into(self.inputs.mount.pose.as_mut_slice())?;
+        input.take_into(self.inputs.mount.velocity.as_mut_slice())?;
+        input.take_into(self.outputs.tip.as_mut_slice())?;
+        self.outputs.base_energy = input.take()?;
+        input.take_into(self.outputs.reaction.as_mut_slice())?;
+        input.take_into(self.outputs.mount_force.as_mut_slice())?;
+        self.stale = input.take_bool()?;
+        Ok(())
+    }
+}

@@ -1,0 +1,248 @@
+//! The plant apart from the closed loop, and the mount port: the fixed mount reproduces the
+//! ground-anchored runs bit for bit, a constant mount pose with everything expressed relative
+//! to it changes nothing, the mount force is the spring energy's gradient, and a plant on a
+//! moving station exchanges energy with it without loss (to the co-simulation's order).
+
+use fbrms::model::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::scenario::{self, LoopStart};
+use fbrms::trajectory::FigureEight;
+use fbrms::{Law, Plant, PlantInputs, RunParams, SimConfig};
+use nalgebra::{SVector, Vector3};
+
+/// `q`, `qd` and `tau[2]` at t = 2 s of the tracking case as the ground-anchored plant (before
+/// the mount existed) wrote them in its 10 ms CSV series (shortest round-trip decimals).
+const GROUND_ANCHORED_AT_2S: [(Law, [f64; 12], f64); 4] = [
+    (
+        Law::None,
+        [
+            -0.001468168171408087, -0.0028427960330550794, -0.00039607607792359074, -0.3405813505789076, 0.7816661350663408, -1.0416187472154688, -0.00132104008288494,
+            -0.0036910530586613693, -0.00019585685392514363, 0.0042121202282416744, -0.004840528420512967, 0.00935175287611905,
+        ],
+        5.451363113216673,
+    ),
+    (
+        Law::Mbdf,
+        [
+            -0.00040852937480592206, -0.00012093459457847186, -0.00013177019942087418, -0.34622207431622687, 0.7881566766491898, -1.035122761992481, -0.0006022476151340393,
+            -0.0005787708656816368, -9.619092402644307e-5, -0.0027732852718914975, 0.0033247824577362453, 0.019008981057097765,
+        ],
+        3.0551919709278827,
+    ),
+    (
+        Law::Bedp,
+        [
+            -0.00040160268130089567, -0.00010721476251423277, -0.0001284975343317285, -0.34625281138058567, 0.78818981758905, -1.035092204727604, -0.0005891480074981223,
+            -0.0005471293128831203, -9.373620573492798e-5, -0.00283423928028164, 0.003394856335951199, 0.01907844331858506,
+        ],
+        3.023325484282056,
+    ),
+    (
+        Law::Lqr,
+        [
+            -0.00039454194503448864, -8.999958162959555e-5, -0.00012497060525564093, -0.346293343750095, 0.7882341021501028, -1.0350466182056126, -0.0005799030535610612,
+            -0.0005197684872294041, -9.064380131527339e-5, -0.0028963734129111864, 0.003464782696298633, 0.019156724011947512,
+        ],
+        2.989305837320276,
+    ),
+];
+
+fn short_run(duration: f64) -> RunParams {
+    RunParams { duration, ..RunParams::default() }
+}
+
+#[test]
+fn the_fixed_mount_reproduces_the_ground_anchored_runs_bitwise() {
+    for (law, expected, tau2) in GROUND_ANCHORED_AT_2S {
+        let params = short_run(2.0);
+        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        sim.run_until(2.0, |_| {}).unwrap();
+        let s = sim.state();
+        let got: Vec<f64> = s.q.base.iter().chain(s.q.arm.iter()).chain(s.qd.base.iter()).chain(s.qd.arm.iter()).copied().collect();
+        for (i, (g, e)) in got.iter().zip(expected).enumerate() {
+            assert_eq!(g.to_bits(), e.to_bits(), "{law}: coordinate {i} is {g:e}, the ground-anchored run had {e:e}");
+        }
+        assert_eq!(sim.snapshot().control.tau[1].to_bits(), tau2.to_bits(), "{law}: tau[2]");
+    }
+}
+
+#[test]
+fn a_step_after_landing_between_grid_points_goes_back_to_the_grid() {
+    let params = short_run(1.0);
+    let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    sim.run_until(0.0105, |_| {}).unwrap();
+    assert_eq!(sim.time(), 0.0105);
+    let mut previous = sim.time();
+    for k in 11..=14 {
+        sim.step().unwrap();
+        let expected = k as f64 * 1e-3;
+        assert!((sim.time() - expected).abs() < 1e-15, "step to {} instead of the grid point {expected}", sim.time());
+        assert!(sim.time() - previous <= 1e-3 + 1e-15, "a step of {} s is longer than dt", sim.time() - previous);
+        previous = sim.time();
+    }
+}
+
+/// The tracking case with the figure-eight on a mount held at `mount`, everything (initial
+/// deflection, reference) relative to it.
+fn tracking_on(mount: Mount, law: Law, params: &RunParams) -> fbrms::Simulation<3, FigureEight> {
+    let model = Model::<3>::new(&params.system).unwrap();
+    let trajectory = FigureEight::new(scenario::start_tip(params, &model), params.trajectory).unwrap();
+    let start = LoopStart { start_time: 0.0, base_deflection: [0.004, -0.003, 0.0005], mount, check_reach_until: Some(params.duration), energy_checkpoints: &[] };
+    scenario::closed_loop(params, law, scenario::sim_config(params), trajectory, start).unwrap()
+}
+
+#[test]
+fn a_constant_mount_pose_with_everything_relative_to_it_changes_nothing() {
+    // No gravity: a plant turned and shifted as a whole, springs, reference and all, moves
+    // the same way relative to its mount. Checked every step for every law.
+    let params = short_run(5.0);
+    let offset = Mount { pose: Vector3::new(0.7, -0.4, 0.3), velocity: Vector3::zeros() };
+    for law in Law::ALL {
+        let mut ground = tracking_on(Mount::FIXED, law, &params);
+        let mut shifted = tracking_on(offset, law, &params);
+        let mut worst = [0.0f64; 3];
+        while ground.time() < params.duration - 1e-9 {
+            ground.step().unwrap();
+            shifted.step().unwrap();
+            let (g, s) = (ground.snapshot(), shifted.snapshot());
+            let (deflection, rate) = offset.deflection(s.state);
+            worst[0] = worst[0].max((g.control.tracking_error() - s.control.tracking_error()).abs());
+            worst[1] = worst[1].max((deflection - g.state.q.base).norm() + (rate - g.state.qd.base).norm() + (s.state.q.arm - g.state.q.arm).norm());
+            worst[2] = worst[2].max((g.base_energy - s.base_energy).abs() / g.base_energy.max(1e-12));
+        }
+        println!("{law}: |d tracking error| {:.1e} m, |d deflection| {:.1e}, relative d E_b {:.1e}", worst[0], worst[1], worst[2]);
+        assert!(worst[0] < 1e-10, "{law}: tracking error differs by {:e} m", worst[0]);
+        assert!(worst[1] < 1e-9, "{law}: deflection, rate or arm angles differ by {:e}", worst[1]);
+        assert!(worst[2] < 1e-7, "{law}: base energy differs by {:e} relative", worst[2]);
+        // And the run on the shifted mount is not trivially the same one: its tip is elsewhere.
+        assert!((ground.snapshot().control.tip - shifted.snapshot().control.tip).norm() > 0.5);
+    }
+}
+
+fn sample_state(k: f64) -> State<3> {
+    State {
+        q: fbrms::Coordinates { base: Vector3::new(0.02 * k.sin(), -0.015 * (2.0 * k).cos(), 0.004 * k), arm: SVector::from([-0.3 + 0.1 * k, 0.8, -1.0]) },
+        qd: fbrms::Coordinates { base: Vector3::new(0.1, -0.2 * k, 0.03), arm: SVector::from([0.2, -0.1, 0.3 * k]) },
+    }
+}
+
+#[test]
+fn the_forces_on_base_and_mount_are_the_spring_energy_gradients() {
+    let model = Model::<3>::new(&fbrms::SystemParams::default()).unwrap();
+    let h = 1e-6;
+    for k in [0.3, 1.1, -0.7] {
+        let state = sample_state(k);
+        let mount = Mount { pose: Vector3::new(0.01 * k, 0.03, 0.2 * k), velocity: Vector3::zeros() };
+        let energy = |s: &State<3>, m: &Mount| model.spring_energy(s, m);
+        for axis in 0..3 {
+            // On the mount: minus the gradient with respect to the mount's pose.
+            let (mut up, mut down) = (mount, mount);
+            up.pose[axis] += h;
+            down.pose[axis] -= h;
+            let on_mount = -(energy(&state, &up) - energy(&state, &down)) / (2.0 * h);
+            let got = model.mount_reaction(&state, &mount)[axis];
+            assert!((got - on_mount).abs() < 1e-5 * (1.0 + on_mount.abs()), "mount axis {axis}: {got} vs -dV/dpose {on_mount}");
+            // On the base: the load is the gradient with respect to the base's pose (velocity
+            // relative to the mount zero, so the dampers are silent).
+            let mut still = state;
+            still.qd.base = mount.velocity;
+            let (mut up, mut down) = (still, still);
+            up.q.base[axis] += h;
+            down.q.base[axis] -= h;
+            let on_base = (energy(&up, &mount) - energy(&down, &mount)) / (2.0 * h);
+            let load = model.base_spring_force(&still, &mount)[axis];
+            assert!((load - on_base).abs() < 1e-5 * (1.0 + on_base.abs()), "base axis {axis}: {load} vs dV/dq_b {on_base}");
+        }
+    }
+}
+
+#[test]
+fn dampers_act_on_the_rate_relative_to_the_mount_and_only_dissipate() {
+    let mut system = fbrms::SystemParams::default();
+    system.base_damping = [300.0, 200.0, 900.0];
+    let damped = Model::<3>::new(&system).unwrap();
+    let undamped = Model::<3>::new(&fbrms::SystemParams::default()).unwrap();
+    for k in [0.3, 1.1, -0.7] {
+        let state = sample_state(k);
+        let mount = Mount { pose: Vector3::new(0.01, -0.02, 0.4 * k), velocity: Vector3::new(0.05, -0.1 * k, 0.02) };
+        let damping = damped.base_spring_force(&state, &mount) - undamped.base_spring_force(&state, &mount);
+        let relative = state.qd.base - mount.velocity;
+        assert!(damping.dot(&relative) > 0.0, "the dampers must take power out of the relative motion");
+        // Moving base and mount together leaves the dampers silent.
+        let mut together = state;
+        together.qd.base = mount.velocity;
+        assert!((damped.base_spring_force(&together, &mount) - undamped.base_spring_force(&together, &mount)).norm() < 1e-12);
+    }
+}
+
+/// A rigid station module on its own springs to the inertial frame, carrying the plant's
+/// mount: `M a = -K_s p + F_mount`, integrated by RK4 with the mount force held.
+struct Station {
+    mass: Vector3<f64>,
+    stiffness: Vector3<f64>,
+    pose: Vector3<f64>,
+    velocity: Vector3<f64>,
+}
+
+impl Station {
+    fn advance(&mut self, force: &Vector3<f64>, h: f64) {
+        let acc = |p: &Vector3<f64>| (force - self.stiffness.component_mul(p)).component_div(&self.mass);
+        let (p0, v0) = (self.pose, self.velocity);
+        let (k1p, k1v) = (v0, acc(&p0));
+        let (k2p, k2v) = (v0 + k1v * (h / 2.0), acc(&(p0 + k1p * (h / 2.0))));
+        let (k3p, k3v) = (v0 + k2v * (h / 2.0), acc(&(p0 + k2p * (h / 2.0))));
+        let (k4p, k4v) = (v0 + k3v * h, acc(&(p0 + k3p * h)));
+        self.pose = p0 + (k1p + k2p * 2.0 + k3p * 2.0 + k4p) * (h / 6.0);
+        self.velocity = v0 + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+    }
+
+    fn energy(&self) -> f64 {
+        0.5 * self.velocity.dot(&self.mass.component_mul(&self.velocity)) + 0.5 * self.pose.dot(&self.stiffness.component_mul(&self.pose))
+    }
+}
+
+/// Largest drift of the total energy of plant plus station over `duration`, exchanging the
+/// mount pose and force every `macro_step` (both held over it, a Jacobi exchange).
+fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
+    let params = RunParams::default();
+    let config = SimConfig::default();
+    let mut station = Station { mass: Vector3::new(4000.0, 4000.0, 3.0e4), stiffness: Vector3::new(8.0e4, 6.0e4, 5.0e5), pose: Vector3::new(0.004, -0.002, 0.0008), velocity: Vector3::zeros() };
+    let mount = Mount { pose: station.pose, velocity: station.velocity };
+    let mut plant: Plant<3> = scenario::plant(&RunParams { initial_base_deflection: [0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
+    let mut data = Data::new();
+    let mut total = |plant: &Plant<3>, station: &Station| {
+        let s = plant.state();
+        compute_kinematics(plant.model(), &mut data, &s.q);
+        compute_mass_matrix(plant.model(), &mut data);
+        kinetic_energy(&data, &s.qd) + plant.model().spring_energy(s, &plant.inputs().mount) + station.energy()
+    };
+    let e0 = total(&plant, &station);
+    let mut worst: f64 = 0.0;
+    let steps = (duration / macro_step).round() as usize;
+    let substeps = (macro_step / config.dt).round().max(1.0) as usize;
+    for n in 0..steps {
+        let t = n as f64 * macro_step;
+        plant.set_inputs(PlantInputs { mount: Mount { pose: station.pose, velocity: station.velocity }, ..*plant.inputs() }).unwrap();
+        let force = plant.outputs().unwrap().mount_force;
+        for k in 1..=substeps {
+            plant.advance_to(t + macro_step * k as f64 / substeps as f64).unwrap();
+        }
+        station.advance(&force, macro_step);
+        // The energy is counted at communication points, with the mount where the station is.
+        plant.set_inputs(PlantInputs { mount: Mount { pose: station.pose, velocity: station.velocity }, ..*plant.inputs() }).unwrap();
+        worst = worst.max((total(&plant, &station) - e0).abs() / e0);
+    }
+    worst
+}
+
+#[test]
+fn a_plant_on_a_moving_station_exchanges_energy_without_loss_to_first_order_in_the_step() {
+    // Passive arm (zero torque), no damping anywhere: the only energy error is the exchange's
+    // zero-order hold, first order in the communication step.
+    let drifts: Vec<f64> = [8e-3, 4e-3, 2e-3].iter().map(|&h| station_energy_drift(h, 4.0)).collect();
+    let orders: Vec<f64> = drifts.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+    println!("relative energy drift at H = 8, 4, 2 ms: {drifts:?}; observed orders {orders:.2?}");
+    for order in &orders {
+        assert!((0.8..1.3).contains(order), "the exchange error should halve with the step, orders {orders:?}");
+    }
+    assert!(drifts[2] < 1e-3, "at 2 ms the energy drifts by {:e} of itself", drifts[2]);
+}
