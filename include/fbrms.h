@@ -621,6 +621,33 @@ FbrmsStatus fbrms_sim_step(FbrmsSim *sim, uint64_t steps);
 FbrmsStatus fbrms_sim_set_base_force(FbrmsSim *sim, const double *f_base);
 
 /**
+ * Moves the far end of the base springs (the point of a larger structure, a station, that
+ * the base is mounted on) to `pose = (x m, y m, theta rad)` with velocity
+ * `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, held from the next step on
+ * until changed (zero-order hold: a master sets it at each communication point). The
+ * springs act along the mount's own axes on the base's deflection from it; the controller
+ * measures the mount, tracks its reference in the mount's frame (a worksite that moves with
+ * the station) and damps the deflection; `q_b` in `fbrms_sim_state` stays the base root's
+ * pose in the inertial frame. Both zero (the default) is the paper's fixed ground, bit for
+ * bit. A non-finite entry is refused with `FBRMS_STATUS_NON_FINITE` and the mount in use is
+ * kept.
+ *
+ * # Safety
+ * `sim` a live handle or NULL; `pose` and `velocity` NULL or 3 readable doubles each.
+ */
+FbrmsStatus fbrms_sim_set_mount(FbrmsSim *sim, const double *pose, const double *velocity);
+
+/**
+ * What the base springs and dampers put on the mount at the current state,
+ * `(F_x N, F_y N, M_z N m)` in the inertial frame: the force to apply to the station's
+ * structure. It depends on the state and the mount only (no algebraic loop).
+ *
+ * # Safety
+ * `sim` a live handle or NULL; `force` NULL or 3 writable doubles.
+ */
+FbrmsStatus fbrms_sim_mount_force(FbrmsSim *sim, double *force);
+
+/**
  * The simulated time, s, into `time`.
  *
  * # Safety

@@ -9,7 +9,7 @@ use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::Law;
 use crate::error::{check_all_finite, check_finite, Error};
 use crate::metrics::{RunMetrics, MAX_CHECKPOINTS};
-use crate::model::N_B;
+use crate::model::{Mount, N_B};
 use crate::params::{GainParams, RunParams};
 use crate::scenario;
 use crate::sim::Simulation;
@@ -206,6 +206,50 @@ pub unsafe extern "C" fn fbrms_sim_set_base_force(sim: *mut FbrmsSim, f_base: *c
         let s = handle_mut(sim, "sim")?;
         let force = read_vector::<3>(f_base, "f_base (base force)")?;
         arm_dispatch!(ArmSim, &mut s.arm, run => run.set_base_force(force))?;
+        Ok(())
+    })
+}
+
+/// Moves the far end of the base springs (the point of a larger structure, a station, that
+/// the base is mounted on) to `pose = (x m, y m, theta rad)` with velocity
+/// `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, held from the next step on
+/// until changed (zero-order hold: a master sets it at each communication point). The
+/// springs act along the mount's own axes on the base's deflection from it; the controller
+/// measures the mount, tracks its reference in the mount's frame (a worksite that moves with
+/// the station) and damps the deflection; `q_b` in `fbrms_sim_state` stays the base root's
+/// pose in the inertial frame. Both zero (the default) is the paper's fixed ground, bit for
+/// bit. A non-finite entry is refused with `FBRMS_STATUS_NON_FINITE` and the mount in use is
+/// kept.
+///
+/// # Safety
+/// `sim` a live handle or NULL; `pose` and `velocity` NULL or 3 readable doubles each.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_set_mount(sim: *mut FbrmsSim, pose: *const f64, velocity: *const f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle_mut(sim, "sim")?;
+        let pose = read_vector::<3>(pose, "pose (mount pose)")?;
+        let velocity = read_vector::<3>(velocity, "velocity (mount velocity)")?;
+        arm_dispatch!(ArmSim, &mut s.arm, run => run.set_mount(Mount { pose, velocity }))?;
+        Ok(())
+    })
+}
+
+/// What the base springs and dampers put on the mount at the current state,
+/// `(F_x N, F_y N, M_z N m)` in the inertial frame: the force to apply to the station's
+/// structure. It depends on the state and the mount only (no algebraic loop).
+///
+/// # Safety
+/// `sim` a live handle or NULL; `force` NULL or 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn fbrms_sim_mount_force(sim: *mut FbrmsSim, force: *mut f64) -> FbrmsStatus {
+    guard(|| {
+        let s = handle_mut(sim, "sim")?;
+        check_ptr(force, "force")?;
+        let value = arm_dispatch!(ArmSim, &mut s.arm, run => {
+            run.refresh()?;
+            run.snapshot().mount_force
+        });
+        output(force, 3).copy_from_slice(value.as_slice());
         Ok(())
     })
 }
