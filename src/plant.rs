@@ -3,8 +3,9 @@
 //! Nothing here knows of a controller: the closed loop ([`crate::sim::Simulation`]) and the
 //! plant FMU both drive it through [`Plant::set_inputs`] and [`Plant::advance_to`].
 //!
-//! Outputs at the current state (tip, base energy, the arm's reaction on the base, what the
-//! springs put on the mount) are evaluated once, lazily, after a step or an input change.
+//! Outputs at the current state (tip, base energy, the arm's reaction on the base) are
+//! evaluated once, lazily, after a step or an input change; the mount force, a function of
+//! the state and the mount alone, when it is asked for.
 
 use nalgebra::{SVector, Vector2, Vector3};
 
@@ -65,13 +66,11 @@ pub struct PlantOutputs<const NM: usize> {
     pub base_energy: f64,
     /// Reaction of the arm on the base, `F_ext = H_bm qdd_m + C_b` (eq 7).
     pub reaction: Vector3<f64>,
-    /// What the springs and dampers put on the mount (see [`Model::mount_reaction`]).
-    pub mount_force: Vector3<f64>,
 }
 
 impl<const NM: usize> PlantOutputs<NM> {
     fn zeros() -> Self {
-        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, reaction: Vector3::zeros(), mount_force: Vector3::zeros() }
+        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, reaction: Vector3::zeros() }
     }
 }
 
@@ -152,6 +151,12 @@ impl<const NM: usize> Plant<NM> {
         Ok(&self.outputs)
     }
 
+    /// What the springs and dampers put on the mount at the current state (see
+    /// [`Model::mount_reaction`]): a function of the state and the mount only, computed when asked.
+    pub fn mount_force(&self) -> Vector3<f64> {
+        self.model.mount_reaction(&self.state, &self.inputs.mount)
+    }
+
     /// The outputs of the last evaluation, without evaluating (they may predate an input change).
     pub fn last_outputs(&self) -> &PlantOutputs<NM> {
         &self.outputs
@@ -207,7 +212,6 @@ impl<const NM: usize> Plant<NM> {
             base_energy: base_energy(&self.model, &self.data, state, mount),
             // F_ext = H_bm qdd_m + C_b (eq 7).
             reaction: self.data.h_bm * qdd.arm + self.data.c_b,
-            mount_force: self.model.mount_reaction(state, mount),
         })
     }
 
@@ -286,7 +290,6 @@ impl<const NM: usize> Plant<NM> {
         out.put_all(self.outputs.tip.as_slice());
         out.put(self.outputs.base_energy);
         out.put_all(self.outputs.reaction.as_slice());
-        out.put_all(self.outputs.mount_force.as_slice());
         out.put_bool(self.stale);
     }
 
@@ -303,7 +306,6 @@ impl<const NM: usize> Plant<NM> {
         input.take_into(self.outputs.tip.as_mut_slice())?;
         self.outputs.base_energy = input.take()?;
         input.take_into(self.outputs.reaction.as_mut_slice())?;
-        input.take_into(self.outputs.mount_force.as_mut_slice())?;
         self.stale = input.take_bool()?;
         Ok(())
     }

@@ -115,8 +115,6 @@ pub struct Snapshot<'a, const NM: usize> {
     pub reaction: Vector3<f64>,
     pub base_force: &'a Vector3<f64>,
     pub mount: &'a Mount,
-    /// What the springs and dampers put on the mount.
-    pub mount_force: Vector3<f64>,
     /// The plant's base energy relative to the mount, J.
     pub base_energy: f64,
 }
@@ -339,6 +337,11 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         &self.plant.inputs().mount
     }
 
+    /// What the springs and dampers put on the mount at the current state, `(F_x, F_y, M_z)`.
+    pub fn mount_force(&self) -> Vector3<f64> {
+        self.plant.mount_force()
+    }
+
     /// The current state with its evaluation. Call [`Simulation::refresh`] first after changing an input.
     pub fn snapshot(&self) -> Snapshot<'_, NM> {
         let outputs = self.plant.last_outputs();
@@ -351,7 +354,6 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
             reaction: outputs.reaction,
             base_force: &self.plant.inputs().base_force,
             mount: &self.plant.inputs().mount,
-            mount_force: outputs.mount_force,
             base_energy: outputs.base_energy,
         }
     }

@@ -222,7 +222,7 @@ fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
     for n in 0..steps {
         let t = n as f64 * macro_step;
         plant.set_inputs(PlantInputs { mount: Mount { pose: station.pose, velocity: station.velocity }, ..*plant.inputs() }).unwrap();
-        let force = plant.outputs().unwrap().mount_force;
+        let force = plant.mount_force();
         for k in 1..=substeps {
             plant.advance_to(t + macro_step * k as f64 / substeps as f64).unwrap();
         }

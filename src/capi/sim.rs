@@ -241,14 +241,11 @@ pub unsafe extern "C" fn fbrms_sim_set_mount(sim: *mut FbrmsSim, pose: *const f6
 /// # Safety
 /// `sim` a live handle or NULL; `force` NULL or 3 writable doubles.
 #[no_mangle]
-pub unsafe extern "C" fn fbrms_sim_mount_force(sim: *mut FbrmsSim, force: *mut f64) -> FbrmsStatus {
+pub unsafe extern "C" fn fbrms_sim_mount_force(sim: *const FbrmsSim, force: *mut f64) -> FbrmsStatus {
     guard(|| {
-        let s = handle_mut(sim, "sim")?;
+        let s = handle(sim, "sim")?;
         check_ptr(force, "force")?;
-        let value = arm_dispatch!(ArmSim, &mut s.arm, run => {
-            run.refresh()?;
-            run.snapshot().mount_force
-        });
+        let value = arm_dispatch!(ArmSim, &s.arm, run => run.mount_force());
         output(force, 3).copy_from_slice(value.as_slice());
         Ok(())
     })
