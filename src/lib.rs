@@ -31,6 +31,7 @@ pub mod riccati;
 pub mod scenario;
 pub mod sim;
 pub mod state_io;
+pub mod station;
 pub mod trajectory;
 
 pub use control::{ControlOutput, Controller, ControllerConfig, Law};

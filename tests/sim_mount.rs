@@ -6,6 +6,7 @@
 use fbrms::model::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
 use fbrms::scenario::{self, LoopStart};
 use fbrms::trajectory::FigureEight;
+use fbrms::station::{Station, StationParams};
 use fbrms::{Law, Plant, PlantInputs, RunParams, SimConfig};
 use nalgebra::{SVector, Vector3};
 
@@ -157,8 +158,7 @@ fn the_forces_on_base_and_mount_are_the_spring_energy_gradients() {
 
 #[test]
 fn dampers_act_on_the_rate_relative_to_the_mount_and_only_dissipate() {
-    let mut system = fbrms::SystemParams::default();
-    system.base_damping = [300.0, 200.0, 900.0];
+    let system = fbrms::SystemParams { base_damping: [300.0, 200.0, 900.0], ..fbrms::SystemParams::default() };
     let damped = Model::<3>::new(&system).unwrap();
     let undamped = Model::<3>::new(&fbrms::SystemParams::default()).unwrap();
     for k in [0.3, 1.1, -0.7] {
@@ -174,39 +174,13 @@ fn dampers_act_on_the_rate_relative_to_the_mount_and_only_dissipate() {
     }
 }
 
-/// A rigid station module on its own springs to the inertial frame, carrying the plant's
-/// mount: `M a = -K_s p + F_mount`, integrated by RK4 with the mount force held.
-struct Station {
-    mass: Vector3<f64>,
-    stiffness: Vector3<f64>,
-    pose: Vector3<f64>,
-    velocity: Vector3<f64>,
-}
-
-impl Station {
-    fn advance(&mut self, force: &Vector3<f64>, h: f64) {
-        let acc = |p: &Vector3<f64>| (force - self.stiffness.component_mul(p)).component_div(&self.mass);
-        let (p0, v0) = (self.pose, self.velocity);
-        let (k1p, k1v) = (v0, acc(&p0));
-        let (k2p, k2v) = (v0 + k1v * (h / 2.0), acc(&(p0 + k1p * (h / 2.0))));
-        let (k3p, k3v) = (v0 + k2v * (h / 2.0), acc(&(p0 + k2p * (h / 2.0))));
-        let (k4p, k4v) = (v0 + k3v * h, acc(&(p0 + k3p * h)));
-        self.pose = p0 + (k1p + k2p * 2.0 + k3p * 2.0 + k4p) * (h / 6.0);
-        self.velocity = v0 + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
-    }
-
-    fn energy(&self) -> f64 {
-        0.5 * self.velocity.dot(&self.mass.component_mul(&self.velocity)) + 0.5 * self.pose.dot(&self.stiffness.component_mul(&self.pose))
-    }
-}
-
 /// Largest drift of the total energy of plant plus station over `duration`, exchanging the
 /// mount pose and force every `macro_step` (both held over it, a Jacobi exchange).
 fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
     let params = RunParams::default();
     let config = SimConfig::default();
-    let mut station = Station { mass: Vector3::new(4000.0, 4000.0, 3.0e4), stiffness: Vector3::new(8.0e4, 6.0e4, 5.0e5), pose: Vector3::new(0.004, -0.002, 0.0008), velocity: Vector3::zeros() };
-    let mount = Mount { pose: station.pose, velocity: station.velocity };
+    let mut station = Station::new(StationParams { initial_pose: [0.004, -0.002, 0.0008], ..StationParams::default() }, 0.0).unwrap();
+    let mount = station.mount();
     let mut plant: Plant<3> = scenario::plant(&RunParams { initial_base_deflection: [0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
     let mut data = Data::new();
     let mut total = |plant: &Plant<3>, station: &Station| {
@@ -221,14 +195,14 @@ fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
     let substeps = (macro_step / config.dt).round().max(1.0) as usize;
     for n in 0..steps {
         let t = n as f64 * macro_step;
-        plant.set_inputs(PlantInputs { mount: Mount { pose: station.pose, velocity: station.velocity }, ..*plant.inputs() }).unwrap();
-        let force = plant.mount_force();
+        plant.set_inputs(PlantInputs { mount: station.mount(), ..*plant.inputs() }).unwrap();
+        station.set_force(plant.mount_force()).unwrap();
         for k in 1..=substeps {
             plant.advance_to(t + macro_step * k as f64 / substeps as f64).unwrap();
         }
-        station.advance(&force, macro_step);
+        station.advance_to(t + macro_step).unwrap();
         // The energy is counted at communication points, with the mount where the station is.
-        plant.set_inputs(PlantInputs { mount: Mount { pose: station.pose, velocity: station.velocity }, ..*plant.inputs() }).unwrap();
+        plant.set_inputs(PlantInputs { mount: station.mount(), ..*plant.inputs() }).unwrap();
         worst = worst.max((total(&plant, &station) - e0).abs() / e0);
     }
     worst
@@ -245,4 +219,25 @@ fn a_plant_on_a_moving_station_exchanges_energy_without_loss_to_first_order_in_t
         assert!((0.8..1.3).contains(order), "the exchange error should halve with the step, orders {orders:?}");
     }
     assert!(drifts[2] < 1e-3, "at 2 ms the energy drifts by {:e} of itself", drifts[2]);
+}
+
+#[test]
+fn the_station_alone_conserves_energy_to_rk4s_order() {
+    let drift = |h: f64| {
+        let mut station = Station::new(StationParams { initial_pose: [0.01, -0.02, 0.003], ..StationParams::default() }, 0.0).unwrap();
+        let e0 = station.energy();
+        let steps = (5.0 / h).round() as usize;
+        for k in 1..=steps {
+            station.advance_to(k as f64 * h).unwrap();
+        }
+        (station.energy() - e0).abs() / e0
+    };
+    let (coarse, fine) = (drift(0.02), drift(0.01));
+    let order = (coarse / fine).log2();
+    println!("station energy drift over 5 s: {coarse:.3e} at 20 ms, {fine:.3e} at 10 ms, order {order:.2}");
+    assert!(order > 3.5, "RK4 loses energy at fourth order or better (its energy error for an oscillator is of order 5), observed {order}");
+    assert!(Station::new(StationParams { inertia: [0.0, 1.0, 1.0], ..StationParams::default() }, 0.0).is_err());
+    let mut station = Station::new(StationParams::default(), 0.0).unwrap();
+    assert!(station.set_force(Vector3::new(f64::NAN, 0.0, 0.0)).is_err());
+    assert!(station.advance_to(0.0).is_err(), "a step must go forward");
 }
