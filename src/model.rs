@@ -212,6 +212,17 @@ impl Mount {
         self.pose.iter().chain(self.velocity.iter()).all(|v| v.is_finite())
     }
 
+    /// The mount `dt` later, moving on with its velocity (how a plant holds it over a step).
+    /// A mount at rest is returned as it is.
+    #[inline]
+    pub fn moved(&self, dt: f64) -> Mount {
+        if self.velocity == Vector3::zeros() {
+            *self
+        } else {
+            Mount { pose: self.pose + self.velocity * dt, velocity: self.velocity }
+        }
+    }
+
     /// Rotation of the mount's axes, when they are turned at all. Exactly zero takes no
     /// trigonometry, so the fixed mount reproduces the ground-anchored plant bit for bit.
     #[inline]

@@ -179,33 +179,34 @@ impl<const NM: usize> Plant<NM> {
     /// not computed again.
     pub(crate) fn commit_evaluated(&mut self, next: State<NM>, time: f64, tau: SVector<f64, NM>, terms_in_workspace: bool) -> Result<()> {
         check_all_finite("tau", tau.as_slice())?;
-        let PlantInputs { base_force, mount, .. } = self.inputs;
+        let base_force = self.inputs.base_force;
+        let mount = self.mount_at(time);
         let qdd = if terms_in_workspace {
             accelerations_from_terms(&self.model, &self.data, &next, &tau, &base_force, &mount)?
         } else {
             forward_dynamics(&self.model, &mut self.data, &next, &tau, &base_force, &mount)?
         };
-        let outputs = self.evaluate_outputs(&next, qdd, time)?;
+        let outputs = self.evaluate_outputs(&next, &mount, qdd, time)?;
         self.state = next;
         self.time = time;
         self.inputs.tau = tau;
+        self.inputs.mount = mount;
         self.outputs = outputs;
         self.stale = false;
         Ok(())
     }
 
     fn commit_outputs(&mut self, qdd: Coordinates<NM>, time: f64) -> Result<()> {
-        self.outputs = self.evaluate_outputs(&self.state, qdd, time)?;
+        self.outputs = self.evaluate_outputs(&self.state, &self.inputs.mount, qdd, time)?;
         self.stale = false;
         Ok(())
     }
 
     /// The outputs at `state` from its accelerations and the terms in the workspace.
-    fn evaluate_outputs(&self, state: &State<NM>, qdd: Coordinates<NM>, time: f64) -> Result<PlantOutputs<NM>> {
+    fn evaluate_outputs(&self, state: &State<NM>, mount: &Mount, qdd: Coordinates<NM>, time: f64) -> Result<PlantOutputs<NM>> {
         if !qdd.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite acceleration".into() });
         }
-        let mount = &self.inputs.mount;
         Ok(PlantOutputs {
             qdd,
             tip: self.data.tip,
@@ -215,8 +216,15 @@ impl<const NM: usize> Plant<NM> {
         })
     }
 
+    /// The mount at `time` (from the current time on): its pose moves on with its velocity.
+    pub fn mount_at(&self, time: f64) -> Mount {
+        self.inputs.mount.moved(time - self.time)
+    }
+
     /// The state one RK4 step of `h` ahead with the inputs held, not taken: the first stage
-    /// is the current evaluation. Checked against the divergence limits.
+    /// is the current evaluation. Torque, base force and the mount's velocity are held; the
+    /// mount's pose moves with that velocity inside the step (a first-order hold, so a mount
+    /// moving steadily is followed exactly). Checked against the divergence limits.
     pub fn integrate(&mut self, h: f64) -> Result<State<NM>> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(Error::InvalidParameter { name: "step".into(), reason: format!("must be positive and finite, got {h}") });
@@ -224,27 +232,29 @@ impl<const NM: usize> Plant<NM> {
         let k1v = self.outputs()?.qdd;
         let x0 = self.state;
         let PlantInputs { tau, base_force, mount } = self.inputs;
+        let (mount_half, mount_end) = (mount.moved(0.5 * h), mount.moved(h));
         let (model, data) = (&self.model, &mut self.data);
-        let mut derivative = |s: &State<NM>| forward_dynamics(model, data, s, &tau, &base_force, &mount);
+        let mut derivative = |s: &State<NM>, mount: &Mount| forward_dynamics(model, data, s, &tau, &base_force, mount);
         let stage = |k_q: &Coordinates<NM>, k_qd: &Coordinates<NM>, c: f64| State { q: x0.q.add_scaled(c, k_q), qd: x0.qd.add_scaled(c, k_qd) };
         let k1q = x0.qd;
         let s2 = stage(&k1q, &k1v, 0.5 * h);
-        let k2v = derivative(&s2)?;
+        let k2v = derivative(&s2, &mount_half)?;
         let s3 = stage(&s2.qd, &k2v, 0.5 * h);
-        let k3v = derivative(&s3)?;
+        let k3v = derivative(&s3, &mount_half)?;
         let s4 = stage(&s3.qd, &k3v, h);
-        let k4v = derivative(&s4)?;
+        let k4v = derivative(&s4, &mount_end)?;
         let w = h / 6.0;
         let next = State {
             q: x0.q.add_scaled(w, &k1q).add_scaled(2.0 * w, &s2.qd).add_scaled(2.0 * w, &s3.qd).add_scaled(w, &s4.qd),
             qd: x0.qd.add_scaled(w, &k1v).add_scaled(2.0 * w, &k2v).add_scaled(2.0 * w, &k3v).add_scaled(w, &k4v),
         };
-        self.check_limits(&next, self.time + h)?;
+        self.check_limits(&next, &mount_end, self.time + h)?;
         Ok(next)
     }
 
     /// Takes `next` (from [`Plant::integrate`]) as the state at `time`; outputs are evaluated lazily.
     pub fn commit(&mut self, next: State<NM>, time: f64) {
+        self.inputs.mount = self.mount_at(time);
         self.state = next;
         self.time = time;
         self.stale = true;
@@ -257,11 +267,11 @@ impl<const NM: usize> Plant<NM> {
         Ok(())
     }
 
-    fn check_limits(&self, s: &State<NM>, time: f64) -> Result<()> {
+    fn check_limits(&self, s: &State<NM>, mount: &Mount, time: f64) -> Result<()> {
         if !s.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite state".into() });
         }
-        let (deflection, _) = self.inputs.mount.deflection(s);
+        let (deflection, _) = mount.deflection(s);
         let translation = deflection.xy().norm();
         if translation > self.limits.max_base_translation {
             return Err(Error::Diverged { time, cause: format!("base translation {translation:.4} m exceeds the bound {} m", self.limits.max_base_translation) });

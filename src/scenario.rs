@@ -47,10 +47,13 @@ pub fn sim_config(params: &RunParams) -> SimConfig {
     SimConfig { dt: params.dt, controller: ControllerConfig { relative_rank_cutoff: params.relative_rank_cutoff, ..defaults.controller }, ..defaults }
 }
 
-/// The initial state of `params` on `mount`: at rest, the base deflected from the mount by
-/// `base_deflection` (in the mount's axes), the arm at its initial angles.
+/// The initial state of `params` on `mount`: at rest relative to the mount (the base moving
+/// with the mount's velocity), the base deflected from it by `base_deflection` (in the
+/// mount's axes), the arm at its initial angles.
 pub fn initial_state<const NM: usize>(params: &RunParams, base_deflection: [f64; 3], mount: &Mount) -> State<NM> {
-    State::at_rest(mount.base_pose(&Vector3::from(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles))
+    let mut state = State::at_rest(mount.base_pose(&Vector3::from(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles));
+    state.qd.base = mount.velocity;
+    state
 }
 
 /// Tip position of a state by forward kinematics.

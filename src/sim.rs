@@ -172,7 +172,7 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         if !reference.is_finite() {
             return Err(Error::NonFinite { name: format!("reference at t = {time}") });
         }
-        let mount = self.plant.inputs().mount;
+        let mount = self.plant.mount_at(time);
         let control = match self.controller_model.as_deref_mut() {
             Some(own) => *self.controller.compute_on(&own.model, &mut own.data, &next, &mount, &reference, time)?,
             None => {

@@ -408,6 +408,9 @@ fn a_mount_through_the_abi_drives_the_core_simulation_alike() {
     }
     assert_eq!(q, flat(&core.state().q), "the refused infinite mount must not have been applied");
     assert_eq!(qd, flat(&core.state().qd));
+    // The mount glided on with its velocity (set once, never updated) for the 1.5 s.
+    let mount = *core.mount();
+    assert!((mount.pose - Vector3::from(pose) - Vector3::from(velocity) * 1.5).norm() < 1e-12, "{:?}", mount.pose);
     // The springs' pull on the mount is the spring law at the state the ABI reported.
     let model = Model::<3>::new(&SystemParams::default()).unwrap();
     let deflection = Vector3::from_column_slice(&q[..3]) - mount.pose;

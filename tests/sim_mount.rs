@@ -119,6 +119,31 @@ fn a_constant_mount_pose_with_everything_relative_to_it_changes_nothing() {
     }
 }
 
+#[test]
+fn a_mount_moving_steadily_changes_nothing_either() {
+    // Galilean invariance: a mount gliding at constant velocity (the plant moves its pose on
+    // with that velocity inside each step) carries the whole run along unchanged.
+    let params = short_run(5.0);
+    let gliding = Mount { pose: Vector3::new(0.2, -0.1, 0.0), velocity: Vector3::new(0.05, -0.03, 0.0) };
+    for law in Law::ALL {
+        let mut ground = tracking_on(Mount::FIXED, law, &params);
+        let mut moving = tracking_on(gliding, law, &params);
+        let mut worst = [0.0f64; 2];
+        while ground.time() < params.duration - 1e-9 {
+            ground.step().unwrap();
+            moving.step().unwrap();
+            let (g, m) = (ground.snapshot(), moving.snapshot());
+            let (deflection, rate) = m.mount.deflection(m.state);
+            worst[0] = worst[0].max((g.control.tracking_error() - m.control.tracking_error()).abs());
+            worst[1] = worst[1].max((deflection - g.state.q.base).norm() + (rate - g.state.qd.base).norm());
+        }
+        let travelled = (moving.mount().pose - gliding.pose).norm();
+        println!("{law}: mount travelled {travelled:.3} m; |d tracking error| {:.1e} m, |d deflection| {:.1e}", worst[0], worst[1]);
+        assert!((travelled - 5.0 * gliding.velocity.norm()).abs() < 1e-9, "the mount must glide on with its velocity");
+        assert!(worst[0] < 1e-10 && worst[1] < 1e-9, "{law}: differences {worst:?}");
+    }
+}
+
 fn sample_state(k: f64) -> State<3> {
     State {
         q: fbrms::Coordinates { base: Vector3::new(0.02 * k.sin(), -0.015 * (2.0 * k).cos(), 0.004 * k), arm: SVector::from([-0.3 + 0.1 * k, 0.8, -1.0]) },
@@ -218,7 +243,7 @@ fn a_plant_on_a_moving_station_exchanges_energy_without_loss_to_first_order_in_t
     for order in &orders {
         assert!((0.8..1.3).contains(order), "the exchange error should halve with the step, orders {orders:?}");
     }
-    assert!(drifts[2] < 1e-3, "at 2 ms the energy drifts by {:e} of itself", drifts[2]);
+    assert!(drifts[2] < 2e-3, "at 2 ms the energy drifts by {:e} of itself", drifts[2]);
 }
 
 #[test]

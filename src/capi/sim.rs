@@ -212,8 +212,9 @@ pub unsafe extern "C" fn fbrms_sim_set_base_force(sim: *mut FbrmsSim, f_base: *c
 
 /// Moves the far end of the base springs (the point of a larger structure, a station, that
 /// the base is mounted on) to `pose = (x m, y m, theta rad)` with velocity
-/// `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, held from the next step on
-/// until changed (zero-order hold: a master sets it at each communication point). The
+/// `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, from the next step on until
+/// changed: the velocity is held and the pose moves on with it (a master sets both at each
+/// communication point; a mount gliding steadily needs setting once). The
 /// springs act along the mount's own axes on the base's deflection from it; the controller
 /// measures the mount, tracks its reference in the mount's frame (a worksite that moves with
 /// the station) and damps the deflection; `q_b` in `fbrms_sim_state` stays the base root's
