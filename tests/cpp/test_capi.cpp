@@ -489,6 +489,36 @@ void handles_run_on_threads_at_once() {
     for (double r : results) CHECK(r == serial);
 }
 
+// The mount port against an independent statement of the spring law in Eigen: the springs
+// turn with the mount (K in the mount's axes, R K R^T in the inertial frame), the torsional
+// spring on the angle difference, and the twist -(k_x - k_y) d_x d_y of off-axis deflection.
+void mount_force_is_the_turned_spring_law() {
+    Model m;
+    FbrmsGains g;
+    CHECK_OK(fbrms_gains_default(&g));
+    FbrmsSim* sim = nullptr;
+    CHECK_OK(fbrms_sim_new(m.ptr, FBRMS_LAW_BEDP, &g, 1e-3, &sim));
+    const double pose[3] = {0.015, -0.01, 0.02}, velocity[3] = {0.0, 0.0, 0.0};
+    CHECK_OK(fbrms_sim_set_mount(sim, pose, velocity));
+    CHECK_OK(fbrms_sim_step(sim, 400));
+    VectorXd q(6), qd(6);
+    CHECK_OK(fbrms_sim_state(sim, q.data(), qd.data()));
+    double force[3];
+    CHECK_OK(fbrms_sim_mount_force(sim, force));
+    const Eigen::Rotation2Dd r(pose[2]);
+    const Eigen::Vector2d d = r.inverse() * (q.head<2>() - Eigen::Vector2d(pose[0], pose[1]));
+    const Eigen::Matrix2d k = Eigen::Vector2d(1748.0, 751.0).asDiagonal();
+    const Eigen::Vector2d f = r.toRotationMatrix() * k * d;
+    const double moment = 39321.0 * (q[2] - pose[2]) - (1748.0 - 751.0) * d.x() * d.y();
+    CHECK(check::close(force[0], f.x(), 1e-12, 1e-12));
+    CHECK(check::close(force[1], f.y(), 1e-12, 1e-12));
+    CHECK(check::close(force[2], moment, 1e-12, 1e-12));
+    const double bad[3] = {0.0, std::nan(""), 0.0};
+    CHECK(fbrms_sim_set_mount(sim, bad, velocity) == FBRMS_STATUS_NON_FINITE);
+    CHECK(fbrms_sim_mount_force(sim, nullptr) == FBRMS_STATUS_NULL_POINTER);
+    fbrms_sim_free(sim);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -504,5 +534,6 @@ int main(int argc, char** argv) {
         {"error messages are per thread", error_messages_are_per_thread},
         {"10000 create/free cycles", create_free_cycles},
         {"different handles on different threads", handles_run_on_threads_at_once},
+        {"mount force is the turned spring law (Eigen::Rotation2D)", mount_force_is_the_turned_spring_law},
     });
 }
