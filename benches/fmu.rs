@@ -18,11 +18,12 @@ use std::ptr::null_mut;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
-use fbrms::fmi::adapter::{build_simulation, FmuInputs, FmuParams};
-use fbrms::fmi::description::guid;
+use fbrms::fmi::adapter::closed_loop::ClosedLoopRun;
+use fbrms::fmi::adapter::FmuParams;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
-use fbrms::fmi::variables::by_name;
 use fbrms::{scenario, Law, RunParams};
 
 const STEPS: u64 = 1000;
@@ -31,10 +32,10 @@ const DT: f64 = 1e-3;
 
 fn instantiate() -> Fmi2Component {
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-    let g = CString::new(guid()).unwrap();
+    let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
     let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
     assert!(!c.is_null());
-    let law = by_name("controller").unwrap().value_reference;
+    let law = Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference;
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(fmi2EnterInitializationMode(c), 0);
@@ -96,7 +97,7 @@ fn per_step(c: &mut Criterion) {
     // Alternating blocks from the same state, best of many: robust to a loaded machine.
     // The adapter's own simulation type, stepped natively, separates the cost of the
     // reference enum from the cost of the FMI layer.
-    let mut adapted = build_simulation(&FmuParams::default(), &FmuInputs::default(), 0.0).unwrap();
+    let mut adapted = ClosedLoopRun::<3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0).unwrap().sim;
     adapted.run_until(START, |_| {}).unwrap();
     let (mut native_ns, mut adapted_ns, mut fmu_ns) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     for _ in 0..200 {
@@ -196,7 +197,7 @@ fn one_run(kind: &str) {
             black_box(sim.metrics());
         }
         "adapted" => {
-            let mut sim = build_simulation(&FmuParams::default(), &FmuInputs::default(), 0.0).unwrap();
+            let mut sim = ClosedLoopRun::<3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0).unwrap().sim;
             sim.run_until(100.0, |_| {}).unwrap();
             black_box(sim.metrics());
         }

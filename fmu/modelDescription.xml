@@ -1,7 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{536c7110-5307-9c14-993c-73666e6df458}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{d43a991b-1312-0f6c-ef7b-7bc18cd1cf48}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
     <Unit name="kg">
       <BaseUnit kg="1"/>
     </Unit>
@@ -117,211 +120,213 @@
     <ScalarVariable name="W" valueReference="10" description="LQR weight of the base reaction, W = W I (eq 33); its third axis weighs N m^2 alike" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1/(N2.s)" min="0" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[1]" valueReference="11" description="Base spring stiffness, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="relative_rank_cutoff" valueReference="11" description="Arms of 4 or more links: directions of H_bm S weaker than this fraction of the strongest are dropped (0 keeps them all: the exact laws; below 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="K_b[1]" valueReference="12" description="Base spring stiffness, x axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N/m" min="0" start="1748"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[2]" valueReference="12" description="Base spring stiffness, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="K_b[2]" valueReference="13" description="Base spring stiffness, y axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N/m" min="0" start="751"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[3]" valueReference="13" description="Base spring stiffness, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="K_b[3]" valueReference="14" description="Base spring stiffness, rotation axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m/rad" min="0" start="39321"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[1]" valueReference="14" description="Base viscous damping, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[1]" valueReference="15" description="Base viscous damping, x axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s/m" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[2]" valueReference="15" description="Base viscous damping, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[2]" valueReference="16" description="Base viscous damping, y axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s/m" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[3]" valueReference="16" description="Base viscous damping, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[3]" valueReference="17" description="Base viscous damping, rotation axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s/rad" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="m_base" valueReference="17" description="Mass of the base body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_base" valueReference="18" description="Mass of the base body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="490.35"/>
     </ScalarVariable>
-    <ScalarVariable name="I_base" valueReference="18" description="Moment of inertia of the base body about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_base" valueReference="19" description="Moment of inertia of the base body about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="87.56"/>
     </ScalarVariable>
-    <ScalarVariable name="l_base" valueReference="19" description="Length of the base body, from its spring-mounted root to joint 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_base" valueReference="20" description="Length of the base body, from its spring-mounted root to joint 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.006"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_base" valueReference="20" description="Distance from the base root to the base body's centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_base" valueReference="21" description="Distance from the base root to the base body's centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.7"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[1]" valueReference="21" description="Mass of link 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[1]" valueReference="22" description="Mass of link 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="55.67"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[1]" valueReference="22" description="Moment of inertia of link 1 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[1]" valueReference="23" description="Moment of inertia of link 1 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="49.52"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[1]" valueReference="23" description="Length of link 1, joint to joint (link 3: joint to tip)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[1]" valueReference="24" description="Length of link 1, joint to joint" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="2.08"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[1]" valueReference="24" description="Distance from joint 1 to the centre of mass of link 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[1]" valueReference="25" description="Distance from joint 1 to the centre of mass of link 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.04"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[2]" valueReference="25" description="Mass of link 2" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[2]" valueReference="26" description="Mass of link 2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="91.93"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[2]" valueReference="26" description="Moment of inertia of link 2 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[2]" valueReference="27" description="Moment of inertia of link 2 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="74.91"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[2]" valueReference="27" description="Length of link 2, joint to joint (link 3: joint to tip)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[2]" valueReference="28" description="Length of link 2, joint to joint" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="2.08"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[2]" valueReference="28" description="Distance from joint 2 to the centre of mass of link 2" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[2]" valueReference="29" description="Distance from joint 2 to the centre of mass of link 2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.78"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[3]" valueReference="29" description="Mass of link 3" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[3]" valueReference="30" description="Mass of link 3" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="456.53"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[3]" valueReference="30" description="Moment of inertia of link 3 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[3]" valueReference="31" description="Moment of inertia of link 3 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="80.11"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[3]" valueReference="31" description="Length of link 3, joint to joint (link 3: joint to tip)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[3]" valueReference="32" description="Length of link 3, joint to joint (the last link: joint to tip)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.862"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[3]" valueReference="32" description="Distance from joint 3 to the centre of mass of link 3" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[3]" valueReference="33" description="Distance from joint 3 to the centre of mass of link 3" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.475"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[1]" valueReference="33" description="Initial angle of joint 1 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[1]" valueReference="34" description="Initial angle of joint 1 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="-0.3440043955680824"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[2]" valueReference="34" description="Initial angle of joint 2 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[2]" valueReference="35" description="Initial angle of joint 2 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="0.7853981633974483"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[3]" valueReference="35" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[3]" valueReference="36" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="-1.0485938145981932"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[1]" valueReference="36" description="Initial base deflection, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[1]" valueReference="37" description="Initial base deflection, x axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[2]" valueReference="37" description="Initial base deflection, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[2]" valueReference="38" description="Initial base deflection, y axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[3]" valueReference="38" description="Initial base deflection, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[3]" valueReference="39" description="Initial base deflection, rotation axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="A_x" valueReference="39" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="A_x" valueReference="40" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.3"/>
     </ScalarVariable>
-    <ScalarVariable name="A_y" valueReference="40" description="Figure-eight half-height in y (internal reference)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="A_y" valueReference="41" description="Figure-eight half-height in y (internal reference)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.8"/>
     </ScalarVariable>
-    <ScalarVariable name="T_traj" valueReference="41" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_traj" valueReference="42" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="40"/>
     </ScalarVariable>
-    <ScalarVariable name="dt" valueReference="42" description="Largest internal RK4 step; a communication step is split into steps of dt, the last one shorter" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="dt" valueReference="43" description="Largest internal RK4 step; a communication step is split into steps of dt, the last one shorter" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="x_d" valueReference="43" description="External reference: desired tip x position" causality="input" variability="continuous">
+    <ScalarVariable name="x_d" valueReference="44" description="External reference: desired tip x position" causality="input" variability="continuous">
       <Real unit="m" start="5.552699615786256"/>
     </ScalarVariable>
-    <ScalarVariable name="y_d" valueReference="44" description="External reference: desired tip y position" causality="input" variability="continuous">
+    <ScalarVariable name="y_d" valueReference="45" description="External reference: desired tip y position" causality="input" variability="continuous">
       <Real unit="m" start="-0.30475532097693087"/>
     </ScalarVariable>
-    <ScalarVariable name="vx_d" valueReference="45" description="External reference: desired tip x velocity" causality="input" variability="continuous">
+    <ScalarVariable name="vx_d" valueReference="46" description="External reference: desired tip x velocity" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="vy_d" valueReference="46" description="External reference: desired tip y velocity" causality="input" variability="continuous">
+    <ScalarVariable name="vy_d" valueReference="47" description="External reference: desired tip y velocity" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="ax_d" valueReference="47" description="External reference: desired tip x acceleration" causality="input" variability="continuous">
+    <ScalarVariable name="ax_d" valueReference="48" description="External reference: desired tip x acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="ay_d" valueReference="48" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
+    <ScalarVariable name="ay_d" valueReference="49" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="F_base_x" valueReference="49" description="External force on the base root, x, world frame" causality="input" variability="continuous">
+    <ScalarVariable name="F_base_x" valueReference="50" description="External force on the base root, x, world frame" causality="input" variability="continuous">
       <Real unit="N" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="F_base_y" valueReference="50" description="External force on the base root, y, world frame" causality="input" variability="continuous">
+    <ScalarVariable name="F_base_y" valueReference="51" description="External force on the base root, y, world frame" causality="input" variability="continuous">
       <Real unit="N" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="M_base_z" valueReference="51" description="External torque on the base about z" causality="input" variability="continuous">
+    <ScalarVariable name="M_base_z" valueReference="52" description="External torque on the base about z" causality="input" variability="continuous">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[1]" valueReference="52" description="Base deflection, x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_b[1]" valueReference="53" description="Base deflection, x axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[2]" valueReference="53" description="Base deflection, y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_b[2]" valueReference="54" description="Base deflection, y axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[3]" valueReference="54" description="Base deflection, rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_b[3]" valueReference="55" description="Base deflection, rotation axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[1]" valueReference="55" description="Angle of joint 1" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[1]" valueReference="56" description="Angle of joint 1" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[2]" valueReference="56" description="Angle of joint 2" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[2]" valueReference="57" description="Angle of joint 2" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[3]" valueReference="57" description="Angle of joint 3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[3]" valueReference="58" description="Angle of joint 3" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[1]" valueReference="58" description="Base deflection rate, x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[1]" valueReference="59" description="Base deflection rate, x axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[2]" valueReference="59" description="Base deflection rate, y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[2]" valueReference="60" description="Base deflection rate, y axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[3]" valueReference="60" description="Base deflection rate, rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[3]" valueReference="61" description="Base deflection rate, rotation axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[1]" valueReference="61" description="Rate of joint 1" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[1]" valueReference="62" description="Rate of joint 1" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[2]" valueReference="62" description="Rate of joint 2" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[2]" valueReference="63" description="Rate of joint 2" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[3]" valueReference="63" description="Rate of joint 3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[3]" valueReference="64" description="Rate of joint 3" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="x_E" valueReference="64" description="End-effector (tip) x position" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_E" valueReference="65" description="End-effector (tip) x position" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_E" valueReference="65" description="End-effector (tip) y position" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_E" valueReference="66" description="End-effector (tip) y position" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="x_ref" valueReference="66" description="Reference tip x position in use (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_ref" valueReference="67" description="Reference tip x position in use (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_ref" valueReference="67" description="Reference tip y position in use (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_ref" valueReference="68" description="Reference tip y position in use (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="tracking_error" valueReference="68" description="Tracking error norm |x - x_d|" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tracking_error" valueReference="69" description="Tracking error norm |x - x_d|" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[1]" valueReference="69" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[1]" valueReference="70" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), x axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[2]" valueReference="70" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[2]" valueReference="71" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), y axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[3]" valueReference="71" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[3]" valueReference="72" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), rotation axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="base_energy" valueReference="72" description="Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base_energy" valueReference="73" description="Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J"/>
     </ScalarVariable>
-    <ScalarVariable name="base_energy_integral" valueReference="73" description="Time integral of E_b since the start (trapezoidal over the internal steps)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base_energy_integral" valueReference="74" description="Time integral of E_b since the start (trapezoidal over the internal steps)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J.s"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[1]" valueReference="74" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[1]" valueReference="75" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[2]" valueReference="75" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[2]" valueReference="76" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[3]" valueReference="76" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[3]" valueReference="77" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="redundancy_health" valueReference="77" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="redundancy_health" valueReference="78" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="53" dependencies=""/>
       <Unknown index="54" dependencies=""/>
       <Unknown index="55" dependencies=""/>
       <Unknown index="56" dependencies=""/>
@@ -335,33 +340,33 @@
       <Unknown index="64" dependencies=""/>
       <Unknown index="65" dependencies=""/>
       <Unknown index="66" dependencies=""/>
-      <Unknown index="67" dependencies="44"/>
-      <Unknown index="68" dependencies="45"/>
-      <Unknown index="69" dependencies="44 45"/>
-      <Unknown index="70" dependencies="44 45 46 47 48 49 50 51 52"/>
-      <Unknown index="71" dependencies="44 45 46 47 48 49 50 51 52"/>
-      <Unknown index="72" dependencies="44 45 46 47 48 49 50 51 52"/>
-      <Unknown index="73" dependencies=""/>
+      <Unknown index="67" dependencies=""/>
+      <Unknown index="68" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="69" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="70" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="71" dependencies="45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="72" dependencies="45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="73" dependencies="45 46 47 48 49 50 51 52 53"/>
       <Unknown index="74" dependencies=""/>
-      <Unknown index="75" dependencies="44 45 46 47 48 49"/>
-      <Unknown index="76" dependencies="44 45 46 47 48 49"/>
-      <Unknown index="77" dependencies="44 45 46 47 48 49"/>
-      <Unknown index="78" dependencies=""/>
+      <Unknown index="75" dependencies=""/>
+      <Unknown index="76" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="77" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="78" dependencies="45 46 47 48 49 50"/>
+      <Unknown index="79" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="53" dependencies="37"/>
       <Unknown index="54" dependencies="38"/>
       <Unknown index="55" dependencies="39"/>
-      <Unknown index="56" dependencies="34"/>
+      <Unknown index="56" dependencies="40"/>
       <Unknown index="57" dependencies="35"/>
       <Unknown index="58" dependencies="36"/>
-      <Unknown index="59" dependencies=""/>
+      <Unknown index="59" dependencies="37"/>
       <Unknown index="60" dependencies=""/>
       <Unknown index="61" dependencies=""/>
       <Unknown index="62" dependencies=""/>
       <Unknown index="63" dependencies=""/>
       <Unknown index="64" dependencies=""/>
-      <Unknown index="65"/>
+      <Unknown index="65" dependencies=""/>
       <Unknown index="66"/>
       <Unknown index="67"/>
       <Unknown index="68"/>
@@ -375,6 +380,7 @@
       <Unknown index="76"/>
       <Unknown index="77"/>
       <Unknown index="78"/>
+      <Unknown index="79"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

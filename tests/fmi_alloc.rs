@@ -3,10 +3,11 @@
 use std::ffi::CString;
 use std::ptr::null_mut;
 
-use fbrms::fmi::description::guid;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, FMI2_CO_SIMULATION};
-use fbrms::fmi::variables::{by_name, variables, Causality};
+use fbrms::fmi::variables::Causality;
 
 #[path = "common/counting_allocator.rs"]
 mod counting_allocator;
@@ -16,16 +17,16 @@ use counting_allocator::allocations_in;
 fn per_step_calls_allocate_nothing() {
     for (law, source) in [(3, 0), (2, 1)] {
         let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-        let g = CString::new(guid()).unwrap();
+        let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
         let c = unsafe { fmi2Instantiate(c"alloc".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
-        let ints = [by_name("controller").unwrap().value_reference, by_name("reference_source").unwrap().value_reference];
+        let ints = [Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference, Interface::default_of(Kind::ClosedLoop).by_name("reference_source").unwrap().value_reference];
         unsafe {
             assert_eq!(fmi2SetInteger(c, ints.as_ptr(), 2, [law, source].as_ptr()), 0);
             assert_eq!(fmi2EnterInitializationMode(c), 0);
             assert_eq!(fmi2ExitInitializationMode(c), 0);
         }
-        let inputs: Vec<u32> = variables().iter().filter(|v| v.causality == Causality::Input).map(|v| v.value_reference).collect();
-        let outputs: Vec<u32> = variables().iter().filter(|v| v.causality == Causality::Output).map(|v| v.value_reference).collect();
+        let inputs: Vec<u32> = Interface::default_of(Kind::ClosedLoop).variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.value_reference).collect();
+        let outputs: Vec<u32> = Interface::default_of(Kind::ClosedLoop).variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.value_reference).collect();
         let mut input_values: Vec<f64> = inputs.iter().map(|_| 0.0).collect();
         let mut output_values = vec![0.0; outputs.len()];
         unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_mut_ptr()) };

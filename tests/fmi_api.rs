@@ -5,10 +5,10 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::Mutex;
 
-use fbrms::fmi::description::guid;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Logger, Status, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
-use fbrms::fmi::variables::by_name;
 use fbrms::{scenario, Law, RunParams};
 
 const OK: c_int = Status::Ok as c_int;
@@ -46,7 +46,7 @@ impl Fmu {
         let sink = Box::new(Sink(Mutex::new(Vec::new())));
         let callbacks = CallbackFunctions { logger: Some(logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: &*sink as *const Sink as *mut c_void };
         let name = CString::new("test").unwrap();
-        let g = CString::new(guid()).unwrap();
+        let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
         let c = unsafe { fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, logging_on as c_int) };
         assert!(!c.is_null());
         Fmu { c, sink }
@@ -126,7 +126,7 @@ impl Drop for Fmu {
 const OUTPUTS: [&str; 16] = ["q_b[1]", "q_b[2]", "q_b[3]", "q_m[1]", "q_m[2]", "q_m[3]", "qd_b[1]", "qd_m[3]", "x_E", "y_E", "tracking_error", "F_ext[1]", "base_energy", "base_energy_integral", "tau[1]", "redundancy_health"];
 
 fn vr(name: &str) -> u32 {
-    by_name(name).unwrap_or_else(|| panic!("no variable {name}")).value_reference
+    Interface::default_of(Kind::ClosedLoop).by_name(name).unwrap_or_else(|| panic!("no variable {name}")).value_reference
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -144,7 +144,7 @@ fn instantiate_checks_its_arguments() {
     let sink = Box::new(Sink(Mutex::new(Vec::new())));
     let callbacks = CallbackFunctions { logger: Some(logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: &*sink as *const Sink as *mut c_void };
     let name = c"x".as_ptr();
-    let good = CString::new(guid()).unwrap();
+    let good = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
     unsafe {
         assert!(fmi2Instantiate(name, FMI2_CO_SIMULATION, good.as_ptr(), null(), null(), 0, 0).is_null(), "NULL callbacks");
         assert!(fmi2Instantiate(name, FMI2_CO_SIMULATION, c"{00000000-0000-0000-0000-000000000000}".as_ptr(), null(), &callbacks, 0, 0).is_null());

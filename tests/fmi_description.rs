@@ -1,88 +1,221 @@
-//! The committed `fmu/modelDescription.xml` must be exactly what the variable table
-//! generates. Regenerate with `FBRMS_BLESS=1 cargo test --test fmi_description`.
+//! The committed default descriptions (`fmu/modelDescription.xml` of the closed loop and
+//! one per other kind) must be exactly what the variable tables generate. Regenerate with
+//! `FBRMS_BLESS=1 cargo test --test fmi_description`.
 
 use std::collections::HashSet;
 
-use fbrms::fmi::description::{guid, guid_of, model_description_xml, COMMITTED_PATH};
-use fbrms::fmi::variables::{variables, Causality, Initial, VarType, Variability};
+use fbrms::fmi::description::{committed_path, guid_of};
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
+use fbrms::fmi::variables::{Causality, Initial, VarType, Variability};
+use fbrms::RunParams;
 
 #[test]
-fn committed_model_description_matches_the_table() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(COMMITTED_PATH);
-    let fresh = model_description_xml();
-    if std::env::var_os("FBRMS_BLESS").is_some() {
-        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-        std::fs::write(&path, fresh).unwrap();
+fn committed_model_descriptions_match_the_tables() {
+    for kind in Kind::ALL {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(committed_path(kind));
+        let interface = Interface::default_of(kind);
+        let fresh = interface.model_description_xml();
+        if std::env::var_os("FBRMS_BLESS").is_some() {
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(&path, fresh).unwrap();
+        }
+        let committed = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(committed == fresh, "{} is stale: regenerate it with FBRMS_BLESS=1 cargo test --test fmi_description", path.display());
     }
-    let committed = std::fs::read_to_string(&path).unwrap_or_default();
-    assert!(committed == fresh, "{} is stale: regenerate it with FBRMS_BLESS=1 cargo test --test fmi_description", path.display());
+}
+
+/// Every kind, for the default arm and for arms of every supported size.
+fn interfaces() -> Vec<Interface> {
+    let mut all = Vec::new();
+    for links in 2..=6 {
+        for kind in Kind::ALL {
+            all.push(Interface::new(kind, &arm(links)).unwrap());
+        }
+    }
+    all
+}
+
+/// The default arm with links added (copies of the middle one) or removed.
+fn arm(links: usize) -> RunParams {
+    let mut p = RunParams::default();
+    p.system.links.resize(links, p.system.links[1]);
+    p.gains.joint_damping.resize(links, 130.0);
+    p.initial_arm_angles.resize(links, 0.3);
+    p
 }
 
 #[test]
 fn guid_is_in_the_description_and_derived_from_it() {
-    let xml = model_description_xml();
-    assert!(xml.contains(&format!("guid=\"{}\"", guid())));
-    assert_eq!(guid().len(), 38);
-    // Hashing the description without its GUID gives the GUID back, so a changed table changes it.
-    assert_eq!(guid_of(&xml.replace(guid(), "")), guid());
-    assert_ne!(guid_of(&xml.replacen("Kp", "Kq", 1).replace(guid(), "")), guid());
+    for i in interfaces() {
+        let (xml, guid) = (i.model_description_xml(), i.guid());
+        assert!(xml.contains(&format!("guid=\"{guid}\"")));
+        assert_eq!(guid.len(), 38);
+        // Hashing the description without its GUID gives the GUID back, so a changed table changes it.
+        assert_eq!(guid_of(&xml.replace(guid, "")), guid);
+        assert_ne!(guid_of(&xml.replacen("Kp", "Kq", 1).replace(guid, "")), guid);
+    }
+}
+
+#[test]
+fn the_guid_changes_with_the_kind_the_arm_and_any_start_value() {
+    let guids: Vec<String> = interfaces().iter().map(|i| i.guid().to_string()).collect();
+    assert_eq!(guids.iter().collect::<HashSet<_>>().len(), guids.len(), "kinds and sizes each have their own GUID");
+    let default = Interface::default_of(Kind::ClosedLoop);
+    assert_eq!(Interface::new(Kind::ClosedLoop, &RunParams::default()).unwrap().guid(), default.guid(), "the GUID is a function of the interface");
+    let mut heavier = RunParams::default();
+    heavier.system.links[2].mass *= 1.2;
+    let other = Interface::new(Kind::ClosedLoop, &heavier).unwrap();
+    assert_ne!(other.guid(), default.guid());
+    assert_eq!(other.by_name("m_link[3]").unwrap().start, Some(heavier.system.links[2].mass), "the file's values are the start values");
+    assert!(other.model_description_xml().contains(&format!("start=\"{}\"", heavier.system.links[2].mass)));
+}
+
+#[test]
+fn tables_are_sized_by_the_arm() {
+    for links in 2..=6 {
+        for kind in Kind::ALL {
+            let i = Interface::new(kind, &arm(links)).unwrap();
+            for name in ["tau", "q_m", "qd_m", "D_mc", "m_link", "q_m_start"] {
+                assert!(i.by_name(&format!("{name}[{links}]")).is_some(), "{kind:?} {links} links: no {name}[{links}]");
+                assert!(i.by_name(&format!("{name}[{}]", links + 1)).is_none(), "{kind:?} {links} links: {name}[{}]", links + 1);
+            }
+        }
+    }
+    assert!(Interface::new(Kind::ClosedLoop, &arm(7)).is_err(), "7 links are refused");
+    let mut one = RunParams::default();
+    one.system.links.truncate(1);
+    assert!(Interface::new(Kind::Controller, &one).is_err());
 }
 
 #[test]
 fn variables_are_unique_and_legal() {
-    let vars = variables();
-    let names: HashSet<&str> = vars.iter().map(|v| v.name.as_str()).collect();
-    assert_eq!(names.len(), vars.len(), "duplicate names");
-    for (i, v) in vars.iter().enumerate() {
-        assert_eq!(v.value_reference as usize, i);
-        assert!(!v.description.is_empty(), "{} has no description", v.name);
-        match v.causality {
-            Causality::Parameter => {
-                assert_eq!(v.variability, Variability::Fixed);
-                assert_eq!(v.initial, Some(Initial::Exact));
-                assert!(v.start().is_some_and(f64::is_finite));
+    for interface in interfaces() {
+        let vars = &interface.variables;
+        let names: HashSet<&str> = vars.iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names.len(), vars.len(), "duplicate names");
+        for (i, v) in vars.iter().enumerate() {
+            assert_eq!(v.value_reference as usize, i);
+            assert!(!v.description.is_empty(), "{} has no description", v.name);
+            match v.causality {
+                Causality::Parameter => {
+                    assert_eq!(v.variability, Variability::Fixed);
+                    assert_eq!(v.initial, Some(Initial::Exact));
+                    assert!(v.start.is_some_and(f64::is_finite));
+                }
+                Causality::Input => {
+                    assert_eq!(v.variability, Variability::Continuous);
+                    assert_eq!(v.initial, None);
+                    assert!(v.start.is_some_and(f64::is_finite));
+                }
+                Causality::Output => {
+                    assert_eq!(v.initial, Some(Initial::Calculated));
+                    assert!(v.start.is_none());
+                }
             }
-            Causality::Input => {
-                assert_eq!(v.variability, Variability::Continuous);
-                assert_eq!(v.initial, None);
-                assert!(v.start().is_some_and(f64::is_finite));
+            if let VarType::Real = v.ty {
+                if v.causality != Causality::Output {
+                    assert!(v.unit.is_some(), "{} has no unit", v.name);
+                }
             }
-            Causality::Output => {
-                assert_eq!(v.initial, Some(Initial::Calculated));
-                assert!(v.start().is_none());
+            if let Some(start) = v.start {
+                assert!(v.check_value(start).is_ok(), "{}'s start value {start} is out of its own range", v.name);
             }
-        }
-        if let VarType::Real = v.ty {
-            if v.causality != Causality::Output {
-                assert!(v.unit.is_some(), "{} has no unit", v.name);
-            }
-        }
-        if let Some(start) = v.start() {
-            assert!(v.check_value(start).is_ok(), "{}'s start value {start} is out of its own range", v.name);
         }
     }
-    for required in ["controller", "Kp", "Kd", "D_mc[1]", "D_mc[3]", "G[1]", "G[3]", "W", "K_b[1]", "D_b[3]", "A_x", "A_y", "T_traj", "reference_source", "dt", "x_d", "y_d", "vx_d", "vy_d", "ax_d", "ay_d", "F_base_x", "F_base_y", "M_base_z", "q_b[1]", "q_m[3]", "qd_b[1]", "qd_m[3]", "x_E", "y_E", "x_ref", "y_ref", "tracking_error", "F_ext[1]", "F_ext[3]", "base_energy", "base_energy_integral", "tau[1]", "tau[3]", "redundancy_health"] {
-        assert!(names.contains(required), "missing variable {required}");
+}
+
+fn names_of(kind: Kind, causality: Causality) -> HashSet<String> {
+    Interface::default_of(kind).variables.iter().filter(|v| v.causality == causality).map(|v| v.name.clone()).collect()
+}
+
+#[test]
+fn every_kind_has_its_interface_under_the_shared_names() {
+    let closed = Interface::default_of(Kind::ClosedLoop);
+    for required in ["controller", "Kp", "Kd", "D_mc[1]", "D_mc[3]", "G[1]", "G[3]", "W", "K_b[1]", "D_b[3]", "A_x", "A_y", "T_traj", "reference_source", "dt", "relative_rank_cutoff", "x_d", "y_d", "vx_d", "vy_d", "ax_d", "ay_d", "F_base_x", "F_base_y", "M_base_z", "q_b[1]", "q_m[3]", "qd_b[1]", "qd_m[3]", "x_E", "y_E", "x_ref", "y_ref", "tracking_error", "F_ext[1]", "F_ext[3]", "base_energy", "base_energy_integral", "tau[1]", "tau[3]", "redundancy_health"] {
+        assert!(closed.by_name(required).is_some(), "closed loop: missing variable {required}");
     }
+    // The controller measures what the closed loop outputs as its state, and commands its torque.
+    let state: HashSet<String> = ["q_b", "qd_b"].iter().flat_map(|n| (1..=3).map(move |i| format!("{n}[{i}]"))).chain(["q_m", "qd_m"].iter().flat_map(|n| (1..=3).map(move |i| format!("{n}[{i}]")))).collect();
+    let controller_inputs = names_of(Kind::Controller, Causality::Input);
+    assert!(state.is_subset(&controller_inputs) && state.is_subset(&names_of(Kind::ClosedLoop, Causality::Output)));
+    let controller_outputs = names_of(Kind::Controller, Causality::Output);
+    for name in ["tau[1]", "tau[2]", "tau[3]", "x_ref", "y_ref", "tracking_error", "redundancy_health"] {
+        assert!(controller_outputs.contains(name), "controller: missing output {name}");
+    }
+    // Its own model of the system goes by the closed loop's parameter names.
+    let controller_params = names_of(Kind::Controller, Causality::Parameter);
+    for name in ["controller", "Kp", "W", "K_b[1]", "D_b[3]", "m_base", "m_link[3]", "lc_link[2]", "relative_rank_cutoff", "A_x", "q_m_start[1]"] {
+        assert!(controller_params.contains(name), "controller: missing parameter {name}");
+    }
+    assert!(controller_params.is_subset(&names_of(Kind::ClosedLoop, Causality::Parameter)));
+    // The same name means the same unit and description in every kind.
+    for kind in Kind::ALL {
+        for v in &Interface::default_of(kind).variables {
+            if let Some(c) = closed.by_name(&v.name) {
+                assert_eq!((c.unit, &c.description), (v.unit, &v.description), "{}", v.name);
+            }
+        }
+    }
+}
+
+/// The `dependencies` attribute of each output in `ModelStructure/Outputs`, by name.
+fn output_dependencies(interface: &Interface) -> Vec<(String, String)> {
+    let xml = interface.model_description_xml();
+    let section = &xml[xml.find("<Outputs>").unwrap()..xml.find("</Outputs>").unwrap()];
+    section
+        .split("<Unknown ")
+        .skip(1)
+        .map(|u| {
+            let attr = |name: &str| {
+                let start = u.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                u[start..start + u[start..].find('"').unwrap()].to_string()
+            };
+            let index: usize = attr("index").parse().unwrap();
+            (interface.variables[index - 1].name.clone(), attr("dependencies"))
+        })
+        .collect()
+}
+
+#[test]
+fn output_dependencies_say_what_feeds_through() {
+    let closed = Interface::default_of(Kind::ClosedLoop);
+    let index = |name: &str| (closed.by_name(name).unwrap().value_reference + 1).to_string();
+    for (name, deps) in output_dependencies(&closed) {
+        let cited: Vec<&str> = deps.split_whitespace().collect();
+        match name.as_str() {
+            n if n.starts_with("q") || n.starts_with("base_energy") || n == "x_E" || n == "y_E" || n == "redundancy_health" => assert!(cited.is_empty(), "{n}: {deps}"),
+            n if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" => assert!(cited.contains(&index("x_d").as_str()) && !cited.contains(&index("F_base_x").as_str()), "{n}: {deps}"),
+            n if n.starts_with("F_ext") => assert!(cited.contains(&index("F_base_x").as_str()) && cited.contains(&index("ay_d").as_str()), "{n}: {deps}"),
+            n => panic!("unexpected output {n}"),
+        }
+    }
+    // Sampled-data: no input set at a communication point reaches a controller output.
+    let controller = Interface::default_of(Kind::Controller);
+    let deps = output_dependencies(&controller);
+    assert_eq!(deps.len(), names_of(Kind::Controller, Causality::Output).len());
+    assert!(deps.iter().all(|(_, d)| d.is_empty()), "{deps:?}");
 }
 
 #[test]
 fn model_structure_lists_every_output_in_order() {
-    let xml = model_description_xml();
-    let outputs: Vec<usize> = variables().iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
-    let section = |tag: &str| {
-        let start = xml.find(&format!("<{tag}>")).unwrap();
-        let end = xml.find(&format!("</{tag}>")).unwrap();
-        xml[start..end].matches("index=\"").count()
-    };
-    assert_eq!(section("Outputs"), outputs.len());
-    assert_eq!(section("InitialUnknowns"), outputs.len());
-    let body = &xml[xml.find("<Outputs>").unwrap()..];
-    let mut last = 0;
-    for chunk in body.split("index=\"").skip(1).take(outputs.len()) {
-        let index: usize = chunk[..chunk.find('"').unwrap()].parse().unwrap();
-        assert!(index > last, "indices must ascend");
-        assert!(outputs.contains(&index));
-        last = index;
+    for interface in interfaces() {
+        let xml = interface.model_description_xml();
+        let outputs: Vec<usize> = interface.variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, _)| i + 1).collect();
+        let section = |tag: &str| {
+            let start = xml.find(&format!("<{tag}>")).unwrap();
+            let end = xml.find(&format!("</{tag}>")).unwrap();
+            xml[start..end].matches("index=\"").count()
+        };
+        assert_eq!(section("Outputs"), outputs.len());
+        assert_eq!(section("InitialUnknowns"), outputs.len());
+        let body = &xml[xml.find("<Outputs>").unwrap()..];
+        let mut last = 0;
+        for chunk in body.split("index=\"").skip(1).take(outputs.len()) {
+            let index: usize = chunk[..chunk.find('"').unwrap()].parse().unwrap();
+            assert!(index > last, "indices must ascend");
+            assert!(outputs.contains(&index));
+            last = index;
+        }
     }
 }

@@ -3,25 +3,43 @@
 
 use std::io::Read;
 
-use fbrms::fmi::description::model_description_xml;
-use fbrms::fmi::package::build_fmu;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
+use fbrms::fmi::package::build_fmus;
+use fbrms::fmi::resources::{ResourceFile, RESOURCE_FILE};
+use fbrms::RunParams;
+
+fn entry(zip: &mut zip::ZipArchive<std::fs::File>, name: &str) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    zip.by_name(name).unwrap_or_else(|e| panic!("{name}: {e}")).read_to_end(&mut bytes).unwrap();
+    bytes
+}
 
 #[test]
-fn the_fmu_holds_description_binary_and_documentation() {
+fn each_fmu_holds_description_binary_resources_and_documentation() {
     let out = std::env::var_os("FBRMS_FMU_OUT").map(std::path::PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join(format!("fbrms-fmu-test-{}", std::process::id())));
-    let path = build_fmu(&out).expect("the cdylib is built with the tests");
-    let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
-    let mut text = String::new();
-    zip.by_name("modelDescription.xml").unwrap().read_to_string(&mut text).unwrap();
-    assert_eq!(text, model_description_xml());
-    let mut so = Vec::new();
-    zip.by_name("binaries/linux64/FBRMS.so").unwrap().read_to_end(&mut so).unwrap();
-    assert_eq!(&so[..4], b"\x7fELF");
-    let mut html = String::new();
-    zip.by_name("documentation/index.html").unwrap().read_to_string(&mut html).unwrap();
-    for name in ["tracking_error", "base_energy_integral", "F_base_x", "controller"] {
-        assert!(html.contains(&format!("<code>{name}</code>")), "documentation misses {name}");
+    let paths = build_fmus(&out, &RunParams::default()).expect("the cdylib is built with the tests");
+    assert_eq!(paths.len(), Kind::ALL.len());
+    let mut binaries = Vec::new();
+    for (kind, path) in Kind::ALL.into_iter().zip(&paths) {
+        let id = kind.model_identifier();
+        assert_eq!(path.file_name().unwrap().to_str().unwrap(), format!("{id}.fmu"));
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+        let interface = Interface::default_of(kind);
+        assert_eq!(String::from_utf8(entry(&mut zip, "modelDescription.xml")).unwrap(), interface.model_description_xml());
+        let so = entry(&mut zip, &format!("binaries/linux64/{id}.so"));
+        assert_eq!(&so[..4], b"\x7fELF");
+        binaries.push(so);
+        // The resources describe this very interface: the binary rebuilds it and its GUID.
+        let resources = entry(&mut zip, &format!("resources/{RESOURCE_FILE}"));
+        assert_eq!(ResourceFile::from_json(&resources).unwrap(), ResourceFile::new(kind, RunParams::default()));
+        assert_eq!(Interface::from_resource_bytes(&resources).unwrap().guid(), interface.guid());
+        let html = String::from_utf8(entry(&mut zip, "documentation/index.html")).unwrap();
+        for v in &interface.variables {
+            assert!(html.contains(&format!("<code>{}</code>", v.name)), "{id}'s documentation misses {}", v.name);
+        }
     }
+    assert!(binaries.windows(2).all(|w| w[0] == w[1]), "one binary serves every kind");
     if std::env::var_os("FBRMS_FMU_OUT").is_none() {
         std::fs::remove_dir_all(&out).unwrap();
     }

@@ -85,8 +85,17 @@ enum Command {
     },
     /// Print the default run parameters as JSON (a starting point for --params).
     Defaults,
-    /// Build the FMI 2.0 co-simulation FMU into DIR and print its path.
+    /// Build the FMI 2.0 co-simulation FMUs into DIR and print their paths: FBRMS.fmu (the
+    /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
+    /// in, torque out) and FBRMS_Plant.fmu (the arm on its base alone: torque in, state out).
+    ///
+    /// All are built for the arm of the parameter file (2..=6 links; variables such as
+    /// tau[1..N] sized by it) with the file's values as start values; each FMU's GUID
+    /// changes whenever its interface does.
     Fmu {
+        /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/fmu")]
         out: PathBuf,
@@ -192,10 +201,12 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             println!("{}", RunParams::default().to_json());
             Ok(())
         }
-        Command::Fmu { out } => {
+        Command::Fmu { params, out } => {
+            let params = load_params(params.as_deref())?;
             create_dir(&out)?;
-            let path = fbrms::fmi::package::build_fmu(&out)?;
-            println!("{}", path.display());
+            for path in fbrms::fmi::package::build_fmus(&out, &params)? {
+                println!("{}", path.display());
+            }
             Ok(())
         }
         Command::Install { prefix } => {

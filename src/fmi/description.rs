@@ -1,17 +1,20 @@
-//! `modelDescription.xml`, generated from the variable table with quick-xml + serde, and the
-//! GUID: a hash of the whole description (with the GUID left out), so it changes exactly
-//! when the interface does.
-
-use std::sync::LazyLock;
+//! `modelDescription.xml`, generated from a kind's variable table with quick-xml + serde,
+//! and the GUID: a hash of the whole description (with the GUID left out), so it changes
+//! exactly when the interface does (kind, arm size, any start value).
 
 use serde::Serialize;
 
+use super::kind::Kind;
 use super::logging::Category;
-use super::variables::{variables, Causality, InitialDependencies, VarType, Variable, LAW_TYPE, REFERENCE_SOURCE_TYPE};
+use super::variables::{Causality, EnumType, InitialDependencies, VarType, Variable};
 
-pub const MODEL_IDENTIFIER: &str = "FBRMS";
-/// Where the committed copy lives, relative to the crate root.
-pub const COMMITTED_PATH: &str = "fmu/modelDescription.xml";
+/// Where the committed copy of a kind's default description lives, relative to the crate root.
+pub fn committed_path(kind: Kind) -> &'static str {
+    match kind {
+        Kind::ClosedLoop => "fmu/modelDescription.xml",
+        Kind::Controller => "fmu/FBRMS_Controller/modelDescription.xml",
+    }
+}
 
 #[derive(Serialize)]
 #[serde(rename = "fmiModelDescription")]
@@ -23,7 +26,7 @@ struct ModelDescription {
     #[serde(rename = "@guid")]
     guid: String,
     #[serde(rename = "@description")]
-    description: &'static str,
+    description: String,
     #[serde(rename = "@version")]
     version: &'static str,
     #[serde(rename = "@generationTool")]
@@ -36,8 +39,8 @@ struct ModelDescription {
     co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions")]
     units: UnitDefinitions,
-    #[serde(rename = "TypeDefinitions")]
-    types: TypeDefinitions,
+    #[serde(rename = "TypeDefinitions", skip_serializing_if = "Option::is_none")]
+    types: Option<TypeDefinitions>,
     #[serde(rename = "LogCategories")]
     log_categories: LogCategories,
     #[serde(rename = "DefaultExperiment")]
@@ -74,20 +77,22 @@ struct CoSimulation {
     directional_derivative: bool,
 }
 
-/// The capabilities the binary implements; the exported functions answer accordingly.
-const CAPABILITIES: CoSimulation = CoSimulation {
-    model_identifier: MODEL_IDENTIFIER,
-    needs_execution_tool: false,
-    variable_step: true,
-    interpolate_inputs: false,
-    max_output_derivative_order: 0,
-    asynchronous: false,
-    only_once: false,
-    no_memory_functions: true,
-    get_set_state: true,
-    serialize_state: true,
-    directional_derivative: false,
-};
+/// The capabilities the binary implements for every kind; the exported functions answer accordingly.
+fn capabilities(kind: Kind) -> CoSimulation {
+    CoSimulation {
+        model_identifier: kind.model_identifier(),
+        needs_execution_tool: false,
+        variable_step: true,
+        interpolate_inputs: false,
+        max_output_derivative_order: 0,
+        asynchronous: false,
+        only_once: false,
+        no_memory_functions: true,
+        get_set_state: true,
+        serialize_state: true,
+        directional_derivative: false,
+    }
+}
 
 #[derive(Serialize)]
 struct UnitDefinitions {
@@ -120,7 +125,8 @@ fn is_zero(v: &i32) -> bool {
 }
 
 /// Every unit the table uses, in SI base units `(kg, m, s, rad)`.
-const UNITS: [(&str, [i32; 4]); 18] = [
+const UNITS: [(&str, [i32; 4]); 19] = [
+    ("1", [0, 0, 0, 0]),
     ("kg", [1, 0, 0, 0]),
     ("m", [0, 1, 0, 0]),
     ("s", [0, 0, 1, 0]),
@@ -277,10 +283,9 @@ fn number(v: f64) -> String {
 }
 
 fn scalar_variable(v: &Variable) -> ScalarVariable {
-    let start = v.start();
     let (real, enumeration) = match v.ty {
-        VarType::Real => (Some(RealAttributes { unit: v.unit, min: v.min.map(number), max: v.max.map(number), start: start.map(number) }), None),
-        VarType::Enumeration(e) => (None, Some(EnumerationAttributes { declared_type: e.name, start: start.expect("enumerations are parameters") as i32 })),
+        VarType::Real => (Some(RealAttributes { unit: v.unit, min: v.min.map(number), max: v.max.map(number), start: v.start.map(number) }), None),
+        VarType::Enumeration(e) => (None, Some(EnumerationAttributes { declared_type: e.name, start: v.start.expect("enumerations are parameters") as i32 })),
     };
     ScalarVariable {
         name: v.name.clone(),
@@ -295,20 +300,24 @@ fn scalar_variable(v: &Variable) -> ScalarVariable {
 }
 
 /// 1-based position in `ModelVariables` of the variable called `name`.
-fn index_of(name: &str) -> usize {
-    variables().iter().position(|v| v.name == name).unwrap_or_else(|| panic!("dependency on unknown variable `{name}`")) + 1
+fn index_of(variables: &[Variable], name: &str) -> usize {
+    variables.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("dependency on unknown variable `{name}`")) + 1
 }
 
-fn index_list(names: &[&str]) -> String {
-    let mut indices: Vec<usize> = names.iter().map(|n| index_of(n)).collect();
+fn index_list(mut indices: Vec<usize>) -> String {
     indices.sort_unstable();
     indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
 }
 
-fn model_structure() -> ModelStructure {
-    let outputs: Vec<(usize, &Variable)> = variables().iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, v)| (i + 1, v)).collect();
+fn model_structure(variables: &[Variable]) -> ModelStructure {
+    let outputs: Vec<(usize, &Variable)> = variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, v)| (i + 1, v)).collect();
+    // The inputs of the groups an output names.
+    let feedthrough = |v: &Variable| {
+        let inputs = variables.iter().enumerate().filter(|(_, i)| i.causality == Causality::Input && v.output_dependencies.contains(&i.group));
+        index_list(inputs.map(|(k, _)| k + 1).collect())
+    };
     ModelStructure {
-        outputs: Unknowns { unknowns: outputs.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(index_list(&v.output_dependencies)) }).collect() },
+        outputs: Unknowns { unknowns: outputs.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(feedthrough(v)) }).collect() },
         // Every output is `initial="calculated"`, so every output is an initial unknown.
         initial_unknowns: Unknowns {
             unknowns: outputs
@@ -317,7 +326,7 @@ fn model_structure() -> ModelStructure {
                     index: *i,
                     dependencies: match &v.initial_dependencies {
                         InitialDependencies::All => None,
-                        InitialDependencies::On(names) => Some(index_list(&names.iter().map(String::as_str).collect::<Vec<_>>())),
+                        InitialDependencies::On(names) => Some(index_list(names.iter().map(|n| index_of(variables, n)).collect())),
                     },
                 })
                 .collect(),
@@ -325,7 +334,7 @@ fn model_structure() -> ModelStructure {
     }
 }
 
-fn enum_type(e: &'static super::variables::EnumType) -> SimpleType {
+fn enum_type(e: &'static EnumType) -> SimpleType {
     SimpleType {
         name: e.name,
         description: e.description,
@@ -333,25 +342,38 @@ fn enum_type(e: &'static super::variables::EnumType) -> SimpleType {
     }
 }
 
-fn description_with_guid(guid: String) -> ModelDescription {
+/// The enumeration types the table uses, once each, in order of first use.
+fn enum_types(variables: &[Variable]) -> Option<TypeDefinitions> {
+    let mut types: Vec<&'static EnumType> = Vec::new();
+    for v in variables {
+        if let VarType::Enumeration(e) = v.ty {
+            if !types.iter().any(|t| std::ptr::eq(*t, e)) {
+                types.push(e);
+            }
+        }
+    }
+    (!types.is_empty()).then(|| TypeDefinitions { types: types.into_iter().map(enum_type).collect() })
+}
+
+fn description_with_guid(kind: Kind, links: usize, variables: &[Variable], guid: String) -> ModelDescription {
     ModelDescription {
         fmi_version: "2.0",
-        model_name: "FBRMS",
+        model_name: kind.model_identifier(),
         guid,
-        description: "Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)",
+        description: kind.summary(links),
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("fbrms {}", env!("CARGO_PKG_VERSION")),
         naming: "structured",
         event_indicators: 0,
-        co_simulation: CAPABILITIES,
+        co_simulation: capabilities(kind),
         units: UnitDefinitions {
             units: all_units().map(|(name, [kg, m, s, rad])| Unit { name, base: BaseUnit { kg, m, s, rad } }).collect(),
         },
-        types: TypeDefinitions { types: vec![enum_type(&LAW_TYPE), enum_type(&REFERENCE_SOURCE_TYPE)] },
+        types: enum_types(variables),
         log_categories: LogCategories { categories: Category::ALL.iter().map(|c| CategoryEntry { name: c.name(), description: c.description() }).collect() },
         default_experiment: DefaultExperiment { start: "0", stop: "100", step: "0.001" },
-        model_variables: ModelVariables { variables: variables().iter().map(scalar_variable).collect() },
-        model_structure: model_structure(),
+        model_variables: ModelVariables { variables: variables.iter().map(scalar_variable).collect() },
+        model_structure: model_structure(variables),
     }
 }
 
@@ -376,23 +398,9 @@ pub fn guid_of(text: &str) -> String {
     format!("{{{}-{}-{}-{}-{}}}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
 }
 
-struct Generated {
-    guid: String,
-    xml: String,
-}
-
-static GENERATED: LazyLock<Generated> = LazyLock::new(|| {
-    let guid = guid_of(&render(&description_with_guid(String::new())));
-    let xml = render(&description_with_guid(guid.clone()));
-    Generated { guid, xml }
-});
-
-/// The GUID the binary accepts in `fmi2Instantiate`.
-pub fn guid() -> &'static str {
-    &GENERATED.guid
-}
-
-/// The full `modelDescription.xml` text.
-pub fn model_description_xml() -> &'static str {
-    &GENERATED.xml
+/// The GUID and the `modelDescription.xml` text of a kind's table.
+pub fn generate(kind: Kind, links: usize, variables: &[Variable]) -> (String, String) {
+    let guid = guid_of(&render(&description_with_guid(kind, links, variables, String::new())));
+    let xml = render(&description_with_guid(kind, links, variables, guid.clone()));
+    (guid, xml)
 }

@@ -9,9 +9,9 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, MutexGuard};
 
-use super::description::guid;
 use super::ffi::*;
 use super::instance::{Instance, ModelState, Phase};
+use super::interface::Interface;
 use super::logging::{emit, Category, Log};
 use super::saved_state;
 use super::variables::VarType;
@@ -137,7 +137,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     instance_name: Fmi2String,
     fmu_type: c_int,
     fmu_guid: Fmi2String,
-    _resource_location: Fmi2String,
+    resource_location: Fmi2String,
     functions: *const CallbackFunctions,
     _visible: Fmi2Boolean,
     logging_on: Fmi2Boolean,
@@ -165,11 +165,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return fail("fmuGUID is NULL");
         }
         let given = CStr::from_ptr(fmu_guid).to_string_lossy();
-        if given != guid() {
-            return fail(&format!("GUID {given} does not match this binary's {}: the modelDescription.xml belongs to another build", guid()));
-        }
-        let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE));
-        instance.trace(|| format!("fmi2Instantiate: GUID {given}"));
+        // The kind and the arm come from the FMU's resources/, whose GUID must be the one given.
+        let location = if resource_location.is_null() { None } else { Some(CStr::from_ptr(resource_location).to_string_lossy()) };
+        let interface = match Interface::for_instantiation(location.as_deref(), &given) {
+            Ok(interface) => interface,
+            Err(reason) => return fail(&reason),
+        };
+        let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE), interface);
+        instance.trace(|| format!("fmi2Instantiate: {} ({} links), GUID {given}", instance.interface().kind.model_identifier(), instance.interface().links()));
         let ptr = Box::into_raw(Box::new(instance));
         lock(&INSTANCES).push(ptr as usize);
         ptr as Fmi2Component
@@ -334,16 +337,16 @@ fn saved<'a>(inst: &Instance, function: &str, s: Fmi2FmuState) -> Result<&'a Mod
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> c_int {
-    with_instance(c, "fmi2GetFMUstate", |inst| store_state(inst, "fmi2GetFMUstate", c, state, inst.state.clone()))
+    with_instance(c, "fmi2GetFMUstate", |inst| match inst.saved() {
+        Ok(saved) => store_state(inst, "fmi2GetFMUstate", c, state, saved),
+        Err(status) => status,
+    })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> c_int {
     with_instance(c, "fmi2SetFMUstate", |inst| match saved(inst, "fmi2SetFMUstate", state) {
-        Ok(s) => {
-            inst.state = s.clone();
-            Status::Ok
-        }
+        Ok(s) => inst.restore(s),
         Err(status) => status,
     })
 }
@@ -407,7 +410,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(c: Fmi2Component, state: Fmi2FmuS
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const Fmi2Byte, size: usize, state: *mut Fmi2FmuState) -> c_int {
     with_instance(c, "fmi2DeSerializeFMUstate", |inst| {
         let Some(blob) = slice(bytes as *const u8, size) else { return inst.refuse("fmi2DeSerializeFMUstate", "serializedState is NULL") };
-        match saved_state::deserialize(blob) {
+        match saved_state::deserialize(inst.interface(), blob) {
             Ok(s) => store_state(inst, "fmi2DeSerializeFMUstate", c, state, s),
             Err(reason) => inst.refuse("fmi2DeSerializeFMUstate", &format!("refused: {reason}")),
         }

@@ -1,13 +1,18 @@
-//! Packaging of `FBRMS.fmu`: `modelDescription.xml`, the cdylib renamed to
-//! `binaries/linux64/FBRMS.so`, and `documentation/index.html` generated from the table.
+//! Packaging of the FMUs, one per kind, all for the arm of one set of run parameters:
+//! `modelDescription.xml`, the one cdylib copied as `binaries/linux64/<modelIdentifier>.so`,
+//! `resources/fbrms.json` (the kind and the parameters, which `fmi2Instantiate` reads) and
+//! `documentation/index.html`, all generated from the kind's interface.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::params::RunParams;
 
-use super::description::{model_description_xml, MODEL_IDENTIFIER};
-use super::variables::{variables, Access, Causality, VarType};
+use super::interface::Interface;
+use super::kind::Kind;
+use super::resources::{ResourceFile, RESOURCE_FILE};
+use super::variables::{Causality, VarType};
 
 /// File name cargo gives the crate's cdylib.
 pub const CDYLIB_NAME: &str = "libfbrms.so";
@@ -37,9 +42,9 @@ pub fn is_from_these_sources(binary: &[u8]) -> bool {
     binary.windows(mark.len()).any(|w| w == mark)
 }
 
-/// Builds `out_dir/FBRMS.fmu` from the crate's cdylib found next to the running executable
-/// (or one directory up, where cargo puts it for examples, tests and benches).
-pub fn build_fmu(out_dir: &Path) -> Result<PathBuf> {
+/// The crate's cdylib next to the running executable (or one directory up, where cargo
+/// puts it for examples, tests and benches), refused when built from other sources.
+pub fn find_library() -> Result<PathBuf> {
     let exe = std::env::current_exe()?;
     let here = exe.parent().ok_or_else(|| Error::Io(format!("{} has no parent directory", exe.display())))?;
     let candidates = [here.join(CDYLIB_NAME), here.parent().map(|p| p.join(CDYLIB_NAME)).unwrap_or_default()];
@@ -53,22 +58,32 @@ pub fn build_fmu(out_dir: &Path) -> Result<PathBuf> {
             library.display()
         )));
     }
-    build_fmu_from(library, out_dir)
+    Ok(library.clone())
 }
 
-/// Builds `out_dir/FBRMS.fmu` around the given shared library.
-pub fn build_fmu_from(library: &Path, out_dir: &Path) -> Result<PathBuf> {
+/// Builds every kind's FMU for the arm of `params` into `out_dir` around the crate's cdylib
+/// (see [`find_library`]); returns their paths.
+pub fn build_fmus(out_dir: &Path, params: &RunParams) -> Result<Vec<PathBuf>> {
+    let library = find_library()?;
+    Kind::ALL.iter().map(|kind| build_fmu_from(&library, out_dir, &Interface::new(*kind, params)?, params)).collect()
+}
+
+/// Builds `out_dir/<modelIdentifier>.fmu` of `interface` (made from `params`) around the given shared library.
+pub fn build_fmu_from(library: &Path, out_dir: &Path, interface: &Interface, params: &RunParams) -> Result<PathBuf> {
     let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
     std::fs::create_dir_all(out_dir)?;
-    let path = out_dir.join(format!("{MODEL_IDENTIFIER}.fmu"));
+    let identifier = interface.kind.model_identifier();
+    let path = out_dir.join(format!("{identifier}.fmu"));
     let file = std::fs::File::create(&path).map_err(|e| Error::Io(format!("creating {}: {e}", path.display())))?;
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
     let zip_err = |e: zip::result::ZipError| Error::Io(format!("writing {}: {e}", path.display()));
-    let html = documentation();
-    let entries: [(String, &[u8]); 3] = [
-        ("modelDescription.xml".into(), model_description_xml().as_bytes()),
-        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), &binary),
+    let html = documentation(interface);
+    let resources = ResourceFile::new(interface.kind, params.clone()).to_json();
+    let entries: [(String, &[u8]); 4] = [
+        ("modelDescription.xml".into(), interface.model_description_xml().as_bytes()),
+        (format!("binaries/linux64/{identifier}.so"), &binary),
+        (format!("resources/{RESOURCE_FILE}"), resources.as_bytes()),
         ("documentation/index.html".into(), html.as_bytes()),
     ];
     for (name, bytes) in entries.iter() {
@@ -83,18 +98,55 @@ fn escape(text: &str) -> String {
     text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// `documentation/index.html`: every variable with its unit and meaning, and a usage example.
-pub fn documentation() -> String {
+/// What the kind is and how it steps, for its documentation page (HTML).
+fn kind_text(kind: Kind, links: usize, inputs: &str) -> String {
+    match kind {
+        Kind::ClosedLoop => format!(
+            r#"<p>A {links}-link planar arm on a 3-DoF spring base (x, y, rotation). The controller tracks an
+end-effector reference by resolved acceleration and uses the arm's redundant degrees of
+freedom to shape the reaction on the base: not at all (<code>none</code>), to zero
+(<code>mbdf</code>), to a damping force (<code>bedp</code>) or to an LQR optimum on the
+base's energy (<code>lqr</code>). Defaults reproduce the reference scenario: a figure-eight
+in 40 s, then a hold, 100 s in all.</p>
+<h2>Stepping</h2>
+<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
+(default 1 ms) at times <code>t + k dt</code>, the last one landing on <code>t + h</code>;
+the joint torques are recomputed at every internal step and held over it. Inputs ({inputs})
+are held over the communication step; an input set at a communication point re-evaluates
+the current state, so the torque and the reaction outputs see it at once. A diverging run
+or a singular configuration makes <code>fmi2DoStep</code> return <code>fmi2Discard</code>
+with <code>fmi2Terminated</code> true and a logged reason. FMU states can be saved,
+restored and serialized; a restored run continues bitwise.</p>"#
+        ),
+        Kind::Controller => format!(
+            r#"<p>The null-space reaction controller of a {links}-link planar arm on a 3-DoF spring base,
+alone: it measures the state (inputs <code>q_b</code>, <code>q_m</code>, <code>qd_b</code>,
+<code>qd_m</code>, the plant FMU's output names) and commands the joint torques
+<code>tau</code>. Its parameters are the law, the gains and its own model of the system,
+under the closed loop's names; they may differ from the plant's (model mismatch).</p>
+<h2>Stepping: a sampled-data controller</h2>
+<p><code>fmi2DoStep(t, h)</code> samples the inputs ({inputs}) set before it, computes the
+torque at <code>t</code> and holds it over <code>[t, t + h]</code>; the outputs after the
+step are that torque and the diagnostics of the same sample. No input reaches an output
+before the next step (FMI 2.0 forbids reading outputs after setting inputs without a step
+in between), so the outputs declare no direct dependency. A Gauss-Seidel master (this FMU's
+step, then the plant's with the torque just read) reproduces the closed loop
+<code>FBRMS.fmu</code> exactly at <code>h = dt</code>; a Jacobi master applies each torque one
+step late.</p>"#
+        ),
+    }
+}
+
+/// `documentation/index.html`: what the FMU is, how it steps, and every variable with its
+/// unit, start value and meaning.
+pub fn documentation(interface: &Interface) -> String {
     let mut rows = String::new();
-    for v in variables() {
+    for v in &interface.variables {
         let kind = match v.ty {
             VarType::Real => "Real".to_string(),
             VarType::Enumeration(e) => format!("Enumeration {} ({})", e.name, e.items.iter().enumerate().map(|(i, (n, _))| format!("{i} = {n}")).collect::<Vec<_>>().join(", ")),
         };
-        let start = match &v.access {
-            Access::Output(_) => String::new(),
-            _ => v.start().map(|s| format!("{s}")).unwrap_or_default(),
-        };
+        let start = v.start.map(|s| format!("{s}")).unwrap_or_default();
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
             escape(&v.name),
@@ -106,39 +158,31 @@ pub fn documentation() -> String {
             escape(&v.description)
         ));
     }
-    let inputs: Vec<&str> = variables().iter().filter(|v| v.causality == Causality::Input).map(|v| v.name.as_str()).collect();
+    let inputs: Vec<&str> = interface.variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.name.as_str()).collect();
+    let identifier = interface.kind.model_identifier();
+    let law = if interface.kind == Kind::ClosedLoop { "\n                      start_values={'controller': 3},       # 0 none, 1 mbdf, 2 bedp, 3 lqr" } else { "" };
+    let outputs = match interface.kind {
+        Kind::ClosedLoop => "['tracking_error', 'base_energy', 'base_energy_integral']",
+        Kind::Controller => "['tau[1]', 'tracking_error']",
+    };
     format!(
         r#"<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>FBRMS FMU</title>
+<html lang="en"><head><meta charset="utf-8"><title>{identifier} FMU</title>
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}</style>
 </head><body>
-<h1>FBRMS: flexible-base redundant manipulator (FMI 2.0 co-simulation)</h1>
-<p>A 3-link planar arm on a 3-DoF spring base (x, y, rotation). The controller tracks an
-end-effector reference by resolved acceleration and uses the arm's one redundant degree of
-freedom to shape the reaction on the base: not at all (<code>none</code>), to zero
-(<code>mbdf</code>), to a damping force (<code>bedp</code>) or to an LQR optimum on the
-base's energy (<code>lqr</code>). Defaults reproduce the reference scenario: a figure-eight
-in 40 s, then a hold, 100 s in all.</p>
-<h2>Stepping</h2>
-<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
-(default 1 ms) at times <code>t + k dt</code>, the last one landing on <code>t + h</code>;
-the joint torques are held over each internal step. Inputs ({inputs}) are held over the
-communication step. A diverging run or a singular configuration makes <code>fmi2DoStep</code>
-return <code>fmi2Discard</code> with <code>fmi2Terminated</code> true and a logged reason.
-FMU states can be saved, restored and serialized; a restored run continues bitwise.</p>
+<h1>{identifier}: flexible-base redundant manipulator (FMI 2.0 co-simulation)</h1>
+{text}
 <h2>Example (Python, fmpy)</h2>
 <pre>
 from fmpy import simulate_fmu
-result = simulate_fmu('FBRMS.fmu', stop_time=100.0, step_size=1e-3, output_interval=1e-3,
-                      start_values={{'controller': 3}},       # 0 none, 1 mbdf, 2 bedp, 3 lqr
-                      output=['tracking_error', 'base_energy', 'base_energy_integral'])
-print(result['base_energy'][-1])
+result = simulate_fmu('{identifier}.fmu', stop_time=100.0, step_size=1e-3, output_interval=1e-3,{law}
+                      output={outputs})
 </pre>
 <h2>Variables</h2>
 <table><tr><th>name</th><th>value reference</th><th>causality</th><th>type</th><th>unit</th><th>start</th><th>description</th></tr>
 {rows}</table>
 </body></html>
 "#,
-        inputs = inputs.join(", ")
+        text = kind_text(interface.kind, interface.links(), &inputs.join(", ")),
     )
 }

@@ -5,21 +5,21 @@
 //! patterns, and an FNV-1a checksum (u64) of everything before it. A blob from another
 //! FMU, another interface version (GUID), a truncated or altered blob is refused.
 //!
-//! The payload: phase, experiment, every parameter and input through the variable table,
-//! then the simulation: its reference and its evolving numbers (`Simulation::export_plain`).
-//! Restoring rebuilds the simulation from the saved parameters and overwrites those numbers,
-//! so the continuation is bitwise the one of the saved instance.
+//! The payload: phase, experiment, every parameter and input through the instance's
+//! variable table, then the running model's evolving numbers (`Running::export_plain`).
+//! Restoring rebuilds the model from the saved parameters and inputs and overwrites those
+//! numbers, so the continuation is bitwise the one of the saved instance. The GUID names
+//! the interface (kind, arm, start values), so a blob of another FMU is refused.
 
-use nalgebra::Vector2;
+use std::sync::Arc;
 
-use crate::params::FigureEightParams;
 use crate::state_io::{PlainSink, PlainSource};
-use crate::trajectory::{FigureEight, TaskPoint};
 
-use super::adapter::{build_simulation, Reference};
-use super::description::{fnv1a, guid};
+use super::adapter::start;
+use super::description::fnv1a;
 use super::instance::{ModelState, Phase};
-use super::variables::{variables, Access};
+use super::interface::Interface;
+use super::variables::Causality;
 
 const MAGIC: &[u8; 8] = b"FBRMSFMU";
 const VERSION: u32 = 1;
@@ -34,36 +34,19 @@ fn payload(state: &ModelState) -> Vec<f64> {
     out.put_bool(state.tolerance.is_some());
     out.put(state.tolerance.unwrap_or(0.0));
     out.put_bool(state.terminated);
-    for v in variables() {
-        match &v.access {
-            Access::Parameter { get, .. } => out.put(get(&state.params)),
-            Access::Input { get, .. } => out.put(get(&state.inputs)),
-            Access::Output(_) => {}
-        }
+    for v in state.interface.variables.iter().filter(|v| v.causality != Causality::Output) {
+        out.put(v.get(&state.params, &state.signals));
     }
-    out.put_bool(state.sim.is_some());
-    if let Some(sim) = &state.sim {
-        match sim.trajectory() {
-            Reference::FigureEight(f) => {
-                out.put(0.0);
-                out.put_all(f.center.as_slice());
-                out.put_all(&[f.params.amplitude_x, f.params.amplitude_y, f.params.period]);
-            }
-            Reference::External(p) => {
-                out.put(1.0);
-                for v in [&p.position, &p.velocity, &p.acceleration] {
-                    out.put_all(v.as_slice());
-                }
-            }
-        }
-        sim.export_plain(&mut out);
+    out.put_bool(state.running.is_some());
+    if let Some(running) = &state.running {
+        running.export_plain(&mut out);
     }
     out
 }
 
 pub fn serialize(state: &ModelState) -> Vec<u8> {
     let values = payload(state);
-    let guid = guid().as_bytes();
+    let guid = state.interface.guid().as_bytes();
     let mut bytes = Vec::with_capacity(8 + 4 + 4 + guid.len() + 8 + 8 * values.len() + 8);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&VERSION.to_le_bytes());
@@ -99,8 +82,8 @@ impl<'a> Cursor<'a> {
     }
 }
 
-/// Checks the frame and returns the payload values.
-fn unframe(bytes: &[u8]) -> Result<Vec<f64>, String> {
+/// Checks the frame against the interface's GUID and returns the payload values.
+fn unframe(interface: &Interface, bytes: &[u8]) -> Result<Vec<f64>, String> {
     let mut c = Cursor(bytes);
     if c.take(8, "magic number")? != MAGIC {
         return Err("not an FBRMS FMU state (wrong magic number)".into());
@@ -111,8 +94,8 @@ fn unframe(bytes: &[u8]) -> Result<Vec<f64>, String> {
     }
     let guid_len = c.u32("GUID length")? as usize;
     let saved_guid = c.take(guid_len, "GUID")?;
-    if saved_guid != guid().as_bytes() {
-        return Err(format!("saved by an FMU with GUID {}, this one is {}", String::from_utf8_lossy(saved_guid), guid()));
+    if saved_guid != interface.guid().as_bytes() {
+        return Err(format!("saved by an FMU with GUID {}, this one ({}) is {}", String::from_utf8_lossy(saved_guid), interface.kind.model_identifier(), interface.guid()));
     }
     let count = c.u64("payload length")?;
     let body = usize::try_from(count).ok().and_then(|n| n.checked_mul(8)).ok_or("the payload length is absurd")?;
@@ -127,11 +110,13 @@ fn unframe(bytes: &[u8]) -> Result<Vec<f64>, String> {
     Ok(payload.chunks_exact(8).map(|b| f64::from_bits(u64::from_le_bytes(b.try_into().expect("8 bytes")))).collect())
 }
 
-pub fn deserialize(bytes: &[u8]) -> Result<ModelState, String> {
-    let values = unframe(bytes)?;
+/// A state of an instance of `interface` from its serialized form.
+pub fn deserialize(interface: &Arc<Interface>, bytes: &[u8]) -> Result<ModelState, String> {
+    let values = unframe(interface, bytes)?;
     let mut input = PlainSource::new(&values);
     let e = |e: crate::Error| e.to_string();
-    let mut state = ModelState { phase: Phase::from_code(input.take_u64().map_err(e)?).ok_or("unknown phase code")?, ..ModelState::default() };
+    let mut state = ModelState::new(interface.clone());
+    state.phase = Phase::from_code(input.take_u64().map_err(e)?).ok_or("unknown phase code")?;
     if state.phase == Phase::Fatal {
         return Err("the saved instance was in the fatal state".into());
     }
@@ -143,46 +128,15 @@ pub fn deserialize(bytes: &[u8]) -> Result<ModelState, String> {
     let tolerance = input.take().map_err(e)?;
     state.tolerance = tolerance_defined.then_some(tolerance);
     state.terminated = input.take_bool().map_err(e)?;
-    for v in variables() {
-        let value = match &v.access {
-            Access::Output(_) => continue,
-            _ => input.take().map_err(e)?,
-        };
+    for v in interface.variables.iter().filter(|v| v.causality != Causality::Output) {
+        let value = input.take().map_err(e)?;
         v.check_value(value)?;
-        match &v.access {
-            Access::Parameter { set, .. } => set(&mut state.params, value),
-            Access::Input { set, .. } => set(&mut state.inputs, value),
-            Access::Output(_) => unreachable!(),
-        }
+        v.set(&mut state.params, &mut state.signals, value);
     }
     if input.take_bool().map_err(e)? {
-        let mut sim = build_simulation(&state.params, &state.inputs, state.start_time).map_err(|err| format!("cannot rebuild the saved simulation: {err}"))?;
-        let tag = input.take().map_err(e)?;
-        let reference = if tag == 0.0 {
-            let mut n = [0.0; 5];
-            input.take_into(&mut n).map_err(e)?;
-            let params = FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4] };
-            Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params).map_err(e)?)
-        } else if tag == 1.0 {
-            let mut n = [0.0; 6];
-            input.take_into(&mut n).map_err(e)?;
-            let point = TaskPoint { position: Vector2::new(n[0], n[1]), velocity: Vector2::new(n[2], n[3]), acceleration: Vector2::new(n[4], n[5]) };
-            if !point.is_finite() {
-                return Err("the saved external reference is not finite".into());
-            }
-            Reference::External(point)
-        } else {
-            return Err(format!("unknown reference kind {tag}"));
-        };
-        if std::mem::discriminant(&reference) != std::mem::discriminant(sim.trajectory()) {
-            return Err("the saved reference kind contradicts the saved reference_source".into());
-        }
-        *sim.trajectory_mut() = reference;
-        sim.import_plain(&mut input).map_err(e)?;
-        if !sim.state().is_finite() || !sim.time().is_finite() {
-            return Err("the saved simulation state is not finite".into());
-        }
-        state.sim = Some(sim);
+        let mut running = start(interface.kind, &state.params, &state.signals, state.start_time).map_err(|err| format!("cannot rebuild the saved simulation: {err}"))?;
+        running.import_plain(&mut input).map_err(e)?;
+        state.running = Some(running);
     }
     if input.remaining() != 0 {
         return Err(format!("{} values left over after the state was read", input.remaining()));

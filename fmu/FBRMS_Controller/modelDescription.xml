@@ -1,0 +1,306 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{a8ec3d3b-eac4-c8ab-7cce-fe23eb81ede8}" description="Null-space reaction controller (none, MBDF, BEDP, LQR) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="FBRMS_Controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="1/s">
+      <BaseUnit s="-1"/>
+    </Unit>
+    <Unit name="1/s2">
+      <BaseUnit s="-2"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="N/m">
+      <BaseUnit kg="1" s="-2"/>
+    </Unit>
+    <Unit name="N.m/rad">
+      <BaseUnit kg="1" m="2" s="-2" rad="-1"/>
+    </Unit>
+    <Unit name="N.s/m">
+      <BaseUnit kg="1" s="-1"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+    <Unit name="1/(N2.s)">
+      <BaseUnit kg="-2" m="-2" s="3"/>
+    </Unit>
+    <Unit name="J.s">
+      <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
+    <Unit name="J">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="Law" description="Null-space reaction-control law">
+      <Enumeration>
+        <Item name="none" value="0" description="no null-space control: only the joint damping D_mc acts on the self-motion"/>
+        <Item name="mbdf" value="1" description="minimum base deflection force: drive the base reaction to zero (paper eq 21)"/>
+        <Item name="bedp" value="2" description="base energy dissipation path: drive the base reaction to G qd_b (eq 29)"/>
+        <Item name="lqr" value="3" description="LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="ReferenceSource" description="Where the end-effector reference comes from">
+      <Enumeration>
+        <Item name="figure_eight" value="0" description="the internal figure-eight (A_x, A_y, T_traj) centred on the initial tip position"/>
+        <Item name="external" value="1" description="the inputs x_d, y_d, vx_d, vy_d, ax_d, ay_d"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logStatusError" description="Refused calls and failures: wrong state, bad pointers or value references, invalid values"/>
+    <Category name="logStatusWarning" description="Questionable but accepted use"/>
+    <Category name="logStatusDiscard" description="Steps the simulation could not complete (divergence, singular configuration)"/>
+    <Category name="logCalls" description="Every API call with its arguments (verbose)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="100" stepSize="0.001"/>
+  <ModelVariables>
+    <ScalarVariable name="controller" valueReference="0" description="Null-space reaction-control law: none (0), mbdf (1), bedp (2), lqr (3)" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="Law" start="3"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference_source" valueReference="1" description="End-effector reference: internal figure_eight (0) or the external inputs x_d..ay_d (1)" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="ReferenceSource" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="Kp" valueReference="2" description="Task position gain, K_p = Kp I (eq 41)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1/s2" min="0" start="200"/>
+    </ScalarVariable>
+    <ScalarVariable name="Kd" valueReference="3" description="Task velocity gain, K_d = Kd I (eq 41)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1/s" min="0" start="14.14"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_mc[1]" valueReference="4" description="Joint damping of the self-motion, joint 1 (D_mc, eq 42)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="195"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_mc[2]" valueReference="5" description="Joint damping of the self-motion, joint 2 (D_mc, eq 42)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="130"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_mc[3]" valueReference="6" description="Joint damping of the self-motion, joint 3 (D_mc, eq 42)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="104"/>
+    </ScalarVariable>
+    <ScalarVariable name="G[1]" valueReference="7" description="BEDP base damping gain, x axis (G, eq 29)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s/m" min="0" start="1500"/>
+    </ScalarVariable>
+    <ScalarVariable name="G[2]" valueReference="8" description="BEDP base damping gain, y axis (G, eq 29)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s/m" min="0" start="1000"/>
+    </ScalarVariable>
+    <ScalarVariable name="G[3]" valueReference="9" description="BEDP base damping gain, rotation axis (G, eq 29)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="500"/>
+    </ScalarVariable>
+    <ScalarVariable name="W" valueReference="10" description="LQR weight of the base reaction, W = W I (eq 33); its third axis weighs N m^2 alike" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1/(N2.s)" min="0" start="0.001"/>
+    </ScalarVariable>
+    <ScalarVariable name="relative_rank_cutoff" valueReference="11" description="Arms of 4 or more links: directions of H_bm S weaker than this fraction of the strongest are dropped (0 keeps them all: the exact laws; below 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="K_b[1]" valueReference="12" description="Base spring stiffness, x axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N/m" min="0" start="1748"/>
+    </ScalarVariable>
+    <ScalarVariable name="K_b[2]" valueReference="13" description="Base spring stiffness, y axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N/m" min="0" start="751"/>
+    </ScalarVariable>
+    <ScalarVariable name="K_b[3]" valueReference="14" description="Base spring stiffness, rotation axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m/rad" min="0" start="39321"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_b[1]" valueReference="15" description="Base viscous damping, x axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s/m" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_b[2]" valueReference="16" description="Base viscous damping, y axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.s/m" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="D_b[3]" valueReference="17" description="Base viscous damping, rotation axis" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m.s/rad" min="0" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_base" valueReference="18" description="Mass of the base body" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="490.35"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_base" valueReference="19" description="Moment of inertia of the base body about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="87.56"/>
+    </ScalarVariable>
+    <ScalarVariable name="l_base" valueReference="20" description="Length of the base body, from its spring-mounted root to joint 1" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1.006"/>
+    </ScalarVariable>
+    <ScalarVariable name="lc_base" valueReference="21" description="Distance from the base root to the base body's centre of mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.7"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_link[1]" valueReference="22" description="Mass of link 1" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="55.67"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_link[1]" valueReference="23" description="Moment of inertia of link 1 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="49.52"/>
+    </ScalarVariable>
+    <ScalarVariable name="l_link[1]" valueReference="24" description="Length of link 1, joint to joint" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="2.08"/>
+    </ScalarVariable>
+    <ScalarVariable name="lc_link[1]" valueReference="25" description="Distance from joint 1 to the centre of mass of link 1" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1.04"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_link[2]" valueReference="26" description="Mass of link 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="91.93"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_link[2]" valueReference="27" description="Moment of inertia of link 2 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="74.91"/>
+    </ScalarVariable>
+    <ScalarVariable name="l_link[2]" valueReference="28" description="Length of link 2, joint to joint" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="2.08"/>
+    </ScalarVariable>
+    <ScalarVariable name="lc_link[2]" valueReference="29" description="Distance from joint 2 to the centre of mass of link 2" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.78"/>
+    </ScalarVariable>
+    <ScalarVariable name="m_link[3]" valueReference="30" description="Mass of link 3" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg" min="0" start="456.53"/>
+    </ScalarVariable>
+    <ScalarVariable name="I_link[3]" valueReference="31" description="Moment of inertia of link 3 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="kg.m2" min="0" start="80.11"/>
+    </ScalarVariable>
+    <ScalarVariable name="l_link[3]" valueReference="32" description="Length of link 3, joint to joint (the last link: joint to tip)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.862"/>
+    </ScalarVariable>
+    <ScalarVariable name="lc_link[3]" valueReference="33" description="Distance from joint 3 to the centre of mass of link 3" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.475"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m_start[1]" valueReference="34" description="Initial angle of joint 1 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" start="-0.3440043955680824"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m_start[2]" valueReference="35" description="Initial angle of joint 2 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" start="0.7853981633974483"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m_start[3]" valueReference="36" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" start="-1.0485938145981932"/>
+    </ScalarVariable>
+    <ScalarVariable name="A_x" valueReference="37" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" start="0.3"/>
+    </ScalarVariable>
+    <ScalarVariable name="A_y" valueReference="38" description="Figure-eight half-height in y (internal reference)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" start="0.8"/>
+    </ScalarVariable>
+    <ScalarVariable name="T_traj" valueReference="39" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="40"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_b[1]" valueReference="40" description="Base deflection, x axis" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_b[2]" valueReference="41" description="Base deflection, y axis" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_b[3]" valueReference="42" description="Base deflection, rotation axis" causality="input" variability="continuous">
+      <Real unit="rad" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m[1]" valueReference="43" description="Angle of joint 1" causality="input" variability="continuous">
+      <Real unit="rad" start="-0.3440043955680824"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m[2]" valueReference="44" description="Angle of joint 2" causality="input" variability="continuous">
+      <Real unit="rad" start="0.7853981633974483"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_m[3]" valueReference="45" description="Angle of joint 3" causality="input" variability="continuous">
+      <Real unit="rad" start="-1.0485938145981932"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_b[1]" valueReference="46" description="Base deflection rate, x axis" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_b[2]" valueReference="47" description="Base deflection rate, y axis" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_b[3]" valueReference="48" description="Base deflection rate, rotation axis" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_m[1]" valueReference="49" description="Rate of joint 1" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_m[2]" valueReference="50" description="Rate of joint 2" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_m[3]" valueReference="51" description="Rate of joint 3" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="x_d" valueReference="52" description="External reference: desired tip x position" causality="input" variability="continuous">
+      <Real unit="m" start="5.552699615786256"/>
+    </ScalarVariable>
+    <ScalarVariable name="y_d" valueReference="53" description="External reference: desired tip y position" causality="input" variability="continuous">
+      <Real unit="m" start="-0.30475532097693087"/>
+    </ScalarVariable>
+    <ScalarVariable name="vx_d" valueReference="54" description="External reference: desired tip x velocity" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="vy_d" valueReference="55" description="External reference: desired tip y velocity" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="ax_d" valueReference="56" description="External reference: desired tip x acceleration" causality="input" variability="continuous">
+      <Real unit="m/s2" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="ay_d" valueReference="57" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
+      <Real unit="m/s2" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau[1]" valueReference="58" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau[2]" valueReference="59" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau[3]" valueReference="60" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="x_ref" valueReference="61" description="Reference tip x position in use (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="y_ref" valueReference="62" description="Reference tip y position in use (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="tracking_error" valueReference="63" description="Tracking error norm |x - x_d|" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="redundancy_health" valueReference="64" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="59" dependencies=""/>
+      <Unknown index="60" dependencies=""/>
+      <Unknown index="61" dependencies=""/>
+      <Unknown index="62" dependencies=""/>
+      <Unknown index="63" dependencies=""/>
+      <Unknown index="64" dependencies=""/>
+      <Unknown index="65" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="59"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63"/>
+      <Unknown index="64"/>
+      <Unknown index="65"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

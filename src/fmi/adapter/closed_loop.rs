@@ -1,0 +1,106 @@
+//! The closed loop: `Simulation<NM, Reference>` built as `scenario::tracking` builds it
+//! (same centre, same reach check, same configuration), so an FMU run and a native run
+//! take the same steps.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::scenario::sim_config;
+use crate::sim::Simulation;
+use crate::state_io::PlainSource;
+use crate::trajectory::FigureEight;
+
+use super::super::signals::{FlatState, Signals};
+use super::{figure_eight_center, initial_state, split_step, FmuParams, Reference, ReferenceSource, Running};
+
+#[derive(Debug, Clone)]
+pub struct ClosedLoopRun<const NM: usize> {
+    pub sim: Simulation<NM, Reference>,
+}
+
+impl<const NM: usize> ClosedLoopRun<NM> {
+    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
+        let run = params.validated_run()?;
+        let model = Model::<NM>::new(&run.system)?;
+        let initial = initial_state(&run, true);
+        let config = sim_config(&run);
+        let mut sim = match params.reference_source {
+            ReferenceSource::FigureEight => {
+                let path = Reference::FigureEight(FigureEight::new(figure_eight_center(&model, &run), run.trajectory)?);
+                // The figure-eight holds still after its period, so checking up to then covers any run.
+                let check_end = run.trajectory.period.max(start_time + run.dt);
+                Simulation::checked(model, params.law, &run.gains, path, initial, start_time, check_end, config, &[])?
+            }
+            ReferenceSource::External => {
+                if !signals.reference.is_finite() {
+                    return Err(Error::NonFinite { name: "external reference".into() });
+                }
+                Simulation::new(model, params.law, &run.gains, Reference::External(signals.reference), initial, start_time, config, &[])?
+            }
+        };
+        // Only a non-zero force re-evaluates the initial state, so a run without one is
+        // bitwise the native run.
+        if signals.base_force != nalgebra::Vector3::zeros() {
+            sim.set_base_force(signals.base_force)?;
+            sim.refresh()?;
+        }
+        Ok(ClosedLoopRun { sim })
+    }
+}
+
+impl<const NM: usize> Running for ClosedLoopRun<NM> {
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    fn consume(&mut self, signals: &Signals) -> Result<()> {
+        let mut reference = *self.sim.trajectory();
+        if reference.take_input(&signals.reference) {
+            *self.sim.trajectory_mut() = reference;
+        }
+        if *self.sim.base_force() != signals.base_force {
+            self.sim.set_base_force(signals.base_force)?;
+        }
+        Ok(())
+    }
+
+    fn publish(&mut self, signals: &mut Signals) -> Result<()> {
+        self.sim.refresh()?;
+        let integral = self.sim.base_energy_integral();
+        let snap = self.sim.snapshot();
+        signals.state = FlatState::from_state(snap.state);
+        signals.tip = snap.control.tip;
+        signals.reference_position = snap.reference.position;
+        signals.tracking_error = snap.control.tracking_error();
+        signals.reaction = snap.reaction;
+        signals.base_energy = snap.control.base_energy;
+        signals.base_energy_integral = integral;
+        signals.set_torque(&snap.control.tau);
+        signals.redundancy_health = snap.control.relative_health;
+        Ok(())
+    }
+
+    fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
+        let dt = self.sim.config().dt;
+        split_step(t, h, dt, |t_next| self.sim.advance_to(t_next))
+    }
+
+    fn export_plain(&self, out: &mut Vec<f64>) {
+        self.sim.trajectory().export_plain(out);
+        self.sim.export_plain(out);
+    }
+
+    fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
+        let mut reference = *self.sim.trajectory();
+        reference.import_plain(input)?;
+        *self.sim.trajectory_mut() = reference;
+        self.sim.import_plain(input)?;
+        if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
+            return Err(Error::NonFinite { name: "saved simulation state".into() });
+        }
+        Ok(())
+    }
+
+    fn clone_box(&self) -> Box<dyn Running> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,153 @@
+//! The controller alone, as a sampled-data system: a communication step from `t` to `t + h`
+//! computes the torque from the measured state and the reference at `t` (the inputs set
+//! before the step) and holds it over the step. FMI 2.0 forbids reading outputs after
+//! setting inputs without a step in between (§4.2.4), so this is the only causal reading;
+//! a Gauss-Seidel master that steps the controller before the plant reproduces the closed
+//! loop exactly, whose torque is also computed at `t` and held over `[t, t + h]`.
+
+use crate::control::{ControlOutput, Controller};
+use crate::error::{Error, Result};
+use crate::model::{Data, Model, State};
+use crate::scenario::sim_config;
+use crate::sim::{check_reach, SimConfig};
+use crate::state_io::{PlainSink, PlainSource};
+use crate::trajectory::{FigureEight, Trajectory};
+
+use super::super::signals::Signals;
+use super::{figure_eight_center, FmuParams, Reference, ReferenceSource, Running};
+
+#[derive(Debug, Clone)]
+pub struct ControllerRun<const NM: usize> {
+    /// The controller's own model of the system (may differ from the plant's).
+    model: Model<NM>,
+    data: Data<NM>,
+    controller: Controller<NM>,
+    reference: Reference,
+    /// The measured state, as last set.
+    measured: State<NM>,
+    /// The FMU's time: the end of the last step (the start time before the first).
+    time: f64,
+    /// When the held output was computed.
+    sample_time: f64,
+    /// The inputs changed since the held output was computed.
+    stale: bool,
+    output: ControlOutput<NM>,
+}
+
+impl<const NM: usize> ControllerRun<NM> {
+    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
+        let run = params.validated_run()?;
+        let model = Model::<NM>::new(&run.system)?;
+        let config = sim_config(&run);
+        let reference = match params.reference_source {
+            ReferenceSource::FigureEight => {
+                let path = Reference::FigureEight(FigureEight::new(figure_eight_center(&model, &run), run.trajectory)?);
+                // The controller has no integration step; the reach is checked every millisecond.
+                let dt = SimConfig::default().dt;
+                check_reach(&model, &path, start_time, run.trajectory.period.max(start_time + dt), dt, config.reach_margin)?;
+                path
+            }
+            ReferenceSource::External => {
+                if !signals.reference.is_finite() {
+                    return Err(Error::NonFinite { name: "external reference".into() });
+                }
+                Reference::External(signals.reference)
+            }
+        };
+        let controller = Controller::new(&model, params.law, &run.gains, config.controller)?;
+        let mut run = ControllerRun {
+            model,
+            data: Data::new(),
+            controller,
+            reference,
+            measured: signals.state.to_state(),
+            time: start_time,
+            sample_time: start_time,
+            stale: true,
+            output: ControlOutput::zeros(),
+        };
+        run.sample(start_time)?;
+        Ok(run)
+    }
+
+    /// Computes the torque from the current inputs at `t`.
+    fn sample(&mut self, t: f64) -> Result<()> {
+        let reference = self.reference.sample(t);
+        self.output = *self.controller.compute(&self.model, &mut self.data, &self.measured, &reference, t)?;
+        self.sample_time = t;
+        self.stale = false;
+        Ok(())
+    }
+}
+
+impl<const NM: usize> Running for ControllerRun<NM> {
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn consume(&mut self, signals: &Signals) -> Result<()> {
+        self.stale |= self.reference.take_input(&signals.reference);
+        let measured = signals.state.to_state::<NM>();
+        if measured != self.measured {
+            if !measured.is_finite() {
+                return Err(Error::NonFinite { name: "measured state".into() });
+            }
+            self.measured = measured;
+            self.stale = true;
+        }
+        Ok(())
+    }
+
+    /// The held output: no input set after the step reaches it before the next step.
+    fn publish(&mut self, signals: &mut Signals) -> Result<()> {
+        signals.set_torque(&self.output.tau);
+        signals.reference_position = self.output.reference;
+        signals.tracking_error = self.output.tracking_error();
+        signals.redundancy_health = self.output.relative_health;
+        Ok(())
+    }
+
+    fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
+        // The output computed at initialization is reused for the first step when nothing
+        // changed since, so the controller evaluates each sample once (as the closed loop).
+        if self.stale || self.sample_time != t {
+            self.sample(t)?;
+        }
+        self.time = t + h;
+        Ok(())
+    }
+
+    fn export_plain(&self, out: &mut Vec<f64>) {
+        self.reference.export_plain(out);
+        for c in [&self.measured.q, &self.measured.qd] {
+            out.put_all(c.base.as_slice());
+            out.put_all(c.arm.as_slice());
+        }
+        out.put(self.time);
+        out.put(self.sample_time);
+        out.put_bool(self.stale);
+        self.output.export_plain(out);
+        self.controller.export_plain(out);
+    }
+
+    fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
+        self.reference.import_plain(input)?;
+        for c in [&mut self.measured.q, &mut self.measured.qd] {
+            input.take_into(c.base.as_mut_slice())?;
+            input.take_into(c.arm.as_mut_slice())?;
+        }
+        self.time = input.take()?;
+        self.sample_time = input.take()?;
+        self.stale = input.take_bool()?;
+        self.output.import_plain(input)?;
+        self.controller.import_plain(input)?;
+        if !self.measured.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
+            return Err(Error::NonFinite { name: "saved controller state".into() });
+        }
+        Ok(())
+    }
+
+    fn clone_box(&self) -> Box<dyn Running> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,232 @@
+//! The model adapters: the FMU's parameters as plain Rust values, and for each kind the
+//! running model they build (generic over the arm size) behind one object-safe trait that
+//! the generic FMI layer drives. Nothing here knows FMI.
+//!
+//! - [`closed_loop`]: `Simulation<NM, Reference>` (plant, controller and reference);
+//! - [`controller`]: the sampled-data controller alone.
+
+pub mod closed_loop;
+pub mod controller;
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::control::Law;
+use crate::error::{Error, Result};
+use crate::model::{Model, State};
+use crate::params::RunParams;
+use crate::scenario::tip_position;
+use crate::state_io::{PlainSink, PlainSource};
+use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
+use crate::with_arm_links;
+
+use super::kind::Kind;
+use super::signals::{FlatState, Signals};
+
+/// Where the task reference comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceSource {
+    /// The scenario's figure-eight, centred on the initial tip position.
+    FigureEight = 0,
+    /// The inputs `x_d, y_d, vx_d, vy_d, ax_d, ay_d`, held over each communication step.
+    External = 1,
+}
+
+impl ReferenceSource {
+    pub fn from_code(code: i32) -> Option<Self> {
+        match code {
+            0 => Some(ReferenceSource::FigureEight),
+            1 => Some(ReferenceSource::External),
+            _ => None,
+        }
+    }
+}
+
+/// The reference a closed loop or a controller follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reference {
+    FigureEight(FigureEight),
+    External(TaskPoint),
+}
+
+impl Trajectory for Reference {
+    #[inline]
+    fn sample(&self, t: f64) -> TaskPoint {
+        match self {
+            Reference::FigureEight(f) => f.sample(t),
+            Reference::External(p) => *p,
+        }
+    }
+}
+
+impl Reference {
+    /// Takes a changed external reference; true when it changed.
+    pub fn take_input(&mut self, input: &TaskPoint) -> bool {
+        match self {
+            Reference::External(point) if point != input => {
+                *point = *input;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    pub fn export_plain(&self, out: &mut impl PlainSink) {
+        match self {
+            Reference::FigureEight(f) => {
+                out.put(0.0);
+                out.put_all(f.center.as_slice());
+                out.put_all(&[f.params.amplitude_x, f.params.amplitude_y, f.params.period]);
+            }
+            Reference::External(p) => {
+                out.put(1.0);
+                for v in [&p.position, &p.velocity, &p.acceleration] {
+                    out.put_all(v.as_slice());
+                }
+            }
+        }
+    }
+
+    /// Restores what [`Reference::export_plain`] wrote over a reference of the same source.
+    pub fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
+        let corrupt = |reason: &str| Error::InvalidParameter { name: "saved reference".into(), reason: reason.into() };
+        let tag = input.take()?;
+        let restored = if tag == 0.0 {
+            let mut n = [0.0; 5];
+            input.take_into(&mut n)?;
+            let params = crate::params::FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4] };
+            Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params)?)
+        } else if tag == 1.0 {
+            let mut n = [0.0; 6];
+            input.take_into(&mut n)?;
+            let point = TaskPoint { position: Vector2::new(n[0], n[1]), velocity: Vector2::new(n[2], n[3]), acceleration: Vector2::new(n[4], n[5]) };
+            if !point.is_finite() {
+                return Err(corrupt("the external reference is not finite"));
+            }
+            Reference::External(point)
+        } else {
+            return Err(corrupt(&format!("unknown reference kind {tag}")));
+        };
+        if std::mem::discriminant(&restored) != std::mem::discriminant(self) {
+            return Err(corrupt("its kind contradicts the saved reference_source"));
+        }
+        *self = restored;
+        Ok(())
+    }
+}
+
+/// Every parameter of every kind. `run.duration` is unused (the master sets the time span).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FmuParams {
+    pub run: RunParams,
+    pub law: Law,
+    pub reference_source: ReferenceSource,
+}
+
+impl FmuParams {
+    /// The FMU's parameters for a run's: LQR (NONE for a 2-link arm, which has no
+    /// redundancy), the internal figure-eight.
+    pub fn from_run(run: RunParams) -> Self {
+        let law = if run.system.arm_links() > 2 { Law::Lqr } else { Law::None };
+        FmuParams { run, law, reference_source: ReferenceSource::FigureEight }
+    }
+
+    pub fn links(&self) -> usize {
+        self.run.system.arm_links()
+    }
+
+    /// The run parameters a model is built from: validated, with a duration RunParams
+    /// accepts (the FMU's span is the master's business).
+    pub fn validated_run(&self) -> Result<RunParams> {
+        let mut run = self.run.clone();
+        run.duration = run.dt.max(run.trajectory.period);
+        run.validate()?;
+        Ok(run)
+    }
+}
+
+impl Default for FmuParams {
+    fn default() -> Self {
+        FmuParams::from_run(RunParams::default())
+    }
+}
+
+/// The initial state of a run: at rest, the arm at its initial angles, the base deflected
+/// by `initial_base_deflection` when `with_base_deflection`.
+pub fn initial_state<const NM: usize>(run: &RunParams, with_base_deflection: bool) -> State<NM> {
+    let base = if with_base_deflection { Vector3::from(run.initial_base_deflection) } else { Vector3::zeros() };
+    State::at_rest(base, nalgebra::SVector::from_column_slice(&run.initial_arm_angles))
+}
+
+/// The internal figure-eight's centre: the tip at the initial arm angles, base undeflected.
+pub fn figure_eight_center<const NM: usize>(model: &Model<NM>, run: &RunParams) -> Vector2<f64> {
+    tip_position(model, &initial_state(run, false))
+}
+
+/// The start values of the signals for these parameters (see [`Signals::start`]).
+pub fn start_signals(params: &FmuParams) -> Result<Signals> {
+    let run = params.validated_run()?;
+    with_arm_links!(run.system.arm_links(), NM => {
+        let model = Model::<NM>::new(&run.system)?;
+        Ok(Signals::start(FlatState::from_state(&initial_state::<NM>(&run, true)), figure_eight_center(&model, &run)))
+    })
+}
+
+/// A kind's model while it runs, whatever the arm size: what the generic FMI layer needs.
+pub trait Running: Send {
+    /// The model's time: the end of the last communication step.
+    fn time(&self) -> f64;
+    /// Takes the current inputs (re-evaluated lazily when they changed).
+    fn consume(&mut self, signals: &Signals) -> Result<()>;
+    /// Writes the outputs at the current time into `signals`.
+    fn publish(&mut self, signals: &mut Signals) -> Result<()>;
+    /// One communication step from `t` (the model's time) to `t + h`.
+    fn communication_step(&mut self, t: f64, h: f64) -> Result<()>;
+    /// Everything that evolves, as plain numbers (see [`crate::state_io`]).
+    fn export_plain(&self, out: &mut Vec<f64>);
+    /// Restores what `export_plain` wrote into a model built from the same parameters and inputs.
+    fn import_plain(&mut self, input: &mut PlainSource) -> Result<()>;
+    fn clone_box(&self) -> Box<dyn Running>;
+}
+
+impl Clone for Box<dyn Running> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// Builds the running model of `kind` at `start_time`: the one place where the run-time
+/// arm size becomes a type.
+pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Box<dyn Running>> {
+    if !start_time.is_finite() {
+        return Err(Error::NonFinite { name: "start time".into() });
+    }
+    with_arm_links!(params.links(), NM => match kind {
+        Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+    })
+}
+
+/// Steps from `t` to `t + h` in steps of at most `dt` at times `t + k dt`, the last one
+/// landing on `t + h` exactly; `advance_to` takes one step to the time it is given.
+pub fn split_step(t: f64, h: f64, dt: f64, mut advance_to: impl FnMut(f64) -> Result<()>) -> Result<()> {
+    let end = t + h;
+    let eps = 1e-9 * dt;
+    let mut k: u64 = 1;
+    loop {
+        let t_next = t + k as f64 * dt;
+        if t_next >= end - eps {
+            return advance_to(end);
+        }
+        advance_to(t_next)?;
+        k += 1;
+    }
+}
+
+/// True for the failures that mean the run itself can go no further (the master should stop),
+/// as opposed to a misuse of the interface.
+pub fn is_run_failure(e: &Error) -> bool {
+    matches!(
+        e,
+        Error::Diverged { .. } | Error::RedundancySingular { .. } | Error::KinematicSingularity { .. } | Error::NotPositiveDefinite { .. } | Error::Riccati { .. }
+    )
+}

@@ -1,0 +1,133 @@
+//! An FMU's interface: its kind, its start values, its variable table, its
+//! `modelDescription.xml` and GUID, all derived from one kind and one set of run
+//! parameters. Built once per distinct resources file and cached process-wide, so a master
+//! that instantiates the same FMU 100 000 times builds the table once.
+
+use std::sync::{Arc, LazyLock, Mutex};
+
+use crate::error::{Error, Result};
+use crate::params::RunParams;
+use crate::MAX_ARM_LINKS;
+
+use super::adapter::{start_signals, FmuParams};
+use super::description;
+use super::kind::Kind;
+use super::resources::{directory_of, ResourceFile, RESOURCE_FILE};
+use super::signals::Signals;
+use super::tables::table;
+use super::variables::Variable;
+
+pub struct Interface {
+    pub kind: Kind,
+    /// Start values of the parameters and the signals (inputs).
+    pub params: FmuParams,
+    pub signals: Signals,
+    pub variables: Vec<Variable>,
+    guid: String,
+    xml: String,
+}
+
+impl std::fmt::Debug for Interface {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Interface({}, {} links, {})", self.kind.name(), self.links(), self.guid)
+    }
+}
+
+impl Interface {
+    /// The interface of `kind` for the arm and start values of `run`.
+    pub fn new(kind: Kind, run: &RunParams) -> Result<Interface> {
+        let links = run.system.arm_links();
+        if !(2..=MAX_ARM_LINKS).contains(&links) {
+            return Err(Error::InvalidParameter { name: "links".into(), reason: format!("arms of {links} links are not supported (2..={MAX_ARM_LINKS})") });
+        }
+        let params = FmuParams::from_run(run.clone());
+        let signals = start_signals(&params)?;
+        let variables = table(kind, &params, &signals);
+        let (guid, xml) = description::generate(kind, params.links(), &variables);
+        Ok(Interface { kind, params, signals, variables, guid, xml })
+    }
+
+    /// The interface of `kind` with the reference scenario's 3-link arm (cached).
+    pub fn default_of(kind: Kind) -> Arc<Interface> {
+        static DEFAULTS: LazyLock<Vec<Arc<Interface>>> =
+            LazyLock::new(|| Kind::ALL.iter().map(|k| Arc::new(Interface::new(*k, &RunParams::default()).expect("the defaults are valid"))).collect());
+        DEFAULTS[Kind::ALL.iter().position(|k| *k == kind).expect("every kind is in ALL")].clone()
+    }
+
+    pub fn links(&self) -> usize {
+        self.params.links()
+    }
+
+    /// The GUID the binary accepts for this interface.
+    pub fn guid(&self) -> &str {
+        &self.guid
+    }
+
+    /// The full `modelDescription.xml` text.
+    pub fn model_description_xml(&self) -> &str {
+        &self.xml
+    }
+
+    /// The variable with value reference `vr`.
+    pub fn by_reference(&self, vr: u32) -> Option<&Variable> {
+        self.variables.get(vr as usize)
+    }
+
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// The interface a resources file describes (cached by the file's bytes).
+    pub fn from_resource_bytes(bytes: &[u8]) -> Result<Arc<Interface>> {
+        /// Distinct FMUs kept; past this the oldest is dropped (its instances keep their copy).
+        const CAPACITY: usize = 64;
+        static BUILT: Mutex<Vec<(Vec<u8>, Arc<Interface>)>> = Mutex::new(Vec::new());
+        let lock = || BUILT.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some((_, interface)) = lock().iter().find(|(key, _)| key == bytes) {
+            return Ok(interface.clone());
+        }
+        let file = ResourceFile::from_json(bytes)?;
+        let interface = Arc::new(Interface::new(file.kind, &file.params)?);
+        let mut built = lock();
+        if built.len() >= CAPACITY {
+            built.remove(0);
+        }
+        built.push((bytes.to_vec(), interface.clone()));
+        Ok(interface)
+    }
+
+    /// The interface `fmi2Instantiate` serves for a resource location and a GUID: the one
+    /// the FMU's resources describe, or, when there are none to read, the default of the
+    /// kind whose GUID was given (FMUs built without resources, masters passing no location).
+    /// The reason when it refuses.
+    pub fn for_instantiation(resource_location: Option<&str>, guid: &str) -> std::result::Result<Arc<Interface>, String> {
+        let file = resource_location.and_then(directory_of).map(|dir| dir.join(RESOURCE_FILE));
+        let unreadable = match file.as_deref().map(|f| (f, std::fs::read(f))) {
+            Some((path, Ok(bytes))) => {
+                let interface = Interface::from_resource_bytes(&bytes).map_err(|e| format!("the FMU's {} is not valid: {e}", path.display()))?;
+                return if interface.guid() == guid {
+                    Ok(interface)
+                } else {
+                    Err(format!(
+                        "GUID {guid} does not match the {} FMU ({} links) that {} describes, GUID {}: the modelDescription.xml belongs to another FMU or build",
+                        interface.kind.model_identifier(),
+                        interface.links(),
+                        path.display(),
+                        interface.guid()
+                    ))
+                };
+            }
+            Some((path, Err(e))) => format!("cannot read {}: {e}", path.display()),
+            None => match resource_location {
+                None => "no resource location was given".to_string(),
+                Some(location) => format!("the resource location `{location}` is not a local file URI"),
+            },
+        };
+        Kind::ALL.iter().map(|k| Interface::default_of(*k)).find(|d| d.guid() == guid).ok_or_else(|| {
+            format!(
+                "{unreadable}, and GUID {guid} is none of the default 3-link FMUs' ({}); a modelDescription.xml from another build or an FMU whose resources/ are missing",
+                Kind::ALL.iter().map(|k| format!("{} {}", k.model_identifier(), Interface::default_of(*k).guid())).collect::<Vec<_>>().join(", ")
+            )
+        })
+    }
+}

@@ -1,0 +1,41 @@
+//! The three FMUs one binary serves: what tells them apart outside their variable tables.
+
+use serde::{Deserialize, Serialize};
+
+/// Which FMU an instance is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// `FBRMS.fmu`: plant, controller and reference in one closed loop.
+    ClosedLoop,
+    /// `FBRMS_Controller.fmu`: the sampled-data controller alone (measured state in, torque out).
+    Controller,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 2] = [Kind::ClosedLoop, Kind::Controller];
+
+    /// The `modelIdentifier`: the binary's file name and the FMU's name.
+    pub fn model_identifier(self) -> &'static str {
+        match self {
+            Kind::ClosedLoop => "FBRMS",
+            Kind::Controller => "FBRMS_Controller",
+        }
+    }
+
+    /// The name in the resources file and in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::ClosedLoop => "closed_loop",
+            Kind::Controller => "controller",
+        }
+    }
+
+    /// One sentence for `modelDescription.xml`, for an arm of `links` links.
+    pub fn summary(self, links: usize) -> String {
+        match self {
+            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)"),
+            Kind::Controller => format!("Null-space reaction controller (none, MBDF, BEDP, LQR) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it"),
+        }
+    }
+}

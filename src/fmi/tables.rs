@@ -1,0 +1,54 @@
+//! Each kind's variable table: a list of the shared row groups of `rows`, sized by the arm.
+
+use super::adapter::FmuParams;
+use super::kind::Kind;
+use super::rows;
+use super::signals::Signals;
+use super::variables::{Causality, Group, TableBuilder, Variable};
+
+/// The table of `kind` for an arm of `params`' size, start values from `params` and `signals`.
+pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable> {
+    let n = params.links();
+    let mut b = TableBuilder::new(params, signals);
+    match kind {
+        Kind::ClosedLoop => {
+            rows::law(&mut b);
+            rows::reference_source(&mut b);
+            rows::gains(&mut b, n);
+            rows::system(&mut b, n);
+            rows::initial_arm(&mut b, n);
+            rows::initial_base(&mut b);
+            rows::figure_eight(&mut b);
+            rows::step_size(&mut b);
+            rows::reference_inputs(&mut b);
+            rows::base_force_inputs(&mut b);
+            // The closed loop re-evaluates its current state when an input changes, so the
+            // reference feeds through to the torque and everything to the reaction.
+            rows::state(&mut b, n, Causality::Output);
+            rows::tip(&mut b);
+            rows::tracking(&mut b, &[Group::Reference]);
+            rows::reaction(&mut b, &[Group::Reference, Group::BaseForce]);
+            rows::base_energy(&mut b);
+            rows::base_energy_integral(&mut b);
+            rows::torque(&mut b, n, Causality::Output, &[Group::Reference]);
+            rows::redundancy_health(&mut b);
+        }
+        Kind::Controller => {
+            rows::law(&mut b);
+            rows::reference_source(&mut b);
+            rows::gains(&mut b, n);
+            // The controller's own model of the system, under the closed loop's names.
+            rows::system(&mut b, n);
+            rows::initial_arm(&mut b, n);
+            rows::figure_eight(&mut b);
+            rows::state(&mut b, n, Causality::Input);
+            rows::reference_inputs(&mut b);
+            // Sampled-data: every output is held over the step that computed it, so no
+            // input set at a communication point reaches an output before the next step.
+            rows::torque(&mut b, n, Causality::Output, &[]);
+            rows::tracking(&mut b, &[]);
+            rows::redundancy_health(&mut b);
+        }
+    }
+    b.finish()
+}
