@@ -1,126 +1,32 @@
 //! Drives the exported `fmi2*` functions through their C signatures, as a master would:
 //! the state machine, wrong use of every kind, native equivalence, FMU states.
 
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::ffi::{c_char, c_void, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::Mutex;
 
+use fbrms::fmi::exports::*;
+use fbrms::fmi::ffi::{Fmi2FmuState, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
-use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Logger, Status, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
 use fbrms::{scenario, Law, RunParams};
 
-const OK: c_int = Status::Ok as c_int;
-const ERROR: c_int = Status::Error as c_int;
-const DISCARD: c_int = Status::Discard as c_int;
+#[path = "common/fmu.rs"]
+mod fmu;
+use fmu::{callbacks, Fmu, Sink, DISCARD, ERROR, OK};
 
-/// Messages logged, per test (the environment pointer names the sink).
-struct Sink(Mutex<Vec<(c_int, String, String)>>);
-
-/// The logger's fixed arguments, which is all an FMU passes besides the one `%s` argument.
-/// Stable Rust cannot define a C-variadic function; on x86-64 System V (the only target of
-/// this FMU) a non-variadic callee with the same leading integer/pointer arguments receives
-/// them identically, so the test logger is declared with the `%s` argument spelled out.
-extern "C" fn record(env: *mut c_void, _name: *const c_char, status: c_int, category: *const c_char, format: *const c_char, text: *const c_char) {
-    unsafe {
-        assert_eq!(CStr::from_ptr(format).to_str().unwrap(), "%s", "the message must never be the format");
-        let sink = &*(env as *const Sink);
-        sink.0.lock().unwrap().push((status, CStr::from_ptr(category).to_string_lossy().into_owned(), CStr::from_ptr(text).to_string_lossy().into_owned()));
-    }
+/// The closed loop, instantiated by its GUID.
+fn closed_loop(logging_on: bool) -> Fmu {
+    Fmu::default_of(Kind::ClosedLoop, logging_on)
 }
 
-fn logger() -> Logger {
-    type Fixed = extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, *const c_char);
-    // SAFETY: see `record`; both are the C calling convention with the same leading arguments.
-    unsafe { std::mem::transmute::<Fixed, Logger>(record as Fixed) }
+/// The closed loop started with these parameters and inputs.
+fn started(reals: &[(&str, f64)], ints: &[(&str, i32)], stop: f64) -> Fmu {
+    closed_loop(false).start(reals, ints, stop)
 }
 
-struct Fmu {
-    c: Fmi2Component,
-    sink: Box<Sink>,
-}
-
-impl Fmu {
-    fn instantiate(logging_on: bool) -> Fmu {
-        let sink = Box::new(Sink(Mutex::new(Vec::new())));
-        let callbacks = CallbackFunctions { logger: Some(logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: &*sink as *const Sink as *mut c_void };
-        let name = CString::new("test").unwrap();
-        let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
-        let c = unsafe { fmi2Instantiate(name.as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, logging_on as c_int) };
-        assert!(!c.is_null());
-        Fmu { c, sink }
-    }
-
-    /// Instantiated, parameters set, initialized at t = 0 with stop time `stop`.
-    fn started(reals: &[(&str, f64)], ints: &[(&str, i32)], stop: f64) -> Fmu {
-        let f = Fmu::instantiate(false);
-        assert_eq!(fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 1, stop), OK);
-        assert_eq!(fmi2EnterInitializationMode(f.c), OK);
-        f.set_reals(reals);
-        f.set_ints(ints);
-        assert_eq!(fmi2ExitInitializationMode(f.c), OK, "{:?}", f.messages());
-        f
-    }
-
-    fn messages(&self) -> Vec<String> {
-        self.sink.0.lock().unwrap().iter().map(|(_, _, t)| t.clone()).collect()
-    }
-
-    fn last_message(&self) -> String {
-        self.messages().last().cloned().unwrap_or_default()
-    }
-
-    fn set_reals(&self, values: &[(&str, f64)]) {
-        for (name, v) in values {
-            assert_eq!(self.try_set_real(name, *v), OK, "setting {name}: {}", self.last_message());
-        }
-    }
-
-    fn set_ints(&self, values: &[(&str, i32)]) {
-        for (name, v) in values {
-            let vr = vr(name);
-            assert_eq!(unsafe { fmi2SetInteger(self.c, &vr, 1, v) }, OK, "{}", self.last_message());
-        }
-    }
-
-    fn try_set_real(&self, name: &str, v: f64) -> c_int {
-        let vr = vr(name);
-        unsafe { fmi2SetReal(self.c, &vr, 1, &v) }
-    }
-
-    fn try_get_real(&self, name: &str) -> (c_int, f64) {
-        let vr = vr(name);
-        let mut v = f64::NAN;
-        let status = unsafe { fmi2GetReal(self.c, &vr, 1, &mut v) };
-        (status, v)
-    }
-
-    fn real(&self, name: &str) -> f64 {
-        let (status, v) = self.try_get_real(name);
-        assert_eq!(status, OK, "reading {name}: {}", self.last_message());
-        v
-    }
-
-    fn outputs(&self) -> Vec<u64> {
-        OUTPUTS.iter().map(|n| self.real(n).to_bits()).collect()
-    }
-
-    /// Steps of `h` from `t0` to `t1`, times `t0 + n h` as fmpy computes them.
-    fn run(&self, t0: f64, t1: f64, h: f64) {
-        let n = ((t1 - t0) / h).round() as u64;
-        for k in 0..n {
-            let t = t0 + k as f64 * h;
-            let next = t0 + (k + 1) as f64 * h;
-            assert_eq!(fmi2DoStep(self.c, t, next - t, 1), OK, "step at {t}: {}", self.last_message());
-        }
-    }
-}
-
-impl Drop for Fmu {
-    fn drop(&mut self) {
-        unsafe { fmi2FreeInstance(self.c) };
-    }
+fn outputs(f: &Fmu) -> Vec<u64> {
+    f.bits(&OUTPUTS)
 }
 
 const OUTPUTS: [&str; 16] = ["q_b[1]", "q_b[2]", "q_b[3]", "q_m[1]", "q_m[2]", "q_m[3]", "qd_b[1]", "qd_m[3]", "x_E", "y_E", "tracking_error", "F_ext[1]", "base_energy", "base_energy_integral", "tau[1]", "redundancy_health"];
@@ -142,7 +48,7 @@ fn version_and_platform() {
 #[test]
 fn instantiate_checks_its_arguments() {
     let sink = Box::new(Sink(Mutex::new(Vec::new())));
-    let callbacks = CallbackFunctions { logger: Some(logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: &*sink as *const Sink as *mut c_void };
+    let callbacks = callbacks(&sink);
     let name = c"x".as_ptr();
     let good = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
     unsafe {
@@ -165,7 +71,7 @@ fn instantiate_checks_its_arguments() {
 
 #[test]
 fn every_call_out_of_order_is_refused_and_harmless() {
-    let f = Fmu::instantiate(true);
+    let f = closed_loop(true);
     let c = f.c;
     let mut v = 0.0;
     let x = vr("x_E");
@@ -217,7 +123,7 @@ fn every_call_out_of_order_is_refused_and_harmless() {
 
 #[test]
 fn null_pointers_bad_references_and_bad_values_are_refused_without_change() {
-    let f = Fmu::started(&[], &[], 10.0);
+    let f = started(&[], &[], 10.0);
     let c = f.c;
     let kp = vr("Kp");
     let mut out = [0.0; 2];
@@ -262,7 +168,7 @@ fn null_pointers_bad_references_and_bad_values_are_refused_without_change() {
 
 #[test]
 fn parameters_out_of_range_are_refused_before_and_at_initialization() {
-    let f = Fmu::instantiate(false);
+    let f = closed_loop(false);
     assert_eq!(f.try_set_real("m_base", -1.0), ERROR);
     assert_eq!(f.try_set_real("dt", f64::NAN), ERROR);
     let controller = vr("controller");
@@ -285,7 +191,7 @@ fn parameters_out_of_range_are_refused_before_and_at_initialization() {
 
 #[test]
 fn initial_unknowns_are_readable_in_initialization_mode() {
-    let f = Fmu::instantiate(false);
+    let f = closed_loop(false);
     assert_eq!(fmi2EnterInitializationMode(f.c), OK);
     let x0 = f.real("x_E");
     assert!((x0 - 5.5527).abs() < 1e-3 && (f.real("y_E") + 0.3048).abs() < 1e-3);
@@ -307,7 +213,7 @@ fn the_fmu_reproduces_the_native_run() {
         let sim = native(law, 2.0);
         // 1 ms communication steps, and 10 ms ones split into ten internal steps.
         for h in [1e-3, 1e-2] {
-            let f = Fmu::started(&[], &[("controller", law.code())], 2.0);
+            let f = started(&[], &[("controller", law.code())], 2.0);
             f.run(0.0, 2.0, h);
             let s = sim.state();
             let snap = sim.snapshot();
@@ -331,7 +237,7 @@ fn the_fmu_reproduces_the_native_run() {
 
 #[test]
 fn uneven_communication_steps_land_exactly_on_their_end() {
-    let f = Fmu::started(&[], &[], 1.0);
+    let f = started(&[], &[], 1.0);
     // 2.5 ms = two 1 ms steps and one of 0.5 ms.
     let mut t = 0.0;
     for _ in 0..40 {
@@ -347,16 +253,16 @@ fn uneven_communication_steps_land_exactly_on_their_end() {
 
 #[test]
 fn fmu_state_restores_bitwise_and_serializes_into_another_instance() {
-    let f = Fmu::started(&[], &[], 5.0);
+    let f = started(&[], &[], 5.0);
     f.run(0.0, 1.0, 1e-3);
     let mut saved: Fmi2FmuState = null_mut();
     assert_eq!(unsafe { fmi2GetFMUstate(f.c, &mut saved) }, OK);
     f.run(1.0, 1.5, 1e-3);
-    let first = f.outputs();
+    let first = outputs(&f);
     assert_eq!(unsafe { fmi2SetFMUstate(f.c, saved) }, OK);
     assert_ne!(f.real("base_energy_integral").to_bits(), first[13], "restored to 1 s");
     f.run(1.0, 1.5, 1e-3);
-    assert_eq!(f.outputs(), first, "the continuation after a restore is bitwise the same");
+    assert_eq!(outputs(&f), first, "the continuation after a restore is bitwise the same");
 
     // Serialize the 1 s state; deserialize into a fresh instance with other parameters.
     let mut size = 0usize;
@@ -364,11 +270,11 @@ fn fmu_state_restores_bitwise_and_serializes_into_another_instance() {
     let mut blob = vec![0 as c_char; size];
     assert_eq!(unsafe { fmi2SerializeFMUstate(f.c, saved, blob.as_mut_ptr(), size) }, OK);
     assert_eq!(unsafe { fmi2SerializeFMUstate(f.c, saved, blob.as_mut_ptr(), size - 1) }, ERROR, "buffer too small");
-    let g = Fmu::started(&[("Kp", 50.0)], &[("controller", 0)], 3.0);
+    let g = started(&[("Kp", 50.0)], &[("controller", 0)], 3.0);
     g.run(0.0, 0.2, 1e-3);
     let mut restored: Fmi2FmuState = null_mut();
     // Foreign, truncated and altered blobs are refused and leave the instance as it was.
-    let before = g.outputs();
+    let before = outputs(&g);
     let junk = vec![7 as c_char; size];
     assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, junk.as_ptr(), size, &mut restored) }, ERROR);
     assert!(g.last_message().contains("magic"));
@@ -378,12 +284,12 @@ fn fmu_state_restores_bitwise_and_serializes_into_another_instance() {
     assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, altered.as_ptr(), size, &mut restored) }, ERROR);
     assert!(g.last_message().contains("checksum"), "{}", g.last_message());
     assert!(restored.is_null());
-    assert_eq!(g.outputs(), before);
+    assert_eq!(outputs(&g), before);
     assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, blob.as_ptr(), size, &mut restored) }, OK, "{}", g.last_message());
     assert_eq!(unsafe { fmi2SetFMUstate(g.c, restored) }, OK);
     assert_eq!(g.real("Kp"), 200.0, "the parameters travel with the state");
     g.run(1.0, 1.5, 1e-3);
-    assert_eq!(g.outputs(), first, "another instance continues bitwise the same");
+    assert_eq!(outputs(&g), first, "another instance continues bitwise the same");
     unsafe {
         assert_eq!(fmi2FreeFMUstate(g.c, &mut restored), OK);
         assert!(restored.is_null());
@@ -394,22 +300,22 @@ fn fmu_state_restores_bitwise_and_serializes_into_another_instance() {
 
 #[test]
 fn instances_are_independent() {
-    let a = Fmu::started(&[], &[("controller", 3)], 1.0);
-    let b = Fmu::started(&[("F_base_x", 50.0)], &[("controller", 1)], 1.0);
-    let alone = Fmu::started(&[], &[("controller", 3)], 1.0);
+    let a = started(&[], &[("controller", 3)], 1.0);
+    let b = started(&[("F_base_x", 50.0)], &[("controller", 1)], 1.0);
+    let alone = started(&[], &[("controller", 3)], 1.0);
     for k in 0..200 {
         let t = k as f64 * 1e-3;
         assert_eq!(fmi2DoStep(a.c, t, 1e-3, 1), OK);
         assert_eq!(fmi2DoStep(b.c, t, 1e-3, 1), OK);
         assert_eq!(fmi2DoStep(alone.c, t, 1e-3, 1), OK);
     }
-    assert_eq!(a.outputs(), alone.outputs());
-    assert_ne!(a.outputs(), b.outputs());
+    assert_eq!(outputs(&a), outputs(&alone));
+    assert_ne!(outputs(&a), outputs(&b));
 }
 
 #[test]
 fn an_external_base_force_acts_as_on_the_plant_alone() {
-    let f = Fmu::started(&[("F_base_x", 40.0), ("M_base_z", -15.0)], &[("controller", 2)], 1.0);
+    let f = started(&[("F_base_x", 40.0), ("M_base_z", -15.0)], &[("controller", 2)], 1.0);
     f.run(0.0, 0.5, 1e-3);
     let params = RunParams { duration: 0.5, ..RunParams::default() };
     let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
@@ -424,7 +330,7 @@ fn an_external_base_force_acts_as_on_the_plant_alone() {
 #[test]
 fn a_run_that_cannot_go_on_is_discarded_with_finite_outputs() {
     // An external reference 3 m beyond reach stretches the arm into its singularity.
-    let f = Fmu::started(&[("x_d", 9.0), ("y_d", 0.0)], &[("reference_source", 1), ("controller", 3)], 20.0);
+    let f = started(&[("x_d", 9.0), ("y_d", 0.0)], &[("reference_source", 1), ("controller", 3)], 20.0);
     let mut status = OK;
     let mut t = 0.0;
     while status == OK && t < 20.0 {
@@ -448,7 +354,7 @@ fn a_run_that_cannot_go_on_is_discarded_with_finite_outputs() {
 
 #[test]
 fn logging_honours_the_categories() {
-    let f = Fmu::instantiate(true);
+    let f = closed_loop(true);
     let kp = vr("Kp");
     let mut v = 0.0;
     let count = |f: &Fmu| f.sink.0.lock().unwrap().len();
@@ -478,7 +384,7 @@ fn logging_honours_the_categories() {
 
 #[test]
 fn unsupported_capabilities_answer_as_declared() {
-    let f = Fmu::started(&[], &[], 1.0);
+    let f = started(&[], &[], 1.0);
     let vr = vr("x_d");
     let order = 1;
     let value = 0.0;
