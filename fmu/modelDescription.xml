@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{d43a991b-1312-0f6c-ef7b-7bc18cd1cf48}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{8606db60-3d60-5f4f-35e2-607f1994c1ec}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -198,13 +198,13 @@
     <ScalarVariable name="q_m_start[3]" valueReference="36" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="-1.0485938145981932"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[1]" valueReference="37" description="Initial base deflection, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[1]" valueReference="37" description="Initial base deflection from the mount, x axis (mount axes)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[2]" valueReference="38" description="Initial base deflection, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[2]" valueReference="38" description="Initial base deflection from the mount, y axis (mount axes)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b_start[3]" valueReference="39" description="Initial base deflection, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_b_start[3]" valueReference="39" description="Initial base deflection from the mount, rotation axis (mount axes)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="A_x" valueReference="40" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
@@ -246,93 +246,114 @@
     <ScalarVariable name="M_base_z" valueReference="52" description="External torque on the base about z" causality="input" variability="continuous">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[1]" valueReference="53" description="Base deflection, x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="mount_x" valueReference="53" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_vx" valueReference="54" description="Mount velocity, x position rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_y" valueReference="55" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_vy" valueReference="56" description="Mount velocity, y position rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_theta" valueReference="57" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
+      <Real unit="rad" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_omega" valueReference="58" description="Mount velocity, rotation rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_b[1]" valueReference="59" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[2]" valueReference="54" description="Base deflection, y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_b[2]" valueReference="60" description="Base root pose, y axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[3]" valueReference="55" description="Base deflection, rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_b[3]" valueReference="61" description="Base root pose, rotation axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[1]" valueReference="56" description="Angle of joint 1" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[1]" valueReference="62" description="Angle of joint 1" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[2]" valueReference="57" description="Angle of joint 2" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[2]" valueReference="63" description="Angle of joint 2" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[3]" valueReference="58" description="Angle of joint 3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="q_m[3]" valueReference="64" description="Angle of joint 3" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[1]" valueReference="59" description="Base deflection rate, x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[1]" valueReference="65" description="Base root velocity, x axis, inertial frame" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[2]" valueReference="60" description="Base deflection rate, y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[2]" valueReference="66" description="Base root velocity, y axis, inertial frame" causality="output" variability="continuous" initial="calculated">
       <Real unit="m/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[3]" valueReference="61" description="Base deflection rate, rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_b[3]" valueReference="67" description="Base root velocity, rotation axis, inertial frame" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[1]" valueReference="62" description="Rate of joint 1" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[1]" valueReference="68" description="Rate of joint 1" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[2]" valueReference="63" description="Rate of joint 2" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[2]" valueReference="69" description="Rate of joint 2" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[3]" valueReference="64" description="Rate of joint 3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="qd_m[3]" valueReference="70" description="Rate of joint 3" causality="output" variability="continuous" initial="calculated">
       <Real unit="rad/s"/>
     </ScalarVariable>
-    <ScalarVariable name="x_E" valueReference="65" description="End-effector (tip) x position" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_E" valueReference="71" description="End-effector (tip) x position, inertial frame" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_E" valueReference="66" description="End-effector (tip) y position" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_E" valueReference="72" description="End-effector (tip) y position, inertial frame" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="x_ref" valueReference="67" description="Reference tip x position in use (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_ref" valueReference="73" description="Reference tip x position in use, mount frame (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_ref" valueReference="68" description="Reference tip y position in use (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_ref" valueReference="74" description="Reference tip y position in use, mount frame (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="tracking_error" valueReference="69" description="Tracking error norm |x - x_d|" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tracking_error" valueReference="75" description="Tracking error norm |x - x_d| (the reference carried with the mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[1]" valueReference="70" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), x axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[1]" valueReference="76" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), x axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[2]" valueReference="71" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), y axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[2]" valueReference="77" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), y axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N"/>
     </ScalarVariable>
-    <ScalarVariable name="F_ext[3]" valueReference="72" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), rotation axis" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="F_ext[3]" valueReference="78" description="Reaction of the arm on the base, F_ext = H_bm qdd_m + C_b (eq 7), rotation axis" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="base_energy" valueReference="73" description="Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base_energy" valueReference="79" description="Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25), of the deflection and rate relative to the mount" causality="output" variability="continuous" initial="calculated">
       <Real unit="J"/>
     </ScalarVariable>
-    <ScalarVariable name="base_energy_integral" valueReference="74" description="Time integral of E_b since the start (trapezoidal over the internal steps)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="base_energy_integral" valueReference="80" description="Time integral of E_b since the start (trapezoidal over the internal steps)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J.s"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[1]" valueReference="75" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[1]" valueReference="81" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[2]" valueReference="76" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[2]" valueReference="82" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[3]" valueReference="77" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[3]" valueReference="83" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="redundancy_health" valueReference="78" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="redundancy_health" valueReference="84" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
       <Real/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_force_x" valueReference="85" description="What the base springs and dampers put on the mount, x axis, inertial frame (the moment includes the twist of off-axis translational springs)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_force_y" valueReference="86" description="What the base springs and dampers put on the mount, y axis, inertial frame (the moment includes the twist of off-axis translational springs)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_moment_z" valueReference="87" description="What the base springs and dampers put on the mount, rotation axis, inertial frame (the moment includes the twist of off-axis translational springs)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="54" dependencies=""/>
-      <Unknown index="55" dependencies=""/>
-      <Unknown index="56" dependencies=""/>
-      <Unknown index="57" dependencies=""/>
-      <Unknown index="58" dependencies=""/>
-      <Unknown index="59" dependencies=""/>
       <Unknown index="60" dependencies=""/>
       <Unknown index="61" dependencies=""/>
       <Unknown index="62" dependencies=""/>
@@ -341,38 +362,41 @@
       <Unknown index="65" dependencies=""/>
       <Unknown index="66" dependencies=""/>
       <Unknown index="67" dependencies=""/>
-      <Unknown index="68" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="69" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="70" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="71" dependencies="45 46 47 48 49 50 51 52 53"/>
-      <Unknown index="72" dependencies="45 46 47 48 49 50 51 52 53"/>
-      <Unknown index="73" dependencies="45 46 47 48 49 50 51 52 53"/>
-      <Unknown index="74" dependencies=""/>
-      <Unknown index="75" dependencies=""/>
-      <Unknown index="76" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="77" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="78" dependencies="45 46 47 48 49 50"/>
-      <Unknown index="79" dependencies=""/>
+      <Unknown index="68" dependencies=""/>
+      <Unknown index="69" dependencies=""/>
+      <Unknown index="70" dependencies=""/>
+      <Unknown index="71" dependencies=""/>
+      <Unknown index="72" dependencies=""/>
+      <Unknown index="73" dependencies=""/>
+      <Unknown index="74" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="75" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="76" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="77" dependencies="45 46 47 48 49 50 51 52 53 54 55 56 57 58 59"/>
+      <Unknown index="78" dependencies="45 46 47 48 49 50 51 52 53 54 55 56 57 58 59"/>
+      <Unknown index="79" dependencies="45 46 47 48 49 50 51 52 53 54 55 56 57 58 59"/>
+      <Unknown index="80" dependencies="54 55 56 57 58 59"/>
+      <Unknown index="81" dependencies="54 55 56 57 58 59"/>
+      <Unknown index="82" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="83" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="84" dependencies="45 46 47 48 49 50 54 55 56 57 58 59"/>
+      <Unknown index="85" dependencies=""/>
+      <Unknown index="86" dependencies="54 55 56 57 58 59"/>
+      <Unknown index="87" dependencies="54 55 56 57 58 59"/>
+      <Unknown index="88" dependencies="54 55 56 57 58 59"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="54" dependencies="38"/>
-      <Unknown index="55" dependencies="39"/>
-      <Unknown index="56" dependencies="40"/>
-      <Unknown index="57" dependencies="35"/>
-      <Unknown index="58" dependencies="36"/>
-      <Unknown index="59" dependencies="37"/>
-      <Unknown index="60" dependencies=""/>
-      <Unknown index="61" dependencies=""/>
-      <Unknown index="62" dependencies=""/>
-      <Unknown index="63" dependencies=""/>
-      <Unknown index="64" dependencies=""/>
-      <Unknown index="65" dependencies=""/>
-      <Unknown index="66"/>
-      <Unknown index="67"/>
-      <Unknown index="68"/>
-      <Unknown index="69"/>
-      <Unknown index="70"/>
-      <Unknown index="71"/>
+      <Unknown index="60"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63" dependencies="35"/>
+      <Unknown index="64" dependencies="36"/>
+      <Unknown index="65" dependencies="37"/>
+      <Unknown index="66" dependencies=""/>
+      <Unknown index="67" dependencies=""/>
+      <Unknown index="68" dependencies=""/>
+      <Unknown index="69" dependencies=""/>
+      <Unknown index="70" dependencies=""/>
+      <Unknown index="71" dependencies=""/>
       <Unknown index="72"/>
       <Unknown index="73"/>
       <Unknown index="74"/>
@@ -381,6 +405,15 @@
       <Unknown index="77"/>
       <Unknown index="78"/>
       <Unknown index="79"/>
+      <Unknown index="80"/>
+      <Unknown index="81"/>
+      <Unknown index="82"/>
+      <Unknown index="83"/>
+      <Unknown index="84"/>
+      <Unknown index="85"/>
+      <Unknown index="86"/>
+      <Unknown index="87"/>
+      <Unknown index="88"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

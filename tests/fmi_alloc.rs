@@ -1,12 +1,13 @@
-//! A master's per-step calls (set inputs, fmi2DoStep, get outputs) allocate nothing.
+//! A master's per-step calls (set inputs, fmi2DoStep, get outputs) allocate nothing, for
+//! every kind of FMU.
 
 use std::ffi::CString;
 use std::ptr::null_mut;
 
-use fbrms::fmi::interface::Interface;
-use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, FMI2_CO_SIMULATION};
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::fmi::variables::Causality;
 
 #[path = "common/counting_allocator.rs"]
@@ -15,34 +16,41 @@ use counting_allocator::allocations_in;
 
 #[test]
 fn per_step_calls_allocate_nothing() {
-    for (law, source) in [(3, 0), (2, 1)] {
+    // (kind, law, reference source): the plant has neither.
+    let cases = [(Kind::ClosedLoop, Some((3, 0))), (Kind::ClosedLoop, Some((2, 1))), (Kind::Controller, Some((3, 0))), (Kind::Controller, Some((2, 1))), (Kind::Plant, None)];
+    for (kind, law_and_source) in cases {
+        let interface = Interface::default_of(kind);
+        let vrs = |causality: Causality| -> Vec<u32> { interface.variables.iter().filter(|v| v.causality == causality).map(|v| v.value_reference).collect() };
         let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-        let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
+        let g = CString::new(interface.guid()).unwrap();
         let c = unsafe { fmi2Instantiate(c"alloc".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
-        let ints = [Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference, Interface::default_of(Kind::ClosedLoop).by_name("reference_source").unwrap().value_reference];
-        unsafe {
-            assert_eq!(fmi2SetInteger(c, ints.as_ptr(), 2, [law, source].as_ptr()), 0);
-            assert_eq!(fmi2EnterInitializationMode(c), 0);
-            assert_eq!(fmi2ExitInitializationMode(c), 0);
+        assert!(!c.is_null());
+        if let Some((law, source)) = law_and_source {
+            let ints = [interface.by_name("controller").unwrap().value_reference, interface.by_name("reference_source").unwrap().value_reference];
+            assert_eq!(unsafe { fmi2SetInteger(c, ints.as_ptr(), 2, [law, source].as_ptr()) }, 0);
         }
-        let inputs: Vec<u32> = Interface::default_of(Kind::ClosedLoop).variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.value_reference).collect();
-        let outputs: Vec<u32> = Interface::default_of(Kind::ClosedLoop).variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.value_reference).collect();
-        let mut input_values: Vec<f64> = inputs.iter().map(|_| 0.0).collect();
+        assert_eq!(fmi2EnterInitializationMode(c), 0);
+        assert_eq!(fmi2ExitInitializationMode(c), 0);
+        let (inputs, outputs) = (vrs(Causality::Input), vrs(Causality::Output));
+        let mut start = vec![0.0; inputs.len()];
+        unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), start.as_mut_ptr()) };
+        let mut input_values = start.clone();
         let mut output_values = vec![0.0; outputs.len()];
-        unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_mut_ptr()) };
         let mut status = 0;
         let (count, ()) = allocations_in(|| {
             for k in 0..200u32 {
                 let t = f64::from(k) * 1e-3;
-                input_values[6] = 0.1 * f64::from(k % 7); // F_base_x changes every step
-                input_values[0] += 1e-6; // so does x_d
+                // Every input changes every step, a little.
+                for (v, s) in input_values.iter_mut().zip(&start) {
+                    *v = s + 1e-6 * f64::from(k % 7);
+                }
                 status |= unsafe { fmi2SetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_ptr()) };
                 status |= fmi2DoStep(c, t, f64::from(k + 1) * 1e-3 - t, 1);
                 status |= unsafe { fmi2GetReal(c, outputs.as_ptr(), outputs.len(), output_values.as_mut_ptr()) };
             }
         });
         assert_eq!(status, 0);
-        assert_eq!(count, 0, "law {law}, reference source {source}: {count} allocations in 200 steps");
+        assert_eq!(count, 0, "{kind:?} {law_and_source:?}: {count} allocations in 200 steps");
         unsafe { fmi2FreeInstance(c) };
     }
 }

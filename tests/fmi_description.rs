@@ -53,7 +53,7 @@ fn guid_is_in_the_description_and_derived_from_it() {
         assert_eq!(guid.len(), 38);
         // Hashing the description without its GUID gives the GUID back, so a changed table changes it.
         assert_eq!(guid_of(&xml.replace(guid, "")), guid);
-        assert_ne!(guid_of(&xml.replacen("Kp", "Kq", 1).replace(guid, "")), guid);
+        assert_ne!(guid_of(&xml.replacen("m_base", "m_bass", 1).replace(guid, "")), guid);
     }
 }
 
@@ -76,7 +76,8 @@ fn tables_are_sized_by_the_arm() {
     for links in 2..=6 {
         for kind in Kind::ALL {
             let i = Interface::new(kind, &arm(links)).unwrap();
-            for name in ["tau", "q_m", "qd_m", "D_mc", "m_link", "q_m_start"] {
+            let gains = if kind == Kind::Plant { &[][..] } else { &["D_mc"][..] };
+            for name in ["tau", "q_m", "qd_m", "m_link", "q_m_start"].iter().chain(gains) {
                 assert!(i.by_name(&format!("{name}[{links}]")).is_some(), "{kind:?} {links} links: no {name}[{links}]");
                 assert!(i.by_name(&format!("{name}[{}]", links + 1)).is_none(), "{kind:?} {links} links: {name}[{}]", links + 1);
             }
@@ -149,6 +150,22 @@ fn every_kind_has_its_interface_under_the_shared_names() {
         assert!(controller_params.contains(name), "controller: missing parameter {name}");
     }
     assert!(controller_params.is_subset(&names_of(Kind::ClosedLoop, Causality::Parameter)));
+    // The plant takes the torque and the mount, and outputs the state under the same names.
+    let mount: Vec<String> = ["mount_x", "mount_y", "mount_theta", "mount_vx", "mount_vy", "mount_omega"].map(String::from).to_vec();
+    let mount_force: Vec<String> = ["mount_force_x", "mount_force_y", "mount_moment_z"].map(String::from).to_vec();
+    let plant_inputs = names_of(Kind::Plant, Causality::Input);
+    let plant_outputs = names_of(Kind::Plant, Causality::Output);
+    for name in ["tau[1]", "tau[3]", "F_base_x", "F_base_y", "M_base_z"].map(String::from).iter().chain(&mount) {
+        assert!(plant_inputs.contains(name), "plant: missing input {name}");
+    }
+    assert!(state.is_subset(&plant_outputs));
+    for name in ["x_E", "y_E", "base_energy", "F_ext[1]", "F_ext[3]"].map(String::from).iter().chain(&mount_force) {
+        assert!(plant_outputs.contains(name), "plant: missing output {name}");
+    }
+    assert!(names_of(Kind::Plant, Causality::Parameter).is_subset(&names_of(Kind::ClosedLoop, Causality::Parameter)));
+    // The closed loop gains the whole port, the controller measures the mount.
+    assert!(mount.iter().all(|m| names_of(Kind::ClosedLoop, Causality::Input).contains(m) && controller_inputs.contains(m)));
+    assert!(mount_force.iter().all(|m| names_of(Kind::ClosedLoop, Causality::Output).contains(m)));
     // The same name means the same unit and description in every kind.
     for kind in Kind::ALL {
         for v in &Interface::default_of(kind).variables {
@@ -177,17 +194,31 @@ fn output_dependencies(interface: &Interface) -> Vec<(String, String)> {
         .collect()
 }
 
+/// The names of the inputs an output's `dependencies` cite.
+fn cited(interface: &Interface, deps: &str) -> HashSet<String> {
+    deps.split_whitespace().map(|i| interface.variables[i.parse::<usize>().unwrap() - 1].name.clone()).collect()
+}
+
 #[test]
 fn output_dependencies_say_what_feeds_through() {
-    let closed = Interface::default_of(Kind::ClosedLoop);
-    let index = |name: &str| (closed.by_name(name).unwrap().value_reference + 1).to_string();
-    for (name, deps) in output_dependencies(&closed) {
-        let cited: Vec<&str> = deps.split_whitespace().collect();
-        match name.as_str() {
-            n if n.starts_with("q") || n.starts_with("base_energy") || n == "x_E" || n == "y_E" || n == "redundancy_health" => assert!(cited.is_empty(), "{n}: {deps}"),
-            n if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" => assert!(cited.contains(&index("x_d").as_str()) && !cited.contains(&index("F_base_x").as_str()), "{n}: {deps}"),
-            n if n.starts_with("F_ext") => assert!(cited.contains(&index("F_base_x").as_str()) && cited.contains(&index("ay_d").as_str()), "{n}: {deps}"),
-            n => panic!("unexpected output {n}"),
+    for kind in [Kind::ClosedLoop, Kind::Plant] {
+        let interface = Interface::default_of(kind);
+        for (name, deps) in output_dependencies(&interface) {
+            let cited = cited(&interface, &deps);
+            let has = |input: &str| cited.contains(input);
+            let n = name.as_str();
+            if n.starts_with('q') || n == "x_E" || n == "y_E" || n == "redundancy_health" {
+                assert!(cited.is_empty(), "{kind:?} {n}: {cited:?}");
+            } else if n.starts_with("base_energy") || n.starts_with("mount_") {
+                assert!(has("mount_x") && has("mount_omega") && !has("x_d") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
+            } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" {
+                assert!(has("x_d") && has("mount_theta") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
+            } else if n.starts_with("F_ext") {
+                let driven = if kind == Kind::Plant { has("tau[3]") } else { has("ay_d") };
+                assert!(driven && has("F_base_x") && has("mount_vy"), "{kind:?} {n}: {cited:?}");
+            } else {
+                panic!("unexpected output {n}");
+            }
         }
     }
     // Sampled-data: no input set at a communication point reaches a controller output.

@@ -119,11 +119,12 @@ fn the_interface_is_built_once_per_resources_file() {
     assert!(instances.iter().all(|f| Arc::ptr_eq(&f.interface, &a)), "every instance shares the cached table");
 }
 
-/// An output of each kind that moves from the first steps on.
-fn moving_output(kind: Kind) -> &'static str {
+/// An output of each kind that moves from the first steps on, and the input that moves it.
+fn moving_output(kind: Kind) -> (&'static str, Option<(&'static str, f64)>) {
     match kind {
-        Kind::ClosedLoop => "q_b[1]",
-        Kind::Controller => "tau[1]",
+        Kind::ClosedLoop => ("q_b[1]", None),
+        Kind::Controller => ("tau[1]", None),
+        Kind::Plant => ("qd_m[1]", Some(("tau[1]", 50.0))),
     }
 }
 
@@ -132,7 +133,7 @@ fn one_state_machine_serves_every_kind() {
     for kind in Kind::ALL {
         let f = Fmu::default_of(kind, true);
         let c = f.c;
-        let out = moving_output(kind);
+        let (out, drive) = moving_output(kind);
         // Instantiated.
         assert_eq!(fmi2ExitInitializationMode(c), ERROR);
         assert_eq!(f.step(0.0, 1e-3), ERROR);
@@ -147,13 +148,16 @@ fn one_state_machine_serves_every_kind() {
         assert_eq!(f.step(0.0, 1e-3), ERROR);
         assert_eq!(fmi2ExitInitializationMode(c), OK);
         // Step complete: parameters frozen, inputs settable.
-        assert_eq!(f.try_set_real("Kp", 100.0), ERROR);
+        assert_eq!(f.try_set_real("m_base", 500.0), ERROR);
         assert!(f.last_message().contains("fixed parameter"));
         let input = f.interface.variables.iter().find(|v| v.causality == fbrms::fmi::variables::Causality::Input).unwrap().name.clone();
         let start = f.real(&input);
         assert_eq!(f.try_set_real(&input, start), OK);
         assert_eq!(f.step(0.5, 1e-3), ERROR, "wrong communication point");
         assert_eq!(f.step(0.0, 2.0), ERROR, "past the stop time");
+        if let Some((input, value)) = drive {
+            f.set_reals(&[(input, value)]);
+        }
         let before = f.real(out);
         f.run(0.0, 0.05, 1e-3);
         assert_ne!(f.real(out), before, "{kind:?}: {out} moves");
@@ -162,7 +166,7 @@ fn one_state_machine_serves_every_kind() {
         assert!(f.real(out).is_finite(), "outputs stay readable after termination");
         assert_eq!(fmi2Reset(c), OK);
         assert_eq!(f.step(0.0, 1e-3), ERROR, "reset goes back to instantiated");
-        assert_eq!(f.try_get_real("Kp").0, ERROR);
+        assert_eq!(f.try_get_real("m_base").0, ERROR);
     }
 }
 
@@ -171,17 +175,21 @@ fn get_and_set_check_types_references_and_values_for_every_kind() {
     for kind in Kind::ALL {
         let f = Fmu::default_of(kind, false).start(&[], &[], 1.0);
         let c = f.c;
-        let controller = f.vr("controller");
+        let mass = f.vr("m_base");
         let mut law = -1;
         unsafe {
-            assert_eq!(fmi2GetInteger(c, &controller, 1, &mut law), OK);
             let mut v = 0.0;
-            assert_eq!(fmi2GetReal(c, &controller, 1, &mut v), ERROR, "an enumeration is not Real");
+            if kind != Kind::Plant {
+                let controller = f.vr("controller");
+                assert_eq!(fmi2GetInteger(c, &controller, 1, &mut law), OK);
+                assert_eq!(law, Law::Lqr.code());
+                assert_eq!(fmi2GetReal(c, &controller, 1, &mut v), ERROR, "an enumeration is not Real");
+            }
+            assert_eq!(fmi2GetInteger(c, &mass, 1, &mut law), ERROR, "a Real is not an Integer");
             let beyond = f.interface.variables.len() as u32;
             assert_eq!(fmi2GetReal(c, &beyond, 1, &mut v), ERROR);
             assert!(f.last_message().contains(&beyond.to_string()));
         }
-        assert_eq!(law, Law::Lqr.code());
         let inputs: Vec<String> = f.interface.variables.iter().filter(|v| v.causality == fbrms::fmi::variables::Causality::Input).map(|v| v.name.clone()).take(2).collect();
         let vrs = [f.vr(&inputs[0]), f.vr(&inputs[1])];
         let before = [f.real(&inputs[0]), f.real(&inputs[1])];
@@ -202,7 +210,8 @@ fn saved_states_continue_bitwise_and_stay_with_their_kind() {
     for kind in Kind::ALL {
         let names = outputs(kind);
         let names: Vec<&str> = names.iter().map(String::as_str).collect();
-        let f = Fmu::default_of(kind, false).start(&[], &[], 5.0);
+        let drive: Vec<(&str, f64)> = moving_output(kind).1.into_iter().collect();
+        let f = Fmu::default_of(kind, false).start(&drive, &[], 5.0);
         f.run(0.0, 0.2, 1e-3);
         let mut saved = f.get_state();
         f.run(0.2, 0.3, 1e-3);
@@ -212,11 +221,11 @@ fn saved_states_continue_bitwise_and_stay_with_their_kind() {
         assert_eq!(f.bits(&names), first, "{kind:?}: the continuation after a restore is bitwise the same");
         // Serialized into another instance of the same FMU with other parameters.
         let blob = f.serialize(saved);
-        let g = Fmu::default_of(kind, false).start(&[("Kp", 50.0)], &[("controller", 0)], 5.0);
+        let g = Fmu::default_of(kind, false).start(&[("m_base", 500.0)], &[], 5.0);
         let mut restored: Fmi2FmuState = null_mut();
         assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, blob.as_ptr(), blob.len(), &mut restored) }, OK, "{}", g.last_message());
         assert_eq!(restore(&g, restored), OK);
-        assert_eq!(g.real("Kp"), 200.0, "the parameters travel with the state");
+        assert_eq!(g.real("m_base"), 490.35, "the parameters travel with the state");
         g.run(0.2, 0.3, 1e-3);
         assert_eq!(g.bits(&names), first, "{kind:?}: another instance continues bitwise the same");
         // Another kind's instance refuses both the blob and the live state.

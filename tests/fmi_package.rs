@@ -18,7 +18,9 @@ fn entry(zip: &mut zip::ZipArchive<std::fs::File>, name: &str) -> Vec<u8> {
 #[test]
 fn each_fmu_holds_description_binary_resources_and_documentation() {
     let out = std::env::var_os("FBRMS_FMU_OUT").map(std::path::PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join(format!("fbrms-fmu-test-{}", std::process::id())));
-    let paths = build_fmus(&out, &RunParams::default()).expect("the cdylib is built with the tests");
+    let built = build_fmus(&out, &RunParams::default()).expect("the cdylib is built with the tests");
+    assert!(built.skipped.is_empty());
+    let paths = built.paths;
     assert_eq!(paths.len(), Kind::ALL.len());
     let mut binaries = Vec::new();
     for (kind, path) in Kind::ALL.into_iter().zip(&paths) {

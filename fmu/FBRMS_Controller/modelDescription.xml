@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{a8ec3d3b-eac4-c8ab-7cce-fe23eb81ede8}" description="Null-space reaction controller (none, MBDF, BEDP, LQR) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{0b2b269d-713f-4134-8d86-93ad08c34118}" description="Null-space reaction controller (none, MBDF, BEDP, LQR) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -207,13 +207,13 @@
     <ScalarVariable name="T_traj" valueReference="39" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="40"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[1]" valueReference="40" description="Base deflection, x axis" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[1]" valueReference="40" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[2]" valueReference="41" description="Base deflection, y axis" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[2]" valueReference="41" description="Base root pose, y axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[3]" valueReference="42" description="Base deflection, rotation axis" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[3]" valueReference="42" description="Base root pose, rotation axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="q_m[1]" valueReference="43" description="Angle of joint 1" causality="input" variability="continuous">
@@ -225,13 +225,13 @@
     <ScalarVariable name="q_m[3]" valueReference="45" description="Angle of joint 3" causality="input" variability="continuous">
       <Real unit="rad" start="-1.0485938145981932"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[1]" valueReference="46" description="Base deflection rate, x axis" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[1]" valueReference="46" description="Base root velocity, x axis, inertial frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[2]" valueReference="47" description="Base deflection rate, y axis" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[2]" valueReference="47" description="Base root velocity, y axis, inertial frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[3]" valueReference="48" description="Base deflection rate, rotation axis" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[3]" valueReference="48" description="Base root velocity, rotation axis, inertial frame" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="qd_m[1]" valueReference="49" description="Rate of joint 1" causality="input" variability="continuous">
@@ -261,46 +261,64 @@
     <ScalarVariable name="ay_d" valueReference="57" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[1]" valueReference="58" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="mount_x" valueReference="58" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_vx" valueReference="59" description="Mount velocity, x position rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_y" valueReference="60" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_vy" valueReference="61" description="Mount velocity, y position rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_theta" valueReference="62" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
+      <Real unit="rad" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="mount_omega" valueReference="63" description="Mount velocity, rotation rate, inertial frame" causality="input" variability="continuous">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="tau[1]" valueReference="64" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[2]" valueReference="59" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[2]" valueReference="65" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[3]" valueReference="60" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[3]" valueReference="66" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="x_ref" valueReference="61" description="Reference tip x position in use (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_ref" valueReference="67" description="Reference tip x position in use, mount frame (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_ref" valueReference="62" description="Reference tip y position in use (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_ref" valueReference="68" description="Reference tip y position in use, mount frame (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="tracking_error" valueReference="63" description="Tracking error norm |x - x_d|" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tracking_error" valueReference="69" description="Tracking error norm |x - x_d| (the reference carried with the mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="redundancy_health" valueReference="64" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="redundancy_health" valueReference="70" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="59" dependencies=""/>
-      <Unknown index="60" dependencies=""/>
-      <Unknown index="61" dependencies=""/>
-      <Unknown index="62" dependencies=""/>
-      <Unknown index="63" dependencies=""/>
-      <Unknown index="64" dependencies=""/>
       <Unknown index="65" dependencies=""/>
+      <Unknown index="66" dependencies=""/>
+      <Unknown index="67" dependencies=""/>
+      <Unknown index="68" dependencies=""/>
+      <Unknown index="69" dependencies=""/>
+      <Unknown index="70" dependencies=""/>
+      <Unknown index="71" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="59"/>
-      <Unknown index="60"/>
-      <Unknown index="61"/>
-      <Unknown index="62"/>
-      <Unknown index="63"/>
-      <Unknown index="64"/>
       <Unknown index="65"/>
+      <Unknown index="66"/>
+      <Unknown index="67"/>
+      <Unknown index="68"/>
+      <Unknown index="69"/>
+      <Unknown index="70"/>
+      <Unknown index="71"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

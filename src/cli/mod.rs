@@ -91,7 +91,9 @@ enum Command {
     ///
     /// All are built for the arm of the parameter file (2..=6 links; variables such as
     /// tau[1..N] sized by it) with the file's values as start values; each FMU's GUID
-    /// changes whenever its interface does.
+    /// changes whenever its interface does. A file with a `controller_system` (the
+    /// controller's own model) gives the controller FMU that model and the plant FMU
+    /// `system`; the closed loop, which has one model, is then not built (said on stderr).
     Fmu {
         /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
         #[arg(long, value_name = "FILE")]
@@ -204,8 +206,12 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Fmu { params, out } => {
             let params = load_params(params.as_deref())?;
             create_dir(&out)?;
-            for path in fbrms::fmi::package::build_fmus(&out, &params)? {
+            let built = fbrms::fmi::package::build_fmus(&out, &params)?;
+            for path in &built.paths {
                 println!("{}", path.display());
+            }
+            for (kind, reason) in &built.skipped {
+                eprintln!("{}.fmu not built: {reason}", kind.model_identifier());
             }
             Ok(())
         }

@@ -13,6 +13,7 @@ pub fn committed_path(kind: Kind) -> &'static str {
     match kind {
         Kind::ClosedLoop => "fmu/modelDescription.xml",
         Kind::Controller => "fmu/FBRMS_Controller/modelDescription.xml",
+        Kind::Plant => "fmu/FBRMS_Plant/modelDescription.xml",
     }
 }
 

@@ -33,6 +33,25 @@ impl std::fmt::Debug for Interface {
     }
 }
 
+/// The run parameters of `kind`, with one model of the system: the controller's own
+/// (`controller_system`) for the controller, the truth (`system`) for the plant. The closed
+/// loop declares one set of system parameters, so it refuses a separate controller model
+/// rather than hide it behind them.
+fn one_model(kind: Kind, run: &RunParams) -> Result<RunParams> {
+    let mut run = run.clone();
+    match (kind, run.controller_system.take()) {
+        (Kind::Controller, Some(own)) => run.system = own,
+        (Kind::ClosedLoop, Some(_)) => {
+            return Err(Error::InvalidParameter {
+                name: "controller_system".into(),
+                reason: "the closed-loop FMU has one model of the system; for a controller with its own model use FBRMS_Controller.fmu (its model) with FBRMS_Plant.fmu (the truth)".into(),
+            })
+        }
+        _ => {}
+    }
+    Ok(run)
+}
+
 impl Interface {
     /// The interface of `kind` for the arm and start values of `run`.
     pub fn new(kind: Kind, run: &RunParams) -> Result<Interface> {
@@ -40,7 +59,7 @@ impl Interface {
         if !(2..=MAX_ARM_LINKS).contains(&links) {
             return Err(Error::InvalidParameter { name: "links".into(), reason: format!("arms of {links} links are not supported (2..={MAX_ARM_LINKS})") });
         }
-        let params = FmuParams::from_run(run.clone());
+        let params = FmuParams::from_run(one_model(kind, run)?);
         let signals = start_signals(&params)?;
         let variables = table(kind, &params, &signals);
         let (guid, xml) = description::generate(kind, params.links(), &variables);

@@ -10,16 +10,19 @@ pub enum Kind {
     ClosedLoop,
     /// `FBRMS_Controller.fmu`: the sampled-data controller alone (measured state in, torque out).
     Controller,
+    /// `FBRMS_Plant.fmu`: the arm on its spring base alone (torque in, state out).
+    Plant,
 }
 
 impl Kind {
-    pub const ALL: [Kind; 2] = [Kind::ClosedLoop, Kind::Controller];
+    pub const ALL: [Kind; 3] = [Kind::ClosedLoop, Kind::Controller, Kind::Plant];
 
     /// The `modelIdentifier`: the binary's file name and the FMU's name.
     pub fn model_identifier(self) -> &'static str {
         match self {
             Kind::ClosedLoop => "FBRMS",
             Kind::Controller => "FBRMS_Controller",
+            Kind::Plant => "FBRMS_Plant",
         }
     }
 
@@ -28,6 +31,7 @@ impl Kind {
         match self {
             Kind::ClosedLoop => "closed_loop",
             Kind::Controller => "controller",
+            Kind::Plant => "plant",
         }
     }
 
@@ -36,6 +40,7 @@ impl Kind {
         match self {
             Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)"),
             Kind::Controller => format!("Null-space reaction controller (none, MBDF, BEDP, LQR) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it"),
+            Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {links}-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step"),
         }
     }
 }

@@ -61,11 +61,29 @@ pub fn find_library() -> Result<PathBuf> {
     Ok(library.clone())
 }
 
+/// What [`build_fmus`] wrote, and the kinds it could not build with why.
+#[derive(Debug)]
+pub struct Built {
+    pub paths: Vec<PathBuf>,
+    pub skipped: Vec<(Kind, Error)>,
+}
+
 /// Builds every kind's FMU for the arm of `params` into `out_dir` around the crate's cdylib
-/// (see [`find_library`]); returns their paths.
-pub fn build_fmus(out_dir: &Path, params: &RunParams) -> Result<Vec<PathBuf>> {
+/// (see [`find_library`]). Parameters no kind accepts are an error; a kind that refuses
+/// them alone (the closed loop, for a controller with its own model) is skipped.
+pub fn build_fmus(out_dir: &Path, params: &RunParams) -> Result<Built> {
     let library = find_library()?;
-    Kind::ALL.iter().map(|kind| build_fmu_from(&library, out_dir, &Interface::new(*kind, params)?, params)).collect()
+    let mut built = Built { paths: Vec::new(), skipped: Vec::new() };
+    for kind in Kind::ALL {
+        match Interface::new(kind, params) {
+            Ok(interface) => built.paths.push(build_fmu_from(&library, out_dir, &interface, params)?),
+            Err(e) => built.skipped.push((kind, e)),
+        }
+    }
+    if built.paths.is_empty() {
+        return Err(built.skipped.swap_remove(0).1);
+    }
+    Ok(built)
 }
 
 /// Builds `out_dir/<modelIdentifier>.fmu` of `interface` (made from `params`) around the given shared library.
@@ -116,7 +134,8 @@ are held over the communication step; an input set at a communication point re-e
 the current state, so the torque and the reaction outputs see it at once. A diverging run
 or a singular configuration makes <code>fmi2DoStep</code> return <code>fmi2Discard</code>
 with <code>fmi2Terminated</code> true and a logged reason. FMU states can be saved,
-restored and serialized; a restored run continues bitwise.</p>"#
+restored and serialized; a restored run continues bitwise.</p>
+{MOUNT_TEXT}"#
         ),
         Kind::Controller => format!(
             r#"<p>The null-space reaction controller of a {links}-link planar arm on a 3-DoF spring base,
@@ -132,10 +151,43 @@ before the next step (FMI 2.0 forbids reading outputs after setting inputs witho
 in between), so the outputs declare no direct dependency. A Gauss-Seidel master (this FMU's
 step, then the plant's with the torque just read) reproduces the closed loop
 <code>FBRMS.fmu</code> exactly at <code>h = dt</code>; a Jacobi master applies each torque one
-step late.</p>"#
+step late. The mount inputs are the controller's measurement of where the base springs'
+far end is: the reference is in the mount's frame, and BEDP and LQR act on the base's
+deflection from it.</p>"#
+        ),
+        Kind::Plant => format!(
+            r#"<p>The plant of the flexible-base redundant manipulator, alone: a {links}-link planar arm on a
+3-DoF spring base. It knows no controller: its inputs are the joint torques
+<code>tau</code>, an external force on the base and the mount port; its outputs the state
+(<code>q_b</code>, <code>q_m</code>, <code>qd_b</code>, <code>qd_m</code>, the controller
+FMU's input names), the tip, the base energy, the arm's reaction on the base and what the
+springs put on the mount.</p>
+<h2>Stepping</h2>
+<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
+(default 1 ms), the last one landing on <code>t + h</code>. The inputs ({inputs}) are held
+over the whole communication step (zero-order hold), the torque included: with
+<code>h = dt</code> and a controller stepped first (Gauss-Seidel), plant and controller
+reproduce the closed loop exactly. An input set at a communication point re-evaluates the
+outputs there: the reaction and the mount force feel it at once, the state does not. A
+diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
+<code>fmi2Terminated</code> true.</p>
+{MOUNT_TEXT}"#
         ),
     }
 }
+
+/// How the mount port works, for the kinds that have it.
+const MOUNT_TEXT: &str = r#"<h2>The mount port</h2>
+<p>The base springs' far end follows the inputs <code>mount_x</code>, <code>mount_y</code>,
+<code>mount_theta</code> (m, rad) with velocity <code>mount_vx</code>, <code>mount_vy</code>,
+<code>mount_omega</code> (m/s, rad/s), inertial frame, held over each step;
+<code>mount_force_x</code>, <code>mount_force_y</code>, <code>mount_moment_z</code> are what
+the springs and dampers put on the mount. They depend on the state and the mount only, so a
+structure that integrates its own motion and takes this force has no algebraic loop.
+<code>q_b</code> is the base root's pose in the inertial frame (its deflection on the fixed
+mount); the springs act along the mount's axes on the deflection; the tip reference is in the
+mount's frame (a worksite on the station); <code>base_energy</code> is the energy of the
+deflection and of the rate relative to the mount. All mount inputs zero is the fixed ground.</p>"#;
 
 /// `documentation/index.html`: what the FMU is, how it steps, and every variable with its
 /// unit, start value and meaning.
@@ -164,6 +216,7 @@ pub fn documentation(interface: &Interface) -> String {
     let outputs = match interface.kind {
         Kind::ClosedLoop => "['tracking_error', 'base_energy', 'base_energy_integral']",
         Kind::Controller => "['tau[1]', 'tracking_error']",
+        Kind::Plant => "['q_b[1]', 'mount_force_x']",
     };
     format!(
         r#"<!DOCTYPE html>

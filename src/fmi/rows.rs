@@ -15,8 +15,7 @@ const BASE_FORCE_UNITS: [&str; 3] = ["N", "N", "N.m"];
 const BASE_STIFFNESS_UNITS: [&str; 3] = ["N/m", "N/m", "N.m/rad"];
 const BASE_DAMPING_UNITS: [&str; 3] = ["N.s/m", "N.s/m", "N.m.s/rad"];
 
-/// Names of the initial-state parameters, which the state outputs' initial dependencies cite.
-const Q_B_START: &str = "q_b_start";
+/// The initial arm angles' name, which the joint-angle outputs' initial dependencies cite.
 const Q_M_START: &str = "q_m_start";
 
 /// `name[i + 1]`: the FMI structured name of component `i`.
@@ -100,7 +99,7 @@ pub fn initial_arm(b: &mut TableBuilder, links: usize) {
 
 pub fn initial_base(b: &mut TableBuilder) {
     for i in 0..3 {
-        let row = Row::new(indexed(Q_B_START, i), BASE_POSITION_UNITS[i], format!("Initial base deflection, {} axis", BASE_AXES[i]));
+        let row = Row::new(indexed("q_b_start", i), BASE_POSITION_UNITS[i], format!("Initial base deflection from the mount, {} axis (mount axes)", BASE_AXES[i]));
         b.parameter(row, ANY, move |p| p.run.initial_base_deflection[i], move |p, v| p.run.initial_base_deflection[i] = v);
     }
 }
@@ -133,21 +132,43 @@ pub fn base_force_inputs(b: &mut TableBuilder) {
     b.input(Row::new("M_base_z", "N.m", "External torque on the base about z"), g, |s| s.base_force.z, |s, v| s.base_force.z = v);
 }
 
+/// The mount port's inputs: the base springs' far end, its pose and velocity in the
+/// inertial frame, held over each step.
+pub fn mount_inputs(b: &mut TableBuilder) {
+    let g = Group::Mount;
+    for i in 0..3 {
+        let (axis, rate) = [("x", "vx"), ("y", "vy"), ("theta", "omega")][i];
+        let what = ["x position", "y position", "rotation"][i];
+        b.input(Row::new(format!("mount_{axis}"), BASE_POSITION_UNITS[i], format!("Mount (the base springs' far end), {what}, inertial frame")), g, move |s| s.mount.pose[i], move |s, v| s.mount.pose[i] = v);
+        b.input(Row::new(format!("mount_{rate}"), BASE_RATE_UNITS[i], format!("Mount velocity, {} rate, inertial frame", what)), g, move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
+    }
+}
+
+/// What the springs and dampers put on the mount: the port's outputs.
+pub fn mount_force(b: &mut TableBuilder, depends_on: &[Group]) {
+    for (i, name) in ["mount_force_x", "mount_force_y", "mount_moment_z"].into_iter().enumerate() {
+        let row = Row::new(name, BASE_FORCE_UNITS[i], format!("What the base springs and dampers put on the mount, {} axis, inertial frame (the moment includes the twist of off-axis translational springs)", BASE_AXES[i]));
+        b.output(row, depends_on, InitialDependencies::All, move |s| s.mount_force[i]);
+    }
+}
+
 /// The state `q_b, q_m, qd_b, qd_m`: the plant's (and the closed loop's) outputs, which have
-/// no direct feedthrough, or the controller's measurement inputs, under the same names.
+/// no direct feedthrough, or the controller's measurement inputs, under the same names. At
+/// initialization the base's pose is its deflection from the mount (`q_b_start` and the
+/// mount inputs), the arm at `q_m_start`, everything at rest.
 pub fn state(b: &mut TableBuilder, links: usize, causality: Causality) {
     let g = Group::MeasuredState;
     let on = |names: Vec<String>| InitialDependencies::On(names);
     for i in 0..3 {
-        let row = Row::new(indexed("q_b", i), BASE_POSITION_UNITS[i], format!("Base deflection, {} axis", BASE_AXES[i]));
-        b.signal(causality, row, g, &[], on(vec![indexed(Q_B_START, i)]), move |s| s.state.q_b[i], move |s, v| s.state.q_b[i] = v);
+        let row = Row::new(indexed("q_b", i), BASE_POSITION_UNITS[i], format!("Base root pose, {} axis, inertial frame (the deflection on the fixed mount)", BASE_AXES[i]));
+        b.signal(causality, row, g, &[], InitialDependencies::All, move |s| s.state.q_b[i], move |s, v| s.state.q_b[i] = v);
     }
     for i in 0..links {
         let row = Row::new(indexed("q_m", i), "rad", format!("Angle of joint {}", i + 1));
         b.signal(causality, row, g, &[], on(vec![indexed(Q_M_START, i)]), move |s| s.state.q_m[i], move |s, v| s.state.q_m[i] = v);
     }
     for i in 0..3 {
-        let row = Row::new(indexed("qd_b", i), BASE_RATE_UNITS[i], format!("Base deflection rate, {} axis", BASE_AXES[i]));
+        let row = Row::new(indexed("qd_b", i), BASE_RATE_UNITS[i], format!("Base root velocity, {} axis, inertial frame", BASE_AXES[i]));
         b.signal(causality, row, g, &[], on(vec![]), move |s| s.state.qd_b[i], move |s, v| s.state.qd_b[i] = v);
     }
     for i in 0..links {
@@ -157,15 +178,15 @@ pub fn state(b: &mut TableBuilder, links: usize, causality: Causality) {
 }
 
 pub fn tip(b: &mut TableBuilder) {
-    b.output(Row::new("x_E", "m", "End-effector (tip) x position"), &[], InitialDependencies::All, |s| s.tip.x);
-    b.output(Row::new("y_E", "m", "End-effector (tip) y position"), &[], InitialDependencies::All, |s| s.tip.y);
+    b.output(Row::new("x_E", "m", "End-effector (tip) x position, inertial frame"), &[], InitialDependencies::All, |s| s.tip.x);
+    b.output(Row::new("y_E", "m", "End-effector (tip) y position, inertial frame"), &[], InitialDependencies::All, |s| s.tip.y);
 }
 
 /// The reference in use and the tracking error, fed through from the external reference `depends_on`.
 pub fn tracking(b: &mut TableBuilder, depends_on: &[Group]) {
-    b.output(Row::new("x_ref", "m", "Reference tip x position in use (internal figure-eight or x_d)"), depends_on, InitialDependencies::All, |s| s.reference_position.x);
-    b.output(Row::new("y_ref", "m", "Reference tip y position in use (internal figure-eight or y_d)"), depends_on, InitialDependencies::All, |s| s.reference_position.y);
-    b.output(Row::new("tracking_error", "m", "Tracking error norm |x - x_d|"), depends_on, InitialDependencies::All, |s| s.tracking_error);
+    b.output(Row::new("x_ref", "m", "Reference tip x position in use, mount frame (internal figure-eight or x_d)"), depends_on, InitialDependencies::All, |s| s.reference_position.x);
+    b.output(Row::new("y_ref", "m", "Reference tip y position in use, mount frame (internal figure-eight or y_d)"), depends_on, InitialDependencies::All, |s| s.reference_position.y);
+    b.output(Row::new("tracking_error", "m", "Tracking error norm |x - x_d| (the reference carried with the mount)"), depends_on, InitialDependencies::All, |s| s.tracking_error);
 }
 
 pub fn reaction(b: &mut TableBuilder, depends_on: &[Group]) {
@@ -175,12 +196,14 @@ pub fn reaction(b: &mut TableBuilder, depends_on: &[Group]) {
     }
 }
 
-pub fn base_energy(b: &mut TableBuilder) {
-    b.output(Row::new("base_energy", "J", "Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25)"), &[], InitialDependencies::All, |s| s.base_energy);
+/// The base energy relative to the mount, which feeds it through `depends_on`.
+pub fn base_energy(b: &mut TableBuilder, depends_on: &[Group]) {
+    let row = Row::new("base_energy", "J", "Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25), of the deflection and rate relative to the mount");
+    b.output(row, depends_on, InitialDependencies::All, |s| s.base_energy);
 }
 
-pub fn base_energy_integral(b: &mut TableBuilder) {
-    b.output(Row::new("base_energy_integral", "J.s", "Time integral of E_b since the start (trapezoidal over the internal steps)"), &[], InitialDependencies::All, |s| s.base_energy_integral);
+pub fn base_energy_integral(b: &mut TableBuilder, depends_on: &[Group]) {
+    b.output(Row::new("base_energy_integral", "J.s", "Time integral of E_b since the start (trapezoidal over the internal steps)"), depends_on, InitialDependencies::All, |s| s.base_energy_integral);
 }
 
 /// The joint torques: the controller's (and the closed loop's) output, or the plant's input.

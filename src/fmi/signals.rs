@@ -5,7 +5,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::model::State;
+use crate::model::{Mount, State};
 use crate::trajectory::TaskPoint;
 use crate::MAX_ARM_LINKS;
 
@@ -48,6 +48,8 @@ pub struct Signals {
     pub reference: TaskPoint,
     /// External force/torque on the base root `F_base_x, F_base_y, M_base_z` (input).
     pub base_force: Vector3<f64>,
+    /// The springs' far end `mount_x .. mount_omega` (input; the controller's measurement).
+    pub mount: Mount,
     /// The state: output of the closed loop and the plant, the controller's measurement input.
     pub state: FlatState,
     /// Joint torques: output of the closed loop and the controller, the plant's input.
@@ -62,15 +64,19 @@ pub struct Signals {
     pub base_energy: f64,
     pub base_energy_integral: f64,
     pub redundancy_health: f64,
+    /// What the springs and dampers put on the mount `mount_force_x, mount_force_y, mount_moment_z` (output).
+    pub mount_force: Vector3<f64>,
 }
 
 impl Signals {
     /// The start values: the reference held at the initial tip, the measured state at the
-    /// initial state, no torque, no force; outputs zero until a model publishes them.
+    /// initial state, no torque, no force, the fixed mount; outputs zero until a model
+    /// publishes them.
     pub fn start(initial: FlatState, initial_tip: Vector2<f64>) -> Self {
         Signals {
             reference: TaskPoint::at_rest(initial_tip),
             base_force: Vector3::zeros(),
+            mount: Mount::FIXED,
             state: initial,
             tau: [0.0; MAX_ARM_LINKS],
             tip: Vector2::zeros(),
@@ -80,6 +86,7 @@ impl Signals {
             base_energy: 0.0,
             base_energy_integral: 0.0,
             redundancy_health: 0.0,
+            mount_force: Vector3::zeros(),
         }
     }
 

@@ -22,16 +22,19 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::step_size(&mut b);
             rows::reference_inputs(&mut b);
             rows::base_force_inputs(&mut b);
-            // The closed loop re-evaluates its current state when an input changes, so the
-            // reference feeds through to the torque and everything to the reaction.
+            rows::mount_inputs(&mut b);
+            // The closed loop re-evaluates its current state when an input changes: the
+            // reference (in the mount's frame) and the measured mount feed through to the
+            // torque, everything to the reaction, the mount to what is relative to it.
             rows::state(&mut b, n, Causality::Output);
             rows::tip(&mut b);
-            rows::tracking(&mut b, &[Group::Reference]);
-            rows::reaction(&mut b, &[Group::Reference, Group::BaseForce]);
-            rows::base_energy(&mut b);
-            rows::base_energy_integral(&mut b);
-            rows::torque(&mut b, n, Causality::Output, &[Group::Reference]);
+            rows::tracking(&mut b, &[Group::Reference, Group::Mount]);
+            rows::reaction(&mut b, &[Group::Reference, Group::BaseForce, Group::Mount]);
+            rows::base_energy(&mut b, &[Group::Mount]);
+            rows::base_energy_integral(&mut b, &[Group::Mount]);
+            rows::torque(&mut b, n, Causality::Output, &[Group::Reference, Group::Mount]);
             rows::redundancy_health(&mut b);
+            rows::mount_force(&mut b, &[Group::Mount]);
         }
         Kind::Controller => {
             rows::law(&mut b);
@@ -43,11 +46,28 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::figure_eight(&mut b);
             rows::state(&mut b, n, Causality::Input);
             rows::reference_inputs(&mut b);
+            rows::mount_inputs(&mut b);
             // Sampled-data: every output is held over the step that computed it, so no
             // input set at a communication point reaches an output before the next step.
             rows::torque(&mut b, n, Causality::Output, &[]);
             rows::tracking(&mut b, &[]);
             rows::redundancy_health(&mut b);
+        }
+        Kind::Plant => {
+            rows::system(&mut b, n);
+            rows::initial_arm(&mut b, n);
+            rows::initial_base(&mut b);
+            rows::step_size(&mut b);
+            rows::torque(&mut b, n, Causality::Input, &[]);
+            rows::base_force_inputs(&mut b);
+            rows::mount_inputs(&mut b);
+            // The outputs are re-evaluated when an input changes: the state has no direct
+            // feedthrough, the reaction feels every input, what is relative to the mount the mount.
+            rows::state(&mut b, n, Causality::Output);
+            rows::tip(&mut b);
+            rows::reaction(&mut b, &[Group::Torque, Group::BaseForce, Group::Mount]);
+            rows::base_energy(&mut b, &[Group::Mount]);
+            rows::mount_force(&mut b, &[Group::Mount]);
         }
     }
     b.finish()

@@ -93,6 +93,7 @@ pub enum VarType {
 pub enum Group {
     Reference,
     BaseForce,
+    Mount,
     MeasuredState,
     Torque,
     /// Parameters and outputs: nothing depends on them by group.

@@ -1,16 +1,15 @@
-//! The closed loop: `Simulation<NM, Reference>` built as `scenario::tracking` builds it
-//! (same centre, same reach check, same configuration), so an FMU run and a native run
-//! take the same steps.
+//! The closed loop: `Simulation<NM, Reference>` from the one builder `scenario::closed_loop`,
+//! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
+//! check, same configuration), so an FMU run and a native run take the same steps.
 
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::scenario::sim_config;
+use crate::scenario::{self, LoopStart};
 use crate::sim::Simulation;
 use crate::state_io::PlainSource;
-use crate::trajectory::FigureEight;
 
 use super::super::signals::{FlatState, Signals};
-use super::{figure_eight_center, initial_state, split_step, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, split_step, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<const NM: usize> {
@@ -20,23 +19,22 @@ pub struct ClosedLoopRun<const NM: usize> {
 impl<const NM: usize> ClosedLoopRun<NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
         let run = params.validated_run()?;
-        let model = Model::<NM>::new(&run.system)?;
-        let initial = initial_state(&run, true);
-        let config = sim_config(&run);
-        let mut sim = match params.reference_source {
+        let config = scenario::sim_config(&run);
+        let (reference, check_reach_until) = match params.reference_source {
             ReferenceSource::FigureEight => {
-                let path = Reference::FigureEight(FigureEight::new(figure_eight_center(&model, &run), run.trajectory)?);
+                let model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
                 // The figure-eight holds still after its period, so checking up to then covers any run.
-                let check_end = run.trajectory.period.max(start_time + run.dt);
-                Simulation::checked(model, params.law, &run.gains, path, initial, start_time, check_end, config, &[])?
+                (figure_eight(&run, &model)?, Some(run.trajectory.period.max(start_time + run.dt)))
             }
             ReferenceSource::External => {
                 if !signals.reference.is_finite() {
                     return Err(Error::NonFinite { name: "external reference".into() });
                 }
-                Simulation::new(model, params.law, &run.gains, Reference::External(signals.reference), initial, start_time, config, &[])?
+                (Reference::External(signals.reference), None)
             }
         };
+        let start = LoopStart { start_time, base_deflection: run.initial_base_deflection, mount: signals.mount, check_reach_until, energy_checkpoints: &[] };
+        let mut sim = scenario::closed_loop(&run, params.law, config, reference, start)?;
         // Only a non-zero force re-evaluates the initial state, so a run without one is
         // bitwise the native run.
         if signals.base_force != nalgebra::Vector3::zeros() {
@@ -57,10 +55,8 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         if reference.take_input(&signals.reference) {
             *self.sim.trajectory_mut() = reference;
         }
-        if *self.sim.base_force() != signals.base_force {
-            self.sim.set_base_force(signals.base_force)?;
-        }
-        Ok(())
+        self.sim.set_base_force(signals.base_force)?;
+        self.sim.set_mount(signals.mount)
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
@@ -72,10 +68,11 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         signals.reference_position = snap.reference.position;
         signals.tracking_error = snap.control.tracking_error();
         signals.reaction = snap.reaction;
-        signals.base_energy = snap.control.base_energy;
+        signals.base_energy = snap.base_energy;
         signals.base_energy_integral = integral;
         signals.set_torque(&snap.control.tau);
         signals.redundancy_health = snap.control.relative_health;
+        signals.mount_force = snap.mount_force;
         Ok(())
     }
 

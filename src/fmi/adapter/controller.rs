@@ -7,14 +7,14 @@
 
 use crate::control::{ControlOutput, Controller};
 use crate::error::{Error, Result};
-use crate::model::{Data, Model, State};
+use crate::model::{Data, Model, Mount, State};
 use crate::scenario::sim_config;
 use crate::sim::{check_reach, SimConfig};
 use crate::state_io::{PlainSink, PlainSource};
-use crate::trajectory::{FigureEight, Trajectory};
+use crate::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
-use super::{figure_eight_center, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<const NM: usize> {
@@ -23,8 +23,9 @@ pub struct ControllerRun<const NM: usize> {
     data: Data<NM>,
     controller: Controller<NM>,
     reference: Reference,
-    /// The measured state, as last set.
+    /// The measured state and mount, as last set.
     measured: State<NM>,
+    mount: Mount,
     /// The FMU's time: the end of the last step (the start time before the first).
     time: f64,
     /// When the held output was computed.
@@ -32,6 +33,8 @@ pub struct ControllerRun<const NM: usize> {
     /// The inputs changed since the held output was computed.
     stale: bool,
     output: ControlOutput<NM>,
+    /// The reference of the held output as the trajectory gives it (mount frame).
+    sampled_reference: TaskPoint,
 }
 
 impl<const NM: usize> ControllerRun<NM> {
@@ -41,7 +44,7 @@ impl<const NM: usize> ControllerRun<NM> {
         let config = sim_config(&run);
         let reference = match params.reference_source {
             ReferenceSource::FigureEight => {
-                let path = Reference::FigureEight(FigureEight::new(figure_eight_center(&model, &run), run.trajectory)?);
+                let path = figure_eight(&run, &model)?;
                 // The controller has no integration step; the reach is checked every millisecond.
                 let dt = SimConfig::default().dt;
                 check_reach(&model, &path, start_time, run.trajectory.period.max(start_time + dt), dt, config.reach_margin)?;
@@ -61,10 +64,12 @@ impl<const NM: usize> ControllerRun<NM> {
             controller,
             reference,
             measured: signals.state.to_state(),
+            mount: signals.mount,
             time: start_time,
             sample_time: start_time,
             stale: true,
             output: ControlOutput::zeros(),
+            sampled_reference: signals.reference,
         };
         run.sample(start_time)?;
         Ok(run)
@@ -73,7 +78,8 @@ impl<const NM: usize> ControllerRun<NM> {
     /// Computes the torque from the current inputs at `t`.
     fn sample(&mut self, t: f64) -> Result<()> {
         let reference = self.reference.sample(t);
-        self.output = *self.controller.compute(&self.model, &mut self.data, &self.measured, &reference, t)?;
+        self.output = *self.controller.compute_on(&self.model, &mut self.data, &self.measured, &self.mount, &reference, t)?;
+        self.sampled_reference = reference;
         self.sample_time = t;
         self.stale = false;
         Ok(())
@@ -95,13 +101,20 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             self.measured = measured;
             self.stale = true;
         }
+        if signals.mount != self.mount {
+            if !signals.mount.is_finite() {
+                return Err(Error::NonFinite { name: "mount".into() });
+            }
+            self.mount = signals.mount;
+            self.stale = true;
+        }
         Ok(())
     }
 
     /// The held output: no input set after the step reaches it before the next step.
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
         signals.set_torque(&self.output.tau);
-        signals.reference_position = self.output.reference;
+        signals.reference_position = self.sampled_reference.position;
         signals.tracking_error = self.output.tracking_error();
         signals.redundancy_health = self.output.relative_health;
         Ok(())
@@ -123,6 +136,12 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             out.put_all(c.base.as_slice());
             out.put_all(c.arm.as_slice());
         }
+        for v in [&self.mount.pose, &self.mount.velocity] {
+            out.put_all(v.as_slice());
+        }
+        for v in [&self.sampled_reference.position, &self.sampled_reference.velocity, &self.sampled_reference.acceleration] {
+            out.put_all(v.as_slice());
+        }
         out.put(self.time);
         out.put(self.sample_time);
         out.put_bool(self.stale);
@@ -136,12 +155,18 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             input.take_into(c.base.as_mut_slice())?;
             input.take_into(c.arm.as_mut_slice())?;
         }
+        for v in [&mut self.mount.pose, &mut self.mount.velocity] {
+            input.take_into(v.as_mut_slice())?;
+        }
+        for v in [&mut self.sampled_reference.position, &mut self.sampled_reference.velocity, &mut self.sampled_reference.acceleration] {
+            input.take_into(v.as_mut_slice())?;
+        }
         self.time = input.take()?;
         self.sample_time = input.take()?;
         self.stale = input.take_bool()?;
         self.output.import_plain(input)?;
         self.controller.import_plain(input)?;
-        if !self.measured.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
+        if !self.measured.is_finite() || !self.mount.is_finite() || !self.sampled_reference.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
             return Err(Error::NonFinite { name: "saved controller state".into() });
         }
         Ok(())

@@ -3,18 +3,20 @@
 //! the generic FMI layer drives. Nothing here knows FMI.
 //!
 //! - [`closed_loop`]: `Simulation<NM, Reference>` (plant, controller and reference);
-//! - [`controller`]: the sampled-data controller alone.
+//! - [`controller`]: the sampled-data controller alone;
+//! - [`plant`]: `Plant<NM>` alone.
 
 pub mod closed_loop;
 pub mod controller;
+pub mod plant;
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::model::{Model, State};
+use crate::model::{Model, Mount};
 use crate::params::RunParams;
-use crate::scenario::tip_position;
+use crate::scenario::{initial_state, start_tip};
 use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
 use crate::with_arm_links;
@@ -150,25 +152,22 @@ impl Default for FmuParams {
     }
 }
 
-/// The initial state of a run: at rest, the arm at its initial angles, the base deflected
-/// by `initial_base_deflection` when `with_base_deflection`.
-pub fn initial_state<const NM: usize>(run: &RunParams, with_base_deflection: bool) -> State<NM> {
-    let base = if with_base_deflection { Vector3::from(run.initial_base_deflection) } else { Vector3::zeros() };
-    State::at_rest(base, nalgebra::SVector::from_column_slice(&run.initial_arm_angles))
-}
-
-/// The internal figure-eight's centre: the tip at the initial arm angles, base undeflected.
-pub fn figure_eight_center<const NM: usize>(model: &Model<NM>, run: &RunParams) -> Vector2<f64> {
-    tip_position(model, &initial_state(run, false))
-}
-
-/// The start values of the signals for these parameters (see [`Signals::start`]).
+/// The start values of the signals for these parameters (see [`Signals::start`]): the
+/// measured state at the initial state on the fixed mount, the reference held at the
+/// figure-eight's centre (the controller's idea of the tip there).
 pub fn start_signals(params: &FmuParams) -> Result<Signals> {
     let run = params.validated_run()?;
     with_arm_links!(run.system.arm_links(), NM => {
-        let model = Model::<NM>::new(&run.system)?;
-        Ok(Signals::start(FlatState::from_state(&initial_state::<NM>(&run, true)), figure_eight_center(&model, &run)))
+        let controller_model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
+        let initial = initial_state::<NM>(&run, run.initial_base_deflection, &Mount::FIXED);
+        Ok(Signals::start(FlatState::from_state(&initial), start_tip(&run, &controller_model)))
     })
+}
+
+/// The internal figure-eight: centred on the tip at the initial arm angles as `model` (the
+/// controller's) sees it, in the mount's frame.
+pub fn figure_eight<const NM: usize>(run: &RunParams, model: &Model<NM>) -> Result<Reference> {
+    Ok(Reference::FigureEight(FigureEight::new(start_tip(run, model), run.trajectory)?))
 }
 
 /// A kind's model while it runs, whatever the arm size: what the generic FMI layer needs.
@@ -203,6 +202,7 @@ pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64)
     with_arm_links!(params.links(), NM => match kind {
         Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
         Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::Plant => plant::PlantRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
     })
 }
 
