@@ -3,14 +3,21 @@
 //! the scenario from t = 10 s; and the whole 100 s run both ways. The overhead ratio is
 //! printed at the end (target: under 10 %).
 //!
+//! Then the split pair against the closed loop in the same Gauss-Seidel master (through the
+//! C signatures, reading the state every step in both): per simulated second, controller
+//! and plant FMUs (get the plant's state, set it on the controller, step it, get its
+//! torque, set it on the plant, step it) against the closed-loop FMU (step, get the state).
+//! The ratio is printed (target: under 2).
+//!
 //! ```text
-//! cargo bench --bench fmu
+//! cargo bench --bench fmu                   # everything
+//! cargo bench --bench fmu -- "split pair"   # the pair's criterion group (its ratio is printed anyway)
 //! ```
 //!
 //! Timings on a shared machine are noisy; instruction counts are not. With
-//! `FBRMS_BENCH_RUN=native` (or `adapted`: the FMU's simulation type stepped natively, or
-//! `fmu`) the bench binary makes one 100 s LQR run that way
-//! and exits, for `perf stat -e instructions:u target/release/deps/fmu-*`.
+//! `FBRMS_BENCH_RUN=native` (or `adapted`: the FMU's simulation type stepped natively,
+//! `fmu`, `closed_master` or `pair_master`) the bench binary makes one 100 s LQR run that
+//! way and exits, for `perf stat -e instructions:u target/release/deps/fmu-*`.
 
 use std::ffi::CString;
 use std::hint::black_box;
@@ -30,19 +37,188 @@ const STEPS: u64 = 1000;
 const START: f64 = 10.0;
 const DT: f64 = 1e-3;
 
-fn instantiate() -> Fmi2Component {
+/// The default FMU of `kind` (found by its GUID), initialized at t = 0, LQR where it has a law.
+fn instantiate_kind(kind: Kind) -> Fmi2Component {
+    let interface = Interface::default_of(kind);
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-    let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
+    let g = CString::new(interface.guid()).unwrap();
     let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
     assert!(!c.is_null());
-    let law = Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference;
-    unsafe {
-        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
-        assert_eq!(fmi2EnterInitializationMode(c), 0);
-        assert_eq!(fmi2SetInteger(c, &law, 1, &Law::Lqr.code()), 0);
-        assert_eq!(fmi2ExitInitializationMode(c), 0);
+    assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
+    assert_eq!(fmi2EnterInitializationMode(c), 0);
+    if let Some(law) = interface.by_name("controller") {
+        assert_eq!(unsafe { fmi2SetInteger(c, &law.value_reference, 1, &Law::Lqr.code()) }, 0);
     }
+    assert_eq!(fmi2ExitInitializationMode(c), 0);
     c
+}
+
+fn instantiate() -> Fmi2Component {
+    instantiate_kind(Kind::ClosedLoop)
+}
+
+/// The value references of `names` in the default FMU of `kind`.
+fn refs(kind: Kind, names: &[String]) -> Vec<u32> {
+    let interface = Interface::default_of(kind);
+    names.iter().map(|n| interface.by_name(n).unwrap_or_else(|| panic!("{kind:?} has no {n}")).value_reference).collect()
+}
+
+/// The state outputs the master reads every step (the plant's, which the controller takes).
+fn state_names() -> Vec<String> {
+    ["q_b", "q_m", "qd_b", "qd_m"].iter().flat_map(|q| (1..=3).map(move |i| format!("{q}[{i}]"))).collect()
+}
+
+/// One Gauss-Seidel master step of a set-up, through the C signatures.
+trait MasterStep {
+    fn step(&mut self, k: u64);
+    fn components(&self) -> Vec<Fmi2Component>;
+}
+
+/// The closed loop alone: step, then read the state (as the pair's master does).
+struct ClosedLoopMaster {
+    c: Fmi2Component,
+    state: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl ClosedLoopMaster {
+    fn new() -> Self {
+        let state = refs(Kind::ClosedLoop, &state_names());
+        ClosedLoopMaster { c: instantiate(), values: vec![0.0; state.len()], state }
+    }
+}
+
+impl MasterStep for ClosedLoopMaster {
+    fn step(&mut self, k: u64) {
+        let t = k as f64 * DT;
+        assert_eq!(fmi2DoStep(self.c, t, (k + 1) as f64 * DT - t, 1), 0);
+        assert_eq!(unsafe { fmi2GetReal(self.c, self.state.as_ptr(), self.state.len(), self.values.as_mut_ptr()) }, 0);
+    }
+
+    fn components(&self) -> Vec<Fmi2Component> {
+        vec![self.c]
+    }
+}
+
+/// Controller and plant: the plant's state to the controller, its step, its torque to the
+/// plant, the plant's step.
+struct PairMaster {
+    controller: Fmi2Component,
+    plant: Fmi2Component,
+    state_out: Vec<u32>,
+    state_in: Vec<u32>,
+    tau_out: Vec<u32>,
+    tau_in: Vec<u32>,
+    state: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+impl PairMaster {
+    fn new() -> Self {
+        let torques: Vec<String> = (1..=3).map(|i| format!("tau[{i}]")).collect();
+        let (state_out, state_in) = (refs(Kind::Plant, &state_names()), refs(Kind::Controller, &state_names()));
+        PairMaster {
+            controller: instantiate_kind(Kind::Controller),
+            plant: instantiate_kind(Kind::Plant),
+            state: vec![0.0; state_out.len()],
+            tau: vec![0.0; torques.len()],
+            state_out,
+            state_in,
+            tau_out: refs(Kind::Controller, &torques),
+            tau_in: refs(Kind::Plant, &torques),
+        }
+    }
+}
+
+impl MasterStep for PairMaster {
+    fn step(&mut self, k: u64) {
+        let (t, h) = (k as f64 * DT, (k + 1) as f64 * DT - k as f64 * DT);
+        unsafe {
+            assert_eq!(fmi2GetReal(self.plant, self.state_out.as_ptr(), self.state_out.len(), self.state.as_mut_ptr()), 0);
+            assert_eq!(fmi2SetReal(self.controller, self.state_in.as_ptr(), self.state_in.len(), self.state.as_ptr()), 0);
+            assert_eq!(fmi2DoStep(self.controller, t, h, 1), 0);
+            assert_eq!(fmi2GetReal(self.controller, self.tau_out.as_ptr(), self.tau_out.len(), self.tau.as_mut_ptr()), 0);
+            assert_eq!(fmi2SetReal(self.plant, self.tau_in.as_ptr(), self.tau_in.len(), self.tau.as_ptr()), 0);
+        }
+        assert_eq!(fmi2DoStep(self.plant, t, h, 1), 0);
+    }
+
+    fn components(&self) -> Vec<Fmi2Component> {
+        vec![self.controller, self.plant]
+    }
+}
+
+/// A set-up brought to `k0` steps, with its FMU states saved there so blocks can restart.
+struct Prepared<M: MasterStep> {
+    master: M,
+    saved: Vec<Fmi2FmuState>,
+}
+
+impl<M: MasterStep> Prepared<M> {
+    fn new(mut master: M, k0: u64) -> Self {
+        for k in 0..k0 {
+            master.step(k);
+        }
+        let saved = master
+            .components()
+            .iter()
+            .map(|c| {
+                let mut s: Fmi2FmuState = null_mut();
+                assert_eq!(unsafe { fmi2GetFMUstate(*c, &mut s) }, 0);
+                s
+            })
+            .collect();
+        Prepared { master, saved }
+    }
+
+    /// Restores the saved states and times `steps` master steps from `k0`.
+    fn block(&mut self, k0: u64, steps: u64) -> Duration {
+        for (c, s) in self.master.components().iter().zip(&self.saved) {
+            assert_eq!(unsafe { fmi2SetFMUstate(*c, *s) }, 0);
+        }
+        let t = Instant::now();
+        for k in k0..k0 + steps {
+            self.master.step(k);
+        }
+        t.elapsed()
+    }
+
+    fn free(mut self) {
+        for (c, s) in self.master.components().iter().zip(self.saved.iter_mut()) {
+            unsafe {
+                fmi2FreeFMUstate(*c, s);
+                fmi2FreeInstance(*c);
+            }
+        }
+    }
+}
+
+/// Criterion's view of one simulated second of each set-up, then the best of many
+/// alternating blocks, robust to a loaded machine; returns (closed loop, pair) ns per step.
+fn split_pair(c: &mut Criterion) -> (f64, f64) {
+    let k0 = (START / DT).round() as u64;
+    let mut closed = Prepared::new(ClosedLoopMaster::new(), k0);
+    let mut pair = Prepared::new(PairMaster::new(), k0);
+    let mut group = c.benchmark_group("split pair: one simulated second (1000 Gauss-Seidel steps of 1 ms from t = 10 s), LQR");
+    group.sample_size(10);
+    group.bench_function("closed loop FMU", |b| b.iter_custom(|iters| (0..iters).map(|_| closed.block(k0, STEPS)).sum()));
+    group.bench_function("controller + plant FMUs", |b| b.iter_custom(|iters| (0..iters).map(|_| pair.block(k0, STEPS)).sum()));
+    group.finish();
+    let (mut closed_ns, mut pair_ns) = (f64::INFINITY, f64::INFINITY);
+    let per_step = |d: Duration| d.as_nanos() as f64 / STEPS as f64;
+    // Which goes first alternates, so neither always runs in the other's wake.
+    for i in 0..60 {
+        if i % 2 == 0 {
+            closed_ns = closed_ns.min(per_step(closed.block(k0, STEPS)));
+            pair_ns = pair_ns.min(per_step(pair.block(k0, STEPS)));
+        } else {
+            pair_ns = pair_ns.min(per_step(pair.block(k0, STEPS)));
+            closed_ns = closed_ns.min(per_step(closed.block(k0, STEPS)));
+        }
+    }
+    closed.free();
+    pair.free();
+    (closed_ns, pair_ns)
 }
 
 /// Steps the FMU from `k0` to `k1` (1 ms steps at `t = k dt`, as a master computes them).
@@ -182,10 +358,17 @@ fn alternating_whole_runs() -> (f64, f64) {
 }
 
 fn benches(c: &mut Criterion) {
+    let (closed_ns, pair_ns) = split_pair(c);
     per_step(c);
     whole_run(c);
     let (native_run, fmu_run) = alternating_whole_runs();
     println!("100 s LQR run (best of 6, alternating): native {:.3} s, 100000 x fmi2DoStep {:.3} s, FMU overhead {:+.1} %", native_run, fmu_run, 100.0 * (fmu_run / native_run - 1.0));
+    println!(
+        "one simulated second in a Gauss-Seidel master, LQR (best of 60 alternating blocks of 1000 steps from t = 10 s): closed-loop FMU {:.3} ms, controller + plant FMUs {:.3} ms: ratio {:.2}",
+        closed_ns * 1e-3,
+        pair_ns * 1e-3,
+        pair_ns / closed_ns
+    );
 }
 
 fn one_run(kind: &str) {
@@ -206,7 +389,9 @@ fn one_run(kind: &str) {
             fmu_steps(c, 0, 100_000);
             unsafe { fmi2FreeInstance(c) };
         }
-        other => panic!("FBRMS_BENCH_RUN must be native, adapted or fmu, got {other}"),
+        "closed_master" => Prepared::new(ClosedLoopMaster::new(), 100_000).free(),
+        "pair_master" => Prepared::new(PairMaster::new(), 100_000).free(),
+        other => panic!("FBRMS_BENCH_RUN must be native, adapted, fmu, closed_master or pair_master, got {other}"),
     }
 }
 

@@ -14,7 +14,12 @@ from fmpy.fmi2 import FMU2Slave
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = pathlib.Path(os.environ.get("FBRMS_FMU", ROOT / "out" / "fmu" / "FBRMS.fmu"))
+# The three FMUs of the default arm, and of the 4-link arm of examples/params/four_links.json.
+FMU_DIR = FMU.parent
+FOUR_LINKS_PARAMS = ROOT / "examples" / "params" / "four_links.json"
+FMU4_DIR = pathlib.Path(os.environ.get("FBRMS_FMU4_DIR", ROOT / "out" / "fmu4"))
 NATIVE_DIR = pathlib.Path(os.environ.get("FBRMS_NATIVE_DIR", ROOT / "out" / "fmu-native"))
+KINDS = ["FBRMS", "FBRMS_Controller", "FBRMS_Plant"]
 LAWS = ["none", "mbdf", "bedp", "lqr"]
 LAW_CODE = {law: i for i, law in enumerate(LAWS)}
 # simulate_fmu must never hang a CI job (an FMU that discards forever would).
@@ -39,17 +44,19 @@ def unzipdir(fmu_path, tmp_path_factory):
     return extract(fmu_path, unzipdir=str(target))
 
 
-def native_metrics(law):
-    """The CLI's metrics of the native 100 s run (computed once, cached in NATIVE_DIR)."""
-    out = NATIVE_DIR / law
+def native_metrics(law, params=None):
+    """The CLI's metrics of the native 100 s run, of the default arm or of a parameter file
+    (computed once, cached in NATIVE_DIR)."""
+    out = NATIVE_DIR / (law if params is None else f"{pathlib.Path(params).stem}-{law}")
     path = out / "metrics.json"
     if not path.is_file():
         cargo = shutil.which("cargo") or "cargo"
-        subprocess.run([cargo, "run", "--release", "--quiet", "--", "simulate", "--law", law, "--out", str(out)], cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+        extra = [] if params is None else ["--params", str(params)]
+        subprocess.run([cargo, "run", "--release", "--quiet", "--", "simulate", "--law", law, "--out", str(out)] + extra, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     return json.loads(path.read_text())[law]
 
 
-def metrics_of(result):
+def metrics_of(result, links=3):
     """The scenario's figures of merit from an FMU result sampled at every 1 ms step."""
     t = result["time"]
     def at(name, time):
@@ -65,7 +72,7 @@ def metrics_of(result):
         "base_energy_40s_J": at("base_energy", 40.0),
         "base_energy_100s_J": at("base_energy", 100.0),
         "base_energy_integral_Js": float(result["base_energy_integral"][-1]),
-        "peak_torque_Nm": [float(np.max(np.abs(result[f"tau[{i}]"]))) for i in (1, 2, 3)],
+        "peak_torque_Nm": [float(np.max(np.abs(result[f"tau[{i}]"]))) for i in range(1, links + 1)],
     }
 
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the FMU and runs the fmpy tests in a virtual environment at the repo root.
+# Builds the FMUs (the default arm, and the 4-link arm of examples/params/four_links.json)
+# and runs the fmpy tests in a virtual environment at the repo root.
 # Honours CARGO_TARGET_DIR. Extra arguments go to pytest.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -11,6 +12,7 @@ fi
 # The cdylib is not rebuilt by `cargo run`, so build the library explicitly first.
 cargo build --release --lib --quiet
 cargo run --release --quiet -- fmu --out out/fmu
+cargo run --release --quiet -- fmu --params examples/params/four_links.json --out out/fmu4
 # Native metrics are computed fresh for every test run, so they always match this build.
 rm -rf out/fmu-native
 exec .venv/bin/python -m pytest tests/python "$@"
