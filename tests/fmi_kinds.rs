@@ -84,6 +84,11 @@ fn broken_resources_are_refused_with_the_reason() {
         let refusal = Fmu::try_instantiate(&guid, Some(&location), false).err().unwrap_or_else(|| panic!("accepted: {text}"));
         assert!(refusal.contains(reason), "{reason}: {refusal}");
     }
+    // A file too large to be a resources file is not read (nor held in memory).
+    std::fs::write(&file, vec![b' '; 2 << 20]).unwrap();
+    let four = Interface::new(Kind::ClosedLoop, &four_links()).unwrap();
+    let refusal = Fmu::try_instantiate(four.guid(), Some(&location), false).err().expect("refused");
+    assert!(refusal.contains("larger than"), "{refusal}");
 }
 
 #[test]

@@ -30,6 +30,22 @@ LAWS = ["none", "mbdf", "bedp", "lqr"]
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 
 
+def start(md, unzipdir, name, stop_time, reals=None, ints=None):
+    """An FMU2Slave instantiated, set up from t = 0 to stop_time, its start values (by
+    name) set in initialization mode, and initialized."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
+    fmu.enterInitializationMode()
+    for k, v in (reals or {}).items():
+        fmu.setReal([vr[k]], [v])
+    for k, v in (ints or {}).items():
+        fmu.setInteger([vr[k]], [v])
+    fmu.exitInitializationMode()
+    return fmu
+
+
 class Slave:
     """One FMU instance stepped by hand: values by name, start values set in initialization mode."""
 
@@ -38,15 +54,7 @@ class Slave:
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.causality = {v.name: v.causality for v in self.md.modelVariables}
         unzipdir = extract(path, unzipdir=tempfile.mkdtemp(prefix=f"fbrms-{name}-"))
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
-        self.fmu.enterInitializationMode()
-        for k, v in (reals or {}).items():
-            self.fmu.setReal([self.vr[k]], [v])
-        for k, v in (ints or {}).items():
-            self.fmu.setInteger([self.vr[k]], [v])
-        self.fmu.exitInitializationMode()
+        self.fmu = start(self.md, unzipdir, name, stop_time, reals, ints)
 
     def names(self, causality):
         return [n for n, c in self.causality.items() if c == causality]

@@ -52,6 +52,20 @@ fn one_model(kind: Kind, run: &RunParams) -> Result<RunParams> {
     Ok(run)
 }
 
+/// A resources file is a few kilobytes; anything past this is not one.
+const MAX_RESOURCE_BYTES: u64 = 1 << 20;
+
+/// Reads a resources file, refusing one too large to be one before reading it.
+fn read_bounded(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?.take(MAX_RESOURCE_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_RESOURCE_BYTES {
+        return Err(std::io::Error::other(format!("larger than {MAX_RESOURCE_BYTES} bytes: not an FBRMS resources file")));
+    }
+    Ok(bytes)
+}
+
 impl Interface {
     /// The interface of `kind` for the arm and start values of `run`.
     pub fn new(kind: Kind, run: &RunParams) -> Result<Interface> {
@@ -121,7 +135,7 @@ impl Interface {
     /// The reason when it refuses.
     pub fn for_instantiation(resource_location: Option<&str>, guid: &str) -> std::result::Result<Arc<Interface>, String> {
         let file = resource_location.and_then(directory_of).map(|dir| dir.join(RESOURCE_FILE));
-        let unreadable = match file.as_deref().map(|f| (f, std::fs::read(f))) {
+        let unreadable = match file.as_deref().map(|f| (f, read_bounded(f))) {
             Some((path, Ok(bytes))) => {
                 let interface = Interface::from_resource_bytes(&bytes).map_err(|e| format!("the FMU's {} is not valid: {e}", path.display()))?;
                 return if interface.guid() == guid {

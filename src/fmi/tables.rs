@@ -6,16 +6,22 @@ use super::rows;
 use super::signals::Signals;
 use super::variables::{Causality, Group, TableBuilder, Variable};
 
+/// What a controller is set up with: its law, where its reference comes from, its gains
+/// and its model of the system.
+fn controller_parameters(b: &mut TableBuilder, links: usize) {
+    rows::law(b);
+    rows::reference_source(b);
+    rows::gains(b, links);
+    rows::system(b, links);
+}
+
 /// The table of `kind` for an arm of `params`' size, start values from `params` and `signals`.
 pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable> {
     let n = params.links();
     let mut b = TableBuilder::new(params, signals);
     match kind {
         Kind::ClosedLoop => {
-            rows::law(&mut b);
-            rows::reference_source(&mut b);
-            rows::gains(&mut b, n);
-            rows::system(&mut b, n);
+            controller_parameters(&mut b, n);
             rows::initial_arm(&mut b, n);
             rows::initial_base(&mut b);
             rows::figure_eight(&mut b);
@@ -37,11 +43,8 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::mount_force(&mut b, &[Group::Mount]);
         }
         Kind::Controller => {
-            rows::law(&mut b);
-            rows::reference_source(&mut b);
-            rows::gains(&mut b, n);
-            // The controller's own model of the system, under the closed loop's names.
-            rows::system(&mut b, n);
+            // Its own model of the system goes by the closed loop's names.
+            controller_parameters(&mut b, n);
             rows::initial_arm(&mut b, n);
             rows::figure_eight(&mut b);
             rows::state(&mut b, n, Causality::Input);

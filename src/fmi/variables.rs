@@ -228,7 +228,7 @@ impl<'a> TableBuilder<'a> {
         self.rows
     }
 
-    fn push(&mut self, row: Row, ty: VarType, causality: Causality, group: Group, min: Option<f64>, max: Option<f64>, access: Access) -> &mut Variable {
+    fn push(&mut self, row: Row, ty: VarType, causality: Causality, group: Group, (min, max): (Option<f64>, Option<f64>), access: Access) -> &mut Variable {
         let (variability, initial) = match causality {
             Causality::Parameter => (Variability::Fixed, Some(Initial::Exact)),
             Causality::Input => (Variability::Continuous, None),
@@ -262,22 +262,22 @@ impl<'a> TableBuilder<'a> {
 
     /// An enumeration parameter.
     pub fn enumeration(&mut self, row: Row, ty: &'static EnumType, get: impl Fn(&FmuParams) -> f64 + Send + Sync + 'static, set: impl Fn(&mut FmuParams, f64) + Send + Sync + 'static) {
-        self.push(row, VarType::Enumeration(ty), Causality::Parameter, Group::None, None, None, Access::Parameter { get: Box::new(get), set: Box::new(set) });
+        self.push(row, VarType::Enumeration(ty), Causality::Parameter, Group::None, (None, None), Access::Parameter { get: Box::new(get), set: Box::new(set) });
     }
 
     /// A real parameter with an optional range.
     pub fn parameter(&mut self, row: Row, range: (Option<f64>, Option<f64>), get: impl Fn(&FmuParams) -> f64 + Send + Sync + 'static, set: impl Fn(&mut FmuParams, f64) + Send + Sync + 'static) {
-        self.push(row, VarType::Real, Causality::Parameter, Group::None, range.0, range.1, Access::Parameter { get: Box::new(get), set: Box::new(set) });
+        self.push(row, VarType::Real, Causality::Parameter, Group::None, range, Access::Parameter { get: Box::new(get), set: Box::new(set) });
     }
 
     /// A real input of `group`.
     pub fn input(&mut self, row: Row, group: Group, get: impl Fn(&Signals) -> f64 + Send + Sync + 'static, set: impl Fn(&mut Signals, f64) + Send + Sync + 'static) {
-        self.push(row, VarType::Real, Causality::Input, group, None, None, Access::Signal { get: Box::new(get), set: Box::new(set) });
+        self.push(row, VarType::Real, Causality::Input, group, (None, None), Access::Signal { get: Box::new(get), set: Box::new(set) });
     }
 
     /// A real output with direct feedthrough from the input groups `depends_on`.
     pub fn output(&mut self, row: Row, depends_on: &[Group], initial: InitialDependencies, get: impl Fn(&Signals) -> f64 + Send + Sync + 'static) {
-        let v = self.push(row, VarType::Real, Causality::Output, Group::None, None, None, Access::Signal { get: Box::new(get), set: Box::new(|_, _| {}) });
+        let v = self.push(row, VarType::Real, Causality::Output, Group::None, (None, None), Access::Signal { get: Box::new(get), set: Box::new(|_, _| {}) });
         v.output_dependencies = depends_on.to_vec();
         v.initial_dependencies = initial;
     }

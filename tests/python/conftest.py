@@ -7,12 +7,16 @@ import pathlib
 import shutil
 import subprocess
 
+import sys
+
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+# The example's co-simulation master is what the tests drive the FMUs with.
+sys.path.insert(0, str(ROOT / "examples" / "python"))
+import cosim  # noqa: E402
 FMU = pathlib.Path(os.environ.get("FBRMS_FMU", ROOT / "out" / "fmu" / "FBRMS.fmu"))
 # The three FMUs of the default arm, and of the 4-link arm of examples/params/four_links.json.
 FMU_DIR = FMU.parent
@@ -84,15 +88,7 @@ class Master:
         self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
         self.h = h
         self.n = 0
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
-        self.fmu.enterInitializationMode()
-        for k, v in (reals or {}).items():
-            self.fmu.setReal([self.vr[k]], [v])
-        for k, v in (ints or {}).items():
-            self.fmu.setInteger([self.vr[k]], [v])
-        self.fmu.exitInitializationMode()
+        self.fmu = cosim.start(md, unzipdir, name, stop_time, reals, ints)
 
     @property
     def time(self):

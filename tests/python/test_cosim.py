@@ -6,17 +6,13 @@ validate and run the scenario."""
 import json
 import math
 import pathlib
-import sys
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import FMU4_DIR, FMU_DIR, FOUR_LINKS_PARAMS, KINDS, LAW_CODE, LAWS, TIMEOUT_S, metrics_of, native_metrics
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "examples" / "python"))
-import cosim  # noqa: E402  (the example's master is the one under test)
+from conftest import FMU4_DIR, FMU_DIR, FOUR_LINKS_PARAMS, KINDS, LAW_CODE, LAWS, TIMEOUT_S, cosim, metrics_of, native_metrics
 
 RECORD_3 = cosim.RECORD
 RECORD_4 = ("q_b[1]", "q_b[2]", "q_b[3]", "q_m[1]", "q_m[2]", "q_m[3]", "q_m[4]", "tau[1]", "tau[2]", "tau[3]", "tau[4]", "tracking_error", "base_energy")
