@@ -151,7 +151,9 @@ fn the_mount_force_is_the_spring_law_of_the_state_outputs() {
         assert_eq!(plant.step(t, (step + 1) as f64 * 1e-3 - t), OK);
         let q: Vec<f64> = ["q_b[1]", "q_b[2]", "q_b[3]"].map(|n| plant.real(n)).to_vec();
         let qd: Vec<f64> = ["qd_b[1]", "qd_b[2]", "qd_b[3]"].map(|n| plant.real(n)).to_vec();
-        let (p, v): (Vec<f64>, Vec<f64>) = (mount[..3].iter().map(|m| m.1).collect(), mount[3..].iter().map(|m| m.1).collect());
+        // The mount set at t = 0 has moved on with its velocity since.
+        let v: Vec<f64> = mount[3..].iter().map(|m| m.1).collect();
+        let p: Vec<f64> = mount[..3].iter().zip(&v).map(|(m, v)| m.1 + v * (step + 1) as f64 * 1e-3).collect();
         // Deflection and its rate in the mount's axes; the springs along those axes.
         let (s, c) = p[2].sin_cos();
         let axes = |x: f64, y: f64| (c * x + s * y, -s * x + c * y);
@@ -166,32 +168,44 @@ fn the_mount_force_is_the_spring_law_of_the_state_outputs() {
     }
 }
 
+/// The tracking error of the closed loop and of the Gauss-Seidel pair over `seconds`, the
+/// mount inputs set once at initialization; and where the base root ends (x).
+fn tracking_on_a_mount(law: Law, mount: &[(&str, f64)], label: &str, seconds: f64) -> (Vec<f64>, Vec<f64>, f64) {
+    let steps = (seconds / 1e-3).round() as u64;
+    let label = format!("mount-{label}-{}", law.name());
+    let f = instance(Kind::ClosedLoop, &RunParams::default(), &label).start(mount, &[("controller", law.code())], seconds);
+    let mut closed_loop = Vec::new();
+    for k in 0..steps {
+        let t = k as f64 * 1e-3;
+        assert_eq!(f.step(t, (k + 1) as f64 * 1e-3 - t), OK);
+        closed_loop.push(f.real("tracking_error"));
+    }
+    let mut split = Vec::new();
+    let pair = Pair::new(&RunParams::default(), law, &label, mount, seconds);
+    pair.run(Master::GaussSeidel, seconds, 1e-3, |_, controller, _| split.push(controller.real("tracking_error")));
+    // Bitwise on a mount at rest; a gliding one is measured by the controller FMU as set pose
+    // plus velocity times time, by the closed loop's controller where its plant moved it.
+    let (a, b) = (pair.plant.real("q_b[1]"), f.real("q_b[1]"));
+    assert!((a - b).abs() <= 1e-12 * b.abs(), "the pair's plant ends at {a}, the closed loop's at {b}");
+    (closed_loop, split, f.real("q_b[1]"))
+}
+
 #[test]
-fn a_constant_mount_offset_with_everything_relative_to_it_changes_no_tracking() {
+fn a_mount_offset_or_glide_with_everything_relative_to_it_changes_no_tracking() {
     let seconds = 3.0;
-    let offset = [("mount_x", 0.4), ("mount_y", -0.3), ("mount_theta", 0.05)];
+    // A constant offset; and a mount set once gliding at constant velocity, whose pose the
+    // FMUs move on with it (the master never sets it again, only the torque and state).
+    let cases: [(&str, &[(&str, f64)], f64); 2] = [("offset", &[("mount_x", 0.4), ("mount_y", -0.3), ("mount_theta", 0.05)], 0.4), ("glide", &[("mount_vx", 0.02), ("mount_vy", -0.01)], 0.02 * seconds)];
     for law in [Law::None, Law::Lqr] {
-        let errors = |mount: &[(&str, f64)], label: &str| {
-            let mut closed_loop = Vec::new();
-            let f = instance(Kind::ClosedLoop, &RunParams::default(), &format!("offset-{label}-{}", law.name())).start(mount, &[("controller", law.code())], seconds);
-            for k in 0..3000u64 {
-                let t = k as f64 * 1e-3;
-                assert_eq!(f.step(t, (k + 1) as f64 * 1e-3 - t), OK);
-                closed_loop.push(f.real("tracking_error"));
-            }
-            // The base and the tip did move with the mount: the offset is no no-op.
-            let base_x = f.real("q_b[1]");
-            assert!(mount.is_empty() || (base_x - 0.4).abs() < 0.05, "q_b[1] = {base_x} on a mount at x = 0.4");
-            let mut split = Vec::new();
-            let pair = Pair::new(&RunParams::default(), law, &format!("offset-{label}-{}", law.name()), mount, seconds);
-            pair.run(Master::GaussSeidel, seconds, 1e-3, |_, controller, _| split.push(controller.real("tracking_error")));
-            (closed_loop, split)
-        };
-        let (fixed, fixed_split) = errors(&[], "fixed");
-        let (moved, moved_split) = errors(&offset, "moved");
-        let worst = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let (fixed, fixed_split, fixed_x) = tracking_on_a_mount(law, &[], "fixed", seconds);
         assert!(fixed.iter().any(|e| *e > 1e-5), "the figure-eight is tracked with some error");
-        assert!(worst(&fixed, &moved) < 1e-12, "{law}: closed loop {}", worst(&fixed, &moved));
-        assert!(worst(&fixed_split, &moved_split) < 1e-12, "{law}: controller and plant {}", worst(&fixed_split, &moved_split));
+        for (label, mount, shift) in cases {
+            let (moved, moved_split, moved_x) = tracking_on_a_mount(law, mount, label, seconds);
+            let worst = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            assert!(worst(&fixed, &moved) < 1e-12, "{law} {label}: closed loop {}", worst(&fixed, &moved));
+            assert!(worst(&fixed_split, &moved_split) < 1e-12, "{law} {label}: controller and plant {}", worst(&fixed_split, &moved_split));
+            // The base did move with the mount: the inputs are no no-op.
+            assert!((moved_x - fixed_x - shift).abs() < 0.02 * shift.abs().max(0.1), "{law} {label}: q_b[1] {moved_x} against {fixed_x} + {shift}");
+        }
     }
 }

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{d230c730-14d1-fc11-f8ff-0b1cf7c3c714}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{8e0ef4b0-0980-431a-a051-e6a5be6d1d8c}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Plant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -179,19 +179,19 @@
     <ScalarVariable name="mount_x" valueReference="35" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vx" valueReference="36" description="Mount velocity, x position rate, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vx" valueReference="36" description="Mount velocity, x position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="mount_y" valueReference="37" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vy" valueReference="38" description="Mount velocity, y position rate, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vy" valueReference="38" description="Mount velocity, y position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="mount_theta" valueReference="39" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_omega" valueReference="40" description="Mount velocity, rotation rate, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_omega" valueReference="40" description="Mount velocity, rotation rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="q_b[1]" valueReference="41" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">

@@ -165,7 +165,8 @@ springs put on the mount.</p>
 <h2>Stepping</h2>
 <p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
 (default 1 ms), the last one landing on <code>t + h</code>. The inputs ({inputs}) are held
-over the whole communication step (zero-order hold), the torque included: with
+over the whole communication step (zero-order hold; the mount's pose moves on with its
+velocity), the torque included: with
 <code>h = dt</code> and a controller stepped first (Gauss-Seidel), plant and controller
 reproduce the closed loop exactly. An input set at a communication point re-evaluates the
 outputs there: the reaction and the mount force feel it at once, the state does not. A
@@ -180,7 +181,9 @@ diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
 const MOUNT_TEXT: &str = r#"<h2>The mount port</h2>
 <p>The base springs' far end follows the inputs <code>mount_x</code>, <code>mount_y</code>,
 <code>mount_theta</code> (m, rad) with velocity <code>mount_vx</code>, <code>mount_vy</code>,
-<code>mount_omega</code> (m/s, rad/s), inertial frame, held over each step;
+<code>mount_omega</code> (m/s, rad/s), inertial frame: the velocity is held over a step and
+the pose moves on with it (first-order hold), so a mount set once glides on and one set at
+every communication point is followed;
 <code>mount_force_x</code>, <code>mount_force_y</code>, <code>mount_moment_z</code> are what
 the springs and dampers put on the mount. They depend on the state and the mount only, so a
 structure that integrates its own motion and takes this force has no algebraic loop.

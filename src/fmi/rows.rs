@@ -133,14 +133,15 @@ pub fn base_force_inputs(b: &mut TableBuilder) {
 }
 
 /// The mount port's inputs: the base springs' far end, its pose and velocity in the
-/// inertial frame, held over each step.
+/// inertial frame at the communication point where they are set; over a step the velocity
+/// is held and the pose moves on with it (first-order hold).
 pub fn mount_inputs(b: &mut TableBuilder) {
     let g = Group::Mount;
     for i in 0..3 {
         let (axis, rate) = [("x", "vx"), ("y", "vy"), ("theta", "omega")][i];
         let what = ["x position", "y position", "rotation"][i];
         b.input(Row::new(format!("mount_{axis}"), BASE_POSITION_UNITS[i], format!("Mount (the base springs' far end), {what}, inertial frame")), g, move |s| s.mount.pose[i], move |s, v| s.mount.pose[i] = v);
-        b.input(Row::new(format!("mount_{rate}"), BASE_RATE_UNITS[i], format!("Mount velocity, {} rate, inertial frame", what)), g, move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
+        b.input(Row::new(format!("mount_{rate}"), BASE_RATE_UNITS[i], format!("Mount velocity, {what} rate, inertial frame; held over a step, the pose moving on with it")), g, move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
     }
 }
 

@@ -3,17 +3,20 @@
 //! check, same configuration), so an FMU run and a native run take the same steps.
 
 use crate::error::{Error, Result};
-use crate::model::Model;
+use crate::model::{Model, Mount};
 use crate::scenario::{self, LoopStart};
 use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{FlatState, Signals};
-use super::{figure_eight, split_step, FmuParams, Reference, ReferenceSource, Running};
+use super::{export_mount, figure_eight, import_mount, split_step, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<const NM: usize> {
     pub sim: Simulation<NM, Reference>,
+    /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
+    /// only a changed input is handed over (an unchanged one would pull the mount back).
+    applied_mount: Mount,
 }
 
 impl<const NM: usize> ClosedLoopRun<NM> {
@@ -41,7 +44,7 @@ impl<const NM: usize> ClosedLoopRun<NM> {
             sim.set_base_force(signals.base_force)?;
             sim.refresh()?;
         }
-        Ok(ClosedLoopRun { sim })
+        Ok(ClosedLoopRun { sim, applied_mount: signals.mount })
     }
 }
 
@@ -56,7 +59,11 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
             *self.sim.trajectory_mut() = reference;
         }
         self.sim.set_base_force(signals.base_force)?;
-        self.sim.set_mount(signals.mount)
+        if signals.mount != self.applied_mount {
+            self.sim.set_mount(signals.mount)?;
+            self.applied_mount = signals.mount;
+        }
+        Ok(())
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
@@ -72,7 +79,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         signals.base_energy_integral = integral;
         signals.set_torque(&snap.control.tau);
         signals.redundancy_health = snap.control.relative_health;
-        signals.mount_force = snap.mount_force;
+        signals.mount_force = self.sim.mount_force();
         Ok(())
     }
 
@@ -83,6 +90,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
 
     fn export_plain(&self, out: &mut Vec<f64>) {
         self.sim.trajectory().export_plain(out);
+        export_mount(&self.applied_mount, out);
         self.sim.export_plain(out);
     }
 
@@ -90,6 +98,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         let mut reference = *self.sim.trajectory();
         reference.import_plain(input)?;
         *self.sim.trajectory_mut() = reference;
+        self.applied_mount = import_mount(input)?;
         self.sim.import_plain(input)?;
         if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
             return Err(Error::NonFinite { name: "saved simulation state".into() });

@@ -14,7 +14,7 @@ use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
-use super::{figure_eight, FmuParams, Reference, ReferenceSource, Running};
+use super::{export_mount, figure_eight, import_mount, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<const NM: usize> {
@@ -23,9 +23,12 @@ pub struct ControllerRun<const NM: usize> {
     data: Data<NM>,
     controller: Controller<NM>,
     reference: Reference,
-    /// The measured state and mount, as last set.
+    /// The measured state, as last set.
     measured: State<NM>,
+    /// The measured mount as last set, at `mount_time`: its pose moves on with its velocity
+    /// (as the plant moves it), so a mount set once and gliding is measured where it is.
     mount: Mount,
+    mount_time: f64,
     /// The FMU's time: the end of the last step (the start time before the first).
     time: f64,
     /// When the held output was computed.
@@ -65,6 +68,7 @@ impl<const NM: usize> ControllerRun<NM> {
             reference,
             measured: signals.state.to_state(),
             mount: signals.mount,
+            mount_time: start_time,
             time: start_time,
             sample_time: start_time,
             stale: true,
@@ -78,7 +82,8 @@ impl<const NM: usize> ControllerRun<NM> {
     /// Computes the torque from the current inputs at `t`.
     fn sample(&mut self, t: f64) -> Result<()> {
         let reference = self.reference.sample(t);
-        self.output = *self.controller.compute_on(&self.model, &mut self.data, &self.measured, &self.mount, &reference, t)?;
+        let mount = self.mount.moved(t - self.mount_time);
+        self.output = *self.controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t)?;
         self.sampled_reference = reference;
         self.sample_time = t;
         self.stale = false;
@@ -106,6 +111,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
                 return Err(Error::NonFinite { name: "mount".into() });
             }
             self.mount = signals.mount;
+            self.mount_time = self.time;
             self.stale = true;
         }
         Ok(())
@@ -136,9 +142,8 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             out.put_all(c.base.as_slice());
             out.put_all(c.arm.as_slice());
         }
-        for v in [&self.mount.pose, &self.mount.velocity] {
-            out.put_all(v.as_slice());
-        }
+        export_mount(&self.mount, out);
+        out.put(self.mount_time);
         for v in [&self.sampled_reference.position, &self.sampled_reference.velocity, &self.sampled_reference.acceleration] {
             out.put_all(v.as_slice());
         }
@@ -155,9 +160,8 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             input.take_into(c.base.as_mut_slice())?;
             input.take_into(c.arm.as_mut_slice())?;
         }
-        for v in [&mut self.mount.pose, &mut self.mount.velocity] {
-            input.take_into(v.as_mut_slice())?;
-        }
+        self.mount = import_mount(input)?;
+        self.mount_time = input.take()?;
         for v in [&mut self.sampled_reference.position, &mut self.sampled_reference.velocity, &mut self.sampled_reference.acceleration] {
             input.take_into(v.as_mut_slice())?;
         }
@@ -166,7 +170,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
         self.stale = input.take_bool()?;
         self.output.import_plain(input)?;
         self.controller.import_plain(input)?;
-        if !self.measured.is_finite() || !self.mount.is_finite() || !self.sampled_reference.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
+        if !self.measured.is_finite() || !self.sampled_reference.is_finite() || !self.mount_time.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
             return Err(Error::NonFinite { name: "saved controller state".into() });
         }
         Ok(())

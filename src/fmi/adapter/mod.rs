@@ -116,6 +116,21 @@ impl Reference {
     }
 }
 
+pub fn export_mount(mount: &Mount, out: &mut impl PlainSink) {
+    out.put_all(mount.pose.as_slice());
+    out.put_all(mount.velocity.as_slice());
+}
+
+pub fn import_mount(input: &mut PlainSource) -> Result<Mount> {
+    let mut mount = Mount::FIXED;
+    input.take_into(mount.pose.as_mut_slice())?;
+    input.take_into(mount.velocity.as_mut_slice())?;
+    if !mount.is_finite() {
+        return Err(Error::NonFinite { name: "saved mount".into() });
+    }
+    Ok(mount)
+}
+
 /// Every parameter of every kind. `run.duration` is unused (the master sets the time span).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuParams {

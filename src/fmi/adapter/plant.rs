@@ -1,24 +1,25 @@
 //! The plant alone: `Plant<NM>` from the one builder `scenario::plant`. Its inputs (joint
-//! torques, base force, mount) are held over each communication step, which is split into
-//! RK4 steps of at most `dt`; an input set at a communication point re-evaluates the
-//! outputs there (the reaction and the mount force feel it at once, the state does not).
+//! torques, base force, the mount's velocity) are held over each communication step, which
+//! is split into RK4 steps of at most `dt`, and the mount's pose moves on with its velocity
+//! (first-order hold); an input set at a communication point re-evaluates the outputs there
+//! (the reaction and the mount force feel it at once, the state does not).
 
 use crate::error::{Error, Result};
+use crate::model::Mount;
 use crate::plant::{Plant, PlantInputs};
 use crate::scenario;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{FlatState, Signals};
-use super::{split_step, FmuParams, Running};
+use super::{export_mount, import_mount, split_step, FmuParams, Running};
 
 #[derive(Debug, Clone)]
 pub struct PlantRun<const NM: usize> {
     plant: Plant<NM>,
     dt: f64,
-}
-
-fn inputs<const NM: usize>(signals: &Signals) -> PlantInputs<NM> {
-    PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount: signals.mount }
+    /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
+    /// only a changed input is handed over (an unchanged one would pull the mount back).
+    applied_mount: Mount,
 }
 
 impl<const NM: usize> PlantRun<NM> {
@@ -26,9 +27,9 @@ impl<const NM: usize> PlantRun<NM> {
         let run = params.validated_run()?;
         let config = scenario::sim_config(&run);
         let mut plant = scenario::plant::<NM>(&run, start_time, &signals.mount, &config)?;
-        plant.set_inputs(inputs(signals))?;
+        plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount: signals.mount })?;
         plant.outputs()?;
-        Ok(PlantRun { plant, dt: run.dt })
+        Ok(PlantRun { plant, dt: run.dt, applied_mount: signals.mount })
     }
 }
 
@@ -38,7 +39,10 @@ impl<const NM: usize> Running for PlantRun<NM> {
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        self.plant.set_inputs(inputs(signals))
+        let mount = if signals.mount != self.applied_mount { signals.mount } else { self.plant.inputs().mount };
+        self.plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount })?;
+        self.applied_mount = signals.mount;
+        Ok(())
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
@@ -47,7 +51,7 @@ impl<const NM: usize> Running for PlantRun<NM> {
         signals.tip = outputs.tip;
         signals.base_energy = outputs.base_energy;
         signals.reaction = outputs.reaction;
-        signals.mount_force = outputs.mount_force;
+        signals.mount_force = self.plant.mount_force();
         Ok(())
     }
 
@@ -57,10 +61,12 @@ impl<const NM: usize> Running for PlantRun<NM> {
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {
+        export_mount(&self.applied_mount, out);
         self.plant.export_plain(out);
     }
 
     fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
+        self.applied_mount = import_mount(input)?;
         self.plant.import_plain(input)?;
         if !self.plant.state().is_finite() || !self.plant.time().is_finite() {
             return Err(Error::NonFinite { name: "saved plant state".into() });
