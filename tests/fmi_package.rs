@@ -58,3 +58,43 @@ fn a_library_from_other_sources_is_recognised() {
     assert!(!is_from_these_sources(format!("\x7fELF...{other}...").as_bytes()), "a foreign mark must not pass");
     assert!(!is_from_these_sources(b"\x7fELF without any mark"));
 }
+
+fn description_of(path: &std::path::Path) -> String {
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    String::from_utf8(entry(&mut zip, "modelDescription.xml")).unwrap()
+}
+
+#[test]
+fn a_parameter_file_sizes_every_fmu_and_a_controller_model_goes_to_the_controller() {
+    let out = std::env::temp_dir().join(format!("fbrms-fmu-params-{}", std::process::id()));
+    let four = RunParams::from_json(include_str!("../examples/params/four_links.json")).unwrap();
+    let built = build_fmus(&out.join("four"), &four).unwrap();
+    assert_eq!(built.paths.len(), 3);
+    for (kind, path) in Kind::ALL.into_iter().zip(&built.paths) {
+        let xml = description_of(path);
+        assert_eq!(xml, Interface::new(kind, &four).unwrap().model_description_xml());
+        assert!(xml.contains("name=\"tau[4]\"") && !xml.contains("name=\"tau[5]\""), "{kind:?}");
+    }
+    // Model mismatch: the controller FMU carries the controller's model, the plant the truth,
+    // and the closed loop (one model) is not built, with the reason.
+    let mut mismatch = RunParams::default();
+    let mut own = mismatch.system.clone();
+    own.links[2].mass *= 1.2;
+    mismatch.controller_system = Some(own.clone());
+    let built = build_fmus(&out.join("mismatch"), &mismatch).unwrap();
+    assert_eq!(built.skipped.len(), 1);
+    let (kind, reason) = &built.skipped[0];
+    assert_eq!(*kind, Kind::ClosedLoop);
+    assert!(reason.to_string().contains("controller_system"), "{reason}");
+    let start = |path: &std::path::Path| {
+        let xml = description_of(path);
+        let at = xml.find("name=\"m_link[3]\"").unwrap();
+        let start = &xml[at..][xml[at..].find("start=\"").unwrap() + 7..];
+        start[..start.find('"').unwrap()].parse::<f64>().unwrap()
+    };
+    let [controller, plant] = [&built.paths[0], &built.paths[1]];
+    assert!(controller.ends_with("FBRMS_Controller.fmu") && plant.ends_with("FBRMS_Plant.fmu"));
+    assert_eq!(start(controller), own.links[2].mass);
+    assert_eq!(start(plant), mismatch.system.links[2].mass);
+    std::fs::remove_dir_all(&out).unwrap();
+}
