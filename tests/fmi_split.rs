@@ -195,7 +195,8 @@ fn a_mount_offset_or_glide_with_everything_relative_to_it_changes_no_tracking() 
     let seconds = 3.0;
     // A constant offset; and a mount set once gliding at constant velocity, whose pose the
     // FMUs move on with it (the master never sets it again, only the torque and state).
-    let cases: [(&str, &[(&str, f64)], f64); 2] = [("offset", &[("mount_x", 0.4), ("mount_y", -0.3), ("mount_theta", 0.05)], 0.4), ("glide", &[("mount_vx", 0.02), ("mount_vy", -0.01)], 0.02 * seconds)];
+    type Case<'a> = (&'a str, &'a [(&'a str, f64)], f64);
+    let cases: [Case; 2] = [("offset", &[("mount_x", 0.4), ("mount_y", -0.3), ("mount_theta", 0.05)], 0.4), ("glide", &[("mount_vx", 0.02), ("mount_vy", -0.01)], 0.02 * seconds)];
     for law in [Law::None, Law::Lqr] {
         let (fixed, fixed_split, fixed_x) = tracking_on_a_mount(law, &[], "fixed", seconds);
         assert!(fixed.iter().any(|e| *e > 1e-5), "the figure-eight is tracked with some error");
