@@ -91,6 +91,25 @@ fn tracking_on(mount: Mount, law: Law, params: &RunParams) -> fbrms::Simulation<
     scenario::closed_loop(params, law, scenario::sim_config(params), trajectory, start).unwrap()
 }
 
+/// Steps the ground-anchored run and the run on `mount` side by side for `params.duration`
+/// and returns the largest differences of (tracking error, deflection + its rate + arm
+/// angles, relative base energy), the mounted run's read relative to its mount.
+fn worst_differences(mount: Mount, law: Law, params: &RunParams) -> ([f64; 3], fbrms::Simulation<3, FigureEight>, fbrms::Simulation<3, FigureEight>) {
+    let mut ground = tracking_on(Mount::FIXED, law, params);
+    let mut mounted = tracking_on(mount, law, params);
+    let mut worst = [0.0f64; 3];
+    while ground.time() < params.duration - 1e-9 {
+        ground.step().unwrap();
+        mounted.step().unwrap();
+        let (g, m) = (ground.snapshot(), mounted.snapshot());
+        let (deflection, rate) = m.mount.deflection(m.state);
+        worst[0] = worst[0].max((g.control.tracking_error() - m.control.tracking_error()).abs());
+        worst[1] = worst[1].max((deflection - g.state.q.base).norm() + (rate - g.state.qd.base).norm() + (m.state.q.arm - g.state.q.arm).norm());
+        worst[2] = worst[2].max((g.base_energy - m.base_energy).abs() / g.base_energy.max(1e-12));
+    }
+    (worst, ground, mounted)
+}
+
 #[test]
 fn a_constant_mount_pose_with_everything_relative_to_it_changes_nothing() {
     // No gravity: a plant turned and shifted as a whole, springs, reference and all, moves
@@ -98,18 +117,7 @@ fn a_constant_mount_pose_with_everything_relative_to_it_changes_nothing() {
     let params = short_run(5.0);
     let offset = Mount { pose: Vector3::new(0.7, -0.4, 0.3), velocity: Vector3::zeros() };
     for law in Law::ALL {
-        let mut ground = tracking_on(Mount::FIXED, law, &params);
-        let mut shifted = tracking_on(offset, law, &params);
-        let mut worst = [0.0f64; 3];
-        while ground.time() < params.duration - 1e-9 {
-            ground.step().unwrap();
-            shifted.step().unwrap();
-            let (g, s) = (ground.snapshot(), shifted.snapshot());
-            let (deflection, rate) = offset.deflection(s.state);
-            worst[0] = worst[0].max((g.control.tracking_error() - s.control.tracking_error()).abs());
-            worst[1] = worst[1].max((deflection - g.state.q.base).norm() + (rate - g.state.qd.base).norm() + (s.state.q.arm - g.state.q.arm).norm());
-            worst[2] = worst[2].max((g.base_energy - s.base_energy).abs() / g.base_energy.max(1e-12));
-        }
+        let (worst, ground, shifted) = worst_differences(offset, law, &params);
         println!("{law}: |d tracking error| {:.1e} m, |d deflection| {:.1e}, relative d E_b {:.1e}", worst[0], worst[1], worst[2]);
         assert!(worst[0] < 1e-10, "{law}: tracking error differs by {:e} m", worst[0]);
         assert!(worst[1] < 1e-9, "{law}: deflection, rate or arm angles differ by {:e}", worst[1]);
@@ -126,21 +134,11 @@ fn a_mount_moving_steadily_changes_nothing_either() {
     let params = short_run(5.0);
     let gliding = Mount { pose: Vector3::new(0.2, -0.1, 0.0), velocity: Vector3::new(0.05, -0.03, 0.0) };
     for law in Law::ALL {
-        let mut ground = tracking_on(Mount::FIXED, law, &params);
-        let mut moving = tracking_on(gliding, law, &params);
-        let mut worst = [0.0f64; 2];
-        while ground.time() < params.duration - 1e-9 {
-            ground.step().unwrap();
-            moving.step().unwrap();
-            let (g, m) = (ground.snapshot(), moving.snapshot());
-            let (deflection, rate) = m.mount.deflection(m.state);
-            worst[0] = worst[0].max((g.control.tracking_error() - m.control.tracking_error()).abs());
-            worst[1] = worst[1].max((deflection - g.state.q.base).norm() + (rate - g.state.qd.base).norm());
-        }
+        let (worst, _, moving) = worst_differences(gliding, law, &params);
         let travelled = (moving.mount().pose - gliding.pose).norm();
-        println!("{law}: mount travelled {travelled:.3} m; |d tracking error| {:.1e} m, |d deflection| {:.1e}", worst[0], worst[1]);
+        println!("{law}: mount travelled {travelled:.3} m; differences {worst:.1?}");
         assert!((travelled - 5.0 * gliding.velocity.norm()).abs() < 1e-9, "the mount must glide on with its velocity");
-        assert!(worst[0] < 1e-10 && worst[1] < 1e-9, "{law}: differences {worst:?}");
+        assert!(worst[0] < 1e-10 && worst[1] < 1e-9 && worst[2] < 1e-7, "{law}: differences {worst:?}");
     }
 }
 
