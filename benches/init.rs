@@ -7,8 +7,8 @@
 //! cargo bench --bench init -- --warm-up-time 1 --measurement-time 3
 //! ```
 //!
-//! Only exported C functions are called, so the same file builds against an older tree
-//! and gives the before/after ratio.
+//! Only exported C functions are called (and the GUID), so the same file, with the GUID
+//! taken as that tree did, builds against an older tree and gives the before/after ratio.
 
 use std::ffi::CString;
 use std::hint::black_box;
@@ -17,15 +17,15 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fbrms::capi::*;
-use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, FMI2_CO_SIMULATION};
-use fbrms::fmi::variables::by_name;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::Law;
 
 fn instantiate() -> Fmi2Component {
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-    let g = CString::new(guid()).unwrap();
+    let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
     let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
     assert!(!c.is_null());
     c
@@ -33,7 +33,7 @@ fn instantiate() -> Fmi2Component {
 
 /// Resets `c` and brings it into initialization mode with law `law` (untimed).
 fn prepare(c: Fmi2Component, law: Law) {
-    let vr = by_name("controller").unwrap().value_reference;
+    let vr = Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference;
     unsafe {
         assert_eq!(fmi2Reset(c), 0);
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 100.0), 0);

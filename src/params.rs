@@ -235,6 +235,11 @@ pub struct RunParams {
     /// Arms of 4 or more links: drop directions of `H_bm S` weaker than this fraction of the
     /// strongest (0, the default, keeps them all: the exact laws). See `ControllerConfig`.
     pub relative_rank_cutoff: f64,
+    /// The controller's own model of the system, when it differs from `system` (model
+    /// mismatch: `system` is the plant, the truth). Absent or `null`: the controller knows
+    /// the plant exactly. Same number of links as `system`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_system: Option<SystemParams>,
 }
 
 /// The scenario's initial arm angles, deg (the paper prints +19.71 for q1; only -19.71
@@ -252,6 +257,7 @@ impl Default for RunParams {
             duration: 100.0,
             dt: 1e-3,
             relative_rank_cutoff: 0.0,
+            controller_system: None,
         }
     }
 }
@@ -261,6 +267,12 @@ impl RunParams {
     pub fn validate(&self) -> Result<()> {
         self.system.validate()?;
         let n = self.system.arm_links();
+        if let Some(own) = &self.controller_system {
+            own.validate().map_err(|e| e.within("controller_system"))?;
+            if own.arm_links() != n {
+                return Err(Error::WrongSize { name: "controller_system.links".into(), expected: n, got: own.arm_links() });
+            }
+        }
         self.gains.validate(n)?;
         if self.initial_arm_angles.len() != n {
             return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: n, got: self.initial_arm_angles.len() });
@@ -289,7 +301,9 @@ impl RunParams {
     /// Parses JSON (objects where the parameters have objects, no unknown field at any
     /// depth) and validates it.
     pub fn from_json(text: &str) -> Result<Self> {
-        let params: RunParams = parse_json(text)?;
+        // The shape with every optional part present, so that those are checked too.
+        let template = RunParams { controller_system: Some(SystemParams::default()), ..RunParams::default() };
+        let params: RunParams = parse_json_shaped(text, &template)?;
         params.validate()?;
         Ok(params)
     }
@@ -305,8 +319,14 @@ impl RunParams {
 /// named by its path (`system.links[1].mas`). The shape is that of `T::default()` serialized,
 /// so it follows the types without a second description of them.
 pub fn parse_json<T: Serialize + DeserializeOwned + Default>(text: &str) -> Result<T> {
+    parse_json_shaped(text, &T::default())
+}
+
+/// [`parse_json`] with the shape of `template` (give optional parts a value, so that their
+/// shape is checked as well; `null` is left to serde wherever it is given).
+pub fn parse_json_shaped<T: Serialize + DeserializeOwned>(text: &str, template: &T) -> Result<T> {
     let given: Value = serde_json::from_str(text)?;
-    let template = serde_json::to_value(T::default()).expect("plain data always serializes");
+    let template = serde_json::to_value(template).expect("plain data always serializes");
     check_shape(&template, &given, &mut String::new())?;
     // Parsed again from the text (not the tree), so that a duplicated key is still refused.
     Ok(serde_json::from_str(text)?)
@@ -329,6 +349,9 @@ fn shape_error(path: &str, what: String) -> Error {
 }
 
 fn check_shape(template: &Value, given: &Value, path: &mut String) -> Result<()> {
+    if given.is_null() {
+        return Ok(());
+    }
     match template {
         Value::Object(fields) => {
             let Value::Object(entries) = given else { return Err(shape_error(path, format!("must be an object, got {}", kind_of(given)))) };

@@ -3,20 +3,18 @@
 //! API, the C ABI and the FMU. `cargo test --release --test hostile_cases -- --nocapture`
 //! prints every message.
 
-use std::ffi::{c_int, CString};
+use std::ffi::CString;
 use std::ptr::{null, null_mut};
 
 use fbrms::capi::*;
-use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, Status, FMI2_CO_SIMULATION};
-use fbrms::fmi::variables::by_name;
+use fbrms::fmi::kind::Kind;
 use fbrms::{Error, RunParams, SystemParams};
 
 #[path = "common/cli.rs"]
 mod cli;
-#[path = "common/fmu_logger.rs"]
-mod fmu_logger;
+#[path = "common/fmu.rs"]
+mod fmu;
 use cli::{fbrms, scratch, stderr};
 
 /// A message the way users get it: one line, short, no long digit runs.
@@ -90,6 +88,8 @@ fn arrays_where_objects_are_meant_and_unknown_fields_are_refused_with_their_path
         ("unknown_gain", r#"{"gains": {"kp": 1, "k_p": 2}}"#, "`gains` has unknown field `k_p`"),
         ("number_as_string", r#"{"trajectory": {"period": "40"}}"#, "`trajectory.period` must be a number, got a string"),
         ("duplicate", r#"{"dt": 0.001, "dt": 0.002}"#, "duplicate field `dt`"),
+        ("optional_part_array", r#"{"controller_system": []}"#, "`controller_system` must be an object, got an array"),
+        ("optional_part_unknown", r#"{"controller_system": {"base": {"mas": 1}}}"#, "`controller_system.base` has unknown field `mas`"),
     ] {
         let m = cli_error(case, json, &[]);
         assert!(m.contains(named), "{case}: {m}");
@@ -183,35 +183,29 @@ fn messages_print_numbers_compactly() {
 
 #[test]
 fn the_fmu_refuses_absurd_values_and_huge_steps_with_a_logged_reason() {
-    let sink = fmu_logger::Sink::new();
-    let callbacks = CallbackFunctions { logger: Some(fmu_logger::logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: sink.env() };
-    let g = CString::new(guid()).unwrap();
-    let c = unsafe { fmi2Instantiate(c"hostile".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
-    assert!(!c.is_null());
-    let error = Status::Error as c_int;
-    let vr = |name: &str| by_name(name).unwrap().value_reference;
+    let f = fmu::Fmu::default_of(Kind::ClosedLoop, false);
+    let c = f.c;
     unsafe {
-        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
-        assert_eq!(fmi2EnterInitializationMode(c), 0);
-        let mass = vr("m_base");
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmu::OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmu::OK);
+        let mass = f.vr("m_base");
         let huge = 1e308;
-        assert_eq!(fmi2SetReal(c, &mass, 1, &huge), 0, "in the declared range of the variable");
-        assert_eq!(fmi2ExitInitializationMode(c), error);
+        assert_eq!(fmi2SetReal(c, &mass, 1, &huge), fmu::OK, "in the declared range of the variable");
+        assert_eq!(fmi2ExitInitializationMode(c), fmu::ERROR);
         println!("FMU with m_base = 1e308:");
-        assert_clear(sink.texts().last().unwrap());
+        assert_clear(&f.last_message());
         let normal = 490.35;
-        assert_eq!(fmi2SetReal(c, &mass, 1, &normal), 0);
-        assert_eq!(fmi2ExitInitializationMode(c), 0);
+        assert_eq!(fmi2SetReal(c, &mass, 1, &normal), fmu::OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmu::OK);
         // No stop time was set: a 1e300 s communication step would be 1e303 RK4 steps.
-        assert_eq!(fmi2DoStep(c, 0.0, 1e300, 1), error);
+        assert_eq!(fmi2DoStep(c, 0.0, 1e300, 1), fmu::ERROR);
         println!("fmi2DoStep(h = 1e300):");
-        assert_clear(sink.texts().last().unwrap());
+        assert_clear(&f.last_message());
         // More value references than any call may pass: refused before reading them.
         let mut out = 0.0;
-        assert_eq!(fmi2GetReal(c, &mass, usize::MAX, &mut out), error);
+        assert_eq!(fmi2GetReal(c, &mass, usize::MAX, &mut out), fmu::ERROR);
         println!("fmi2GetReal(nvr = usize::MAX):");
-        assert_clear(sink.texts().last().unwrap());
-        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), 0, "still usable");
-        fmi2FreeInstance(c);
+        assert_clear(&f.last_message());
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), fmu::OK, "still usable");
     }
 }

@@ -13,16 +13,16 @@ use std::ffi::{c_int, CString};
 use std::ptr::null_mut;
 
 use fbrms::capi::*;
-use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Status, FMI2_CO_SIMULATION};
+use fbrms::fmi::ffi::{Fmi2FmuState, Status};
+use fbrms::fmi::kind::Kind;
 use fbrms::{scenario, Law, RunParams, SystemParams};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use serde_json::Value;
 
-#[path = "common/fmu_logger.rs"]
-mod fmu_logger;
+#[path = "common/fmu.rs"]
+mod fmu;
 
 /// Cases of each property, scaled by `PROPTEST_CASES` / 1000 when it is set.
 fn cases(default: u32) -> u32 {
@@ -500,37 +500,16 @@ fn fmu_case(settable: usize, inputs: usize) -> impl Strategy<Value = FmuCase> {
     (parameters, start, stop, steps, any::<bool>()).prop_map(|(parameters, start, stop, steps, save_restore)| FmuCase { parameters, start, stop, steps, save_restore })
 }
 
-struct FmuRun {
-    c: Fmi2Component,
-    sink: Box<fmu_logger::Sink>,
-}
-
-impl FmuRun {
-    fn new() -> FmuRun {
-        let sink = fmu_logger::Sink::new();
-        let callbacks = CallbackFunctions { logger: Some(fmu_logger::logger()), allocate_memory: None, free_memory: None, step_finished: None, component_environment: sink.env() };
-        let g = CString::new(guid()).unwrap();
-        let c = unsafe { fmi2Instantiate(c"props".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
-        assert!(!c.is_null());
-        FmuRun { c, sink }
+/// The rule for every FMI call: OK, or a failure with a new logged message; never fatal.
+fn check_fmi(f: &fmu::Fmu, call: &str, status: c_int, logged_before: usize) -> Result<bool, TestCaseError> {
+    prop_assert_ne!(status, Status::Fatal as c_int, "{}: fatal: {:?}", call, f.messages().last());
+    if status == Status::Ok as c_int {
+        return Ok(true);
     }
-
-    /// The rule for every FMI call: OK, or a failure with a new logged message; never fatal.
-    fn check(&self, call: &str, status: c_int, logged_before: usize) -> Result<bool, TestCaseError> {
-        prop_assert_ne!(status, Status::Fatal as c_int, "{}: fatal: {:?}", call, self.sink.texts().last());
-        if status == Status::Ok as c_int {
-            return Ok(true);
-        }
-        prop_assert!(self.sink.count() > logged_before, "{call}: status {status} without a message");
-        check_log(self.sink.texts().last().unwrap())?;
-        Ok(false)
-    }
-}
-
-impl Drop for FmuRun {
-    fn drop(&mut self) {
-        unsafe { fmi2FreeInstance(self.c) };
-    }
+    let messages = f.messages();
+    prop_assert!(messages.len() > logged_before, "{call}: status {status} without a message");
+    check_log(messages.last().unwrap())?;
+    Ok(false)
 }
 
 #[test]
@@ -544,26 +523,27 @@ fn fmu_calls_succeed_with_finite_outputs_or_fail_with_a_logged_reason() {
     runner(cases(2000), 3)
         .run(&fmu_case(settable.len(), inputs.len()), |case| {
             count.set(count.get() + 1);
-            let run = FmuRun::new();
+            let run = fmu::Fmu::default_of(Kind::ClosedLoop, false);
             let c = run.c;
+            let logged = || run.messages().len();
             let set = |vr: u32, is_enum: bool, name: &str, value: f64| -> Result<(), TestCaseError> {
-                let before = run.sink.count();
+                let before = logged();
                 // `dt` below 1e-4 s would make the generated steps long, not hostile.
                 let value = if name == "dt" && value.is_finite() && value > 0.0 { value.max(1e-4) } else { value };
                 let status = if is_enum { unsafe { fmi2SetInteger(c, &vr, 1, &(value as c_int)) } } else { unsafe { fmi2SetReal(c, &vr, 1, &value) } };
-                run.check("fmi2Set*", status, before).map(|_| ())
+                check_fmi(&run, "fmi2Set*", status, before).map(|_| ())
             };
             unsafe {
-                let before = run.sink.count();
+                let before = logged();
                 let status = fmi2SetupExperiment(c, 0, 0.0, case.start, case.stop.is_some() as c_int, case.stop.unwrap_or(0.0));
-                run.check("fmi2SetupExperiment", status, before)?;
+                check_fmi(&run, "fmi2SetupExperiment", status, before)?;
                 prop_assert_eq!(fmi2EnterInitializationMode(c), 0);
                 for (i, value) in &case.parameters {
                     let (vr, is_enum, name) = &settable[*i];
                     set(*vr, *is_enum, name, *value)?;
                 }
-                let before = run.sink.count();
-                if !run.check("fmi2ExitInitializationMode", fmi2ExitInitializationMode(c), before)? {
+                let before = logged();
+                if !check_fmi(&run, "fmi2ExitInitializationMode", fmi2ExitInitializationMode(c), before)? {
                     return Ok(());
                 }
                 started.set(started.get() + 1);
@@ -577,14 +557,14 @@ fn fmu_calls_succeed_with_finite_outputs_or_fail_with_a_logged_reason() {
                     if case.save_restore && k == 1 {
                         prop_assert_eq!(fmi2GetFMUstate(c, &mut saved), 0);
                     }
-                    let before = run.sink.count();
+                    let before = logged();
                     let status = fmi2DoStep(c, t, *h, 1);
-                    let ok = run.check("fmi2DoStep", status, before)?;
+                    let ok = check_fmi(&run, "fmi2DoStep", status, before)?;
                     steps.set(steps.get() + ok as u32);
                     let mut values = vec![f64::NAN; outputs.len()];
-                    let before = run.sink.count();
+                    let before = logged();
                     let status = fmi2GetReal(c, outputs.as_ptr(), outputs.len(), values.as_mut_ptr());
-                    if run.check("fmi2GetReal", status, before)? {
+                    if check_fmi(&run, "fmi2GetReal", status, before)? {
                         prop_assert!(values.iter().all(|v| v.is_finite()), "fmi2GetReal: OK with non-finite outputs {values:?}");
                     }
                     if !ok {

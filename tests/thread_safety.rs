@@ -9,10 +9,10 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Barrier;
 
 use fbrms::capi::*;
-use fbrms::fmi::description::guid;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, FMI2_CO_SIMULATION};
-use fbrms::fmi::variables::by_name;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 
 const THREADS: usize = 8;
 const PER_THREAD: usize = 6;
@@ -94,7 +94,7 @@ fn many_c_simulations_in_many_threads_match_the_lone_run_bitwise() {
 
 fn fmu_instance() -> Fmi2Component {
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-    let g = CString::new(guid()).unwrap();
+    let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
     let c = unsafe { fmi2Instantiate(c"threads".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
     assert!(!c.is_null());
     c
@@ -103,8 +103,10 @@ fn fmu_instance() -> Fmi2Component {
 /// Outputs of an FMU instance of `law` after `STEPS` communication steps of 1 ms.
 fn fmu_run(law: i32) -> Vec<u64> {
     let c = fmu_instance();
-    let vr = by_name("controller").unwrap().value_reference;
-    let outputs: Vec<u32> = ["q_b[1]", "q_b[3]", "q_m[2]", "tau[1]", "base_energy"].iter().map(|n| by_name(n).unwrap().value_reference).collect();
+    let interface = Interface::default_of(Kind::ClosedLoop);
+    let by_name = |n: &str| interface.by_name(n).unwrap().value_reference;
+    let vr = by_name("controller");
+    let outputs: Vec<u32> = ["q_b[1]", "q_b[3]", "q_m[2]", "tau[1]", "base_energy"].iter().map(|n| by_name(n)).collect();
     unsafe {
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(fmi2EnterInitializationMode(c), 0);

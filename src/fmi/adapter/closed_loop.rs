@@ -1,0 +1,112 @@
+//! The closed loop: `Simulation<NM, Reference>` from the one builder `scenario::closed_loop`,
+//! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
+//! check, same configuration), so an FMU run and a native run take the same steps.
+
+use crate::error::{Error, Result};
+use crate::model::{Model, Mount};
+use crate::scenario::{self, LoopStart};
+use crate::sim::Simulation;
+use crate::state_io::PlainSource;
+
+use super::super::signals::{FlatState, Signals};
+use super::{export_mount, figure_eight, import_mount, split_step, FmuParams, Reference, ReferenceSource, Running};
+
+#[derive(Debug, Clone)]
+pub struct ClosedLoopRun<const NM: usize> {
+    pub sim: Simulation<NM, Reference>,
+    /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
+    /// only a changed input is handed over (an unchanged one would pull the mount back).
+    applied_mount: Mount,
+}
+
+impl<const NM: usize> ClosedLoopRun<NM> {
+    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
+        let run = params.validated_run()?;
+        let config = scenario::sim_config(&run);
+        let (reference, check_reach_until) = match params.reference_source {
+            ReferenceSource::FigureEight => {
+                let model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
+                // The figure-eight holds still after its period, so checking up to then covers any run.
+                (figure_eight(&run, &model)?, Some(run.trajectory.period.max(start_time + run.dt)))
+            }
+            ReferenceSource::External => {
+                if !signals.reference.is_finite() {
+                    return Err(Error::NonFinite { name: "external reference".into() });
+                }
+                (Reference::External(signals.reference), None)
+            }
+        };
+        let start = LoopStart { start_time, base_deflection: run.initial_base_deflection, mount: signals.mount, check_reach_until, energy_checkpoints: &[] };
+        let mut sim = scenario::closed_loop(&run, params.law, config, reference, start)?;
+        // Only a non-zero force re-evaluates the initial state, so a run without one is
+        // bitwise the native run.
+        if signals.base_force != nalgebra::Vector3::zeros() {
+            sim.set_base_force(signals.base_force)?;
+            sim.refresh()?;
+        }
+        Ok(ClosedLoopRun { sim, applied_mount: signals.mount })
+    }
+}
+
+impl<const NM: usize> Running for ClosedLoopRun<NM> {
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    fn consume(&mut self, signals: &Signals) -> Result<()> {
+        let mut reference = *self.sim.trajectory();
+        if reference.take_input(&signals.reference) {
+            *self.sim.trajectory_mut() = reference;
+        }
+        self.sim.set_base_force(signals.base_force)?;
+        if signals.mount != self.applied_mount {
+            self.sim.set_mount(signals.mount)?;
+            self.applied_mount = signals.mount;
+        }
+        Ok(())
+    }
+
+    fn publish(&mut self, signals: &mut Signals) -> Result<()> {
+        self.sim.refresh()?;
+        let integral = self.sim.base_energy_integral();
+        let snap = self.sim.snapshot();
+        signals.state = FlatState::from_state(snap.state);
+        signals.tip = snap.control.tip;
+        signals.reference_position = snap.reference.position;
+        signals.tracking_error = snap.control.tracking_error();
+        signals.reaction = snap.reaction;
+        signals.base_energy = snap.base_energy;
+        signals.base_energy_integral = integral;
+        signals.set_torque(&snap.control.tau);
+        signals.redundancy_health = snap.control.relative_health;
+        signals.mount_force = self.sim.mount_force();
+        Ok(())
+    }
+
+    fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
+        let dt = self.sim.config().dt;
+        split_step(t, h, dt, |t_next| self.sim.advance_to(t_next))
+    }
+
+    fn export_plain(&self, out: &mut Vec<f64>) {
+        self.sim.trajectory().export_plain(out);
+        export_mount(&self.applied_mount, out);
+        self.sim.export_plain(out);
+    }
+
+    fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
+        let mut reference = *self.sim.trajectory();
+        reference.import_plain(input)?;
+        *self.sim.trajectory_mut() = reference;
+        self.applied_mount = import_mount(input)?;
+        self.sim.import_plain(input)?;
+        if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
+            return Err(Error::NonFinite { name: "saved simulation state".into() });
+        }
+        Ok(())
+    }
+
+    fn clone_box(&self) -> Box<dyn Running> {
+        Box::new(self.clone())
+    }
+}
