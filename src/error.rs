@@ -37,7 +37,7 @@ impl fmt::Display for G {
         let rounded = format!("{:.*e}", (SIGNIFICANT - 1) as usize, v);
         let (mantissa, exponent) = rounded.split_once('e').expect("exponent form has an e");
         let exponent: i32 = exponent.parse().expect("exponent form has an integer exponent");
-        if exponent < -4 || exponent >= SIGNIFICANT {
+        if !(-4..SIGNIFICANT).contains(&exponent) {
             let mantissa = trim_zeros(mantissa);
             write!(f, "{mantissa}e{}{:02}", if exponent < 0 { '-' } else { '+' }, exponent.abs())
         } else {

@@ -160,7 +160,7 @@ impl<const NM: usize> Model<NM> {
         let chol_s = schur.cholesky().ok_or_else(not_pd)?;
         let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
         let smallest_pivot = chol_m.l_dirty().diagonal().iter().chain(chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v));
-        if !(smallest_pivot >= Self::MIN_RELATIVE_PIVOT * largest) {
+        if smallest_pivot.is_nan() || smallest_pivot < Self::MIN_RELATIVE_PIVOT * largest {
             return Err(Error::InvalidParameter {
                 name: "system".into(),
                 reason: format!("mass matrix at q = 0 is numerically singular (pivot {} against diagonal {}): masses, inertias or lengths too far apart", crate::error::g(smallest_pivot), crate::error::g(largest)),

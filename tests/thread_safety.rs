@@ -26,6 +26,12 @@ impl<T> Clone for Shared<T> {
     }
 }
 impl<T> Copy for Shared<T> {}
+impl<T> Shared<T> {
+    /// The pointer; a method, so that closures capture the whole `Send` wrapper.
+    fn get(self) -> *mut T {
+        self.0
+    }
+}
 unsafe impl<T> Send for Shared<T> {}
 unsafe impl<T> Sync for Shared<T> {}
 
@@ -71,8 +77,7 @@ fn many_c_simulations_in_many_threads_match_the_lone_run_bitwise() {
                     .map(|i| {
                         let law = (t + i) % laws.len();
                         let mut sim = null_mut();
-                        let shared_model = shared_model;
-                        assert_eq!(unsafe { fbrms_sim_new(shared_model.0, laws[law], &g, 1e-3, &mut sim) }, FbrmsStatus::Ok);
+                        assert_eq!(unsafe { fbrms_sim_new(shared_model.get(), laws[law], &g, 1e-3, &mut sim) }, FbrmsStatus::Ok);
                         (law, sim)
                     })
                     .collect();
@@ -155,10 +160,9 @@ fn one_handle_used_by_two_threads_at_once_is_refused_never_raced() {
         for _ in 0..2 {
             let (busy, expected) = (&busy, &expected);
             scope.spawn(move || {
-                let shared_model = shared_model;
                 for _ in 0..20_000 {
                     let mut h = [0.0; 36];
-                    match unsafe { fbrms_model_mass_matrix(shared_model.0, q.as_ptr(), h.as_mut_ptr()) } {
+                    match unsafe { fbrms_model_mass_matrix(shared_model.get(), q.as_ptr(), h.as_mut_ptr()) } {
                         FbrmsStatus::Ok => assert_eq!(h, *expected),
                         FbrmsStatus::HandleBusy => {
                             busy.fetch_add(1, Ordering::Relaxed);
@@ -171,9 +175,8 @@ fn one_handle_used_by_two_threads_at_once_is_refused_never_raced() {
         // One thread stepping a simulation while another reads it and tries to free it.
         let (busy_ref, done_ref) = (&busy, &done);
         scope.spawn(move || {
-            let shared_sim = shared_sim;
             for _ in 0..200 {
-                match unsafe { fbrms_sim_step(shared_sim.0, 5) } {
+                match unsafe { fbrms_sim_step(shared_sim.get(), 5) } {
                     FbrmsStatus::Ok => {}
                     FbrmsStatus::HandleBusy => {
                         busy_ref.fetch_add(1, Ordering::Relaxed);
@@ -186,11 +189,10 @@ fn one_handle_used_by_two_threads_at_once_is_refused_never_raced() {
         let busy_ref = &busy;
         let done_ref = &done;
         scope.spawn(move || {
-            let shared_sim = shared_sim;
             let mut last = 0.0;
             while !done_ref.load(Ordering::Acquire) {
                 let mut t = f64::NAN;
-                match unsafe { fbrms_sim_time(shared_sim.0, &mut t) } {
+                match unsafe { fbrms_sim_time(shared_sim.get(), &mut t) } {
                     FbrmsStatus::Ok => {
                         // Always a whole step's time, never a torn or half-updated value.
                         assert!(t >= last && (t * 1e3 - (t * 1e3).round()).abs() < 1e-6, "t = {t}");
