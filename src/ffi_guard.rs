@@ -18,6 +18,7 @@ use std::collections::HashMap;
 use std::fmt;
 use std::hash::{BuildHasherDefault, Hasher};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{LazyLock, Mutex, MutexGuard};
 
 /// The kinds of handle handed to C.
@@ -190,11 +191,16 @@ impl Hasher for AddressHasher {
     }
 }
 
+/// The writer bit of a handle's use count; the bits below count its readers.
+const WRITER: u32 = 1 << 31;
+
 #[derive(Debug)]
 struct Entry {
     kind: Kind,
-    readers: u32,
-    writer: bool,
+    /// Readers, or [`WRITER`]. Boxed so that a lease can release it without the shard's
+    /// lock: the entry is removed only under the lock and only while the count is zero, so
+    /// the count outlives every lease on it.
+    uses: Box<AtomicU32>,
     /// Handles owned by this one, freed with it (an FMU instance's states).
     children: Vec<usize>,
     /// The owner's address, 0 for none.
@@ -218,7 +224,7 @@ fn shard(addr: usize) -> MutexGuard<'static, HashMap<usize, Entry, BuildHasherDe
 /// Enters a new handle; `owner` (or NULL) frees it with itself.
 pub fn register<T>(ptr: *const T, kind: Kind, owner: *const std::ffi::c_void) {
     let (addr, owner) = (ptr as usize, owner as usize);
-    shard(addr).insert(addr, Entry { kind, readers: 0, writer: false, children: Vec::new(), owner });
+    shard(addr).insert(addr, Entry { kind, uses: Box::new(AtomicU32::new(0)), children: Vec::new(), owner });
     if owner != 0 {
         if let Some(entry) = shard(owner).get_mut(&owner) {
             entry.children.push(addr);
@@ -245,7 +251,7 @@ pub fn unregister<T>(ptr: *const T, kind: Kind, name: &'static str) -> Result<Ve
         let mut map = shard(addr);
         match map.get(&addr) {
             Some(e) if e.kind != kind => return Err(Refusal::NotLive { name, kind }),
-            Some(e) if e.writer || e.readers > 0 => return Err(Refusal::Busy { name, kind }),
+            Some(e) if e.uses.load(Ordering::Acquire) != 0 => return Err(Refusal::Busy { name, kind }),
             Some(_) => map.remove(&addr).expect("present above"),
             None => return Err(Refusal::NotLive { name, kind }),
         }
@@ -266,7 +272,7 @@ pub fn release_children(children: Vec<usize>) -> Vec<usize> {
         .filter(|addr| {
             let mut map = shard(*addr);
             match map.get(addr) {
-                Some(e) if !e.writer && e.readers == 0 => map.remove(addr).is_some(),
+                Some(e) if e.uses.load(Ordering::Acquire) == 0 => map.remove(addr).is_some(),
                 _ => false,
             }
         })
@@ -281,10 +287,11 @@ pub enum Access {
 }
 
 /// A use of a live handle: while it exists the handle cannot be freed, and no other thread
-/// can write it (or, for a write lease, use it at all). Released on drop, unwinding included.
+/// can write it (or, for a write lease, use it at all). Released on drop, unwinding included,
+/// with one atomic operation (no lock).
 #[derive(Debug)]
 pub struct Lease {
-    addr: usize,
+    uses: *const AtomicU32,
     access: Access,
 }
 
@@ -294,24 +301,28 @@ pub fn lease<T>(ptr: *const T, kind: Kind, access: Access, name: &'static str) -
     if addr == 0 {
         return Err(Refusal::Null(name));
     }
-    let mut map = shard(addr);
-    let entry = map.get_mut(&addr).filter(|e| e.kind == kind).ok_or(Refusal::NotLive { name, kind })?;
-    match access {
-        Access::Read if !entry.writer => entry.readers += 1,
-        Access::Write if !entry.writer && entry.readers == 0 => entry.writer = true,
-        _ => return Err(Refusal::Busy { name, kind }),
+    let map = shard(addr);
+    let entry = map.get(&addr).filter(|e| e.kind == kind).ok_or(Refusal::NotLive { name, kind })?;
+    let uses = &*entry.uses;
+    let taken = match access {
+        Access::Read => uses.fetch_update(Ordering::Acquire, Ordering::Relaxed, |n| (n & WRITER == 0 && n + 1 < WRITER).then_some(n + 1)).is_ok(),
+        Access::Write => uses.compare_exchange(0, WRITER, Ordering::Acquire, Ordering::Relaxed).is_ok(),
+    };
+    if !taken {
+        return Err(Refusal::Busy { name, kind });
     }
-    Ok(Lease { addr, access })
+    Ok(Lease { uses, access })
 }
 
 impl Drop for Lease {
     fn drop(&mut self) {
-        if let Some(entry) = shard(self.addr).get_mut(&self.addr) {
-            match self.access {
-                Access::Read => entry.readers = entry.readers.saturating_sub(1),
-                Access::Write => entry.writer = false,
-            }
-        }
+        // SAFETY: the count lives while it is non-zero (see `Entry::uses`), and this lease
+        // holds it above zero until this very release.
+        let uses = unsafe { &*self.uses };
+        match self.access {
+            Access::Read => uses.fetch_sub(1, Ordering::Release),
+            Access::Write => uses.fetch_and(!WRITER, Ordering::Release),
+        };
     }
 }
 
