@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{4b2225fd-0db6-d5be-6fbb-7cd9aac67df8}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{ff6c87d8-adb7-009e-5d59-59324af612e0}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -246,22 +246,22 @@
     <ScalarVariable name="M_base_z" valueReference="52" description="External torque on the base about z" causality="input" variability="continuous">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_x" valueReference="53" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_x" valueReference="53" description="Mount (the base springs' far end, a point of the station), x position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vx" valueReference="54" description="Mount velocity, x position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vx" valueReference="54" description="Mount velocity, x position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_y" valueReference="55" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_y" valueReference="55" description="Mount (the base springs' far end, a point of the station), y position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vy" valueReference="56" description="Mount velocity, y position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vy" valueReference="56" description="Mount velocity, y position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_theta" valueReference="57" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_theta" valueReference="57" description="Mount (the base springs' far end, a point of the station), rotation, inertial frame" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_omega" valueReference="58" description="Mount velocity, rotation rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_omega" valueReference="58" description="Mount velocity, rotation rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="q_b[1]" valueReference="59" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">

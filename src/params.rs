@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use crate::error::{check_all_finite, check_finite, g, Error, Result};
 use crate::limits::{self, Range};
+use crate::station::StationParams;
 
 /// One rigid body of the planar chain.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -240,6 +241,12 @@ pub struct RunParams {
     /// the plant exactly. Same number of links as `system`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controller_system: Option<SystemParams>,
+    /// The station module the arm is mounted on, for the station FMU (`FBRMS_Station.fmu`)
+    /// that `fbrms fmu` builds from the same file: its start values. Absent or `null`: the
+    /// default 4 t module. Closed-loop runs (`fbrms simulate`, the C library) stand on the
+    /// fixed ground and do not read it; a master couples the station through the mount port.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station: Option<StationParams>,
 }
 
 /// The scenario's initial arm angles, deg (the paper prints +19.71 for q1; only -19.71
@@ -258,6 +265,7 @@ impl Default for RunParams {
             dt: 1e-3,
             relative_rank_cutoff: 0.0,
             controller_system: None,
+            station: None,
         }
     }
 }
@@ -272,6 +280,9 @@ impl RunParams {
             if own.arm_links() != n {
                 return Err(Error::WrongSize { name: "controller_system.links".into(), expected: n, got: own.arm_links() });
             }
+        }
+        if let Some(station) = &self.station {
+            station.validate()?;
         }
         self.gains.validate(n)?;
         if self.initial_arm_angles.len() != n {
@@ -302,7 +313,7 @@ impl RunParams {
     /// depth) and validates it.
     pub fn from_json(text: &str) -> Result<Self> {
         // The shape with every optional part present, so that those are checked too.
-        let template = RunParams { controller_system: Some(SystemParams::default()), ..RunParams::default() };
+        let template = RunParams { controller_system: Some(SystemParams::default()), station: Some(StationParams::default()), ..RunParams::default() };
         let params: RunParams = parse_json_shaped(text, &template)?;
         params.validate()?;
         Ok(params)

@@ -10,7 +10,7 @@
 use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::model::{accelerations_from_terms, base_energy, forward_dynamics, Coordinates, Data, Model, Mount, State};
+use crate::model::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, Data, Model, Mount, State};
 
 /// Bounds past which a run is declared diverged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,13 +64,17 @@ pub struct PlantOutputs<const NM: usize> {
     pub tip: Vector2<f64>,
     /// Base energy relative to the mount, J (see [`crate::model::base_energy`]).
     pub base_energy: f64,
+    /// Mechanical energy of arm and base, J: kinetic in the inertial frame plus the base
+    /// springs' (see [`crate::model::total_energy`]). The power the mount and the inputs put
+    /// in changes it; a station coupled through the mount adds its own to conserve the sum.
+    pub mechanical_energy: f64,
     /// Reaction of the arm on the base, `F_ext = H_bm qdd_m + C_b` (eq 7).
     pub reaction: Vector3<f64>,
 }
 
 impl<const NM: usize> PlantOutputs<NM> {
     fn zeros() -> Self {
-        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, reaction: Vector3::zeros() }
+        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, mechanical_energy: 0.0, reaction: Vector3::zeros() }
     }
 }
 
@@ -211,6 +215,7 @@ impl<const NM: usize> Plant<NM> {
             qdd,
             tip: self.data.tip,
             base_energy: base_energy(&self.model, &self.data, state, mount),
+            mechanical_energy: total_energy(&self.model, &self.data, state, mount),
             // F_ext = H_bm qdd_m + C_b (eq 7).
             reaction: self.data.h_bm * qdd.arm + self.data.c_b,
         })
@@ -299,6 +304,7 @@ impl<const NM: usize> Plant<NM> {
         out.put_all(self.inputs.mount.velocity.as_slice());
         out.put_all(self.outputs.tip.as_slice());
         out.put(self.outputs.base_energy);
+        out.put(self.outputs.mechanical_energy);
         out.put_all(self.outputs.reaction.as_slice());
         out.put_bool(self.stale);
     }
@@ -315,6 +321,7 @@ impl<const NM: usize> Plant<NM> {
         input.take_into(self.inputs.mount.velocity.as_mut_slice())?;
         input.take_into(self.outputs.tip.as_mut_slice())?;
         self.outputs.base_energy = input.take()?;
+        self.outputs.mechanical_energy = input.take()?;
         input.take_into(self.outputs.reaction.as_mut_slice())?;
         self.stale = input.take_bool()?;
         Ok(())

@@ -137,3 +137,29 @@ impl Station {
         0.5 * self.velocity.dot(&Vector3::from(p.inertia).component_mul(&self.velocity)) + 0.5 * self.pose.dot(&Vector3::from(p.stiffness).component_mul(&self.pose))
     }
 }
+
+/// Plain-number export/import of the station's evolving part (pose, velocity, time, held
+/// force), so a saved station continues bitwise.
+impl Station {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.pose.as_slice());
+        out.put_all(self.velocity.as_slice());
+        out.put(self.time);
+        out.put_all(self.force.as_slice());
+    }
+
+    /// Restores what [`Station::export_plain`] wrote; refuses non-finite numbers and leaves
+    /// the station as it was on any error.
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        let mut restored = self.clone();
+        input.take_into(restored.pose.as_mut_slice())?;
+        input.take_into(restored.velocity.as_mut_slice())?;
+        restored.time = input.take()?;
+        input.take_into(restored.force.as_mut_slice())?;
+        if !(restored.pose.iter().chain(restored.velocity.iter()).chain(restored.force.iter()).all(|v| v.is_finite()) && restored.time.is_finite()) {
+            return Err(Error::NonFinite { name: "saved station state".into() });
+        }
+        *self = restored;
+        Ok(())
+    }
+}

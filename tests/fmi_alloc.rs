@@ -16,8 +16,8 @@ use counting_allocator::allocations_in;
 
 #[test]
 fn per_step_calls_allocate_nothing() {
-    // (kind, law, reference source): the plant has neither.
-    let cases = [(Kind::ClosedLoop, Some((3, 0))), (Kind::ClosedLoop, Some((2, 1))), (Kind::Controller, Some((3, 0))), (Kind::Controller, Some((2, 1))), (Kind::Plant, None)];
+    // (kind, law, reference source): the plant and the station have neither.
+    let cases = [(Kind::ClosedLoop, Some((3, 0))), (Kind::ClosedLoop, Some((2, 1))), (Kind::Controller, Some((3, 0))), (Kind::Controller, Some((2, 1))), (Kind::Plant, None), (Kind::Station, None)];
     for (kind, law_and_source) in cases {
         let interface = Interface::default_of(kind);
         let vrs = |causality: Causality| -> Vec<u32> { interface.variables.iter().filter(|v| v.causality == causality).map(|v| v.value_reference).collect() };

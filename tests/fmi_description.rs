@@ -53,14 +53,28 @@ fn guid_is_in_the_description_and_derived_from_it() {
         assert_eq!(guid.len(), 38);
         // Hashing the description without its GUID gives the GUID back, so a changed table changes it.
         assert_eq!(guid_of(&xml.replace(guid, "")), guid);
-        assert_ne!(guid_of(&xml.replacen("m_base", "m_bass", 1).replace(guid, "")), guid);
+        let renamed = xml.replacen(&format!("name=\"{}\"", i.variables[0].name), "name=\"renamed\"", 1);
+        assert_ne!(renamed, xml);
+        assert_ne!(guid_of(&renamed.replace(guid, "")), guid);
     }
 }
 
 #[test]
 fn the_guid_changes_with_the_kind_the_arm_and_any_start_value() {
-    let guids: Vec<String> = interfaces().iter().map(|i| i.guid().to_string()).collect();
+    let all = interfaces();
+    let guids: Vec<String> = all.iter().filter(|i| i.kind.has_arm()).map(|i| i.guid().to_string()).collect();
     assert_eq!(guids.iter().collect::<HashSet<_>>().len(), guids.len(), "kinds and sizes each have their own GUID");
+    // The station knows the arm only through the mount port: one interface for every arm,
+    // another for another module.
+    let station: HashSet<&str> = all.iter().filter(|i| !i.kind.has_arm()).map(|i| i.guid()).collect();
+    assert_eq!(station.len(), 1);
+    assert!(!guids.iter().any(|g| station.contains(g.as_str())));
+    let mut heavy = RunParams::default();
+    heavy.station = Some(fbrms::station::StationParams { inertia: [8000.0, 8000.0, 6.0e4], ..Default::default() });
+    let heavy_station = Interface::new(Kind::Station, &heavy).unwrap();
+    assert!(!station.contains(heavy_station.guid()));
+    assert_eq!(heavy_station.by_name("M_station[3]").unwrap().start, Some(6.0e4));
+    assert_eq!(Interface::new(Kind::Plant, &heavy).unwrap().guid(), Interface::default_of(Kind::Plant).guid(), "the station section is the station's alone");
     let default = Interface::default_of(Kind::ClosedLoop);
     assert_eq!(Interface::new(Kind::ClosedLoop, &RunParams::default()).unwrap().guid(), default.guid(), "the GUID is a function of the interface");
     let mut heavier = RunParams::default();
@@ -74,7 +88,9 @@ fn the_guid_changes_with_the_kind_the_arm_and_any_start_value() {
 #[test]
 fn tables_are_sized_by_the_arm() {
     for links in 2..=6 {
-        for kind in Kind::ALL {
+        let station = Interface::new(Kind::Station, &arm(links)).unwrap();
+        assert!(station.by_name("tau[1]").is_none() && station.by_name("q_m[1]").is_none() && station.by_name("m_base").is_none(), "the station has no arm");
+        for kind in Kind::ALL.into_iter().filter(|k| k.has_arm()) {
             let i = Interface::new(kind, &arm(links)).unwrap();
             let gains = if kind == Kind::Plant { &[][..] } else { &["D_mc"][..] };
             for name in ["tau", "q_m", "qd_m", "m_link", "q_m_start"].iter().chain(gains) {
@@ -166,6 +182,15 @@ fn every_kind_has_its_interface_under_the_shared_names() {
     // The closed loop gains the whole port, the controller measures the mount.
     assert!(mount.iter().all(|m| names_of(Kind::ClosedLoop, Causality::Input).contains(m) && controller_inputs.contains(m)));
     assert!(mount_force.iter().all(|m| names_of(Kind::ClosedLoop, Causality::Output).contains(m)));
+    // The station is the port's other half: the mount force in, the mount out, under the same names.
+    let station_inputs = names_of(Kind::Station, Causality::Input);
+    let station_outputs = names_of(Kind::Station, Causality::Output);
+    assert_eq!(station_inputs, mount_force.iter().cloned().collect::<HashSet<_>>());
+    assert_eq!(station_outputs, mount.iter().cloned().chain(["station_energy".to_string()]).collect::<HashSet<_>>());
+    assert!(plant_outputs.contains("mechanical_energy"));
+    for name in ["M_station[1]", "M_station[3]", "K_station[2]", "D_station[3]", "q_station_start[1]", "dt"] {
+        assert!(names_of(Kind::Station, Causality::Parameter).contains(name), "station: missing parameter {name}");
+    }
     // The same name means the same unit and description in every kind.
     for kind in Kind::ALL {
         for v in &Interface::default_of(kind).variables {
@@ -209,7 +234,7 @@ fn output_dependencies_say_what_feeds_through() {
             let n = name.as_str();
             if n.starts_with('q') || n == "x_E" || n == "y_E" || n == "redundancy_health" {
                 assert!(cited.is_empty(), "{kind:?} {n}: {cited:?}");
-            } else if n.starts_with("base_energy") || n.starts_with("mount_") {
+            } else if n.starts_with("base_energy") || n.starts_with("mount_") || n == "mechanical_energy" {
                 assert!(has("mount_x") && has("mount_omega") && !has("x_d") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
             } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" {
                 assert!(has("x_d") && has("mount_theta") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
@@ -221,11 +246,14 @@ fn output_dependencies_say_what_feeds_through() {
             }
         }
     }
-    // Sampled-data: no input set at a communication point reaches a controller output.
-    let controller = Interface::default_of(Kind::Controller);
-    let deps = output_dependencies(&controller);
-    assert_eq!(deps.len(), names_of(Kind::Controller, Causality::Output).len());
-    assert!(deps.iter().all(|(_, d)| d.is_empty()), "{deps:?}");
+    // Sampled-data: no input set at a communication point reaches a controller output; the
+    // station's outputs are its state and energy.
+    for kind in [Kind::Controller, Kind::Station] {
+        let interface = Interface::default_of(kind);
+        let deps = output_dependencies(&interface);
+        assert_eq!(deps.len(), names_of(kind, Causality::Output).len());
+        assert!(deps.iter().all(|(_, d)| d.is_empty()), "{kind:?}: {deps:?}");
+    }
 }
 
 #[test]

@@ -12,6 +12,7 @@ use fbrms::fmi::ffi::Fmi2FmuState;
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::{directory_of, RESOURCE_FILE};
+use fbrms::station::StationParams;
 use fbrms::{scenario, Law, RunParams};
 
 #[path = "common/fmu.rs"]
@@ -28,6 +29,24 @@ fn other(kind: Kind) -> Kind {
     Kind::ALL.into_iter().find(|k| *k != kind).unwrap()
 }
 
+/// Parameters that give `kind` another interface than the default: the 4-link arm, or for
+/// the station (which knows no arm) a heavier module.
+fn not_default(kind: Kind) -> RunParams {
+    let mut params = four_links();
+    if !kind.has_arm() {
+        params.station = Some(StationParams { inertia: [5000.0, 5000.0, 3.0e4], ..StationParams::default() });
+    }
+    params
+}
+
+/// A real parameter of each kind and its default value.
+fn parameter_of(kind: Kind) -> (&'static str, f64) {
+    match kind {
+        Kind::Station => ("M_station[1]", 4000.0),
+        _ => ("m_base", 490.35),
+    }
+}
+
 #[test]
 fn each_kind_is_served_from_its_resources_and_only_under_its_guid() {
     for (label, params) in [("default", RunParams::default()), ("four", four_links())] {
@@ -41,9 +60,12 @@ fn each_kind_is_served_from_its_resources_and_only_under_its_guid() {
             let wrong = Interface::new(other(kind), &params).unwrap();
             let refusal = Fmu::try_instantiate(wrong.guid(), Some(&location), false).err().expect("another kind's GUID is refused");
             assert!(refusal.contains("does not match") && refusal.contains(kind.model_identifier()), "{refusal}");
-            if label == "four" {
+            if label == "four" && kind.has_arm() {
                 let refusal = Fmu::try_instantiate(Interface::default_of(kind).guid(), Some(&location), false).err().expect("the 3-link GUID is refused for a 4-link FMU");
                 assert!(refusal.contains("4 links"), "{refusal}");
+            } else if label == "four" {
+                // The station knows no arm: the 4-link file describes the default station.
+                assert_eq!(interface.guid(), Interface::default_of(kind).guid());
             }
         }
     }
@@ -59,7 +81,7 @@ fn without_readable_resources_the_default_of_the_given_guid_is_served() {
             f.start(&[], &[], 1.0).run(0.0, 0.01, 1e-3);
         }
         // A non-default GUID has nothing to fall back on.
-        let four = Interface::new(kind, &four_links()).unwrap();
+        let four = Interface::new(kind, &not_default(kind)).unwrap();
         let refusal = Fmu::try_instantiate(four.guid(), Some("file:///no/such/directory"), false).err().expect("refused");
         assert!(refusal.contains("cannot read") && refusal.contains("none of the default"), "{refusal}");
         let refusal = Fmu::try_instantiate(four.guid(), None, false).err().expect("refused");
@@ -130,6 +152,7 @@ fn moving_output(kind: Kind) -> (&'static str, Option<(&'static str, f64)>) {
         Kind::ClosedLoop => ("q_b[1]", None),
         Kind::Controller => ("tau[1]", None),
         Kind::Plant => ("qd_m[1]", Some(("tau[1]", 50.0))),
+        Kind::Station => ("mount_vx", Some(("mount_force_x", 500.0))),
     }
 }
 
@@ -153,7 +176,8 @@ fn one_state_machine_serves_every_kind() {
         assert_eq!(f.step(0.0, 1e-3), ERROR);
         assert_eq!(fmi2ExitInitializationMode(c), OK);
         // Step complete: parameters frozen, inputs settable.
-        assert_eq!(f.try_set_real("m_base", 500.0), ERROR);
+        let (parameter, _) = parameter_of(kind);
+        assert_eq!(f.try_set_real(parameter, 500.0), ERROR);
         assert!(f.last_message().contains("fixed parameter"));
         let input = f.interface.variables.iter().find(|v| v.causality == fbrms::fmi::variables::Causality::Input).unwrap().name.clone();
         let start = f.real(&input);
@@ -171,7 +195,7 @@ fn one_state_machine_serves_every_kind() {
         assert!(f.real(out).is_finite(), "outputs stay readable after termination");
         assert_eq!(fmi2Reset(c), OK);
         assert_eq!(f.step(0.0, 1e-3), ERROR, "reset goes back to instantiated");
-        assert_eq!(f.try_get_real("m_base").0, ERROR);
+        assert_eq!(f.try_get_real(parameter).0, ERROR);
     }
 }
 
@@ -180,11 +204,11 @@ fn get_and_set_check_types_references_and_values_for_every_kind() {
     for kind in Kind::ALL {
         let f = Fmu::default_of(kind, false).start(&[], &[], 1.0);
         let c = f.c;
-        let mass = f.vr("m_base");
+        let mass = f.vr(parameter_of(kind).0);
         let mut law = -1;
         unsafe {
             let mut v = 0.0;
-            if kind != Kind::Plant {
+            if matches!(kind, Kind::ClosedLoop | Kind::Controller) {
                 let controller = f.vr("controller");
                 assert_eq!(fmi2GetInteger(c, &controller, 1, &mut law), OK);
                 assert_eq!(law, Law::Lqr.code());
@@ -226,11 +250,12 @@ fn saved_states_continue_bitwise_and_stay_with_their_kind() {
         assert_eq!(f.bits(&names), first, "{kind:?}: the continuation after a restore is bitwise the same");
         // Serialized into another instance of the same FMU with other parameters.
         let blob = f.serialize(saved);
-        let g = Fmu::default_of(kind, false).start(&[("m_base", 500.0)], &[], 5.0);
+        let (parameter, default) = parameter_of(kind);
+        let g = Fmu::default_of(kind, false).start(&[(parameter, 500.0)], &[], 5.0);
         let mut restored: Fmi2FmuState = null_mut();
         assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, blob.as_ptr(), blob.len(), &mut restored) }, OK, "{}", g.last_message());
         assert_eq!(restore(&g, restored), OK);
-        assert_eq!(g.real("m_base"), 490.35, "the parameters travel with the state");
+        assert_eq!(g.real(parameter), default, "the parameters travel with the state");
         g.run(0.2, 0.3, 1e-3);
         assert_eq!(g.bits(&names), first, "{kind:?}: another instance continues bitwise the same");
         // Another kind's instance refuses both the blob and the live state.
@@ -241,9 +266,10 @@ fn saved_states_continue_bitwise_and_stay_with_their_kind() {
         assert!(foreign.is_null());
         assert_eq!(restore(&h, saved), ERROR);
         assert!(h.last_message().contains("belongs to another FMU"), "{}", h.last_message());
-        // A 4-link instance of the same kind refuses a 3-link blob.
-        let four = Interface::new(kind, &four_links()).unwrap();
-        let k = Fmu::instantiate(&four, &resources(&format!("saved-{}", kind.name()), kind, &four_links()), false).start(&[], &[], 5.0);
+        // An instance of the same kind with another interface (a 4-link arm, another
+        // station) refuses the blob.
+        let four = Interface::new(kind, &not_default(kind)).unwrap();
+        let k = Fmu::instantiate(&four, &resources(&format!("saved-{}", kind.name()), kind, &not_default(kind)), false).start(&[], &[], 5.0);
         assert_eq!(unsafe { fmi2DeSerializeFMUstate(k.c, blob.as_ptr(), blob.len(), &mut foreign) }, ERROR);
         let junk = vec![7 as c_char; blob.len()];
         assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, junk.as_ptr(), junk.len(), &mut foreign) }, ERROR);

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{7753482b-179d-d61d-20f1-025f390d8e20}" description="Null-space reaction controller (none, MBDF, BEDP, LQR) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{7c4e63f8-a6c0-cc43-db15-51397ec4109e}" description="Null-space reaction controller (none, MBDF, BEDP, LQR) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -261,22 +261,22 @@
     <ScalarVariable name="ay_d" valueReference="57" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_x" valueReference="58" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_x" valueReference="58" description="Mount (the base springs' far end, a point of the station), x position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vx" valueReference="59" description="Mount velocity, x position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vx" valueReference="59" description="Mount velocity, x position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_y" valueReference="60" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_y" valueReference="60" description="Mount (the base springs' far end, a point of the station), y position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vy" valueReference="61" description="Mount velocity, y position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vy" valueReference="61" description="Mount velocity, y position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_theta" valueReference="62" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_theta" valueReference="62" description="Mount (the base springs' far end, a point of the station), rotation, inertial frame" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_omega" valueReference="63" description="Mount velocity, rotation rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_omega" valueReference="63" description="Mount velocity, rotation rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="tau[1]" valueReference="64" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{8e0ef4b0-0980-431a-a051-e6a5be6d1d8c}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{d50c1669-428d-4bfd-347c-7fe4a918b058}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Plant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -176,22 +176,22 @@
     <ScalarVariable name="M_base_z" valueReference="34" description="External torque on the base about z" causality="input" variability="continuous">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_x" valueReference="35" description="Mount (the base springs' far end), x position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_x" valueReference="35" description="Mount (the base springs' far end, a point of the station), x position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vx" valueReference="36" description="Mount velocity, x position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vx" valueReference="36" description="Mount velocity, x position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_y" valueReference="37" description="Mount (the base springs' far end), y position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_y" valueReference="37" description="Mount (the base springs' far end, a point of the station), y position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vy" valueReference="38" description="Mount velocity, y position rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vy" valueReference="38" description="Mount velocity, y position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_theta" valueReference="39" description="Mount (the base springs' far end), rotation, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_theta" valueReference="39" description="Mount (the base springs' far end, a point of the station), rotation, inertial frame" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_omega" valueReference="40" description="Mount velocity, rotation rate, inertial frame; held over a step, the pose moving on with it" causality="input" variability="continuous">
+    <ScalarVariable name="mount_omega" valueReference="40" description="Mount velocity, rotation rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="q_b[1]" valueReference="41" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="output" variability="continuous" initial="calculated">
@@ -257,6 +257,9 @@
     <ScalarVariable name="mount_moment_z" valueReference="61" description="What the base springs and dampers put on the mount, rotation axis, inertial frame (the moment includes the twist of off-axis translational springs)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
+    <ScalarVariable name="mechanical_energy" valueReference="62" description="Mechanical energy of arm and base: kinetic in the inertial frame plus the base springs' (the torques, the base force and a moving mount put power in)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="J"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -281,6 +284,7 @@
       <Unknown index="60" dependencies="36 37 38 39 40 41"/>
       <Unknown index="61" dependencies="36 37 38 39 40 41"/>
       <Unknown index="62" dependencies="36 37 38 39 40 41"/>
+      <Unknown index="63" dependencies="36 37 38 39 40 41"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="42"/>
@@ -304,6 +308,7 @@
       <Unknown index="60"/>
       <Unknown index="61"/>
       <Unknown index="62"/>
+      <Unknown index="63"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -87,17 +87,25 @@ enum Command {
     Defaults,
     /// Build the FMI 2.0 co-simulation FMUs into DIR and print their paths: FBRMS.fmu (the
     /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
-    /// in, torque out) and FBRMS_Plant.fmu (the arm on its base alone: torque in, state out).
+    /// in, torque out), FBRMS_Plant.fmu (the arm on its base alone: torque in, state out)
+    /// and FBRMS_Station.fmu (a station module carrying the mount: mount force in, mount
+    /// pose and velocity out).
     ///
     /// All are built for the arm of the parameter file (2..=6 links; variables such as
     /// tau[1..N] sized by it) with the file's values as start values; each FMU's GUID
     /// changes whenever its interface does. A file with a `controller_system` (the
     /// controller's own model) gives the controller FMU that model and the plant FMU
     /// `system`; the closed loop, which has one model, is then not built (said on stderr).
+    /// Its `station` section gives the station FMU its start values.
     Fmu {
         /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
+        /// Start value of the law parameter `controller` of FBRMS.fmu and
+        /// FBRMS_Controller.fmu, for masters that cannot set an FMI enumeration (libcosim
+        /// ignores them). Default: lqr (none for a 2-link arm).
+        #[arg(long, value_enum)]
+        law: Option<LawArg>,
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/fmu")]
         out: PathBuf,
@@ -203,10 +211,10 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             println!("{}", RunParams::default().to_json());
             Ok(())
         }
-        Command::Fmu { params, out } => {
+        Command::Fmu { params, law, out } => {
             let params = load_params(params.as_deref())?;
             create_dir(&out)?;
-            let built = fbrms::fmi::package::build_fmus(&out, &params)?;
+            let built = fbrms::fmi::package::build_fmus(&out, &params, law.map(Law::from))?;
             for path in &built.paths {
                 println!("{}", path.display());
             }

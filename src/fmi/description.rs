@@ -14,6 +14,7 @@ pub fn committed_path(kind: Kind) -> &'static str {
         Kind::ClosedLoop => "fmu/modelDescription.xml",
         Kind::Controller => "fmu/FBRMS_Controller/modelDescription.xml",
         Kind::Plant => "fmu/FBRMS_Plant/modelDescription.xml",
+        Kind::Station => "fmu/FBRMS_Station/modelDescription.xml",
     }
 }
 

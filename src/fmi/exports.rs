@@ -160,7 +160,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Err(reason) => return fail(&reason),
         };
         let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE), interface);
-        instance.trace(|| format!("fmi2Instantiate: {} ({} links), GUID {given}", instance.interface().kind.model_identifier(), instance.interface().links()));
+        instance.trace(|| format!("fmi2Instantiate: {}, GUID {given}", instance.interface().label()));
         let ptr = Box::into_raw(Box::new(instance));
         ffi_guard::register(ptr, Kind::FmuInstance, std::ptr::null());
         ptr as Fmi2Component

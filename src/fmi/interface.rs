@@ -5,6 +5,7 @@
 
 use std::sync::{Arc, LazyLock, Mutex};
 
+use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::params::RunParams;
 use crate::MAX_ARM_LINKS;
@@ -67,13 +68,27 @@ fn read_bounded(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
 }
 
 impl Interface {
-    /// The interface of `kind` for the arm and start values of `run`.
+    /// The interface of `kind` for the arm and start values of `run`, the law's start value
+    /// the default one (see [`FmuParams::from_run`]).
     pub fn new(kind: Kind, run: &RunParams) -> Result<Interface> {
+        Interface::with_law(kind, run, None)
+    }
+
+    /// The interface of `kind` for the arm and start values of `run`, with `law` (when given)
+    /// as the start value of the law parameter `controller` of the kinds that have it:
+    /// masters that cannot set an FMI enumeration (libcosim ignores them) choose it here.
+    pub fn with_law(kind: Kind, run: &RunParams, law: Option<Law>) -> Result<Interface> {
         let links = run.system.arm_links();
         if !(2..=MAX_ARM_LINKS).contains(&links) {
             return Err(Error::InvalidParameter { name: "links".into(), reason: format!("arms of {links} links are not supported (2..={MAX_ARM_LINKS})") });
         }
-        let params = FmuParams::from_run(one_model(kind, run)?);
+        let mut params = FmuParams::from_run(one_model(kind, run)?);
+        if let Some(law) = law {
+            if law != Law::None && links == 2 && matches!(kind, Kind::ClosedLoop | Kind::Controller) {
+                return Err(Error::InvalidParameter { name: "law".into(), reason: format!("{law} needs a redundant arm (more than 2 links), this one has 2") });
+            }
+            params.law = law;
+        }
         let signals = start_signals(&params)?;
         let variables = table(kind, &params, &signals);
         let (guid, xml) = description::generate(kind, params.links(), &variables);
@@ -89,6 +104,14 @@ impl Interface {
 
     pub fn links(&self) -> usize {
         self.params.links()
+    }
+
+    /// What the FMU is, for messages: its model identifier and, for the kinds with an arm, its size.
+    pub fn label(&self) -> String {
+        match self.kind.has_arm() {
+            true => format!("{} FMU ({} links)", self.kind.model_identifier(), self.links()),
+            false => format!("{} FMU", self.kind.model_identifier()),
+        }
     }
 
     /// The GUID the binary accepts for this interface.
@@ -120,7 +143,7 @@ impl Interface {
             return Ok(interface.clone());
         }
         let file = ResourceFile::from_json(bytes)?;
-        let interface = Arc::new(Interface::new(file.kind, &file.params)?);
+        let interface = Arc::new(Interface::with_law(file.kind, &file.params, file.law)?);
         let mut built = lock();
         if built.len() >= CAPACITY {
             built.remove(0);
@@ -142,9 +165,8 @@ impl Interface {
                     Ok(interface)
                 } else {
                     Err(format!(
-                        "GUID {guid} does not match the {} FMU ({} links) that {} describes, GUID {}: the modelDescription.xml belongs to another FMU or build",
-                        interface.kind.model_identifier(),
-                        interface.links(),
+                        "GUID {guid} does not match the {} that {} describes, GUID {}: the modelDescription.xml belongs to another FMU or build",
+                        interface.label(),
                         path.display(),
                         interface.guid()
                     ))

@@ -1,4 +1,4 @@
-//! The three FMUs one binary serves: what tells them apart outside their variable tables.
+//! The four FMUs one binary serves: what tells them apart outside their variable tables.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,10 +12,13 @@ pub enum Kind {
     Controller,
     /// `FBRMS_Plant.fmu`: the arm on its spring base alone (torque in, state out).
     Plant,
+    /// `FBRMS_Station.fmu`: a rigid station module on its own springs carrying the mount
+    /// (mount force in, mount pose and velocity out): the other half of the mount port.
+    Station,
 }
 
 impl Kind {
-    pub const ALL: [Kind; 3] = [Kind::ClosedLoop, Kind::Controller, Kind::Plant];
+    pub const ALL: [Kind; 4] = [Kind::ClosedLoop, Kind::Controller, Kind::Plant, Kind::Station];
 
     /// The `modelIdentifier`: the binary's file name and the FMU's name.
     pub fn model_identifier(self) -> &'static str {
@@ -23,6 +26,7 @@ impl Kind {
             Kind::ClosedLoop => "FBRMS",
             Kind::Controller => "FBRMS_Controller",
             Kind::Plant => "FBRMS_Plant",
+            Kind::Station => "FBRMS_Station",
         }
     }
 
@@ -32,7 +36,14 @@ impl Kind {
             Kind::ClosedLoop => "closed_loop",
             Kind::Controller => "controller",
             Kind::Plant => "plant",
+            Kind::Station => "station",
         }
+    }
+
+    /// Whether the kind's interface depends on the arm (its size and parameters): every kind
+    /// but the station, which knows the arm only through the mount port.
+    pub fn has_arm(self) -> bool {
+        self != Kind::Station
     }
 
     /// One sentence for `modelDescription.xml`, for an arm of `links` links.
@@ -41,6 +52,7 @@ impl Kind {
             Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)"),
             Kind::Controller => format!("Null-space reaction controller (none, MBDF, BEDP, LQR) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it"),
             Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {links}-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step"),
+            Kind::Station => "Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step".to_string(),
         }
     }
 }

@@ -1,11 +1,13 @@
-//! Packaging of the FMUs, one per kind, all for the arm of one set of run parameters:
-//! `modelDescription.xml`, the one cdylib copied as `binaries/linux64/<modelIdentifier>.so`,
-//! `resources/fbrms.json` (the kind and the parameters, which `fmi2Instantiate` reads) and
-//! `documentation/index.html`, all generated from the kind's interface.
+//! Packaging of the FMUs, one per kind, all for the arm (and the station) of one set of run
+//! parameters: `modelDescription.xml`, the one cdylib copied as
+//! `binaries/linux64/<modelIdentifier>.so`, `resources/fbrms.json` (the kind, the parameters
+//! and the start law, which `fmi2Instantiate` reads) and `documentation/index.html`, all
+//! generated from the kind's interface.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::params::RunParams;
 
@@ -69,14 +71,15 @@ pub struct Built {
 }
 
 /// Builds every kind's FMU for the arm of `params` into `out_dir` around the crate's cdylib
-/// (see [`find_library`]). Parameters no kind accepts are an error; a kind that refuses
-/// them alone (the closed loop, for a controller with its own model) is skipped.
-pub fn build_fmus(out_dir: &Path, params: &RunParams) -> Result<Built> {
+/// (see [`find_library`]), with `law` (when given) as the start law of the closed loop and
+/// the controller. Parameters no kind accepts are an error; a kind that refuses them alone
+/// (the closed loop, for a controller with its own model) is skipped.
+pub fn build_fmus(out_dir: &Path, params: &RunParams, law: Option<Law>) -> Result<Built> {
     let library = find_library()?;
     let mut built = Built { paths: Vec::new(), skipped: Vec::new() };
     for kind in Kind::ALL {
-        match Interface::new(kind, params) {
-            Ok(interface) => built.paths.push(build_fmu_from(&library, out_dir, &interface, params)?),
+        match Interface::with_law(kind, params, law) {
+            Ok(interface) => built.paths.push(build_fmu_from(&library, out_dir, &interface, &ResourceFile::with_law(kind, params.clone(), law))?),
             Err(e) => built.skipped.push((kind, e)),
         }
     }
@@ -86,8 +89,8 @@ pub fn build_fmus(out_dir: &Path, params: &RunParams) -> Result<Built> {
     Ok(built)
 }
 
-/// Builds `out_dir/<modelIdentifier>.fmu` of `interface` (made from `params`) around the given shared library.
-pub fn build_fmu_from(library: &Path, out_dir: &Path, interface: &Interface, params: &RunParams) -> Result<PathBuf> {
+/// Builds `out_dir/<modelIdentifier>.fmu` of `interface` (made from `resources`) around the given shared library.
+pub fn build_fmu_from(library: &Path, out_dir: &Path, interface: &Interface, resources: &ResourceFile) -> Result<PathBuf> {
     let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
     std::fs::create_dir_all(out_dir)?;
     let identifier = interface.kind.model_identifier();
@@ -97,7 +100,7 @@ pub fn build_fmu_from(library: &Path, out_dir: &Path, interface: &Interface, par
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
     let zip_err = |e: zip::result::ZipError| Error::Io(format!("writing {}: {e}", path.display()));
     let html = documentation(interface);
-    let resources = ResourceFile::new(interface.kind, params.clone()).to_json();
+    let resources = resources.to_json();
     let entries: [(String, &[u8]); 4] = [
         ("modelDescription.xml".into(), interface.model_description_xml().as_bytes()),
         (format!("binaries/linux64/{identifier}.so"), &binary),
@@ -174,6 +177,26 @@ diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
 <code>fmi2Terminated</code> true.</p>
 {MOUNT_TEXT}"#
         ),
+        Kind::Station => format!(
+            r#"<p>A station module for the flexible-base redundant manipulator: one rigid body (x, y,
+rotation) on its own springs and dampers to the inertial frame, carrying the point where
+the arm's base springs are mounted. It is the other half of the plant's mount port: its
+input is the force the mount puts on it (<code>mount_force_x</code>,
+<code>mount_force_y</code>, <code>mount_moment_z</code>, the plant FMU's output names), its
+outputs where the mount is (<code>mount_x</code> .. <code>mount_omega</code>, the plant's
+and the controller's input names) and its energy <code>station_energy</code>.</p>
+<h2>Stepping</h2>
+<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
+(default 1 ms), the last one landing on <code>t + h</code>, with the inputs ({inputs}) held
+over the whole communication step. The outputs are the module's state: no input reaches
+them before the next step, and the plant's mount force depends on the plant's state and
+the mount only, so plant and station coupled either way (Gauss-Seidel or Jacobi) have no
+algebraic loop. With no damping anywhere and the arm passive, the plant's
+<code>mechanical_energy</code> plus <code>station_energy</code> is conserved up to the
+exchange's hold, first order in the communication step. A diverging run makes
+<code>fmi2DoStep</code> return <code>fmi2Discard</code> with <code>fmi2Terminated</code>
+true. FMU states can be saved, restored and serialized.</p>"#
+        ),
     }
 }
 
@@ -220,6 +243,7 @@ pub fn documentation(interface: &Interface) -> String {
         Kind::ClosedLoop => "['tracking_error', 'base_energy', 'base_energy_integral']",
         Kind::Controller => "['tau[1]', 'tracking_error']",
         Kind::Plant => "['q_b[1]', 'mount_force_x']",
+        Kind::Station => "['mount_x', 'station_energy']",
     };
     format!(
         r#"<!DOCTYPE html>

@@ -1,11 +1,12 @@
-//! The FMU's `resources/fbrms.json`: which kind it is and the run parameters it was built
-//! from, written by the packager and read by `fmi2Instantiate` through the resource
+//! The FMU's `resources/fbrms.json`: which kind it is, the run parameters it was built
+//! from and the start law when not the default, written by the packager and read by `fmi2Instantiate` through the resource
 //! location the master passes (a `file://` URI). One binary thus serves every kind and size.
 
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::params::RunParams;
 
@@ -22,11 +23,19 @@ pub struct ResourceFile {
     pub format: u32,
     pub kind: Kind,
     pub params: RunParams,
+    /// The start value of the law parameter `controller`, when not the default one (see
+    /// [`super::interface::Interface::with_law`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<Law>,
 }
 
 impl ResourceFile {
     pub fn new(kind: Kind, params: RunParams) -> Self {
-        ResourceFile { format: RESOURCE_FORMAT, kind, params }
+        ResourceFile { format: RESOURCE_FORMAT, kind, params, law: None }
+    }
+
+    pub fn with_law(kind: Kind, params: RunParams, law: Option<Law>) -> Self {
+        ResourceFile { law, ..ResourceFile::new(kind, params) }
     }
 
     pub fn to_json(&self) -> String {

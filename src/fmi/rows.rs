@@ -17,6 +17,8 @@ const BASE_DAMPING_UNITS: [&str; 3] = ["N.s/m", "N.s/m", "N.m.s/rad"];
 
 /// The initial arm angles' name, which the joint-angle outputs' initial dependencies cite.
 const Q_M_START: &str = "q_m_start";
+/// The station's initial pose's name, which its mount outputs' initial dependencies cite.
+const Q_STATION_START: &str = "q_station_start";
 
 /// `name[i + 1]`: the FMI structured name of component `i`.
 pub fn indexed(name: &str, i: usize) -> String {
@@ -132,25 +134,64 @@ pub fn base_force_inputs(b: &mut TableBuilder) {
     b.input(Row::new("M_base_z", "N.m", "External torque on the base about z"), g, |s| s.base_force.z, |s, v| s.base_force.z = v);
 }
 
-/// The mount port's inputs: the base springs' far end, its pose and velocity in the
-/// inertial frame at the communication point where they are set; over a step the velocity
-/// is held and the pose moves on with it (first-order hold).
-pub fn mount_inputs(b: &mut TableBuilder) {
+/// The mount port's pose and velocity, inertial frame: the plant's and the closed loop's
+/// inputs (the base springs' far end; the controller's measurement), where the velocity is
+/// held over a step and the pose moves on with it (first-order hold), or the station's
+/// outputs (states: no input feeds them through; at initialization the pose is
+/// `q_station_start`, at rest).
+pub fn mount(b: &mut TableBuilder, causality: Causality) {
     let g = Group::Mount;
     for i in 0..3 {
         let (axis, rate) = [("x", "vx"), ("y", "vy"), ("theta", "omega")][i];
         let what = ["x position", "y position", "rotation"][i];
-        b.input(Row::new(format!("mount_{axis}"), BASE_POSITION_UNITS[i], format!("Mount (the base springs' far end), {what}, inertial frame")), g, move |s| s.mount.pose[i], move |s, v| s.mount.pose[i] = v);
-        b.input(Row::new(format!("mount_{rate}"), BASE_RATE_UNITS[i], format!("Mount velocity, {what} rate, inertial frame; held over a step, the pose moving on with it")), g, move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
+        let pose = Row::new(format!("mount_{axis}"), BASE_POSITION_UNITS[i], format!("Mount (the base springs' far end, a point of the station), {what}, inertial frame"));
+        b.signal(causality, pose, g, &[], InitialDependencies::On(vec![indexed(Q_STATION_START, i)]), move |s| s.mount.pose[i], move |s, v| s.mount.pose[i] = v);
+        let velocity = Row::new(format!("mount_{rate}"), BASE_RATE_UNITS[i], format!("Mount velocity, {what} rate, inertial frame (an input's is held over a step, the pose moving on with it)"));
+        b.signal(causality, velocity, g, &[], InitialDependencies::On(vec![]), move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
     }
 }
 
-/// What the springs and dampers put on the mount: the port's outputs.
-pub fn mount_force(b: &mut TableBuilder, depends_on: &[Group]) {
+/// What the springs and dampers put on the mount: the port's outputs (fed through from the
+/// input groups `depends_on`), or the station's input (held over a step).
+pub fn mount_force(b: &mut TableBuilder, causality: Causality, depends_on: &[Group]) {
     for (i, name) in ["mount_force_x", "mount_force_y", "mount_moment_z"].into_iter().enumerate() {
         let row = Row::new(name, BASE_FORCE_UNITS[i], format!("What the base springs and dampers put on the mount, {} axis, inertial frame (the moment includes the twist of off-axis translational springs)", BASE_AXES[i]));
-        b.output(row, depends_on, InitialDependencies::All, move |s| s.mount_force[i]);
+        b.signal(causality, row, Group::MountForce, depends_on, InitialDependencies::All, move |s| s.mount_force[i], move |s, v| s.mount_force[i] = v);
     }
+}
+
+/// The station module: inertia, springs and dampers to the inertial frame, initial pose.
+pub fn station(b: &mut TableBuilder) {
+    const INERTIA_UNITS: [&str; 3] = ["kg", "kg", "kg.m2"];
+    const INERTIA_WHAT: [&str; 3] = ["its mass", "its mass", "its moment of inertia about z"];
+    for i in 0..3 {
+        let row = Row::new(indexed("M_station", i), INERTIA_UNITS[i], format!("Station module's inertia on the {} axis: {}", BASE_AXES[i], INERTIA_WHAT[i]));
+        b.parameter(row, NON_NEGATIVE, move |p| p.station.inertia[i], move |p, v| p.station.inertia[i] = v);
+    }
+    for i in 0..3 {
+        let row = Row::new(indexed("K_station", i), BASE_STIFFNESS_UNITS[i], format!("Stiffness of the station module's springs to the inertial frame, {} axis", BASE_AXES[i]));
+        b.parameter(row, NON_NEGATIVE, move |p| p.station.stiffness[i], move |p, v| p.station.stiffness[i] = v);
+    }
+    for i in 0..3 {
+        let row = Row::new(indexed("D_station", i), BASE_DAMPING_UNITS[i], format!("Viscous damping of the station module to the inertial frame, {} axis", BASE_AXES[i]));
+        b.parameter(row, NON_NEGATIVE, move |p| p.station.damping[i], move |p, v| p.station.damping[i] = v);
+    }
+    for i in 0..3 {
+        let row = Row::new(indexed(Q_STATION_START, i), BASE_POSITION_UNITS[i], format!("Initial pose of the station module (the mount), {} axis, inertial frame; it starts at rest", BASE_AXES[i]));
+        b.parameter(row, ANY, move |p| p.station.initial_pose[i], move |p, v| p.station.initial_pose[i] = v);
+    }
+}
+
+/// The station module's energy, a function of its state alone.
+pub fn station_energy(b: &mut TableBuilder) {
+    let row = Row::new("station_energy", "J", "Station module's energy: kinetic plus its springs' (with the plant's mechanical_energy, the coupled system's energy)");
+    b.output(row, &[], InitialDependencies::All, |s| s.station_energy);
+}
+
+/// The plant's mechanical energy, which depends on the mount through its springs.
+pub fn mechanical_energy(b: &mut TableBuilder, depends_on: &[Group]) {
+    let row = Row::new("mechanical_energy", "J", "Mechanical energy of arm and base: kinetic in the inertial frame plus the base springs' (the torques, the base force and a moving mount put power in)");
+    b.output(row, depends_on, InitialDependencies::All, |s| s.mechanical_energy);
 }
 
 /// The state `q_b, q_m, qd_b, qd_m`: the plant's (and the closed loop's) outputs, which have

@@ -1,7 +1,8 @@
 //! Every signal of every FMU kind in one flat, fixed-size, `Copy` record. A kind's table
 //! reads and writes the fields it has; a field is an input in one kind and an output in
 //! another (the state is the plant's output and the controller's input, the torque the
-//! other way round), so one row group serves both roles under one name.
+//! other way round, the mount the station's output and the plant's input, the mount force
+//! the other way round), so one row group serves both roles under one name.
 
 use nalgebra::{SVector, Vector2, Vector3};
 
@@ -48,7 +49,8 @@ pub struct Signals {
     pub reference: TaskPoint,
     /// External force/torque on the base root `F_base_x, F_base_y, M_base_z` (input).
     pub base_force: Vector3<f64>,
-    /// The springs' far end `mount_x .. mount_omega` (input; the controller's measurement).
+    /// The springs' far end `mount_x .. mount_omega` (input; the controller's measurement;
+    /// the station's output).
     pub mount: Mount,
     /// The state: output of the closed loop and the plant, the controller's measurement input.
     pub state: FlatState,
@@ -63,15 +65,20 @@ pub struct Signals {
     pub reaction: Vector3<f64>,
     pub base_energy: f64,
     pub base_energy_integral: f64,
+    /// The plant's kinetic plus spring energy (output).
+    pub mechanical_energy: f64,
+    /// The station module's kinetic plus spring energy (output).
+    pub station_energy: f64,
     pub redundancy_health: f64,
-    /// What the springs and dampers put on the mount `mount_force_x, mount_force_y, mount_moment_z` (output).
+    /// What the springs and dampers put on the mount `mount_force_x, mount_force_y,
+    /// mount_moment_z` (output; the station's input).
     pub mount_force: Vector3<f64>,
 }
 
 impl Signals {
     /// The start values: the reference held at the initial tip, the measured state at the
-    /// initial state, no torque, no force, the fixed mount; outputs zero until a model
-    /// publishes them.
+    /// initial state, no torque, no force, the fixed mount, no mount force; outputs zero
+    /// until a model publishes them.
     pub fn start(initial: FlatState, initial_tip: Vector2<f64>) -> Self {
         Signals {
             reference: TaskPoint::at_rest(initial_tip),
@@ -85,6 +92,8 @@ impl Signals {
             reaction: Vector3::zeros(),
             base_energy: 0.0,
             base_energy_integral: 0.0,
+            mechanical_energy: 0.0,
+            station_energy: 0.0,
             redundancy_health: 0.0,
             mount_force: Vector3::zeros(),
         }

@@ -15,7 +15,8 @@ fn controller_parameters(b: &mut TableBuilder, links: usize) {
     rows::system(b, links);
 }
 
-/// The table of `kind` for an arm of `params`' size, start values from `params` and `signals`.
+/// The table of `kind` for an arm of `params`' size (the station's has no arm), start values
+/// from `params` and `signals`.
 pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable> {
     let n = params.links();
     let mut b = TableBuilder::new(params, signals);
@@ -28,7 +29,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::step_size(&mut b);
             rows::reference_inputs(&mut b);
             rows::base_force_inputs(&mut b);
-            rows::mount_inputs(&mut b);
+            rows::mount(&mut b, Causality::Input);
             // The closed loop re-evaluates its current state when an input changes: the
             // reference (in the mount's frame) and the measured mount feed through to the
             // torque, everything to the reaction, the mount to what is relative to it.
@@ -40,7 +41,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::base_energy_integral(&mut b, &[Group::Mount]);
             rows::torque(&mut b, n, Causality::Output, &[Group::Reference, Group::Mount]);
             rows::redundancy_health(&mut b);
-            rows::mount_force(&mut b, &[Group::Mount]);
+            rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
         }
         Kind::Controller => {
             // Its own model of the system goes by the closed loop's names.
@@ -49,7 +50,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::figure_eight(&mut b);
             rows::state(&mut b, n, Causality::Input);
             rows::reference_inputs(&mut b);
-            rows::mount_inputs(&mut b);
+            rows::mount(&mut b, Causality::Input);
             // Sampled-data: every output is held over the step that computed it, so no
             // input set at a communication point reaches an output before the next step.
             rows::torque(&mut b, n, Causality::Output, &[]);
@@ -63,14 +64,23 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::step_size(&mut b);
             rows::torque(&mut b, n, Causality::Input, &[]);
             rows::base_force_inputs(&mut b);
-            rows::mount_inputs(&mut b);
+            rows::mount(&mut b, Causality::Input);
             // The outputs are re-evaluated when an input changes: the state has no direct
             // feedthrough, the reaction feels every input, what is relative to the mount the mount.
             rows::state(&mut b, n, Causality::Output);
             rows::tip(&mut b);
             rows::reaction(&mut b, &[Group::Torque, Group::BaseForce, Group::Mount]);
             rows::base_energy(&mut b, &[Group::Mount]);
-            rows::mount_force(&mut b, &[Group::Mount]);
+            rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
+            rows::mechanical_energy(&mut b, &[Group::Mount]);
+        }
+        Kind::Station => {
+            rows::station(&mut b);
+            rows::step_size(&mut b);
+            rows::mount_force(&mut b, Causality::Input, &[]);
+            // Its outputs are its state and its energy: nothing feeds through.
+            rows::mount(&mut b, Causality::Output);
+            rows::station_energy(&mut b);
         }
     }
     b.finish()

@@ -96,6 +96,8 @@ pub enum Group {
     Mount,
     MeasuredState,
     Torque,
+    /// The station's input: the force the arm's mount puts on it.
+    MountForce,
     /// Parameters and outputs: nothing depends on them by group.
     None,
 }

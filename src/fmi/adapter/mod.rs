@@ -4,11 +4,13 @@
 //!
 //! - [`closed_loop`]: `Simulation<NM, Reference>` (plant, controller and reference);
 //! - [`controller`]: the sampled-data controller alone;
-//! - [`plant`]: `Plant<NM>` alone.
+//! - [`plant`]: `Plant<NM>` alone;
+//! - [`station`]: `Station` alone (no arm).
 
 pub mod closed_loop;
 pub mod controller;
 pub mod plant;
+pub mod station;
 
 use nalgebra::Vector2;
 
@@ -17,6 +19,7 @@ use crate::error::{Error, Result};
 use crate::model::{Model, Mount};
 use crate::params::RunParams;
 use crate::scenario::{initial_state, start_tip};
+use crate::station::StationParams;
 use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
 use crate::with_arm_links;
@@ -148,17 +151,21 @@ pub fn import_mount(input: &mut PlainSource) -> Result<Mount> {
 /// Every parameter of every kind. `run.duration` is unused (the master sets the time span).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuParams {
+    /// The run's parameters, without its `station` section (taken into `station`).
     pub run: RunParams,
     pub law: Law,
     pub reference_source: ReferenceSource,
+    /// The station module (the station kind's parameters).
+    pub station: StationParams,
 }
 
 impl FmuParams {
     /// The FMU's parameters for a run's: LQR (NONE for a 2-link arm, which has no
-    /// redundancy), the internal figure-eight.
-    pub fn from_run(run: RunParams) -> Self {
+    /// redundancy), the internal figure-eight, the run's station or the default module.
+    pub fn from_run(mut run: RunParams) -> Self {
         let law = if run.system.arm_links() > 2 { Law::Lqr } else { Law::None };
-        FmuParams { run, law, reference_source: ReferenceSource::FigureEight }
+        let station = run.station.take().unwrap_or_default();
+        FmuParams { run, law, reference_source: ReferenceSource::FigureEight, station }
     }
 
     pub fn links(&self) -> usize {
@@ -232,6 +239,8 @@ pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64)
         Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
         Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
         Kind::Plant => plant::PlantRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+        // Knows no arm: the same model for every arm size.
+        Kind::Station => station::StationRun::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
     })
 }
 

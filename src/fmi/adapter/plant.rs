@@ -50,6 +50,7 @@ impl<const NM: usize> Running for PlantRun<NM> {
         signals.state = FlatState::from_state(self.plant.state());
         signals.tip = outputs.tip;
         signals.base_energy = outputs.base_energy;
+        signals.mechanical_energy = outputs.mechanical_energy;
         signals.reaction = outputs.reaction;
         signals.mount_force = self.plant.mount_force();
         Ok(())
