@@ -172,12 +172,13 @@ impl FmuParams {
         self.run.system.arm_links()
     }
 
-    /// The run parameters a model is built from: validated, with a duration RunParams
-    /// accepts (the FMU's span is the master's business).
+    /// The run parameters a model is built from: validated with the station's, with a
+    /// duration RunParams accepts (the FMU's span is the master's business).
     pub fn validated_run(&self) -> Result<RunParams> {
         let mut run = self.run.clone();
         run.duration = run.dt.max(run.trajectory.period);
         run.validate()?;
+        self.station.validate()?;
         Ok(run)
     }
 }
