@@ -18,12 +18,16 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "examples" / "python"))
 import cosim  # noqa: E402
 FMU = pathlib.Path(os.environ.get("FBRMS_FMU", ROOT / "out" / "fmu" / "FBRMS.fmu"))
-# The three FMUs of the default arm, and of the 4-link arm of examples/params/four_links.json.
+# The FMUs of the default arm, of the 4-link arm of examples/params/four_links.json, and of
+# the default arm with the law none (for libcosim, which cannot set the law's enumeration).
 FMU_DIR = FMU.parent
 FOUR_LINKS_PARAMS = ROOT / "examples" / "params" / "four_links.json"
 FMU4_DIR = pathlib.Path(os.environ.get("FBRMS_FMU4_DIR", ROOT / "out" / "fmu4"))
+FMU_NONE_DIR = pathlib.Path(os.environ.get("FBRMS_FMU_NONE_DIR", ROOT / "out" / "fmu-none"))
 NATIVE_DIR = pathlib.Path(os.environ.get("FBRMS_NATIVE_DIR", ROOT / "out" / "fmu-native"))
-KINDS = ["FBRMS", "FBRMS_Controller", "FBRMS_Plant"]
+KINDS = ["FBRMS", "FBRMS_Controller", "FBRMS_Plant", "FBRMS_Station"]
+# The kinds sized by the arm (the station knows it only through the mount port).
+ARM_KINDS = KINDS[:3]
 LAWS = ["none", "mbdf", "bedp", "lqr"]
 LAW_CODE = {law: i for i, law in enumerate(LAWS)}
 # simulate_fmu must never hang a CI job (an FMU that discards forever would).

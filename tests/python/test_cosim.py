@@ -12,7 +12,7 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from conftest import FMU4_DIR, FMU_DIR, FOUR_LINKS_PARAMS, KINDS, LAW_CODE, LAWS, TIMEOUT_S, cosim, metrics_of, native_metrics
+from conftest import ARM_KINDS, FMU4_DIR, FMU_DIR, FOUR_LINKS_PARAMS, KINDS, LAW_CODE, LAWS, TIMEOUT_S, cosim, metrics_of, native_metrics
 
 RECORD_3 = cosim.RECORD
 RECORD_4 = ("q_b[1]", "q_b[2]", "q_b[3]", "q_m[1]", "q_m[2]", "q_m[3]", "q_m[4]", "tau[1]", "tau[2]", "tau[3]", "tau[4]", "tracking_error", "base_energy")
@@ -29,7 +29,7 @@ def test_every_fmu_validates(directory, kind):
 def test_the_four_link_fmus_are_sized_by_the_parameter_file():
     from fmpy import read_model_description
     params = json.loads(FOUR_LINKS_PARAMS.read_text())
-    for kind in KINDS:
+    for kind in ARM_KINDS:
         md = read_model_description(str(FMU4_DIR / f"{kind}.fmu"))
         names = {v.name: v for v in md.modelVariables}
         assert "tau[4]" in names and "tau[5]" not in names, kind

@@ -1,0 +1,197 @@
+"""The coupled station example under libcosim: FBRMS_Controller.fmu, FBRMS_Plant.fmu and
+FBRMS_Station.fmu connected by examples/station/OspSystemStructure.xml and run by libcosim's
+fixed-step master (through libcosimpy), whose scheme is Jacobi: every simulator steps from
+t to t + h on the outputs the others had at t.
+
+    tests/python/run.sh       # once: builds out/fmu (LQR), out/fmu-none (NONE) and the .venv
+    .venv/bin/python examples/python/station_osp.py [--seconds 100] [--out out/station] [--png FILE]
+
+runs the 100 s tracking scenario (figure-eight in 40 s, then the hold) on the station for
+the laws LQR (the FMUs in out/fmu) and NONE (out/fmu-none: libcosim ignores FMI
+enumerations, so the law is chosen when the FMUs are built, `fbrms fmu --law none`),
+writes out/station/station_<law>.csv and plots the station's pose over time for both.
+
+As a module it gives `variant` (the example's system structure with another step, other
+FMUs, a simulator left out or other initial values: the tests derive theirs from the one
+committed file) and `run` (a structure run to a time, the chosen outputs at every step).
+"""
+
+import argparse
+import csv
+import pathlib
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+STRUCTURE = ROOT / "examples" / "station" / "OspSystemStructure.xml"
+NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+NANOSECONDS = 1_000_000_000
+# What the example records: the station's pose (the mount) and energy, the plant's base and
+# energies, the controller's tracking error.
+RECORD = {
+    "station": ["mount_x", "mount_y", "mount_theta", "station_energy"],
+    "plant": ["q_b[1]", "q_b[2]", "q_b[3]", "base_energy", "mechanical_energy"],
+    "controller": ["tracking_error"],
+}
+# The end of the figure-eight: the hold starts.
+PATH_END_S = 40.0
+
+
+def _tag(name):
+    return f"{{{NAMESPACE}}}{name}"
+
+
+def variant(path, fmu_dir=None, step=None, without=(), initial=None):
+    """Writes to `path` the example's system structure with the FMUs taken from `fmu_dir`
+    (default: the committed file's sources, out/fmu), the base step `step` (s), the
+    simulators `without` and their connections left out (their inputs keep their start
+    values), and `initial` = {simulator: {variable: real value}} added as initial values.
+    Returns `path`."""
+    ET.register_namespace("", NAMESPACE)
+    tree = ET.parse(STRUCTURE)
+    root = tree.getroot()
+    if step is not None:
+        root.find(_tag("BaseStepSize")).text = repr(float(step))
+    simulators = root.find(_tag("Simulators"))
+    names = {s.get("name") for s in simulators}
+    unknown = (set(without) | set(initial or {})) - names
+    if unknown:
+        raise ValueError(f"no simulator {sorted(unknown)} in {STRUCTURE} (it has {sorted(names)})")
+    for sim in list(simulators):
+        if sim.get("name") in without:
+            simulators.remove(sim)
+            continue
+        source = (STRUCTURE.parent / sim.get("source")).resolve()
+        if fmu_dir is not None:
+            source = pathlib.Path(fmu_dir).resolve() / source.name
+        sim.set("source", str(source))
+        values = (initial or {}).get(sim.get("name"), {})
+        if values:
+            block = ET.SubElement(sim, _tag("InitialValues"))
+            for variable, value in values.items():
+                entry = ET.SubElement(block, _tag("InitialValue"), variable=variable)
+                ET.SubElement(entry, _tag("Real"), value=repr(float(value)))
+    connections = root.find(_tag("Connections"))
+    for connection in list(connections):
+        if any(v.get("simulator") in without for v in connection):
+            connections.remove(connection)
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tree.write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
+def run(structure, stop_time, record=None):
+    """Runs the system structure `structure` from 0 to `stop_time` (s) under libcosim's
+    fixed-step master and returns {"time": t, "simulator.variable": values} for the outputs
+    `record` = {simulator: [variables]} (default RECORD, for the simulators present) at every
+    step, t = 0 included. Raises RuntimeError with libcosim's reason when the run fails."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    # libcosim warns that it ignores the law's enumeration: said in the module's docstring.
+    log_output_level(CosimLogLevel.ERROR)
+    root = ET.parse(structure).getroot()
+    step = float(root.find(_tag("BaseStepSize")).text)
+    n = int(round(stop_time / step))
+    if n < 1 or abs(n * step - stop_time) > 1e-9 * stop_time:
+        raise ValueError(f"stop time {stop_time} s is not a whole number of steps of {step} s")
+    execution = CosimExecution.from_osp_config_file(str(structure))
+    index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    record = {sim: names for sim, names in (record or RECORD).items() if sim in index}
+    refs = {}
+    for sim, names in record.items():
+        by_name = {v.name.decode(): v.reference for v in execution.slave_variables(index[sim])}
+        missing = [name for name in names if name not in by_name]
+        if missing:
+            raise ValueError(f"{sim} has no variable {missing}")
+        refs[sim] = {name: by_name[name] for name in names}
+    observer = CosimObserver.create_time_series(buffer_size=n + 1)
+    execution.add_observer(observer)
+    for sim, names in refs.items():
+        for ref in names.values():
+            observer.start_time_series(index[sim], ref, CosimVariableType.REAL)
+    if not execution.simulate_until(int(round(n * step * NANOSECONDS))):
+        raise RuntimeError(f"libcosim stopped: {execution.status()}")
+    series = {}
+    for sim, names in refs.items():
+        for name, ref in names.items():
+            # libcosimpy drops a sample when step number 0 is among those asked for (it
+            # trims by counting zero step numbers), so step 0 and steps 1..n are read apart.
+            t0, _, v0 = observer.time_series_real_samples(index[sim], ref, from_step=0, sample_count=2)
+            t, steps, v = observer.time_series_real_samples(index[sim], ref, from_step=1, sample_count=n)
+            if len(v) != n or steps[-1] != n or t0[0] != 0:
+                raise RuntimeError(f"{sim}.{name}: {len(v)} samples after t = 0, expected {n}")
+            series.setdefault("time", np.array([t0[0]] + list(t)) / NANOSECONDS)
+            series[f"{sim}.{name}"] = np.array([v0[0]] + list(v))
+    return series
+
+
+def write_csv(path, series):
+    """The series as CSV, one column per output (the time first, in s)."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(series)
+    with path.open("w", newline="") as f:
+        out = csv.writer(f)
+        out.writerow(["time_s" if n == "time" else n for n in names])
+        for row in zip(*(series[n] for n in names)):
+            out.writerow([repr(float(v)) for v in row])
+
+
+def plot(png, runs):
+    """The station's x, y and rotation over time for each law of `runs` = {law: series}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axes_of = [("station.mount_x", "x (mm)", 1e3), ("station.mount_y", "y (mm)", 1e3), ("station.mount_theta", "rotation (mrad)", 1e3)]
+    fig, axes = plt.subplots(len(axes_of), 1, figsize=(9, 7), sharex=True)
+    for law, series in runs.items():
+        for ax, (name, label, scale) in zip(axes, axes_of):
+            ax.plot(series["time"], series[name] * scale, lw=0.9, label=law.upper())
+    for ax, (_, label, _) in zip(axes, axes_of):
+        ax.set_ylabel(label)
+        ax.axvline(PATH_END_S, color="grey", lw=0.6)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", title="null-space law")
+    axes[0].set_title("A 4 t station module carrying the arm: its motion while the arm\ntracks the figure-eight (0-40 s) and holds (libcosim, Jacobi, h = 1 ms)")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    png = pathlib.Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=100.0, help="simulated time (s)")
+    parser.add_argument("--step", type=float, default=None, help="communication step (s); default the structure's 1 ms")
+    parser.add_argument("--out", type=pathlib.Path, default=ROOT / "out" / "station", help="directory of the CSV files, the structures run and the plot")
+    parser.add_argument("--png", type=pathlib.Path, default=None, help="the plot (default OUT/station_motion.png)")
+    args = parser.parse_args()
+    fmu_dirs = {"none": ROOT / "out" / "fmu-none", "lqr": ROOT / "out" / "fmu"}
+    for law, directory in fmu_dirs.items():
+        if not (directory / "FBRMS_Station.fmu").is_file():
+            option = "" if law == "lqr" else " --law none"
+            raise SystemExit(f"{directory}/FBRMS_Station.fmu is missing: run `target/release/fbrms fmu{option} --out {directory.relative_to(ROOT)}` (tests/python/run.sh builds both)")
+    runs = {}
+    for law, directory in fmu_dirs.items():
+        structure = variant(args.out / f"OspSystemStructure_{law}.xml", fmu_dir=directory, step=args.step)
+        series = run(structure, args.seconds)
+        write_csv(args.out / f"station_{law}.csv", series)
+        runs[law] = series
+        peak = {axis: float(np.max(np.abs(series[f"station.mount_{axis}"]))) * 1e3 for axis in ("x", "y", "theta")}
+        print(f"{law:4s} peak station |x| {peak['x']:.3f} mm, |y| {peak['y']:.3f} mm, |theta| {peak['theta']:.3f} mrad; "
+              f"station energy at the end {series['station.station_energy'][-1]:.3g} J; RMS tracking error {np.sqrt(np.mean(series['controller.tracking_error'] ** 2)) * 1e3:.4f} mm")
+    png = args.png or args.out / "station_motion.png"
+    plot(png, runs)
+    print(f"wrote {png} and the CSV files in {args.out}")
+
+
+if __name__ == "__main__":
+    main()
