@@ -9,12 +9,14 @@ t to t + h on the outputs the others had at t.
 runs the 100 s tracking scenario (figure-eight in 40 s, then the hold) on the station for
 the laws LQR (the FMUs in out/fmu) and NONE (out/fmu-none: libcosim ignores FMI
 enumerations, so the law is chosen when the FMUs are built, `fbrms fmu --law none`),
-writes out/station/station_<law>.csv and plots the station's pose over time for both.
+writes out/station/station_<law>.csv (every 10 ms) and plots the station's pose over time
+for both into out/station/station_motion.png (examples/station/station_motion.png is one).
 
 As a module it gives `variant` (the example's system structure with another step, other
 FMUs, a simulator left out or other initial values: the tests derive theirs from the one
-committed file) and `run` (a structure run to a time, the chosen outputs at every step).
-"""
+committed file), `run` (a structure run by libcosim to a time, the chosen outputs at every
+step) and `run_jacobi` (the same by a Jacobi master written over fmpy, which gives
+libcosim's numbers to the bit: the example without libcosim)."""
 
 import argparse
 import csv
@@ -130,15 +132,102 @@ def run(structure, stop_time, record=None):
     return series
 
 
-def write_csv(path, series):
-    """The series as CSV, one column per output (the time first, in s)."""
+def run_jacobi(structure, stop_time, record=None):
+    """The same as `run`, by a Jacobi master written here over fmpy's FMU2Slave in the order
+    libcosim's fixed-step algorithm keeps: parameters set before fmi2SetupExperiment; in
+    initialization mode as many rounds (set the inputs, read the outputs, pass them on) as
+    there are simulators; then at each step every FMU takes the inputs passed on, steps from
+    t_k to t_(k+1) (t_k = k h in whole nanoseconds, as libcosim counts time) and gives its
+    outputs, which are passed on for the next step. No libcosim needed."""
+    import shutil
+    import tempfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    root = ET.parse(structure).getroot()
+    step_ns = int(round(float(root.find(_tag("BaseStepSize")).text) * NANOSECONDS))
+    n = int(round(stop_time * NANOSECONDS / step_ns))
+    sims = {}
+    unzipped = tempfile.mkdtemp(prefix="fbrms-jacobi-")
+    for sim in root.find(_tag("Simulators")):
+        name, source = sim.get("name"), sim.get("source")
+        md = read_model_description(source)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        unzipdir = extract(source, unzipdir=str(pathlib.Path(unzipped) / name))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        fmu.instantiate()
+        for entry in sim.iter(_tag("InitialValue")):
+            fmu.setReal([vr[entry.get("variable")]], [float(entry.find(_tag("Real")).get("value"))])
+        sims[name] = (fmu, vr)
+    links = []
+    for connection in root.find(_tag("Connections")):
+        (a, an), (b, bn) = [(v.get("simulator"), v.get("name")) for v in connection]
+        links.append((a, sims[a][1][an], b, sims[b][1][bn]))
+    record = {sim: names for sim, names in (record or RECORD).items() if sim in sims}
+    sources = {sim: sorted({svr for s_, svr, _, _ in links if s_ == sim}) for sim in sims}
+    pending = {sim: {} for sim in sims}
+
+    def exchange():
+        """Reads every FMU's connected and recorded outputs and passes the connected ones on."""
+        values = {sim: dict(zip(sources[sim], fmu.getReal(sources[sim]) if sources[sim] else [])) for sim, (fmu, _) in sims.items()}
+        for a, avr, b, bvr in links:
+            pending[b][bvr] = values[a][avr]
+        return {f"{sim}.{name}": sims[sim][0].getReal([sims[sim][1][name]])[0] for sim, names in record.items() for name in names}
+
+    def set_inputs():
+        for sim, (fmu, _) in sims.items():
+            if pending[sim]:
+                fmu.setReal(list(pending[sim]), list(pending[sim].values()))
+
+    for fmu, _ in sims.values():
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+    for _ in sims:
+        set_inputs()
+        exchange()
+    set_inputs()
+    for fmu, _ in sims.values():
+        fmu.exitInitializationMode()
+    rows = [exchange()]
+    for k in range(n):
+        set_inputs()
+        t, t_next = k * step_ns / NANOSECONDS, (k + 1) * step_ns / NANOSECONDS
+        for fmu, _ in sims.values():
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
+        rows.append(exchange())
+    for fmu, _ in sims.values():
+        fmu.terminate()
+        fmu.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    series = {"time": np.arange(n + 1) * step_ns / NANOSECONDS}
+    series.update({name: np.array([row[name] for row in rows]) for name in rows[0]})
+    return series
+
+
+def units_of(structure):
+    """{"simulator.variable": unit} of every variable of the structure's FMUs, from their
+    model descriptions ("1" where none is declared)."""
+    from fmpy import read_model_description
+
+    root = ET.parse(structure).getroot()
+    units = {}
+    for sim in root.find(_tag("Simulators")):
+        for v in read_model_description(sim.get("source")).modelVariables:
+            units[f"{sim.get('name')}.{v.name}"] = v.unit or (v.declaredType.unit if v.declaredType else None) or "1"
+    return units
+
+
+def write_csv(path, series, units, every=1):
+    """The series as CSV, every `every`-th sample, one column per output named with its
+    unit (`station.mount_x [m]`), the time first."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     names = list(series)
     with path.open("w", newline="") as f:
         out = csv.writer(f)
-        out.writerow(["time_s" if n == "time" else n for n in names])
-        for row in zip(*(series[n] for n in names)):
+        out.writerow(["time [s]" if n == "time" else f"{n} [{units[n]}]" for n in names])
+        for row in zip(*(series[n][::every] for n in names)):
             out.writerow([repr(float(v)) for v in row])
 
 
@@ -171,6 +260,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=100.0, help="simulated time (s)")
     parser.add_argument("--step", type=float, default=None, help="communication step (s); default the structure's 1 ms")
+    parser.add_argument("--csv-interval", type=float, default=0.01, help="time between the CSV rows (s), a multiple of the step")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "out" / "station", help="directory of the CSV files, the structures run and the plot")
     parser.add_argument("--png", type=pathlib.Path, default=None, help="the plot (default OUT/station_motion.png)")
     args = parser.parse_args()
@@ -183,7 +273,8 @@ def main():
     for law, directory in fmu_dirs.items():
         structure = variant(args.out / f"OspSystemStructure_{law}.xml", fmu_dir=directory, step=args.step)
         series = run(structure, args.seconds)
-        write_csv(args.out / f"station_{law}.csv", series)
+        every = max(1, int(round(args.csv_interval / (series["time"][1] - series["time"][0]))))
+        write_csv(args.out / f"station_{law}.csv", series, units_of(structure), every)
         runs[law] = series
         peak = {axis: float(np.max(np.abs(series[f"station.mount_{axis}"]))) * 1e3 for axis in ("x", "y", "theta")}
         print(f"{law:4s} peak station |x| {peak['x']:.3f} mm, |y| {peak['y']:.3f} mm, |theta| {peak['theta']:.3f} mrad; "

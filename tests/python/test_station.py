@@ -143,3 +143,19 @@ def test_the_coupled_example_converges_at_first_order_in_the_communication_step(
     for order in observed_orders(differences):
         assert 0.9 < order < 1.1, differences
     assert errors[-1] < 5e-3, errors
+
+
+@pytest.mark.parametrize("case", ["example", "passive"])
+def test_libcosim_is_the_jacobi_master_written_over_fmpy_bit_for_bit(case):
+    """libcosim's fixed-step algorithm and station_osp.run_jacobi (a Jacobi master over
+    fmpy's FMU2Slave, no libcosim) give the same numbers to the bit: libcosim's scheme is
+    that Jacobi exchange, and the example runs without libcosim too."""
+    if case == "example":
+        structure, seconds = station_osp.variant(OUT / "bitwise_example.xml", fmu_dir=FMU_DIR), 1.0
+    else:
+        structure, seconds = station_osp.variant(OUT / "bitwise_passive.xml", fmu_dir=FMU_DIR, step=4e-3, without=("controller",), initial=PASSIVE), 2.0
+    libcosim, fmpy = station_osp.run(structure, seconds), station_osp.run_jacobi(structure, seconds)
+    assert set(libcosim) == set(fmpy)
+    for name, values in libcosim.items():
+        assert np.array_equal(values, fmpy[name]), (name, float(np.max(np.abs(values - fmpy[name]))))
+    assert np.max(np.abs(libcosim["station.mount_x"])) > 0.0
