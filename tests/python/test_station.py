@@ -159,3 +159,20 @@ def test_libcosim_is_the_jacobi_master_written_over_fmpy_bit_for_bit(case):
     for name, values in libcosim.items():
         assert np.array_equal(values, fmpy[name]), (name, float(np.max(np.abs(values - fmpy[name]))))
     assert np.max(np.abs(libcosim["station.mount_x"])) > 0.0
+
+
+def test_the_committed_ssp_file_is_generated_from_the_structure_and_valid_ssp():
+    from fmpy.ssp.ssd import validate_tree
+    from lxml import etree
+
+    assert station_osp.SSD.read_text() == station_osp.ssd_text(), "examples/station/SystemStructure.ssd is stale: regenerate it with `.venv/bin/python examples/python/station_osp.py --write-ssd`"
+    # Against the SSP 1.0 schema fmpy ships (raises with the schema's complaints).
+    validate_tree(etree.parse(str(station_osp.SSD)).getroot(), "SystemStructureDescription.xsd")
+
+
+def test_the_ssp_file_runs_the_same_system_under_libcosim():
+    """libcosim's SSP parser and its OSP parser build the same system: the same numbers to the bit."""
+    osp, ssp = station_osp.run(station_osp.STRUCTURE, 1.0), station_osp.run_ssd(station_osp.SSD, 1.0, 1e-3)
+    assert set(osp) == set(ssp)
+    for name, values in osp.items():
+        assert np.array_equal(values, ssp[name]), name
