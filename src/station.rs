@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_all_finite, Error, Result};
+use crate::limits;
 use crate::model::Mount;
 
 /// The station module's constants, per axis `(x, y, theta)`.
@@ -43,6 +44,14 @@ impl StationParams {
             if let Some(v) = values.iter().find(|v| **v < 0.0) {
                 return Err(Error::InvalidParameter { name: format!("station.{name}"), reason: format!("must not be negative, got {}", crate::error::g(*v)) });
             }
+        }
+        // The documented magnitudes (see `limits`), as for the arm's bodies and springs.
+        for i in 0..3 {
+            let inertia = if i < 2 { limits::MASS } else { limits::INERTIA };
+            inertia.check(format_args!("station.inertia[{i}]"), self.inertia[i])?;
+            limits::COEFFICIENT.check(format_args!("station.stiffness[{i}]"), self.stiffness[i])?;
+            limits::COEFFICIENT.check(format_args!("station.damping[{i}]"), self.damping[i])?;
+            limits::DEFLECTION.check(format_args!("station.initial_pose[{i}]"), self.initial_pose[i])?;
         }
         Ok(())
     }

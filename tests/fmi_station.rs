@@ -166,6 +166,12 @@ fn bad_station_parameters_and_inputs_are_refused_with_the_reason() {
     f.set_reals(&[("M_station[2]", 0.0)]);
     assert_eq!(fbrms::fmi::exports::fmi2ExitInitializationMode(f.c), ERROR);
     assert!(f.last_message().contains("station.inertia") && f.last_message().contains("positive"), "{}", f.last_message());
+    // Absurd magnitudes are refused by the documented limits of `fbrms::limits`.
+    let h = Fmu::default_of(Kind::Station, false);
+    assert_eq!(fbrms::fmi::exports::fmi2EnterInitializationMode(h.c), OK);
+    h.set_reals(&[("M_station[1]", 1e12)]);
+    assert_eq!(fbrms::fmi::exports::fmi2ExitInitializationMode(h.c), ERROR);
+    assert!(h.last_message().contains("station.inertia[0]") && h.last_message().contains("outside"), "{}", h.last_message());
     let g = Fmu::default_of(Kind::Station, false).start(&[], &[], 1.0);
     for bad in [f64::NAN, f64::INFINITY] {
         assert_eq!(g.try_set_real("mount_force_y", bad), ERROR);
@@ -179,3 +185,19 @@ fn bad_station_parameters_and_inputs_are_refused_with_the_reason() {
     let refusal = Interface::new(Kind::Station, &bad).unwrap_err().to_string();
     assert!(refusal.contains("station.damping"), "{refusal}");
 }
+
+#[test]
+fn a_parameter_file_carries_the_station_section_and_names_its_mistakes() {
+    let params = RunParams::from_json(r#"{"station": {"inertia": [5000, 5500, 3.5e4], "initial_pose": [0.01, 0, 0]}}"#).unwrap();
+    let station = params.station.unwrap();
+    assert_eq!(station.inertia, [5000.0, 5500.0, 3.5e4]);
+    assert_eq!(station.stiffness, StationParams::default().stiffness, "missing fields take the default module's");
+    let interface = Interface::new(Kind::Station, &params).unwrap();
+    assert_eq!(interface.by_name("M_station[2]").unwrap().start, Some(5500.0));
+    assert_eq!(interface.by_name("q_station_start[1]").unwrap().start, Some(0.01));
+    for (text, named) in [(r#"{"station": {"mass": 1}}"#, "mass"), (r#"{"station": {"inertia": [1, 1]}}"#, "length 3"), (r#"{"station": {"inertia": [0, 1, 1]}}"#, "station.inertia")] {
+        let refusal = RunParams::from_json(text).unwrap_err().to_string();
+        assert!(refusal.contains(named), "{text}: {refusal}");
+    }
+}
+
