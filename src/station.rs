@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_all_finite, Error, Result};
+use crate::limits;
 use crate::model::Mount;
 
 /// The station module's constants, per axis `(x, y, theta)`.
@@ -43,6 +44,14 @@ impl StationParams {
             if let Some(v) = values.iter().find(|v| **v < 0.0) {
                 return Err(Error::InvalidParameter { name: format!("station.{name}"), reason: format!("must not be negative, got {}", crate::error::g(*v)) });
             }
+        }
+        // The documented magnitudes (see `limits`), as for the arm's bodies and springs.
+        for i in 0..3 {
+            let inertia = if i < 2 { limits::MASS } else { limits::INERTIA };
+            inertia.check(format_args!("station.inertia[{i}]"), self.inertia[i])?;
+            limits::COEFFICIENT.check(format_args!("station.stiffness[{i}]"), self.stiffness[i])?;
+            limits::COEFFICIENT.check(format_args!("station.damping[{i}]"), self.damping[i])?;
+            limits::DEFLECTION.check(format_args!("station.initial_pose[{i}]"), self.initial_pose[i])?;
         }
         Ok(())
     }
@@ -135,5 +144,31 @@ impl Station {
     pub fn energy(&self) -> f64 {
         let p = &self.params;
         0.5 * self.velocity.dot(&Vector3::from(p.inertia).component_mul(&self.velocity)) + 0.5 * self.pose.dot(&Vector3::from(p.stiffness).component_mul(&self.pose))
+    }
+}
+
+/// Plain-number export/import of the station's evolving part (pose, velocity, time, held
+/// force), so a saved station continues bitwise.
+impl Station {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.pose.as_slice());
+        out.put_all(self.velocity.as_slice());
+        out.put(self.time);
+        out.put_all(self.force.as_slice());
+    }
+
+    /// Restores what [`Station::export_plain`] wrote; refuses non-finite numbers and leaves
+    /// the station as it was on any error.
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        let mut restored = self.clone();
+        input.take_into(restored.pose.as_mut_slice())?;
+        input.take_into(restored.velocity.as_mut_slice())?;
+        restored.time = input.take()?;
+        input.take_into(restored.force.as_mut_slice())?;
+        if !(restored.pose.iter().chain(restored.velocity.iter()).chain(restored.force.iter()).all(|v| v.is_finite()) && restored.time.is_finite()) {
+            return Err(Error::NonFinite { name: "saved station state".into() });
+        }
+        *self = restored;
+        Ok(())
     }
 }
