@@ -34,7 +34,7 @@ fn main() -> Result<(), fbrms::Error> {
     println!("  integral of E_b        {:.6} J s", m.base_energy_integral);
     println!("  peak |tau|             {:.2?} N m", m.peak_torque.as_slice());
     if let Some(stats) = sim.controller().riccati_stats() {
-        println!("  Riccati: {} cold solves, {} warm Newton steps, {} reuses", stats.cold_solves, stats.warm_iterations, stats.reuses);
+        println!("  Riccati: {} cold solves, {} warm Newton steps, {} proven predictions", stats.cold_solves, stats.warm_iterations, stats.predictions);
     }
     Ok(())
 }

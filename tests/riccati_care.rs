@@ -146,7 +146,7 @@ fn regulator_updates_stay_within_tolerance() {
     }
     println!("regulator updates: worst relative error {worst:.3e}, stats {:?}", reg.stats);
     assert!(worst <= tolerance, "regulator P off by {worst:e}");
-    assert!(reg.stats.reuses + reg.stats.warm_iterations > 0);
+    assert!(reg.stats.predictions + reg.stats.warm_iterations > 0);
 }
 
 /// Along the full 100 s LQR scenario the P behind every control step is within 1e-6 of a

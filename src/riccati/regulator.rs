@@ -1,0 +1,477 @@
+//! The LQR's Riccati solution kept along a run, proven within its tolerance at every update.
+//!
+//! `P(H_b)` is smooth, and a run moves `H_b` a little per step (P by about 1e-5 relative per
+//! millisecond in the scenario, ten times the tolerance). An *expansion* is made at a
+//! Newton-Kleinman step at some `H_b0`: its `P0`, the derivative `dP/dH_b` (six
+//! back-substitutions with the step's factored Lyapunov operator) and the change of that
+//! derivative since the previous expansion (the curvature along the path). Each update
+//! predicts `P0 + P'[dH] + P''[dH, dH] / 2` for the cost of one small matrix-vector product
+//! and accepts it only when the bound below proves it within the tolerance; otherwise a
+//! Newton step from the prediction makes a new expansion, and a cold solve is the last resort.
+//!
+//! The bound (in the manner of Sun's residual bounds for the CARE). For a candidate `P~` with
+//! residual `R = A^T P~ + P~ A - P~ G P~ + Q` (`G = B W^-1 B^T`), closed loop `Ac~ = A - G P~`
+//! and `L~(X) = Ac~^T X + X Ac~`, the error `E = P~ - P` obeys `R = L~(E) + E G E`. Let `s >= ||L~^-1||` (spectral norm, symmetric
+//! arguments), `r >= ||R||`, `g >= ||G||`. If `4 s^2 g r < 1`, the map `X -> L~^-1(R - X G X)`
+//! is a contraction of the ball of radius `rho = 2 s r / (1 + sqrt(1 - 4 s^2 g r))` into
+//! itself; its fixed point gives a solution whose closed loop stays stable (the operator
+//! stays invertible on the way from `Ac~`, so no eigenvalue crosses the imaginary axis),
+//! hence the stabilizing one: `||E||_2 <= rho`, and `||E||_F <= sqrt(6) rho`.
+//!
+//! `s`: at the anchor, `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
+//! `||L0^-1|| = ||L0^-1(I)||_2` exactly, and `L0^-1(I)` is one more back-substitution (its
+//! positive definiteness also proves `Ac0` stable). For a candidate,
+//! `||L~^-1|| <= s0 / (1 - 2 s0 ||Ac~ - Ac0||)` (Neumann series) while that denominator
+//! stays above 1/2; past it the operator alone is factored anew at the candidate's closed
+//! loop (the expansion stays while its predictions still prove).
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use super::{solve_care, BaseSystem, Matrix6, SecondOrderLyapunov};
+use crate::error::{Error, Result};
+
+/// How the regulator's `P` was kept up to date: counts over the regulator's life.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RiccatiStats {
+    /// Solves from the damping gain (the first update, and any the warm path could not prove).
+    pub cold_solves: u64,
+    /// Newton-Kleinman steps from a prediction, each making a new expansion.
+    pub warm_iterations: u64,
+    /// Factorizations of the Lyapunov operator alone, at a proven prediction's closed loop.
+    pub operator_refreshes: u64,
+    /// Updates where the prediction was proven within the tolerance (no Newton step).
+    pub predictions: u64,
+}
+
+/// Newton steps tried before a cold solve.
+const MAX_WARM_ITERATIONS: usize = 8;
+/// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
+const MAX_OPERATOR_DRIFT: f64 = 0.5;
+/// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
+/// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
+const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
+
+/// Inverse of a symmetric 3x3 matrix, `None` unless it is positive definite (leading minors).
+fn spd_inverse(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let c00 = h[(1, 1)] * h[(2, 2)] - h[(1, 2)] * h[(1, 2)];
+    let c01 = h[(0, 2)] * h[(1, 2)] - h[(0, 1)] * h[(2, 2)];
+    let c02 = h[(0, 1)] * h[(1, 2)] - h[(0, 2)] * h[(1, 1)];
+    let det = h[(0, 0)] * c00 + h[(0, 1)] * c01 + h[(0, 2)] * c02;
+    let minor2 = h[(0, 0)] * h[(1, 1)] - h[(0, 1)] * h[(0, 1)];
+    if !(h[(0, 0)] > 0.0 && minor2 > 0.0 && det > 0.0) {
+        return None;
+    }
+    let c11 = h[(0, 0)] * h[(2, 2)] - h[(0, 2)] * h[(0, 2)];
+    let c12 = h[(0, 1)] * h[(0, 2)] - h[(0, 0)] * h[(1, 2)];
+    let inv = Matrix3::new(c00, c01, c02, c01, c11, c12, c02, c12, minor2) / det;
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// The blocks of the base model at one `H_b`: `A = [[0, I], [F, Dm]]`, `G = [[0, 0], [0, Hi2]]`,
+/// `Q = blockdiag(K, H_b)`.
+#[derive(Debug, Clone, Copy)]
+struct BaseBlocks {
+    h_b: Matrix3<f64>,
+    h_inv: Matrix3<f64>,
+    /// `-H_b^-1 K`.
+    f: Matrix3<f64>,
+    /// `-H_b^-1 D`.
+    dm: Matrix3<f64>,
+    /// `D != 0`: without damping the terms of `Dm` are skipped.
+    damped: bool,
+    /// `H_b^-1 H_b^-1 / w`.
+    hi2: Matrix3<f64>,
+}
+
+impl BaseBlocks {
+    fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64) -> Result<Self> {
+        let not_pd = || Error::NotPositiveDefinite { what: "base mass matrix H_b".into() };
+        if !(h_b - h_b.transpose()).iter().all(|v| *v == 0.0) {
+            return Err(not_pd());
+        }
+        let h_inv = spd_inverse(h_b).ok_or_else(not_pd)?;
+        let damped = damping.iter().any(|v| *v != 0.0);
+        Ok(BaseBlocks { h_b: *h_b, h_inv, f: -h_inv * stiffness, dm: -h_inv * damping, damped, hi2: h_inv * h_inv / w })
+    }
+
+    /// Lower block row `[X, Y]` of the closed loop `A - G P`.
+    fn closed_loop(&self, p: &Matrix6) -> (Matrix3<f64>, Matrix3<f64>) {
+        (self.f - self.hi2 * p.fixed_view::<3, 3>(3, 0), self.dm - self.hi2 * p.fixed_view::<3, 3>(3, 3))
+    }
+
+    /// `||R||_F` of `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` and the closed loop `Ac`'s
+    /// lower block row, sharing their products (the hot path: once per update).
+    fn residual_and_closed_loop(&self, stiffness: &Matrix3<f64>, p: &Matrix6) -> (f64, Matrix3<f64>, Matrix3<f64>) {
+        let (x, y) = self.closed_loop(p);
+        let p11 = p.fixed_view::<3, 3>(0, 0);
+        let p12 = p.fixed_view::<3, 3>(0, 3);
+        let p21 = p.fixed_view::<3, 3>(3, 0);
+        let p22 = p.fixed_view::<3, 3>(3, 3);
+        let r11 = x.transpose() * p21 + p12 * self.f + stiffness;
+        let mut r12 = x.transpose() * p22 + p11;
+        let mut r22 = y.transpose() * p22 + p12 + p21 + self.h_b;
+        if self.damped {
+            r12 += p12 * self.dm;
+            r22 += p22 * self.dm;
+        }
+        let norm = (r11.norm_squared() + 2.0 * r12.norm_squared() + r22.norm_squared()).sqrt();
+        (norm, x, y)
+    }
+}
+
+/// `A^T P + P A - P G P + Q` in blocks `(R11, R12, R22)` for `A = [[0, I], [f, dm]]`,
+/// `G = [[0, 0], [0, g]]`, `Q = blockdiag(0, q22)`, leaving out the terms of `A`'s constant
+/// identity block: the derivative of the residual along a change of `f`, `dm`, `g` and `Q`.
+fn residual_derivative(p: &Matrix6, f: &Matrix3<f64>, dm: &Matrix3<f64>, g: &Matrix3<f64>, q22: &Matrix3<f64>) -> Matrix6 {
+    let p12 = p.fixed_view::<3, 3>(0, 3).into_owned();
+    let p22 = p.fixed_view::<3, 3>(3, 3).into_owned();
+    let p21 = p12.transpose();
+    let p12_g = p12 * g;
+    let p12_f = p12 * f;
+    let p22_dm = p22 * dm;
+    let r11 = p12_f + p12_f.transpose() - p12_g * p21;
+    let r12 = f.transpose() * p22 + p12 * dm - p12_g * p22;
+    let r22 = p22_dm + p22_dm.transpose() - p22 * g * p22 + q22;
+    let mut m = Matrix6::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&((r11 + r11.transpose()) * 0.5));
+    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&r12);
+    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&r12.transpose());
+    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&((r22 + r22.transpose()) * 0.5));
+    m
+}
+
+/// The six symmetric unit directions of `H_b`: `E_aa`, then `E_ab + E_ba`.
+const DIRECTIONS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+/// The factored Lyapunov operator of one closed loop `Ac0 = [[0, I], [X0, Y0]]` and a proven
+/// bound on the norm of its inverse.
+#[derive(Debug, Clone, Copy)]
+struct Operator {
+    closed_loop: (Matrix3<f64>, Matrix3<f64>),
+    lyapunov: SecondOrderLyapunov,
+    /// `s0 >= ||L0^-1||`.
+    inverse_norm: f64,
+}
+
+impl Operator {
+    /// `None` unless `Ac0` is proven stable.
+    fn new(x: &Matrix3<f64>, y: &Matrix3<f64>) -> Option<Operator> {
+        let lyapunov = SecondOrderLyapunov::new(x, y)?;
+        // ||L0^-1|| = ||X||_2 for L0(X) + I = 0, bounded above through the computed X's
+        // residual rho: ||X_true|| <= ||X|| + ||L0^-1|| rho. X positive definite (with
+        // rho < 1/2) proves Ac0 stable.
+        let xi = lyapunov.solve(&Matrix6::identity())?;
+        xi.cholesky()?;
+        let mut ac = Matrix6::zeros();
+        ac.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+        ac.fixed_view_mut::<3, 3>(3, 0).copy_from(x);
+        ac.fixed_view_mut::<3, 3>(3, 3).copy_from(y);
+        let residual = ac.transpose() * xi + xi * ac + Matrix6::identity();
+        let rho = residual.norm() + ROUNDING_ALLOWANCE * (2.0 * ac.norm() * xi.norm() + 6f64.sqrt());
+        // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
+        let xi_norm = (xi * xi).norm().sqrt();
+        (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
+    }
+
+    /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
+    fn drift(&self, x: &Matrix3<f64>, y: &Matrix3<f64>) -> f64 {
+        2.0 * self.inverse_norm * ((x - self.closed_loop.0).norm_squared() + (y - self.closed_loop.1).norm_squared()).sqrt()
+    }
+}
+
+/// Coefficients of an [`Expansion`]: `dP/dH_b` along the six [`DIRECTIONS`], then the change
+/// of each since the previous expansion, as columns of vectorized 6x6 matrices.
+type ExpansionTerms = SMatrix<f64, 36, 12>;
+
+/// `P` about `H_b0` to second order along the path.
+#[derive(Debug, Clone, Copy)]
+struct Expansion {
+    h_b: Matrix3<f64>,
+    p: Matrix6,
+    terms: ExpansionTerms,
+    /// `H_b0` less the previous expansion's: the columns 6..12 of `terms` approximate `P''[delta, .]`.
+    delta: Matrix3<f64>,
+}
+
+impl Expansion {
+    /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
+    fn new(b: &BaseBlocks, op: &Operator, p: &Matrix6, previous: Option<&Expansion>) -> Option<Expansion> {
+        let mut terms = ExpansionTerms::zeros();
+        for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
+            let mut dh = Matrix3::zeros();
+            dh[(i, j)] = 1.0;
+            dh[(j, i)] = 1.0;
+            // d(H^-1) = -H^-1 dH H^-1, so dF = -H^-1 dH F, dDm = -H^-1 dH Dm,
+            // d(Hi2) = -(H^-1 dH Hi2 + Hi2 dH H^-1), dQ = blockdiag(0, dH).
+            let hdh = b.h_inv * dh;
+            let s = hdh * b.hi2;
+            let derivative = residual_derivative(p, &(-hdh * b.f), &(-hdh * b.dm), &-(s + s.transpose()), &dh);
+            // Linearized CARE: L(dP) + dR = 0.
+            let dp = op.lyapunov.solve(&derivative)?;
+            terms.fixed_view_mut::<36, 1>(0, d).copy_from_slice(dp.as_slice());
+        }
+        let mut delta = Matrix3::zeros();
+        if let Some(prev) = previous {
+            if prev.h_b == b.h_b {
+                // Another iteration at the same H_b keeps the curvature seen on the way there.
+                delta = prev.delta;
+                terms.fixed_view_mut::<36, 6>(0, 6).copy_from(&prev.terms.fixed_view::<36, 6>(0, 6));
+            } else {
+                delta = b.h_b - prev.h_b;
+                let change = terms.fixed_view::<36, 6>(0, 0) - prev.terms.fixed_view::<36, 6>(0, 0);
+                terms.fixed_view_mut::<36, 6>(0, 6).copy_from(&change);
+            }
+        }
+        Some(Expansion { h_b: b.h_b, p: *p, terms, delta })
+    }
+
+    /// `P0 + P'[dH] + P''[dH, dH] / 2`, the second derivative taken along the path: with
+    /// `dH = a delta + (the rest)`, `P''[dH, dH] ~ a P''[delta, dH]`.
+    fn predict(&self, h_b: &Matrix3<f64>) -> Matrix6 {
+        let dh = h_b - self.h_b;
+        let delta_sq = self.delta.norm_squared();
+        let half_a = if delta_sq > 0.0 { 0.5 * dh.dot(&self.delta) / delta_sq } else { 0.0 };
+        let mut coefficients = SVector::<f64, 12>::zeros();
+        for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
+            coefficients[d] = dh[(i, j)];
+            coefficients[6 + d] = half_a * dh[(i, j)];
+        }
+        let step = self.terms * coefficients;
+        let mut p = self.p;
+        for (v, s) in p.iter_mut().zip(step.iter()) {
+            *v += s;
+        }
+        p
+    }
+}
+
+/// The LQR's Riccati solution tracked along a run: updated as `H_b` changes, each update
+/// proven within `tolerance` (relative, Frobenius norm) of the exact solution.
+#[derive(Debug, Clone)]
+pub struct BaseRegulator {
+    stiffness: Matrix3<f64>,
+    damping: Matrix3<f64>,
+    w: f64,
+    /// Relative accuracy of `P` proven at every update.
+    tolerance: f64,
+    blocks: BaseBlocks,
+    p: Matrix6,
+    /// The proven bound on `P`'s relative error.
+    error_bound: f64,
+    operator: Operator,
+    expansion: Expansion,
+    pub stats: RiccatiStats,
+}
+
+/// The outcome of judging a candidate.
+enum Verdict {
+    Proven(f64),
+    /// The operator is too far from the candidate's closed loop to judge it.
+    Drifted,
+    /// The bound exceeds the tolerance, or cannot be formed.
+    Unproven,
+}
+
+impl BaseRegulator {
+    /// Solves cold at `h_b`. `tolerance` is the relative accuracy of `P` kept at every update.
+    pub fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, tolerance: f64) -> Result<Self> {
+        let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
+        let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
+        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, expansion, stats: RiccatiStats::default() };
+        reg.stats.cold_solves += 1;
+        reg.accept_expansion()?;
+        Ok(reg)
+    }
+
+    /// A Newton-Kleinman step from `from` at `b`: the factored operator of `from`'s closed
+    /// loop and the expansion at the step's result. `None` when `from` is not provably stabilizing.
+    fn newton_step(b: &BaseBlocks, stiffness: &Matrix3<f64>, from: &Matrix6, previous: Option<&Expansion>) -> Option<(Operator, Expansion)> {
+        let (x, y) = b.closed_loop(from);
+        let operator = Operator::new(&x, &y)?;
+        // Ac^T P + P Ac + Q + K^T W K = 0, with K^T W K = P G P.
+        let p12_g = from.fixed_view::<3, 3>(0, 3) * b.hi2;
+        let p22 = from.fixed_view::<3, 3>(3, 3);
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(stiffness + p12_g * from.fixed_view::<3, 3>(3, 0)));
+        let m12 = p12_g * p22;
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&m12);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&m12.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&(b.h_b + p22 * b.hi2 * p22));
+        let p = operator.lyapunov.solve(&m)?;
+        let expansion = Expansion::new(b, &operator, &p, previous)?;
+        Some((operator, expansion))
+    }
+
+    /// A cold solve at `b` and one more Newton step from it, for the operator and expansion.
+    fn cold(b: &BaseBlocks, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, previous: Option<&Expansion>) -> Result<(Matrix6, Operator, Expansion)> {
+        let sys = BaseSystem::new(&b.h_b, stiffness, damping, w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let (p, _) = solve_care(&sys)?;
+        let (operator, expansion) = Self::newton_step(b, stiffness, &p, previous).ok_or_else(|| Error::Riccati { reason: "the converged closed loop is not provably stable".into() })?;
+        Ok((expansion.p, operator, expansion))
+    }
+
+    /// Judges candidate `p` at the current `H_b` against the current operator.
+    fn judge(&self, p: &Matrix6) -> Verdict {
+        let b = &self.blocks;
+        let (residual, x, y) = b.residual_and_closed_loop(&self.stiffness, p);
+        let drift = self.operator.drift(&x, &y);
+        if !(drift < MAX_OPERATOR_DRIFT) {
+            return Verdict::Drifted;
+        }
+        let a_norm = (3.0 + b.f.norm_squared() + b.dm.norm_squared()).sqrt();
+        let p_norm = p.norm();
+        let q_norm = (self.stiffness.norm_squared() + b.h_b.norm_squared()).sqrt();
+        let g = b.hi2.norm();
+        let r = residual + ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
+        let s = self.operator.inverse_norm / (1.0 - drift);
+        let discriminant = 1.0 - 4.0 * s * s * g * r;
+        if !(discriminant > 0.0) {
+            return Verdict::Unproven;
+        }
+        let error = 6f64.sqrt() * 2.0 * s * r / (1.0 + discriminant.sqrt());
+        if !(error < p_norm) {
+            return Verdict::Unproven;
+        }
+        let bound = error / (p_norm - error);
+        if bound <= self.tolerance {
+            Verdict::Proven(bound)
+        } else {
+            Verdict::Unproven
+        }
+    }
+
+    /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
+    fn prove(&mut self, p: &Matrix6) -> Option<f64> {
+        match self.judge(p) {
+            Verdict::Proven(bound) => Some(bound),
+            Verdict::Unproven => None,
+            Verdict::Drifted => {
+                let (x, y) = self.blocks.closed_loop(p);
+                self.operator = Operator::new(&x, &y)?;
+                self.stats.operator_refreshes += 1;
+                match self.judge(p) {
+                    Verdict::Proven(bound) => Some(bound),
+                    _ => None,
+                }
+            }
+        }
+    }
+
+    /// Takes the expansion's `P` when it is proven within the tolerance.
+    fn accept_expansion(&mut self) -> Result<()> {
+        let p = self.expansion.p;
+        match self.prove(&p) {
+            Some(bound) => {
+                self.p = p;
+                self.error_bound = bound;
+                Ok(())
+            }
+            None => Err(Error::Riccati { reason: format!("the solution cannot be proven within the tolerance {:e}", self.tolerance) }),
+        }
+    }
+
+    /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
+    /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
+    pub fn update(&mut self, h_b: &Matrix3<f64>) -> Result<()> {
+        self.blocks = BaseBlocks::new(h_b, &self.stiffness, &self.damping, self.w)?;
+        let predicted = self.expansion.predict(h_b);
+        if let Some(bound) = self.prove(&predicted) {
+            self.p = predicted;
+            self.error_bound = bound;
+            self.stats.predictions += 1;
+            return Ok(());
+        }
+        let mut from = predicted;
+        for _ in 0..MAX_WARM_ITERATIONS {
+            let Some((operator, expansion)) = Self::newton_step(&self.blocks, &self.stiffness, &from, Some(&self.expansion)) else { break };
+            self.stats.warm_iterations += 1;
+            from = expansion.p;
+            self.operator = operator;
+            self.expansion = expansion;
+            if self.accept_expansion().is_ok() {
+                return Ok(());
+            }
+        }
+        let (_, operator, expansion) = Self::cold(&self.blocks, &self.stiffness, &self.damping, self.w, Some(&self.expansion))?;
+        self.operator = operator;
+        self.expansion = expansion;
+        self.stats.cold_solves += 1;
+        self.accept_expansion()
+    }
+
+    /// The current solution `P`.
+    pub fn solution(&self) -> &Matrix6 {
+        &self.p
+    }
+
+    /// The proven bound on the current `P`'s error relative to the exact solution (Frobenius).
+    pub fn error_bound(&self) -> f64 {
+        self.error_bound
+    }
+
+    /// The bound the regulator proves for a candidate `p` at the current `H_b` with its
+    /// current operator (infinite when it can prove none within the tolerance).
+    pub fn error_bound_of(&self, p: &Matrix6) -> f64 {
+        match self.judge(p) {
+            Verdict::Proven(bound) => bound,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Desired base reaction `u* = -W^-1 B^T P x_b = W^-1 H_b^-1 (P_21 q_b + P_22 qd_b)` (eq 35).
+    pub fn desired_reaction(&self, q_b: &Vector3<f64>, qd_b: &Vector3<f64>) -> Vector3<f64> {
+        let p21 = self.p.fixed_view::<3, 3>(3, 0);
+        let p22 = self.p.fixed_view::<3, 3>(3, 3);
+        self.blocks.h_inv * (p21 * q_b + p22 * qd_b) / self.w
+    }
+}
+
+/// Plain-number export/import of the regulator, for saved simulation states. The operator is
+/// saved as its closed loop and factored again on import, bitwise the same.
+impl BaseRegulator {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.stiffness.as_slice());
+        out.put_all(self.damping.as_slice());
+        out.put(self.w);
+        out.put(self.tolerance);
+        out.put_all(self.blocks.h_b.as_slice());
+        out.put_all(self.p.as_slice());
+        out.put(self.error_bound);
+        out.put_all(self.operator.closed_loop.0.as_slice());
+        out.put_all(self.operator.closed_loop.1.as_slice());
+        let e = &self.expansion;
+        for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.delta.as_slice()] {
+            out.put_all(m);
+        }
+        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions] {
+            out.put_u64(n);
+        }
+    }
+
+    /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
+    pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
+        let mut stiffness = Matrix3::zeros();
+        let mut damping = Matrix3::zeros();
+        input.take_into(stiffness.as_mut_slice())?;
+        input.take_into(damping.as_mut_slice())?;
+        let w = input.take()?;
+        let tolerance = input.take()?;
+        let mut h_b = Matrix3::zeros();
+        input.take_into(h_b.as_mut_slice())?;
+        let mut p = Matrix6::zeros();
+        input.take_into(p.as_mut_slice())?;
+        let error_bound = input.take()?;
+        let (mut x, mut y) = (Matrix3::zeros(), Matrix3::zeros());
+        input.take_into(x.as_mut_slice())?;
+        input.take_into(y.as_mut_slice())?;
+        let mut e = Expansion { h_b: Matrix3::zeros(), p: Matrix6::zeros(), terms: ExpansionTerms::zeros(), delta: Matrix3::zeros() };
+        input.take_into(e.h_b.as_mut_slice())?;
+        input.take_into(e.p.as_mut_slice())?;
+        input.take_into(e.terms.as_mut_slice())?;
+        input.take_into(e.delta.as_mut_slice())?;
+        let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, operator_refreshes: input.take_u64()?, predictions: input.take_u64()? };
+        let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
+        let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
+        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, expansion: e, stats })
+    }
+}
