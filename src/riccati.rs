@@ -24,7 +24,8 @@ pub type Matrix6 = SMatrix<f64, 6, 6>;
 pub type Matrix6x3 = SMatrix<f64, 6, 3>;
 pub type Matrix3x6 = SMatrix<f64, 3, 6>;
 
-const SYM: usize = 21;
+/// Unknowns of a symmetric 6x6 matrix.
+pub(crate) const SYM: usize = 21;
 
 /// `(i, j)` with `i <= j` for each packed unknown, and the packed index of any `(i, j)`.
 const fn packing() -> ([(usize, usize); SYM], [[usize; 6]; 6]) {
@@ -45,7 +46,7 @@ const fn packing() -> ([(usize, usize); SYM], [[usize; 6]; 6]) {
     }
     (pairs, index)
 }
-const PACKING: ([(usize, usize); SYM], [[usize; 6]; 6]) = packing();
+pub(crate) const PACKING: ([(usize, usize); SYM], [[usize; 6]; 6]) = packing();
 
 /// Solves `Ac^T X + X Ac + M = 0` for symmetric `X`; `None` when `Ac` has eigenvalues
 /// `a + b = 0` (the operator is singular, e.g. `Ac` not stable).

@@ -84,5 +84,5 @@ fn control_and_plant_evaluations_allocate_nothing() {
         }
         ctl.riccati_stats().unwrap()
     };
-    assert!(stats.warm_iterations > 0, "the LQR path under test never iterated: {stats:?}");
+    assert!(stats.warm_iterations > 0 && stats.predictions > 0, "the LQR path under test did not take both its branches: {stats:?}");
 }

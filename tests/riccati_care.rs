@@ -150,7 +150,7 @@ fn regulator_updates_stay_within_tolerance() {
 }
 
 /// Along the full 100 s LQR scenario the P behind every control step is within 1e-6 of a
-/// cold solve at that step's H_b.
+/// cold solve at that step's H_b, and the bound the regulator proved for it holds.
 #[test]
 fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     let params = RunParams::default();
@@ -159,25 +159,66 @@ fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     let (k, d, w) = (model.stiffness_matrix(), model.damping_matrix(), params.gains.lqr_weight);
     let mut data = Data::new();
     let mut worst: (f64, f64) = (0.0, 0.0);
-    let mut check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64)| {
+    let mut worst_bound: f64 = 0.0;
+    let mut check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64), worst_bound: &mut f64| {
         compute_kinematics(&model, &mut data, &sim.state().q);
         compute_mass_matrix(&model, &mut data);
         let (cold, _) = solve_care(&BaseSystem::new(&data.h_b, &k, &d, w).unwrap()).unwrap();
-        let used = sim.controller().riccati_regulator().unwrap().solution();
-        let err = (used - cold).norm() / cold.norm();
+        let reg = sim.controller().riccati_regulator().unwrap();
+        let err = (reg.solution() - cold).norm() / cold.norm();
+        // The proven bound must hold (the cold solve's own error is ~1e-15, far below).
+        assert!(err <= reg.error_bound() + 1e-13, "t = {}: error {err:e} above the proven bound {:e}", sim.time(), reg.error_bound());
+        *worst_bound = worst_bound.max(reg.error_bound());
         if err > worst.0 {
             *worst = (err, sim.time());
         }
     };
-    check(&sim, &mut worst);
+    check(&sim, &mut worst, &mut worst_bound);
     while sim.time() < params.duration - 1e-9 {
         sim.step().unwrap();
-        check(&sim, &mut worst);
+        check(&sim, &mut worst, &mut worst_bound);
     }
     let stats = sim.controller().riccati_stats().unwrap();
-    println!("LQR 100 s: max relative error of P {:.3e} at t = {:.3} s; {} steps, stats {stats:?}", worst.0, worst.1, sim.steps());
+    println!("LQR 100 s: max relative error of P {:.3e} at t = {:.3} s, largest proven bound {worst_bound:.3e}; {} steps, stats {stats:?}", worst.0, worst.1, sim.steps());
     assert_eq!(sim.steps(), 100_000);
-    assert!(worst.0 <= 1e-6, "P off by {:e} at t = {}", worst.0, worst.1);
+    assert!(worst.0 <= 1e-6 && worst_bound <= 1e-6, "P off by {:e} at t = {} (bound {worst_bound:e})", worst.0, worst.1);
+    // Most steps must be proven predictions, or the fast path is not what runs.
+    assert!(stats.predictions > 9 * (stats.warm_iterations + stats.cold_solves), "{stats:?}");
+}
+
+/// The residual bound is a bound: for candidates at many distances from the exact P (random
+/// symmetric perturbations from 1e-12 to 1e-5 relative), whenever the regulator proves a
+/// bound, the true relative error lies below it, and a candidate far off is never proven.
+#[test]
+fn residual_bound_holds_for_perturbed_candidates() {
+    let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    let mut rng = Rng::new(5);
+    let mut proven = 0;
+    let mut tightest: f64 = f64::INFINITY;
+    for (i, h_b) in sample_base_inertias(6).iter().enumerate() {
+        for d in [Matrix3::zeros(), Matrix3::from_diagonal(&Vector3::new(30.0, 12.0, 400.0))] {
+            let reg = BaseRegulator::new(h_b, &k, &d, 1e-3, 1e-6).unwrap();
+            let (exact, _) = solve_care(&BaseSystem::new(h_b, &k, &d, 1e-3).unwrap()).unwrap();
+            for e in 0..=14 {
+                let size = 10f64.powf(-12.0 + 0.5 * e as f64);
+                let half = Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
+                let direction = half + half.transpose();
+                let candidate = exact + direction * (size * exact.norm() / direction.norm());
+                let err = (candidate - exact).norm() / exact.norm();
+                let bound = reg.error_bound_of(&candidate);
+                if bound.is_finite() {
+                    proven += 1;
+                    assert!(err <= bound * (1.0 + 1e-9) + 1e-14, "state {i}: error {err:e} above the bound {bound:e}");
+                    tightest = tightest.min(bound / err);
+                }
+                if err > 1e-6 {
+                    assert!(!(bound <= 1e-6), "state {i}: a candidate off by {err:e} was proven within 1e-6");
+                }
+            }
+        }
+    }
+    println!("residual bound: {proven} candidates proven, bound / true error >= {tightest:.1}");
+    assert!(proven >= 60, "the bound proved only {proven} candidates");
 }
 
 /// `Ac^T X + X Ac + M = 0` by the Kronecker form `(I (x) Ac^T + Ac^T (x) I) vec X = -vec M`.

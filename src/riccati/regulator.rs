@@ -27,7 +27,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::{solve_care, BaseSystem, Matrix6, SecondOrderLyapunov};
+use super::{solve_care, BaseSystem, Matrix6, SecondOrderLyapunov, PACKING, SYM};
 use crate::error::{Error, Result};
 
 /// How the regulator's `P` was kept up to date: counts over the regulator's life.
@@ -46,7 +46,7 @@ pub struct RiccatiStats {
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
-const MAX_OPERATOR_DRIFT: f64 = 0.5;
+const MAX_OPERATOR_DRIFT: f64 = 0.7;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
@@ -91,12 +91,14 @@ impl BaseBlocks {
         }
         let h_inv = spd_inverse(h_b).ok_or_else(not_pd)?;
         let damped = damping.iter().any(|v| *v != 0.0);
-        Ok(BaseBlocks { h_b: *h_b, h_inv, f: -h_inv * stiffness, dm: -h_inv * damping, damped, hi2: h_inv * h_inv / w })
+        let dm = if damped { -h_inv * damping } else { Matrix3::zeros() };
+        Ok(BaseBlocks { h_b: *h_b, h_inv, f: -h_inv * stiffness, dm, damped, hi2: h_inv * h_inv / w })
     }
 
     /// Lower block row `[X, Y]` of the closed loop `A - G P`.
     fn closed_loop(&self, p: &Matrix6) -> (Matrix3<f64>, Matrix3<f64>) {
-        (self.f - self.hi2 * p.fixed_view::<3, 3>(3, 0), self.dm - self.hi2 * p.fixed_view::<3, 3>(3, 3))
+        let y = -self.hi2 * p.fixed_view::<3, 3>(3, 3);
+        (self.f - self.hi2 * p.fixed_view::<3, 3>(3, 0), if self.damped { self.dm + y } else { y })
     }
 
     /// `||R||_F` of `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` and the closed loop `Ac`'s
@@ -117,27 +119,6 @@ impl BaseBlocks {
         let norm = (r11.norm_squared() + 2.0 * r12.norm_squared() + r22.norm_squared()).sqrt();
         (norm, x, y)
     }
-}
-
-/// `A^T P + P A - P G P + Q` in blocks `(R11, R12, R22)` for `A = [[0, I], [f, dm]]`,
-/// `G = [[0, 0], [0, g]]`, `Q = blockdiag(0, q22)`, leaving out the terms of `A`'s constant
-/// identity block: the derivative of the residual along a change of `f`, `dm`, `g` and `Q`.
-fn residual_derivative(p: &Matrix6, f: &Matrix3<f64>, dm: &Matrix3<f64>, g: &Matrix3<f64>, q22: &Matrix3<f64>) -> Matrix6 {
-    let p12 = p.fixed_view::<3, 3>(0, 3).into_owned();
-    let p22 = p.fixed_view::<3, 3>(3, 3).into_owned();
-    let p21 = p12.transpose();
-    let p12_g = p12 * g;
-    let p12_f = p12 * f;
-    let p22_dm = p22 * dm;
-    let r11 = p12_f + p12_f.transpose() - p12_g * p21;
-    let r12 = f.transpose() * p22 + p12 * dm - p12_g * p22;
-    let r22 = p22_dm + p22_dm.transpose() - p22 * g * p22 + q22;
-    let mut m = Matrix6::zeros();
-    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&((r11 + r11.transpose()) * 0.5));
-    m.fixed_view_mut::<3, 3>(0, 3).copy_from(&r12);
-    m.fixed_view_mut::<3, 3>(3, 0).copy_from(&r12.transpose());
-    m.fixed_view_mut::<3, 3>(3, 3).copy_from(&((r22 + r22.transpose()) * 0.5));
-    m
 }
 
 /// The six symmetric unit directions of `H_b`: `E_aa`, then `E_ab + E_ba`.
@@ -180,8 +161,8 @@ impl Operator {
 }
 
 /// Coefficients of an [`Expansion`]: `dP/dH_b` along the six [`DIRECTIONS`], then the change
-/// of each since the previous expansion, as columns of vectorized 6x6 matrices.
-type ExpansionTerms = SMatrix<f64, 36, 12>;
+/// of each since the previous expansion, as columns of packed symmetric 6x6 matrices.
+type ExpansionTerms = SMatrix<f64, SYM, 12>;
 
 /// `P` about `H_b0` to second order along the path.
 #[derive(Debug, Clone, Copy)]
@@ -197,29 +178,39 @@ impl Expansion {
     /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
     fn new(b: &BaseBlocks, op: &Operator, p: &Matrix6, previous: Option<&Expansion>) -> Option<Expansion> {
         let mut terms = ExpansionTerms::zeros();
+        // With W = P[:, 3..6] H^-1 dH, the residual's derivative along dH at fixed P is
+        // dR = -(W Ac_low + Ac_low^T W^T) + blockdiag(0, dH), Ac_low = [F, Dm] - Hi2 P[3..6, :]
+        // the closed loop's lower block row (from dA = [0; -H^-1 dH [F, Dm]] and
+        // dG = -(H^-1 dH Hi2 + Hi2 dH H^-1) in A^T P + P A - P G P + Q).
+        let (x, y) = b.closed_loop(p);
+        let mut ac_low = SMatrix::<f64, 3, 6>::zeros();
+        ac_low.fixed_view_mut::<3, 3>(0, 0).copy_from(&x);
+        ac_low.fixed_view_mut::<3, 3>(0, 3).copy_from(&y);
+        let p_right = p.fixed_view::<6, 3>(0, 3);
         for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
             let mut dh = Matrix3::zeros();
             dh[(i, j)] = 1.0;
             dh[(j, i)] = 1.0;
-            // d(H^-1) = -H^-1 dH H^-1, so dF = -H^-1 dH F, dDm = -H^-1 dH Dm,
-            // d(Hi2) = -(H^-1 dH Hi2 + Hi2 dH H^-1), dQ = blockdiag(0, dH).
-            let hdh = b.h_inv * dh;
-            let s = hdh * b.hi2;
-            let derivative = residual_derivative(p, &(-hdh * b.f), &(-hdh * b.dm), &-(s + s.transpose()), &dh);
+            let w_ac = p_right * (b.h_inv * dh) * ac_low;
+            let mut derivative = -(w_ac + w_ac.transpose());
+            let mut lower_right = derivative.fixed_view_mut::<3, 3>(3, 3);
+            lower_right += dh;
             // Linearized CARE: L(dP) + dR = 0.
             let dp = op.lyapunov.solve(&derivative)?;
-            terms.fixed_view_mut::<36, 1>(0, d).copy_from_slice(dp.as_slice());
+            for (n, &(r, c)) in PACKING.0.iter().enumerate() {
+                terms[(n, d)] = dp[(r, c)];
+            }
         }
         let mut delta = Matrix3::zeros();
         if let Some(prev) = previous {
             if prev.h_b == b.h_b {
                 // Another iteration at the same H_b keeps the curvature seen on the way there.
                 delta = prev.delta;
-                terms.fixed_view_mut::<36, 6>(0, 6).copy_from(&prev.terms.fixed_view::<36, 6>(0, 6));
+                terms.fixed_view_mut::<SYM, 6>(0, 6).copy_from(&prev.terms.fixed_view::<SYM, 6>(0, 6));
             } else {
                 delta = b.h_b - prev.h_b;
-                let change = terms.fixed_view::<36, 6>(0, 0) - prev.terms.fixed_view::<36, 6>(0, 0);
-                terms.fixed_view_mut::<36, 6>(0, 6).copy_from(&change);
+                let change = terms.fixed_view::<SYM, 6>(0, 0) - prev.terms.fixed_view::<SYM, 6>(0, 0);
+                terms.fixed_view_mut::<SYM, 6>(0, 6).copy_from(&change);
             }
         }
         Some(Expansion { h_b: b.h_b, p: *p, terms, delta })
@@ -236,13 +227,30 @@ impl Expansion {
             coefficients[d] = dh[(i, j)];
             coefficients[6 + d] = half_a * dh[(i, j)];
         }
-        let step = self.terms * coefficients;
+        let step = &self.terms * &coefficients;
         let mut p = self.p;
-        for (v, s) in p.iter_mut().zip(step.iter()) {
-            *v += s;
+        for (n, &(r, c)) in PACKING.0.iter().enumerate() {
+            p[(r, c)] += step[n];
+            if r != c {
+                p[(c, r)] += step[n];
+            }
         }
         p
     }
+}
+
+/// The bound of the module's header on `||P~ - P||_F / ||P||_F` from `s >= ||L~^-1||`,
+/// `g >= ||G||`, `r >= ||R||` and `p_norm = ||P~||_F`; infinite when the theorem does not apply.
+fn relative_error_bound(s: f64, g: f64, r: f64, p_norm: f64) -> f64 {
+    let discriminant = 1.0 - 4.0 * s * s * g * r;
+    if !(discriminant > 0.0) {
+        return f64::INFINITY;
+    }
+    let error = 6f64.sqrt() * 2.0 * s * r / (1.0 + discriminant.sqrt());
+    if !(error < p_norm) {
+        return f64::INFINITY;
+    }
+    error / (p_norm - error)
 }
 
 /// The LQR's Riccati solution tracked along a run: updated as `H_b` changes, each update
@@ -314,25 +322,19 @@ impl BaseRegulator {
     fn judge(&self, p: &Matrix6) -> Verdict {
         let b = &self.blocks;
         let (residual, x, y) = b.residual_and_closed_loop(&self.stiffness, p);
-        let drift = self.operator.drift(&x, &y);
-        if !(drift < MAX_OPERATOR_DRIFT) {
-            return Verdict::Drifted;
-        }
         let a_norm = (3.0 + b.f.norm_squared() + b.dm.norm_squared()).sqrt();
         let p_norm = p.norm();
         let q_norm = (self.stiffness.norm_squared() + b.h_b.norm_squared()).sqrt();
         let g = b.hi2.norm();
         let r = residual + ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
-        let s = self.operator.inverse_norm / (1.0 - drift);
-        let discriminant = 1.0 - 4.0 * s * s * g * r;
-        if !(discriminant > 0.0) {
-            return Verdict::Unproven;
+        let drift = self.operator.drift(&x, &y);
+        if !(drift < MAX_OPERATOR_DRIFT) {
+            // Worth a new factorization only if the candidate would prove with it (the inverse
+            // norm changes little between nearby closed loops; half the tolerance allows for that).
+            let hopeful = relative_error_bound(self.operator.inverse_norm, g, r, p_norm);
+            return if hopeful <= 0.5 * self.tolerance { Verdict::Drifted } else { Verdict::Unproven };
         }
-        let error = 6f64.sqrt() * 2.0 * s * r / (1.0 + discriminant.sqrt());
-        if !(error < p_norm) {
-            return Verdict::Unproven;
-        }
-        let bound = error / (p_norm - error);
+        let bound = relative_error_bound(self.operator.inverse_norm / (1.0 - drift), g, r, p_norm);
         if bound <= self.tolerance {
             Verdict::Proven(bound)
         } else {
