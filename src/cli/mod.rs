@@ -6,6 +6,7 @@ mod progress;
 mod report;
 mod run;
 mod simulate;
+mod sweep;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -82,6 +83,35 @@ enum Command {
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/simulate")]
         out: PathBuf,
+    },
+    /// Many runs over a grid or a seeded Monte Carlo sample of parameters, times the laws,
+    /// on every core; one CSV row per run.
+    ///
+    /// SPEC (JSON): {"laws": ["bedp", "lqr"], "case": "tracking" | "free-vibration",
+    /// "params": "FILE" (optional base parameters, relative to the SPEC's folder),
+    /// "duration": S (optional), and either "grid": {"PATH": [v, ...] | "start:stop:count", ...}
+    /// (the product of the values, the first path varying slowest) or "monte_carlo":
+    /// {"samples": N, "seed": S, "vary": {"PATH": {"normal": [mean, sd]} | {"uniform": [lo, hi]}
+    /// | {"log_uniform": [lo, hi]}, ...}}}. A PATH names a number as `fbrms defaults` prints
+    /// it: `system.links[2].mass`, `gains.energy_gain[0]`, `duration`.
+    ///
+    /// Writes into DIR: sweep.csv (columns point, law, each PATH, every metrics.json key of the
+    /// case with a list's entries as key[i], status ok|error, error), points.csv, sweep.json
+    /// (the SPEC, versions, timing) and SVG figures (a metric against a 1-D grid's parameter, a
+    /// heat map per law for a 2-D grid, the empirical CDF for a Monte Carlo). Rows are written as
+    /// runs finish: run the same command again after an interruption and only the missing runs
+    /// run. A failed run is a row with its message; the command fails only if the SPEC is wrong
+    /// or the files cannot be written.
+    Sweep {
+        /// The sweep's SPEC file (JSON).
+        #[arg(value_name = "SPEC")]
+        spec: PathBuf,
+        /// Output directory.
+        #[arg(long, value_name = "DIR", default_value = "out/sweep")]
+        out: PathBuf,
+        /// Worker threads [default: all cores].
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
     },
     /// Print the default run parameters as JSON (a starting point for --params).
     Defaults,
@@ -199,6 +229,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             let request = simulate::Request { law: law.into(), case, duration, output_interval };
             simulate::run(params, request, &out)
         }
+        Command::Sweep { spec, out, jobs } => sweep::run(sweep::Request { spec, out, jobs }),
         Command::Defaults => {
             println!("{}", RunParams::default().to_json());
             Ok(())

@@ -13,29 +13,29 @@ use plotters::prelude::*;
 use super::run::{RunOutput, Trace};
 use super::CliError;
 
-const SIZE: (u32, u32) = (960, 600);
-const FONT: &str = "sans-serif";
+pub(super) const SIZE: (u32, u32) = (960, 600);
+pub(super) const FONT: &str = "sans-serif";
 /// Pixels taken by the caption, margins and axis label areas around the plotting area.
-const MARGIN: u32 = 15;
-const X_LABEL_AREA: u32 = 50;
-const Y_LABEL_AREA: u32 = 80;
+pub(super) const MARGIN: u32 = 15;
+pub(super) const X_LABEL_AREA: u32 = 50;
+pub(super) const Y_LABEL_AREA: u32 = 80;
 const CAPTION_AREA: u32 = 40;
 
 /// Line pattern of one curve.
 #[derive(Clone, Copy)]
-enum Pattern {
+pub(super) enum Pattern {
     Solid,
     Dashed { dash: i32, gap: i32 },
 }
 
 #[derive(Clone, Copy)]
-struct LineStyle {
-    color: RGBColor,
-    width: u32,
-    pattern: Pattern,
+pub(super) struct LineStyle {
+    pub color: RGBColor,
+    pub width: u32,
+    pub pattern: Pattern,
 }
 
-fn law_style(law: Law) -> LineStyle {
+pub(super) fn law_style(law: Law) -> LineStyle {
     match law {
         Law::None => LineStyle { color: RGBColor(140, 140, 140), width: 2, pattern: Pattern::Solid },
         Law::Mbdf => LineStyle { color: RGBColor(20, 60, 220), width: 2, pattern: Pattern::Dashed { dash: 2, gap: 4 } },
@@ -44,22 +44,22 @@ fn law_style(law: Law) -> LineStyle {
     }
 }
 
-struct Curve {
-    label: String,
-    style: LineStyle,
-    points: Vec<(f64, f64)>,
+pub(super) struct Curve {
+    pub label: String,
+    pub style: LineStyle,
+    pub points: Vec<(f64, f64)>,
 }
 
-struct Figure<'a> {
-    file: &'a str,
-    title: &'a str,
-    x_label: &'a str,
-    y_label: &'a str,
-    legend: SeriesLabelPosition,
-    curves: Vec<Curve>,
+pub(super) struct Figure<'a> {
+    pub file: &'a str,
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub legend: SeriesLabelPosition,
+    pub curves: Vec<Curve>,
 }
 
-fn drawing_error(path: &Path, e: impl std::fmt::Display) -> CliError {
+pub(super) fn drawing_error(path: &Path, e: impl std::fmt::Display) -> CliError {
     CliError(format!("cannot draw {}: {e}", path.display()))
 }
 
@@ -74,7 +74,7 @@ fn padded_range(values: impl Iterator<Item = f64>) -> Range<f64> {
 }
 
 /// Tick labels with as many decimals as about ten ticks over `span` need, and no `-0`.
-fn tick_format(span: f64) -> impl Fn(&f64) -> String {
+pub(super) fn tick_format(span: f64) -> impl Fn(&f64) -> String {
     let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 12.0) as usize;
     move |v: &f64| {
         let text = format!("{v:.decimals$}");
@@ -146,6 +146,16 @@ fn time_figure(out: &Path, figure: &Figure) -> Result<PathBuf, CliError> {
     let y = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)));
     let y_format = tick_format(y.end - y.start);
     draw(&path, figure, SIZE, time_span(figure), y, &y_format)?;
+    Ok(path)
+}
+
+/// A figure of `y` against any `x` on linear axes, both ranges from the data.
+pub(super) fn xy_figure(out: &Path, figure: &Figure) -> Result<PathBuf, CliError> {
+    let path = out.join(figure.file);
+    let x = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.0)));
+    let y = padded_range(figure.curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)));
+    let y_format = tick_format(y.end - y.start);
+    draw(&path, figure, SIZE, x, y, &y_format)?;
     Ok(path)
 }
 

@@ -55,6 +55,21 @@ pub fn summary_json(s: &Summary) -> Value {
     Value::Object(object)
 }
 
+/// The metrics of one run as flat `(column, value)` pairs: the metrics.json keys in their
+/// order there, a list's entries as `key[i]` (the sweep's CSV columns).
+pub fn metric_columns(s: &Summary) -> Vec<(String, f64)> {
+    let mut columns = Vec::new();
+    if let Value::Object(object) = summary_json(s) {
+        for (key, value) in object {
+            match value {
+                Value::Array(items) => columns.extend(items.iter().enumerate().map(|(i, v)| (format!("{key}[{i}]"), v.as_f64().unwrap_or(f64::NAN)))),
+                v => columns.push((key, v.as_f64().unwrap_or(f64::NAN))),
+            }
+        }
+    }
+    columns
+}
+
 /// `{"<law>": {...}}` for the given runs.
 pub fn laws_json(summaries: &[Summary]) -> Map<String, Value> {
     summaries.iter().map(|s| (s.spec.law.name().to_string(), summary_json(s))).collect()

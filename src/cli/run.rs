@@ -34,7 +34,7 @@ impl RunSpec {
 
     /// Times at which the base energy is reported: the end of the figure-eight and of the
     /// run when tracking; 0, 40 s (if reached) and the end in free vibration.
-    fn energy_checkpoints(&self, params: &RunParams) -> Vec<f64> {
+    pub fn energy_checkpoints(&self, params: &RunParams) -> Vec<f64> {
         let mut times = match self.case {
             Case::Tracking => vec![params.trajectory.period.min(self.duration), self.duration],
             Case::FreeVibration => vec![0.0, FREE_VIBRATION_MIDPOINT, self.duration],
@@ -61,6 +61,23 @@ pub struct Summary {
     pub peak_torque: Vec<f64>,
 }
 
+impl Summary {
+    /// A summary of zeros with the shape `spec` gives for `params` (its keys, checkpoints and
+    /// joints): what a run's metrics will be called before it runs.
+    pub fn template(params: &RunParams, spec: RunSpec) -> Summary {
+        Summary {
+            spec,
+            rms_error: 0.0,
+            max_error: 0.0,
+            peak_base_translation: 0.0,
+            peak_base_rotation: 0.0,
+            base_energy_at: spec.energy_checkpoints(params).into_iter().map(|t| (t, 0.0)).collect(),
+            base_energy_integral: 0.0,
+            peak_torque: vec![0.0; params.system.arm_links()],
+        }
+    }
+}
+
 /// The recorded series the plots need, SI units.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trace {
@@ -81,9 +98,10 @@ pub struct RunOutput {
     pub trace: Trace,
 }
 
-/// Runs `spec` with an arm of `NM` links, writes the CSV to `csv_path` after the run, and
-/// calls `progress` with the completed fraction after every step.
-pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: &Path, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+/// Runs `spec` with an arm of `NM` links and calls `progress` with the completed fraction
+/// after every step. With a `csv_path` it records the run, writes the CSV there after the run
+/// and returns the trace; without one (sweeps) it records nothing and the trace is empty.
+pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
     let run = || -> Result<RunOutput, CliError> {
         match spec.case {
             Case::Tracking => {
@@ -101,7 +119,11 @@ pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: &Pa
     run().map_err(|e| CliError(format!("{}: {e}", spec.label())))
 }
 
-fn simulate_and_record<const NM: usize, T: Trajectory>(mut sim: Simulation<NM, T>, params: &RunParams, spec: RunSpec, csv_path: &Path, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+fn simulate_and_record<const NM: usize, T: Trajectory>(mut sim: Simulation<NM, T>, params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+    let Some(csv_path) = csv_path else {
+        sim.run_until(spec.duration, |s| progress(s.time() / spec.duration))?;
+        return Ok(RunOutput { summary: summarize(&sim.metrics(), params, spec)?, trace: Trace::default() });
+    };
     let mut recorder = Recorder::<NM>::new(0.0, spec.duration, spec.output_interval)?;
     recorder.observe(&sim);
     sim.run_until(spec.duration, |s| {
