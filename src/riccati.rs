@@ -214,8 +214,8 @@ impl<const N: usize> LuFactors<N> {
                 let factor = row[k] / pivot[k];
                 row[k] = factor;
                 if factor != 0.0 {
-                    for j in k + 1..N {
-                        row[j] -= factor * pivot[j];
+                    for (r, p) in row[k + 1..].iter_mut().zip(&pivot[k + 1..]) {
+                        *r -= factor * p;
                     }
                 }
             }
@@ -229,20 +229,16 @@ impl<const N: usize> LuFactors<N> {
             b.swap(k, p);
         }
         for k in 0..N {
-            let bk = b[k];
-            for i in k + 1..N {
-                let factor = self.lu[i][k];
-                if factor != 0.0 {
-                    b[i] -= factor * bk;
-                }
+            let (done, rest) = b.split_at_mut(k + 1);
+            let bk = done[k];
+            for (bi, row) in rest.iter_mut().zip(&self.lu[k + 1..]) {
+                *bi -= row[k] * bk;
             }
         }
         for k in (0..N).rev() {
-            let mut sum = b[k];
-            for j in k + 1..N {
-                sum -= self.lu[k][j] * b[j];
-            }
-            b[k] = sum / self.lu[k][k];
+            let row = &self.lu[k];
+            let sum = b[k] - row[k + 1..].iter().zip(&b[k + 1..]).map(|(a, x)| a * x).sum::<f64>();
+            b[k] = sum / row[k];
         }
     }
 }

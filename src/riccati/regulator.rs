@@ -41,12 +41,16 @@ pub struct RiccatiStats {
     pub operator_refreshes: u64,
     /// Updates where the prediction was proven within the tolerance (no Newton step).
     pub predictions: u64,
+    /// Updates proven after one chord step (a back-substitution with the factored operator).
+    pub chord_steps: u64,
 }
 
+/// Proven predictions since the last correction needed before a chord step is tried.
+const MIN_PREDICTIONS_BETWEEN_CHORDS: u32 = 4;
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
-const MAX_OPERATOR_DRIFT: f64 = 0.7;
+const MAX_OPERATOR_DRIFT: f64 = 0.8;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
@@ -101,9 +105,9 @@ impl BaseBlocks {
         (self.f - self.hi2 * p.fixed_view::<3, 3>(3, 0), if self.damped { self.dm + y } else { y })
     }
 
-    /// `||R||_F` of `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` and the closed loop `Ac`'s
-    /// lower block row, sharing their products (the hot path: once per update).
-    fn residual_and_closed_loop(&self, stiffness: &Matrix3<f64>, p: &Matrix6) -> (f64, Matrix3<f64>, Matrix3<f64>) {
+    /// `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` in blocks `(R11, R12, R22)` and the
+    /// closed loop `Ac`'s lower block row, sharing their products (the hot path).
+    fn residual_and_closed_loop(&self, stiffness: &Matrix3<f64>, p: &Matrix6) -> ([Matrix3<f64>; 3], Matrix3<f64>, Matrix3<f64>) {
         let (x, y) = self.closed_loop(p);
         let p11 = p.fixed_view::<3, 3>(0, 0);
         let p12 = p.fixed_view::<3, 3>(0, 3);
@@ -116,9 +120,12 @@ impl BaseBlocks {
             r12 += p12 * self.dm;
             r22 += p22 * self.dm;
         }
-        let norm = (r11.norm_squared() + 2.0 * r12.norm_squared() + r22.norm_squared()).sqrt();
-        (norm, x, y)
+        ([r11, r12, r22], x, y)
     }
+}
+
+fn blocks_norm(r: &[Matrix3<f64>; 3]) -> f64 {
+    (r[0].norm_squared() + 2.0 * r[1].norm_squared() + r[2].norm_squared()).sqrt()
 }
 
 /// The six symmetric unit directions of `H_b`: `E_aa`, then `E_ab + E_ba`.
@@ -143,12 +150,18 @@ impl Operator {
         // rho < 1/2) proves Ac0 stable.
         let xi = lyapunov.solve(&Matrix6::identity())?;
         xi.cholesky()?;
-        let mut ac = Matrix6::zeros();
-        ac.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
-        ac.fixed_view_mut::<3, 3>(3, 0).copy_from(x);
-        ac.fixed_view_mut::<3, 3>(3, 3).copy_from(y);
-        let residual = ac.transpose() * xi + xi * ac + Matrix6::identity();
-        let rho = residual.norm() + ROUNDING_ALLOWANCE * (2.0 * ac.norm() * xi.norm() + 6f64.sqrt());
+        // Ac^T X + X Ac + I in blocks: Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
+        let (x11, x12) = (xi.fixed_view::<3, 3>(0, 0), xi.fixed_view::<3, 3>(0, 3));
+        let (x21, x22) = (xi.fixed_view::<3, 3>(3, 0), xi.fixed_view::<3, 3>(3, 3));
+        let a11 = x.transpose() * x21;
+        let a12 = x.transpose() * x22;
+        let a21 = x11 + y.transpose() * x21;
+        let a22 = x12 + y.transpose() * x22;
+        let r11 = a11 + a11.transpose() + Matrix3::identity();
+        let r12 = a12 + a21.transpose();
+        let r22 = a22 + a22.transpose() + Matrix3::identity();
+        let ac_norm = (3.0 + x.norm_squared() + y.norm_squared()).sqrt();
+        let rho = blocks_norm(&[r11, r12, r22]) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + 6f64.sqrt());
         // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
         let xi_norm = (xi * xi).norm().sqrt();
         (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
@@ -229,10 +242,10 @@ impl Expansion {
         }
         let step = &self.terms * &coefficients;
         let mut p = self.p;
-        for (n, &(r, c)) in PACKING.0.iter().enumerate() {
-            p[(r, c)] += step[n];
+        for (v, &(r, c)) in step.iter().zip(&PACKING.0) {
+            p[(r, c)] += v;
             if r != c {
-                p[(c, r)] += step[n];
+                p[(c, r)] += v;
             }
         }
         p
@@ -268,6 +281,8 @@ pub struct BaseRegulator {
     error_bound: f64,
     operator: Operator,
     expansion: Expansion,
+    /// Proven predictions since the last chord or Newton step.
+    proven_since_correction: u32,
     pub stats: RiccatiStats,
 }
 
@@ -285,7 +300,7 @@ impl BaseRegulator {
     pub fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, tolerance: f64) -> Result<Self> {
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
         let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
-        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, expansion, stats: RiccatiStats::default() };
+        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, expansion, proven_since_correction: 0, stats: RiccatiStats::default() };
         reg.stats.cold_solves += 1;
         reg.accept_expansion()?;
         Ok(reg)
@@ -321,7 +336,8 @@ impl BaseRegulator {
     /// Judges candidate `p` at the current `H_b` against the current operator.
     fn judge(&self, p: &Matrix6) -> Verdict {
         let b = &self.blocks;
-        let (residual, x, y) = b.residual_and_closed_loop(&self.stiffness, p);
+        let (blocks, x, y) = b.residual_and_closed_loop(&self.stiffness, p);
+        let residual = blocks_norm(&blocks);
         let a_norm = (3.0 + b.f.norm_squared() + b.dm.norm_squared()).sqrt();
         let p_norm = p.norm();
         let q_norm = (self.stiffness.norm_squared() + b.h_b.norm_squared()).sqrt();
@@ -340,6 +356,18 @@ impl BaseRegulator {
         } else {
             Verdict::Unproven
         }
+    }
+
+    /// `p - E` with `L0(E) = R(p)`: the error's first-order part through the factored operator.
+    fn chord_step(&self, p: &Matrix6) -> Option<Matrix6> {
+        let (r, _, _) = self.blocks.residual_and_closed_loop(&self.stiffness, p);
+        let mut minus_r = Matrix6::zeros();
+        minus_r.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-(r[0] + r[0].transpose()) * 0.5));
+        minus_r.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r[1]);
+        minus_r.fixed_view_mut::<3, 3>(3, 0).copy_from(&-r[1].transpose());
+        minus_r.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-(r[2] + r[2].transpose()) * 0.5));
+        // solve(m) is the X of L0(X) + m = 0, so E = solve(-R).
+        Some(p - self.operator.lyapunov.solve(&minus_r)?)
     }
 
     /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
@@ -381,7 +409,22 @@ impl BaseRegulator {
             self.p = predicted;
             self.error_bound = bound;
             self.stats.predictions += 1;
+            self.proven_since_correction += 1;
             return Ok(());
+        }
+        // A chord step, Newton's with the factored operator: one back-substitution. Its
+        // correction also shifts the expansion, so that the next predictions start from it.
+        // When corrections come close together the expansion is stale: renew it instead.
+        let chord = if self.proven_since_correction >= MIN_PREDICTIONS_BETWEEN_CHORDS { self.chord_step(&predicted) } else { None };
+        self.proven_since_correction = 0;
+        if let Some(corrected) = chord {
+            if let Some(bound) = self.prove(&corrected) {
+                self.expansion.p += corrected - predicted;
+                self.p = corrected;
+                self.error_bound = bound;
+                self.stats.chord_steps += 1;
+                return Ok(());
+            }
         }
         let mut from = predicted;
         for _ in 0..MAX_WARM_ITERATIONS {
@@ -439,13 +482,14 @@ impl BaseRegulator {
         out.put_all(self.blocks.h_b.as_slice());
         out.put_all(self.p.as_slice());
         out.put(self.error_bound);
+        out.put_u64(u64::from(self.proven_since_correction));
         out.put_all(self.operator.closed_loop.0.as_slice());
         out.put_all(self.operator.closed_loop.1.as_slice());
         let e = &self.expansion;
         for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
-        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions] {
+        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.chord_steps] {
             out.put_u64(n);
         }
     }
@@ -463,6 +507,7 @@ impl BaseRegulator {
         let mut p = Matrix6::zeros();
         input.take_into(p.as_mut_slice())?;
         let error_bound = input.take()?;
+        let proven_since_correction = u32::try_from(input.take_u64()?).unwrap_or(u32::MAX);
         let (mut x, mut y) = (Matrix3::zeros(), Matrix3::zeros());
         input.take_into(x.as_mut_slice())?;
         input.take_into(y.as_mut_slice())?;
@@ -471,9 +516,9 @@ impl BaseRegulator {
         input.take_into(e.p.as_mut_slice())?;
         input.take_into(e.terms.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
-        let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, operator_refreshes: input.take_u64()?, predictions: input.take_u64()? };
+        let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, operator_refreshes: input.take_u64()?, predictions: input.take_u64()?, chord_steps: input.take_u64()? };
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
         let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
-        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, expansion: e, stats })
+        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, expansion: e, proven_since_correction, stats })
     }
 }
