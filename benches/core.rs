@@ -92,6 +92,31 @@ fn step(c: &mut Criterion) {
         });
     }
     group.finish();
+    step_ratio(&params);
+}
+
+/// LQR step / NONE step as the best of alternating blocks over the same stretch of the run:
+/// on a shared machine, sequential criterion groups can see different loads, and a ratio of
+/// two minima taken side by side is the robust figure.
+fn step_ratio(params: &RunParams) {
+    const BLOCKS: usize = 15;
+    // The step group's stretch, 5 s to 35 s of the tracking phase, whole in every block.
+    const STEPS: usize = 30_000;
+    let none = simulation_at(params, Law::None, 5.0);
+    let lqr = simulation_at(params, Law::Lqr, 5.0);
+    let (mut none_ns, mut lqr_ns) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..BLOCKS {
+        for (start, best) in [(&none, &mut none_ns), (&lqr, &mut lqr_ns)] {
+            let mut sim = start.clone();
+            let t = std::time::Instant::now();
+            for _ in 0..STEPS {
+                sim.step().unwrap();
+            }
+            *best = best.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+            black_box(sim.state());
+        }
+    }
+    println!("\nstep ratio (best of {BLOCKS} alternating blocks of the steps from 5 s to 35 s): NONE {none_ns:.0} ns, LQR {lqr_ns:.0} ns, LQR / NONE = {:.3}", lqr_ns / none_ns);
 }
 
 fn whole_scenario(c: &mut Criterion) {
