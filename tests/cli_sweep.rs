@@ -167,6 +167,23 @@ fn a_failed_run_is_a_row_with_its_reason() {
 }
 
 #[test]
+fn free_vibration_rows_carry_that_case_s_keys() {
+    let dir = scratch("cli_sweep", "free_vibration");
+    let spec = write(&dir, "spec.json", r#"{"laws": ["bedp"], "case": "free-vibration", "duration": 0.5, "grid": {"gains.energy_gain[2]": [250, 500]}}"#);
+    let out = dir.join("out");
+    let o = sweep(&spec, &out, None);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (header, rows) = rows(&out.join("sweep.csv"));
+    assert_eq!(header[3..header.len() - 2], ["base_energy_0.5s_J", "base_energy_0s_J", "base_energy_integral_Js"]);
+    for row in &rows {
+        assert_eq!(row[header.len() - 2], "ok");
+        assert!(row[3..header.len() - 2].iter().all(|v| v.parse::<f64>().is_ok_and(|v| v > 0.0)), "{row:?}");
+    }
+    // The released base starts with the same energy whatever the gain.
+    assert_eq!(rows[0][4], rows[1][4]);
+}
+
+#[test]
 fn monte_carlo_samples_are_seeded_and_plotted_as_a_cdf() {
     let dir = scratch("cli_sweep", "monte_carlo");
     let text = r#"{"laws": ["none", "lqr"], "duration": 0.3, "monte_carlo": {"samples": 5, "seed": 11,

@@ -42,9 +42,9 @@ fn jobs(params: &RunParams) -> Vec<RunSpec> {
 }
 
 /// Rough cost of a run, to start the longest first so that the threads finish together
-/// (LQR's Riccati updates make it about twice as slow per step).
+/// (LQR's proven Riccati updates make it about 1.4 times as slow per step).
 fn expected_cost(spec: &RunSpec) -> f64 {
-    spec.duration * if spec.law == Law::Lqr { 2.0 } else { 1.0 }
+    spec.duration * if spec.law == Law::Lqr { 1.4 } else { 1.0 }
 }
 
 /// How one job ended.

@@ -22,7 +22,9 @@ use super::interface::Interface;
 use super::variables::Causality;
 
 const MAGIC: &[u8; 8] = b"FBRMSFMU";
-const VERSION: u32 = 1;
+/// 2: the LQR regulator saves its expansion and operator (proven predictions) instead of a
+/// measured sensitivity.
+const VERSION: u32 = 2;
 const CHECKSUM_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 
 fn payload(state: &ModelState) -> Vec<f64> {

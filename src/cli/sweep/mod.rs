@@ -63,8 +63,12 @@ impl Columns {
                 }
             }
         };
+        // The keys depend on the run's length and the figure-eight's period (the energy
+        // checkpoints) and the arm's size (fixed by the base parameters): only a sweep over the
+        // first two needs every point's keys.
+        let renames = plan.paths.iter().any(|p| p.text == "duration" || p.text == "trajectory.period");
         let mut any = false;
-        for i in 0..plan.points.len() {
+        for i in 0..if renames { plan.points.len() } else { 0 } {
             if let Ok((params, duration)) = plan.params_at(i) {
                 add(&Summary::template(&params, run_spec(plan, plan.laws[0], duration)));
                 any = true;
@@ -72,7 +76,7 @@ impl Columns {
         }
         if !any {
             let params: fbrms::RunParams = serde_json::from_value(plan.base.clone()).unwrap_or_default();
-            add(&Summary::template(&params, run_spec(plan, plan.laws[0], plan.duration.unwrap_or(params.duration))));
+            add(&Summary::template(&params, run_spec(plan, plan.laws[0], plan.run_duration(&params))));
         }
         Columns { paths: plan.paths.iter().map(|p| p.text.clone()).collect(), metrics }
     }

@@ -53,7 +53,8 @@ pub fn write(out: &Path, plan: &Plan, paths: &[String], metrics: &[String], rows
                 for &law in &plan.laws {
                     let cells: Vec<(f64, f64, f64)> = values(rows, column, law).into_iter().map(|(p, v)| (plan.points[p][0], plan.points[p][1], v)).collect();
                     let file = out.join(format!("heatmap_{}_{}.svg", law.name(), file_part(metric)));
-                    let title = format!("{}: {metric}", law.name().to_uppercase());
+                    let failed = axes[0].len() * axes[1].len() - cells.len();
+                    let title = if failed > 0 { format!("{}: {metric} (grey: {failed} failed runs)", law.name().to_uppercase()) } else { format!("{}: {metric}", law.name().to_uppercase()) };
                     heat_map(&file, &title, (&paths[0], &paths[1]), (&axes[0], &axes[1]), &cells, metric)?;
                     written.push(file);
                 }

@@ -280,10 +280,7 @@ impl Plan {
             path.set(&mut v, x)?;
         }
         let mut params: RunParams = serde_json::from_value(v).map_err(|e| e.to_string())?;
-        let duration = match self.case {
-            Case::Tracking => self.duration.unwrap_or(params.duration),
-            Case::FreeVibration => self.duration.unwrap_or(FREE_VIBRATION_DURATION),
-        };
+        let duration = self.run_duration(&params);
         if self.case == Case::Tracking {
             params.duration = duration;
         }
@@ -292,6 +289,15 @@ impl Plan {
             return Err(format!("the step dt = {} s is longer than the run ({duration} s)", params.dt));
         }
         Ok((params, duration))
+    }
+
+    /// How long a run with `params` lasts: the SPEC's `duration`, else the parameters' own
+    /// (tracking) or the scenario's 60 s (free vibration).
+    pub fn run_duration(&self, params: &RunParams) -> f64 {
+        match self.case {
+            Case::Tracking => self.duration.unwrap_or(params.duration),
+            Case::FreeVibration => self.duration.unwrap_or(FREE_VIBRATION_DURATION),
+        }
     }
 
     pub fn runs(&self) -> usize {
