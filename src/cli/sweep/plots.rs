@@ -70,7 +70,7 @@ pub fn write(out: &Path, plan: &Plan, paths: &[String], metrics: &[String], rows
                         let n = v.len() as f64;
                         // A staircase: the CDF rises by 1/n at each sorted value.
                         let points = v.iter().enumerate().flat_map(|(i, &x)| [(x, i as f64 / n), (x, (i + 1) as f64 / n)]).collect();
-                        Curve { label: format!("{} ({} runs)", law.name().to_uppercase(), v.len()), style: law_style(law), points }
+                        Curve { label: format!("{} ({} of {samples} runs)", law.name().to_uppercase(), v.len()), style: law_style(law), points }
                     })
                     .collect();
                 let file = format!("cdf_{}.svg", file_part(metric));
