@@ -89,11 +89,9 @@ struct BaseBlocks {
 
 impl BaseBlocks {
     fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64) -> Result<Self> {
-        let not_pd = || Error::NotPositiveDefinite { what: "base mass matrix H_b".into() };
-        if !(h_b - h_b.transpose()).iter().all(|v| *v == 0.0) {
-            return Err(not_pd());
-        }
-        let h_inv = spd_inverse(h_b).ok_or_else(not_pd)?;
+        // Symmetric up to rounding (a rotation into the mount's axes leaves ~1e-16 of skew).
+        let h_b = &((h_b + h_b.transpose()) * 0.5);
+        let h_inv = spd_inverse(h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
         let damped = damping.iter().any(|v| *v != 0.0);
         let dm = if damped { -h_inv * damping } else { Matrix3::zeros() };
         Ok(BaseBlocks { h_b: *h_b, h_inv, f: -h_inv * stiffness, dm, damped, hi2: h_inv * h_inv / w })
