@@ -166,6 +166,35 @@ fn a_failed_run_is_a_row_with_its_reason() {
     assert!(rows[1][3..status].iter().all(String::is_empty));
 }
 
+/// A field the sweep code never names (the controller's own model, present once a parameter
+/// file gives it) is sweepable as any other.
+#[test]
+fn fields_of_the_parameter_file_are_sweepable_unchanged() {
+    let dir = scratch("cli_sweep", "controller_model");
+    let mut params: Value = serde_json::from_str(&stdout(&fbrms(&["defaults"]))).unwrap();
+    params["controller_system"] = params["system"].clone();
+    write(&dir, "mismatch.json", &params.to_string());
+    let spec = write(&dir, "spec.json", r#"{"laws": ["lqr"], "params": "mismatch.json", "duration": 0.3,
+        "grid": {"controller_system.links[2].mass": [456.53, 400]}}"#);
+    let out = dir.join("out");
+    let o = sweep(&spec, &out, None);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (header, swept) = rows(&out.join("sweep.csv"));
+    let torque = header.iter().position(|h| h == "peak_torque_Nm[0]").unwrap();
+    assert!(swept.iter().all(|r| r[header.len() - 2] == "ok"));
+    // The believed payload changes the torques; at the true mass the run is the exact one.
+    assert_ne!(swept[0][torque], swept[1][torque]);
+    let exact = write(&dir, "exact.json", r#"{"laws": ["lqr"], "duration": 0.3, "grid": {"system.links[2].mass": [456.53]}}"#);
+    let exact_out = dir.join("exact");
+    assert!(sweep(&exact, &exact_out, None).status.success());
+    let (_, exact_rows) = rows(&exact_out.join("sweep.csv"));
+    assert_eq!(swept[0][torque..], exact_rows[0][torque..]);
+    // Without the file the path names nothing, and says so.
+    let bare = write(&dir, "bare.json", r#"{"laws": ["lqr"], "grid": {"controller_system.links[2].mass": [400]}}"#);
+    let o = sweep(&bare, &dir.join("bare"), None);
+    assert!(!o.status.success() && stderr(&o).contains("has no field `controller_system`"), "{}", stderr(&o));
+}
+
 #[test]
 fn free_vibration_rows_carry_that_case_s_keys() {
     let dir = scratch("cli_sweep", "free_vibration");
