@@ -11,7 +11,10 @@ use fbrms::{Law, Plant, PlantInputs, RunParams, SimConfig};
 use nalgebra::{SVector, Vector3};
 
 /// `q`, `qd` and `tau[2]` at t = 2 s of the tracking case as the ground-anchored plant (before
-/// the mount existed) wrote them in its 10 ms CSV series (shortest round-trip decimals).
+/// the mount existed) wrote them in its 10 ms CSV series (shortest round-trip decimals). The
+/// LQR row is from the ground-anchored plant with the proven-prediction Riccati regulator
+/// (its P differs from the earlier regulator's within the 1e-6 both keep, which moves the
+/// state at 2 s in the eleventh digit).
 const GROUND_ANCHORED_AT_2S: [(Law, [f64; 12], f64); 4] = [
     (
         Law::None,
@@ -40,10 +43,10 @@ const GROUND_ANCHORED_AT_2S: [(Law, [f64; 12], f64); 4] = [
     (
         Law::Lqr,
         [
-            -0.00039454194503448864, -8.999958162959555e-5, -0.00012497060525564093, -0.346293343750095, 0.7882341021501028, -1.0350466182056126, -0.0005799030535610612,
-            -0.0005197684872294041, -9.064380131527339e-5, -0.0028963734129111864, 0.003464782696298633, 0.019156724011947512,
+            -0.00039454194502589574, -8.9999581026574e-5, -0.00012497060524915713, -0.34629334375168813, 0.788234102151954, -1.0350466182030895, -0.000579903054146066,
+            -0.000519768487840256, -9.064380125465428e-5, -0.00289637341319846, 0.003464782696465072, 0.019156724013538063,
         ],
-        2.989305837320276,
+        2.9893058372245433,
     ),
 ];
 
