@@ -212,7 +212,7 @@ fn residual_bound_holds_for_perturbed_candidates() {
                     tightest = tightest.min(bound / err);
                 }
                 if err > 1e-6 {
-                    assert!(!(bound <= 1e-6), "state {i}: a candidate off by {err:e} was proven within 1e-6");
+                    assert!(bound.is_nan() || bound > 1e-6, "state {i}: a candidate off by {err:e} was proven within 1e-6");
                 }
             }
         }

@@ -238,7 +238,7 @@ impl Expansion {
             coefficients[d] = dh[(i, j)];
             coefficients[6 + d] = half_a * dh[(i, j)];
         }
-        let step = &self.terms * &coefficients;
+        let step = self.terms * coefficients;
         let mut p = self.p;
         for (v, &(r, c)) in step.iter().zip(&PACKING.0) {
             p[(r, c)] += v;
@@ -254,11 +254,12 @@ impl Expansion {
 /// `g >= ||G||`, `r >= ||R||` and `p_norm = ||P~||_F`; infinite when the theorem does not apply.
 fn relative_error_bound(s: f64, g: f64, r: f64, p_norm: f64) -> f64 {
     let discriminant = 1.0 - 4.0 * s * s * g * r;
-    if !(discriminant > 0.0) {
+    // NaN fails too.
+    if discriminant.is_nan() || discriminant <= 0.0 {
         return f64::INFINITY;
     }
     let error = 6f64.sqrt() * 2.0 * s * r / (1.0 + discriminant.sqrt());
-    if !(error < p_norm) {
+    if error.is_nan() || error >= p_norm {
         return f64::INFINITY;
     }
     error / (p_norm - error)
@@ -342,7 +343,7 @@ impl BaseRegulator {
         let g = b.hi2.norm();
         let r = residual + ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
         let drift = self.operator.drift(&x, &y);
-        if !(drift < MAX_OPERATOR_DRIFT) {
+        if drift.is_nan() || drift >= MAX_OPERATOR_DRIFT {
             // Worth a new factorization only if the candidate would prove with it (the inverse
             // norm changes little between nearby closed loops; half the tolerance allows for that).
             let hopeful = relative_error_bound(self.operator.inverse_norm, g, r, p_norm);

@@ -285,7 +285,7 @@ impl Plan {
             params.duration = duration;
         }
         params.validate().map_err(|e| e.to_string())?;
-        if !(params.dt <= duration) {
+        if params.dt > duration {
             return Err(format!("the step dt = {} s is longer than the run ({duration} s)", params.dt));
         }
         Ok((params, duration))
