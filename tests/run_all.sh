@@ -2,7 +2,7 @@
 # Every test of the project, on a fresh Debian machine as well as on a developer's:
 #   1. Rust: unit, integration and doc tests (release mode: the scenario runs are long);
 #      benches are compiled so that they cannot rot.
-#   2. The FMU through fmpy (pytest in a virtual environment .venv at the repo root).
+#   2. The FMUs through fmpy and libcosim (pytest in a virtual environment .venv at the repo root).
 #   3. The C ABI from C99 and C++17 against Debian's Eigen, also under valgrind.
 # Each part installs what it needs. Exit status is non-zero when any part fails.
 set -uo pipefail
@@ -23,7 +23,7 @@ run_part() {
 
 run_part "rust tests" cargo test --release
 run_part "benches compile" cargo bench --no-run
-run_part "fmu (fmpy)" bash tests/python/run.sh
+run_part "fmu (fmpy, libcosim)" bash tests/python/run.sh
 run_part "c and c++ (eigen, valgrind)" bash tests/cpp/run.sh
 
 if [ ${#failed[@]} -ne 0 ]; then

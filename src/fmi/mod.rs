@@ -1,7 +1,7 @@
 //! FMI 2.0 co-simulation layer (Reference-FMU style): the physics knows nothing of FMI, and
-//! one generic layer serves every kind of FMU (closed loop, controller), which differ only
-//! in their variable tables and model adapters. One binary serves every kind and arm size:
-//! `fmi2Instantiate` learns them from the FMU's `resources/`.
+//! one generic layer serves every kind of FMU (closed loop, controller, plant, station),
+//! which differ only in their variable tables and model adapters. One binary serves every
+//! kind and arm size: `fmi2Instantiate` learns them from the FMU's `resources/`.
 //!
 //! - [`kind`]: the kinds; [`signals`]: every input and output value in one flat record;
 //! - [`adapter`]: parameters, and each kind's running model behind one trait;
