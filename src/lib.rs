@@ -18,16 +18,19 @@
 //! ```
 
 pub mod capi;
+pub mod care;
 pub mod control;
 pub mod error;
 pub mod fmi;
 pub mod metrics;
 pub mod model;
+pub mod model_tangent;
 pub mod params;
 pub mod recorder;
 pub mod redundancy;
 pub mod riccati;
 pub mod scenario;
+pub mod schur;
 pub mod sim;
 pub mod state_io;
 pub mod trajectory;

@@ -255,7 +255,7 @@ impl<const NM: usize> Data<NM> {
 
 /// The in-plane perpendicular `z x v`: the velocity of a point at `v` from a joint turning at 1 rad/s.
 #[inline]
-fn perp(v: Vector2<f64>) -> Vector2<f64> {
+pub(crate) fn perp(v: Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
 
@@ -286,7 +286,7 @@ pub fn compute_kinematics<const NM: usize>(model: &Model<NM>, data: &mut Data<NM
 
 /// Jacobian of a point `p` on body `body` (0 = base, k+1 = link k): base part and arm part.
 #[inline]
-fn point_jacobian<const NM: usize>(data: &Data<NM>, p: Vector2<f64>, body: usize) -> (Matrix2x3<f64>, SMatrix<f64, 2, NM>) {
+pub(crate) fn point_jacobian<const NM: usize>(data: &Data<NM>, p: Vector2<f64>, body: usize) -> (Matrix2x3<f64>, SMatrix<f64, 2, NM>) {
     let r = perp(p - data.root);
     let jb = Matrix2x3::new(1.0, 0.0, r.x, 0.0, 1.0, r.y);
     let mut jm = SMatrix::<f64, 2, NM>::zeros();
@@ -329,7 +329,7 @@ pub fn compute_mass_matrix<const NM: usize>(model: &Model<NM>, data: &mut Data<N
 
 /// Absolute angular rates of the base body and of each link.
 #[inline]
-fn body_rates<const NM: usize>(qd: &Coordinates<NM>) -> (f64, [f64; NM]) {
+pub(crate) fn body_rates<const NM: usize>(qd: &Coordinates<NM>) -> (f64, [f64; NM]) {
     let mut w = qd.base.z;
     let base = w;
     let links = std::array::from_fn(|k| {
@@ -389,14 +389,36 @@ pub fn compute_all_terms<const NM: usize>(model: &Model<NM>, data: &mut Data<NM>
 /// Solves `H qdd = rhs` with the blocks in `data`, by the Schur complement of `H_m`
 /// (both Cholesky factors are of fixed size, so nothing allocates).
 pub fn solve_mass_matrix<const NM: usize>(data: &Data<NM>, rhs: &Coordinates<NM>) -> Result<Coordinates<NM>> {
-    let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
-    let y = chol_m.solve(&data.h_bm.transpose()); // H_m^-1 H_bm^T
-    let z = chol_m.solve(&rhs.arm); // H_m^-1 r_m
-    let schur = data.h_b - data.h_bm * y;
-    let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
-    let qdd_b = chol_s.solve(&(rhs.base - data.h_bm * z));
-    let qdd_m = z - y * qdd_b;
-    Ok(Coordinates { base: qdd_b, arm: qdd_m })
+    Ok(MassMatrixFactor::new(data)?.solve(rhs))
+}
+
+/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration.
+#[derive(Debug, Clone)]
+pub struct MassMatrixFactor<const NM: usize> {
+    chol_m: nalgebra::Cholesky<f64, nalgebra::Const<NM>>,
+    /// `H_m^-1 H_bm^T`.
+    hm_inv_hbm_t: SMatrix<f64, NM, 3>,
+    chol_s: nalgebra::Cholesky<f64, nalgebra::U3>,
+    h_bm: SMatrix<f64, 3, NM>,
+}
+
+impl<const NM: usize> MassMatrixFactor<NM> {
+    /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
+    pub fn new(data: &Data<NM>) -> Result<Self> {
+        let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
+        let hm_inv_hbm_t = chol_m.solve(&data.h_bm.transpose());
+        let schur = data.h_b - data.h_bm * hm_inv_hbm_t;
+        let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
+        Ok(MassMatrixFactor { chol_m, hm_inv_hbm_t, chol_s, h_bm: data.h_bm })
+    }
+
+    /// `H^-1 rhs`.
+    pub fn solve(&self, rhs: &Coordinates<NM>) -> Coordinates<NM> {
+        let z = self.chol_m.solve(&rhs.arm); // H_m^-1 r_m
+        let qdd_b = self.chol_s.solve(&(rhs.base - self.h_bm * z));
+        let qdd_m = z - self.hm_inv_hbm_t * qdd_b;
+        Coordinates { base: qdd_b, arm: qdd_m }
+    }
 }
 
 /// Joint accelerations of the plant: `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C`.

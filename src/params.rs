@@ -116,6 +116,16 @@ pub struct GainParams {
     pub energy_gain: [f64; 3],
     /// LQR's reaction weight `W = w I` (eq 33), in 1/(N^2 s) so that `u^T W u` is J/s like the state term.
     pub lqr_weight: f64,
+    /// COUPLED's weight `q_phi` on the self-motion's displacement from the start posture,
+    /// J/rad^2 (its cost `z^T Q z + r u^T u` is in J, twice the base energy plus the anchor).
+    pub coupled_posture_weight: f64,
+    /// COUPLED's weight `q_phidot` on the self-motion's rate, J s^2/rad^2.
+    pub coupled_posture_rate_weight: f64,
+    /// COUPLED's weight `r` on its input, the null-space acceleration `u` (rad/s^2), J s^4/rad^2.
+    pub coupled_input_weight: f64,
+    /// Time between COUPLED's re-linearisations of the closed loop (and Riccati updates), s;
+    /// 0 re-linearises at every evaluation.
+    pub coupled_refresh_period: f64,
 }
 
 impl Default for GainParams {
@@ -126,6 +136,10 @@ impl Default for GainParams {
             joint_damping: vec![195.0, 130.0, 104.0],
             energy_gain: [1500.0, 1000.0, 500.0],
             lqr_weight: 1e-3,
+            coupled_posture_weight: 500.0,
+            coupled_posture_rate_weight: 10.0,
+            coupled_input_weight: 0.1,
+            coupled_refresh_period: 0.01,
         }
     }
 }
@@ -138,6 +152,9 @@ impl GainParams {
         check_all_finite("joint_damping", &self.joint_damping)?;
         check_all_finite("energy_gain", &self.energy_gain)?;
         check_finite("lqr_weight", self.lqr_weight)?;
+        for (name, v) in self.coupled_weights() {
+            check_finite(name, v)?;
+        }
         if self.kp <= 0.0 || self.kd <= 0.0 {
             return Err(Error::InvalidParameter {
                 name: if self.kp <= 0.0 { "kp" } else { "kd" }.into(),
@@ -156,7 +173,30 @@ impl GainParams {
         if self.lqr_weight <= 0.0 {
             return Err(Error::InvalidParameter { name: "lqr_weight".into(), reason: "W must be positive definite".into() });
         }
+        // q_phi > 0: the self-motion is a free integrator, which the Riccati solution must see (detectability).
+        for (name, v, must) in [
+            ("coupled_posture_weight", self.coupled_posture_weight, "positive (the self-motion must be weighted)"),
+            ("coupled_input_weight", self.coupled_input_weight, "positive (R must be positive definite)"),
+        ] {
+            if v <= 0.0 {
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be {must}, got {v}") });
+            }
+        }
+        for (name, v) in [("coupled_posture_rate_weight", self.coupled_posture_rate_weight), ("coupled_refresh_period", self.coupled_refresh_period)] {
+            if v < 0.0 {
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {v}") });
+            }
+        }
         Ok(())
+    }
+
+    fn coupled_weights(&self) -> [(&'static str, f64); 4] {
+        [
+            ("coupled_posture_weight", self.coupled_posture_weight),
+            ("coupled_posture_rate_weight", self.coupled_posture_rate_weight),
+            ("coupled_input_weight", self.coupled_input_weight),
+            ("coupled_refresh_period", self.coupled_refresh_period),
+        ]
     }
 }
 

@@ -21,9 +21,19 @@ pub const FBRMS_LAW_MBDF: i32 = 1;
 pub const FBRMS_LAW_BEDP: i32 = 2;
 /// Law code: LQR on the base state (paper eqs 30-38).
 pub const FBRMS_LAW_LQR: i32 = 3;
+/// Law code: LQR on the whole closed loop, self-motion included (beyond the paper).
+pub const FBRMS_LAW_COUPLED: i32 = 4;
 
-const _: () = assert!(FBRMS_LAW_NONE == Law::None as i32 && FBRMS_LAW_MBDF == Law::Mbdf as i32);
-const _: () = assert!(FBRMS_LAW_BEDP == Law::Bedp as i32 && FBRMS_LAW_LQR == Law::Lqr as i32);
+// cbindgen needs literals; the registry's codes must be these (and each constant's name its law's).
+const _: () = {
+    let constants = [(FBRMS_LAW_NONE, Law::None), (FBRMS_LAW_MBDF, Law::Mbdf), (FBRMS_LAW_BEDP, Law::Bedp), (FBRMS_LAW_LQR, Law::Lqr), (FBRMS_LAW_COUPLED, Law::Coupled)];
+    assert!(constants.len() == Law::ALL.len(), "one FBRMS_LAW_* constant per law");
+    let mut i = 0;
+    while i < constants.len() {
+        assert!(constants[i].0 == constants[i].1.code());
+        i += 1;
+    }
+};
 
 pub(crate) fn law_from_code(code: i32) -> Result<Law, Fault> {
     Law::from_code(code).ok_or(Fault::BadLaw(code))
@@ -46,6 +56,15 @@ pub struct FbrmsGains {
     pub energy_gain: [f64; 3],
     /// LQR's reaction weight `W = w I`, 1/(N^2 s) (> 0).
     pub lqr_weight: f64,
+    /// COUPLED's weight on the self-motion's displacement from the start posture, J/rad^2 (> 0).
+    pub coupled_posture_weight: f64,
+    /// COUPLED's weight on the self-motion's rate, J s^2/rad^2 (>= 0).
+    pub coupled_posture_rate_weight: f64,
+    /// COUPLED's weight on its input, the null-space acceleration, J s^4/rad^2 (> 0).
+    pub coupled_input_weight: f64,
+    /// COUPLED's time between re-linearisations, s (>= 0). A controller handle has no clock
+    /// and re-linearises at every `fbrms_controller_torque`; simulations use this period.
+    pub coupled_refresh_period: f64,
 }
 
 impl FbrmsGains {
@@ -59,6 +78,10 @@ impl FbrmsGains {
             joint_damping_count: p.joint_damping.len(),
             energy_gain: p.energy_gain,
             lqr_weight: p.lqr_weight,
+            coupled_posture_weight: p.coupled_posture_weight,
+            coupled_posture_rate_weight: p.coupled_posture_rate_weight,
+            coupled_input_weight: p.coupled_input_weight,
+            coupled_refresh_period: p.coupled_refresh_period,
         }
     }
 
@@ -73,6 +96,10 @@ impl FbrmsGains {
             joint_damping: self.joint_damping[..self.joint_damping_count].to_vec(),
             energy_gain: self.energy_gain,
             lqr_weight: self.lqr_weight,
+            coupled_posture_weight: self.coupled_posture_weight,
+            coupled_posture_rate_weight: self.coupled_posture_rate_weight,
+            coupled_input_weight: self.coupled_input_weight,
+            coupled_refresh_period: self.coupled_refresh_period,
         })
     }
 }
@@ -137,7 +164,8 @@ impl FbrmsDiagnostics {
 
 /// Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
 /// `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`), `G = diag(1500, 1000, 500)`,
-/// `W = 1e-3`. For another arm size set `joint_damping_count` and the damping values.
+/// `W = 1e-3`, and COUPLED's defaults (see `GainParams`). For another arm size set
+/// `joint_damping_count` and the damping values.
 /// Thread-safe.
 ///
 /// # Safety
@@ -172,13 +200,17 @@ pub struct FbrmsController {
 }
 
 fn new_work<const NM: usize>(model: &Model<NM>, law: Law, gains: &GainParams) -> crate::Result<ControllerWork<NM>> {
-    let controller = Controller::new(model, law, gains, ControllerConfig::default())?;
+    // The handle is called without a time: the coupled law re-linearises at every call.
+    gains.validate(NM)?;
+    let gains = GainParams { coupled_refresh_period: 0.0, ..gains.clone() };
+    let controller = Controller::new(model, law, &gains, ControllerConfig::default())?;
     Ok(ControllerWork { model: model.clone(), data: Data::new(), controller, evaluated: false })
 }
 
 /// Creates a controller for `model` with null-space law `law` (`FBRMS_LAW_NONE`, `_MBDF`,
-/// `_BEDP` or `_LQR`) and `gains` (`joint_damping_count` must equal the model's `n_m`).
-/// The reaction laws need `n_m >= 3`; LQR needs every base stiffness positive.
+/// `_BEDP`, `_LQR` or `_COUPLED`) and `gains` (`joint_damping_count` must equal the model's
+/// `n_m`). The other laws than NONE need `n_m >= 3`; LQR and COUPLED need every base
+/// stiffness positive. COUPLED re-linearises at every call here (the handle has no clock).
 ///
 /// `controller` (out): a new handle for `fbrms_controller_free`, NULL on failure. The model
 /// and gains are copied: they may be changed or freed afterwards. Thread-safe given

@@ -144,7 +144,10 @@ impl Fault {
         match self {
             Fault::Null(name) => format!("`{name}` is a null pointer"),
             Fault::Misaligned(name) => format!("`{name}` is not aligned to double"),
-            Fault::BadLaw(code) => format!("law code {code} is not one of FBRMS_LAW_NONE (0), _MBDF (1), _BEDP (2), _LQR (3)"),
+            Fault::BadLaw(code) => {
+                let codes: Vec<String> = crate::control::Law::ALL.iter().map(|l| format!("FBRMS_LAW_{} ({})", l.name().to_uppercase(), l.code())).collect();
+                format!("law code {code} is not one of {}", codes.join(", "))
+            }
             Fault::Json(msg) => format!("JSON error: {msg}"),
             Fault::NotReady(what) => what.to_string(),
             Fault::Core(e) => e.to_string(),

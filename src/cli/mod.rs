@@ -10,6 +10,7 @@ mod simulate;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use clap::builder::PossibleValue;
 use clap::{Parser, Subcommand, ValueEnum};
 use fbrms::{Law, RunParams};
 
@@ -17,8 +18,9 @@ use fbrms::{Law, RunParams};
 ///
 /// A 3-link planar arm on a 3-DoF spring base tracks a figure-eight while its spare
 /// (null-space) motion shapes the reaction on the base: NONE (baseline), MBDF (zero
-/// reaction), BEDP (damping reaction) or LQR (optimal reaction). Defaults are the
-/// reference scenario; `fbrms defaults` prints them as a parameter file.
+/// reaction), BEDP (damping reaction) or LQR (optimal reaction), the paper's laws, or
+/// COUPLED (beyond the paper: an LQR on the whole closed loop). Defaults are the reference
+/// scenario; `fbrms defaults` prints them as a parameter file.
 #[derive(Debug, Parser)]
 #[command(name = "fbrms", version, propagate_version = true)]
 pub struct Cli {
@@ -29,11 +31,11 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run the paper's scenario: the 100 s tracking run and the 60 s free vibration, for
-    /// all four laws in parallel; print the comparison tables and write metrics, CSV
-    /// series and SVG plots.
+    /// every law in parallel (the paper's four and COUPLED); print the comparison tables and
+    /// write metrics, CSV series and SVG plots.
     ///
-    /// Writes into DIR: metrics.json (keys `none`, `mbdf`, `bedp`, `lqr` for the tracking
-    /// run and `free_vibration` for the second case), `<law>.csv` and
+    /// Writes into DIR: metrics.json (keys `none`, `mbdf`, `bedp`, `lqr`, `coupled` for the
+    /// tracking run and `free_vibration` for the second case), `<law>.csv` and
     /// `free_vibration_<law>.csv` (10 ms series), and fig3..fig7 and free_vibration_*.svg.
     /// With a --params file whose `duration` is not 100 s, the tracking energy keys are
     /// named by their times as in `simulate`. Exits non-zero, writing no metrics, if any
@@ -99,27 +101,32 @@ enum Command {
     },
 }
 
-/// The null-space laws as command-line values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum LawArg {
-    /// xi = 0: no reaction control, only the joint damping D_mc.
-    None,
-    /// Minimum base deflection force: drive the base reaction to zero.
-    Mbdf,
-    /// Base energy dissipation path: drive the reaction to G qd_b.
-    Bedp,
-    /// Optimal reaction from an LQR on the base state.
-    Lqr,
-}
+/// The null-space laws as command-line values: names and help from the laws' registry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LawArg(Law);
 
-impl From<LawArg> for Law {
-    fn from(law: LawArg) -> Law {
-        match law {
-            LawArg::None => Law::None,
-            LawArg::Mbdf => Law::Mbdf,
-            LawArg::Bedp => Law::Bedp,
-            LawArg::Lqr => Law::Lqr,
-        }
+const LAW_ARGS: [LawArg; Law::ALL.len()] = {
+    let mut args = [LawArg(Law::None); Law::ALL.len()];
+    let mut i = 0;
+    while i < args.len() {
+        args[i] = LawArg(Law::ALL[i]);
+        i += 1;
+    }
+    args
+};
+
+impl ValueEnum for LawArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &LAW_ARGS
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let info = self.0.info();
+        let help = match info.gains {
+            [] => info.description.to_string(),
+            gains => format!("{} (gains: {})", info.description, gains.join(", ")),
+        };
+        Some(PossibleValue::new(info.name).help(help))
     }
 }
 
@@ -185,7 +192,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 CaseArg::Tracking => fbrms::scenario::Case::Tracking,
                 CaseArg::FreeVibration => fbrms::scenario::Case::FreeVibration,
             };
-            let request = simulate::Request { law: law.into(), case, duration, output_interval };
+            let request = simulate::Request { law: law.0, case, duration, output_interval };
             simulate::run(params, request, &out)
         }
         Command::Defaults => {

@@ -42,9 +42,9 @@ fn jobs(params: &RunParams) -> Vec<RunSpec> {
 }
 
 /// Rough cost of a run, to start the longest first so that the threads finish together
-/// (LQR's Riccati updates make it about twice as slow per step).
+/// (the Riccati laws' updates make their steps slower).
 fn expected_cost(spec: &RunSpec) -> f64 {
-    spec.duration * if spec.law == Law::Lqr { 2.0 } else { 1.0 }
+    spec.duration * spec.law.info().relative_step_cost
 }
 
 /// How one job ended.

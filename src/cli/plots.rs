@@ -1,6 +1,6 @@
-//! SVG figures in the manner of the paper's Figs. 3-7, the four laws overlaid, and the
-//! free-vibration base energy. Line styles follow the paper (MBDF dotted blue, BEDP dashed
-//! red, LQR solid black) with the NONE baseline in grey.
+//! SVG figures in the manner of the paper's Figs. 3-7, the laws overlaid, and the
+//! free-vibration base energy. Line styles come from the laws' registry: the paper's (MBDF
+//! dotted blue, BEDP dashed red, LQR solid black), the NONE baseline in grey and COUPLED in purple.
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -36,12 +36,14 @@ struct LineStyle {
 }
 
 fn law_style(law: Law) -> LineStyle {
-    match law {
-        Law::None => LineStyle { color: RGBColor(140, 140, 140), width: 2, pattern: Pattern::Solid },
-        Law::Mbdf => LineStyle { color: RGBColor(20, 60, 220), width: 2, pattern: Pattern::Dashed { dash: 2, gap: 4 } },
-        Law::Bedp => LineStyle { color: RGBColor(210, 30, 30), width: 2, pattern: Pattern::Dashed { dash: 10, gap: 6 } },
-        Law::Lqr => LineStyle { color: BLACK, width: 2, pattern: Pattern::Solid },
-    }
+    let style = law.info().style;
+    let (r, g, b) = style.rgb;
+    let pattern = match style.dash {
+        None => Pattern::Solid,
+        // Pixel lengths of a few units: far inside i32.
+        Some((dash, gap)) => Pattern::Dashed { dash: dash as i32, gap: gap as i32 },
+    };
+    LineStyle { color: RGBColor(r, g, b), width: style.width, pattern }
 }
 
 struct Curve {
@@ -219,7 +221,7 @@ fn law_curves(runs: &[&RunOutput], value: impl Fn(&Trace, usize) -> f64) -> Vec<
         .map(|run| {
             let law = run.summary.spec.law;
             let t = &run.trace;
-            Curve { label: law.name().to_uppercase(), style: law_style(law), points: thinned((0..t.time.len()).map(|i| (t.time[i], value(t, i)))) }
+            Curve { label: law.info().label.to_string(), style: law_style(law), points: thinned((0..t.time.len()).map(|i| (t.time[i], value(t, i)))) }
         })
         .collect()
 }
@@ -233,7 +235,7 @@ pub fn paper_figures(out: &Path, tracking: &[&RunOutput], free_vibration: &[&Run
             vec![Curve { label: "planned".into(), style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid }, points: thinned(first.trace.reference.iter().copied()) }];
         for run in tracking {
             let law = run.summary.spec.law;
-            curves.push(Curve { label: format!("actual, {}", law.name().to_uppercase()), style: law_style(law), points: thinned(run.trace.tip.iter().copied()) });
+            curves.push(Curve { label: format!("actual, {}", law.info().label), style: law_style(law), points: thinned(run.trace.tip.iter().copied()) });
         }
         let figure = Figure { file: "fig3_xy_path.svg", title: "Fig. 3: end-effector path in the X-Y plane", x_label: "x (m)", y_label: "y (m)", legend: SeriesLabelPosition::MiddleRight, curves };
         written.push(path_figure(out, &figure)?);

@@ -114,7 +114,7 @@ pub fn tracking_table(summaries: &[Summary]) -> String {
         .iter()
         .map(|s| {
             let mut row = vec![
-                s.spec.law.name().to_uppercase(),
+                s.spec.law.info().table_label(),
                 format!("{:.4}", s.rms_error * MM_PER_M),
                 format!("{:.4}", s.max_error * MM_PER_M),
                 significant(s.peak_base_translation * MM_PER_M),
@@ -138,7 +138,7 @@ pub fn free_vibration_table(summaries: &[Summary]) -> String {
     let rows: Vec<Vec<String>> = summaries
         .iter()
         .map(|s| {
-            let mut row = vec![s.spec.law.name().to_uppercase()];
+            let mut row = vec![s.spec.law.info().table_label()];
             row.extend(s.base_energy_at.iter().map(|(_, e)| significant(*e)));
             row.push(significant(s.base_energy_integral));
             row

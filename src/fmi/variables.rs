@@ -63,16 +63,8 @@ pub struct EnumType {
     pub items: &'static [(&'static str, &'static str)],
 }
 
-pub static LAW_TYPE: EnumType = EnumType {
-    name: "Law",
-    description: "Null-space reaction-control law",
-    items: &[
-        ("none", "no null-space control: only the joint damping D_mc acts on the self-motion"),
-        ("mbdf", "minimum base deflection force: drive the base reaction to zero (paper eq 21)"),
-        ("bedp", "base energy dissipation path: drive the base reaction to G qd_b (eq 29)"),
-        ("lqr", "LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)"),
-    ],
-};
+/// The laws' registry ([`crate::control::registry`]) is the source of the items.
+pub static LAW_TYPE: EnumType = EnumType { name: "Law", description: "Null-space reaction-control law", items: &crate::control::registry::ENUMERATION_ITEMS };
 
 pub static REFERENCE_SOURCE_TYPE: EnumType = EnumType {
     name: "ReferenceSource",
@@ -222,7 +214,7 @@ fn build() -> Vec<Variable> {
         VarType::Enumeration(&LAW_TYPE),
         Causality::Parameter,
         None,
-        "Null-space reaction-control law: none (0), mbdf (1), bedp (2), lqr (3)".into(),
+        format!("Null-space reaction-control law: {}", Law::codes_text()),
         None,
         None,
         Access::Parameter { get: Box::new(|p| p.law.code() as f64), set: Box::new(|p, v| p.law = Law::from_code(v as i32).expect("checked against the items")) },

@@ -1,12 +1,23 @@
 //! The controller: resolved-acceleration tracking with output redefinition (paper eqs
-//! 39-43, with the scenario's sign correction) and the four null-space laws for the free
-//! vector `xi` (NONE, MBDF eq 21, BEDP eq 29, LQR eqs 30-38).
+//! 39-43, with the scenario's sign correction) and the null-space laws for the free vector
+//! `xi`: the paper's NONE, MBDF (eq 21), BEDP (eq 29) and LQR (eqs 30-38), which each name a
+//! base reaction for `[H_bm S]^+` to produce, and COUPLED (beyond the paper), which picks
+//! the null-space acceleration itself from an LQR on the whole closed loop.
 //!
 //! The controller measures `q`, `qd` (base deflection and its rate included) but never the
 //! base acceleration: output redefinition `ydd = qdd_m + Gamma qdd_b` removes it.
+//!
+//! Layout: [`registry`] lists the laws (names, codes, styles, gains); one module per law
+//! holds its gains, its state and its step; this module holds what every law shares.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
-use serde::{Deserialize, Serialize};
+mod bedp;
+pub mod coupled;
+mod lqr;
+mod mbdf;
+mod none;
+pub mod registry;
+
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
 use crate::model::{base_energy, compute_all_terms, Data, Model, State};
@@ -15,77 +26,26 @@ use crate::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use crate::riccati::{BaseRegulator, RiccatiStats};
 use crate::trajectory::TaskPoint;
 
-/// The null-space law that picks `xi`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Law {
-    /// Baseline, not in the paper: `xi = 0`; only `D_mc` acts on the self-motion.
-    None,
-    /// Minimum base deflection force/torque: drive `F_ext` to zero (eq 21).
-    Mbdf,
-    /// Base energy dissipation path: drive `F_ext` to `+G qd_b` (eq 29, sign corrected).
-    Bedp,
-    /// LQR on the base state: drive `F_ext` to `u* = -W^-1 B^T P x_b` (eqs 35-38).
-    Lqr,
-}
+pub use coupled::{Coupled, CoupledGains, CoupledSystem};
+pub use registry::{Law, LawInfo, PlotStyle};
 
-impl Law {
-    pub const ALL: [Law; 4] = [Law::None, Law::Mbdf, Law::Bedp, Law::Lqr];
-
-    /// Lower-case name, as used in files, the CLI and the FMU's enumeration.
-    pub fn name(self) -> &'static str {
-        match self {
-            Law::None => "none",
-            Law::Mbdf => "mbdf",
-            Law::Bedp => "bedp",
-            Law::Lqr => "lqr",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Law> {
-        Law::ALL.into_iter().find(|l| l.name().eq_ignore_ascii_case(name))
-    }
-
-    /// 0..=3 in the order of [`Law::ALL`] (the FMU's and the C ABI's integer code).
-    pub fn code(self) -> i32 {
-        self as i32
-    }
-
-    pub fn from_code(code: i32) -> Option<Law> {
-        usize::try_from(code).ok().and_then(|i| Law::ALL.get(i).copied())
-    }
-}
-
-impl std::fmt::Display for Law {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Gains in fixed-size form, checked against the arm size.
+/// The task-space gains every law uses, in fixed-size form, checked against the arm size.
+/// Each law's own gains live with the law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains<const NM: usize> {
     pub kp: f64,
     pub kd: f64,
     pub joint_damping: SVector<f64, NM>,
-    pub energy_gain: Vector3<f64>,
-    pub lqr_weight: f64,
 }
 
 impl<const NM: usize> Gains<NM> {
     pub fn new(params: &GainParams) -> Result<Self> {
         params.validate(NM)?;
-        Ok(Gains {
-            kp: params.kp,
-            kd: params.kd,
-            joint_damping: SVector::from_column_slice(&params.joint_damping),
-            energy_gain: Vector3::from(params.energy_gain),
-            lqr_weight: params.lqr_weight,
-        })
+        Ok(Gains { kp: params.kp, kd: params.kd, joint_damping: SVector::from_column_slice(&params.joint_damping) })
     }
 }
 
-/// Guards of the redundancy resolution and the accuracy of the LQR's Riccati solution.
+/// Guards of the redundancy resolution and the accuracy of the Riccati solutions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerConfig {
     /// Smallest singular value of `J_m` (m) below which the arm is called singular.
@@ -95,7 +55,7 @@ pub struct ControllerConfig {
     /// Directions of `H_bm S` weaker than this fraction of the strongest are dropped (arms of
     /// 4 or more links only; 0 keeps all `min(3, N_m - 2)`, the exact laws).
     pub relative_rank_cutoff: f64,
-    /// Relative accuracy of the Riccati solution kept at every control step.
+    /// Relative accuracy of the Riccati solution kept at every update (LQR and COUPLED).
     pub riccati_tolerance: f64,
 }
 
@@ -116,7 +76,8 @@ pub struct ControlOutput<const NM: usize> {
     pub ydd: SVector<f64, NM>,
     /// Reference task acceleration `xdd_r` (eq 41).
     pub xdd_r: Vector2<f64>,
-    /// Base reaction the law aims for (zero for MBDF; NONE aims for nothing and reports the reaction it leaves).
+    /// Base reaction the law aims for (zero for MBDF). NONE and COUPLED aim for none and
+    /// report the reaction they produce.
     pub target_reaction: Vector3<f64>,
     /// Reaction `H_bm ydd + C_b` that the null-space step shapes (eq 20).
     pub predicted_reaction: Vector3<f64>,
@@ -157,31 +118,91 @@ impl<const NM: usize> ControlOutput<NM> {
     }
 }
 
-/// One null-space law with its gains and state (the LQR's Riccati solution).
+/// What the laws see of one evaluation: the state, the dynamics terms at it (in `data`) and
+/// the task-space step every law shares.
+pub(crate) struct Evaluation<'a, const NM: usize> {
+    pub model: &'a Model<NM>,
+    pub data: &'a Data<NM>,
+    pub state: &'a State<NM>,
+    pub reference: &'a TaskPoint,
+    pub time: f64,
+    pub gains: &'a Gains<NM>,
+    pub arm: &'a ArmPseudoInverse<NM>,
+    /// Reference task acceleration `xdd_r`.
+    pub xdd_r: Vector2<f64>,
+    /// `J_m^+ (xdd_r - Jdot qd)`, the task part of `ydd`.
+    pub task_acceleration: SVector<f64, NM>,
+}
+
+/// The task-space step every law shares, from `data` filled at the state: the reference task
+/// acceleration `xdd_r` (eq 41), `J_m^+` with `S`, and `a = J_m^+ (xdd_r - Jdot qd)`.
+pub(crate) fn task_step<const NM: usize>(data: &Data<NM>, reference: &TaskPoint, g: &Gains<NM>, kinematic_floor: f64, time: f64) -> Result<(Vector2<f64>, ArmPseudoInverse<NM>, SVector<f64, NM>)> {
+    let xdd_r = reference.acceleration + (reference.velocity - data.tip_velocity) * g.kd + (reference.position - data.tip) * g.kp;
+    let arm = ArmPseudoInverse::new(&data.j_m, kinematic_floor)
+        .ok_or_else(|| Error::KinematicSingularity { time, sigma_min: ArmPseudoInverse::new(&data.j_m, 0.0).map_or(0.0, |a| a.sigma_min) })?;
+    let a = arm.pinv * (xdd_r - data.jdot_qd);
+    Ok((xdd_r, arm, a))
+}
+
+/// How a law acts on the null space.
+pub(crate) enum Action<const NM: usize> {
+    /// Leave it alone: `xi = 0`.
+    Nothing,
+    /// Make the base reaction `H_bm ydd + C_b` this one (least squares, through `[H_bm S]^+`).
+    Reaction(Vector3<f64>),
+    /// This null-space acceleration `xi` (already in the null space of `J_m`).
+    NullSpace(SVector<f64, NM>),
+}
+
+/// Each law's gains and state.
+#[derive(Debug, Clone)]
+enum LawState<const NM: usize> {
+    None,
+    Mbdf,
+    Bedp(bedp::Bedp),
+    Lqr(lqr::Lqr),
+    Coupled(Box<Coupled<NM>>),
+}
+
+impl<const NM: usize> LawState<NM> {
+    fn new(law: Law, model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+        Ok(match law {
+            Law::None => LawState::None,
+            Law::Mbdf => LawState::Mbdf,
+            Law::Bedp => LawState::Bedp(bedp::Bedp::new(gains)),
+            Law::Lqr => LawState::Lqr(lqr::Lqr::new(model, gains, config)?),
+            Law::Coupled => LawState::Coupled(Box::new(Coupled::new(model, gains, config)?)),
+        })
+    }
+
+    fn act(&mut self, e: &Evaluation<NM>) -> Result<Action<NM>> {
+        Ok(match self {
+            LawState::None => Action::Nothing,
+            LawState::Mbdf => Action::Reaction(mbdf::target()),
+            LawState::Bedp(law) => Action::Reaction(law.target(e.state)),
+            LawState::Lqr(law) => Action::Reaction(law.target(e.data, e.state)?),
+            LawState::Coupled(law) => Action::NullSpace(law.xi(e)?),
+        })
+    }
+}
+
+/// One null-space law with its gains and state, and the tracking controller around it.
 #[derive(Debug, Clone)]
 pub struct Controller<const NM: usize> {
     law: Law,
     gains: Gains<NM>,
     config: ControllerConfig,
-    stiffness: Matrix3<f64>,
-    damping: Matrix3<f64>,
-    regulator: Option<BaseRegulator>,
+    state: LawState<NM>,
     output: ControlOutput<NM>,
 }
 
 impl<const NM: usize> Controller<NM> {
     pub fn new(model: &Model<NM>, law: Law, gains: &GainParams, config: ControllerConfig) -> Result<Self> {
-        let gains = Gains::new(gains)?;
+        let task_gains = Gains::new(gains)?;
         if law != Law::None && reaction_rank(NM) == 0 {
             return Err(Error::InvalidParameter {
                 name: "law".into(),
                 reason: format!("{law} needs a redundant arm (more than 2 links), this one has {NM}"),
-            });
-        }
-        if law == Law::Lqr && model.stiffness.iter().any(|k| *k <= 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "base_stiffness".into(),
-                reason: "the LQR law needs every base stiffness positive (Q must be positive definite)".into(),
             });
         }
         for (name, v) in [("kinematic_floor", config.kinematic_floor), ("relative_health_floor", config.relative_health_floor)] {
@@ -195,21 +216,15 @@ impl<const NM: usize> Controller<NM> {
         if !(config.riccati_tolerance > 0.0 && config.riccati_tolerance < 1.0) {
             return Err(Error::InvalidParameter { name: "riccati_tolerance".into(), reason: "must be in (0, 1)".into() });
         }
-        Ok(Controller {
-            law,
-            gains,
-            config,
-            stiffness: model.stiffness_matrix(),
-            damping: model.damping_matrix(),
-            regulator: None,
-            output: ControlOutput::zeros(),
-        })
+        let state = LawState::new(law, model, gains, &config)?;
+        Ok(Controller { law, gains: task_gains, config, state, output: ControlOutput::zeros() })
     }
 
     pub fn law(&self) -> Law {
         self.law
     }
 
+    /// The task-space gains (each law's own gains live with the law).
     pub fn gains(&self) -> &Gains<NM> {
         &self.gains
     }
@@ -225,16 +240,32 @@ impl<const NM: usize> Controller<NM> {
 
     /// The LQR's Riccati bookkeeping (None before the first LQR evaluation or for other laws).
     pub fn riccati_stats(&self) -> Option<RiccatiStats> {
-        self.regulator.as_ref().map(|r| r.stats)
+        match &self.state {
+            LawState::Lqr(law) => law.regulator().map(|r| r.stats),
+            LawState::Coupled(law) => law.riccati_stats(),
+            _ => None,
+        }
     }
 
     /// The LQR's current Riccati solution.
     pub fn riccati_regulator(&self) -> Option<&BaseRegulator> {
-        self.regulator.as_ref()
+        match &self.state {
+            LawState::Lqr(law) => law.regulator(),
+            _ => None,
+        }
+    }
+
+    /// The coupled law's state (linearisation, Riccati solution, null-space basis).
+    pub fn coupled(&self) -> Option<&Coupled<NM>> {
+        match &self.state {
+            LawState::Coupled(law) => Some(law),
+            _ => None,
+        }
     }
 
     /// Torques for `state` tracking `reference`. Fills `data` with every dynamics term at
-    /// `state`. `time` is only used to name the moment in an error.
+    /// `state`. `time` names the moment in an error and schedules the coupled law's
+    /// re-linearisation.
     pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
         // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
         if !state.is_finite() {
@@ -245,43 +276,26 @@ impl<const NM: usize> Controller<NM> {
         }
         compute_all_terms(model, data, state);
         let g = &self.gains;
-        let xdd_r = reference.acceleration + (reference.velocity - data.tip_velocity) * g.kd + (reference.position - data.tip) * g.kp;
-
-        let arm = ArmPseudoInverse::new(&data.j_m, self.config.kinematic_floor).ok_or_else(|| Error::KinematicSingularity {
-            time,
-            sigma_min: ArmPseudoInverse::new(&data.j_m, 0.0).map_or(0.0, |a| a.sigma_min),
-        })?;
+        let (xdd_r, arm, a) = task_step(data, reference, g, self.config.kinematic_floor, time)?;
         let s = &arm.projector;
-        let a = arm.pinv * (xdd_r - data.jdot_qd);
         let reaction = ReactionPseudoInverse::truncated(&(data.h_bm * s), self.config.relative_rank_cutoff);
         let h_bm_norm = data.h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;
 
-        let target = match self.law {
-            Law::None => unshaped,
-            Law::Mbdf => Vector3::zeros(),
-            Law::Bedp => g.energy_gain.component_mul(&state.qd.base),
-            Law::Lqr => {
-                let reg = match &mut self.regulator {
-                    Some(reg) => {
-                        reg.update(&data.h_b)?;
-                        reg
-                    }
-                    slot @ None => slot.insert(BaseRegulator::new(&data.h_b, &self.stiffness, &self.damping, g.lqr_weight, self.config.riccati_tolerance)?),
-                };
-                reg.desired_reaction(&state.q.base, &state.qd.base)
+        let evaluation = Evaluation { model, data, state, reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
+        let (xi, target) = match self.state.act(&evaluation)? {
+            Action::Nothing => (SVector::zeros(), None),
+            Action::Reaction(target) => {
+                if !(relative_health >= self.config.relative_health_floor) {
+                    return Err(Error::RedundancySingular { time, health: reaction.health, floor: self.config.relative_health_floor * h_bm_norm });
+                }
+                (reaction.pinv * (target - unshaped), Some(target))
             }
-        };
-        let xi = if self.law == Law::None {
-            SVector::zeros()
-        } else {
-            if !(relative_health >= self.config.relative_health_floor) {
-                return Err(Error::RedundancySingular { time, health: reaction.health, floor: self.config.relative_health_floor * h_bm_norm });
-            }
-            reaction.pinv * (target - unshaped)
+            Action::NullSpace(xi) => (xi, None),
         };
         let ydd = a + s * xi;
+        let predicted_reaction = data.h_bm * ydd + data.c_b;
 
         // Output redefinition: eliminate qdd_b from the plant with qdd_m = ydd - Gamma qdd_b.
         let gamma: SMatrix<f64, NM, 3> = arm.pinv * data.j_b;
@@ -296,8 +310,8 @@ impl<const NM: usize> Controller<NM> {
             xi,
             ydd,
             xdd_r,
-            target_reaction: target,
-            predicted_reaction: data.h_bm * ydd + data.c_b,
+            target_reaction: target.unwrap_or(predicted_reaction),
+            predicted_reaction,
             health: reaction.health,
             relative_health,
             jm_sigma_min: arm.sigma_min,
@@ -313,7 +327,7 @@ impl<const NM: usize> Controller<NM> {
 }
 
 /// Plain-number export/import of the evolving part of [`ControlOutput`] and [`Controller`]
-/// (the last output and the LQR's Riccati solution), for saved simulation states.
+/// (the last output and the law's state), for saved simulation states.
 impl<const NM: usize> ControlOutput<NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         for v in [self.tau.as_slice(), self.xi.as_slice(), self.ydd.as_slice()] {
@@ -348,16 +362,31 @@ impl<const NM: usize> ControlOutput<NM> {
 impl<const NM: usize> Controller<NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         self.output.export_plain(out);
-        out.put_bool(self.regulator.is_some());
-        if let Some(reg) = &self.regulator {
-            reg.export_plain(out);
+        match &self.state {
+            LawState::None | LawState::Mbdf | LawState::Bedp(_) => {}
+            LawState::Lqr(law) => law.export_plain(out),
+            LawState::Coupled(law) => law.export_plain(out),
         }
     }
 
     /// Restores what [`Controller::export_plain`] wrote into a controller built with the same law and gains.
     pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
         self.output.import_plain(input)?;
-        self.regulator = if input.take_bool()? { Some(BaseRegulator::import_plain(input)?) } else { None };
-        Ok(())
+        match &mut self.state {
+            LawState::None | LawState::Mbdf | LawState::Bedp(_) => Ok(()),
+            LawState::Lqr(law) => law.import_plain(input),
+            LawState::Coupled(law) => law.import_plain(input),
+        }
     }
+}
+
+/// The stiffness check the two Riccati laws share: `Q` weighs `K_b`, so it must be positive definite.
+pub(crate) fn require_positive_stiffness<const NM: usize>(model: &Model<NM>, law: Law) -> Result<()> {
+    if model.stiffness.iter().any(|k| *k <= 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "base_stiffness".into(),
+            reason: format!("the {} law needs every base stiffness positive (Q must be positive definite)", law.info().label),
+        });
+    }
+    Ok(())
 }

@@ -1,0 +1,340 @@
+//! The continuous algebraic Riccati equation `A^T P + P A - P B R^-1 B^T P + Q = 0` for `N`
+//! states and `U` inputs, `R = r I`: the coupled law's, whose `N = 2 (3 + N_m)` is 12 to 18.
+//!
+//! Method: Newton-Kleinman, each step a Lyapunov equation for the closed loop `A - B K`
+//! solved by Bartels-Stewart on its real Schur form ([`RealSchur`]), `O(N^3)` where the
+//! Kronecker form of [`crate::riccati`] would be `O(N^6)` (78 to 171 unknowns). A cold start
+//! needs a stabilizing gain, which the coupled loop does not offer in closed form (its
+//! self-motion is a free integrator), so it comes from the matrix sign function of the
+//! Hamiltonian, then Newton polishes it. Along a run the previous `P` is the warm start:
+//! one Newton step per re-linearisation, sometimes none (see [`CareTracker::update`]).
+//! Everything is fixed-size on the stack.
+
+use nalgebra::SMatrix;
+
+use crate::error::{Error, Result};
+use crate::riccati::RiccatiStats;
+use crate::schur::RealSchur;
+
+/// Solves `A^T X + X A + M = 0` for symmetric `M` given `A = U T U^T` (Bartels-Stewart:
+/// `T^T Y + Y T = -U^T M U` block by block, `X = U Y U^T`). `None` when `A` has eigenvalues
+/// with `a + b = 0` (the operator is singular).
+pub fn solve_lyapunov<const N: usize>(schur: &RealSchur<N>, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let c = schur.u.transpose() * m * schur.u;
+    let y = solve_lyapunov_quasi_triangular(&schur.t, &c)?;
+    let x = schur.u * y * schur.u.transpose();
+    let x = (x + x.transpose()) * 0.5;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// `T^T Y + Y T + C = 0` for quasi-upper-triangular `T` (blocks as in [`RealSchur::blocks`])
+/// and symmetric `C`; `Y` is symmetric, so only the blocks on and above the diagonal are solved.
+pub fn solve_lyapunov_quasi_triangular<const N: usize>(t: &SMatrix<f64, N, N>, c: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let mut blocks = [(0usize, 0usize); N];
+    let mut count = 0;
+    let mut i = 0;
+    while i < N {
+        let size = if i + 1 < N && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+        blocks[count] = (i, size);
+        count += 1;
+        i += size;
+    }
+    let mut y = SMatrix::<f64, N, N>::zeros();
+    for bi in 0..count {
+        let (is, isz) = blocks[bi];
+        for &(js, jsz) in &blocks[bi..count] {
+            // Right-hand side: -C_ij - sum_{r < is} T_ri^T Y_rj - sum_{r < js} Y_ir T_rj.
+            let mut rhs = [[0.0; 2]; 2];
+            for a in 0..isz {
+                for b in 0..jsz {
+                    let (i, j) = (is + a, js + b);
+                    let mut s = -c[(i, j)];
+                    for r in 0..is {
+                        s -= t[(r, i)] * y[(r, j)];
+                    }
+                    for r in 0..js {
+                        s -= y[(i, r)] * t[(r, j)];
+                    }
+                    rhs[a][b] = s;
+                }
+            }
+            let block = solve_small_sylvester(t, (is, isz), (js, jsz), rhs)?;
+            for a in 0..isz {
+                for b in 0..jsz {
+                    y[(is + a, js + b)] = block[a][b];
+                    y[(js + b, is + a)] = block[a][b];
+                }
+            }
+        }
+    }
+    Some(y)
+}
+
+/// `T_ii^T Y + Y T_jj = rhs` for one block pair (at most 2x2 unknowns), by Gaussian
+/// elimination with partial pivoting on its Kronecker form.
+fn solve_small_sylvester<const N: usize>(t: &SMatrix<f64, N, N>, (is, isz): (usize, usize), (js, jsz): (usize, usize), rhs: [[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+    let n = isz * jsz;
+    let mut op = [[0.0; 4]; 4];
+    let mut x = [0.0; 4];
+    for a in 0..isz {
+        for b in 0..jsz {
+            let row = a * jsz + b;
+            x[row] = rhs[a][b];
+            for p in 0..isz {
+                op[row][p * jsz + b] += t[(is + p, is + a)];
+            }
+            for q in 0..jsz {
+                op[row][a * jsz + q] += t[(js + q, js + b)];
+            }
+        }
+    }
+    for k in 0..n {
+        let pivot = (k..n).max_by(|&r, &s| op[r][k].abs().total_cmp(&op[s][k].abs()))?;
+        if !(op[pivot][k].abs() > 0.0) {
+            return None;
+        }
+        op.swap(k, pivot);
+        x.swap(k, pivot);
+        for r in k + 1..n {
+            let f = op[r][k] / op[k][k];
+            for c in k..n {
+                op[r][c] -= f * op[k][c];
+            }
+            x[r] -= f * x[k];
+        }
+    }
+    for k in (0..n).rev() {
+        let mut s = x[k];
+        for c in k + 1..n {
+            s -= op[k][c] * x[c];
+        }
+        x[k] = s / op[k][k];
+    }
+    let mut out = [[0.0; 2]; 2];
+    for a in 0..isz {
+        for b in 0..jsz {
+            out[a][b] = x[a * jsz + b];
+        }
+    }
+    Some(out)
+}
+
+/// The inverse of `m` and `ln |det m|`, by Gauss-Jordan elimination with partial pivoting;
+/// `None` when a pivot vanishes. (nalgebra's LU needs typenum dimensions for a generic size.)
+fn invert<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<(SMatrix<f64, M, M>, f64)> {
+    let mut a = *m;
+    let mut inv = SMatrix::<f64, M, M>::identity();
+    let mut log_det = 0.0;
+    for k in 0..M {
+        let pivot = (k..M).max_by(|&r, &s| a[(r, k)].abs().total_cmp(&a[(s, k)].abs()))?;
+        let p = a[(pivot, k)];
+        if !(p.abs() > 0.0) {
+            return None;
+        }
+        a.swap_rows(k, pivot);
+        inv.swap_rows(k, pivot);
+        log_det += p.abs().ln();
+        let scale = 1.0 / p;
+        for c in 0..M {
+            a[(k, c)] *= scale;
+            inv[(k, c)] *= scale;
+        }
+        for r in 0..M {
+            let f = a[(r, k)];
+            if r != k && f != 0.0 {
+                for c in 0..M {
+                    a[(r, c)] -= f * a[(k, c)];
+                    inv[(r, c)] -= f * inv[(k, c)];
+                }
+            }
+        }
+    }
+    inv.iter().all(|v| v.is_finite()).then_some((inv, log_det))
+}
+
+/// One linear-quadratic problem: `xdot = A x + B u`, cost `x^T Q x + r u^T u`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Care<const N: usize, const U: usize> {
+    pub a: SMatrix<f64, N, N>,
+    pub b: SMatrix<f64, N, U>,
+    pub q: SMatrix<f64, N, N>,
+    pub r: f64,
+}
+
+/// The closed loop of one Newton step: its Schur form and the sensitivity of its Lyapunov operator.
+#[derive(Debug, Clone, Copy)]
+pub struct NewtonStep<const N: usize> {
+    /// The solution of the Lyapunov equation of `A - B K`: the next `P`.
+    pub p: SMatrix<f64, N, N>,
+    /// `A - B K` in real Schur form.
+    pub closed_loop: RealSchur<N>,
+    /// `||L^-1(I)||_F`, `L(X) = (A - B K)^T X + X (A - B K)`: how far a residual puts `P` from the
+    /// solution. `-L^-1` is a positive map, so its norm is attained at the identity.
+    pub sensitivity: f64,
+}
+
+impl<const N: usize, const U: usize> Care<N, U> {
+    /// Optimal gain `K = R^-1 B^T P`.
+    pub fn gain(&self, p: &SMatrix<f64, N, N>) -> SMatrix<f64, U, N> {
+        self.b.transpose() * p / self.r
+    }
+
+    /// `A^T P + P A - P B R^-1 B^T P + Q`.
+    pub fn residual(&self, p: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+        let ap = self.a.transpose() * p;
+        let pb = p * self.b;
+        ap + ap.transpose() - pb * pb.transpose() / self.r + self.q
+    }
+
+    /// One Newton-Kleinman step from `p`: `None` if `A - B K(p)` is not stable or its Schur
+    /// form does not converge.
+    pub fn newton_step(&self, p: &SMatrix<f64, N, N>) -> Option<NewtonStep<N>> {
+        let k = self.gain(p);
+        let closed = self.a - self.b * k;
+        let schur = RealSchur::new(&closed)?;
+        if !(schur.spectral_abscissa() < 0.0) {
+            return None;
+        }
+        let m = self.q + k.transpose() * k * self.r;
+        let next = solve_lyapunov(&schur, &m)?;
+        let unit = solve_lyapunov_quasi_triangular(&schur.t, &SMatrix::identity())?;
+        Some(NewtonStep { p: next, closed_loop: schur, sensitivity: unit.norm() })
+    }
+
+    /// The stabilizing solution from the sign function of the Hamiltonian
+    /// `Z = [[A, -B B^T / r], [-Q, -A^T]]` (determinant-scaled Newton iteration on `Z`, of
+    /// size `N2 = 2 N`), `(sign Z + I) [I; P] = 0` in least squares, then Newton-Kleinman to
+    /// full accuracy. Returns the last Newton step.
+    pub fn solve_cold<const N2: usize>(&self) -> Result<NewtonStep<N>> {
+        assert_eq!(N2, 2 * N, "the Hamiltonian is 2N x 2N");
+        let fail = |reason: &str| Error::Riccati { reason: format!("coupled law, cold solve: {reason}") };
+        let mut z = SMatrix::<f64, N2, N2>::zeros();
+        let g = self.b * self.b.transpose() / self.r;
+        z.fixed_view_mut::<N, N>(0, 0).copy_from(&self.a);
+        z.fixed_view_mut::<N, N>(0, N).copy_from(&(-g));
+        z.fixed_view_mut::<N, N>(N, 0).copy_from(&(-self.q));
+        z.fixed_view_mut::<N, N>(N, N).copy_from(&(-self.a.transpose()));
+        let mut last_change = f64::INFINITY;
+        let mut converged = false;
+        for _ in 0..100 {
+            let (inverse, log_det) = invert(&z).ok_or_else(|| fail("the Hamiltonian has eigenvalues on the imaginary axis (not stabilizable or not detectable)"))?;
+            let c = (log_det / N2 as f64).exp();
+            let next = (z / c + inverse * c) * 0.5;
+            let change = (next - z).norm() / next.norm();
+            z = next;
+            if !change.is_finite() {
+                return Err(fail("the sign iteration diverged"));
+            }
+            if change < 1e-13 || (change < 1e-9 && change >= last_change) {
+                converged = true;
+                break;
+            }
+            last_change = change;
+        }
+        if !converged {
+            return Err(fail("the sign iteration did not converge in 100 steps"));
+        }
+        // [S12; S22 + I] P = -[S11 + I; S21], by its normal equations (Newton below restores full accuracy).
+        let s11 = z.fixed_view::<N, N>(0, 0) + SMatrix::<f64, N, N>::identity();
+        let s12 = z.fixed_view::<N, N>(0, N).into_owned();
+        let s21 = z.fixed_view::<N, N>(N, 0).into_owned();
+        let s22 = z.fixed_view::<N, N>(N, N) + SMatrix::<f64, N, N>::identity();
+        let normal = s12.transpose() * s12 + s22.transpose() * s22;
+        let rhs = -(s12.transpose() * s11 + s22.transpose() * s21);
+        let p = normal.cholesky().ok_or_else(|| fail("the sign function's invariant subspace is singular"))?.solve(&rhs);
+        let mut p = (p + p.transpose()) * 0.5;
+        let mut last_change = f64::INFINITY;
+        for _ in 0..50 {
+            let step = self.newton_step(&p).ok_or_else(|| fail("the closed loop of the sign-function solution is not stable"))?;
+            let change = (step.p - p).norm() / step.p.norm();
+            p = step.p;
+            if change < 1e-14 || (change < 1e-10 && change >= last_change) {
+                return Ok(step);
+            }
+            last_change = change;
+        }
+        Err(fail("Newton-Kleinman did not converge in 50 steps after the sign function"))
+    }
+}
+
+/// Safety factor between the estimated error and the promised tolerance (as in [`crate::riccati`]).
+const ESTIMATE_MARGIN: f64 = 10.0;
+
+/// A Riccati solution kept up to date as its problem drifts along a run.
+#[derive(Debug, Clone, Copy)]
+pub struct CareTracker<const N: usize> {
+    p: SMatrix<f64, N, N>,
+    /// `||L^-1(I)||_F` of the last Newton step's closed loop.
+    sensitivity: f64,
+    /// Largest real part of the closed-loop eigenvalues at the last Newton step.
+    spectral_abscissa: f64,
+    tolerance: f64,
+    pub stats: RiccatiStats,
+}
+
+impl<const N: usize> CareTracker<N> {
+    /// Solves `care` cold; `tolerance` is the relative accuracy (Frobenius) kept at every update.
+    pub fn new<const U: usize, const N2: usize>(care: &Care<N, U>, tolerance: f64) -> Result<Self> {
+        let mut tracker = CareTracker { p: SMatrix::zeros(), sensitivity: f64::INFINITY, spectral_abscissa: 0.0, tolerance, stats: RiccatiStats::default() };
+        tracker.cold_solve::<U, N2>(care)?;
+        Ok(tracker)
+    }
+
+    fn accept(&mut self, step: &NewtonStep<N>) {
+        self.p = step.p;
+        self.sensitivity = step.sensitivity;
+        self.spectral_abscissa = step.closed_loop.spectral_abscissa();
+    }
+
+    fn cold_solve<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>) -> Result<()> {
+        let step = care.solve_cold::<N2>()?;
+        self.accept(&step);
+        self.stats.cold_solves += 1;
+        Ok(())
+    }
+
+    /// Brings `P` to the solution of `care` within the tolerance: reuse when the residual
+    /// proves it close enough (`||P - P*|| <~ ||L^-1|| ||residual||`), else warm Newton steps,
+    /// else a cold solve.
+    pub fn update<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>) -> Result<()> {
+        let target = self.tolerance / ESTIMATE_MARGIN;
+        if self.sensitivity * care.residual(&self.p).norm() <= target * self.p.norm() {
+            self.stats.reuses += 1;
+            return Ok(());
+        }
+        for _ in 0..8 {
+            let Some(step) = care.newton_step(&self.p) else { break };
+            self.stats.warm_iterations += 1;
+            self.accept(&step);
+            if self.sensitivity * care.residual(&self.p).norm() <= target * self.p.norm() {
+                return Ok(());
+            }
+        }
+        self.cold_solve::<U, N2>(care)
+    }
+
+    pub fn solution(&self) -> &SMatrix<f64, N, N> {
+        &self.p
+    }
+
+    /// Largest real part of the eigenvalues of `A - B K` at the last Newton step, 1/s.
+    pub fn spectral_abscissa(&self) -> f64 {
+        self.spectral_abscissa
+    }
+
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.p.as_slice());
+        out.put_all(&[self.sensitivity, self.spectral_abscissa, self.tolerance]);
+        out.put_u64(self.stats.cold_solves);
+        out.put_u64(self.stats.warm_iterations);
+        out.put_u64(self.stats.reuses);
+    }
+
+    pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
+        let mut p = SMatrix::<f64, N, N>::zeros();
+        input.take_into(p.as_mut_slice())?;
+        let (sensitivity, spectral_abscissa, tolerance) = (input.take()?, input.take()?, input.take()?);
+        let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, reuses: input.take_u64()? };
+        Ok(CareTracker { p, sensitivity, spectral_abscissa, tolerance, stats })
+    }
+}

@@ -1,0 +1,434 @@
+//! COUPLED (beyond the paper): an LQR on the whole closed loop, self-motion included.
+//!
+//! Why the paper's laws shake the base: they shape the reaction `H_bm ydd + C_b` of an
+//! oscillator whose inertia they take to be `H_b`, while under output redefinition the base
+//! obeys `H_c qdd_b + K_b q_b + D_b qd_b = -(H_bm ydd + C_b)` with `H_c = H_b - H_bm Gamma`;
+//! and nothing holds the arm's posture, so feeding back the true reaction makes the
+//! self-motion unstable. This law instead linearises the real closed loop (plant, torque,
+//! task PD, `D_mc`) at the current state with the reference held ([`linearize`]), in the
+//! coordinates `z = (q_b, e, phi, qd_b, edot, phidot)` where `e = x - x_d` is the tip error,
+//! `phi = N^T (q_m - q_m0)` the self-motion away from the start posture `q_m0` and `N` an
+//! orthonormal basis of the null space of `J_m`; it weighs the base energy and a posture
+//! anchor, `Q = blockdiag(K_b, 0, q_phi I, H_b, 0, q_phidot I)`, `R = r I`, and applies
+//! `xi = N u`, `u = -R^-1 B^T P z`.
+//!
+//! `N` is kept continuous along a run (the previous basis projected on the new null space
+//! and re-orthonormalised), so `phi`, `P` and the gain mean the same from one step to the
+//! next. The linearisation and the Riccati solution are refreshed every
+//! `coupled_refresh_period` seconds of the controller's clock; in between the gain is held
+//! and `z` is evaluated at every step. Sizes: the Riccati problem has `N = 2 (3 + N_m)`
+//! states and `N_m - 2` inputs, which stable Rust cannot derive from `N_m` in a type, so the
+//! law stores its matrices padded to the largest arm ([`MAX_Z`], [`MAX_U`]) and dispatches
+//! once per refresh to the exact fixed-size solver ([`crate::care`]): padding costs copies,
+//! never cubic work.
+
+pub mod linearize;
+
+use nalgebra::{SMatrix, SVector};
+
+use super::registry::{Law, LawInfo, PlotStyle};
+use super::{require_positive_stiffness, ControllerConfig, Evaluation};
+use crate::care::{Care, CareTracker};
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::params::GainParams;
+use crate::riccati::RiccatiStats;
+use crate::MAX_ARM_LINKS;
+
+pub const INFO: LawInfo = LawInfo {
+    name: "coupled",
+    code: 4,
+    label: "COUPLED",
+    note: Some("beyond the paper"),
+    description: "LQR on the whole closed loop, self-motion included: the null-space acceleration that minimises base energy with a posture anchor",
+    style: PlotStyle { rgb: (150, 40, 190), width: 2, dash: None },
+    gains: &["coupled_posture_weight", "coupled_posture_rate_weight", "coupled_input_weight", "coupled_refresh_period"],
+    relative_step_cost: 2.0,
+};
+
+/// Largest `z`: `2 (3 + N_m)` for the largest arm.
+pub const MAX_Z: usize = 2 * (3 + MAX_ARM_LINKS);
+/// Largest number of inputs: `N_m - 2` for the largest arm.
+pub const MAX_U: usize = MAX_ARM_LINKS - 2;
+
+/// The coupled law's own gains (see `GainParams` for their units and defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoupledGains {
+    /// `q_phi`, J/rad^2.
+    pub posture_weight: f64,
+    /// `q_phidot`, J s^2/rad^2.
+    pub posture_rate_weight: f64,
+    /// `r`, J s^4/rad^2.
+    pub input_weight: f64,
+    /// Time between re-linearisations, s (0: at every evaluation).
+    pub refresh_period: f64,
+}
+
+impl CoupledGains {
+    pub fn new(g: &GainParams) -> Self {
+        CoupledGains { posture_weight: g.coupled_posture_weight, posture_rate_weight: g.coupled_posture_rate_weight, input_weight: g.coupled_input_weight, refresh_period: g.coupled_refresh_period }
+    }
+}
+
+/// The coupled law's Riccati problem at one state: `zdot = A z + B u`, cost
+/// `z^T Q z + r u^T u`, in the leading `dim x dim` (and `dim x inputs`) blocks of padded matrices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoupledSystem {
+    /// `2 (3 + N_m)`.
+    pub dim: usize,
+    /// `N_m - 2`.
+    pub inputs: usize,
+    pub a: SMatrix<f64, MAX_Z, MAX_Z>,
+    pub b: SMatrix<f64, MAX_Z, MAX_U>,
+    pub q: SMatrix<f64, MAX_Z, MAX_Z>,
+    pub r: f64,
+}
+
+impl CoupledSystem {
+    fn zeros() -> Self {
+        CoupledSystem { dim: 0, inputs: 0, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: 0.0 }
+    }
+
+    /// The exact-size problem; `N`, `U` must be `dim`, `inputs`.
+    fn care<const N: usize, const U: usize>(&self) -> Care<N, U> {
+        Care { a: self.a.fixed_view::<N, N>(0, 0).into_owned(), b: self.b.fixed_view::<N, U>(0, 0).into_owned(), q: self.q.fixed_view::<N, N>(0, 0).into_owned(), r: self.r }
+    }
+}
+
+/// The Riccati tracker at the exact size of the arm's problem.
+#[derive(Debug, Clone)]
+enum SizedTracker {
+    Z12(CareTracker<12>),
+    Z14(CareTracker<14>),
+    Z16(CareTracker<16>),
+    Z18(CareTracker<18>),
+}
+
+/// Runs `$body` with `$n`, `$u`, `$n2` the problem's size, inputs and Hamiltonian size for an
+/// arm of `$links` links, and `$variant` the matching [`SizedTracker`] constructor.
+macro_rules! with_problem_size {
+    ($links:expr, $n:ident, $u:ident, $n2:ident, $variant:ident => $body:expr) => {
+        match $links {
+            3 => {
+                const $n: usize = 12;
+                const $u: usize = 1;
+                const $n2: usize = 24;
+                use SizedTracker::Z12 as $variant;
+                $body
+            }
+            4 => {
+                const $n: usize = 14;
+                const $u: usize = 2;
+                const $n2: usize = 28;
+                use SizedTracker::Z14 as $variant;
+                $body
+            }
+            5 => {
+                const $n: usize = 16;
+                const $u: usize = 3;
+                const $n2: usize = 32;
+                use SizedTracker::Z16 as $variant;
+                $body
+            }
+            6 => {
+                const $n: usize = 18;
+                const $u: usize = 4;
+                const $n2: usize = 36;
+                use SizedTracker::Z18 as $variant;
+                $body
+            }
+            n => Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of 3 to {MAX_ARM_LINKS} links, not {n}") }),
+        }
+    };
+}
+
+impl SizedTracker {
+    fn stats(&self) -> RiccatiStats {
+        match self {
+            SizedTracker::Z12(t) => t.stats,
+            SizedTracker::Z14(t) => t.stats,
+            SizedTracker::Z16(t) => t.stats,
+            SizedTracker::Z18(t) => t.stats,
+        }
+    }
+
+    fn spectral_abscissa(&self) -> f64 {
+        match self {
+            SizedTracker::Z12(t) => t.spectral_abscissa(),
+            SizedTracker::Z14(t) => t.spectral_abscissa(),
+            SizedTracker::Z16(t) => t.spectral_abscissa(),
+            SizedTracker::Z18(t) => t.spectral_abscissa(),
+        }
+    }
+
+    fn padded_solution(&self) -> SMatrix<f64, MAX_Z, MAX_Z> {
+        fn pad<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, MAX_Z, MAX_Z> {
+            let mut out = SMatrix::<f64, MAX_Z, MAX_Z>::zeros();
+            out.fixed_view_mut::<N, N>(0, 0).copy_from(p);
+            out
+        }
+        match self {
+            SizedTracker::Z12(t) => pad(t.solution()),
+            SizedTracker::Z14(t) => pad(t.solution()),
+            SizedTracker::Z16(t) => pad(t.solution()),
+            SizedTracker::Z18(t) => pad(t.solution()),
+        }
+    }
+}
+
+/// Brings the tracker in `slot` to the solution of `sys` (a cold solve if there is none)
+/// and returns the gain `K = R^-1 B^T P`, padded. On an error the slot is left empty, so the
+/// next refresh starts cold.
+fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, links: usize, tolerance: f64) -> Result<SMatrix<f64, MAX_U, MAX_Z>> {
+    with_problem_size!(links, N, U, N2, Variant => {
+        let care = sys.care::<N, U>();
+        let tracker = match slot.take() {
+            Some(Variant(mut t)) => {
+                t.update::<U, N2>(&care)?;
+                t
+            }
+            _ => CareTracker::new::<U, N2>(&care, tolerance)?,
+        };
+        let mut gain = SMatrix::<f64, MAX_U, MAX_Z>::zeros();
+        gain.fixed_view_mut::<U, N>(0, 0).copy_from(&care.gain(tracker.solution()));
+        *slot = Some(Variant(tracker));
+        Ok(gain)
+    })
+}
+
+/// The coupled law's gains and state.
+#[derive(Debug, Clone)]
+pub struct Coupled<const NM: usize> {
+    gains: CoupledGains,
+    tolerance: f64,
+    /// Orthonormal basis of the null space of `J_m` in the first `NM - 2` columns, zeros after.
+    basis: Option<SMatrix<f64, NM, NM>>,
+    /// `q_m0`, the arm angles at the first evaluation: the posture `phi` measures from.
+    anchor: Option<SVector<f64, NM>>,
+    /// Controller time of the last re-linearisation.
+    last_refresh: Option<f64>,
+    refreshes: u64,
+    /// The last linearisation.
+    system: CoupledSystem,
+    /// `K = R^-1 B^T P` in the first `NM - 2` rows.
+    gain: SMatrix<f64, MAX_U, MAX_Z>,
+    riccati: Option<SizedTracker>,
+}
+
+/// Projected length below which the previous basis vector no longer continues into the new
+/// null space (a jump, not a step): the basis is then rebuilt and the Riccati solution cold.
+const CONTINUATION_FLOOR: f64 = 0.5;
+
+impl<const NM: usize> Coupled<NM> {
+    pub fn new(model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+        require_positive_stiffness(model, Law::Coupled)?;
+        if !(3..=MAX_ARM_LINKS).contains(&NM) {
+            return Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of 3 to {MAX_ARM_LINKS} links, not {NM}") });
+        }
+        Ok(Coupled {
+            gains: CoupledGains::new(gains),
+            tolerance: config.riccati_tolerance,
+            basis: None,
+            anchor: None,
+            last_refresh: None,
+            refreshes: 0,
+            system: CoupledSystem::zeros(),
+            gain: SMatrix::zeros(),
+            riccati: None,
+        })
+    }
+
+    pub fn gains(&self) -> &CoupledGains {
+        &self.gains
+    }
+
+    /// The null-space basis in use (first `NM - 2` columns).
+    pub fn basis(&self) -> Option<&SMatrix<f64, NM, NM>> {
+        self.basis.as_ref()
+    }
+
+    pub fn anchor(&self) -> Option<&SVector<f64, NM>> {
+        self.anchor.as_ref()
+    }
+
+    /// The last linearisation (None before the first evaluation).
+    pub fn system(&self) -> Option<&CoupledSystem> {
+        self.riccati.as_ref().map(|_| &self.system)
+    }
+
+    /// The Riccati solution of the last linearisation, padded like [`CoupledSystem`].
+    pub fn solution(&self) -> Option<SMatrix<f64, MAX_Z, MAX_Z>> {
+        self.riccati.as_ref().map(SizedTracker::padded_solution)
+    }
+
+    /// The gain `K` in use, `u = -K z` (first `NM - 2` rows, first `dim` columns).
+    pub fn gain(&self) -> &SMatrix<f64, MAX_U, MAX_Z> {
+        &self.gain
+    }
+
+    /// Re-linearisations so far.
+    pub fn refreshes(&self) -> u64 {
+        self.refreshes
+    }
+
+    pub fn riccati_stats(&self) -> Option<RiccatiStats> {
+        self.riccati.as_ref().map(SizedTracker::stats)
+    }
+
+    /// Largest real part of the eigenvalues of `A - B K` at the last Riccati update, 1/s.
+    pub fn spectral_abscissa(&self) -> Option<f64> {
+        self.riccati.as_ref().map(SizedTracker::spectral_abscissa)
+    }
+
+    /// Continues the basis into the null space of the current `J_m` (projector `s`); rebuilds
+    /// it when there is none or it does not continue. Returns whether it was rebuilt.
+    fn update_basis(&mut self, s: &SMatrix<f64, NM, NM>) -> bool {
+        if let Some(previous) = &self.basis {
+            let mut next = s * previous;
+            if orthonormalize_columns(&mut next, NM - 2, CONTINUATION_FLOOR) {
+                self.basis = Some(next);
+                return false;
+            }
+        }
+        self.basis = Some(null_space_basis(s));
+        true
+    }
+
+    /// `z = (q_b, e, phi, qd_b, edot, phidot)` at the evaluation, padded.
+    fn coordinates(&self, e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, anchor: &SVector<f64, NM>) -> SVector<f64, MAX_Z> {
+        let nq = 3 + NM;
+        let mut z = SVector::<f64, MAX_Z>::zeros();
+        let error = e.data.tip - e.reference.position;
+        let error_rate = e.data.tip_velocity - e.reference.velocity;
+        let posture = e.state.q.arm - anchor;
+        for i in 0..3 {
+            z[i] = e.state.q.base[i];
+            z[nq + i] = e.state.qd.base[i];
+        }
+        for i in 0..2 {
+            z[3 + i] = error[i];
+            z[nq + 3 + i] = error_rate[i];
+        }
+        for k in 0..NM - 2 {
+            z[5 + k] = basis.column(k).dot(&posture);
+            z[nq + 5 + k] = basis.column(k).dot(&e.state.qd.arm);
+        }
+        z
+    }
+
+    /// The null-space acceleration `xi = N u`, `u = -K z`, re-linearising when due.
+    pub(crate) fn xi(&mut self, e: &Evaluation<NM>) -> Result<SVector<f64, NM>> {
+        if self.update_basis(&e.arm.projector) {
+            // A new basis changes the meaning of z: the held gain and P no longer apply.
+            self.riccati = None;
+            self.last_refresh = None;
+        }
+        let basis = self.basis.unwrap_or_else(SMatrix::zeros);
+        let anchor = *self.anchor.get_or_insert(e.state.q.arm);
+        let due = self.last_refresh.map_or(true, |t| !((e.time - t).abs() < self.gains.refresh_period * (1.0 - 1e-9)));
+        if due {
+            let system = linearize::coupled_system(e, &basis, &self.gains)?;
+            self.gain = solve_riccati(&mut self.riccati, &system, NM, self.tolerance)?;
+            self.system = system;
+            self.last_refresh = Some(e.time);
+            self.refreshes += 1;
+        }
+        let z = self.coordinates(e, &basis, &anchor);
+        let u = -(self.gain * z);
+        let mut xi = SVector::<f64, NM>::zeros();
+        for k in 0..NM - 2 {
+            xi += basis.column(k) * u[k];
+        }
+        Ok(xi)
+    }
+
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_bool(self.basis.is_some());
+        out.put_all(self.basis.unwrap_or_else(SMatrix::zeros).as_slice());
+        out.put_bool(self.anchor.is_some());
+        out.put_all(self.anchor.unwrap_or_else(SVector::zeros).as_slice());
+        out.put_bool(self.last_refresh.is_some());
+        out.put(self.last_refresh.unwrap_or(0.0));
+        out.put_u64(self.refreshes);
+        out.put_all(self.system.a.as_slice());
+        out.put_all(self.system.b.as_slice());
+        out.put_all(self.system.q.as_slice());
+        out.put(self.system.r);
+        out.put_all(self.gain.as_slice());
+        out.put_bool(self.riccati.is_some());
+        match &self.riccati {
+            None => {}
+            Some(SizedTracker::Z12(t)) => t.export_plain(out),
+            Some(SizedTracker::Z14(t)) => t.export_plain(out),
+            Some(SizedTracker::Z16(t)) => t.export_plain(out),
+            Some(SizedTracker::Z18(t)) => t.export_plain(out),
+        }
+    }
+
+    /// Restores what [`Coupled::export_plain`] wrote, into a law made for the same arm.
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        let mut basis = SMatrix::<f64, NM, NM>::zeros();
+        let has_basis = input.take_bool()?;
+        input.take_into(basis.as_mut_slice())?;
+        self.basis = has_basis.then_some(basis);
+        let mut anchor = SVector::<f64, NM>::zeros();
+        let has_anchor = input.take_bool()?;
+        input.take_into(anchor.as_mut_slice())?;
+        self.anchor = has_anchor.then_some(anchor);
+        let has_refresh = input.take_bool()?;
+        let t = input.take()?;
+        self.last_refresh = has_refresh.then_some(t);
+        self.refreshes = input.take_u64()?;
+        let mut system = CoupledSystem { dim: 2 * (3 + NM), inputs: NM - 2, ..CoupledSystem::zeros() };
+        input.take_into(system.a.as_mut_slice())?;
+        input.take_into(system.b.as_mut_slice())?;
+        input.take_into(system.q.as_mut_slice())?;
+        system.r = input.take()?;
+        self.system = system;
+        input.take_into(self.gain.as_mut_slice())?;
+        self.riccati = if input.take_bool()? {
+            Some(with_problem_size!(NM, N, U, N2, Variant => {
+                let _ = (U, N2);
+                Ok::<_, Error>(Variant(CareTracker::<N>::import_plain(input)?))
+            })?)
+        } else {
+            None
+        };
+        Ok(())
+    }
+}
+
+/// Modified Gram-Schmidt on the first `count` columns of `m`, in place; `false` if a column's
+/// remaining length falls below `floor` (the columns were not independent enough).
+fn orthonormalize_columns<const NM: usize>(m: &mut SMatrix<f64, NM, NM>, count: usize, floor: f64) -> bool {
+    for j in 0..count {
+        for i in 0..j {
+            let projection = m.column(i).dot(&m.column(j));
+            let done = m.column(i).into_owned();
+            m.column_mut(j).axpy(-projection, &done, 1.0);
+        }
+        let norm = m.column(j).norm();
+        if !(norm >= floor) {
+            return false;
+        }
+        m.column_mut(j).unscale_mut(norm);
+    }
+    true
+}
+
+/// An orthonormal basis of the range of the projector `s` (rank `NM - 2`): Gram-Schmidt over
+/// its columns, longest remaining first; zeros after the first `NM - 2` columns.
+fn null_space_basis<const NM: usize>(s: &SMatrix<f64, NM, NM>) -> SMatrix<f64, NM, NM> {
+    let mut remaining = *s;
+    let mut basis = SMatrix::<f64, NM, NM>::zeros();
+    for k in 0..NM.saturating_sub(2) {
+        let (best, _) = (0..NM).map(|c| (c, remaining.column(c).norm())).fold((0, -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
+        let v = remaining.column(best).normalize();
+        basis.set_column(k, &v);
+        for c in 0..NM {
+            let projection = v.dot(&remaining.column(c));
+            remaining.column_mut(c).axpy(-projection, &v, 1.0);
+        }
+    }
+    basis
+}

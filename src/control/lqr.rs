@@ -1,0 +1,69 @@
+//! LQR on the base state (paper eqs 30-38): the base reaction is driven to
+//! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
+//! along the run by [`BaseRegulator`] (warm-started Newton-Kleinman).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::registry::{Law, LawInfo, PlotStyle};
+use super::{require_positive_stiffness, ControllerConfig};
+use crate::error::Result;
+use crate::model::{Data, Model, State};
+use crate::params::GainParams;
+use crate::riccati::BaseRegulator;
+
+pub const INFO: LawInfo = LawInfo {
+    name: "lqr",
+    code: 3,
+    label: "LQR",
+    note: None,
+    description: "LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)",
+    style: PlotStyle { rgb: (0, 0, 0), width: 2, dash: None },
+    gains: &["lqr_weight"],
+    relative_step_cost: 2.0,
+};
+
+/// The LQR's weight and its Riccati solution (made at the first evaluation, at its `H_b`).
+#[derive(Debug, Clone)]
+pub struct Lqr {
+    stiffness: Matrix3<f64>,
+    damping: Matrix3<f64>,
+    /// `W = w I`, 1/(N^2 s).
+    weight: f64,
+    tolerance: f64,
+    regulator: Option<BaseRegulator>,
+}
+
+impl Lqr {
+    pub fn new<const NM: usize>(model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+        require_positive_stiffness(model, Law::Lqr)?;
+        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
+    }
+
+    pub fn regulator(&self) -> Option<&BaseRegulator> {
+        self.regulator.as_ref()
+    }
+
+    /// The reaction the LQR asks for at `state`, after bringing `P` to the current `H_b`.
+    pub fn target<const NM: usize>(&mut self, data: &Data<NM>, state: &State<NM>) -> Result<Vector3<f64>> {
+        let reg = match &mut self.regulator {
+            Some(reg) => {
+                reg.update(&data.h_b)?;
+                reg
+            }
+            slot @ None => slot.insert(BaseRegulator::new(&data.h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
+        };
+        Ok(reg.desired_reaction(&state.q.base, &state.qd.base))
+    }
+
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_bool(self.regulator.is_some());
+        if let Some(reg) = &self.regulator {
+            reg.export_plain(out);
+        }
+    }
+
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        self.regulator = if input.take_bool()? { Some(BaseRegulator::import_plain(input)?) } else { None };
+        Ok(())
+    }
+}
