@@ -10,7 +10,7 @@
 //! one Newton step per re-linearisation, sometimes none (see [`CareTracker::update`]).
 //! Everything is fixed-size on the stack.
 
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
 use crate::riccati::RiccatiStats;
@@ -152,6 +152,33 @@ fn invert<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<(SMatrix<f64, M, M>,
     inv.iter().all(|v| v.is_finite()).then_some((inv, log_det))
 }
 
+/// `m x = b` by Gaussian elimination with partial pivoting; `None` when a pivot vanishes.
+fn solve_linear<const M: usize>(m: &SMatrix<f64, M, M>, b: &SVector<f64, M>) -> Option<SVector<f64, M>> {
+    let (mut a, mut x) = (*m, *b);
+    for k in 0..M {
+        let pivot = (k..M).max_by(|&r, &s| a[(r, k)].abs().total_cmp(&a[(s, k)].abs()))?;
+        if !(a[(pivot, k)].abs() > 0.0) {
+            return None;
+        }
+        a.swap_rows(k, pivot);
+        x.swap_rows(k, pivot);
+        for r in k + 1..M {
+            let f = a[(r, k)] / a[(k, k)];
+            if f != 0.0 {
+                for c in k..M {
+                    a[(r, c)] -= f * a[(k, c)];
+                }
+                x[r] -= f * x[k];
+            }
+        }
+    }
+    for k in (0..M).rev() {
+        let s: f64 = (k + 1..M).map(|c| a[(k, c)] * x[c]).sum();
+        x[k] = (x[k] - s) / a[(k, k)];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 /// One linear-quadratic problem: `xdot = A x + B u`, cost `x^T Q x + r u^T u`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Care<const N: usize, const U: usize> {
@@ -184,6 +211,17 @@ impl<const N: usize, const U: usize> Care<N, U> {
         let ap = self.a.transpose() * p;
         let pb = p * self.b;
         ap + ap.transpose() - pb * pb.transpose() / self.r + self.q
+    }
+
+    /// The feedforward of a drift `c` in `xdot = A x + B u + c`: `u_ff = R^-1 B^T (A - B K)^-T P c`,
+    /// with `P` the Riccati solution and `K` its gain. It comes from the value function
+    /// `x^T P x + 2 s^T x` of the affine problem: stationarity in `x` gives
+    /// `(A - B K)^T s + P c = 0`, and `u = -R^-1 B^T (P x + s) = -K x + u_ff`. Optimal for a
+    /// constant `c`; for a slowly varying one it is the quasi-static answer. `None` if
+    /// `A - B K` is singular.
+    pub fn disturbance_feedforward(&self, p: &SMatrix<f64, N, N>, k: &SMatrix<f64, U, N>, c: &SVector<f64, N>) -> Option<SVector<f64, U>> {
+        let s = solve_linear(&(self.a - self.b * k).transpose(), &(p * c))?;
+        Some(self.b.transpose() * s / self.r)
     }
 
     /// One Newton-Kleinman step from `p`: `None` if `A - B K(p)` is not stable or its Schur
@@ -248,7 +286,9 @@ impl<const N: usize, const U: usize> Care<N, U> {
             let step = self.newton_step(&p).ok_or_else(|| fail("the closed loop of the sign-function solution is not stable"))?;
             let change = (step.p - p).norm() / step.p.norm();
             p = step.p;
-            if change < 1e-14 || (change < 1e-10 && change >= last_change) {
+            // Quadratic convergence: a small change that stops shrinking is rounding noise, which
+            // sits near 1e-9 when P spans many decades (a weakly controllable base mode).
+            if change < 1e-14 || (change < 1e-7 && change >= last_change) {
                 return Ok(step);
             }
             last_change = change;
@@ -264,6 +304,8 @@ const ESTIMATE_MARGIN: f64 = 10.0;
 #[derive(Debug, Clone, Copy)]
 pub struct CareTracker<const N: usize> {
     p: SMatrix<f64, N, N>,
+    /// `P` before the last update, for the extrapolated warm start.
+    previous: SMatrix<f64, N, N>,
     /// `||L^-1(I)||_F` of the last Newton step's closed loop.
     sensitivity: f64,
     /// Largest real part of the closed-loop eigenvalues at the last Newton step.
@@ -275,7 +317,7 @@ pub struct CareTracker<const N: usize> {
 impl<const N: usize> CareTracker<N> {
     /// Solves `care` cold; `tolerance` is the relative accuracy (Frobenius) kept at every update.
     pub fn new<const U: usize, const N2: usize>(care: &Care<N, U>, tolerance: f64) -> Result<Self> {
-        let mut tracker = CareTracker { p: SMatrix::zeros(), sensitivity: f64::INFINITY, spectral_abscissa: 0.0, tolerance, stats: RiccatiStats::default() };
+        let mut tracker = CareTracker { p: SMatrix::zeros(), previous: SMatrix::zeros(), sensitivity: f64::INFINITY, spectral_abscissa: 0.0, tolerance, stats: RiccatiStats::default() };
         tracker.cold_solve::<U, N2>(care)?;
         Ok(tracker)
     }
@@ -289,27 +331,47 @@ impl<const N: usize> CareTracker<N> {
     fn cold_solve<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>) -> Result<()> {
         let step = care.solve_cold::<N2>()?;
         self.accept(&step);
+        self.previous = self.p;
         self.stats.cold_solves += 1;
         Ok(())
     }
 
     /// Brings `P` to the solution of `care` within the tolerance: reuse when the residual
     /// proves it close enough (`||P - P*|| <~ ||L^-1|| ||residual||`), else warm Newton steps,
-    /// else a cold solve.
-    pub fn update<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>) -> Result<()> {
+    /// else a cold solve. The warm start is `P + extrapolation (P - P_previous)`, the drift of
+    /// the last update continued (`extrapolation` = this update's time step over the last one;
+    /// 0 starts from `P`): a smooth drift then leaves one Newton step an error of the order of
+    /// the drift's second difference squared.
+    pub fn update<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>, extrapolation: f64) -> Result<()> {
         let target = self.tolerance / ESTIMATE_MARGIN;
-        if self.sensitivity * care.residual(&self.p).norm() <= target * self.p.norm() {
+        let current = self.p;
+        let accurate = |p: &SMatrix<f64, N, N>, sensitivity: f64| sensitivity * care.residual(p).norm() <= target * p.norm();
+        if accurate(&current, self.sensitivity) {
             self.stats.reuses += 1;
+            self.previous = current;
             return Ok(());
         }
-        for _ in 0..8 {
-            let Some(step) = care.newton_step(&self.p) else { break };
+        let predicted = current + (current - self.previous) * extrapolation;
+        let mut start = predicted;
+        for attempt in 0..8 {
+            let step = match care.newton_step(&start) {
+                Some(step) => step,
+                // The prediction overshot into a gain that does not stabilize: start from P instead.
+                None if attempt == 0 && extrapolation != 0.0 => match care.newton_step(&current) {
+                    Some(step) => step,
+                    None => break,
+                },
+                None => break,
+            };
             self.stats.warm_iterations += 1;
             self.accept(&step);
-            if self.sensitivity * care.residual(&self.p).norm() <= target * self.p.norm() {
+            start = step.p;
+            if accurate(&self.p, self.sensitivity) {
+                self.previous = current;
                 return Ok(());
             }
         }
+        self.previous = current;
         self.cold_solve::<U, N2>(care)
     }
 
@@ -324,6 +386,7 @@ impl<const N: usize> CareTracker<N> {
 
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         out.put_all(self.p.as_slice());
+        out.put_all(self.previous.as_slice());
         out.put_all(&[self.sensitivity, self.spectral_abscissa, self.tolerance]);
         out.put_u64(self.stats.cold_solves);
         out.put_u64(self.stats.warm_iterations);
@@ -333,8 +396,10 @@ impl<const N: usize> CareTracker<N> {
     pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
         let mut p = SMatrix::<f64, N, N>::zeros();
         input.take_into(p.as_mut_slice())?;
+        let mut previous = SMatrix::<f64, N, N>::zeros();
+        input.take_into(previous.as_mut_slice())?;
         let (sensitivity, spectral_abscissa, tolerance) = (input.take()?, input.take()?, input.take()?);
         let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, reuses: input.take_u64()? };
-        Ok(CareTracker { p, sensitivity, spectral_abscissa, tolerance, stats })
+        Ok(CareTracker { p, previous, sensitivity, spectral_abscissa, tolerance, stats })
     }
 }

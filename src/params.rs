@@ -126,6 +126,9 @@ pub struct GainParams {
     /// Time between COUPLED's re-linearisations of the closed loop (and Riccati updates), s;
     /// 0 re-linearises at every evaluation.
     pub coupled_refresh_period: f64,
+    /// Scale of COUPLED's feedforward of the reference's drift, dimensionless in [0, 1]: 1 the
+    /// quasi-static optimum, 0 the regulator alone.
+    pub coupled_feedforward: f64,
 }
 
 impl Default for GainParams {
@@ -136,10 +139,11 @@ impl Default for GainParams {
             joint_damping: vec![195.0, 130.0, 104.0],
             energy_gain: [1500.0, 1000.0, 500.0],
             lqr_weight: 1e-3,
-            coupled_posture_weight: 500.0,
+            coupled_posture_weight: 50.0,
             coupled_posture_rate_weight: 10.0,
             coupled_input_weight: 0.1,
-            coupled_refresh_period: 0.01,
+            coupled_refresh_period: 0.02,
+            coupled_feedforward: 1.0,
         }
     }
 }
@@ -187,11 +191,15 @@ impl GainParams {
                 return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {v}") });
             }
         }
+        if !(0.0..=1.0).contains(&self.coupled_feedforward) {
+            return Err(Error::InvalidParameter { name: "coupled_feedforward".into(), reason: format!("must be in [0, 1], got {}", self.coupled_feedforward) });
+        }
         Ok(())
     }
 
-    fn coupled_weights(&self) -> [(&'static str, f64); 4] {
+    fn coupled_weights(&self) -> [(&'static str, f64); 5] {
         [
+            ("coupled_feedforward", self.coupled_feedforward),
             ("coupled_posture_weight", self.coupled_posture_weight),
             ("coupled_posture_rate_weight", self.coupled_posture_rate_weight),
             ("coupled_input_weight", self.coupled_input_weight),

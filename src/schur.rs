@@ -18,10 +18,12 @@ pub struct RealSchur<const N: usize> {
     pub t: SMatrix<f64, N, N>,
 }
 
-/// Most Francis steps spent on one eigenvalue (or pair) before giving up; LAPACK allows 30.
-const MAX_STEPS_PER_EIGENVALUE: usize = 40;
-
 impl<const N: usize> RealSchur<N> {
+    /// Most Francis steps spent on one eigenvalue (or pair) before giving up: LAPACK dlahqr's
+    /// `30 max(10, N)`. Close pairs of a non-normal matrix (the coupled loop has them) can
+    /// take forty steps before the shifts settle on one of them.
+    const MAX_STEPS_PER_EIGENVALUE: usize = 30 * if N > 10 { N } else { 10 };
+
     /// `None` if `a` has a non-finite entry or the QR iteration does not converge.
     pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
         if !a.iter().all(|v| v.is_finite()) {
@@ -102,7 +104,7 @@ impl<const N: usize> RealSchur<N> {
                 steps = 0;
             } else {
                 steps += 1;
-                if steps > MAX_STEPS_PER_EIGENVALUE {
+                if steps > Self::MAX_STEPS_PER_EIGENVALUE {
                     return None;
                 }
                 self.francis_step(l, hi, steps);
@@ -157,7 +159,7 @@ impl<const N: usize> RealSchur<N> {
             }
         }
         // The bulge's last two rows: a rotation zeroing T[hi, hi-2].
-        let r = x.hypot(y);
+        let r = (x * x + y * y).sqrt();
         if r > 0.0 {
             let (c, s) = (x / r, y / r);
             rotate_rows(t, hi - 1, hi, c, s, hi - 2);
@@ -182,7 +184,7 @@ impl<const N: usize> RealSchur<N> {
         }
         // Eigenvector (z, c) of the eigenvalue d + z, z = p + sign(p) sqrt(disc): no cancellation.
         let z = p + disc.sqrt().copysign(p);
-        let r = z.hypot(c);
+        let r = (z * z + c * c).sqrt();
         let (cs, sn) = (z / r, c / r);
         rotate_rows(t, m, m + 1, cs, sn, m);
         rotate_columns(t, m, m + 1, cs, sn, m + 2);
@@ -230,11 +232,13 @@ impl<const N: usize> RealSchur<N> {
 /// A reflector `I - tau v v^T`, `v = (1, v1, v2)`, mapping `(x, y, z)` onto the first axis
 /// (LAPACK's dlarfg); `None` when `(y, z)` is already zero.
 fn householder3(x: f64, y: f64, z: f64) -> Option<(f64, f64, f64)> {
-    let tail = y.hypot(z);
-    if tail == 0.0 {
+    // sqrt, not hypot: hypot's overflow care costs a tenth of a coupled step, and the
+    // matrices here are far from 1e150.
+    let tail2 = y * y + z * z;
+    if tail2 == 0.0 {
         return None;
     }
-    let beta = -x.hypot(tail).copysign(x);
+    let beta = -(x * x + tail2).sqrt().copysign(x);
     let tau = (beta - x) / beta;
     let scale = 1.0 / (x - beta);
     Some((y * scale, z * scale, tau))

@@ -65,6 +65,8 @@ pub struct FbrmsGains {
     /// COUPLED's time between re-linearisations, s (>= 0). A controller handle has no clock
     /// and re-linearises at every `fbrms_controller_torque`; simulations use this period.
     pub coupled_refresh_period: f64,
+    /// COUPLED's scale of the feedforward of the reference's drift, in [0, 1] (1 by default).
+    pub coupled_feedforward: f64,
 }
 
 impl FbrmsGains {
@@ -82,6 +84,7 @@ impl FbrmsGains {
             coupled_posture_rate_weight: p.coupled_posture_rate_weight,
             coupled_input_weight: p.coupled_input_weight,
             coupled_refresh_period: p.coupled_refresh_period,
+            coupled_feedforward: p.coupled_feedforward,
         }
     }
 
@@ -100,6 +103,7 @@ impl FbrmsGains {
             coupled_posture_rate_weight: self.coupled_posture_rate_weight,
             coupled_input_weight: self.coupled_input_weight,
             coupled_refresh_period: self.coupled_refresh_period,
+            coupled_feedforward: self.coupled_feedforward,
         })
     }
 }

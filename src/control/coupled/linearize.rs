@@ -78,6 +78,8 @@ pub struct JointLinearization<const NM: usize> {
     /// `B_q`: base rows and arm rows, one column per basis vector.
     pub b_base: SMatrix<f64, 3, NM>,
     pub b_arm: SMatrix<f64, NM, NM>,
+    /// The closed loop's acceleration at `u = 0`.
+    pub qdd: Coordinates<NM>,
 }
 
 /// The closed loop at `u = 0` linearised at the evaluation's state. `basis` holds the
@@ -114,7 +116,8 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
         Coordinates { base: d_y.base - d_h, arm: d_a + d_gamma * h + gamma * d_h + d_y.arm }
     };
 
-    let mut out = JointLinearization { a21: QBlocks::zeros(), a22: QBlocks::zeros(), b_base: SMatrix::zeros(), b_arm: SMatrix::zeros() };
+    let qdd = Coordinates { base: y.base - h, arm: a + gamma * h + y.arm };
+    let mut out = JointLinearization { a21: QBlocks::zeros(), a22: QBlocks::zeros(), b_base: SMatrix::zeros(), b_arm: SMatrix::zeros(), qdd };
     let zero = Coordinates::<NM>::zeros();
     for j in 0..3 + NM {
         let mut unit = zero;
@@ -181,15 +184,16 @@ pub(crate) fn task_coordinates<const NM: usize>(e: &Evaluation<NM>, basis: &SMat
 
 /// The Riccati problem of the coupled law at the evaluation's state: `A_z = T A T^-1`,
 /// `B_z = T B`, `T = blockdiag(Tq, Tq)`, `Q = blockdiag(K_b, 0, q_phi I, H_b, 0, q_phidot I)`,
-/// `R = r I`.
-pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, gains: &CoupledGains) -> Result<CoupledSystem> {
+/// `R = r I`, and the drift `c` that makes `zdot = A_z z + B_z u + c` exact at `z` (the
+/// evaluation's coordinates).
+pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, gains: &CoupledGains, z: &SVector<f64, MAX_Z>) -> Result<CoupledSystem> {
     let lin = joint_linearization(e, basis)?;
     let (t, t_inv) = task_coordinates(e, basis);
     let f = t.mul(&lin.a21).mul(&t_inv);
     let g = t.mul(&lin.a22).mul(&t_inv);
     let nq = 3 + NM;
     let inputs = NM - 2;
-    let mut sys = CoupledSystem { dim: 2 * nq, inputs, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: gains.input_weight };
+    let mut sys = CoupledSystem { dim: 2 * nq, inputs, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: gains.input_weight, drift: SVector::zeros() };
     for i in 0..nq {
         sys.a[(i, nq + i)] = 1.0;
     }
@@ -210,6 +214,19 @@ pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatri
         for j in 0..3 {
             sys.q[(nq + i, nq + j)] = e.data.h_b[(i, j)];
         }
+    }
+    // Drift: the z-acceleration of the loop at u = 0 less what A_z explains,
+    // c = zdd_0 - F z_q - G zdot_q (zero in the upper half, where zdot_q is part of z):
+    // mostly the reaction of the reference's own acceleration on the base and the self-motion.
+    let tip_acceleration = e.data.j_b * lin.qdd.base + e.data.j_m * lin.qdd.arm + e.data.jdot_qd - e.reference.acceleration;
+    let mut zdd = SVector::<f64, MAX_Z>::zeros();
+    zdd.fixed_rows_mut::<3>(0).copy_from(&lin.qdd.base);
+    zdd.fixed_rows_mut::<2>(3).copy_from(&tip_acceleration);
+    for k in 0..inputs {
+        zdd[5 + k] = basis.column(k).dot(&lin.qdd.arm);
+    }
+    for r in 0..nq {
+        sys.drift[nq + r] = zdd[r] - (0..2 * nq).map(|c| sys.a[(nq + r, c)] * z[c]).sum::<f64>();
     }
     for k in 0..inputs {
         sys.q[(5 + k, 5 + k)] = gains.posture_weight;

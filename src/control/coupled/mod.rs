@@ -42,7 +42,7 @@ pub const INFO: LawInfo = LawInfo {
     note: Some("beyond the paper"),
     description: "LQR on the whole closed loop, self-motion included: the null-space acceleration that minimises base energy with a posture anchor",
     style: PlotStyle { rgb: (150, 40, 190), width: 2, dash: None },
-    gains: &["coupled_posture_weight", "coupled_posture_rate_weight", "coupled_input_weight", "coupled_refresh_period"],
+    gains: &["coupled_posture_weight", "coupled_posture_rate_weight", "coupled_input_weight", "coupled_refresh_period", "coupled_feedforward"],
     relative_step_cost: 2.0,
 };
 
@@ -62,11 +62,13 @@ pub struct CoupledGains {
     pub input_weight: f64,
     /// Time between re-linearisations, s (0: at every evaluation).
     pub refresh_period: f64,
+    /// Scale of the drift feedforward, 1 the quasi-static optimum, 0 none.
+    pub feedforward: f64,
 }
 
 impl CoupledGains {
     pub fn new(g: &GainParams) -> Self {
-        CoupledGains { posture_weight: g.coupled_posture_weight, posture_rate_weight: g.coupled_posture_rate_weight, input_weight: g.coupled_input_weight, refresh_period: g.coupled_refresh_period }
+        CoupledGains { posture_weight: g.coupled_posture_weight, posture_rate_weight: g.coupled_posture_rate_weight, input_weight: g.coupled_input_weight, refresh_period: g.coupled_refresh_period, feedforward: g.coupled_feedforward }
     }
 }
 
@@ -82,11 +84,14 @@ pub struct CoupledSystem {
     pub b: SMatrix<f64, MAX_Z, MAX_U>,
     pub q: SMatrix<f64, MAX_Z, MAX_Z>,
     pub r: f64,
+    /// `c` in `zdot = A z + B u + c`, exact at the linearisation's state: what the reference's
+    /// motion does to the loop that `A z` does not explain (zero in the upper half).
+    pub drift: SVector<f64, MAX_Z>,
 }
 
 impl CoupledSystem {
     fn zeros() -> Self {
-        CoupledSystem { dim: 0, inputs: 0, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: 0.0 }
+        CoupledSystem { dim: 0, inputs: 0, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: 0.0, drift: SVector::zeros() }
     }
 
     /// The exact-size problem; `N`, `U` must be `dim`, `inputs`.
@@ -177,22 +182,30 @@ impl SizedTracker {
 }
 
 /// Brings the tracker in `slot` to the solution of `sys` (a cold solve if there is none)
-/// and returns the gain `K = R^-1 B^T P`, padded. On an error the slot is left empty, so the
-/// next refresh starts cold.
-fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, links: usize, tolerance: f64) -> Result<SMatrix<f64, MAX_U, MAX_Z>> {
+/// and returns the gain `K = R^-1 B^T P` and the feedforward of `sys.drift` (times
+/// `feedforward_scale`), padded. On an error the slot is left empty, so the next refresh
+/// starts cold.
+fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, links: usize, tolerance: f64, extrapolation: f64, feedforward_scale: f64) -> Result<(SMatrix<f64, MAX_U, MAX_Z>, SVector<f64, MAX_U>)> {
     with_problem_size!(links, N, U, N2, Variant => {
         let care = sys.care::<N, U>();
         let tracker = match slot.take() {
             Some(Variant(mut t)) => {
-                t.update::<U, N2>(&care)?;
+                t.update::<U, N2>(&care, extrapolation)?;
                 t
             }
             _ => CareTracker::new::<U, N2>(&care, tolerance)?,
         };
         let mut gain = SMatrix::<f64, MAX_U, MAX_Z>::zeros();
-        gain.fixed_view_mut::<U, N>(0, 0).copy_from(&care.gain(tracker.solution()));
+        let k = care.gain(tracker.solution());
+        gain.fixed_view_mut::<U, N>(0, 0).copy_from(&k);
+        let mut feedforward = SVector::<f64, MAX_U>::zeros();
+        if feedforward_scale != 0.0 {
+            let drift = sys.drift.fixed_rows::<N>(0).into_owned();
+            let u = care.disturbance_feedforward(tracker.solution(), &k, &drift).ok_or_else(|| Error::Riccati { reason: "coupled law: the closed loop A - B K is singular, no feedforward".into() })?;
+            feedforward.fixed_rows_mut::<U>(0).copy_from(&(u * feedforward_scale));
+        }
         *slot = Some(Variant(tracker));
-        Ok(gain)
+        Ok((gain, feedforward))
     })
 }
 
@@ -205,15 +218,22 @@ pub struct Coupled<const NM: usize> {
     basis: Option<SMatrix<f64, NM, NM>>,
     /// `q_m0`, the arm angles at the first evaluation: the posture `phi` measures from.
     anchor: Option<SVector<f64, NM>>,
-    /// Controller time of the last re-linearisation.
+    /// Controller time of the last re-linearisation and of the one before.
     last_refresh: Option<f64>,
+    previous_refresh: Option<f64>,
     refreshes: u64,
     /// The last linearisation.
     system: CoupledSystem,
     /// `K = R^-1 B^T P` in the first `NM - 2` rows.
     gain: SMatrix<f64, MAX_U, MAX_Z>,
+    /// `u_ff = R^-1 B^T (A - B K)^-T P c`, held like the gain.
+    feedforward: SVector<f64, MAX_U>,
     riccati: Option<SizedTracker>,
 }
+
+/// Longest continuation of `P`'s drift, in units of the last refresh interval: beyond it the
+/// drift seen says little about the next one.
+const MAX_EXTRAPOLATION: f64 = 2.0;
 
 /// Projected length below which the previous basis vector no longer continues into the new
 /// null space (a jump, not a step): the basis is then rebuilt and the Riccati solution cold.
@@ -231,9 +251,11 @@ impl<const NM: usize> Coupled<NM> {
             basis: None,
             anchor: None,
             last_refresh: None,
+            previous_refresh: None,
             refreshes: 0,
             system: CoupledSystem::zeros(),
             gain: SMatrix::zeros(),
+            feedforward: SVector::zeros(),
             riccati: None,
         })
     }
@@ -261,9 +283,14 @@ impl<const NM: usize> Coupled<NM> {
         self.riccati.as_ref().map(SizedTracker::padded_solution)
     }
 
-    /// The gain `K` in use, `u = -K z` (first `NM - 2` rows, first `dim` columns).
+    /// The gain `K` in use, `u = u_ff - K z` (first `NM - 2` rows, first `dim` columns).
     pub fn gain(&self) -> &SMatrix<f64, MAX_U, MAX_Z> {
         &self.gain
+    }
+
+    /// The drift feedforward `u_ff` in use (first `NM - 2` entries).
+    pub fn feedforward(&self) -> &SVector<f64, MAX_U> {
+        &self.feedforward
     }
 
     /// Re-linearisations so far.
@@ -316,25 +343,33 @@ impl<const NM: usize> Coupled<NM> {
         z
     }
 
-    /// The null-space acceleration `xi = N u`, `u = -K z`, re-linearising when due.
+    /// The null-space acceleration `xi = N u`, `u = u_ff - K z`, re-linearising when due.
     pub(crate) fn xi(&mut self, e: &Evaluation<NM>) -> Result<SVector<f64, NM>> {
         if self.update_basis(&e.arm.projector) {
             // A new basis changes the meaning of z: the held gain and P no longer apply.
             self.riccati = None;
             self.last_refresh = None;
+            self.previous_refresh = None;
         }
         let basis = self.basis.unwrap_or_else(SMatrix::zeros);
         let anchor = *self.anchor.get_or_insert(e.state.q.arm);
         let due = self.last_refresh.map_or(true, |t| !((e.time - t).abs() < self.gains.refresh_period * (1.0 - 1e-9)));
         if due {
-            let system = linearize::coupled_system(e, &basis, &self.gains)?;
-            self.gain = solve_riccati(&mut self.riccati, &system, NM, self.tolerance)?;
+            let z = self.coordinates(e, &basis, &anchor);
+            let system = linearize::coupled_system(e, &basis, &self.gains, &z)?;
+            // Continue P's drift when the last two refreshes went forward in time (not after a jump or a restart).
+            let extrapolation = match (self.previous_refresh, self.last_refresh) {
+                (Some(t0), Some(t1)) if t1 > t0 && e.time > t1 => (e.time - t1) / (t1 - t0),
+                _ => 0.0,
+            };
+            (self.gain, self.feedforward) = solve_riccati(&mut self.riccati, &system, NM, self.tolerance, extrapolation.min(MAX_EXTRAPOLATION), self.gains.feedforward)?;
             self.system = system;
+            self.previous_refresh = self.last_refresh;
             self.last_refresh = Some(e.time);
             self.refreshes += 1;
         }
         let z = self.coordinates(e, &basis, &anchor);
-        let u = -(self.gain * z);
+        let u = self.feedforward - self.gain * z;
         let mut xi = SVector::<f64, NM>::zeros();
         for k in 0..NM - 2 {
             xi += basis.column(k) * u[k];
@@ -347,14 +382,18 @@ impl<const NM: usize> Coupled<NM> {
         out.put_all(self.basis.unwrap_or_else(SMatrix::zeros).as_slice());
         out.put_bool(self.anchor.is_some());
         out.put_all(self.anchor.unwrap_or_else(SVector::zeros).as_slice());
-        out.put_bool(self.last_refresh.is_some());
-        out.put(self.last_refresh.unwrap_or(0.0));
+        for t in [self.last_refresh, self.previous_refresh] {
+            out.put_bool(t.is_some());
+            out.put(t.unwrap_or(0.0));
+        }
         out.put_u64(self.refreshes);
         out.put_all(self.system.a.as_slice());
         out.put_all(self.system.b.as_slice());
         out.put_all(self.system.q.as_slice());
         out.put(self.system.r);
+        out.put_all(self.system.drift.as_slice());
         out.put_all(self.gain.as_slice());
+        out.put_all(self.feedforward.as_slice());
         out.put_bool(self.riccati.is_some());
         match &self.riccati {
             None => {}
@@ -375,17 +414,21 @@ impl<const NM: usize> Coupled<NM> {
         let has_anchor = input.take_bool()?;
         input.take_into(anchor.as_mut_slice())?;
         self.anchor = has_anchor.then_some(anchor);
-        let has_refresh = input.take_bool()?;
-        let t = input.take()?;
-        self.last_refresh = has_refresh.then_some(t);
+        for slot in [&mut self.last_refresh, &mut self.previous_refresh] {
+            let known = input.take_bool()?;
+            let t = input.take()?;
+            *slot = known.then_some(t);
+        }
         self.refreshes = input.take_u64()?;
         let mut system = CoupledSystem { dim: 2 * (3 + NM), inputs: NM - 2, ..CoupledSystem::zeros() };
         input.take_into(system.a.as_mut_slice())?;
         input.take_into(system.b.as_mut_slice())?;
         input.take_into(system.q.as_mut_slice())?;
         system.r = input.take()?;
+        input.take_into(system.drift.as_mut_slice())?;
         self.system = system;
         input.take_into(self.gain.as_mut_slice())?;
+        input.take_into(self.feedforward.as_mut_slice())?;
         self.riccati = if input.take_bool()? {
             Some(with_problem_size!(NM, N, U, N2, Variant => {
                 let _ = (U, N2);
