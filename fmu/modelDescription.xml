@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{536c7110-5307-9c14-993c-73666e6df458}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{d08bbd54-88db-daa8-d013-e9527b8c52c0}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (the parameter `controller` picks the law)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="kg">
@@ -67,6 +67,7 @@
         <Item name="mbdf" value="1" description="minimum base deflection force: drive the base reaction to zero (paper eq 21)"/>
         <Item name="bedp" value="2" description="base energy dissipation path: drive the base reaction to G qd_b (eq 29)"/>
         <Item name="lqr" value="3" description="LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)"/>
+        <Item name="coupled" value="4" description="LQR on the whole closed loop, self-motion included: the null-space acceleration that minimises base energy with a posture anchor"/>
       </Enumeration>
     </SimpleType>
     <SimpleType name="ReferenceSource" description="Where the end-effector reference comes from">
@@ -84,7 +85,7 @@
   </LogCategories>
   <DefaultExperiment startTime="0" stopTime="100" stepSize="0.001"/>
   <ModelVariables>
-    <ScalarVariable name="controller" valueReference="0" description="Null-space reaction-control law: none (0), mbdf (1), bedp (2), lqr (3)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="controller" valueReference="0" description="Null-space reaction-control law: none (0), mbdf (1), bedp (2), lqr (3), coupled (4)" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="Law" start="3"/>
     </ScalarVariable>
     <ScalarVariable name="reference_source" valueReference="1" description="End-effector reference: internal figure_eight (0) or the external inputs x_d..ay_d (1)" causality="parameter" variability="fixed" initial="exact">

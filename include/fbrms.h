@@ -66,6 +66,11 @@
 #define FBRMS_LAW_LQR 3
 
 /**
+ * Law code: LQR on the whole closed loop, self-motion included (beyond the paper).
+ */
+#define FBRMS_LAW_COUPLED 4
+
+/**
  * Most base-energy checkpoints a run reports.
  */
 #define FBRMS_MAX_CHECKPOINTS 4
@@ -196,6 +201,27 @@ typedef struct {
    * LQR's reaction weight `W = w I`, 1/(N^2 s) (> 0).
    */
   double lqr_weight;
+  /**
+   * COUPLED's weight on the self-motion's displacement from the start posture, J/rad^2 (> 0).
+   */
+  double coupled_posture_weight;
+  /**
+   * COUPLED's weight on the self-motion's rate, J s^2/rad^2 (>= 0).
+   */
+  double coupled_posture_rate_weight;
+  /**
+   * COUPLED's weight on its input, the null-space acceleration, J s^4/rad^2 (> 0).
+   */
+  double coupled_input_weight;
+  /**
+   * COUPLED's time between re-linearisations, s (>= 0). A controller handle has no clock
+   * and re-linearises at every `fbrms_controller_torque`; simulations use this period.
+   */
+  double coupled_refresh_period;
+  /**
+   * COUPLED's scale of the feedforward of the reference's drift, in [0, 1] (1 by default).
+   */
+  double coupled_feedforward;
 } FbrmsGains;
 
 /**
@@ -348,7 +374,8 @@ const char *fbrms_status_name(int32_t status);
 /**
  * Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
  * `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`), `G = diag(1500, 1000, 500)`,
- * `W = 1e-3`. For another arm size set `joint_damping_count` and the damping values.
+ * `W = 1e-3`, and COUPLED's defaults (see `GainParams`). For another arm size set
+ * `joint_damping_count` and the damping values.
  * Thread-safe.
  *
  * # Safety
@@ -358,8 +385,9 @@ FbrmsStatus fbrms_gains_default(FbrmsGains *gains);
 
 /**
  * Creates a controller for `model` with null-space law `law` (`FBRMS_LAW_NONE`, `_MBDF`,
- * `_BEDP` or `_LQR`) and `gains` (`joint_damping_count` must equal the model's `n_m`).
- * The reaction laws need `n_m >= 3`; LQR needs every base stiffness positive.
+ * `_BEDP`, `_LQR` or `_COUPLED`) and `gains` (`joint_damping_count` must equal the model's
+ * `n_m`). The other laws than NONE need `n_m >= 3`; LQR and COUPLED need every base
+ * stiffness positive. COUPLED re-linearises at every call here (the handle has no clock).
  *
  * `controller` (out): a new handle for `fbrms_controller_free`, NULL on failure. The model
  * and gains are copied: they may be changed or freed afterwards. Thread-safe given

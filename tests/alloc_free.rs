@@ -59,13 +59,17 @@ fn control_and_plant_evaluations_allocate_nothing() {
     for law in Law::ALL {
         let mut ctl = Controller::new(&model, law, &GainParams::default(), ControllerConfig::default()).unwrap();
         let mut data = Data::new();
-        ctl.compute(&model, &mut data, &state, &reference, 0.0).unwrap();
+        // The first evaluation solves the Riccati equations cold (LQR, COUPLED's sign function).
+        let (n, result) = allocations_in(|| ctl.compute(&model, &mut data, &state, &reference, 0.0).map(|_| ()));
+        result.unwrap();
+        assert_eq!(n, 0, "{law}: {n} allocations in the first (cold) evaluation");
         let (n, result) = allocations_in(|| {
             let mut s = state;
             for k in 0..1000 {
-                // Different states, so that LQR's Riccati update really iterates.
+                // Different states, so that the Riccati updates really iterate, and a clock, so
+                // that COUPLED re-linearises on its period.
                 s.q.arm[1] = state.q.arm[1] + 1e-4 * k as f64;
-                let tau = ctl.compute(&model, &mut data, &s, &reference, 0.0)?.tau;
+                let tau = ctl.compute(&model, &mut data, &s, &reference, 1e-3 * k as f64)?.tau;
                 forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros())?;
                 compute_all_terms(&model, &mut data, &s);
             }
@@ -73,6 +77,9 @@ fn control_and_plant_evaluations_allocate_nothing() {
         });
         result.unwrap();
         assert_eq!(n, 0, "{law}: {n} allocations in 1000 control + plant evaluations");
+        if let Some(coupled) = ctl.coupled() {
+            assert!(coupled.refreshes() >= 40 && coupled.riccati_stats().unwrap().warm_iterations > 0, "the COUPLED path under test never re-solved: {:?}", coupled.riccati_stats());
+        }
     }
     let stats = {
         let mut ctl = Controller::new(&model, Law::Lqr, &GainParams::default(), ControllerConfig::default()).unwrap();

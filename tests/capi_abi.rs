@@ -127,7 +127,11 @@ fn error_paths_return_their_status_and_message() {
     let gains = default_gains();
     let mut ctrl = ptr::null_mut();
     assert_eq!(unsafe { fbrms_controller_new(m, 7, &gains, &mut ctrl) }, FbrmsStatus::BadLaw);
-    assert!(last_message().contains("law code 7"));
+    assert!(last_message().contains("law code 7") && last_message().contains("FBRMS_LAW_COUPLED (4)"), "{}", last_message());
+    let mut bad = gains;
+    bad.coupled_input_weight = 0.0;
+    assert_eq!(unsafe { fbrms_controller_new(m, FBRMS_LAW_COUPLED, &bad, &mut ctrl) }, FbrmsStatus::InvalidParameter);
+    assert!(last_message().contains("coupled_input_weight"), "{}", last_message());
     let mut short = gains;
     short.joint_damping_count = 2;
     assert_eq!(unsafe { fbrms_controller_new(m, FBRMS_LAW_LQR, &short, &mut ctrl) }, FbrmsStatus::WrongSize);
@@ -163,7 +167,8 @@ fn controller_torque_is_the_core_controller() {
         assert_eq!(unsafe { fbrms_controller_new(m, law.code(), &gains, &mut ctrl) }, FbrmsStatus::Ok);
         let mut core = fbrms::Controller::<3>::new(&model, law, &fbrms::GainParams::default(), Default::default()).unwrap();
         let reference = fbrms::TaskPoint { position: xd.into(), velocity: vd.into(), acceleration: ad.into() };
-        // Twice: the LQR's second call starts from the first call's Riccati solution.
+        // Twice: the LQR's second call starts from the first call's Riccati solution (COUPLED's
+        // handle re-linearises at every call, at the same state here, and must agree).
         for _ in 0..2 {
             let mut tau = [0.0; 3];
             let status = unsafe { fbrms_controller_torque(ctrl, q.as_ptr(), qd.as_ptr(), xd.as_ptr(), vd.as_ptr(), ad.as_ptr(), tau.as_mut_ptr()) };
@@ -202,7 +207,7 @@ fn abi_run(law: Law, steps: u64) -> FbrmsMetrics {
 #[test]
 fn simulation_equals_the_rust_scenario_run() {
     let steps = 3000;
-    for law in [Law::None, Law::Lqr] {
+    for law in [Law::None, Law::Lqr, Law::Coupled] {
         let abi = abi_run(law, steps);
         let params = RunParams::default();
         let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();

@@ -33,13 +33,13 @@ fn per_call_paths_do_not_allocate() {
     });
     assert_eq!(n, 0, "model functions allocated {n} times");
 
-    for law in [FBRMS_LAW_NONE, FBRMS_LAW_MBDF, FBRMS_LAW_BEDP, FBRMS_LAW_LQR] {
+    for law in [FBRMS_LAW_NONE, FBRMS_LAW_MBDF, FBRMS_LAW_BEDP, FBRMS_LAW_LQR, FBRMS_LAW_COUPLED] {
         let mut ctrl = ptr::null_mut();
         assert_eq!(unsafe { fbrms_controller_new(m, law, &gains, &mut ctrl) }, FbrmsStatus::Ok);
         let (x_d, v, acc) = (x, [0.01, 0.0], [0.0, 0.02]);
         let mut out = [0.0; 3];
         let mut diag = std::mem::MaybeUninit::uninit();
-        // The first LQR call solves the Riccati equation from scratch; count the updates after it.
+        // The first LQR or COUPLED call solves its Riccati equation from scratch; count the updates after it.
         assert_eq!(unsafe { fbrms_controller_torque(ctrl, q.as_ptr(), qd.as_ptr(), x_d.as_ptr(), v.as_ptr(), acc.as_ptr(), out.as_mut_ptr()) }, FbrmsStatus::Ok);
         let (n, ()) = allocations_in(|| unsafe {
             let mut qk = q;

@@ -9,7 +9,7 @@ use serde_json::Value;
 mod cli;
 use cli::*;
 
-const LAWS: [&str; 4] = ["none", "mbdf", "bedp", "lqr"];
+const LAWS: [&str; 5] = ["none", "mbdf", "bedp", "lqr", "coupled"];
 
 fn csv_rows(path: &Path) -> (String, usize) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -18,10 +18,10 @@ fn csv_rows(path: &Path) -> (String, usize) {
     (header, lines.count())
 }
 
-/// The whole scenario: 4 x 100 s tracking plus 4 x 60 s free vibration, about 2 s of CPU in
+/// The whole scenario: 5 x 100 s tracking plus 5 x 60 s free vibration, about 2 s of CPU in
 /// release. A debug build simulates some thirty times slower, so there it is left out.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "simulates 640 s; run with --release")]
+#[cfg_attr(debug_assertions, ignore = "simulates 800 s; run with --release")]
 fn paper_writes_exact_metrics_series_and_figures() {
     let out = scratch("cli_paper", "full");
     let o = fbrms(&["paper", "--out", out.to_str().unwrap()]);
@@ -59,12 +59,12 @@ fn paper_writes_exact_metrics_series_and_figures() {
     {
         let svg = std::fs::read_to_string(out.join(format!("{figure}.svg"))).unwrap_or_else(|e| panic!("{figure}: {e}"));
         assert!(svg.starts_with("<svg"), "{figure}");
-        for label in ["MBDF", "BEDP", "LQR", "NONE"] {
+        for label in ["MBDF", "BEDP", "LQR", "NONE", "COUPLED"] {
             assert!(svg.contains(label), "{figure} lacks the legend entry {label}");
         }
-        assert!(svg.matches("<polyline").count() >= 4, "{figure} has too few curves");
+        assert!(svg.matches("<polyline").count() >= 5, "{figure} has too few curves");
     }
-    for heading in ["Tracking", "Free vibration", "NONE", "MBDF", "BEDP", "LQR", "metrics.json"] {
+    for heading in ["Tracking", "Free vibration", "NONE", "MBDF", "BEDP", "LQR", "COUPLED (beyond the paper)", "metrics.json"] {
         assert!(stdout.contains(heading), "{heading} missing from the output");
     }
 }

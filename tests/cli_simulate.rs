@@ -186,7 +186,7 @@ const FOUR_LINKS: &str = r#"{
 fn a_four_link_arm_from_the_parameter_file_runs() {
     let dir = scratch("cli_simulate", "four");
     let params = write_params(&dir, FOUR_LINKS);
-    for law in ["none", "lqr"] {
+    for law in ["none", "lqr", "coupled"] {
         let o = fbrms(&["simulate", "--law", law, "--params", &params, "--duration", "1", "--out", dir.to_str().unwrap()]);
         assert!(o.status.success(), "{law}: {}", stderr(&o));
         assert!(stdout(&o).contains("4 links"));

@@ -90,7 +90,9 @@ fn simulation_step_is_rk4_with_the_held_torque() {
         }
         // The held torque really is the controller's output at the step's start state.
         let snap = sim.snapshot();
-        let mut controller = fbrms::Controller::new(&model, law, &params.gains, sim.config().controller).unwrap();
+        // COUPLED's output depends on its history (start posture, basis, held gain): a copy of
+        // the running controller, evaluated again at the same time, must give the same torque.
+        let mut controller = if law == Law::Coupled { sim.controller().clone() } else { fbrms::Controller::new(&model, law, &params.gains, sim.config().controller).unwrap() };
         let mut data = Data::new();
         let out = controller.compute(&model, &mut data, snap.state, snap.reference, snap.time).unwrap();
         // A fresh LQR solves its Riccati equation cold, the running one keeps P within 1e-6.

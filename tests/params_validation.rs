@@ -102,6 +102,13 @@ fn bad_gains_and_run_settings_are_refused() {
     assert_eq!(invalid_name(g(|p| p.joint_damping[1] = -1.0)), "joint_damping");
     assert_eq!(invalid_name(g(|p| p.energy_gain[0] = -1.0)), "energy_gain");
     assert_eq!(invalid_name(g(|p| p.lqr_weight = 0.0)), "lqr_weight");
+    assert_eq!(invalid_name(g(|p| p.coupled_posture_weight = 0.0)), "coupled_posture_weight");
+    assert_eq!(invalid_name(g(|p| p.coupled_posture_rate_weight = -1.0)), "coupled_posture_rate_weight");
+    assert_eq!(invalid_name(g(|p| p.coupled_input_weight = 0.0)), "coupled_input_weight");
+    assert_eq!(invalid_name(g(|p| p.coupled_refresh_period = -0.01)), "coupled_refresh_period");
+    assert_eq!(invalid_name(g(|p| p.coupled_feedforward = 1.5)), "coupled_feedforward");
+    assert_eq!(non_finite_name(g(|p| p.coupled_input_weight = f64::NAN)), "coupled_input_weight");
+    assert_eq!(non_finite_name(g(|p| p.coupled_refresh_period = f64::INFINITY)), "coupled_refresh_period");
     assert_eq!(non_finite_name(g(|p| p.kp = f64::NAN)), "kp");
     assert_eq!(non_finite_name(g(|p| p.joint_damping[2] = f64::NAN)), "joint_damping");
 
@@ -136,6 +143,9 @@ fn json_round_trips_and_bad_json_is_refused() {
     assert_eq!(partial.gains.kp, 150.0);
     assert_eq!(partial.gains.kd, GainParams::default().kd);
     assert_eq!(partial.system, SystemParams::default());
+    // A file written before COUPLED's gains existed still loads, with their defaults.
+    let old = RunParams::from_json(r#"{"gains": {"kp": 200.0, "kd": 14.14, "joint_damping": [195.0, 130.0, 104.0], "energy_gain": [1500.0, 1000.0, 500.0], "lqr_weight": 0.001}}"#).unwrap();
+    assert_eq!(old.gains, GainParams::default());
 
     for bad in ["{", "", "[1, 2]", r#"{"duration": "long"}"#, r#"{"durration": 10.0}"#, r#"{"system": {"base": {"mass": 1.0}}}"#] {
         assert!(matches!(RunParams::from_json(bad), Err(Error::Json(_))), "accepted {bad:?}");

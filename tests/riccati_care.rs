@@ -215,3 +215,111 @@ fn lyapunov_solver_matches_the_kronecker_form_on_both_paths() {
     marginal.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
     assert!(solve_lyapunov(&marginal, &Matrix6::identity()).is_none());
 }
+
+/// The real Schur form against nalgebra's eigenvalues, on random matrices, a companion-like
+/// non-normal one and the coupled loop's hard case (two close complex pairs of a non-normal
+/// matrix, which took 41 Francis steps on one window).
+#[test]
+fn real_schur_form_agrees_with_nalgebra() {
+    fn check<const N: usize>(a: &nalgebra::SMatrix<f64, N, N>) {
+        let s = fbrms::schur::RealSchur::new(a).expect("converges");
+        assert!((s.u * s.t * s.u.transpose() - a).norm() <= 1e-12 * a.norm());
+        let ours = s.eigenvalues();
+        for l in DMatrix::from_column_slice(N, N, a.as_slice()).complex_eigenvalues().iter() {
+            let closest = ours.iter().map(|m| (m - l).norm()).fold(f64::INFINITY, f64::min);
+            // Both are backward stable: eigenvalues agree to rounding of ||A|| times their conditioning.
+            assert!(closest <= 1e-9 * a.norm(), "eigenvalue {l} missing from {ours:?}");
+        }
+    }
+    let mut rng = Rng::new(17);
+    for _ in 0..50 {
+        check(&nalgebra::SMatrix::<f64, 12, 12>::from_fn(|_, _| rng.range(-1.0, 1.0)));
+        check(&nalgebra::SMatrix::<f64, 18, 18>::from_fn(|r, c| rng.range(-1.0, 1.0) * 10f64.powi((r as i32 - c as i32) / 3)));
+    }
+    check(&nalgebra::SMatrix::<f64, 12, 12>::from_column_slice(&HARD_CLOSED_LOOP));
+}
+
+/// Bartels-Stewart on the Schur form against the Kronecker form, on the coupled law's sizes.
+#[test]
+fn bartels_stewart_lyapunov_matches_the_kronecker_form() {
+    let mut rng = Rng::new(23);
+    for _ in 0..20 {
+        let a = nalgebra::SMatrix::<f64, 14, 14>::from_fn(|r, c| if r == c { -4.0 } else { 0.0 }) + nalgebra::SMatrix::<f64, 14, 14>::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let half = nalgebra::SMatrix::<f64, 14, 14>::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let m = half * half.transpose();
+        let schur = fbrms::schur::RealSchur::new(&a).unwrap();
+        let x = fbrms::care::solve_lyapunov(&schur, &m).unwrap();
+        let want = lyapunov_by_kronecker(&DMatrix::from_column_slice(14, 14, a.as_slice()), &DMatrix::from_column_slice(14, 14, m.as_slice()));
+        let err = common::rel_diff(&DMatrix::from_column_slice(14, 14, x.as_slice()), &want);
+        assert!(err < 1e-10, "Lyapunov solution off by {err:e}");
+    }
+}
+
+/// Along the full 100 s COUPLED scenario, the P behind every refresh's gain is within the
+/// promised 1e-6 of the stabilizing solution of that refresh's Riccati equation, found here
+/// independently by the sign function on dense matrices.
+#[test]
+fn coupled_riccati_solution_is_accurate_at_every_refresh_of_the_scenario() {
+    let params = RunParams::default();
+    let mut sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    let mut checked = 0;
+    let mut last = 0;
+    let check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64)| {
+        let law = sim.controller().coupled().unwrap();
+        let sys = law.system().unwrap();
+        let n = sys.dim;
+        let (a, b, q) = (DMatrix::from_fn(n, n, |r, c| sys.a[(r, c)]), DMatrix::from_fn(n, sys.inputs, |r, c| sys.b[(r, c)]), DMatrix::from_fn(n, n, |r, c| sys.q[(r, c)]));
+        let reference = care_by_sign_function(&a, &b, &q, sys.r);
+        let used = DMatrix::from_fn(n, n, |r, c| law.solution().unwrap()[(r, c)]);
+        let err = (&used - &reference).norm() / reference.norm();
+        if err > worst.0 {
+            *worst = (err, sim.time());
+        }
+        // And the gain in use is this P's.
+        let gain = DMatrix::from_fn(sys.inputs, n, |r, c| law.gain()[(r, c)]);
+        assert!((gain - b.transpose() * &used / sys.r).norm() <= 1e-12 * used.norm());
+    };
+    while sim.time() < params.duration - 1e-9 {
+        sim.step().unwrap();
+        let refreshes = sim.controller().coupled().unwrap().refreshes();
+        if refreshes != last {
+            last = refreshes;
+            check(&sim, &mut worst);
+            checked += 1;
+        }
+    }
+    let stats = sim.controller().riccati_stats().unwrap();
+    println!("COUPLED 100 s: {checked} refreshes checked, max relative error of P {:.3e} at t = {:.3} s, stats {stats:?}", worst.0, worst.1);
+    assert!(checked >= 4999, "{checked} refreshes");
+    assert!(worst.0 <= 1e-6, "P off by {:e} at t = {}", worst.0, worst.1);
+}
+
+/// The closed loop `A - B K` of a Newton step inside a coupled-law cold solve (free vibration,
+/// q_phi = 2000) whose 4x4 window of two close complex pairs needed 41 Francis steps.
+const HARD_CLOSED_LOOP: [f64; 144] = [
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    -9.928590291289087, 115.65097792772433, -172.3990352900546, -0.22327301858915466, 0.004533624563568333, -122.5248908141495,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    -5.418737956088028, 82.04907241497678, -124.61899324518293, -0.008754140002488444, 0.045939395045638376, -89.37321028004193,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    -108.29405304292078, 1948.5762043861107, -2866.244685645652, -0.007964766746883291, 0.04471844992288073, -1958.9660195562708,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    151.83915575398822, 151.2033513273705, -192.4437951427642, -199.77672698141083, -0.004533624563370981, -52.57389964823222,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    -97.60230639753301, -501.5103676308853, 659.7479435569148, 0.00875414000248665, -200.04593939504613, -150.4693049325027,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    -8.32867351611556, 135.8362273950388, -202.07729694183465, -0.1187373063837624, 0.0038424886444775514, -142.60188641458564,
+    1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    4.873516601581239, -84.43598672092573, 125.6111429778926, 0.5916119985300455, 0.18233542644185727, 89.02247375776655,
+    0.0, 1.0, 0.0, 0.0, 0.0, 0.0,
+    3.6094903970112155, -57.73767083245892, 85.91027195558075, -0.008534265400856618, 0.011543977081196168, 60.692617124810205,
+    0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+    -11.243043835999606, 179.39376409473982, -266.90378014992956, 0.14670930771910784, 0.08557698359127193, -188.31058746375584,
+    0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+    13.129885727292224, -21.191150977906354, 33.85173826802975, -14.73161199853006, -0.18233542644206782, 29.498670485831404,
+    0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+    13.377710611534727, -360.75046585645356, 530.6384633248365, 0.00853426540080956, -14.151543977081879, 331.176628728503,
+    0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    -9.10682015610157, 144.894791067714, -215.69121029730616, -0.18977481699942272, -0.3091160757036286, -153.22691754479655,
+];

@@ -191,3 +191,63 @@ fn a_figure_ten_percent_larger_stops_the_reaction_laws_with_an_error() {
         assert!(finite, "{law}: the simulation kept a non-finite state");
     }
 }
+
+/// COUPLED (beyond the paper) on the reference scenario: the figures the issue asks for.
+#[test]
+fn coupled_law_shakes_the_base_less_than_doing_nothing() {
+    let params = RunParams::default();
+    let run = |law: Law| {
+        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        sim.run_until(params.duration, |_| {}).unwrap();
+        sim.metrics()
+    };
+    let (coupled, none) = std::thread::scope(|s| {
+        let c = s.spawn(|| run(Law::Coupled));
+        let n = s.spawn(|| run(Law::None));
+        (c.join().unwrap(), n.join().unwrap())
+    });
+    println!(
+        "COUPLED: RMS {:.4} mm, peak base translation {:.2} mm (NONE {:.2}), integral of E_b {:.3} J s (NONE {:.3}), E_b(100 s) {:.3e} J",
+        coupled.rms_error * 1e3,
+        coupled.peak_base_translation * 1e3,
+        none.peak_base_translation * 1e3,
+        coupled.base_energy_integral,
+        none.base_energy_integral,
+        coupled.base_energy_at(100.0).unwrap()
+    );
+    assert!(coupled.rms_error <= 0.2e-3, "RMS {} mm", coupled.rms_error * 1e3);
+    assert!(coupled.peak_base_translation < none.peak_base_translation && coupled.peak_base_translation <= 0.060, "peak {} mm", coupled.peak_base_translation * 1e3);
+    assert!(coupled.base_energy_integral <= 30.0, "integral {} J s", coupled.base_energy_integral);
+    assert!(coupled.base_energy_at(100.0).unwrap() <= 1e-9);
+
+    let mut free = scenario::free_vibration::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    free.run_until(scenario::FREE_VIBRATION_DURATION, |_| {}).unwrap();
+    let m = free.metrics();
+    println!("COUPLED free vibration: integral of E_b {:.4} J s, E_b(60 s) {:.3e} J", m.base_energy_integral, m.base_energy_at(60.0).unwrap());
+    assert!(m.base_energy_integral <= 0.7, "free vibration integral {} J s", m.base_energy_integral);
+}
+
+/// The figure 10 % larger, on which the paper's laws stop: COUPLED runs it to the end, tracking
+/// well and leaving less base energy than NONE.
+#[test]
+fn coupled_law_runs_the_figure_ten_percent_larger() {
+    let mut params = RunParams::default();
+    params.trajectory.amplitude_x = 0.33;
+    params.trajectory.amplitude_y = 0.88;
+    let mut sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    sim.run_until(params.duration, |_| {}).unwrap();
+    let m = sim.metrics();
+    let mut none = scenario::tracking::<3>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+    none.run_until(params.duration, |_| {}).unwrap();
+    println!(
+        "10 % larger figure: COUPLED RMS {:.4} mm, peak {:.2} mm, integral {:.3} J s, peak torque {:.1?} N m (NONE integral {:.3} J s)",
+        m.rms_error * 1e3,
+        m.peak_base_translation * 1e3,
+        m.base_energy_integral,
+        m.peak_torque.as_slice(),
+        none.metrics().base_energy_integral
+    );
+    assert_eq!(m.samples, 100_001);
+    assert!(m.rms_error < 0.3e-3 && m.base_energy_integral < none.metrics().base_energy_integral);
+    assert!(m.peak_torque.iter().all(|t| *t < 400.0), "a torque spike: {:?}", m.peak_torque);
+}

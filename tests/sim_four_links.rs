@@ -56,3 +56,21 @@ fn the_cutoff_keeps_the_strong_directions_as_an_exact_pseudo_inverse_of_them() {
         assert!((t.pinv - expected).norm() < 1e-12, "cutoff {cutoff}");
     }
 }
+
+/// COUPLED needs no pseudo-inverse of `H_bm S`, so it runs the 4-link arm with the exact
+/// floor where the reaction laws refuse, its 2-D null space weighted as a whole. On this arm
+/// NONE already deflects the base little during the figure (its integral is a third of the
+/// 3-link arm's); COUPLED matches it there (within 5 %) and removes the rest after.
+#[test]
+fn the_coupled_law_runs_the_four_link_arm_without_a_cutoff() {
+    let params = RunParams::from_json(FOUR_LINKS).unwrap();
+    let mut sim = scenario::tracking::<4>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    sim.run_until(params.duration, |_| {}).unwrap();
+    let m = sim.metrics();
+    let mut none = scenario::tracking::<4>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+    none.run_until(params.duration, |_| {}).unwrap();
+    let n = none.metrics();
+    println!("4 links: COUPLED RMS {:.4} mm, integral {:.3} J s, E_b(100 s) {:.3e} J; NONE integral {:.3} J s", m.rms_error * 1e3, m.base_energy_integral, m.base_energy_at(100.0).unwrap(), n.base_energy_integral);
+    assert!(m.rms_error < 1e-3);
+    assert!(m.base_energy_integral < 1.05 * n.base_energy_integral && m.base_energy_at(100.0).unwrap() < 1e-3 * n.base_energy_at(100.0).unwrap());
+}

@@ -338,7 +338,7 @@ fn description_with_guid(guid: String) -> ModelDescription {
         fmi_version: "2.0",
         model_name: "FBRMS",
         guid,
-        description: "Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)",
+        description: "Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (the parameter `controller` picks the law)",
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("fbrms {}", env!("CARGO_PKG_VERSION")),
         naming: "structured",
