@@ -15,7 +15,7 @@ from fmpy.fmi2 import FMU2Slave
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FMU = pathlib.Path(os.environ.get("FBRMS_FMU", ROOT / "out" / "fmu" / "FBRMS.fmu"))
 NATIVE_DIR = pathlib.Path(os.environ.get("FBRMS_NATIVE_DIR", ROOT / "out" / "fmu-native"))
-LAWS = ["none", "mbdf", "bedp", "lqr"]
+LAWS = ["none", "mbdf", "bedp", "lqr", "coupled"]
 LAW_CODE = {law: i for i, law in enumerate(LAWS)}
 # simulate_fmu must never hang a CI job (an FMU that discards forever would).
 TIMEOUT_S = 300

@@ -43,6 +43,7 @@ def test_each_law_matches_the_native_run(fmu_runs, law):
 def test_laws_differ_as_the_paper_says(fmu_runs):
     integral = {law: fmu_runs[law]["base_energy_integral"][-1] for law in LAWS}
     assert integral["lqr"] < integral["bedp"] < integral["mbdf"], integral
+    assert integral["coupled"] < integral["none"], "COUPLED (beyond the paper) shakes the base less than doing nothing"
     for law in LAWS:
         assert np.sqrt(np.mean(fmu_runs[law]["tracking_error"] ** 2)) < 1e-3, "all laws track well under a millimetre (RMS)"
 
