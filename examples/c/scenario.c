@@ -20,7 +20,7 @@ static int report(FbrmsStatus status, const char *what) {
 int main(int argc, char **argv) {
     const double dt = 1e-3;
     const double seconds = argc > 1 ? atof(argv[1]) : 100.0;
-    const char *names[] = {"NONE", "MBDF", "BEDP", "LQR"};
+    const char *names[] = {"NONE", "MBDF", "BEDP", "LQR", "COUPLED"};
     FbrmsModel *model = NULL;
     FbrmsGains gains;
     int law, failures = 0;
@@ -34,9 +34,9 @@ int main(int argc, char **argv) {
         return 1;
     }
     printf("fbrms %s: scenario tracking over %.1f s, dt = %g s\n", fbrms_version(), seconds, dt);
-    printf("%-5s %10s %10s %12s %12s %12s %12s %12s\n", "law", "rms mm", "max mm", "base mm", "base mrad",
+    printf("%-7s %10s %10s %12s %12s %12s %12s %12s\n", "law", "rms mm", "max mm", "base mm", "base mrad",
            "E_b(40) J", "E_b(end) J", "int E_b J s");
-    for (law = FBRMS_LAW_NONE; law <= FBRMS_LAW_LQR; ++law) {
+    for (law = FBRMS_LAW_NONE; law <= FBRMS_LAW_COUPLED; ++law) {
         FbrmsSim *sim = NULL;
         FbrmsMetrics m;
         if (report(fbrms_sim_new(model, law, &gains, dt, &sim), "fbrms_sim_new")) {
@@ -55,7 +55,7 @@ int main(int argc, char **argv) {
             failures += report(status, "fbrms_sim_step");
         }
         if (!report(fbrms_sim_metrics(sim, &m), "fbrms_sim_metrics")) {
-            printf("%-5s %10.4f %10.4f %12.3f %12.4f ", names[law], m.rms_error * 1e3, m.max_error * 1e3,
+            printf("%-7s %10.4f %10.4f %12.3f %12.4f ", names[law], m.rms_error * 1e3, m.max_error * 1e3,
                    m.peak_base_translation * 1e3, m.peak_base_rotation * 1e3);
             if (m.checkpoint_reached[0]) {
                 printf("%12.5f ", m.checkpoint_energy[0]);

@@ -40,8 +40,8 @@ int main(int argc, char** argv) try {
     ok(fbrms_gains_default(&gains), "fbrms_gains_default");
 
     std::printf("fbrms %s: scenario tracking over %.1f s through the C ABI\n", fbrms_version(), seconds);
-    const char* names[] = {"NONE", "MBDF", "BEDP", "LQR"};
-    for (int law = FBRMS_LAW_NONE; law <= FBRMS_LAW_LQR; ++law) {
+    const char* names[] = {"NONE", "MBDF", "BEDP", "LQR", "COUPLED"};
+    for (int law = FBRMS_LAW_NONE; law <= FBRMS_LAW_COUPLED; ++law) {
         FbrmsSim* raw_sim = nullptr;
         ok(fbrms_sim_new(model.get(), law, &gains, dt, &raw_sim), "fbrms_sim_new");
         Sim sim(raw_sim, &fbrms_sim_free);

@@ -107,7 +107,7 @@ static void test_control_and_sim(void) {
     CHECK_OK(fbrms_model_new_default(&model));
     CHECK_OK(fbrms_gains_default(&gains));
     CHECK_OK(fbrms_model_end_effector(model, q, x));
-    for (law = FBRMS_LAW_NONE; law <= FBRMS_LAW_LQR; ++law) {
+    for (law = FBRMS_LAW_NONE; law <= FBRMS_LAW_COUPLED; ++law) {
         CHECK_OK(fbrms_controller_new(model, law, &gains, &ctrl));
         CHECK(fbrms_controller_diagnostics(ctrl, &diag) == FBRMS_STATUS_NOT_READY);
         CHECK_OK(fbrms_controller_torque(ctrl, q, qd, x, zero, zero, tau));

@@ -365,9 +365,9 @@ void error_paths_return_status_and_message() {
     FbrmsGains g;
     CHECK_OK(fbrms_gains_default(&g));
     FbrmsController* ctrl = reinterpret_cast<FbrmsController*>(&g);  // must be overwritten with NULL
-    CHECK(fbrms_controller_new(m.ptr, 4, &g, &ctrl) == FBRMS_STATUS_BAD_LAW);
+    CHECK(fbrms_controller_new(m.ptr, FBRMS_LAW_COUPLED + 1, &g, &ctrl) == FBRMS_STATUS_BAD_LAW);
     CHECK(ctrl == nullptr);
-    CHECK(message_has("law code 4"));
+    CHECK(message_has("law code 5"));
     CHECK(fbrms_controller_new(m.ptr, -1, &g, &ctrl) == FBRMS_STATUS_BAD_LAW);
     FbrmsSim* sim = nullptr;
     CHECK(fbrms_sim_new(m.ptr, 17, &g, 1e-3, &sim) == FBRMS_STATUS_BAD_LAW);
