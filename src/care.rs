@@ -45,17 +45,12 @@ pub fn solve_lyapunov_quasi_triangular<const N: usize>(t: &SMatrix<f64, N, N>, c
         for &(js, jsz) in &blocks[bi..count] {
             // Right-hand side: -C_ij - sum_{r < is} T_ri^T Y_rj - sum_{r < js} Y_ir T_rj.
             let mut rhs = [[0.0; 2]; 2];
-            for a in 0..isz {
-                for b in 0..jsz {
+            for (a, row) in rhs.iter_mut().enumerate().take(isz) {
+                for (b, entry) in row.iter_mut().enumerate().take(jsz) {
                     let (i, j) = (is + a, js + b);
-                    let mut s = -c[(i, j)];
-                    for r in 0..is {
-                        s -= t[(r, i)] * y[(r, j)];
-                    }
-                    for r in 0..js {
-                        s -= y[(i, r)] * t[(r, j)];
-                    }
-                    rhs[a][b] = s;
+                    let earlier_rows: f64 = (0..is).map(|r| t[(r, i)] * y[(r, j)]).sum();
+                    let earlier_columns: f64 = (0..js).map(|r| y[(i, r)] * t[(r, j)]).sum();
+                    *entry = -c[(i, j)] - earlier_rows - earlier_columns;
                 }
             }
             let block = solve_small_sylvester(t, (is, isz), (js, jsz), rhs)?;
@@ -90,15 +85,17 @@ fn solve_small_sylvester<const N: usize>(t: &SMatrix<f64, N, N>, (is, isz): (usi
     }
     for k in 0..n {
         let pivot = (k..n).max_by(|&r, &s| op[r][k].abs().total_cmp(&op[s][k].abs()))?;
-        if !(op[pivot][k].abs() > 0.0) {
+        let largest = op[pivot][k].abs();
+        if largest.is_nan() || largest == 0.0 {
             return None;
         }
         op.swap(k, pivot);
         x.swap(k, pivot);
+        let pivot_row = op[k];
         for r in k + 1..n {
-            let f = op[r][k] / op[k][k];
-            for c in k..n {
-                op[r][c] -= f * op[k][c];
+            let f = op[r][k] / pivot_row[k];
+            for (entry, p) in op[r].iter_mut().zip(pivot_row).skip(k).take(n - k) {
+                *entry -= f * p;
             }
             x[r] -= f * x[k];
         }
@@ -128,7 +125,7 @@ fn invert<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<(SMatrix<f64, M, M>,
     for k in 0..M {
         let pivot = (k..M).max_by(|&r, &s| a[(r, k)].abs().total_cmp(&a[(s, k)].abs()))?;
         let p = a[(pivot, k)];
-        if !(p.abs() > 0.0) {
+        if p.is_nan() || p == 0.0 {
             return None;
         }
         a.swap_rows(k, pivot);
@@ -157,7 +154,8 @@ fn solve_linear<const M: usize>(m: &SMatrix<f64, M, M>, b: &SVector<f64, M>) -> 
     let (mut a, mut x) = (*m, *b);
     for k in 0..M {
         let pivot = (k..M).max_by(|&r, &s| a[(r, k)].abs().total_cmp(&a[(s, k)].abs()))?;
-        if !(a[(pivot, k)].abs() > 0.0) {
+        let largest = a[(pivot, k)].abs();
+        if largest.is_nan() || largest == 0.0 {
             return None;
         }
         a.swap_rows(k, pivot);
@@ -230,7 +228,8 @@ impl<const N: usize, const U: usize> Care<N, U> {
         let k = self.gain(p);
         let closed = self.a - self.b * k;
         let schur = RealSchur::new(&closed)?;
-        if !(schur.spectral_abscissa() < 0.0) {
+        let abscissa = schur.spectral_abscissa();
+        if abscissa.is_nan() || abscissa >= 0.0 {
             return None;
         }
         let m = self.q + k.transpose() * k * self.r;

@@ -154,7 +154,9 @@ pub(crate) enum Action<const NM: usize> {
     NullSpace(SVector<f64, NM>),
 }
 
-/// Each law's gains and state.
+/// Each law's gains and state (one per controller: the variants' sizes do not matter; COUPLED's
+/// kilobytes are boxed so that the others stay small).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum LawState<const NM: usize> {
     None,
@@ -287,7 +289,7 @@ impl<const NM: usize> Controller<NM> {
         let (xi, target) = match self.state.act(&evaluation)? {
             Action::Nothing => (SVector::zeros(), None),
             Action::Reaction(target) => {
-                if !(relative_health >= self.config.relative_health_floor) {
+                if relative_health.is_nan() || relative_health < self.config.relative_health_floor {
                     return Err(Error::RedundancySingular { time, health: reaction.health, floor: self.config.relative_health_floor * h_bm_norm });
                 }
                 (reaction.pinv * (target - unshaped), Some(target))

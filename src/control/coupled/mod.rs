@@ -100,7 +100,9 @@ impl CoupledSystem {
     }
 }
 
-/// The Riccati tracker at the exact size of the arm's problem.
+/// The Riccati tracker at the exact size of the arm's problem (one per law, inside its box:
+/// the variants' sizes do not matter).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum SizedTracker {
     Z12(CareTracker<12>),
@@ -353,7 +355,12 @@ impl<const NM: usize> Coupled<NM> {
         }
         let basis = self.basis.unwrap_or_else(SMatrix::zeros);
         let anchor = *self.anchor.get_or_insert(e.state.q.arm);
-        let due = self.last_refresh.map_or(true, |t| !((e.time - t).abs() < self.gains.refresh_period * (1.0 - 1e-9)));
+        // Due when the clock moved by a period either way (a restored state may go back), or
+        // cannot tell (a NaN time); the margin keeps `k dt` grids from missing by rounding.
+        let due = self.last_refresh.map_or(true, |t| {
+            let moved = (e.time - t).abs();
+            moved.is_nan() || moved >= self.gains.refresh_period * (1.0 - 1e-9)
+        });
         if due {
             let z = self.coordinates(e, &basis, &anchor);
             let system = linearize::coupled_system(e, &basis, &self.gains, &z)?;
@@ -451,7 +458,7 @@ fn orthonormalize_columns<const NM: usize>(m: &mut SMatrix<f64, NM, NM>, count: 
             m.column_mut(j).axpy(-projection, &done, 1.0);
         }
         let norm = m.column(j).norm();
-        if !(norm >= floor) {
+        if norm.is_nan() || norm < floor {
             return false;
         }
         m.column_mut(j).unscale_mut(norm);
