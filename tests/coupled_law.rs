@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{made_up_params, Rng};
+use common::{made_up_params, Rng, FOUR_LINKS};
 use fbrms::care::Care;
 use fbrms::control::coupled::linearize::closed_loop_jacobians;
 use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
@@ -18,37 +18,17 @@ fn dm<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
     DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
-/// Every term of `data` as one vector, in a fixed order, for differencing.
-fn terms_vector<const NM: usize>(data: &Data<NM>) -> DVector<f64> {
-    let parts: [&[f64]; 10] = [
-        data.tip.as_slice(),
-        data.tip_velocity.as_slice(),
-        data.h_b.as_slice(),
-        data.h_bm.as_slice(),
-        data.h_m.as_slice(),
-        data.c_b.as_slice(),
-        data.c_m.as_slice(),
-        data.j_b.as_slice(),
-        data.j_m.as_slice(),
-        data.jdot_qd.as_slice(),
-    ];
+/// The ten terms `compute_all_terms` fills (or their tangents) as one vector, in that order.
+fn flatten(parts: [&[f64]; 10]) -> DVector<f64> {
     DVector::from_iterator(parts.iter().map(|p| p.len()).sum(), parts.iter().flat_map(|p| p.iter().copied()))
 }
 
+fn terms_vector<const NM: usize>(d: &Data<NM>) -> DVector<f64> {
+    flatten([d.tip.as_slice(), d.tip_velocity.as_slice(), d.h_b.as_slice(), d.h_bm.as_slice(), d.h_m.as_slice(), d.c_b.as_slice(), d.c_m.as_slice(), d.j_b.as_slice(), d.j_m.as_slice(), d.jdot_qd.as_slice()])
+}
+
 fn tangent_vector<const NM: usize>(t: &fbrms::model_tangent::TermsTangent<NM>) -> DVector<f64> {
-    let parts: [&[f64]; 10] = [
-        t.tip.as_slice(),
-        t.tip_velocity.as_slice(),
-        t.h_b.as_slice(),
-        t.h_bm.as_slice(),
-        t.h_m.as_slice(),
-        t.c_b.as_slice(),
-        t.c_m.as_slice(),
-        t.j_b.as_slice(),
-        t.j_m.as_slice(),
-        t.jdot_qd.as_slice(),
-    ];
-    DVector::from_iterator(parts.iter().map(|p| p.len()).sum(), parts.iter().flat_map(|p| p.iter().copied()))
+    flatten([t.tip.as_slice(), t.tip_velocity.as_slice(), t.h_b.as_slice(), t.h_bm.as_slice(), t.h_m.as_slice(), t.c_b.as_slice(), t.c_m.as_slice(), t.j_b.as_slice(), t.j_m.as_slice(), t.jdot_qd.as_slice()])
 }
 
 fn shifted<const NM: usize>(s: &State<NM>, dq: &Coordinates<NM>, dqd: &Coordinates<NM>, h: f64) -> State<NM> {
@@ -273,16 +253,6 @@ fn the_null_space_basis_is_orthonormal_and_continuous() {
     let four: RunParams = RunParams::from_json(FOUR_LINKS).unwrap();
     check_basis_along_a_run::<4>(&RunParams { duration: 10.0, ..four }, 10_000);
 }
-
-/// The scenario's arm with link 2 split in two (as in tests/sim_four_links.rs).
-const FOUR_LINKS: &str = r#"{
-  "system": {"links": [
-      {"mass": 55.67, "inertia": 49.52, "length": 2.08, "com": 1.04},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.52},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.39},
-      {"mass": 456.53, "inertia": 80.11, "length": 0.862, "com": 0.475}]},
-  "gains": {"joint_damping": [195.0, 130.0, 130.0, 104.0]},
-  "initial_arm_angles": [-0.8, 1.2, 0.3, -1.2]}"#;
 
 /// The feedforward's claim: under a constant drift `c`, the loop `u = u_ff - K x` settles
 /// where `x^T Q x + u^T R u` is least among all equilibria `A x + B u + c = 0` (the static

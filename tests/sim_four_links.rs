@@ -2,19 +2,12 @@
 //! stronger one. The exact laws then refuse at once (the health floor), while the truncated
 //! resolution (`relative_rank_cutoff`) runs the whole scenario with the paper's ordering.
 
+mod common;
+
+use common::FOUR_LINKS;
 use fbrms::redundancy::ReactionPseudoInverse;
 use fbrms::{scenario, Error, Law, RunParams};
 use nalgebra::{Matrix3, SMatrix};
-
-/// The scenario's arm with link 2 split in two halves, folded enough for the figure-eight.
-const FOUR_LINKS: &str = r#"{
-  "system": {"links": [
-      {"mass": 55.67, "inertia": 49.52, "length": 2.08, "com": 1.04},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.52},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.39},
-      {"mass": 456.53, "inertia": 80.11, "length": 0.862, "com": 0.475}]},
-  "gains": {"joint_damping": [195.0, 130.0, 130.0, 104.0]},
-  "initial_arm_angles": [-0.8, 1.2, 0.3, -1.2]}"#;
 
 #[test]
 fn the_exact_laws_refuse_and_the_truncated_ones_run_the_scenario() {

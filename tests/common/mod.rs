@@ -160,3 +160,13 @@ pub fn rk4_step<const NM: usize>(model: &Model<NM>, data: &mut Data<NM>, s: &Sta
 pub fn rel_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).norm() / b.norm().max(f64::MIN_POSITIVE)
 }
+
+/// The scenario's arm with link 2 split in two halves, folded enough for the figure-eight.
+pub const FOUR_LINKS: &str = r#"{
+  "system": {"links": [
+      {"mass": 55.67, "inertia": 49.52, "length": 2.08, "com": 1.04},
+      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.52},
+      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.39},
+      {"mass": 456.53, "inertia": 80.11, "length": 0.862, "com": 0.475}]},
+  "gains": {"joint_damping": [195.0, 130.0, 130.0, 104.0]},
+  "initial_arm_angles": [-0.8, 1.2, 0.3, -1.2]}"#;

@@ -115,71 +115,50 @@ enum SizedTracker {
 /// arm of `$links` links, and `$variant` the matching [`SizedTracker`] constructor.
 macro_rules! with_problem_size {
     ($links:expr, $n:ident, $u:ident, $n2:ident, $variant:ident => $body:expr) => {
+        with_problem_size!(@arms $links, $n, $u, $n2, $variant, $body, (3, 12, 1, 24, Z12), (4, 14, 2, 28, Z14), (5, 16, 3, 32, Z16), (6, 18, 4, 36, Z18))
+    };
+    (@arms $links:expr, $n:ident, $u:ident, $n2:ident, $variant:ident, $body:expr, $(($arm:literal, $nv:literal, $uv:literal, $n2v:literal, $v:ident)),*) => {
         match $links {
-            3 => {
-                const $n: usize = 12;
-                const $u: usize = 1;
-                const $n2: usize = 24;
-                use SizedTracker::Z12 as $variant;
+            $($arm => {
+                const $n: usize = $nv;
+                const $u: usize = $uv;
+                const $n2: usize = $n2v;
+                use SizedTracker::$v as $variant;
                 $body
-            }
-            4 => {
-                const $n: usize = 14;
-                const $u: usize = 2;
-                const $n2: usize = 28;
-                use SizedTracker::Z14 as $variant;
-                $body
-            }
-            5 => {
-                const $n: usize = 16;
-                const $u: usize = 3;
-                const $n2: usize = 32;
-                use SizedTracker::Z16 as $variant;
-                $body
-            }
-            6 => {
-                const $n: usize = 18;
-                const $u: usize = 4;
-                const $n2: usize = 36;
-                use SizedTracker::Z18 as $variant;
-                $body
-            }
+            })*
             n => Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of 3 to {MAX_ARM_LINKS} links, not {n}") }),
+        }
+    };
+}
+
+/// `$body` with `$t` the tracker of whichever size `$tracker` holds.
+macro_rules! with_tracker {
+    ($tracker:expr, $t:ident => $body:expr) => {
+        match $tracker {
+            SizedTracker::Z12($t) => $body,
+            SizedTracker::Z14($t) => $body,
+            SizedTracker::Z16($t) => $body,
+            SizedTracker::Z18($t) => $body,
         }
     };
 }
 
 impl SizedTracker {
     fn stats(&self) -> RiccatiStats {
-        match self {
-            SizedTracker::Z12(t) => t.stats,
-            SizedTracker::Z14(t) => t.stats,
-            SizedTracker::Z16(t) => t.stats,
-            SizedTracker::Z18(t) => t.stats,
-        }
+        with_tracker!(self, t => t.stats)
     }
 
     fn spectral_abscissa(&self) -> f64 {
-        match self {
-            SizedTracker::Z12(t) => t.spectral_abscissa(),
-            SizedTracker::Z14(t) => t.spectral_abscissa(),
-            SizedTracker::Z16(t) => t.spectral_abscissa(),
-            SizedTracker::Z18(t) => t.spectral_abscissa(),
-        }
+        with_tracker!(self, t => t.spectral_abscissa())
     }
 
     fn padded_solution(&self) -> SMatrix<f64, MAX_Z, MAX_Z> {
-        fn pad<const N: usize>(p: &SMatrix<f64, N, N>) -> SMatrix<f64, MAX_Z, MAX_Z> {
+        with_tracker!(self, t => {
+            let p = t.solution();
             let mut out = SMatrix::<f64, MAX_Z, MAX_Z>::zeros();
-            out.fixed_view_mut::<N, N>(0, 0).copy_from(p);
+            out.view_mut((0, 0), (p.nrows(), p.ncols())).copy_from(p);
             out
-        }
-        match self {
-            SizedTracker::Z12(t) => pad(t.solution()),
-            SizedTracker::Z14(t) => pad(t.solution()),
-            SizedTracker::Z16(t) => pad(t.solution()),
-            SizedTracker::Z18(t) => pad(t.solution()),
-        }
+        })
     }
 }
 
@@ -402,12 +381,8 @@ impl<const NM: usize> Coupled<NM> {
         out.put_all(self.gain.as_slice());
         out.put_all(self.feedforward.as_slice());
         out.put_bool(self.riccati.is_some());
-        match &self.riccati {
-            None => {}
-            Some(SizedTracker::Z12(t)) => t.export_plain(out),
-            Some(SizedTracker::Z14(t)) => t.export_plain(out),
-            Some(SizedTracker::Z16(t)) => t.export_plain(out),
-            Some(SizedTracker::Z18(t)) => t.export_plain(out),
+        if let Some(tracker) = &self.riccati {
+            with_tracker!(tracker, t => t.export_plain(out));
         }
     }
 
