@@ -6,8 +6,24 @@
  * and a distinct code per kind of failure, with the reason in fbrms_last_error_message().
  * Arrays are double, SI units, matrices column-major; n_b = 3 base coordinates, n_m arm
  * joints, n = n_b + n_m generalized coordinates (base first), n_t = 2 task coordinates:
- * read them with fbrms_model_dims. Inputs must be finite. Handles are opaque; a handle is
- * used by one thread at a time, different handles from any threads at once.
+ * read them with fbrms_model_dims. Inputs must be finite; an output that would not be
+ * (inputs too extreme for the model) is FBRMS_STATUS_NON_FINITE with nothing written, never
+ * OK. Messages are one line under 200 characters.
+ *
+ * Threads: every function is thread-safe. Any number of handles may be used from any number
+ * of threads at once (Monte Carlo: one simulation per run, as many in parallel as you like);
+ * each gives bitwise the result it gives alone. A handle serves one thread at a time: a call
+ * on a handle that another thread is changing at that moment returns
+ * FBRMS_STATUS_HANDLE_BUSY (nothing done), never a data race; calls that only read a model
+ * (fbrms_model_dims, fbrms_model_base_spring, fbrms_controller_new, fbrms_sim_new*) may
+ * share it. A pointer that is not a live handle of the expected type (freed, foreign, of
+ * another type) is FBRMS_STATUS_INVALID_HANDLE, not undefined behaviour.
+ *
+ * Limits (FBRMS_STATUS_LIMIT_EXCEEDED or _INVALID_PARAMETER, checked before any work):
+ * FBRMS_MAX_STEPS steps per fbrms_sim_step call; masses 1e-6..1e9 kg, inertias
+ * 1e-12..1e12 kg m^2, lengths 1e-4..1e4 m, springs, dampers and gains 0..1e12, LQR weight
+ * 1e-12..1e12; the mass matrix at q = 0 must be positive definite and not numerically
+ * singular.
  *
  * Install: `cargo build --release && target/release/fbrms install --prefix DIR` puts
  * lib/libfbrms.so, lib/libfbrms.a, include/fbrms.h and lib/pkgconfig/fbrms.pc under DIR;
@@ -71,6 +87,11 @@
 #define FBRMS_LAW_COUPLED 4
 
 /**
+ * Most steps one `fbrms_sim_step` call runs (about an hour of computing).
+ */
+#define FBRMS_MAX_STEPS 1000000000
+
+/**
  * Most base-energy checkpoints a run reports.
  */
 #define FBRMS_MAX_CHECKPOINTS 4
@@ -93,7 +114,8 @@ typedef enum {
    */
   FBRMS_STATUS_MISALIGNED_POINTER = 2,
   /**
-   * An input number is NaN or infinite.
+   * An input number is NaN or infinite, or a result would be (the inputs are too extreme
+   * for the model); nothing is written then.
    */
   FBRMS_STATUS_NON_FINITE = 3,
   /**
@@ -148,6 +170,21 @@ typedef enum {
    * A bug: the library panicked. The handle involved should be freed.
    */
   FBRMS_STATUS_PANIC = 16,
+  /**
+   * A handle argument is not a live handle of its type (already freed, never made by this
+   * library, or a handle of another type); nothing was done.
+   */
+  FBRMS_STATUS_INVALID_HANDLE = 17,
+  /**
+   * A handle is in use by another thread right now (a handle serves one thread at a time;
+   * read-only uses may share it). Nothing was done: retry, or give each thread its own.
+   */
+  FBRMS_STATUS_HANDLE_BUSY = 18,
+  /**
+   * The request would take more work or memory than the library's documented limit
+   * (e.g. more than 1e9 steps in one call); nothing was done.
+   */
+  FBRMS_STATUS_LIMIT_EXCEEDED = 19,
 } FbrmsStatus;
 
 /**
@@ -160,8 +197,11 @@ typedef struct FbrmsController FbrmsController;
 /**
  * Opaque handle to a system model: the base, the arm's links and the base springs, plus a
  * workspace. Create with `fbrms_model_new_default` or `fbrms_model_new_from_json`, free with
- * `fbrms_model_free`. The computing functions write into the workspace, so one handle must
- * not be used by two threads at once; different handles are independent.
+ * `fbrms_model_free`. The computing functions write into the workspace: a call on a model
+ * that another thread is using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`.
+ * Functions that only read it (`fbrms_model_dims`, `fbrms_model_base_spring`, and making
+ * controllers and simulations from it) may share it between threads. Different handles
+ * are independent.
  */
 typedef struct FbrmsModel FbrmsModel;
 
@@ -435,7 +475,8 @@ FbrmsStatus fbrms_controller_diagnostics(const FbrmsController *controller,
                                          FbrmsDiagnostics *diagnostics);
 
 /**
- * Releases a controller handle. NULL is ignored. The handle must not be used afterwards.
+ * Releases a controller handle. NULL is ignored. The handle must not be used afterwards (a
+ * pointer that is not a live controller, or one in use by another thread, is left alone).
  *
  * # Safety
  * `controller` must be NULL or a live handle from `fbrms_controller_new`, freed only once.
@@ -459,20 +500,27 @@ FbrmsStatus fbrms_model_new_default(FbrmsModel **model);
  * (`{"mass": kg, "inertia": kg m^2 about the CoM, "length": m, "com": m from the proximal
  * joint}`), `links` (an array of 2 to `FBRMS_MAX_ARM_LINKS` such bodies, proximal first),
  * `base_stiffness` (`[N/m, N/m, N m/rad]`) and `base_damping` (`[N s/m, N s/m, N m s/rad]`).
- * Missing fields take the scenario's values; unknown fields are refused.
+ * Missing fields take the scenario's values; unknown fields (at any depth) and arrays where
+ * an object is meant are refused, named by their path (`links[1].mas`). Each number must be
+ * in its documented range (masses 1e-6..1e9 kg, inertias 1e-12..1e12 kg m^2, lengths
+ * 1e-4..1e4 m, springs and dampers 0..1e12) and the mass matrix at q = 0 usable.
  *
  * `json`: NUL-terminated UTF-8 text, read only during the call. `model` (out): a new handle
  * for `fbrms_model_free`, NULL on failure. Fails with `FBRMS_STATUS_JSON` on malformed text,
- * `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` on bad numbers. Thread-safe.
+ * `FBRMS_STATUS_INVALID_PARAMETER` / `FBRMS_STATUS_NON_FINITE` / `FBRMS_STATUS_NOT_POSITIVE_DEFINITE`
+ * on bad numbers. Thread-safe.
  *
  * # Safety
  * `json` must be NULL or a NUL-terminated string; `model` NULL or writable.
  */
-FbrmsStatus fbrms_model_new_from_json(const char *json, FbrmsModel **model);
+FbrmsStatus fbrms_model_new_from_json(const char *json,
+                                      FbrmsModel **model);
 
 /**
  * Releases a model handle. NULL is ignored. Controllers and simulations made from it keep
- * their own copy and stay valid. The handle must not be used afterwards.
+ * their own copy and stay valid. The handle must not be used afterwards; a pointer that is
+ * not a live model (already freed, say) or one in use by another thread is left alone, with
+ * the reason in `fbrms_last_error_message()`.
  *
  * # Safety
  * `model` must be NULL or a live handle from `fbrms_model_new_*`, freed only once.
@@ -626,7 +674,8 @@ FbrmsStatus fbrms_sim_new_with_angles(const FbrmsModel *model,
                                       FbrmsSim **sim);
 
 /**
- * Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated).
+ * Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated), at most
+ * `FBRMS_MAX_STEPS` (1e9) per call (`FBRMS_STATUS_LIMIT_EXCEEDED` past it, before any step).
  * Stops at the first failure (divergence, singularity...) and returns its status; the
  * simulation then stays at the last good state, with metrics up to it.
  * One thread per handle at a time.
@@ -647,6 +696,34 @@ FbrmsStatus fbrms_sim_step(FbrmsSim *sim, uint64_t steps);
  * `sim` a live handle or NULL; `f_base` NULL or 3 readable doubles.
  */
 FbrmsStatus fbrms_sim_set_base_force(FbrmsSim *sim, const double *f_base);
+
+/**
+ * Moves the far end of the base springs (the point of a larger structure, a station, that
+ * the base is mounted on) to `pose = (x m, y m, theta rad)` with velocity
+ * `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, from the next step on until
+ * changed: the velocity is held and the pose moves on with it (a master sets both at each
+ * communication point; a mount gliding steadily needs setting once). The
+ * springs act along the mount's own axes on the base's deflection from it; the controller
+ * measures the mount, tracks its reference in the mount's frame (a worksite that moves with
+ * the station) and damps the deflection; `q_b` in `fbrms_sim_state` stays the base root's
+ * pose in the inertial frame. Both zero (the default) is the paper's fixed ground, bit for
+ * bit. A non-finite entry is refused with `FBRMS_STATUS_NON_FINITE` and the mount in use is
+ * kept.
+ *
+ * # Safety
+ * `sim` a live handle or NULL; `pose` and `velocity` NULL or 3 readable doubles each.
+ */
+FbrmsStatus fbrms_sim_set_mount(FbrmsSim *sim, const double *pose, const double *velocity);
+
+/**
+ * What the base springs and dampers put on the mount at the current state,
+ * `(F_x N, F_y N, M_z N m)` in the inertial frame: the force to apply to the station's
+ * structure. It depends on the state and the mount only (no algebraic loop).
+ *
+ * # Safety
+ * `sim` a live handle or NULL; `force` NULL or 3 writable doubles.
+ */
+FbrmsStatus fbrms_sim_mount_force(const FbrmsSim *sim, double *force);
 
 /**
  * The simulated time, s, into `time`.

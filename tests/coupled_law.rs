@@ -9,7 +9,7 @@ mod common;
 use common::{made_up_params, Rng, FOUR_LINKS};
 use fbrms::care::Care;
 use fbrms::control::coupled::linearize::closed_loop_jacobians;
-use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, Mount, State};
 use fbrms::model_tangent::{terms_tangent, BodyJacobians};
 use fbrms::{scenario, Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint, Trajectory};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
@@ -97,7 +97,7 @@ fn closed_loop_acceleration<const NM: usize>(model: &Model<NM>, state: &State<NM
     let m = (hbm.transpose() - &hm * &gamma) * (&hb - &hbm * &gamma).try_inverse().unwrap();
     let s = DMatrix::identity(NM, NM) - &pinv * &jm;
     let tau = DVector::from_column_slice(tau0.as_slice()) + (&hm - &m * &hbm) * s * DVector::from_column_slice(xi.as_slice());
-    let qdd = forward_dynamics(model, &mut data, state, &SVector::from_column_slice(tau.as_slice()), &Vector3::zeros()).unwrap();
+    let qdd = forward_dynamics(model, &mut data, state, &SVector::from_column_slice(tau.as_slice()), &Vector3::zeros(), &Mount::FIXED).unwrap();
     common::to_dvector(&qdd)
 }
 
@@ -191,7 +191,7 @@ fn closed_loop_eigenvalues_at_the_start_are_stable() {
         let mut controller = running.clone();
         let mut data = Data::new();
         let tau = controller.compute(&model, &mut data, &s, &reference, 0.0).unwrap().tau;
-        let qdd = forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros()).unwrap();
+        let qdd = forward_dynamics(&model, &mut data, &s, &tau, &Vector3::zeros(), &Mount::FIXED).unwrap();
         DVector::from_iterator(12, s.qd.base.iter().chain(s.qd.arm.iter()).chain(qdd.base.iter()).chain(qdd.arm.iter()).copied())
     };
     let x0 = DVector::from_iterator(12, start.q.base.iter().chain(start.q.arm.iter()).chain(start.qd.base.iter()).chain(start.qd.arm.iter()).copied());

@@ -7,7 +7,8 @@ mod cli;
 
 use std::collections::HashSet;
 
-use fbrms::fmi::description::model_description_xml;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
 use fbrms::{GainParams, Law};
 
 #[test]
@@ -45,14 +46,19 @@ fn every_gain_a_law_names_is_a_parameter_file_key() {
 }
 
 #[test]
-fn the_fmu_enumerates_the_registry() {
-    let xml = model_description_xml();
-    for law in Law::ALL {
-        let info = law.info();
-        let item = format!("<Item name=\"{}\" value=\"{}\" description=\"{}\"/>", info.name, info.code, info.description);
-        assert!(xml.contains(&item), "the FMU lacks {item}");
+fn the_fmus_enumerate_the_registry() {
+    for kind in [Kind::ClosedLoop, Kind::Controller] {
+        let interface = Interface::default_of(kind);
+        let xml = interface.model_description_xml();
+        let start = xml.find("<SimpleType name=\"Law\"").unwrap_or_else(|| panic!("{kind:?} has no Law type"));
+        let block = &xml[start..start + xml[start..].find("</SimpleType>").unwrap()];
+        for law in Law::ALL {
+            let info = law.info();
+            let item = format!("<Item name=\"{}\" value=\"{}\" description=\"{}\"/>", info.name, info.code, info.description);
+            assert!(block.contains(&item), "{kind:?} lacks {item}");
+        }
+        assert_eq!(block.matches("<Item name=").count(), Law::ALL.len(), "{kind:?}: one item per law");
     }
-    assert_eq!(xml.matches("<Item name=").count(), Law::ALL.len() + 2, "the laws and the two reference sources");
 }
 
 #[test]

@@ -87,8 +87,19 @@ enum Command {
     },
     /// Print the default run parameters as JSON (a starting point for --params).
     Defaults,
-    /// Build the FMI 2.0 co-simulation FMU into DIR and print its path.
+    /// Build the FMI 2.0 co-simulation FMUs into DIR and print their paths: FBRMS.fmu (the
+    /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
+    /// in, torque out) and FBRMS_Plant.fmu (the arm on its base alone: torque in, state out).
+    ///
+    /// All are built for the arm of the parameter file (2..=6 links; variables such as
+    /// tau[1..N] sized by it) with the file's values as start values; each FMU's GUID
+    /// changes whenever its interface does. A file with a `controller_system` (the
+    /// controller's own model) gives the controller FMU that model and the plant FMU
+    /// `system`; the closed loop, which has one model, is then not built (said on stderr).
     Fmu {
+        /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/fmu")]
         out: PathBuf,
@@ -199,10 +210,16 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             println!("{}", RunParams::default().to_json());
             Ok(())
         }
-        Command::Fmu { out } => {
+        Command::Fmu { params, out } => {
+            let params = load_params(params.as_deref())?;
             create_dir(&out)?;
-            let path = fbrms::fmi::package::build_fmu(&out)?;
-            println!("{}", path.display());
+            let built = fbrms::fmi::package::build_fmus(&out, &params)?;
+            for path in &built.paths {
+                println!("{}", path.display());
+            }
+            for (kind, reason) in &built.skipped {
+                eprintln!("{}.fmu not built: {reason}", kind.model_identifier());
+            }
             Ok(())
         }
         Command::Install { prefix } => {

@@ -4,7 +4,6 @@
 use nalgebra::Vector3;
 
 use super::registry::{LawInfo, PlotStyle};
-use crate::model::State;
 use crate::params::GainParams;
 
 pub const INFO: LawInfo = LawInfo {
@@ -30,8 +29,9 @@ impl Bedp {
         Bedp { energy_gain: Vector3::from(gains.energy_gain) }
     }
 
-    /// The reaction BEDP asks for: `G qd_b`.
-    pub fn target<const NM: usize>(&self, state: &State<NM>) -> Vector3<f64> {
-        self.energy_gain.component_mul(&state.qd.base)
+    /// The reaction BEDP asks for, `G d'`, `d'` the deflection rate in the mount's axes (`qd_b`
+    /// on the fixed mount); the result is in the same axes.
+    pub fn target(&self, deflection_rate: &Vector3<f64>) -> Vector3<f64> {
+        self.energy_gain.component_mul(deflection_rate)
     }
 }

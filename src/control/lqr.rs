@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig};
 use crate::error::Result;
-use crate::model::{Data, Model, State};
+use crate::model::Model;
 use crate::params::GainParams;
 use crate::riccati::BaseRegulator;
 
@@ -43,16 +43,17 @@ impl Lqr {
         self.regulator.as_ref()
     }
 
-    /// The reaction the LQR asks for at `state`, after bringing `P` to the current `H_b`.
-    pub fn target<const NM: usize>(&mut self, data: &Data<NM>, state: &State<NM>) -> Result<Vector3<f64>> {
+    /// The reaction the LQR asks for, after bringing `P` to `h_b`; `h_b`, the deflection and
+    /// its rate and the result all in the mount's axes (the inertial ones on the fixed mount).
+    pub fn target(&mut self, h_b: &Matrix3<f64>, deflection: &Vector3<f64>, deflection_rate: &Vector3<f64>) -> Result<Vector3<f64>> {
         let reg = match &mut self.regulator {
             Some(reg) => {
-                reg.update(&data.h_b)?;
+                reg.update(h_b)?;
                 reg
             }
-            slot @ None => slot.insert(BaseRegulator::new(&data.h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
+            slot @ None => slot.insert(BaseRegulator::new(h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
         };
-        Ok(reg.desired_reaction(&state.q.base, &state.qd.base))
+        Ok(reg.desired_reaction(deflection, deflection_rate))
     }
 
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {

@@ -20,7 +20,7 @@ pub mod registry;
 use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
-use crate::model::{base_energy, compute_all_terms, Data, Model, State};
+use crate::model::{base_energy, compute_all_terms, Data, Model, Mount, State};
 use crate::params::GainParams;
 use crate::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use crate::riccati::{BaseRegulator, RiccatiStats};
@@ -124,6 +124,13 @@ pub(crate) struct Evaluation<'a, const NM: usize> {
     pub model: &'a Model<NM>,
     pub data: &'a Data<NM>,
     pub state: &'a State<NM>,
+    /// The springs' far end, measured.
+    pub mount: &'a Mount,
+    /// The base's deflection from the mount and its rate, in the mount's axes (the springs'
+    /// frame, where BEDP's `G` and the LQR's base model are diagonal).
+    pub deflection: Vector3<f64>,
+    pub deflection_rate: Vector3<f64>,
+    /// The reference in the inertial frame.
     pub reference: &'a TaskPoint,
     pub time: f64,
     pub gains: &'a Gains<NM>,
@@ -181,8 +188,8 @@ impl<const NM: usize> LawState<NM> {
         Ok(match self {
             LawState::None => Action::Nothing,
             LawState::Mbdf => Action::Reaction(mbdf::target()),
-            LawState::Bedp(law) => Action::Reaction(law.target(e.state)),
-            LawState::Lqr(law) => Action::Reaction(law.target(e.data, e.state)?),
+            LawState::Bedp(law) => Action::Reaction(e.mount.to_inertial(&law.target(&e.deflection_rate))),
+            LawState::Lqr(law) => Action::Reaction(e.mount.to_inertial(&law.target(&e.mount.matrix_to_mount_axes(&e.data.h_b), &e.deflection, &e.deflection_rate)?)),
             LawState::Coupled(law) => Action::NullSpace(law.xi(e)?),
         })
     }
@@ -209,11 +216,11 @@ impl<const NM: usize> Controller<NM> {
         }
         for (name, v) in [("kinematic_floor", config.kinematic_floor), ("relative_health_floor", config.relative_health_floor)] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be finite and non-negative, got {v}") });
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be finite and non-negative, got {}", crate::error::g(v)) });
             }
         }
         if !(config.relative_rank_cutoff >= 0.0 && config.relative_rank_cutoff < 1.0) {
-            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", config.relative_rank_cutoff) });
+            return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", crate::error::g(config.relative_rank_cutoff)) });
         }
         if !(config.riccati_tolerance > 0.0 && config.riccati_tolerance < 1.0) {
             return Err(Error::InvalidParameter { name: "riccati_tolerance".into(), reason: "must be in (0, 1)".into() });
@@ -265,17 +272,33 @@ impl<const NM: usize> Controller<NM> {
         }
     }
 
-    /// Torques for `state` tracking `reference`. Fills `data` with every dynamics term at
-    /// `state`. `time` names the moment in an error and schedules the coupled law's
-    /// re-linearisation.
+    /// Torques for `state` tracking `reference` on the fixed mount (the paper's ground).
+    /// Fills `data` with every dynamics term at `state`. `time` names the moment in an error
+    /// and schedules the coupled law's re-linearisation.
     pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
+        self.compute_on(model, data, state, &Mount::FIXED, reference, time)
+    }
+
+    /// Torques for `state` on a measured `mount`, tracking `reference` given in the mount's
+    /// frame (a worksite that moves with the station). The laws act on the base's deflection
+    /// from the mount and its rate relative to it; the reported tip and reference are in the
+    /// inertial frame.
+    pub fn compute_on(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, mount: &Mount, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
         // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
         if !state.is_finite() {
-            return Err(Error::NonFinite { name: format!("state at t = {time}") });
+            return Err(Error::NonFinite { name: format!("state at t = {}", crate::error::g(time)) });
         }
         if !reference.is_finite() {
-            return Err(Error::NonFinite { name: format!("reference at t = {time}") });
+            return Err(Error::NonFinite { name: format!("reference at t = {}", crate::error::g(time)) });
         }
+        if !mount.is_finite() {
+            return Err(Error::NonFinite { name: format!("mount at t = {time}") });
+        }
+        let (position, velocity, acceleration) = mount.point_to_inertial(&reference.position, &reference.velocity, &reference.acceleration);
+        let reference = &TaskPoint { position, velocity, acceleration };
+        // The base's deflection from the mount and its rate, in the mount's axes: the frame
+        // of the springs, where BEDP's G and the LQR's base model are diagonal.
+        let (deflection, deflection_rate) = mount.deflection(state);
         compute_all_terms(model, data, state);
         let g = &self.gains;
         let (xdd_r, arm, a) = task_step(data, reference, g, self.config.kinematic_floor, time)?;
@@ -285,7 +308,7 @@ impl<const NM: usize> Controller<NM> {
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;
 
-        let evaluation = Evaluation { model, data, state, reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
+        let evaluation = Evaluation { model, data, state, mount, deflection, deflection_rate, reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
         let (xi, target) = match self.state.act(&evaluation)? {
             Action::Nothing => (SVector::zeros(), None),
             Action::Reaction(target) => {
@@ -304,7 +327,7 @@ impl<const NM: usize> Controller<NM> {
         let coupled = data.h_b - data.h_bm * gamma;
         let coupled_inv = coupled.try_inverse().ok_or_else(|| Error::Diverged { time, cause: "H_b - H_bm Gamma is singular".into() })?;
         let m: SMatrix<f64, NM, 3> = (data.h_bm.transpose() - data.h_m * gamma) * coupled_inv;
-        let base_load = model.base_spring_force(state) + data.c_b;
+        let base_load = model.base_spring_force(state, mount) + data.c_b;
         let tau = (data.h_m - m * data.h_bm) * ydd - m * base_load + data.c_m - g.joint_damping.component_mul(&state.qd.arm);
 
         self.output = ControlOutput {
@@ -319,7 +342,7 @@ impl<const NM: usize> Controller<NM> {
             jm_sigma_min: arm.sigma_min,
             tip: data.tip,
             reference: reference.position,
-            base_energy: base_energy(model, data, state),
+            base_energy: base_energy(model, data, state, mount),
         };
         if !self.output.tau.iter().all(|v| v.is_finite()) {
             return Err(Error::Diverged { time, cause: "non-finite joint torque".into() });

@@ -144,6 +144,11 @@ impl Law {
         usize::try_from(code).ok().and_then(|i| Law::ALL.get(i).copied())
     }
 
+    /// `NONE, MBDF, ...`: the laws' labels, for descriptions.
+    pub fn labels_text() -> String {
+        Law::ALL.iter().map(|l| l.info().label).collect::<Vec<_>>().join(", ")
+    }
+
     /// `none (0), mbdf (1), ...`: the codes in words, for messages and descriptions.
     pub fn codes_text() -> String {
         Law::ALL.iter().map(|l| format!("{} ({})", l.name(), l.code())).collect::<Vec<_>>().join(", ")

@@ -10,17 +10,26 @@
 //! `B_q = [-H_c^-1 H_bm N; N + Gamma H_c^-1 H_bm N]`. Its derivative along each coordinate
 //! direction comes from the product rule over the tangents of `H`, `C`, `J`, `Jdot qd` and
 //! the tip ([`crate::model_tangent`]) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
-//! No finite differences.
+//! No finite differences. On a moving mount the springs act on the deflection `q_b - pose`
+//! in the mount's axes, so their stiffness and damping enter turned into the inertial axes
+//! (`R K_b R^T`), and the mount itself, held over a step, is a constant of the linearisation.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::{CoupledGains, CoupledSystem, MAX_U, MAX_Z};
 use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
-use crate::model::{compute_all_terms, Coordinates, Data, MassMatrixFactor, Model, State};
+use crate::model::{compute_all_terms, Coordinates, Data, MassMatrixFactor, Model, Mount, State};
 use crate::params::GainParams;
 use crate::trajectory::TaskPoint;
 use crate::model_tangent::{terms_tangent, BodyJacobians};
+
+/// A diagonal matrix of the springs' frame (such as `K_b`) in the inertial axes, `R D R^T`
+/// with `R` the mount's rotation: the springs' stiffness as the base's inertial coordinates feel it.
+fn inertial_axes(mount: &Mount, diagonal: &Vector3<f64>) -> Matrix3<f64> {
+    let column = |c: usize| mount.to_inertial(&diagonal.component_mul(&mount.to_mount_axes(&Vector3::ith(c, 1.0))));
+    Matrix3::from_columns(&[column(0), column(1), column(2)])
+}
 
 /// A `(3 + NM)`-square matrix as its base/arm blocks (`3 + NM` has no type of its own).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,7 +102,8 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
     let a = e.task_acceleration;
     let gamma = jp * data.j_b;
     let hc_inv = (data.h_b - data.h_bm * gamma).try_inverse().ok_or_else(singular)?;
-    let f_b = model.base_spring_force(state) + data.c_b;
+    let f_b = model.base_spring_force(state, e.mount) + data.c_b;
+    let (stiffness, damping_b) = (inertial_axes(e.mount, &model.stiffness), inertial_axes(e.mount, &model.damping));
     let h = hc_inv * (data.h_bm * a + f_b);
     let mass = MassMatrixFactor::new(data)?;
     let damping = |qd_arm: &SVector<f64, NM>| -e.gains.joint_damping.component_mul(qd_arm);
@@ -108,7 +118,7 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
         let d_a = d_jp * r + jp * d_r;
         let d_gamma = d_jp * data.j_b + jp * t.j_b;
         let d_hc = t.h_b - t.h_bm * gamma - data.h_bm * d_gamma;
-        let d_f_b = model.stiffness.component_mul(&dq.base) + model.damping.component_mul(&dqd.base) + t.c_b;
+        let d_f_b = stiffness * dq.base + damping_b * dqd.base + t.c_b;
         let d_h = hc_inv * (t.h_bm * a + data.h_bm * d_a + d_f_b - d_hc * h);
         // y = H^-1 [0; -D_mc qd_m]: dy = H^-1 ([0; -D_mc dqd_m] - dH y).
         let dh_y = Coordinates { base: t.h_b * y.base + t.h_bm * y.arm, arm: t.h_bm.transpose() * y.base + t.h_m * y.arm };
@@ -149,7 +159,9 @@ pub fn closed_loop_jacobians<const NM: usize>(
     let task_gains = Gains::new(gains)?;
     compute_all_terms(model, data, state);
     let (xdd_r, arm, a) = task_step(data, reference, &task_gains, ControllerConfig::default().kinematic_floor, 0.0)?;
-    let e = Evaluation { model, data, state, reference, time: 0.0, gains: &task_gains, arm: &arm, xdd_r, task_acceleration: a };
+    let mount = Mount::FIXED;
+    let (deflection, deflection_rate) = mount.deflection(state);
+    let e = Evaluation { model, data, state, mount: &mount, deflection, deflection_rate, reference, time: 0.0, gains: &task_gains, arm: &arm, xdd_r, task_acceleration: a };
     let (t, t_inv) = task_coordinates(&e, basis);
     Ok((joint_linearization(&e, basis)?, t, t_inv))
 }
@@ -209,9 +221,10 @@ pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatri
             sys.b[(nq + 3 + r, k)] = b_arm[(r, k)];
         }
     }
+    let stiffness = inertial_axes(e.mount, &e.model.stiffness);
     for i in 0..3 {
-        sys.q[(i, i)] = e.model.stiffness[i];
         for j in 0..3 {
+            sys.q[(i, j)] = stiffness[(i, j)];
             sys.q[(nq + i, nq + j)] = e.data.h_b[(i, j)];
         }
     }

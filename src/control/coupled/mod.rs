@@ -302,16 +302,19 @@ impl<const NM: usize> Coupled<NM> {
         true
     }
 
-    /// `z = (q_b, e, phi, qd_b, edot, phidot)` at the evaluation, padded.
+    /// `z = (q_b, e, phi, qd_b, edot, phidot)` at the evaluation, padded; `q_b` and `qd_b` are
+    /// the deflection from the mount and its rate, in the inertial axes (`q_b` itself on the
+    /// fixed mount).
     fn coordinates(&self, e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, anchor: &SVector<f64, NM>) -> SVector<f64, MAX_Z> {
         let nq = 3 + NM;
         let mut z = SVector::<f64, MAX_Z>::zeros();
         let error = e.data.tip - e.reference.position;
         let error_rate = e.data.tip_velocity - e.reference.velocity;
         let posture = e.state.q.arm - anchor;
+        let (deflection, rate) = (e.state.q.base - e.mount.pose, e.state.qd.base - e.mount.velocity);
         for i in 0..3 {
-            z[i] = e.state.q.base[i];
-            z[nq + i] = e.state.qd.base[i];
+            z[i] = deflection[i];
+            z[nq + i] = rate[i];
         }
         for i in 0..2 {
             z[3 + i] = error[i];

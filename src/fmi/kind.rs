@@ -1,0 +1,48 @@
+//! The three FMUs one binary serves: what tells them apart outside their variable tables.
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Law;
+
+/// Which FMU an instance is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// `FBRMS.fmu`: plant, controller and reference in one closed loop.
+    ClosedLoop,
+    /// `FBRMS_Controller.fmu`: the sampled-data controller alone (measured state in, torque out).
+    Controller,
+    /// `FBRMS_Plant.fmu`: the arm on its spring base alone (torque in, state out).
+    Plant,
+}
+
+impl Kind {
+    pub const ALL: [Kind; 3] = [Kind::ClosedLoop, Kind::Controller, Kind::Plant];
+
+    /// The `modelIdentifier`: the binary's file name and the FMU's name.
+    pub fn model_identifier(self) -> &'static str {
+        match self {
+            Kind::ClosedLoop => "FBRMS",
+            Kind::Controller => "FBRMS_Controller",
+            Kind::Plant => "FBRMS_Plant",
+        }
+    }
+
+    /// The name in the resources file and in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::ClosedLoop => "closed_loop",
+            Kind::Controller => "controller",
+            Kind::Plant => "plant",
+        }
+    }
+
+    /// One sentence for `modelDescription.xml`, for an arm of `links` links.
+    pub fn summary(self, links: usize) -> String {
+        match self {
+            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control ({})", Law::labels_text()),
+            Kind::Controller => format!("Null-space reaction controller ({}) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
+            Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {links}-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step"),
+        }
+    }
+}
