@@ -18,6 +18,7 @@
 //! ```
 
 pub mod capi;
+pub mod care;
 pub mod control;
 pub mod error;
 pub(crate) mod ffi_guard;
@@ -25,6 +26,7 @@ pub mod fmi;
 pub mod limits;
 pub mod metrics;
 pub mod model;
+pub mod model_tangent;
 pub mod params;
 pub mod plant;
 pub mod reach;
@@ -32,6 +34,7 @@ pub mod recorder;
 pub mod redundancy;
 pub mod riccati;
 pub mod scenario;
+pub mod schur;
 pub mod sim;
 pub mod state_io;
 pub mod station;

@@ -2,19 +2,12 @@
 //! stronger one. The exact laws then refuse at once (the health floor), while the truncated
 //! resolution (`relative_rank_cutoff`) runs the whole scenario with the paper's ordering.
 
+mod common;
+
+use common::FOUR_LINKS;
 use fbrms::redundancy::ReactionPseudoInverse;
 use fbrms::{scenario, Error, Law, RunParams};
 use nalgebra::{Matrix3, SMatrix};
-
-/// The scenario's arm with link 2 split in two halves, folded enough for the figure-eight.
-const FOUR_LINKS: &str = r#"{
-  "system": {"links": [
-      {"mass": 55.67, "inertia": 49.52, "length": 2.08, "com": 1.04},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.52},
-      {"mass": 91.93, "inertia": 74.91, "length": 1.04, "com": 0.39},
-      {"mass": 456.53, "inertia": 80.11, "length": 0.862, "com": 0.475}]},
-  "gains": {"joint_damping": [195.0, 130.0, 130.0, 104.0]},
-  "initial_arm_angles": [-0.8, 1.2, 0.3, -1.2]}"#;
 
 #[test]
 fn the_exact_laws_refuse_and_the_truncated_ones_run_the_scenario() {
@@ -55,4 +48,22 @@ fn the_cutoff_keeps_the_strong_directions_as_an_exact_pseudo_inverse_of_them() {
         let expected = if kept == 2 { expected_exact } else { v.column(0) * u.column(0).transpose() / 10.0 };
         assert!((t.pinv - expected).norm() < 1e-12, "cutoff {cutoff}");
     }
+}
+
+/// COUPLED needs no pseudo-inverse of `H_bm S`, so it runs the 4-link arm with the exact
+/// floor where the reaction laws refuse, its 2-D null space weighted as a whole. On this arm
+/// NONE already deflects the base little during the figure (its integral is a third of the
+/// 3-link arm's); COUPLED matches it there (within 5 %) and removes the rest after.
+#[test]
+fn the_coupled_law_runs_the_four_link_arm_without_a_cutoff() {
+    let params = RunParams::from_json(FOUR_LINKS).unwrap();
+    let mut sim = scenario::tracking::<4>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    sim.run_until(params.duration, |_| {}).unwrap();
+    let m = sim.metrics();
+    let mut none = scenario::tracking::<4>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+    none.run_until(params.duration, |_| {}).unwrap();
+    let n = none.metrics();
+    println!("4 links: COUPLED RMS {:.4} mm, integral {:.3} J s, E_b(100 s) {:.3e} J; NONE integral {:.3} J s", m.rms_error * 1e3, m.base_energy_integral, m.base_energy_at(100.0).unwrap(), n.base_energy_integral);
+    assert!(m.rms_error < 1e-3);
+    assert!(m.base_energy_integral < 1.05 * n.base_energy_integral && m.base_energy_at(100.0).unwrap() < 1e-3 * n.base_energy_at(100.0).unwrap());
 }

@@ -175,7 +175,10 @@ impl Fault {
     fn message(&self) -> String {
         let text = match self {
             Fault::Guard(r) => r.to_string(),
-            Fault::BadLaw(code) => format!("law code {code} is not one of FBRMS_LAW_NONE (0), _MBDF (1), _BEDP (2), _LQR (3)"),
+            Fault::BadLaw(code) => {
+                let codes: Vec<String> = crate::control::Law::ALL.iter().map(|l| format!("FBRMS_LAW_{} ({})", l.name().to_uppercase(), l.code())).collect();
+                format!("law code {code} is not one of {}", codes.join(", "))
+            }
             Fault::Json(msg) => format!("JSON error: {msg}"),
             Fault::NotReady(what) => what.to_string(),
             Fault::Core(e) => return e.to_string(),

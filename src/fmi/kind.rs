@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::Law;
+
 /// Which FMU an instance is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -49,8 +51,8 @@ impl Kind {
     /// One sentence for `modelDescription.xml`, for an arm of `links` links.
     pub fn summary(self, links: usize) -> String {
         match self {
-            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control (none, MBDF, BEDP, LQR)"),
-            Kind::Controller => format!("Null-space reaction controller (none, MBDF, BEDP, LQR) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it"),
+            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control ({})", Law::labels_text()),
+            Kind::Controller => format!("Null-space reaction controller ({}) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
             Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {links}-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step"),
             Kind::Station => "Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step".to_string(),
         }

@@ -30,7 +30,7 @@ const ANY: (Option<f64>, Option<f64>) = (None, None);
 
 pub fn law(b: &mut TableBuilder) {
     b.enumeration(
-        Row::new("controller", "", "Null-space reaction-control law: none (0), mbdf (1), bedp (2), lqr (3)"),
+        Row::new("controller", "", format!("Null-space reaction-control law: {}", Law::codes_text())),
         &LAW_TYPE,
         |p| p.law.code() as f64,
         |p, v| p.law = Law::from_code(v as i32).expect("checked against the items"),

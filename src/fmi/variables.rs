@@ -62,16 +62,8 @@ pub struct EnumType {
     pub items: &'static [(&'static str, &'static str)],
 }
 
-pub static LAW_TYPE: EnumType = EnumType {
-    name: "Law",
-    description: "Null-space reaction-control law",
-    items: &[
-        ("none", "no null-space control: only the joint damping D_mc acts on the self-motion"),
-        ("mbdf", "minimum base deflection force: drive the base reaction to zero (paper eq 21)"),
-        ("bedp", "base energy dissipation path: drive the base reaction to G qd_b (eq 29)"),
-        ("lqr", "LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)"),
-    ],
-};
+/// The laws' registry ([`crate::control::registry`]) is the source of the items.
+pub static LAW_TYPE: EnumType = EnumType { name: "Law", description: "Null-space reaction-control law", items: &crate::control::registry::ENUMERATION_ITEMS };
 
 pub static REFERENCE_SOURCE_TYPE: EnumType = EnumType {
     name: "ReferenceSource",

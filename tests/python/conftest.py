@@ -28,7 +28,7 @@ NATIVE_DIR = pathlib.Path(os.environ.get("FBRMS_NATIVE_DIR", ROOT / "out" / "fmu
 KINDS = ["FBRMS", "FBRMS_Controller", "FBRMS_Plant", "FBRMS_Station"]
 # The kinds sized by the arm (the station knows it only through the mount port).
 ARM_KINDS = KINDS[:3]
-LAWS = ["none", "mbdf", "bedp", "lqr"]
+LAWS = ["none", "mbdf", "bedp", "lqr", "coupled"]
 LAW_CODE = {law: i for i, law in enumerate(LAWS)}
 # simulate_fmu must never hang a CI job (an FMU that discards forever would).
 TIMEOUT_S = 300
