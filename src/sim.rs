@@ -231,7 +231,10 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
 
     /// Steps along the grid until `end_time` (the last step shortened to land on it exactly),
     /// calling `observe` after every step.
+    /// The run's work is bounded before it starts: more than [`crate::limits::MAX_STEPS`]
+    /// steps are refused with [`Error::LimitExceeded`].
     pub fn run_until(&mut self, end_time: f64, mut observe: impl FnMut(&Self)) -> Result<()> {
+        crate::limits::check_steps("run_until", (end_time - self.plant.time()).max(0.0), self.config.dt)?;
         let eps = 1e-9 * self.config.dt;
         while self.plant.time() < end_time - eps {
             let t_next = self.next_grid_time();

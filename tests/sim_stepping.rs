@@ -58,3 +58,17 @@ fn the_sampled_loop_converges_as_dt_shrinks_and_advance_to_takes_any_step() {
     }
     assert_eq!(sim.steps(), 4);
 }
+
+#[test]
+fn run_until_refuses_a_run_past_the_step_limit_before_starting_it() {
+    let mut sim = free_vibration_sim(Law::Lqr, 1e-3, &[]);
+    let before = *sim.state();
+    match sim.run_until(1e308, |_| {}) {
+        Err(fbrms::Error::LimitExceeded { .. }) => {}
+        other => panic!("a run of 1e308 s must be refused up front, got {other:?}"),
+    }
+    assert_eq!(sim.time(), 2.0, "nothing was stepped");
+    assert_eq!(*sim.state(), before);
+    // An ordinary run on the same simulation still goes.
+    sim.run_until(2.01, |_| {}).unwrap();
+}
