@@ -194,8 +194,9 @@ pub struct NewtonStep<const N: usize> {
     /// `A - B K` in real Schur form.
     pub closed_loop: RealSchur<N>,
     /// `||L^-1(I)||_F`, `L(X) = (A - B K)^T X + X (A - B K)`: how far a residual puts `P` from the
-    /// solution. `-L^-1` is a positive map, so its norm is attained at the identity.
-    pub sensitivity: f64,
+    /// solution. `-L^-1` is a positive map, so its norm is attained at the identity. `None`
+    /// when the step was asked not to measure it (one more triangular solve).
+    pub sensitivity: Option<f64>,
 }
 
 impl<const N: usize, const U: usize> Care<N, U> {
@@ -222,9 +223,9 @@ impl<const N: usize, const U: usize> Care<N, U> {
         Some(self.b.transpose() * s / self.r)
     }
 
-    /// One Newton-Kleinman step from `p`: `None` if `A - B K(p)` is not stable or its Schur
-    /// form does not converge.
-    pub fn newton_step(&self, p: &SMatrix<f64, N, N>) -> Option<NewtonStep<N>> {
+    /// One Newton-Kleinman step from `p`, measuring the sensitivity if `measure`: `None` if
+    /// `A - B K(p)` is not stable or its Schur form does not converge.
+    pub fn newton_step(&self, p: &SMatrix<f64, N, N>, measure: bool) -> Option<NewtonStep<N>> {
         let k = self.gain(p);
         let closed = self.a - self.b * k;
         let schur = RealSchur::new(&closed)?;
@@ -234,8 +235,8 @@ impl<const N: usize, const U: usize> Care<N, U> {
         }
         let m = self.q + k.transpose() * k * self.r;
         let next = solve_lyapunov(&schur, &m)?;
-        let unit = solve_lyapunov_quasi_triangular(&schur.t, &SMatrix::identity())?;
-        Some(NewtonStep { p: next, closed_loop: schur, sensitivity: unit.norm() })
+        let sensitivity = if measure { Some(solve_lyapunov_quasi_triangular(&schur.t, &SMatrix::identity())?.norm()) } else { None };
+        Some(NewtonStep { p: next, closed_loop: schur, sensitivity })
     }
 
     /// The stabilizing solution from the sign function of the Hamiltonian
@@ -282,7 +283,7 @@ impl<const N: usize, const U: usize> Care<N, U> {
         let mut p = (p + p.transpose()) * 0.5;
         let mut last_change = f64::INFINITY;
         for _ in 0..50 {
-            let step = self.newton_step(&p).ok_or_else(|| fail("the closed loop of the sign-function solution is not stable"))?;
+            let step = self.newton_step(&p, true).ok_or_else(|| fail("the closed loop of the sign-function solution is not stable"))?;
             let change = (step.p - p).norm() / step.p.norm();
             p = step.p;
             // Quadratic convergence: a small change that stops shrinking is rounding noise, which
@@ -299,14 +300,22 @@ impl<const N: usize, const U: usize> Care<N, U> {
 /// Safety factor between the estimated error and the promised tolerance (as in [`crate::riccati`]).
 const ESTIMATE_MARGIN: f64 = 10.0;
 
+/// Newton steps between measurements of the sensitivity (each costs a triangular Lyapunov
+/// solve, a third of the step's own); the test along the coupled scenario checks the
+/// accuracy this keeps.
+pub const SENSITIVITY_INTERVAL: u64 = 8;
+
 /// A Riccati solution kept up to date as its problem drifts along a run.
 #[derive(Debug, Clone, Copy)]
 pub struct CareTracker<const N: usize> {
     p: SMatrix<f64, N, N>,
     /// `P` before the last update, for the extrapolated warm start.
     previous: SMatrix<f64, N, N>,
-    /// `||L^-1(I)||_F` of the last Newton step's closed loop.
+    /// `||L^-1(I)||_F` of a recent Newton step's closed loop, measured every
+    /// [`SENSITIVITY_INTERVAL`] steps: it drifts with the loop far slower than `P` does.
     sensitivity: f64,
+    /// Newton steps since the sensitivity was measured.
+    unmeasured_steps: u64,
     /// Largest real part of the closed-loop eigenvalues at the last Newton step.
     spectral_abscissa: f64,
     tolerance: f64,
@@ -316,15 +325,25 @@ pub struct CareTracker<const N: usize> {
 impl<const N: usize> CareTracker<N> {
     /// Solves `care` cold; `tolerance` is the relative accuracy (Frobenius) kept at every update.
     pub fn new<const U: usize, const N2: usize>(care: &Care<N, U>, tolerance: f64) -> Result<Self> {
-        let mut tracker = CareTracker { p: SMatrix::zeros(), previous: SMatrix::zeros(), sensitivity: f64::INFINITY, spectral_abscissa: 0.0, tolerance, stats: RiccatiStats::default() };
+        let mut tracker = CareTracker { p: SMatrix::zeros(), previous: SMatrix::zeros(), sensitivity: f64::INFINITY, unmeasured_steps: 0, spectral_abscissa: 0.0, tolerance, stats: RiccatiStats::default() };
         tracker.cold_solve::<U, N2>(care)?;
         Ok(tracker)
     }
 
     fn accept(&mut self, step: &NewtonStep<N>) {
         self.p = step.p;
-        self.sensitivity = step.sensitivity;
+        match step.sensitivity {
+            Some(s) => {
+                self.sensitivity = s;
+                self.unmeasured_steps = 0;
+            }
+            None => self.unmeasured_steps += 1,
+        }
         self.spectral_abscissa = step.closed_loop.spectral_abscissa();
+    }
+
+    fn due_for_measurement(&self) -> bool {
+        self.unmeasured_steps + 1 >= SENSITIVITY_INTERVAL
     }
 
     fn cold_solve<const U: usize, const N2: usize>(&mut self, care: &Care<N, U>) -> Result<()> {
@@ -353,10 +372,11 @@ impl<const N: usize> CareTracker<N> {
         let predicted = current + (current - self.previous) * extrapolation;
         let mut start = predicted;
         for attempt in 0..8 {
-            let step = match care.newton_step(&start) {
+            let measure = self.due_for_measurement();
+            let step = match care.newton_step(&start, measure) {
                 Some(step) => step,
                 // The prediction overshot into a gain that does not stabilize: start from P instead.
-                None if attempt == 0 && extrapolation != 0.0 => match care.newton_step(&current) {
+                None if attempt == 0 && extrapolation != 0.0 => match care.newton_step(&current, measure) {
                     Some(step) => step,
                     None => break,
                 },
@@ -387,6 +407,7 @@ impl<const N: usize> CareTracker<N> {
         out.put_all(self.p.as_slice());
         out.put_all(self.previous.as_slice());
         out.put_all(&[self.sensitivity, self.spectral_abscissa, self.tolerance]);
+        out.put_u64(self.unmeasured_steps);
         out.put_u64(self.stats.cold_solves);
         out.put_u64(self.stats.warm_iterations);
         out.put_u64(self.stats.reuses);
@@ -398,7 +419,8 @@ impl<const N: usize> CareTracker<N> {
         let mut previous = SMatrix::<f64, N, N>::zeros();
         input.take_into(previous.as_mut_slice())?;
         let (sensitivity, spectral_abscissa, tolerance) = (input.take()?, input.take()?, input.take()?);
+        let unmeasured_steps = input.take_u64()?;
         let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, reuses: input.take_u64()? };
-        Ok(CareTracker { p, previous, sensitivity, spectral_abscissa, tolerance, stats })
+        Ok(CareTracker { p, previous, sensitivity, unmeasured_steps, spectral_abscissa, tolerance, stats })
     }
 }

@@ -256,7 +256,7 @@ fn bartels_stewart_lyapunov_matches_the_kronecker_form() {
 }
 
 /// Along the full 100 s COUPLED scenario, the P behind every refresh's gain is within the
-/// promised 1e-6 of the stabilizing solution of that refresh's Riccati equation, found here
+/// promised 1e-8 (a hundredth of the configured tolerance) of the stabilizing solution of that refresh's Riccati equation, found here
 /// independently by the sign function on dense matrices.
 #[test]
 fn coupled_riccati_solution_is_accurate_at_every_refresh_of_the_scenario() {
@@ -292,7 +292,7 @@ fn coupled_riccati_solution_is_accurate_at_every_refresh_of_the_scenario() {
     let stats = sim.controller().riccati_stats().unwrap();
     println!("COUPLED 100 s: {checked} refreshes checked, max relative error of P {:.3e} at t = {:.3} s, stats {stats:?}", worst.0, worst.1);
     assert!(checked >= 4999, "{checked} refreshes");
-    assert!(worst.0 <= 1e-6, "P off by {:e} at t = {}", worst.0, worst.1);
+    assert!(worst.0 <= 1e-8, "P off by {:e} at t = {}", worst.0, worst.1);
 }
 
 /// The closed loop `A - B K` of a Newton step inside a coupled-law cold solve (free vibration,

@@ -212,6 +212,13 @@ pub struct Coupled<const NM: usize> {
     riccati: Option<SizedTracker>,
 }
 
+/// COUPLED keeps its `P` a hundred times tighter than the configured Riccati tolerance (1e-8
+/// by default). Whether a refresh takes one Newton step or two is a threshold decision, and
+/// a loose threshold lets rounding (the same instants reached by other sums, as an FMU that
+/// splits communication steps does) change `P` by up to the tolerance; at 1e-8 that stays
+/// below the outputs' 1e-9 agreement, for a quarter more Newton steps.
+const TOLERANCE_FACTOR: f64 = 1e-2;
+
 /// Longest continuation of `P`'s drift, in units of the last refresh interval: beyond it the
 /// drift seen says little about the next one.
 const MAX_EXTRAPOLATION: f64 = 2.0;
@@ -228,7 +235,7 @@ impl<const NM: usize> Coupled<NM> {
         }
         Ok(Coupled {
             gains: CoupledGains::new(gains),
-            tolerance: config.riccati_tolerance,
+            tolerance: config.riccati_tolerance * TOLERANCE_FACTOR,
             basis: None,
             anchor: None,
             last_refresh: None,
@@ -347,8 +354,17 @@ impl<const NM: usize> Coupled<NM> {
             let z = self.coordinates(e, &basis, &anchor);
             let system = linearize::coupled_system(e, &basis, &self.gains, &z)?;
             // Continue P's drift when the last two refreshes went forward in time (not after a jump or a restart).
+            // A regular schedule continues it by exactly one interval: times that reach the same
+            // instant by other sums (an FMU's split communication steps) give the same P.
             let extrapolation = match (self.previous_refresh, self.last_refresh) {
-                (Some(t0), Some(t1)) if t1 > t0 && e.time > t1 => (e.time - t1) / (t1 - t0),
+                (Some(t0), Some(t1)) if t1 > t0 && e.time > t1 => {
+                    let ratio = (e.time - t1) / (t1 - t0);
+                    if (ratio - 1.0).abs() < 1e-6 {
+                        1.0
+                    } else {
+                        ratio
+                    }
+                }
                 _ => 0.0,
             };
             (self.gain, self.feedforward) = solve_riccati(&mut self.riccati, &system, NM, self.tolerance, extrapolation.min(MAX_EXTRAPOLATION), self.gains.feedforward)?;
