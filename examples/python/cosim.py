@@ -26,7 +26,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-LAWS = ["none", "mbdf", "bedp", "lqr"]
+LAWS = ["none", "mbdf", "bedp", "lqr", "coupled"]
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 
 

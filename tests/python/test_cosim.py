@@ -41,17 +41,22 @@ def test_the_four_link_fmus_are_sized_by_the_parameter_file():
     assert float({v.name: v for v in md.modelVariables}["relative_rank_cutoff"].start) == params["relative_rank_cutoff"]
 
 
+# The paper's four laws: COUPLED's pair is checked bit for bit in tests/fmi_split.rs, and its
+# E_b(100 s) of 1e-14 J makes the Jacobi table's relative figures meaningless.
+SPLIT_LAWS = LAWS[:4]
+
+
 @pytest.fixture(scope="module")
 def closed_loop_runs():
-    return {law: cosim.run_closed_loop(FMU_DIR, law, 100.0, record=RECORD_3) for law in LAWS}
+    return {law: cosim.run_closed_loop(FMU_DIR, law, 100.0, record=RECORD_3) for law in SPLIT_LAWS}
 
 
 @pytest.fixture(scope="module")
 def gauss_seidel_runs():
-    return {law: cosim.run_split(FMU_DIR, law, cosim.GAUSS_SEIDEL, 100.0, record=RECORD_3) for law in LAWS}
+    return {law: cosim.run_split(FMU_DIR, law, cosim.GAUSS_SEIDEL, 100.0, record=RECORD_3) for law in SPLIT_LAWS}
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", SPLIT_LAWS)
 def test_gauss_seidel_controller_and_plant_reproduce_the_closed_loop(closed_loop_runs, gauss_seidel_runs, law):
     (closed, closed_final), (split, split_final) = closed_loop_runs[law], gauss_seidel_runs[law]
     assert len(split["tau[1]"]) == 100000, "one sample per 1 ms step over 100 s"
@@ -70,7 +75,7 @@ def test_a_jacobi_master_delays_each_torque_by_one_step(gauss_seidel_runs):
     """The one-step delay of a Jacobi master, measured over the 100 s scenario. Written to
     out/fmu/jacobi_delay.json (the README's table)."""
     table = {}
-    for law in LAWS:
+    for law in SPLIT_LAWS:
         jacobi, jacobi_final = cosim.run_split(FMU_DIR, law, cosim.JACOBI, 100.0, record=RECORD_3)
         split, split_final = gauss_seidel_runs[law]
         gs, jac = cosim.figures(split, split_final), cosim.figures(jacobi, jacobi_final)
