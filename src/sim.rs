@@ -252,6 +252,11 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         self.plant.time()
     }
 
+    /// Where the run started: the anchor of its step grid `start + k dt`.
+    pub fn start_time(&self) -> f64 {
+        self.start_time
+    }
+
     pub fn steps(&self) -> u64 {
         self.steps
     }

@@ -235,7 +235,9 @@ fn output_dependencies_say_what_feeds_through() {
                 assert!(cited.is_empty(), "{kind:?} {n}: {cited:?}");
             } else if n.starts_with("base_energy") || n.starts_with("mount_") || n == "mechanical_energy" {
                 assert!(has("mount_x") && has("mount_omega") && !has("x_d") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
-            } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" {
+            } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" || n.ends_with("_tracking_error") || n.starts_with("peak_") {
+                // The run's figures of merit include the latest state's entry, which an
+                // input changed at the communication point amends like the outputs it summarises.
                 assert!(has("x_d") && has("mount_theta") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
             } else if n.starts_with("F_ext") {
                 let driven = if kind == Kind::Plant { has("tau[3]") } else { has("ay_d") };

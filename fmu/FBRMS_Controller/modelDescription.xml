@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{fc57141f-fed9-bc9f-ac74-7c853b6b67d6}" description="Null-space reaction controller (NONE, MBDF, BEDP, LQR, COUPLED) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{1b9063c8-9d93-0e69-6884-15fec79abfb0}" description="Null-space reaction controller (NONE, MBDF, BEDP, LQR, COUPLED) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -58,6 +58,15 @@
     </Unit>
     <Unit name="J.s">
       <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
+    <Unit name="J/rad2">
+      <BaseUnit kg="1" m="2" s="-2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s4/rad2">
+      <BaseUnit kg="1" m="2" s="2" rad="-2"/>
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
@@ -121,205 +130,220 @@
     <ScalarVariable name="W" valueReference="10" description="LQR weight of the base reaction, W = W I (eq 33); its third axis weighs N m^2 alike" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1/(N2.s)" min="0" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="relative_rank_cutoff" valueReference="11" description="Arms of 4 or more links: directions of H_bm S weaker than this fraction of the strongest are dropped (0 keeps them all: the exact laws; below 1)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_phi" valueReference="11" description="COUPLED weight on the self-motion's displacement from the start posture (its cost is in J, twice the base energy plus this anchor)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J/rad2" min="0" start="50"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_phidot" valueReference="12" description="COUPLED weight on the self-motion's rate" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J.s2/rad2" min="0" start="10"/>
+    </ScalarVariable>
+    <ScalarVariable name="r_u" valueReference="13" description="COUPLED weight on its input, the null-space acceleration (positive)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="J.s4/rad2" min="0" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="coupled_refresh_period" valueReference="14" description="Time between COUPLED's re-linearisations of the closed loop and Riccati updates (0: at every evaluation)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" min="0" start="0.02"/>
+    </ScalarVariable>
+    <ScalarVariable name="coupled_feedforward" valueReference="15" description="Scale of COUPLED's feedforward of the reference's drift: 1 the quasi-static optimum, 0 the regulator alone" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="relative_rank_cutoff" valueReference="16" description="Arms of 4 or more links: directions of H_bm S weaker than this fraction of the strongest are dropped (0 keeps them all: the exact laws; below 1)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="1" min="0" max="1" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[1]" valueReference="12" description="Base spring stiffness, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="K_b[1]" valueReference="17" description="Base spring stiffness, x axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N/m" min="0" start="1748"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[2]" valueReference="13" description="Base spring stiffness, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="K_b[2]" valueReference="18" description="Base spring stiffness, y axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N/m" min="0" start="751"/>
     </ScalarVariable>
-    <ScalarVariable name="K_b[3]" valueReference="14" description="Base spring stiffness, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="K_b[3]" valueReference="19" description="Base spring stiffness, rotation axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m/rad" min="0" start="39321"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[1]" valueReference="15" description="Base viscous damping, x axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[1]" valueReference="20" description="Base viscous damping, x axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s/m" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[2]" valueReference="16" description="Base viscous damping, y axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[2]" valueReference="21" description="Base viscous damping, y axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.s/m" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="D_b[3]" valueReference="17" description="Base viscous damping, rotation axis" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="D_b[3]" valueReference="22" description="Base viscous damping, rotation axis" causality="parameter" variability="fixed" initial="exact">
       <Real unit="N.m.s/rad" min="0" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="m_base" valueReference="18" description="Mass of the base body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_base" valueReference="23" description="Mass of the base body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="490.35"/>
     </ScalarVariable>
-    <ScalarVariable name="I_base" valueReference="19" description="Moment of inertia of the base body about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_base" valueReference="24" description="Moment of inertia of the base body about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="87.56"/>
     </ScalarVariable>
-    <ScalarVariable name="l_base" valueReference="20" description="Length of the base body, from its spring-mounted root to joint 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_base" valueReference="25" description="Length of the base body, from its spring-mounted root to joint 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.006"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_base" valueReference="21" description="Distance from the base root to the base body's centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_base" valueReference="26" description="Distance from the base root to the base body's centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.7"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[1]" valueReference="22" description="Mass of link 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[1]" valueReference="27" description="Mass of link 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="55.67"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[1]" valueReference="23" description="Moment of inertia of link 1 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[1]" valueReference="28" description="Moment of inertia of link 1 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="49.52"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[1]" valueReference="24" description="Length of link 1, joint to joint" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[1]" valueReference="29" description="Length of link 1, joint to joint" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="2.08"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[1]" valueReference="25" description="Distance from joint 1 to the centre of mass of link 1" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[1]" valueReference="30" description="Distance from joint 1 to the centre of mass of link 1" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="1.04"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[2]" valueReference="26" description="Mass of link 2" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[2]" valueReference="31" description="Mass of link 2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="91.93"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[2]" valueReference="27" description="Moment of inertia of link 2 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[2]" valueReference="32" description="Moment of inertia of link 2 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="74.91"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[2]" valueReference="28" description="Length of link 2, joint to joint" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[2]" valueReference="33" description="Length of link 2, joint to joint" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="2.08"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[2]" valueReference="29" description="Distance from joint 2 to the centre of mass of link 2" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[2]" valueReference="34" description="Distance from joint 2 to the centre of mass of link 2" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.78"/>
     </ScalarVariable>
-    <ScalarVariable name="m_link[3]" valueReference="30" description="Mass of link 3" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="m_link[3]" valueReference="35" description="Mass of link 3" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg" min="0" start="456.53"/>
     </ScalarVariable>
-    <ScalarVariable name="I_link[3]" valueReference="31" description="Moment of inertia of link 3 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="I_link[3]" valueReference="36" description="Moment of inertia of link 3 about its centre of mass" causality="parameter" variability="fixed" initial="exact">
       <Real unit="kg.m2" min="0" start="80.11"/>
     </ScalarVariable>
-    <ScalarVariable name="l_link[3]" valueReference="32" description="Length of link 3, joint to joint (the last link: joint to tip)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="l_link[3]" valueReference="37" description="Length of link 3, joint to joint (the last link: joint to tip)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.862"/>
     </ScalarVariable>
-    <ScalarVariable name="lc_link[3]" valueReference="33" description="Distance from joint 3 to the centre of mass of link 3" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="lc_link[3]" valueReference="38" description="Distance from joint 3 to the centre of mass of link 3" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" min="0" start="0.475"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[1]" valueReference="34" description="Initial angle of joint 1 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[1]" valueReference="39" description="Initial angle of joint 1 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="-0.3440043955680824"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[2]" valueReference="35" description="Initial angle of joint 2 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[2]" valueReference="40" description="Initial angle of joint 2 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="0.7853981633974483"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m_start[3]" valueReference="36" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="q_m_start[3]" valueReference="41" description="Initial angle of joint 3 relative to the previous body" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" start="-1.0485938145981932"/>
     </ScalarVariable>
-    <ScalarVariable name="A_x" valueReference="37" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="A_x" valueReference="42" description="Figure-eight half-width in x (internal reference)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.3"/>
     </ScalarVariable>
-    <ScalarVariable name="A_y" valueReference="38" description="Figure-eight half-height in y (internal reference)" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="A_y" valueReference="43" description="Figure-eight half-height in y (internal reference)" causality="parameter" variability="fixed" initial="exact">
       <Real unit="m" start="0.8"/>
     </ScalarVariable>
-    <ScalarVariable name="T_traj" valueReference="39" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="T_traj" valueReference="44" description="Duration of the figure-eight's one cycle; the point is held afterwards" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" min="0" start="40"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[1]" valueReference="40" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[1]" valueReference="45" description="Base root pose, x axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[2]" valueReference="41" description="Base root pose, y axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[2]" valueReference="46" description="Base root pose, y axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_b[3]" valueReference="42" description="Base root pose, rotation axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
+    <ScalarVariable name="q_b[3]" valueReference="47" description="Base root pose, rotation axis, inertial frame (the deflection on the fixed mount)" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[1]" valueReference="43" description="Angle of joint 1" causality="input" variability="continuous">
+    <ScalarVariable name="q_m[1]" valueReference="48" description="Angle of joint 1" causality="input" variability="continuous">
       <Real unit="rad" start="-0.3440043955680824"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[2]" valueReference="44" description="Angle of joint 2" causality="input" variability="continuous">
+    <ScalarVariable name="q_m[2]" valueReference="49" description="Angle of joint 2" causality="input" variability="continuous">
       <Real unit="rad" start="0.7853981633974483"/>
     </ScalarVariable>
-    <ScalarVariable name="q_m[3]" valueReference="45" description="Angle of joint 3" causality="input" variability="continuous">
+    <ScalarVariable name="q_m[3]" valueReference="50" description="Angle of joint 3" causality="input" variability="continuous">
       <Real unit="rad" start="-1.0485938145981932"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[1]" valueReference="46" description="Base root velocity, x axis, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[1]" valueReference="51" description="Base root velocity, x axis, inertial frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[2]" valueReference="47" description="Base root velocity, y axis, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[2]" valueReference="52" description="Base root velocity, y axis, inertial frame" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_b[3]" valueReference="48" description="Base root velocity, rotation axis, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="qd_b[3]" valueReference="53" description="Base root velocity, rotation axis, inertial frame" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[1]" valueReference="49" description="Rate of joint 1" causality="input" variability="continuous">
+    <ScalarVariable name="qd_m[1]" valueReference="54" description="Rate of joint 1" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[2]" valueReference="50" description="Rate of joint 2" causality="input" variability="continuous">
+    <ScalarVariable name="qd_m[2]" valueReference="55" description="Rate of joint 2" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="qd_m[3]" valueReference="51" description="Rate of joint 3" causality="input" variability="continuous">
+    <ScalarVariable name="qd_m[3]" valueReference="56" description="Rate of joint 3" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="x_d" valueReference="52" description="External reference: desired tip x position" causality="input" variability="continuous">
+    <ScalarVariable name="x_d" valueReference="57" description="External reference: desired tip x position" causality="input" variability="continuous">
       <Real unit="m" start="5.552699615786256"/>
     </ScalarVariable>
-    <ScalarVariable name="y_d" valueReference="53" description="External reference: desired tip y position" causality="input" variability="continuous">
+    <ScalarVariable name="y_d" valueReference="58" description="External reference: desired tip y position" causality="input" variability="continuous">
       <Real unit="m" start="-0.30475532097693087"/>
     </ScalarVariable>
-    <ScalarVariable name="vx_d" valueReference="54" description="External reference: desired tip x velocity" causality="input" variability="continuous">
+    <ScalarVariable name="vx_d" valueReference="59" description="External reference: desired tip x velocity" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="vy_d" valueReference="55" description="External reference: desired tip y velocity" causality="input" variability="continuous">
+    <ScalarVariable name="vy_d" valueReference="60" description="External reference: desired tip y velocity" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="ax_d" valueReference="56" description="External reference: desired tip x acceleration" causality="input" variability="continuous">
+    <ScalarVariable name="ax_d" valueReference="61" description="External reference: desired tip x acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="ay_d" valueReference="57" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
+    <ScalarVariable name="ay_d" valueReference="62" description="External reference: desired tip y acceleration" causality="input" variability="continuous">
       <Real unit="m/s2" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_x" valueReference="58" description="Mount (the base springs' far end, a point of the station), x position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_x" valueReference="63" description="Mount (the base springs' far end, a point of the station), x position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vx" valueReference="59" description="Mount velocity, x position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vx" valueReference="64" description="Mount velocity, x position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_y" valueReference="60" description="Mount (the base springs' far end, a point of the station), y position, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_y" valueReference="65" description="Mount (the base springs' far end, a point of the station), y position, inertial frame" causality="input" variability="continuous">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_vy" valueReference="61" description="Mount velocity, y position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
+    <ScalarVariable name="mount_vy" valueReference="66" description="Mount velocity, y position rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_theta" valueReference="62" description="Mount (the base springs' far end, a point of the station), rotation, inertial frame" causality="input" variability="continuous">
+    <ScalarVariable name="mount_theta" valueReference="67" description="Mount (the base springs' far end, a point of the station), rotation, inertial frame" causality="input" variability="continuous">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="mount_omega" valueReference="63" description="Mount velocity, rotation rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
+    <ScalarVariable name="mount_omega" valueReference="68" description="Mount velocity, rotation rate, inertial frame (an input's is held over a step, the pose moving on with it)" causality="input" variability="continuous">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[1]" valueReference="64" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[1]" valueReference="69" description="Torque of joint 1 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[2]" valueReference="65" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[2]" valueReference="70" description="Torque of joint 2 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="tau[3]" valueReference="66" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tau[3]" valueReference="71" description="Torque of joint 3 commanded by the controller" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <ScalarVariable name="x_ref" valueReference="67" description="Reference tip x position in use, mount frame (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="x_ref" valueReference="72" description="Reference tip x position in use, mount frame (internal figure-eight or x_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="y_ref" valueReference="68" description="Reference tip y position in use, mount frame (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="y_ref" valueReference="73" description="Reference tip y position in use, mount frame (internal figure-eight or y_d)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="tracking_error" valueReference="69" description="Tracking error norm |x - x_d| (the reference carried with the mount)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="tracking_error" valueReference="74" description="Tracking error norm |x - x_d| (the reference carried with the mount)" causality="output" variability="continuous" initial="calculated">
       <Real unit="m"/>
     </ScalarVariable>
-    <ScalarVariable name="redundancy_health" valueReference="70" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="redundancy_health" valueReference="75" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
       <Real/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="65" dependencies=""/>
-      <Unknown index="66" dependencies=""/>
-      <Unknown index="67" dependencies=""/>
-      <Unknown index="68" dependencies=""/>
-      <Unknown index="69" dependencies=""/>
       <Unknown index="70" dependencies=""/>
       <Unknown index="71" dependencies=""/>
+      <Unknown index="72" dependencies=""/>
+      <Unknown index="73" dependencies=""/>
+      <Unknown index="74" dependencies=""/>
+      <Unknown index="75" dependencies=""/>
+      <Unknown index="76" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="65"/>
-      <Unknown index="66"/>
-      <Unknown index="67"/>
-      <Unknown index="68"/>
-      <Unknown index="69"/>
       <Unknown index="70"/>
       <Unknown index="71"/>
+      <Unknown index="72"/>
+      <Unknown index="73"/>
+      <Unknown index="74"/>
+      <Unknown index="75"/>
+      <Unknown index="76"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

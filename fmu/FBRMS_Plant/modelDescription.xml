@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{d50c1669-428d-4bfd-347c-7fe4a918b058}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{18cf421f-045a-1272-8f31-4b3ca2b474ac}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Plant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -58,6 +58,15 @@
     </Unit>
     <Unit name="J.s">
       <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
+    <Unit name="J/rad2">
+      <BaseUnit kg="1" m="2" s="-2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s4/rad2">
+      <BaseUnit kg="1" m="2" s="2" rad="-2"/>
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Station" guid="{2e8dd801-82f6-0507-e062-d31df0e651b2}" description="Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Station" guid="{522af734-4935-2e94-fdf6-0b99ad72cd88}" description="Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Station" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -58,6 +58,15 @@
     </Unit>
     <Unit name="J.s">
       <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
+    <Unit name="J/rad2">
+      <BaseUnit kg="1" m="2" s="-2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s2/rad2">
+      <BaseUnit kg="1" m="2" rad="-2"/>
+    </Unit>
+    <Unit name="J.s4/rad2">
+      <BaseUnit kg="1" m="2" s="2" rad="-2"/>
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>

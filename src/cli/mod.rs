@@ -114,6 +114,12 @@ enum Command {
         /// Worker threads [default: all cores].
         #[arg(long, value_name = "N")]
         jobs: Option<usize>,
+        /// Run nothing: write DIR/FBRMS.fmu (the closed loop for the SPEC's arm) and
+        /// DIR/fmu_plan.json (each point's FMU values, when to read which output and how it
+        /// becomes a column), for a runner that holds only the FMU, such as
+        /// examples/python/sweep_dask.py. A point the FMU cannot express is refused.
+        #[arg(long)]
+        fmu_plan: bool,
     },
     /// Print the default run parameters as JSON (a starting point for --params).
     Defaults,
@@ -244,7 +250,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             let request = simulate::Request { law: law.0, case, duration, output_interval };
             simulate::run(params, request, &out)
         }
-        Command::Sweep { spec, out, jobs } => sweep::run(sweep::Request { spec, out, jobs }),
+        Command::Sweep { spec, out, jobs, fmu_plan } => sweep::run(sweep::Request { spec, out, jobs, fmu_plan }),
         Command::Defaults => {
             println!("{}", RunParams::default().to_json());
             Ok(())

@@ -70,6 +70,51 @@ pub fn metric_columns(s: &Summary) -> Vec<(String, f64)> {
     columns
 }
 
+/// Where one metric column comes from in the closed-loop FMU (`FBRMS.fmu`): the output
+/// `output` read at time `at` (an energy checkpoint; `None`: at the run's end), times `scale`
+/// (the unit conversion [`summary_json`] applies), so that a runner holding only the FMU
+/// (`examples/python/sweep_dask.py`) produces the columns of [`metric_columns`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MetricSource {
+    pub column: String,
+    pub output: String,
+    pub scale: f64,
+    pub at: Option<f64>,
+}
+
+/// The sources of [`metric_columns`]' columns for a run of `s`'s shape, in the same order.
+pub fn metric_sources(s: &Summary) -> Vec<MetricSource> {
+    use fbrms::fmi::rows::{indexed, metric_outputs as out};
+    let source = |output: &str, scale: f64, at: Option<f64>| vec![(output.to_string(), scale, at)];
+    // Keyed as summary_json's object is (sorted), lists flattened as metric_columns does.
+    let mut keys: std::collections::BTreeMap<String, Vec<(String, f64, Option<f64>)>> = std::collections::BTreeMap::new();
+    let energy = |keys: &mut std::collections::BTreeMap<_, _>| {
+        for &(t, _) in &s.base_energy_at {
+            keys.insert(energy_key(t), source(out::BASE_ENERGY, 1.0, Some(t)));
+        }
+        keys.insert("base_energy_integral_Js".to_string(), source(out::BASE_ENERGY_INTEGRAL, 1.0, None));
+    };
+    if s.spec.case == Case::Tracking {
+        keys.insert("rms_error_mm".into(), source(out::RMS_TRACKING_ERROR, MM_PER_M, None));
+        keys.insert("max_error_mm".into(), source(out::MAX_TRACKING_ERROR, MM_PER_M, None));
+        keys.insert("peak_base_translation_mm".into(), source(out::PEAK_BASE_TRANSLATION, MM_PER_M, None));
+        keys.insert("peak_base_rotation_mrad".into(), source(out::PEAK_BASE_ROTATION, MRAD_PER_RAD, None));
+        energy(&mut keys);
+        keys.insert("peak_torque_Nm".into(), (0..s.peak_torque.len()).map(|i| (indexed(out::PEAK_TAU, i), 1.0, None)).collect());
+    } else {
+        energy(&mut keys);
+    }
+    let mut sources = Vec::new();
+    for (key, entries) in keys {
+        let listed = key == "peak_torque_Nm";
+        for (i, (output, scale, at)) in entries.into_iter().enumerate() {
+            let column = if listed { format!("{key}[{i}]") } else { key.clone() };
+            sources.push(MetricSource { column, output, scale, at });
+        }
+    }
+    sources
+}
+
 /// `{"<law>": {...}}` for the given runs.
 pub fn laws_json(summaries: &[Summary]) -> Map<String, Value> {
     summaries.iter().map(|s| (s.spec.law.name().to_string(), summary_json(s))).collect()
@@ -192,6 +237,29 @@ mod tests {
         assert!((v["rms_error_mm"].as_f64().unwrap() - 0.322).abs() < 1e-12);
         assert!((v["peak_base_rotation_mrad"].as_f64().unwrap() - 12.0).abs() < 1e-12);
         assert_eq!(v["peak_torque_Nm"].as_array().unwrap().len(), 3);
+    }
+
+    #[test]
+    fn every_metric_column_has_an_fmu_source_in_the_same_order() {
+        for s in [summary(Case::Tracking, &[(40.0, 1.0), (100.0, 0.5)]), summary(Case::Tracking, &[(2.5, 1.0)]), summary(Case::FreeVibration, &[(0.0, 2.0), (40.0, 1.0), (60.0, 0.5)])] {
+            let columns: Vec<String> = metric_columns(&s).into_iter().map(|(c, _)| c).collect();
+            let sources = metric_sources(&s);
+            assert_eq!(sources.iter().map(|m| m.column.clone()).collect::<Vec<_>>(), columns);
+            for m in &sources {
+                let value = metric_columns(&s).into_iter().find(|(c, _)| *c == m.column).unwrap().1;
+                // The summary's SI figure the source reads, scaled, is the column's value.
+                let si = match m.output.as_str() {
+                    "rms_tracking_error" => s.rms_error,
+                    "max_tracking_error" => s.max_error,
+                    "peak_base_translation" => s.peak_base_translation,
+                    "peak_base_rotation" => s.peak_base_rotation,
+                    "base_energy_integral" => s.base_energy_integral,
+                    "base_energy" => s.base_energy_at.iter().find(|(t, _)| Some(*t) == m.at).unwrap().1,
+                    tau => s.peak_torque[tau.trim_start_matches("peak_tau[").trim_end_matches(']').parse::<usize>().unwrap() - 1],
+                };
+                assert_eq!(si * m.scale, value, "{}", m.column);
+            }
+        }
     }
 
     #[test]

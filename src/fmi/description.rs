@@ -127,7 +127,7 @@ fn is_zero(v: &i32) -> bool {
 }
 
 /// Every unit the table uses, in SI base units `(kg, m, s, rad)`.
-const UNITS: [(&str, [i32; 4]); 19] = [
+const UNITS: [(&str, [i32; 4]); 22] = [
     ("1", [0, 0, 0, 0]),
     ("kg", [1, 0, 0, 0]),
     ("m", [0, 1, 0, 0]),
@@ -147,6 +147,10 @@ const UNITS: [(&str, [i32; 4]); 19] = [
     ("N.m.s/rad", [1, 2, -1, -1]),
     ("1/(N2.s)", [-2, -2, 3, 0]),
     ("J.s", [1, 2, -1, 0]),
+    // COUPLED's weights: its cost is in joules.
+    ("J/rad2", [1, 2, -2, -2]),
+    ("J.s2/rad2", [1, 2, 0, -2]),
+    ("J.s4/rad2", [1, 2, 2, -2]),
 ];
 /// The joule, declared apart because it shares its base units with the newton metre.
 const JOULE: (&str, [i32; 4]) = ("J", [1, 2, -2, 0]);

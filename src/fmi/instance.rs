@@ -213,7 +213,7 @@ impl Instance {
     }
 
     fn build(&self) -> Result<Box<dyn Running>, crate::Error> {
-        start(self.state.interface.kind, &self.state.params, &self.state.signals, self.state.start_time)
+        start(self.state.interface.kind, &self.state.params, &self.state.signals, self.state.start_time, self.state.stop_time)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {

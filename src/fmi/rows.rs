@@ -20,6 +20,19 @@ const Q_M_START: &str = "q_m_start";
 /// The station's initial pose's name, which its mount outputs' initial dependencies cite.
 const Q_STATION_START: &str = "q_station_start";
 
+/// The closed loop's outputs a sweep reads its figures of merit from (see
+/// [`run_metrics`], [`base_energy`] and [`base_energy_integral`]); a runner names them.
+pub mod metric_outputs {
+    pub const RMS_TRACKING_ERROR: &str = "rms_tracking_error";
+    pub const MAX_TRACKING_ERROR: &str = "max_tracking_error";
+    pub const PEAK_BASE_TRANSLATION: &str = "peak_base_translation";
+    pub const PEAK_BASE_ROTATION: &str = "peak_base_rotation";
+    /// Indexed: `peak_tau[1]` ..
+    pub const PEAK_TAU: &str = "peak_tau";
+    pub const BASE_ENERGY: &str = "base_energy";
+    pub const BASE_ENERGY_INTEGRAL: &str = "base_energy_integral";
+}
+
 /// `name[i + 1]`: the FMI structured name of component `i`.
 pub fn indexed(name: &str, i: usize) -> String {
     format!("{name}[{}]", i + 1)
@@ -59,6 +72,31 @@ pub fn gains(b: &mut TableBuilder, links: usize) {
         b.parameter(row, NON_NEGATIVE, move |p| p.run.gains.energy_gain[i], move |p, v| p.run.gains.energy_gain[i] = v);
     }
     b.parameter(Row::new("W", "1/(N2.s)", "LQR weight of the base reaction, W = W I (eq 33); its third axis weighs N m^2 alike"), NON_NEGATIVE, |p| p.run.gains.lqr_weight, |p, v| p.run.gains.lqr_weight = v);
+    b.parameter(
+        Row::new("q_phi", "J/rad2", "COUPLED weight on the self-motion's displacement from the start posture (its cost is in J, twice the base energy plus this anchor)"),
+        NON_NEGATIVE,
+        |p| p.run.gains.coupled_posture_weight,
+        |p, v| p.run.gains.coupled_posture_weight = v,
+    );
+    b.parameter(Row::new("q_phidot", "J.s2/rad2", "COUPLED weight on the self-motion's rate"), NON_NEGATIVE, |p| p.run.gains.coupled_posture_rate_weight, |p, v| p.run.gains.coupled_posture_rate_weight = v);
+    b.parameter(
+        Row::new("r_u", "J.s4/rad2", "COUPLED weight on its input, the null-space acceleration (positive)"),
+        NON_NEGATIVE,
+        |p| p.run.gains.coupled_input_weight,
+        |p, v| p.run.gains.coupled_input_weight = v,
+    );
+    b.parameter(
+        Row::new("coupled_refresh_period", "s", "Time between COUPLED's re-linearisations of the closed loop and Riccati updates (0: at every evaluation)"),
+        NON_NEGATIVE,
+        |p| p.run.gains.coupled_refresh_period,
+        |p, v| p.run.gains.coupled_refresh_period = v,
+    );
+    b.parameter(
+        Row::new("coupled_feedforward", "1", "Scale of COUPLED's feedforward of the reference's drift: 1 the quasi-static optimum, 0 the regulator alone"),
+        (Some(0.0), Some(1.0)),
+        |p| p.run.gains.coupled_feedforward,
+        |p, v| p.run.gains.coupled_feedforward = v,
+    );
     b.parameter(
         Row::new("relative_rank_cutoff", "1", "Arms of 4 or more links: directions of H_bm S weaker than this fraction of the strongest are dropped (0 keeps them all: the exact laws; below 1)"),
         (Some(0.0), Some(1.0)),
@@ -240,12 +278,12 @@ pub fn reaction(b: &mut TableBuilder, depends_on: &[Group]) {
 
 /// The base energy relative to the mount, which feeds it through `depends_on`.
 pub fn base_energy(b: &mut TableBuilder, depends_on: &[Group]) {
-    let row = Row::new("base_energy", "J", "Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25), of the deflection and rate relative to the mount");
+    let row = Row::new(metric_outputs::BASE_ENERGY, "J", "Base energy E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b (eq 25), of the deflection and rate relative to the mount");
     b.output(row, depends_on, InitialDependencies::All, |s| s.base_energy);
 }
 
 pub fn base_energy_integral(b: &mut TableBuilder, depends_on: &[Group]) {
-    b.output(Row::new("base_energy_integral", "J.s", "Time integral of E_b since the start (trapezoidal over the internal steps)"), depends_on, InitialDependencies::All, |s| s.base_energy_integral);
+    b.output(Row::new(metric_outputs::BASE_ENERGY_INTEGRAL, "J.s", "Time integral of E_b since the start (trapezoidal over the internal steps)"), depends_on, InitialDependencies::All, |s| s.base_energy_integral);
 }
 
 /// The joint torques: the controller's (and the closed loop's) output, or the plant's input.
@@ -263,4 +301,20 @@ pub fn redundancy_health(b: &mut TableBuilder) {
         InitialDependencies::All,
         |s| s.redundancy_health,
     );
+}
+
+/// The closed loop's figures of merit over its internal steps since the start, the start
+/// included: what `fbrms simulate` reports (in SI units), so that a sweep needs only the
+/// FMU. The latest state's entry feels an input changed at the communication point
+/// (`depends_on`), as the outputs it summarises do.
+pub fn run_metrics(b: &mut TableBuilder, links: usize, depends_on: &[Group]) {
+    use metric_outputs::*;
+    b.output(Row::new(RMS_TRACKING_ERROR, "m", "RMS of the tracking error |x - x_d| over the internal steps since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.rms_error);
+    b.output(Row::new(MAX_TRACKING_ERROR, "m", "Largest tracking error |x - x_d| since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.max_error);
+    b.output(Row::new(PEAK_BASE_TRANSLATION, "m", "Largest base translation |(x_b, y_b)| from the mount since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.peak_base_translation);
+    b.output(Row::new(PEAK_BASE_ROTATION, "rad", "Largest base rotation |theta_b| from the mount since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.peak_base_rotation);
+    for i in 0..links {
+        let row = Row::new(indexed(PEAK_TAU, i), "N.m", format!("Largest |torque| of joint {} since the start", i + 1));
+        b.output(row, depends_on, InitialDependencies::All, move |s| s.run_metrics.peak_tau[i]);
+    }
 }

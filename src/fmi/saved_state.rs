@@ -136,7 +136,7 @@ pub fn deserialize(interface: &Arc<Interface>, bytes: &[u8]) -> Result<ModelStat
         v.set(&mut state.params, &mut state.signals, value);
     }
     if input.take_bool().map_err(e)? {
-        let mut running = start(interface.kind, &state.params, &state.signals, state.start_time).map_err(|err| format!("cannot rebuild the saved simulation: {err}"))?;
+        let mut running = start(interface.kind, &state.params, &state.signals, state.start_time, state.stop_time).map_err(|err| format!("cannot rebuild the saved simulation: {err}"))?;
         running.import_plain(&mut input).map_err(e)?;
         state.running = Some(running);
     }

@@ -42,6 +42,24 @@ impl FlatState {
     }
 }
 
+/// The closed loop's running figures of merit (SI units), as [`crate::RunMetrics`] holds them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunMetricSignals {
+    pub rms_error: f64,
+    pub max_error: f64,
+    pub peak_base_translation: f64,
+    pub peak_base_rotation: f64,
+    pub peak_tau: [f64; MAX_ARM_LINKS],
+}
+
+impl RunMetricSignals {
+    pub fn from_metrics<const NM: usize>(m: &crate::RunMetrics<NM>) -> Self {
+        let mut peak_tau = [0.0; MAX_ARM_LINKS];
+        peak_tau[..NM].copy_from_slice(m.peak_torque.as_slice());
+        RunMetricSignals { rms_error: m.rms_error, max_error: m.max_error, peak_base_translation: m.peak_base_translation, peak_base_rotation: m.peak_base_rotation, peak_tau }
+    }
+}
+
 /// Every input and output value of every kind.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Signals {
@@ -65,6 +83,9 @@ pub struct Signals {
     pub reaction: Vector3<f64>,
     pub base_energy: f64,
     pub base_energy_integral: f64,
+    /// The closed loop's figures of merit since the start (outputs): what `fbrms simulate`
+    /// reports, so a sweep can run on the FMU alone.
+    pub run_metrics: RunMetricSignals,
     /// The plant's kinetic plus spring energy (output).
     pub mechanical_energy: f64,
     /// The station module's kinetic plus spring energy (output).
@@ -92,6 +113,7 @@ impl Signals {
             reaction: Vector3::zeros(),
             base_energy: 0.0,
             base_energy_integral: 0.0,
+            run_metrics: RunMetricSignals::default(),
             mechanical_energy: 0.0,
             station_energy: 0.0,
             redundancy_health: 0.0,

@@ -6,6 +6,7 @@
 //! `points.csv` (the planned points: what another runner needs to produce the same rows),
 //! `sweep.json` (the SPEC, versions, columns and timing) and the figures.
 
+mod fmu_plan;
 mod path;
 mod plots;
 mod spec;
@@ -36,6 +37,8 @@ pub struct Request {
     pub out: PathBuf,
     /// Worker threads; all cores when `None`.
     pub jobs: Option<usize>,
+    /// Plan the sweep for the closed-loop FMU instead of running it (see [`fmu_plan`]).
+    pub fmu_plan: bool,
 }
 
 /// The fixed columns around the varied paths and the metrics.
@@ -91,6 +94,14 @@ impl Columns {
     }
 }
 
+/// Refuses a run of more than [`MAX_STEPS_PER_RUN`] steps.
+fn check_run_length(params: &fbrms::RunParams, duration: f64) -> Result<(), String> {
+    if duration / params.dt > MAX_STEPS_PER_RUN {
+        return Err(format!("{duration} s at dt = {} s is more than {MAX_STEPS_PER_RUN:e} steps", params.dt));
+    }
+    Ok(())
+}
+
 fn run_spec(plan: &Plan, law: fbrms::Law, duration: f64) -> RunSpec {
     RunSpec { case: plan.case, law, duration, output_interval: DEFAULT_OUTPUT_INTERVAL }
 }
@@ -99,9 +110,7 @@ fn run_spec(plan: &Plan, law: fbrms::Law, duration: f64) -> RunSpec {
 fn run_row(plan: &Plan, columns: &Columns, i: usize, law: fbrms::Law) -> Vec<String> {
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> Result<Vec<(String, f64)>, String> {
         let (params, duration) = plan.params_at(i)?;
-        if duration / params.dt > MAX_STEPS_PER_RUN {
-            return Err(format!("{duration} s at dt = {} s is more than {MAX_STEPS_PER_RUN:e} steps", params.dt));
-        }
+        check_run_length(&params, duration)?;
         let spec = run_spec(plan, law, duration);
         let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<NM>(&params, spec, None, |_| {}))).map_err(|e| e.to_string())?;
         Ok(report::metric_columns(&output.map_err(|e| e.0)?.summary))
@@ -216,6 +225,11 @@ pub fn run(request: Request) -> Result<(), CliError> {
     let header = columns.header();
     let out = &request.out;
     create_dir(out)?;
+    let versions = json!({"fbrms": env!("CARGO_PKG_VERSION"), "source_hash": env!("FBRMS_SOURCE_HASH")});
+    if request.fmu_plan {
+        write_points(&plan, &columns, &out.join("points.csv"))?;
+        return fmu_plan::write(&plan, &columns, &spec_value, &versions, out);
+    }
     let (csv_path, json_path) = (out.join("sweep.csv"), out.join("sweep.json"));
     if json_path.exists() && csv_path.exists() {
         let previous: Value = serde_json::from_str(&std::fs::read_to_string(&json_path).context(|| format!("cannot read {}", json_path.display()))?).unwrap_or(Value::Null);
@@ -227,7 +241,6 @@ pub fn run(request: Request) -> Result<(), CliError> {
     let done_keys: HashSet<(usize, usize)> = done.iter().map(|(p, l, _)| (*p, *l)).collect();
     let todo: Vec<(usize, usize)> = (0..plan.points.len()).flat_map(|p| (0..plan.laws.len()).map(move |l| (p, l))).filter(|k| !done_keys.contains(k)).collect();
     write_points(&plan, &columns, &out.join("points.csv"))?;
-    let versions = json!({"fbrms": env!("CARGO_PKG_VERSION"), "source_hash": env!("FBRMS_SOURCE_HASH")});
     write_json(&json_path, &json!({"spec": spec_value, "versions": versions, "columns": header, "status": "running", "runs": plan.runs()}))?;
 
     let mut writer = BufWriter::new(OpenOptions::new().create(true).append(true).open(&csv_path).context(|| format!("cannot open {}", csv_path.display()))?);

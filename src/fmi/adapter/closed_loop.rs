@@ -8,8 +8,8 @@ use crate::scenario::{self, LoopStart};
 use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
-use super::super::signals::{FlatState, Signals};
-use super::{export_mount, figure_eight, import_mount, split_step, FmuParams, Reference, ReferenceSource, Running};
+use super::super::signals::{FlatState, RunMetricSignals, Signals};
+use super::{export_mount, figure_eight, import_mount, reach_check_end, split_step, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<const NM: usize> {
@@ -20,14 +20,13 @@ pub struct ClosedLoopRun<const NM: usize> {
 }
 
 impl<const NM: usize> ClosedLoopRun<NM> {
-    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
+    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Self> {
         let run = params.validated_run()?;
         let config = scenario::sim_config(&run);
         let (reference, check_reach_until) = match params.reference_source {
             ReferenceSource::FigureEight => {
                 let model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
-                // The figure-eight holds still after its period, so checking up to then covers any run.
-                (figure_eight(&run, &model)?, Some(run.trajectory.period.max(start_time + run.dt)))
+                (figure_eight(&run, &model)?, Some(reach_check_end(&run, start_time, stop_time, run.dt)))
             }
             ReferenceSource::External => {
                 if !signals.reference.is_finite() {
@@ -68,7 +67,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
         self.sim.refresh()?;
-        let integral = self.sim.base_energy_integral();
+        let metrics = self.sim.metrics();
         let snap = self.sim.snapshot();
         signals.state = FlatState::from_state(snap.state);
         signals.tip = snap.control.tip;
@@ -76,7 +75,8 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         signals.tracking_error = snap.control.tracking_error();
         signals.reaction = snap.reaction;
         signals.base_energy = snap.base_energy;
-        signals.base_energy_integral = integral;
+        signals.base_energy_integral = metrics.base_energy_integral;
+        signals.run_metrics = RunMetricSignals::from_metrics(&metrics);
         signals.set_torque(&snap.control.tau);
         signals.redundancy_health = snap.control.relative_health;
         signals.mount_force = self.sim.mount_force();
@@ -84,8 +84,10 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
     }
 
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
-        let dt = self.sim.config().dt;
-        split_step(t, h, dt, |t_next| self.sim.advance_to(t_next))
+        // On the run's own grid, so that a sweep's few long steps (to each energy
+        // checkpoint) take the steps of `fbrms simulate`'s one run.
+        let (grid_start, dt) = (self.sim.start_time(), self.sim.config().dt);
+        split_step(grid_start, t, h, dt, |t_next| self.sim.advance_to(t_next))
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {

@@ -14,7 +14,7 @@ use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
-use super::{export_mount, figure_eight, import_mount, FmuParams, Reference, ReferenceSource, Running};
+use super::{export_mount, figure_eight, import_mount, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<const NM: usize> {
@@ -41,7 +41,7 @@ pub struct ControllerRun<const NM: usize> {
 }
 
 impl<const NM: usize> ControllerRun<NM> {
-    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
+    pub fn start(params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Self> {
         let run = params.validated_run()?;
         let model = Model::<NM>::new(&run.system)?;
         let config = sim_config(&run);
@@ -50,7 +50,7 @@ impl<const NM: usize> ControllerRun<NM> {
                 let path = figure_eight(&run, &model)?;
                 // The controller has no integration step; the reach is checked every millisecond.
                 let dt = SimConfig::default().dt;
-                check_reach(&model, &path, start_time, run.trajectory.period.max(start_time + dt), dt, config.reach_margin)?;
+                check_reach(&model, &path, start_time, reach_check_end(&run, start_time, stop_time, dt), dt, config.reach_margin)?;
                 path
             }
             ReferenceSource::External => {

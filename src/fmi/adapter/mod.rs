@@ -201,6 +201,14 @@ pub fn start_signals(params: &FmuParams) -> Result<Signals> {
     })
 }
 
+/// The end of the span over which the internal figure-eight must be reachable: its period
+/// (it holds still afterwards, so that covers any run), or the stop time when earlier (the
+/// FMU refuses to step past it), at least one step.
+pub fn reach_check_end(run: &RunParams, start_time: f64, stop_time: Option<f64>, dt: f64) -> f64 {
+    let end = stop_time.map_or(run.trajectory.period, |stop| stop.min(run.trajectory.period));
+    end.max(start_time + dt)
+}
+
 /// The internal figure-eight: centred on the tip at the initial arm angles as `model` (the
 /// controller's) sees it, in the mount's frame.
 pub fn figure_eight<const NM: usize>(run: &RunParams, model: &Model<NM>) -> Result<Reference> {
@@ -231,33 +239,42 @@ impl Clone for Box<dyn Running> {
 }
 
 /// Builds the running model of `kind` at `start_time`: the one place where the run-time
-/// arm size becomes a type.
-pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Box<dyn Running>> {
+/// arm size becomes a type. `stop_time` (when the master defined it) bounds what the run can
+/// reach, and so the span over which the internal reference is checked to be reachable.
+pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Box<dyn Running>> {
     if !start_time.is_finite() {
         return Err(Error::NonFinite { name: "start time".into() });
     }
     with_arm_links!(params.links(), NM => match kind {
-        Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
-        Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
         Kind::Plant => plant::PlantRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
         // Knows no arm: the same model for every arm size.
         Kind::Station => station::StationRun::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
     })
 }
 
-/// Steps from `t` to `t + h` in steps of at most `dt` at times `t + k dt`, the last one
-/// landing on `t + h` exactly; `advance_to` takes one step to the time it is given.
-pub fn split_step(t: f64, h: f64, dt: f64, mut advance_to: impl FnMut(f64) -> Result<()>) -> Result<()> {
+/// Steps from `t` to `t + h` along the grid `grid_start + k dt` (the grid points strictly
+/// inside the step, then `t + h` exactly); `advance_to` takes one step to the time it is
+/// given. With the grid anchored at the run's start, a run split into communication steps
+/// that end on grid points takes exactly the steps of one run to the end
+/// ([`crate::Simulation::run_until`]'s); anchored at `t`, the step is cut into `dt` pieces
+/// from its own start.
+pub fn split_step(grid_start: f64, t: f64, h: f64, dt: f64, mut advance_to: impl FnMut(f64) -> Result<()>) -> Result<()> {
     let end = t + h;
     let eps = 1e-9 * dt;
-    let mut k: u64 = 1;
+    // The first grid point after `t`, found as the simulation finds it.
+    let mut k = ((t - grid_start) / dt).floor() + 1.0;
+    if grid_start + k * dt <= t + eps {
+        k += 1.0;
+    }
     loop {
-        let t_next = t + k as f64 * dt;
+        let t_next = grid_start + k * dt;
         if t_next >= end - eps {
             return advance_to(end);
         }
         advance_to(t_next)?;
-        k += 1;
+        k += 1.0;
     }
 }
 

@@ -58,7 +58,7 @@ impl<const NM: usize> Running for PlantRun<NM> {
 
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
         let plant = &mut self.plant;
-        split_step(t, h, self.dt, |t_next| plant.advance_to(t_next))
+        split_step(t, t, h, self.dt, |t_next| plant.advance_to(t_next))
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {

@@ -44,7 +44,7 @@ impl Running for StationRun {
 
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
         let station = &mut self.station;
-        split_step(t, h, self.dt, |t_next| station.advance_to(t_next))
+        split_step(t, t, h, self.dt, |t_next| station.advance_to(t_next))
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {

@@ -1,0 +1,314 @@
+"""Runs an `fbrms sweep` SPEC on a Dask cluster, with the closed-loop FMU under fmpy in the
+workers, and writes the rows `fbrms sweep` writes.
+
+    python examples/python/sweep_dask.py SPEC.json --out DIR [--scheduler ADDRESS]
+                                         [--workers N] [--fbrms PATH]
+
+Without --scheduler it starts a LocalCluster of N single-threaded worker processes (all
+cores by default). With --scheduler tcp://host:8786 it submits to a running cluster.
+
+How it works:
+1. `fbrms sweep SPEC --out DIR --fmu-plan` (the `fbrms` binary on this machine) writes
+   DIR/FBRMS.fmu, the closed loop for the SPEC's arm, and DIR/fmu_plan.json: every point's
+   FMU values (checked to express the point exactly; a SPEC that varies what the FMU cannot
+   hold, such as the controller's own model, is refused per point), when to read which
+   output and how each output becomes a column. The points and the Monte Carlo draws are
+   `fbrms sweep`'s own, so nothing here re-implements the SPEC.
+2. A worker plugin carries the FMU's bytes to every worker, extracts it once and keeps one
+   FMU instance per worker thread: a run is fmi2Reset, the values set in initialization
+   mode, one fmi2DoStep to each energy checkpoint and to the end, and the outputs read
+   there. No shared file system is needed.
+3. DIR/sweep.csv gets one row per run (a failed run is a row with its message), sorted by
+   point and law, numbers in the shortest form that reads back exactly, as `fbrms sweep`
+   writes them; DIR/sweep.json the SPEC, the cluster, the timing and each worker's memory.
+
+A real cluster: start `dask scheduler` on one machine and `dask worker tcp://HOST:8786
+--nthreads 1` on each (x86-64 Linux, the FMU's only platform), with the same Python and the
+packages of tests/python/requirements.txt (fmpy, dask, distributed); pass --scheduler
+tcp://HOST:8786 here. The FMU travels with the plugin, so the workers need no copy of it nor
+of this script. Workers may have several threads: each thread gets its own instance.
+Running `fbrms sweep SPEC --out DIR` afterwards finds every row present and draws the figures.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from ctypes import byref
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PLUGIN_NAME = "fbrms-fmu"
+
+
+def number(v):
+    """The shortest decimal that reads back to the same float, as `fbrms sweep` writes it:
+    positional in [1e-5, 1e15) (and for zero), else `<mantissa>e<exponent>`."""
+    v = float(v)
+    if v == 0.0 or 1e-5 <= abs(v) < 1e15:
+        return np.format_float_positional(v, unique=True, trim="-")
+    text = np.format_float_scientific(v, unique=True, trim="-", exp_digits=1)
+    mantissa, exponent = text.split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def csv_field(text):
+    text = str(text).replace("\n", " ").replace("\r", " ")
+    if "," in text or '"' in text:
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def csv_line(fields):
+    return ",".join(csv_field(f) for f in fields)
+
+
+def find_fbrms(explicit):
+    """The fbrms binary: --fbrms, $FBRMS, `fbrms` on the PATH, or this checkout's release build."""
+    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    for candidate in [explicit, os.environ.get("FBRMS"), shutil.which("fbrms"), target / "release" / "fbrms"]:
+        if candidate and pathlib.Path(candidate).is_file():
+            return str(candidate)
+    sys.exit("sweep_dask.py: no fbrms binary: pass --fbrms PATH, set FBRMS, or build it with `cargo build --release`")
+
+
+class FmuSession:
+    """One FMU instance in one worker thread, reset between runs."""
+
+    def __init__(self, unzipdir, plan):
+        from fmpy import read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+        from fmpy import calloc, free
+        from fmpy.logging import addLoggerProxy
+
+        md = read_model_description(unzipdir)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.plan = plan
+        self.messages = []
+        # The logger and its callbacks live as long as the instance (fmpy's native proxy
+        # keeps a pointer to the last logger installed).
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self.callbacks))
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"sweep-{threading.get_ident()}")
+        self.fmu.instantiate(callbacks=self.callbacks)
+        self.fresh = True
+        self.runs = 0
+
+    def _log(self, env, name, status, category, message):
+        self.messages.append(message.decode(errors="replace"))
+        del self.messages[:-20]
+
+    def _set_reals(self, values):
+        if values:
+            names = list(values)
+            self.fmu.setReal([self.vr[n] for n in names], [float(values[n]) for n in names])
+
+    def run(self, point, law):
+        """The metric columns of one run, or the reason it failed."""
+        from fmpy.fmi1 import FMICallException
+
+        plan = self.plan
+        sources = plan["metric_sets"][point["metric_set"]]
+        self.messages.clear()
+        try:
+            if not self.fresh:
+                self.fmu.reset()
+            self.fresh = False
+            self.runs += 1
+            self.fmu.setupExperiment(startTime=0.0, stopTime=point["stop_time"])
+            self.fmu.enterInitializationMode()
+            self._set_reals({**plan["base_reals"], **point["reals"]})
+            ints = {plan["law_variable"]: law["code"], **point["integers"]}
+            self.fmu.setInteger([self.vr[n] for n in ints], [int(v) for v in ints.values()])
+            self._set_reals(point["inputs"])
+            self.fmu.exitInitializationMode()
+            outputs = sorted({s["output"] for s in sources})
+            refs = [self.vr[o] for o in outputs]
+            readings = {}
+            t = 0.0
+            for at in point["read_at"]:
+                if at > t:
+                    self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=at - t)
+                    t = at
+                readings[at] = dict(zip(outputs, self.fmu.getReal(refs)))
+            end = point["read_at"][-1]
+            values = {}
+            for s in sources:
+                reading = readings[end if s["at"] is None else s["at"]]
+                values[s["column"]] = reading[s["output"]] * s["scale"]
+            if not all(np.isfinite(list(values.values()))):
+                return None, "metrics are not finite"
+            return values, None
+        except FMICallException as e:
+            errors = [m for m in self.messages if m]
+            return None, f"{point_label(plan, law)}: {errors[-1] if errors else e}"
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        self.fmu.freeInstance()
+
+
+def point_label(plan, law):
+    return f"{plan['case']}/{law['name']}"
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin
+except ImportError:  # the module must import without Dask to show its help
+    WorkerPlugin = object
+
+
+class FmuPlugin(WorkerPlugin):
+    """Carries the FMU and the plan's shared part to each worker, extracts the FMU once and
+    gives each worker thread its own instance."""
+
+    name = PLUGIN_NAME
+
+    def __init__(self, fmu_bytes, plan):
+        self.fmu_bytes = fmu_bytes
+        self.plan = plan
+
+    def setup(self, worker):
+        from fmpy import extract
+
+        self.directory = tempfile.mkdtemp(prefix="fbrms-dask-")
+        archive = pathlib.Path(self.directory, "FBRMS.fmu")
+        archive.write_bytes(self.fmu_bytes)
+        self.unzipdir = extract(str(archive), unzipdir=str(pathlib.Path(self.directory, "fmu")))
+        self.local = threading.local()
+        self.sessions = []
+        self.lock = threading.Lock()
+
+    def session(self):
+        session = getattr(self.local, "session", None)
+        if session is None:
+            session = FmuSession(self.unzipdir, self.plan)
+            self.local.session = session
+            with self.lock:
+                self.sessions.append(session)
+        return session
+
+    def teardown(self, worker):
+        for session in self.sessions:
+            session.close()
+        shutil.rmtree(self.directory, ignore_errors=True)
+
+
+def run_task(point, law):
+    """One run in a worker: its CSV row's fields, the worker and its memory after the run."""
+    import psutil
+    from distributed import get_worker
+
+    worker = get_worker()
+    session = worker.plugins[PLUGIN_NAME].session()
+    values, error = session.run(point, law)
+    return {"point": point["point"], "law": law["name"], "values": values, "error": error, "worker": worker.address, "rss": psutil.Process().memory_info().rss, "runs": session.runs}
+
+
+def row_fields(plan, point, law, values=None, error=None):
+    metrics = [c for c in plan["columns"][2 + len(plan["paths"]) : -2]]
+    fields = [str(point["point"]), law["name"], *point["values"]]
+    if error is None:
+        fields += [number(values[c]) if c in values else "" for c in metrics] + ["ok", ""]
+    else:
+        fields += ["" for _ in metrics] + ["error", error]
+    return fields
+
+
+def main():
+    parser = argparse.ArgumentParser(description="Run an fbrms sweep SPEC on a Dask cluster with the closed-loop FMU under fmpy.")
+    parser.add_argument("spec", help="the sweep's SPEC (JSON), as for `fbrms sweep`")
+    parser.add_argument("--out", default="out/sweep-dask", help="output directory")
+    parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
+    parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: all cores)")
+    parser.add_argument("--fbrms", help="the fbrms binary that plans the sweep and builds the FMU")
+    args = parser.parse_args()
+
+    from distributed import Client, LocalCluster, as_completed
+
+    started = time.time()
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    planned = subprocess.run([find_fbrms(args.fbrms), "sweep", args.spec, "--out", str(out), "--fmu-plan"], capture_output=True, text=True)
+    if planned.returncode != 0:
+        sys.exit(f"sweep_dask.py: {planned.stderr.strip() or planned.stdout.strip()}")
+    plan = json.loads((out / "fmu_plan.json").read_text())
+    fmu_bytes = (out / plan["fmu"]).read_bytes()
+    shared = {k: plan[k] for k in ["case", "law_variable", "base_reals", "metric_sets"]}
+
+    cluster = None
+    if args.scheduler:
+        client = Client(args.scheduler)
+    else:
+        cluster = LocalCluster(n_workers=args.workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        client.register_plugin(FmuPlugin(fmu_bytes, shared), name=PLUGIN_NAME)
+        rows = {}
+        futures = []
+        # The heavier laws first, as `fbrms sweep` schedules, is not needed for equality; the
+        # order of submission is the plan's.
+        for point in plan["points"]:
+            for law in plan["laws"]:
+                if "error" in point:
+                    rows[(point["point"], law["name"])] = row_fields(plan, point, law, error=point["error"])
+                else:
+                    futures.append(client.submit(run_task, point, law, pure=False))
+        points = {p["point"]: p for p in plan["points"]}
+        laws = {l["name"]: l for l in plan["laws"]}
+        memory = {}
+        for future in as_completed(futures):
+            r = future.result()
+            rows[(r["point"], r["law"])] = row_fields(plan, points[r["point"]], laws[r["law"]], r["values"], r["error"])
+            m = memory.setdefault(r["worker"], {"runs": 0, "rss_first_bytes": r["rss"], "rss_samples": []})
+            m["runs"] += 1
+            m["rss_last_bytes"] = r["rss"]
+            m["rss_max_bytes"] = max(m.get("rss_max_bytes", 0), r["rss"])
+            m["rss_samples"].append([r["runs"], r["rss"]])
+        workers = len(client.scheduler_info()["workers"])
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    law_order = [l["name"] for l in plan["laws"]]
+    ordered = sorted(rows.items(), key=lambda kv: (kv[0][0], law_order.index(kv[0][1])))
+    text = csv_line(plan["columns"]) + "\n" + "".join(csv_line(fields) + "\n" for _, fields in ordered)
+    (out / "sweep.csv").write_text(text)
+    failed = sum(1 for _, fields in ordered if fields[-2] != "ok")
+    for m in memory.values():
+        m["rss_samples"].sort()
+    wall = time.time() - started
+    summary = {
+        "spec": plan["spec"],
+        "versions": {**plan["versions"], "fmpy": __import__("fmpy").__version__, "dask": __import__("dask").__version__, "distributed": __import__("distributed").__version__},
+        "runner": "examples/python/sweep_dask.py",
+        "scheduler": args.scheduler or "LocalCluster",
+        "workers": workers,
+        "columns": plan["columns"],
+        "status": "complete",
+        "runs": len(ordered),
+        "failed_runs": failed,
+        "timing": {"wall_s": wall},
+        "memory_per_worker": memory,
+    }
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"{len(ordered)} runs, {failed} failed, in {wall:.2f} s on {workers} Dask workers; wrote {out / 'sweep.csv'} and {out / 'sweep.json'}")
+
+
+if __name__ == "__main__":
+    main()

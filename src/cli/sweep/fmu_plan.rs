@@ -1,0 +1,181 @@
+//! `fbrms sweep SPEC --fmu-plan`: the sweep for a runner that holds only the closed-loop FMU
+//! (`examples/python/sweep_dask.py`, fmpy in Dask workers). Writes `DIR/FBRMS.fmu` for the
+//! SPEC's arm and `DIR/fmu_plan.json`: for every point the FMU values that make its run
+//! (parameters, the case's reference and inputs), when to read which output, and how each
+//! output becomes a `sweep.csv` column. The runner needs no knowledge of `RunParams`, the
+//! cases or the metric keys, so its rows are `fbrms sweep`'s.
+//!
+//! Every point is checked before it is planned: its FMU values, written into the base
+//! parameters through the FMU's own setters, must give back the point's `RunParams`
+//! exactly. A SPEC that varies something the FMU cannot express (the controller's own model,
+//! say) is refused with the path, instead of running something else.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use fbrms::fmi::adapter::{start_signals, FmuParams, ReferenceSource};
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
+use fbrms::fmi::resources::ResourceFile;
+use fbrms::fmi::tables::table;
+use fbrms::fmi::variables::{Causality, VarType};
+use fbrms::model::{Model, Mount};
+use fbrms::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
+use fbrms::RunParams;
+use serde_json::{json, Value};
+
+use super::super::report::{self, MetricSource};
+use super::super::run::Summary;
+use super::spec::Plan;
+use super::{run_spec, table as csv, write_json, Columns};
+use crate::cli::CliError;
+
+/// The FMU parameter that selects the law (an enumeration, set as an integer).
+const LAW_VARIABLE: &str = "controller";
+/// The enumeration that selects the reference.
+const REFERENCE_SOURCE_VARIABLE: &str = "reference_source";
+
+/// The real parameters of the closed-loop FMU made from `run` (its start values), by name.
+fn real_parameters(run: &RunParams) -> Result<BTreeMap<String, f64>, String> {
+    let params = FmuParams::from_run(run.clone());
+    let signals = start_signals(&params).map_err(|e| e.to_string())?;
+    Ok(table(Kind::ClosedLoop, &params, &signals)
+        .into_iter()
+        .filter(|v| v.causality == Causality::Parameter && matches!(v.ty, VarType::Real))
+        .map(|v| (v.name.clone(), v.start.expect("parameters have start values")))
+        .collect())
+}
+
+/// The first field where two JSON values differ, as a path (`gains.kp`, `system.links[2].mass`).
+fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            x.keys().chain(y.keys()).find_map(|k| first_difference(x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null), &if at.is_empty() { k.clone() } else { format!("{at}.{k}") }))
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x.iter().zip(y).enumerate().find_map(|(i, (p, q))| first_difference(p, q, &format!("{at}[{i}]"))),
+        _ if a == b => None,
+        _ => Some(at.to_string()),
+    }
+}
+
+/// What the closed-loop FMU cannot hold of a run: the run's length (the master's stop time)
+/// and the station (another FMU).
+fn fmu_view(run: &RunParams) -> Value {
+    let mut run = RunParams { duration: 0.0, ..run.clone() };
+    run.station = None;
+    serde_json::to_value(run).expect("parameters serialize")
+}
+
+/// The FMU values of point `params` after checking that they express it completely.
+fn point_parameters(base: &RunParams, params: &RunParams) -> Result<BTreeMap<String, f64>, String> {
+    if params.controller_system.is_some() {
+        return Err("`controller_system` (the controller's own model) is not a parameter of the closed-loop FMU, which has one system; sweep it with `fbrms sweep`, or couple the controller and plant FMUs".into());
+    }
+    let values = real_parameters(params)?;
+    // Written into the base through the FMU's own setters, the values must give the point back.
+    let mut rebuilt = FmuParams::from_run(base.clone());
+    let signals = start_signals(&rebuilt).map_err(|e| e.to_string())?;
+    let variables = table(Kind::ClosedLoop, &rebuilt, &signals);
+    let mut scratch = signals;
+    for v in &variables {
+        if let Some(x) = values.get(&v.name) {
+            v.set(&mut rebuilt, &mut scratch, *x);
+        }
+    }
+    match first_difference(&fmu_view(&rebuilt.run), &fmu_view(params), "") {
+        None => Ok(values),
+        Some(path) => Err(format!("`{path}` is not a parameter of the closed-loop FMU: the FMU cannot run this point (use `fbrms sweep`)")),
+    }
+}
+
+/// The plan of point `i`: its FMU values and when to read what, or why it cannot run.
+fn plan_point(plan: &Plan, base: &RunParams, base_values: &BTreeMap<String, f64>, metric_sets: &mut Vec<Vec<MetricSource>>, i: usize) -> Value {
+    let values: Vec<String> = plan.points[i].iter().map(|v| csv::number(*v)).collect();
+    let mut planned = || -> Result<Value, String> {
+        let (params, duration) = plan.params_at(i)?;
+        super::check_run_length(&params, duration)?;
+        if params.system.arm_links() != base.system.arm_links() {
+            return Err("a point cannot change the arm's number of links".into());
+        }
+        let mut reals = point_parameters(base, &params)?;
+        let mut inputs = BTreeMap::new();
+        let reference = match plan.case {
+            Case::Tracking => ReferenceSource::FigureEight,
+            Case::FreeVibration => {
+                // The case's own start: the base deflected, the tip held where it starts.
+                for (k, d) in FREE_VIBRATION_DEFLECTION.iter().enumerate() {
+                    reals.insert(fbrms::fmi::rows::indexed("q_b_start", k), *d);
+                }
+                let hold = fbrms::with_arm_links!(params.system.arm_links(), NM => {
+                    Model::<NM>::new(&params.system).map(|model| scenario::tip_position(&model, &scenario::initial_state::<NM>(&params, FREE_VIBRATION_DEFLECTION, &Mount::FIXED)))
+                })
+                .map_err(|e| e.to_string())?;
+                inputs.insert("x_d".to_string(), hold.x);
+                inputs.insert("y_d".to_string(), hold.y);
+                ReferenceSource::External
+            }
+        };
+        let spec = run_spec(plan, plan.laws[0], duration);
+        let sources = report::metric_sources(&Summary::template(&params, spec));
+        let set = metric_sets.iter().position(|s| *s == sources).unwrap_or_else(|| {
+            metric_sets.push(sources);
+            metric_sets.len() - 1
+        });
+        let mut checkpoints: Vec<f64> = spec.energy_checkpoints(&params);
+        checkpoints.push(duration);
+        checkpoints.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        // Only the values that differ from the base's are listed per point.
+        let changed: BTreeMap<&String, f64> = reals.iter().filter(|(k, v)| base_values.get(*k) != Some(*v)).map(|(k, v)| (k, *v)).collect();
+        Ok(json!({
+            "stop_time": duration,
+            "read_at": checkpoints,
+            "reals": changed,
+            "integers": {REFERENCE_SOURCE_VARIABLE: reference as i32},
+            "inputs": inputs,
+            "metric_set": set,
+        }))
+    };
+    match planned() {
+        Ok(Value::Object(mut entry)) => {
+            entry.insert("point".into(), json!(i));
+            entry.insert("values".into(), json!(values));
+            Value::Object(entry)
+        }
+        Ok(_) => unreachable!("a plan entry is an object"),
+        Err(message) => json!({"point": i, "values": values, "error": message}),
+    }
+}
+
+/// Writes `out/FBRMS.fmu` and `out/fmu_plan.json`; runs nothing.
+pub(super) fn write(plan: &Plan, columns: &Columns, spec_value: &Value, versions: &Value, out: &Path) -> Result<(), CliError> {
+    let base: RunParams = serde_json::from_value(plan.base.clone()).map_err(|e| CliError(format!("the SPEC's base parameters: {e}")))?;
+    let interface = Interface::new(Kind::ClosedLoop, &RunParams { controller_system: None, ..base.clone() }).map_err(|e| CliError(format!("the closed-loop FMU for the SPEC's base parameters: {e}")))?;
+    let library = fbrms::fmi::package::find_library()?;
+    let fmu = fbrms::fmi::package::build_fmu_from(&library, out, &interface, &ResourceFile::new(Kind::ClosedLoop, RunParams { controller_system: None, ..base.clone() }))?;
+    let base_values = real_parameters(&base).map_err(|e| CliError(format!("the SPEC's base parameters: {e}")))?;
+    let mut metric_sets = Vec::new();
+    let points: Vec<Value> = (0..plan.points.len()).map(|i| plan_point(plan, &base, &base_values, &mut metric_sets, i)).collect();
+    let laws: Vec<Value> = plan.laws.iter().map(|l| json!({"name": l.name(), "code": l.code()})).collect();
+    let document = json!({
+        "spec": spec_value,
+        "versions": versions,
+        "fmu": fmu.file_name().map(|n| n.to_string_lossy().into_owned()),
+        "guid": interface.guid(),
+        // As the SPEC spells it.
+        "case": match plan.case {
+            Case::Tracking => "tracking",
+            Case::FreeVibration => "free-vibration",
+        },
+        "columns": columns.header(),
+        "paths": columns.paths,
+        "laws": laws,
+        "law_variable": LAW_VARIABLE,
+        "base_reals": base_values,
+        "metric_sets": metric_sets,
+        "points": points,
+    });
+    write_json(&out.join("fmu_plan.json"), &document)?;
+    let refused = points.iter().filter(|p| p.get("error").is_some()).count();
+    println!("planned {} runs ({} points x {} laws, {refused} points refused) for {} in {}", plan.runs(), plan.points.len(), plan.laws.len(), fmu.display(), out.join("fmu_plan.json").display());
+    Ok(())
+}
