@@ -138,7 +138,7 @@ impl Error {
             }
             Error::RedundancySingular { time, health, floor } => write!(
                 f,
-                "redundancy resolution singular at t = {} s: smallest kept singular value of H_bm S {} < floor {} (4+ links: relative_rank_cutoff 0.2 drops weak directions)",
+                "redundancy resolution singular at t = {} s: smallest kept singular value of H_bm S {} < floor {} (arms of 4+ links: see relative_rank_cutoff)",
                 g(*time),
                 g(*health),
                 g(*floor)

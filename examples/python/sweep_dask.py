@@ -2,7 +2,7 @@
 workers, and writes the rows `fbrms sweep` writes.
 
     python examples/python/sweep_dask.py SPEC.json --out DIR [--scheduler ADDRESS]
-                                         [--workers N] [--fbrms PATH]
+                                         [--workers N] [--chunk RUNS] [--fbrms PATH]
 
 Without --scheduler it starts a LocalCluster of N single-threaded worker processes (all
 cores by default). With --scheduler tcp://host:8786 it submits to a running cluster.
@@ -17,7 +17,9 @@ How it works:
 2. A worker plugin carries the FMU's bytes to every worker, extracts it once and keeps one
    FMU instance per worker thread: a run is fmi2Reset, the values set in initialization
    mode, one fmi2DoStep to each energy checkpoint and to the end, and the outputs read
-   there. No shared file system is needed.
+   there. No shared file system is needed. A Dask task is a chunk of runs (about 8 tasks
+   per worker), since Dask keeps a few kilobytes per task and a short run takes a
+   millisecond.
 3. DIR/sweep.csv gets one row per run (a failed run is a row with its message), sorted by
    point and law, numbers in the shortest form that reads back exactly, as `fbrms sweep`
    writes them; DIR/sweep.json the SPEC, the cluster, the timing and each worker's memory.
@@ -208,15 +210,24 @@ class FmuPlugin(WorkerPlugin):
         shutil.rmtree(self.directory, ignore_errors=True)
 
 
-def run_task(point, law):
-    """One run in a worker: its CSV row's fields, the worker and its memory after the run."""
+def run_chunk(runs):
+    """Runs of (point, law) in one worker, one after the other on its FMU instance: their
+    results, the worker, and its memory and run count after the chunk."""
     import psutil
     from distributed import get_worker
 
     worker = get_worker()
     session = worker.plugins[PLUGIN_NAME].session()
-    values, error = session.run(point, law)
-    return {"point": point["point"], "law": law["name"], "values": values, "error": error, "worker": worker.address, "rss": psutil.Process().memory_info().rss, "runs": session.runs}
+    results = [(point["point"], law["name"], *session.run(point, law)) for point, law in runs]
+    return {"results": results, "worker": worker.address, "rss": psutil.Process().memory_info().rss, "runs": session.runs}
+
+
+def chunks(runs, workers, size=None):
+    """The runs cut into tasks: about 8 per worker (Dask keeps a few kilobytes of
+    bookkeeping per task, and a run of a short sweep takes a millisecond), at most 32 runs
+    each so that the workers stay balanced."""
+    size = size or max(1, min(32, len(runs) // (8 * max(1, workers))))
+    return [runs[i : i + size] for i in range(0, len(runs), size)]
 
 
 def row_fields(plan, point, law, values=None, error=None):
@@ -236,6 +247,7 @@ def main():
     parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
     parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: all cores)")
     parser.add_argument("--fbrms", help="the fbrms binary that plans the sweep and builds the FMU")
+    parser.add_argument("--chunk", type=int, help="runs per Dask task (default: about 8 tasks per worker, at most 32 runs each)")
     args = parser.parse_args()
 
     from distributed import Client, LocalCluster, as_completed
@@ -256,26 +268,32 @@ def main():
     else:
         cluster = LocalCluster(n_workers=args.workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
+        client.wait_for_workers(len(cluster.workers))
     try:
         client.register_plugin(FmuPlugin(fmu_bytes, shared), name=PLUGIN_NAME)
         rows = {}
-        futures = []
-        # The heavier laws first, as `fbrms sweep` schedules, is not needed for equality; the
-        # order of submission is the plan's.
+        runs = []
         for point in plan["points"]:
             for law in plan["laws"]:
                 if "error" in point:
                     rows[(point["point"], law["name"])] = row_fields(plan, point, law, error=point["error"])
                 else:
-                    futures.append(client.submit(run_task, point, law, pure=False))
+                    runs.append((point, law))
+        # Only the as_completed iterator holds the futures, and each is released once its rows
+        # are taken: a worker keeps a result for as long as the client refers to it.
+        pending = as_completed()
+        for chunk in chunks(runs, len(client.scheduler_info()["workers"]) or 1, args.chunk):
+            pending.add(client.submit(run_chunk, chunk, pure=False))
         points = {p["point"]: p for p in plan["points"]}
         laws = {l["name"]: l for l in plan["laws"]}
         memory = {}
-        for future in as_completed(futures):
+        for future in pending:
             r = future.result()
-            rows[(r["point"], r["law"])] = row_fields(plan, points[r["point"]], laws[r["law"]], r["values"], r["error"])
+            future.release()
+            for point, law, values, error in r["results"]:
+                rows[(point, law)] = row_fields(plan, points[point], laws[law], values, error)
             m = memory.setdefault(r["worker"], {"runs": 0, "rss_first_bytes": r["rss"], "rss_samples": []})
-            m["runs"] += 1
+            m["runs"] += len(r["results"])
             m["rss_last_bytes"] = r["rss"]
             m["rss_max_bytes"] = max(m.get("rss_max_bytes", 0), r["rss"])
             m["rss_samples"].append([r["runs"], r["rss"]])

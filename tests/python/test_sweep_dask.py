@@ -106,20 +106,56 @@ def test_a_spec_the_fmu_cannot_express_is_refused_per_point(tmp_path):
     assert all("controller_system" in r[status + 1] for r in rows)
 
 
+# One FMU instance reset between runs, outside Dask (fmpy's logger proxy keeps the last
+# logger installed in a process-wide static, so a custom logger gets its own process).
+SESSION_SCRIPT = """
+import json, sys, tempfile
+import psutil
+sys.path.insert(0, sys.argv[2])
+import sweep_dask
+from fmpy import extract
+plan = json.load(open(sys.argv[1] + "/fmu_plan.json"))
+session = sweep_dask.FmuSession(extract(sys.argv[1] + "/FBRMS.fmu", unzipdir=tempfile.mkdtemp()), plan)
+rss = []
+for point in plan["points"] * 3:
+    values, error = session.run(point, plan["laws"][0])
+    assert error is None, error
+    rss.append(psutil.Process().memory_info().rss)
+print(json.dumps(rss))
+"""
+
+
+def test_one_instance_reset_between_runs_keeps_its_memory(tmp_path):
+    # 300 runs on one instance: after the first (the model's first evaluation, caches), the
+    # process's resident memory does not move.
+    (tmp_path / "spec.json").write_text(json.dumps({"laws": ["coupled"], "duration": 0.1, "grid": {"gains.kp": "150:250:100"}}))
+    planned = subprocess.run([fbrms(), "sweep", str(tmp_path / "spec.json"), "--out", str(tmp_path / "plan"), "--fmu-plan"], capture_output=True, text=True)
+    assert planned.returncode == 0, planned.stderr
+    run = subprocess.run([sys.executable, "-c", SESSION_SCRIPT, str(tmp_path / "plan"), str(SCRIPT.parent)], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert run.returncode == 0, run.stderr
+    rss = json.loads(run.stdout)
+    assert len(rss) == 300
+    growth = rss[-1] - rss[20]
+    assert growth <= 256 * 1024, f"{growth / 1024:.0f} KiB more after 300 runs than after 20"
+
+
 def test_memory_per_worker_is_flat_over_the_sweep(tmp_path):
-    # 60 short runs on 2 workers: after the first runs (imports, the FMU's first instance),
-    # a worker's resident memory must not grow with the number of runs.
-    spec = json.dumps({"laws": ["lqr", "coupled"], "duration": 0.5, "grid": {"gains.kp": "150:250:30"}})
+    # 600 short runs on 2 workers in tasks of 10 runs: after the first tasks (imports, the
+    # FMU's first instance), a worker's resident memory stays put. Dask's own bookkeeping
+    # (a few KiB per task, bounded logs) is what remains, which is why runs go in chunks.
+    spec = json.dumps({"laws": ["lqr", "bedp"], "duration": 0.2, "grid": {"gains.kp": "150:250:300"}})
     (tmp_path / "spec.json").write_text(spec)
-    run = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "spec.json"), "--out", str(tmp_path / "dask"), "--workers", "2"], capture_output=True, text=True, timeout=TIMEOUT_S)
+    run = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "spec.json"), "--out", str(tmp_path / "dask"), "--workers", "2", "--chunk", "10"], capture_output=True, text=True, timeout=TIMEOUT_S)
     assert run.returncode == 0, run.stderr
     memory = json.loads((tmp_path / "dask" / "sweep.json").read_text())["memory_per_worker"]
+    assert sum(m["runs"] for m in memory.values()) == 600
     for worker, m in memory.items():
         samples = m["rss_samples"]
         assert len(samples) >= 10, (worker, m["runs"])
-        settled = samples[len(samples) // 4][1]
-        growth = samples[-1][1] - settled
-        assert growth < 2 * 2**20, f"{worker}: {growth / 2**20:.2f} MiB more after {len(samples)} runs than after {len(samples) // 4}"
+        settled = samples[len(samples) // 4]
+        growth = samples[-1][1] - settled[1]
+        runs = samples[-1][0] - settled[0]
+        assert growth < 2**20, f"{worker}: {growth / 2**20:.2f} MiB more after {runs} more runs"
 
 
 # What Rust's `{v}` (in [1e-5, 1e15), and zero) and `{v:e}` (outside) print for these values.
