@@ -521,6 +521,8 @@ pub fn compute_velocity_terms<const NM: usize>(model: &Model<NM>, data: &mut Dat
     let (jb, _) = point_jacobian(data, data.base_com, 0);
     let mut c_b = jb.transpose() * a_base_com * model.base.mass;
     let mut c_m = SVector::<f64, NM>::zeros();
+    // One index walks four per-link arrays (links, rates, axes, centres) along the chain.
+    #[allow(clippy::needless_range_loop)]
     for k in 0..NM {
         let l = &model.links[k];
         let w2 = w_links[k] * w_links[k];
@@ -542,6 +544,7 @@ pub fn compute_task_terms<const NM: usize>(model: &Model<NM>, data: &mut Data<NM
     data.j_m = jm;
     let (w_base, w_links) = body_rates(qd);
     let mut a = -data.base_axis * (model.base.length * w_base * w_base);
+    #[allow(clippy::needless_range_loop)]
     for k in 0..NM {
         a -= data.link_axis[k] * (model.links[k].length * w_links[k] * w_links[k]);
     }

@@ -35,6 +35,8 @@ impl<const NM: usize> ArmPseudoInverse<NM> {
         let disc = (half_trace * half_trace - det).max(0.0).sqrt();
         let lambda_min = det / (half_trace + disc); // stable form of half_trace - disc
         let sigma_min = lambda_min.max(0.0).sqrt();
+        // Written so that a NaN fails the test too.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(sigma_min > sigma_floor) {
             return None;
         }

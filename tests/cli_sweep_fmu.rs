@@ -95,7 +95,7 @@ fn run_plan(plan: &Value, base: &RunParams, label: &str) -> Vec<Vec<String>> {
                 continue;
             }
             if !fresh {
-                assert_eq!(unsafe { fmi2Reset(fmu.c) }, OK);
+                assert_eq!(fmi2Reset(fmu.c), OK);
             }
             fresh = false;
             let stop = point["stop_time"].as_f64().unwrap();
