@@ -2,7 +2,7 @@
 workers, and writes the rows `fbrms sweep` writes.
 
     python examples/python/sweep_dask.py SPEC.json --out DIR [--scheduler ADDRESS]
-                                         [--workers N] [--chunk RUNS] [--fbrms PATH]
+                                         [--workers N] [--chunk RUNS] [--profile] [--fbrms PATH]
 
 Without --scheduler it starts a LocalCluster of N single-threaded worker processes (all
 cores by default). With --scheduler tcp://host:8786 it submits to a running cluster.
@@ -24,12 +24,17 @@ How it works:
    point and law, numbers in the shortest form that reads back exactly, as `fbrms sweep`
    writes them; DIR/sweep.json the SPEC, the cluster, the timing and each worker's memory.
 
-A real cluster: start `dask scheduler` on one machine and `dask worker tcp://HOST:8786
---nthreads 1` on each (x86-64 Linux, the FMU's only platform), with the same Python and the
-packages of tests/python/requirements.txt (fmpy, dask, distributed); pass --scheduler
-tcp://HOST:8786 here. The FMU travels with the plugin, so the workers need no copy of it nor
-of this script. Workers may have several threads: each thread gets its own instance.
-Running `fbrms sweep SPEC --out DIR` afterwards finds every row present and draws the figures.
+A real cluster: start `dask scheduler` on one machine and on each worker machine (x86-64
+Linux, the FMU's only platform; the same Python with the packages of
+tests/python/requirements.txt: fmpy, dask, distributed)
+
+    DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker tcp://HOST:8786 --nthreads 1
+
+(Dask's statistical profiler would grow each worker's memory for its first hour), then pass
+--scheduler tcp://HOST:8786 here. The FMU travels with the plugin, so the workers need no
+copy of it nor of this script. A worker with several threads gives each its own instance.
+Running `fbrms sweep SPEC --out DIR` afterwards finds every row present and draws the
+figures (it rewrites sweep.json with its own timing).
 """
 
 import argparse
@@ -218,8 +223,12 @@ def run_chunk(runs):
 
     worker = get_worker()
     session = worker.plugins[PLUGIN_NAME].session()
-    results = [(point["point"], law["name"], *session.run(point, law)) for point, law in runs]
-    return {"results": results, "worker": worker.address, "rss": psutil.Process().memory_info().rss, "runs": session.runs}
+    process = psutil.Process()
+    results, rss = [], []
+    for point, law in runs:
+        results.append((point["point"], law["name"], *session.run(point, law)))
+        rss.append([session.runs, process.memory_info().rss])
+    return {"results": results, "worker": worker.address, "rss": rss}
 
 
 def chunks(runs, workers, size=None):
@@ -247,9 +256,11 @@ def main():
     parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: a LocalCluster)")
     parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: all cores)")
     parser.add_argument("--fbrms", help="the fbrms binary that plans the sweep and builds the FMU")
+    parser.add_argument("--profile", action="store_true", help="keep Dask's statistical profiler on in the LocalCluster's workers (off by default: it grows a worker's memory for an hour)")
     parser.add_argument("--chunk", type=int, help="runs per Dask task (default: about 8 tasks per worker, at most 32 runs each)")
     args = parser.parse_args()
 
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     started = time.time()
@@ -263,6 +274,11 @@ def main():
     shared = {k: plan[k] for k in ["case", "law_variable", "base_reals", "metric_sets"]}
 
     cluster = None
+    if not args.profile:
+        # Dask's statistical profiler samples every worker thread's stack and keeps an hour
+        # of history: tens of KiB per second of runs, all of it in ctypes calls into the FMU.
+        # The workers of a LocalCluster inherit this configuration.
+        dask.config.set({"distributed.worker.profile.enabled": False})
     if args.scheduler:
         client = Client(args.scheduler)
     else:
@@ -292,11 +308,9 @@ def main():
             future.release()
             for point, law, values, error in r["results"]:
                 rows[(point, law)] = row_fields(plan, points[point], laws[law], values, error)
-            m = memory.setdefault(r["worker"], {"runs": 0, "rss_first_bytes": r["rss"], "rss_samples": []})
+            m = memory.setdefault(r["worker"], {"runs": 0, "rss_samples": []})
             m["runs"] += len(r["results"])
-            m["rss_last_bytes"] = r["rss"]
-            m["rss_max_bytes"] = max(m.get("rss_max_bytes", 0), r["rss"])
-            m["rss_samples"].append([r["runs"], r["rss"]])
+            m["rss_samples"].extend(r["rss"])
         workers = len(client.scheduler_info()["workers"])
     finally:
         client.close()
@@ -309,7 +323,10 @@ def main():
     (out / "sweep.csv").write_text(text)
     failed = sum(1 for _, fields in ordered if fields[-2] != "ok")
     for m in memory.values():
+        # [runs done by the worker's instance, resident bytes] after each run.
         m["rss_samples"].sort()
+        m["rss_first_bytes"], m["rss_last_bytes"] = m["rss_samples"][0][1], m["rss_samples"][-1][1]
+        m["rss_max_bytes"] = max(b for _, b in m["rss_samples"])
     wall = time.time() - started
     summary = {
         "spec": plan["spec"],
