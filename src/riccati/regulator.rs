@@ -25,7 +25,7 @@
 //! stays above 1/2; past it the operator alone is factored anew at the candidate's closed
 //! loop (the expansion stays while its predictions still prove).
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use super::{solve_care, BaseSystem, Matrix6, SecondOrderLyapunov, PACKING, SYM};
 use crate::error::{Error, Result};
@@ -233,22 +233,35 @@ impl Expansion {
         let dh = h_b - self.h_b;
         let delta_sq = self.delta.norm_squared();
         let half_a = if delta_sq > 0.0 { 0.5 * dh.dot(&self.delta) / delta_sq } else { 0.0 };
-        let mut coefficients = SVector::<f64, 12>::zeros();
+        // The packed step, a column at a time over `terms`' contiguous columns (the hot path:
+        // nalgebra's general product and a branchy unpacking cost three times this).
+        let columns = self.terms.as_slice();
+        let mut step = [0.0; SYM];
         for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
-            coefficients[d] = dh[(i, j)];
-            coefficients[6 + d] = half_a * dh[(i, j)];
-        }
-        let step = self.terms * coefficients;
-        let mut p = self.p;
-        for (v, &(r, c)) in step.iter().zip(&PACKING.0) {
-            p[(r, c)] += v;
-            if r != c {
-                p[(c, r)] += v;
+            for (k, coefficient) in [(d, dh[(i, j)]), (6 + d, half_a * dh[(i, j)])] {
+                for (s, t) in step.iter_mut().zip(&columns[k * SYM..(k + 1) * SYM]) {
+                    *s += coefficient * t;
+                }
             }
+        }
+        let mut p = self.p;
+        for (v, &n) in p.iter_mut().zip(PACKED_INDEX.iter()) {
+            *v += step[n];
         }
         p
     }
 }
+
+/// The packed index of each entry of a 6x6 matrix in column-major order.
+const PACKED_INDEX: [usize; 36] = {
+    let mut out = [0; 36];
+    let mut k = 0;
+    while k < 36 {
+        out[k] = PACKING.1[k % 6][k / 6];
+        k += 1;
+    }
+    out
+};
 
 /// The bound of the module's header on `||P~ - P||_F / ||P||_F` from `s >= ||L~^-1||`,
 /// `g >= ||G||`, `r >= ||R||` and `p_norm = ||P~||_F`; infinite when the theorem does not apply.
