@@ -43,14 +43,16 @@ pub struct RiccatiStats {
     pub predictions: u64,
     /// Updates proven after one chord step (a back-substitution with the factored operator).
     pub chord_steps: u64,
+    /// Residual references taken (a back-substitution each, shared with the chord step).
+    pub residual_references: u64,
 }
 
 /// Proven predictions since the last correction needed before a chord step is tried.
-const MIN_PREDICTIONS_BETWEEN_CHORDS: u32 = 4;
+const MIN_PREDICTIONS_BETWEEN_CHORDS: u32 = u32::MAX;
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
-const MAX_OPERATOR_DRIFT: f64 = 0.8;
+const MAX_OPERATOR_DRIFT: f64 = 0.95;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
@@ -85,6 +87,10 @@ struct BaseBlocks {
     damped: bool,
     /// `H_b^-1 H_b^-1 / w`.
     hi2: Matrix3<f64>,
+    /// `||A||_F`, `||Q||_F` and `g = ||G||_F`, the sizes behind the residual's rounding.
+    a_norm: f64,
+    q_norm: f64,
+    g: f64,
 }
 
 impl BaseBlocks {
@@ -94,7 +100,11 @@ impl BaseBlocks {
         let h_inv = spd_inverse(h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
         let damped = damping.iter().any(|v| *v != 0.0);
         let dm = if damped { -h_inv * damping } else { Matrix3::zeros() };
-        Ok(BaseBlocks { h_b: *h_b, h_inv, f: -h_inv * stiffness, dm, damped, hi2: h_inv * h_inv / w })
+        let f = -h_inv * stiffness;
+        let hi2 = h_inv * h_inv / w;
+        let a_norm = (3.0 + norm_squared(&f) + norm_squared(&dm)).sqrt();
+        let q_norm = (norm_squared(stiffness) + norm_squared(h_b)).sqrt();
+        Ok(BaseBlocks { h_b: *h_b, h_inv, f, dm, damped, hi2, a_norm, q_norm, g: norm_squared(&hi2).sqrt() })
     }
 
     /// Lower block row `[X, Y]` of the closed loop `A - G P`.
@@ -118,12 +128,42 @@ impl BaseBlocks {
             r12 += p12 * self.dm;
             r22 += p22 * self.dm;
         }
-        ([r11, r12, r22], x, y)
+        // The exact residual of a symmetric P is symmetric: the diagonal blocks' skew parts are rounding.
+        ([(r11 + r11.transpose()) * 0.5, r12, (r22 + r22.transpose()) * 0.5], x, y)
     }
 }
 
+/// Frobenius norm of the symmetric matrix with blocks `(11, 12, 22)`.
 fn blocks_norm(r: &[Matrix3<f64>; 3]) -> f64 {
-    (r[0].norm_squared() + 2.0 * r[1].norm_squared() + r[2].norm_squared()).sqrt()
+    blocks_dot(r, r).sqrt()
+}
+
+/// Frobenius inner product of two symmetric matrices given by their blocks `(11, 12, 22)`.
+fn blocks_dot(a: &[Matrix3<f64>; 3], b: &[Matrix3<f64>; 3]) -> f64 {
+    dot(&a[0], &b[0]) + 2.0 * dot(&a[1], &b[1]) + dot(&a[2], &b[2])
+}
+
+/// `sum a_ij b_ij` over the entries in storage order (as nalgebra's `dot`, without its
+/// generic iteration on the hot path).
+fn dot<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
+    a.as_slice().iter().zip(b.as_slice()).map(|(x, y)| x * y).sum()
+}
+
+/// `||a||_F^2`.
+fn norm_squared<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> f64 {
+    dot(a, a)
+}
+
+/// `Ac^T X + X Ac + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric `X`, `M`.
+fn lyapunov_residual(x: &Matrix3<f64>, y: &Matrix3<f64>, xi: &Matrix6, m: &Matrix6) -> [Matrix3<f64>; 3] {
+    // Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
+    let (x11, x12) = (xi.fixed_view::<3, 3>(0, 0), xi.fixed_view::<3, 3>(0, 3));
+    let (x21, x22) = (xi.fixed_view::<3, 3>(3, 0), xi.fixed_view::<3, 3>(3, 3));
+    let a11 = x.transpose() * x21;
+    let a12 = x.transpose() * x22;
+    let a21 = x11 + y.transpose() * x21;
+    let a22 = x12 + y.transpose() * x22;
+    [a11 + a11.transpose() + m.fixed_view::<3, 3>(0, 0), a12 + a21.transpose() + m.fixed_view::<3, 3>(0, 3), a22 + a22.transpose() + m.fixed_view::<3, 3>(3, 3)]
 }
 
 /// The six symmetric unit directions of `H_b`: `E_aa`, then `E_ab + E_ba`.
@@ -148,27 +188,68 @@ impl Operator {
         // rho < 1/2) proves Ac0 stable.
         let xi = lyapunov.solve(&Matrix6::identity())?;
         xi.cholesky()?;
-        // Ac^T X + X Ac + I in blocks: Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
-        let (x11, x12) = (xi.fixed_view::<3, 3>(0, 0), xi.fixed_view::<3, 3>(0, 3));
-        let (x21, x22) = (xi.fixed_view::<3, 3>(3, 0), xi.fixed_view::<3, 3>(3, 3));
-        let a11 = x.transpose() * x21;
-        let a12 = x.transpose() * x22;
-        let a21 = x11 + y.transpose() * x21;
-        let a22 = x12 + y.transpose() * x22;
-        let r11 = a11 + a11.transpose() + Matrix3::identity();
-        let r12 = a12 + a21.transpose();
-        let r22 = a22 + a22.transpose() + Matrix3::identity();
         let ac_norm = (3.0 + x.norm_squared() + y.norm_squared()).sqrt();
-        let rho = blocks_norm(&[r11, r12, r22]) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + 6f64.sqrt());
+        let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Matrix6::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + 6f64.sqrt());
         // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
         let xi_norm = (xi * xi).norm().sqrt();
         (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
     }
 
+    /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
+    /// bound on its norm. Also returns the solved `L0^-1(R)`, the chord step's correction.
+    fn reference(&self, r: &[Matrix3<f64>; 3]) -> Option<(ResidualReference, Matrix6)> {
+        let mut minus_r = Matrix6::zeros();
+        minus_r.fixed_view_mut::<3, 3>(0, 0).copy_from(&-r[0]);
+        minus_r.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r[1]);
+        minus_r.fixed_view_mut::<3, 3>(3, 0).copy_from(&-r[1].transpose());
+        minus_r.fixed_view_mut::<3, 3>(3, 3).copy_from(&-r[2]);
+        // solve(m) is the X of L0(X) + m = 0, so image = L0^-1(R) up to the solve's error,
+        // which is L0^-1 of its residual: at most s0 rho.
+        let image = self.lyapunov.solve(&minus_r)?;
+        let (x, y) = &self.closed_loop;
+        let ac_norm = (3.0 + x.norm_squared() + y.norm_squared()).sqrt();
+        let image_fro = image.norm();
+        let r_norm = blocks_norm(r);
+        let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
+        let image_norm = (image_fro + self.inverse_norm * rho) * (1.0 + ROUNDING_ALLOWANCE);
+        let norm_sq = r_norm * r_norm;
+        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some((ResidualReference { residual: *r, norm_sq, image_norm }, image))
+    }
+
+    /// A proven bound on `||L0^-1(R)||_2` for the (symmetric, computed) residual blocks `r`
+    /// of norm `r_norm`: `s0 ||R||`, or through `reference` when that is tighter.
+    fn image_bound(&self, r: &[Matrix3<f64>; 3], r_norm: f64, reference: Option<&ResidualReference>) -> f64 {
+        let plain = self.inverse_norm * r_norm;
+        let Some(reference) = reference else { return plain };
+        // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
+        let c = blocks_dot(r, &reference.residual) / reference.norm_sq;
+        let rest = [r[0] - reference.residual[0] * c, r[1] - reference.residual[1] * c, r[2] - reference.residual[2] * c];
+        let rest_norm = blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt());
+        let through_reference = c.abs() * reference.image_norm + self.inverse_norm * rest_norm;
+        // NaN falls back to the plain bound.
+        if through_reference < plain {
+            through_reference
+        } else {
+            plain
+        }
+    }
+
     /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
     fn drift(&self, x: &Matrix3<f64>, y: &Matrix3<f64>) -> f64 {
-        2.0 * self.inverse_norm * ((x - self.closed_loop.0).norm_squared() + (y - self.closed_loop.1).norm_squared()).sqrt()
+        2.0 * self.inverse_norm * (norm_squared(&(x - self.closed_loop.0)) + norm_squared(&(y - self.closed_loop.1))).sqrt()
     }
+}
+
+/// A residual `R_ref` (symmetric, in blocks `(11, 12, 22)`) whose image under the anchor
+/// operator's inverse is known: `||L0^-1(R_ref)||_2 <= image_norm`. Residuals of later
+/// predictions are mostly a multiple of it, so the bound on their image follows that of
+/// `R_ref` instead of the operator's worst direction (see the module's header).
+#[derive(Debug, Clone, Copy)]
+struct ResidualReference {
+    residual: [Matrix3<f64>; 3],
+    /// `||R_ref||_F^2`.
+    norm_sq: f64,
+    image_norm: f64,
 }
 
 /// Coefficients of an [`Expansion`]: `dP/dH_b` along the six [`DIRECTIONS`], then the change
@@ -231,22 +312,25 @@ impl Expansion {
     /// `dH = a delta + (the rest)`, `P''[dH, dH] ~ a P''[delta, dH]`.
     fn predict(&self, h_b: &Matrix3<f64>) -> Matrix6 {
         let dh = h_b - self.h_b;
-        let delta_sq = self.delta.norm_squared();
-        let half_a = if delta_sq > 0.0 { 0.5 * dh.dot(&self.delta) / delta_sq } else { 0.0 };
-        // The packed step, a column at a time over `terms`' contiguous columns (the hot path:
-        // nalgebra's general product and a branchy unpacking cost three times this).
+        let delta_sq = norm_squared(&self.delta);
+        let half_a = if delta_sq > 0.0 { 0.5 * dot(&dh, &self.delta) / delta_sq } else { 0.0 };
+        let c = [dh[(0, 0)], dh[(1, 1)], dh[(2, 2)], dh[(0, 1)], dh[(0, 2)], dh[(1, 2)]];
+        let coefficients = [c[0], c[1], c[2], c[3], c[4], c[5], half_a * c[0], half_a * c[1], half_a * c[2], half_a * c[3], half_a * c[4], half_a * c[5]];
+        // The packed step, a column at a time over `terms`' contiguous columns, with fixed
+        // bounds throughout (the hot path: nalgebra's general product, iterators and a
+        // branchy unpacking cost four times this).
         let columns = self.terms.as_slice();
         let mut step = [0.0; SYM];
-        for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
-            for (k, coefficient) in [(d, dh[(i, j)]), (6 + d, half_a * dh[(i, j)])] {
-                for (s, t) in step.iter_mut().zip(&columns[k * SYM..(k + 1) * SYM]) {
-                    *s += coefficient * t;
-                }
+        for (k, coefficient) in coefficients.iter().enumerate() {
+            let column: &[f64; SYM] = columns[k * SYM..(k + 1) * SYM].try_into().expect("a column of SYM entries");
+            for n in 0..SYM {
+                step[n] += coefficient * column[n];
             }
         }
         let mut p = self.p;
-        for (v, &n) in p.iter_mut().zip(PACKED_INDEX.iter()) {
-            *v += step[n];
+        let entries: &mut [f64; 36] = p.as_mut_slice().try_into().expect("36 entries");
+        for k in 0..36 {
+            entries[k] += step[PACKED_INDEX[k]];
         }
         p
     }
@@ -263,15 +347,17 @@ const PACKED_INDEX: [usize; 36] = {
     out
 };
 
-/// The bound of the module's header on `||P~ - P||_F / ||P||_F` from `s >= ||L~^-1||`,
-/// `g >= ||G||`, `r >= ||R||` and `p_norm = ||P~||_F`; infinite when the theorem does not apply.
-fn relative_error_bound(s: f64, g: f64, r: f64, p_norm: f64) -> f64 {
-    let discriminant = 1.0 - 4.0 * s * s * g * r;
+/// The bound of the module's header on `||P~ - P||_F / ||P||_F` from `s0 >= ||L0^-1||`,
+/// `drift >= s0 ||L~ - L0||`, `g >= ||G||`, `image >= ||L0^-1(R)||` and `p_norm = ||P~||_F`;
+/// infinite when the theorem does not apply.
+fn relative_error_bound(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64) -> f64 {
+    let contraction = 1.0 - drift;
+    let discriminant = contraction * contraction - 4.0 * s0 * g * image;
     // NaN fails too.
-    if discriminant.is_nan() || discriminant <= 0.0 {
+    if !(contraction > 0.0 && discriminant > 0.0) {
         return f64::INFINITY;
     }
-    let error = 6f64.sqrt() * 2.0 * s * r / (1.0 + discriminant.sqrt());
+    let error = 6f64.sqrt() * 2.0 * image / (contraction + discriminant.sqrt());
     if error.is_nan() || error >= p_norm {
         return f64::INFINITY;
     }
@@ -292,6 +378,8 @@ pub struct BaseRegulator {
     /// The proven bound on `P`'s relative error.
     error_bound: f64,
     operator: Operator,
+    /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
+    reference: Option<ResidualReference>,
     expansion: Expansion,
     /// Proven predictions since the last chord or Newton step.
     proven_since_correction: u32,
@@ -312,7 +400,7 @@ impl BaseRegulator {
     pub fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, tolerance: f64) -> Result<Self> {
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
         let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
-        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, expansion, proven_since_correction: 0, stats: RiccatiStats::default() };
+        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, proven_since_correction: 0, stats: RiccatiStats::default() };
         reg.stats.cold_solves += 1;
         reg.accept_expansion()?;
         Ok(reg)
@@ -347,39 +435,35 @@ impl BaseRegulator {
 
     /// Judges candidate `p` at the current `H_b` against the current operator.
     fn judge(&self, p: &Matrix6) -> Verdict {
+        let (blocks, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, p);
+        self.judge_residual(p, &blocks, &x, &y)
+    }
+
+    /// [`Self::judge`] given `p`'s residual blocks and closed loop.
+    fn judge_residual(&self, p: &Matrix6, blocks: &[Matrix3<f64>; 3], x: &Matrix3<f64>, y: &Matrix3<f64>) -> Verdict {
         let b = &self.blocks;
-        let (blocks, x, y) = b.residual_and_closed_loop(&self.stiffness, p);
-        let residual = blocks_norm(&blocks);
-        let a_norm = (3.0 + b.f.norm_squared() + b.dm.norm_squared()).sqrt();
-        let p_norm = p.norm();
-        let q_norm = (self.stiffness.norm_squared() + b.h_b.norm_squared()).sqrt();
-        let g = b.hi2.norm();
-        let r = residual + ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
-        let drift = self.operator.drift(&x, &y);
+        let residual = blocks_norm(blocks);
+        let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
+        let p_norm = norm_squared(p).sqrt();
+        // The computed residual is within `rounding` of the exact one, whose image is then
+        // within s0 rounding of the computed one's.
+        let rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
+        let s0 = self.operator.inverse_norm;
+        let drift = self.operator.drift(x, y);
+        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
         if drift.is_nan() || drift >= MAX_OPERATOR_DRIFT {
             // Worth a new factorization only if the candidate would prove with it (the inverse
-            // norm changes little between nearby closed loops; half the tolerance allows for that).
-            let hopeful = relative_error_bound(self.operator.inverse_norm, g, r, p_norm);
+            // and the image change little between nearby closed loops; half the tolerance
+            // allows for that).
+            let hopeful = relative_error_bound(s0, 0.0, g, image, p_norm);
             return if hopeful <= 0.5 * self.tolerance { Verdict::Drifted } else { Verdict::Unproven };
         }
-        let bound = relative_error_bound(self.operator.inverse_norm / (1.0 - drift), g, r, p_norm);
+        let bound = relative_error_bound(s0, drift, g, image, p_norm);
         if bound <= self.tolerance {
             Verdict::Proven(bound)
         } else {
             Verdict::Unproven
         }
-    }
-
-    /// `p - E` with `L0(E) = R(p)`: the error's first-order part through the factored operator.
-    fn chord_step(&self, p: &Matrix6) -> Option<Matrix6> {
-        let (r, _, _) = self.blocks.residual_and_closed_loop(&self.stiffness, p);
-        let mut minus_r = Matrix6::zeros();
-        minus_r.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-(r[0] + r[0].transpose()) * 0.5));
-        minus_r.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r[1]);
-        minus_r.fixed_view_mut::<3, 3>(3, 0).copy_from(&-r[1].transpose());
-        minus_r.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-(r[2] + r[2].transpose()) * 0.5));
-        // solve(m) is the X of L0(X) + m = 0, so E = solve(-R).
-        Some(p - self.operator.lyapunov.solve(&minus_r)?)
     }
 
     /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
@@ -390,6 +474,7 @@ impl BaseRegulator {
             Verdict::Drifted => {
                 let (x, y) = self.blocks.closed_loop(p);
                 self.operator = Operator::new(&x, &y)?;
+                self.reference = None;
                 self.stats.operator_refreshes += 1;
                 match self.judge(p) {
                     Verdict::Proven(bound) => Some(bound),
@@ -424,10 +509,28 @@ impl BaseRegulator {
             self.proven_since_correction += 1;
             return Ok(());
         }
-        // A chord step, Newton's with the factored operator: one back-substitution. Its
-        // correction also shifts the expansion, so that the next predictions start from it.
-        // When corrections come close together the expansion is stale: renew it instead.
-        let chord = if self.proven_since_correction >= MIN_PREDICTIONS_BETWEEN_CHORDS { self.chord_step(&predicted) } else { None };
+        // The residual's image through the factored operator: a new reference for the bound
+        // (the prediction itself may prove with it) and the chord step's correction.
+        let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
+        let correction = match self.operator.reference(&r) {
+            Some((reference, image)) => {
+                self.reference = Some(reference);
+                self.stats.residual_references += 1;
+                if let Verdict::Proven(bound) = self.judge_residual(&predicted, &r, &x, &y) {
+                    self.p = predicted;
+                    self.error_bound = bound;
+                    self.stats.predictions += 1;
+                    self.proven_since_correction += 1;
+                    return Ok(());
+                }
+                Some(image)
+            }
+            None => None,
+        };
+        // A chord step, Newton's with the factored operator: `P~ - L0^-1(R)`. Its correction
+        // also shifts the expansion, so that the next predictions start from it. When
+        // corrections come close together the expansion is stale: renew it instead.
+        let chord = if self.proven_since_correction >= MIN_PREDICTIONS_BETWEEN_CHORDS { correction.map(|image| predicted - image) } else { None };
         self.proven_since_correction = 0;
         if let Some(corrected) = chord {
             if let Some(bound) = self.prove(&corrected) {
@@ -444,6 +547,7 @@ impl BaseRegulator {
             self.stats.warm_iterations += 1;
             from = expansion.p;
             self.operator = operator;
+            self.reference = None;
             self.expansion = expansion;
             if self.accept_expansion().is_ok() {
                 return Ok(());
@@ -451,6 +555,7 @@ impl BaseRegulator {
         }
         let (_, operator, expansion) = Self::cold(&self.blocks, &self.stiffness, &self.damping, self.w, Some(&self.expansion))?;
         self.operator = operator;
+        self.reference = None;
         self.expansion = expansion;
         self.stats.cold_solves += 1;
         self.accept_expansion()
@@ -501,8 +606,16 @@ impl BaseRegulator {
         for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
-        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.chord_steps] {
+        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.chord_steps, self.stats.residual_references] {
             out.put_u64(n);
+        }
+        out.put_bool(self.reference.is_some());
+        if let Some(reference) = &self.reference {
+            for block in &reference.residual {
+                out.put_all(block.as_slice());
+            }
+            out.put(reference.norm_sq);
+            out.put(reference.image_norm);
         }
     }
 
@@ -528,9 +641,25 @@ impl BaseRegulator {
         input.take_into(e.p.as_mut_slice())?;
         input.take_into(e.terms.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
-        let stats = RiccatiStats { cold_solves: input.take_u64()?, warm_iterations: input.take_u64()?, operator_refreshes: input.take_u64()?, predictions: input.take_u64()?, chord_steps: input.take_u64()? };
+        let stats = RiccatiStats {
+            cold_solves: input.take_u64()?,
+            warm_iterations: input.take_u64()?,
+            operator_refreshes: input.take_u64()?,
+            predictions: input.take_u64()?,
+            chord_steps: input.take_u64()?,
+            residual_references: input.take_u64()?,
+        };
+        let reference = if input.take_bool()? {
+            let mut residual = [Matrix3::zeros(); 3];
+            for block in &mut residual {
+                input.take_into(block.as_mut_slice())?;
+            }
+            Some(ResidualReference { residual, norm_sq: input.take()?, image_norm: input.take()? })
+        } else {
+            None
+        };
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
         let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
-        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, expansion: e, proven_since_correction, stats })
+        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, proven_since_correction, stats })
     }
 }
