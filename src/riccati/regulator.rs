@@ -53,6 +53,11 @@ const MIN_PREDICTIONS_BETWEEN_CHORDS: u32 = u32::MAX;
 const MAX_WARM_ITERATIONS: usize = 8;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
 const MAX_OPERATOR_DRIFT: f64 = 0.95;
+/// How far ahead a refreshed operator is anchored, as a fraction of the closed loop's change
+/// since the previous anchor.
+const ANCHOR_LEAD: f64 = 0.75;
+/// Largest drift of an operator anchored ahead from the closed loop it is made for.
+const MAX_LEAD_DRIFT: f64 = 0.8;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
@@ -278,12 +283,17 @@ impl Expansion {
         let mut ac_low = SMatrix::<f64, 3, 6>::zeros();
         ac_low.fixed_view_mut::<3, 3>(0, 0).copy_from(&x);
         ac_low.fixed_view_mut::<3, 3>(0, 3).copy_from(&y);
-        let p_right = p.fixed_view::<6, 3>(0, 3);
+        // W = V dH with V = P[:, 3..6] H^-1: dH's unit entries pick V's columns, so that
+        // W Ac_low is one or two outer products.
+        let v = p.fixed_view::<6, 3>(0, 3) * b.h_inv;
         for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
             let mut dh = Matrix3::zeros();
             dh[(i, j)] = 1.0;
             dh[(j, i)] = 1.0;
-            let w_ac = p_right * (b.h_inv * dh) * ac_low;
+            let mut w_ac = v.column(j) * ac_low.row(i);
+            if i != j {
+                w_ac += v.column(i) * ac_low.row(j);
+            }
             let mut derivative = -(w_ac + w_ac.transpose());
             let mut lower_right = derivative.fixed_view_mut::<3, 3>(3, 3);
             lower_right += dh;
@@ -466,6 +476,20 @@ impl BaseRegulator {
         }
     }
 
+    /// A new operator for the closed loop `(x, y)` reached: anchored ahead of it along the way
+    /// the closed loop came since the last anchor, so that the drift first shrinks and lasts
+    /// longer before the next factorization; at `(x, y)` itself when that one does not prove
+    /// stable or starts too far. `false` when neither proves stable.
+    fn refresh_operator(&mut self, x: &Matrix3<f64>, y: &Matrix3<f64>) -> bool {
+        let (x0, y0) = &self.operator.closed_loop;
+        let ahead = Operator::new(&(x + (x - x0) * ANCHOR_LEAD), &(y + (y - y0) * ANCHOR_LEAD)).filter(|op| op.drift(x, y) < MAX_LEAD_DRIFT);
+        let Some(operator) = ahead.or_else(|| Operator::new(x, y)) else { return false };
+        self.operator = operator;
+        self.reference = None;
+        self.stats.operator_refreshes += 1;
+        true
+    }
+
     /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
     fn prove(&mut self, p: &Matrix6) -> Option<f64> {
         match self.judge(p) {
@@ -502,17 +526,22 @@ impl BaseRegulator {
     pub fn update(&mut self, h_b: &Matrix3<f64>) -> Result<()> {
         self.blocks = BaseBlocks::new(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
-        if let Some(bound) = self.prove(&predicted) {
-            self.p = predicted;
-            self.error_bound = bound;
-            self.stats.predictions += 1;
-            self.proven_since_correction += 1;
-            return Ok(());
-        }
+        let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
+        let refreshed = match self.judge_residual(&predicted, &r, &x, &y) {
+            Verdict::Proven(bound) => {
+                self.p = predicted;
+                self.error_bound = bound;
+                self.stats.predictions += 1;
+                self.proven_since_correction += 1;
+                return Ok(());
+            }
+            Verdict::Drifted => self.refresh_operator(&x, &y),
+            Verdict::Unproven => true,
+        };
         // The residual's image through the factored operator: a new reference for the bound
         // (the prediction itself may prove with it) and the chord step's correction.
-        let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
-        let correction = match self.operator.reference(&r) {
+        let reference = if refreshed { self.operator.reference(&r) } else { None };
+        let correction = match reference {
             Some((reference, image)) => {
                 self.reference = Some(reference);
                 self.stats.residual_references += 1;
