@@ -55,9 +55,9 @@ const MAX_WARM_ITERATIONS: usize = 8;
 const MAX_OPERATOR_DRIFT: f64 = 0.95;
 /// How far ahead a refreshed operator is anchored, as a fraction of the closed loop's change
 /// since the previous anchor.
-const ANCHOR_LEAD: f64 = 0.75;
+const ANCHOR_LEAD: f64 = 0.85;
 /// Largest drift of an operator anchored ahead from the closed loop it is made for.
-const MAX_LEAD_DRIFT: f64 = 0.8;
+const MAX_LEAD_DRIFT: f64 = 0.9;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
