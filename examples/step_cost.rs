@@ -65,12 +65,11 @@ fn main() {
         // The Riccati updates of the measured stretch alone.
         let stats = match (before, sim.controller().riccati_stats()) {
             (Some(b), Some(a)) => format!(
-                ", Riccati over the stretch: {} cold, {} warm, {} operator refreshes, {} predictions, {} chord steps, {} residual references",
+                ", Riccati over the stretch: {} cold, {} warm, {} operator refreshes, {} predictions, {} residual references",
                 a.cold_solves - b.cold_solves,
                 a.warm_iterations - b.warm_iterations,
                 a.operator_refreshes - b.operator_refreshes,
                 a.predictions - b.predictions,
-                a.chord_steps - b.chord_steps,
                 a.residual_references - b.residual_references
             ),
             _ => String::new(),

@@ -10,20 +10,38 @@
 //! Newton step from the prediction makes a new expansion, and a cold solve is the last resort.
 //!
 //! The bound (in the manner of Sun's residual bounds for the CARE). For a candidate `P~` with
-//! residual `R = A^T P~ + P~ A - P~ G P~ + Q` (`G = B W^-1 B^T`), closed loop `Ac~ = A - G P~`
-//! and `L~(X) = Ac~^T X + X Ac~`, the error `E = P~ - P` obeys `R = L~(E) + E G E`. Let `s >= ||L~^-1||` (spectral norm, symmetric
-//! arguments), `r >= ||R||`, `g >= ||G||`. If `4 s^2 g r < 1`, the map `X -> L~^-1(R - X G X)`
-//! is a contraction of the ball of radius `rho = 2 s r / (1 + sqrt(1 - 4 s^2 g r))` into
-//! itself; its fixed point gives a solution whose closed loop stays stable (the operator
-//! stays invertible on the way from `Ac~`, so no eigenvalue crosses the imaginary axis),
-//! hence the stabilizing one: `||E||_2 <= rho`, and `||E||_F <= sqrt(6) rho`.
+//! residual `R = A^T P~ + P~ A - P~ G P~ + Q` (`G = B W^-1 B^T`) and closed loop
+//! `Ac~ = A - G P~`, the error `E = P~ - P` obeys `R = L~(E) + E G E`, `L~(X) = Ac~^T X + X Ac~`.
+//! The regulator holds the factored operator `L0` of some nearby stable closed loop `Ac0`
+//! (the *anchor*), with `L~ = L0 + D` and `D(X) = dA^T X + X dA`, `dA = Ac~ - Ac0`, so that
+//! `E = L0^-1(R) - L0^-1(D(E) + E G E)`. Norms are spectral (on symmetric arguments). Let
+//! `s0 >= ||L0^-1||`, `d = 2 s0 ||dA||_F >= ||L0^-1|| ||D||` (the *drift*), `g >= ||G||` and
+//! `b >= ||L0^-1(R)||`. If `d < 1` and `(1 - d)^2 > 4 s0 g b`, the map
+//! `X -> L0^-1(R - D(X) - X G X)` takes the ball of radius
+//! `rho = 2 b / (1 - d + sqrt((1 - d)^2 - 4 s0 g b))` into itself and contracts it (ratio
+//! `d + 2 s0 g rho < 1`); its fixed point `E^` solves the CARE at `P~ - E^`, whose closed loop
+//! `Ac0 + dA + G E^` joins `Ac0` by a path along which `||L0^-1|| ||L - L0|| < 1`, so no
+//! eigenvalue crosses the imaginary axis: it is the stabilizing solution, `E = E^`,
+//! `||E||_2 <= rho` and `||E||_F <= sqrt(6) rho`.
 //!
-//! `s`: at the anchor, `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
+//! `s0`: `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
 //! `||L0^-1|| = ||L0^-1(I)||_2` exactly, and `L0^-1(I)` is one more back-substitution (its
-//! positive definiteness also proves `Ac0` stable). For a candidate,
-//! `||L~^-1|| <= s0 / (1 - 2 s0 ||Ac~ - Ac0||)` (Neumann series) while that denominator
-//! stays above 1/2; past it the operator alone is factored anew at the candidate's closed
-//! loop (the expansion stays while its predictions still prove).
+//! positive definiteness also proves `Ac0` stable).
+//!
+//! `b`: `s0 ||R||` always holds but is loose by a factor of hundreds, for the residuals of
+//! predictions lie far from `L0^-1`'s worst direction. Tighter, from a *residual reference*:
+//! a residual `R_ref` of an earlier candidate with `L0^-1(R_ref)` solved (one
+//! back-substitution, its own error bounded through its residual) gives, by linearity and
+//! for any `c`, `||L0^-1(R)|| <= |c| ||L0^-1(R_ref)|| + s0 ||R - c R_ref||`; with `c` the
+//! projection of `R` on `R_ref`, the second term stays small while the predictions' error
+//! keeps its shape, and `b` follows the true error within a few percent. A reference is taken
+//! when the bound fails, and dropped with its anchor. The computed residual's rounding
+//! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`.
+//!
+//! The anchor: factored at a Newton step's closed loop, or anew when the drift reaches
+//! `MAX_OPERATOR_DRIFT`, then ahead of the candidate along the closed loop's path
+//! (`ANCHOR_LEAD`), so that the drift first shrinks and lasts longer before the next
+//! factorization.
 
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -41,14 +59,10 @@ pub struct RiccatiStats {
     pub operator_refreshes: u64,
     /// Updates where the prediction was proven within the tolerance (no Newton step).
     pub predictions: u64,
-    /// Updates proven after one chord step (a back-substitution with the factored operator).
-    pub chord_steps: u64,
-    /// Residual references taken (a back-substitution each, shared with the chord step).
+    /// Residual references taken (a back-substitution each).
     pub residual_references: u64,
 }
 
-/// Proven predictions since the last correction needed before a chord step is tried.
-const MIN_PREDICTIONS_BETWEEN_CHORDS: u32 = u32::MAX;
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
@@ -201,8 +215,8 @@ impl Operator {
     }
 
     /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
-    /// bound on its norm. Also returns the solved `L0^-1(R)`, the chord step's correction.
-    fn reference(&self, r: &[Matrix3<f64>; 3]) -> Option<(ResidualReference, Matrix6)> {
+    /// bound on its norm.
+    fn reference(&self, r: &[Matrix3<f64>; 3]) -> Option<ResidualReference> {
         let mut minus_r = Matrix6::zeros();
         minus_r.fixed_view_mut::<3, 3>(0, 0).copy_from(&-r[0]);
         minus_r.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r[1]);
@@ -218,7 +232,7 @@ impl Operator {
         let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
         let image_norm = (image_fro + self.inverse_norm * rho) * (1.0 + ROUNDING_ALLOWANCE);
         let norm_sq = r_norm * r_norm;
-        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some((ResidualReference { residual: *r, norm_sq, image_norm }, image))
+        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm })
     }
 
     /// A proven bound on `||L0^-1(R)||_2` for the (symmetric, computed) residual blocks `r`
@@ -391,8 +405,6 @@ pub struct BaseRegulator {
     /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
     reference: Option<ResidualReference>,
     expansion: Expansion,
-    /// Proven predictions since the last chord or Newton step.
-    proven_since_correction: u32,
     pub stats: RiccatiStats,
 }
 
@@ -410,7 +422,7 @@ impl BaseRegulator {
     pub fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, tolerance: f64) -> Result<Self> {
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
         let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
-        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, proven_since_correction: 0, stats: RiccatiStats::default() };
+        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, stats: RiccatiStats::default() };
         reg.stats.cold_solves += 1;
         reg.accept_expansion()?;
         Ok(reg)
@@ -527,49 +539,31 @@ impl BaseRegulator {
         self.blocks = BaseBlocks::new(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
-        let refreshed = match self.judge_residual(&predicted, &r, &x, &y) {
+        let operator_ready = match self.judge_residual(&predicted, &r, &x, &y) {
             Verdict::Proven(bound) => {
                 self.p = predicted;
                 self.error_bound = bound;
                 self.stats.predictions += 1;
-                self.proven_since_correction += 1;
                 return Ok(());
             }
             Verdict::Drifted => self.refresh_operator(&x, &y),
             Verdict::Unproven => true,
         };
-        // The residual's image through the factored operator: a new reference for the bound
-        // (the prediction itself may prove with it) and the chord step's correction.
-        let reference = if refreshed { self.operator.reference(&r) } else { None };
-        let correction = match reference {
-            Some((reference, image)) => {
+        // The residual's image through the factored operator: a new reference for the bound,
+        // with which the prediction itself may prove.
+        if operator_ready {
+            if let Some(reference) = self.operator.reference(&r) {
                 self.reference = Some(reference);
                 self.stats.residual_references += 1;
                 if let Verdict::Proven(bound) = self.judge_residual(&predicted, &r, &x, &y) {
                     self.p = predicted;
                     self.error_bound = bound;
                     self.stats.predictions += 1;
-                    self.proven_since_correction += 1;
                     return Ok(());
                 }
-                Some(image)
-            }
-            None => None,
-        };
-        // A chord step, Newton's with the factored operator: `P~ - L0^-1(R)`. Its correction
-        // also shifts the expansion, so that the next predictions start from it. When
-        // corrections come close together the expansion is stale: renew it instead.
-        let chord = if self.proven_since_correction >= MIN_PREDICTIONS_BETWEEN_CHORDS { correction.map(|image| predicted - image) } else { None };
-        self.proven_since_correction = 0;
-        if let Some(corrected) = chord {
-            if let Some(bound) = self.prove(&corrected) {
-                self.expansion.p += corrected - predicted;
-                self.p = corrected;
-                self.error_bound = bound;
-                self.stats.chord_steps += 1;
-                return Ok(());
             }
         }
+        // Newton-Kleinman steps from the prediction, each renewing the expansion.
         let mut from = predicted;
         for _ in 0..MAX_WARM_ITERATIONS {
             let Some((operator, expansion)) = Self::newton_step(&self.blocks, &self.stiffness, &from, Some(&self.expansion)) else { break };
@@ -628,14 +622,13 @@ impl BaseRegulator {
         out.put_all(self.blocks.h_b.as_slice());
         out.put_all(self.p.as_slice());
         out.put(self.error_bound);
-        out.put_u64(u64::from(self.proven_since_correction));
         out.put_all(self.operator.closed_loop.0.as_slice());
         out.put_all(self.operator.closed_loop.1.as_slice());
         let e = &self.expansion;
         for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
-        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.chord_steps, self.stats.residual_references] {
+        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.residual_references] {
             out.put_u64(n);
         }
         out.put_bool(self.reference.is_some());
@@ -661,7 +654,6 @@ impl BaseRegulator {
         let mut p = Matrix6::zeros();
         input.take_into(p.as_mut_slice())?;
         let error_bound = input.take()?;
-        let proven_since_correction = u32::try_from(input.take_u64()?).unwrap_or(u32::MAX);
         let (mut x, mut y) = (Matrix3::zeros(), Matrix3::zeros());
         input.take_into(x.as_mut_slice())?;
         input.take_into(y.as_mut_slice())?;
@@ -675,7 +667,6 @@ impl BaseRegulator {
             warm_iterations: input.take_u64()?,
             operator_refreshes: input.take_u64()?,
             predictions: input.take_u64()?,
-            chord_steps: input.take_u64()?,
             residual_references: input.take_u64()?,
         };
         let reference = if input.take_bool()? {
@@ -689,6 +680,6 @@ impl BaseRegulator {
         };
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
         let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
-        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, proven_since_correction, stats })
+        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, stats })
     }
 }
