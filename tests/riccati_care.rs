@@ -182,8 +182,9 @@ fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     println!("LQR 100 s: max relative error of P {:.3e} at t = {:.3} s, largest proven bound {worst_bound:.3e}; {} steps, stats {stats:?}", worst.0, worst.1, sim.steps());
     assert_eq!(sim.steps(), 100_000);
     assert!(worst.0 <= 1e-6 && worst_bound <= 1e-6, "P off by {:e} at t = {} (bound {worst_bound:e})", worst.0, worst.1);
-    // Most steps must be proven predictions, or the fast path is not what runs.
-    assert!(stats.predictions > 9 * (stats.warm_iterations + stats.cold_solves), "{stats:?}");
+    // Nearly every step must be a proven prediction (99.4 % with the residual references), or
+    // the fast path is not what runs.
+    assert!(stats.predictions > 50 * (stats.warm_iterations + stats.cold_solves), "{stats:?}");
 }
 
 /// The residual bound is a bound: for candidates at many distances from the exact P (random

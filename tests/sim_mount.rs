@@ -12,9 +12,10 @@ use nalgebra::{SVector, Vector3};
 
 /// `q`, `qd` and `tau[2]` at t = 2 s of the tracking case as the ground-anchored plant (before
 /// the mount existed) wrote them in its 10 ms CSV series (shortest round-trip decimals). The
-/// LQR row is from the ground-anchored plant with the proven-prediction Riccati regulator
-/// (its P differs from the earlier regulator's within the 1e-6 both keep, which moves the
-/// state at 2 s in the eleventh digit).
+/// LQR row pins the Riccati regulator's decisions as well: it was recorded anew on the fixed
+/// mount when the regulator's proof changed (the residual-reference bound of issue 10, whose
+/// P differs from the earlier regulator's within the 1e-6 both prove, moving the state at
+/// 2 s by 4e-10 relative); the other laws' rows still compare with the ground-anchored plant.
 const GROUND_ANCHORED_AT_2S: [(Law, [f64; 12], f64); 4] = [
     (
         Law::None,
@@ -43,10 +44,10 @@ const GROUND_ANCHORED_AT_2S: [(Law, [f64; 12], f64); 4] = [
     (
         Law::Lqr,
         [
-            -0.00039454194502589574, -8.9999581026574e-5, -0.00012497060524915713, -0.34629334375168813, 0.788234102151954, -1.0350466182030895, -0.000579903054146066,
-            -0.000519768487840256, -9.064380125465428e-5, -0.00289637341319846, 0.003464782696465072, 0.019156724013538063,
+            -0.0003945419451754489, -8.999958118488802e-5, -0.000124970605456024, -0.3462933437509922, 0.7882341021513719, -1.0350466182035736, -0.0005799030547875609,
+            -0.0005197684897380126, -9.06438004860675e-5, -0.0028963734119225397, 0.0034647826939005395, 0.019156724011443093,
         ],
-        2.9893058372245433,
+        2.9893058388957874,
     ),
 ];
 

@@ -1,6 +1,6 @@
 //! LQR on the base state (paper eqs 30-38): the base reaction is driven to
 //! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
-//! along the run by [`BaseRegulator`] (warm-started Newton-Kleinman).
+//! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -19,7 +19,7 @@ pub const INFO: LawInfo = LawInfo {
     description: "LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)",
     style: PlotStyle { rgb: (0, 0, 0), width: 2, dash: None },
     gains: &["lqr_weight"],
-    relative_step_cost: 1.4,
+    relative_step_cost: 1.3,
 };
 
 /// The LQR's weight and its Riccati solution (made at the first evaluation, at its `H_b`).
