@@ -222,6 +222,71 @@ fn residual_bound_holds_for_perturbed_candidates() {
     assert!(proven >= 60, "the bound proved only {proven} candidates");
 }
 
+/// The bound through a residual reference is a bound too, and a tight one where it should be:
+/// after an update that took a reference, candidates off the exact `P` along the accepted
+/// prediction's error (the direction the reference knows) are proven within the theorem's
+/// factors of their true error and far below the plain bound, and candidates off in random
+/// directions (which it does not know) are never proven below their true error.
+#[test]
+fn residual_reference_bound_holds_and_follows_the_true_error() {
+    let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
+    let mut rng = Rng::new(7);
+    let (mut aligned, mut random) = (0, 0);
+    let mut loosest_aligned: f64 = 0.0;
+    for (i, h_b) in sample_base_inertias(6).iter().enumerate() {
+        let mut reg = BaseRegulator::new(h_b, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
+        // Along a straight path in H_b until an update takes a reference and proves its
+        // prediction with it (the plain bound having failed).
+        let half = Matrix3::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let rate = (half + half.transpose()) * (2e-5 * h_b.norm() / 3.0);
+        let mut h_b2 = *h_b;
+        let mut found = false;
+        for step in 1..=2000 {
+            h_b2 = h_b + rate * step as f64;
+            let before = reg.stats;
+            reg.update(&h_b2).unwrap();
+            if reg.stats.residual_references > before.residual_references && reg.stats.predictions > before.predictions {
+                found = true;
+                break;
+            }
+        }
+        if !found {
+            continue;
+        }
+        let (exact, _) = solve_care(&BaseSystem::new(&h_b2, &k, &Matrix3::zeros(), 1e-3).unwrap()).unwrap();
+        let off = reg.solution() - exact;
+        // The plain bound, from an operator anchored at this very H_b and no reference.
+        let fresh = BaseRegulator::new(&h_b2, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
+        for e in 0..=8 {
+            let scale = 10f64.powf(-2.0 + 0.5 * e as f64);
+            let half = Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
+            let direction = half + half.transpose();
+            let candidates = [(true, exact + off * scale), (false, exact + direction * (scale * off.norm() / direction.norm()))];
+            for (along, candidate) in candidates {
+                let err = (candidate - exact).norm() / exact.norm();
+                let bound = reg.error_bound_of(&candidate);
+                if bound.is_finite() {
+                    assert!(err <= bound * (1.0 + 1e-9) + 1e-14, "state {i}: error {err:e} above the bound {bound:e}");
+                    // Tightness is asked above the floor of the residual's rounding (~1e-9).
+                    if along && err >= 1e-8 {
+                        aligned += 1;
+                        loosest_aligned = loosest_aligned.max(bound / err);
+                        let plain = fresh.error_bound_of(&candidate);
+                        assert!(plain.is_infinite() || 5.0 * bound < plain, "state {i}: the reference's bound {bound:e} is no tighter than the plain one {plain:e}");
+                    } else if !along {
+                        random += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!("reference bound: {aligned} candidates along the known error proven above 1e-8 (bound / true error <= {loosest_aligned:.2}), {random} in random directions");
+    assert!(aligned >= 6, "the reference proved only {aligned} candidates along its direction");
+    // At most sqrt(6) (spectral to Frobenius) over 1 - drift, the drift below 0.95 (the plain
+    // bound is hundreds of times the true error).
+    assert!(loosest_aligned < 6f64.sqrt() * 1.05 / (1.0 - 0.95), "the bound through the reference is {loosest_aligned} times the true error");
+}
+
 /// `Ac^T X + X Ac + M = 0` by the Kronecker form `(I (x) Ac^T + Ac^T (x) I) vec X = -vec M`.
 fn lyapunov_by_kronecker(ac: &DMatrix<f64>, m: &DMatrix<f64>) -> DMatrix<f64> {
     let n = ac.nrows();

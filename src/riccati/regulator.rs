@@ -34,8 +34,10 @@
 //! back-substitution, its own error bounded through its residual) gives, by linearity and
 //! for any `c`, `||L0^-1(R)|| <= |c| ||L0^-1(R_ref)|| + s0 ||R - c R_ref||`; with `c` the
 //! projection of `R` on `R_ref`, the second term stays small while the predictions' error
-//! keeps its shape, and `b` follows the true error within a few percent. A reference is taken
-//! when the bound fails, and dropped with its anchor. The computed residual's rounding
+//! keeps its shape, and `b` follows `||L0^-1(R)||` (the error's first-order part) within a
+//! few percent: the bound is then about `sqrt(6) / (1 - d)` times the true error, against
+//! hundreds of times with `s0 ||R||`. A reference is taken when the bound fails, and dropped
+//! with its anchor. The computed residual's rounding
 //! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`.
 //!
 //! The anchor: factored at a Newton step's closed loop, or anew when the drift reaches
