@@ -44,23 +44,29 @@ pub fn is_from_these_sources(binary: &[u8]) -> bool {
     binary.windows(mark.len()).any(|w| w == mark)
 }
 
-/// The crate's cdylib next to the running executable (or one directory up, where cargo
-/// puts it for examples, tests and benches), refused when built from other sources.
+/// The crate's cdylib built from the same sources as the running executable: next to it,
+/// in its `deps/` (where `cargo test` leaves the fresh one while the copy next to the program
+/// may be an older build's) or one directory up (where cargo puts it for examples, tests and
+/// benches). A copy from other sources is passed over; when every copy found is, that is the error.
 pub fn find_library() -> Result<PathBuf> {
     let exe = std::env::current_exe()?;
     let here = exe.parent().ok_or_else(|| Error::Io(format!("{} has no parent directory", exe.display())))?;
-    let candidates = [here.join(CDYLIB_NAME), here.parent().map(|p| p.join(CDYLIB_NAME)).unwrap_or_default()];
-    let library = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
-        Error::Io(format!("{CDYLIB_NAME} not found next to {} (looked at {:?}); build the library first (cargo build --release)", exe.display(), candidates))
-    })?;
-    let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
-    if !is_from_these_sources(&binary) {
-        return Err(Error::Io(format!(
+    let candidates = [here.join(CDYLIB_NAME), here.join("deps").join(CDYLIB_NAME), here.parent().map(|p| p.join(CDYLIB_NAME)).unwrap_or_default()];
+    let mut stale = None;
+    for library in candidates.iter().filter(|p| p.is_file()) {
+        let binary = std::fs::read(library).map_err(|e| Error::Io(format!("reading {}: {e}", library.display())))?;
+        if is_from_these_sources(&binary) {
+            return Ok(library.clone());
+        }
+        stale.get_or_insert(library);
+    }
+    Err(Error::Io(match stale {
+        Some(library) => format!(
             "{} was built from other sources than this program (cargo run rebuilds the program, not the library); run `cargo build --release` first",
             library.display()
-        )));
-    }
-    Ok(library.clone())
+        ),
+        None => format!("{CDYLIB_NAME} not found next to {} (looked at {:?}); build the library first (cargo build --release)", exe.display(), candidates),
+    }))
 }
 
 /// What [`build_fmus`] wrote, and the kinds it could not build with why.
