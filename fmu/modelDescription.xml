@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{3c5a8563-57bc-4829-6b63-11f2f16f1522}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{c0b521cc-eab0-a90b-5e8e-edc757fd6dc2}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -431,8 +431,8 @@
       <Unknown index="93" dependencies="59 60 61 62 63 64"/>
       <Unknown index="94" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
       <Unknown index="95" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="96" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="97" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
+      <Unknown index="96" dependencies="59 60 61 62 63 64"/>
+      <Unknown index="97" dependencies="59 60 61 62 63 64"/>
       <Unknown index="98" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
       <Unknown index="99" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
       <Unknown index="100" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>

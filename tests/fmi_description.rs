@@ -233,9 +233,9 @@ fn output_dependencies_say_what_feeds_through() {
             let n = name.as_str();
             if n.starts_with('q') || n == "x_E" || n == "y_E" || n == "redundancy_health" {
                 assert!(cited.is_empty(), "{kind:?} {n}: {cited:?}");
-            } else if n.starts_with("base_energy") || n.starts_with("mount_") || n == "mechanical_energy" {
+            } else if n.starts_with("base_energy") || n.starts_with("mount_") || n == "mechanical_energy" || n.starts_with("peak_base_") {
                 assert!(has("mount_x") && has("mount_omega") && !has("x_d") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");
-            } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" || n.ends_with("_tracking_error") || n.starts_with("peak_") {
+            } else if n.starts_with("tau") || n.ends_with("_ref") || n == "tracking_error" || n.ends_with("_tracking_error") || n.starts_with("peak_tau") {
                 // The run's figures of merit include the latest state's entry, which an
                 // input changed at the communication point amends like the outputs it summarises.
                 assert!(has("x_d") && has("mount_theta") && !has("F_base_x"), "{kind:?} {n}: {cited:?}");

@@ -34,7 +34,7 @@ tests/python/requirements.txt: fmpy, dask, distributed)
 --scheduler tcp://HOST:8786 here. The FMU travels with the plugin, so the workers need no
 copy of it nor of this script. A worker with several threads gives each its own instance.
 Running `fbrms sweep SPEC --out DIR` afterwards finds every row present and draws the
-figures (it rewrites sweep.json with its own timing).
+figures, keeping this runner's sweep.json.
 """
 
 import argparse

@@ -305,16 +305,18 @@ pub fn redundancy_health(b: &mut TableBuilder) {
 
 /// The closed loop's figures of merit over its internal steps since the start, the start
 /// included: what `fbrms simulate` reports (in SI units), so that a sweep needs only the
-/// FMU. The latest state's entry feels an input changed at the communication point
-/// (`depends_on`), as the outputs it summarises do.
-pub fn run_metrics(b: &mut TableBuilder, links: usize, depends_on: &[Group]) {
+/// FMU. The latest state's entry feels an input changed at the communication point as the
+/// output it summarises does: the tracking error and the torque the reference
+/// (`tracking_depends_on`), the base's deflection the mount (`deflection_depends_on`).
+pub fn run_metrics(b: &mut TableBuilder, links: usize, tracking_depends_on: &[Group], deflection_depends_on: &[Group]) {
     use metric_outputs::*;
-    b.output(Row::new(RMS_TRACKING_ERROR, "m", "RMS of the tracking error |x - x_d| over the internal steps since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.rms_error);
-    b.output(Row::new(MAX_TRACKING_ERROR, "m", "Largest tracking error |x - x_d| since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.max_error);
-    b.output(Row::new(PEAK_BASE_TRANSLATION, "m", "Largest base translation |(x_b, y_b)| from the mount since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.peak_base_translation);
-    b.output(Row::new(PEAK_BASE_ROTATION, "rad", "Largest base rotation |theta_b| from the mount since the start"), depends_on, InitialDependencies::All, |s| s.run_metrics.peak_base_rotation);
+    let all = || InitialDependencies::All;
+    b.output(Row::new(RMS_TRACKING_ERROR, "m", "RMS of the tracking error |x - x_d| over the internal steps since the start"), tracking_depends_on, all(), |s| s.run_metrics.rms_error);
+    b.output(Row::new(MAX_TRACKING_ERROR, "m", "Largest tracking error |x - x_d| since the start"), tracking_depends_on, all(), |s| s.run_metrics.max_error);
+    b.output(Row::new(PEAK_BASE_TRANSLATION, "m", "Largest base translation |(x_b, y_b)| from the mount since the start"), deflection_depends_on, all(), |s| s.run_metrics.peak_base_translation);
+    b.output(Row::new(PEAK_BASE_ROTATION, "rad", "Largest base rotation |theta_b| from the mount since the start"), deflection_depends_on, all(), |s| s.run_metrics.peak_base_rotation);
     for i in 0..links {
         let row = Row::new(indexed(PEAK_TAU, i), "N.m", format!("Largest |torque| of joint {} since the start", i + 1));
-        b.output(row, depends_on, InitialDependencies::All, move |s| s.run_metrics.peak_tau[i]);
+        b.output(row, tracking_depends_on, all(), move |s| s.run_metrics.peak_tau[i]);
     }
 }

@@ -42,7 +42,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::torque(&mut b, n, Causality::Output, &[Group::Reference, Group::Mount]);
             rows::redundancy_health(&mut b);
             rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
-            rows::run_metrics(&mut b, n, &[Group::Reference, Group::Mount]);
+            rows::run_metrics(&mut b, n, &[Group::Reference, Group::Mount], &[Group::Mount]);
         }
         Kind::Controller => {
             // Its own model of the system goes by the closed loop's names.

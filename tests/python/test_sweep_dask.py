@@ -73,7 +73,16 @@ def test_the_text_is_the_same_file_as_fbrms_sweep_writes(tmp_path):
     # in the same shortest round-trip form.
     spec = json.dumps({"laws": ["bedp", "lqr"], "duration": 3, "grid": {"gains.kp": [150, 250]}})
     run_both(tmp_path, spec)
-    assert (tmp_path / "dask" / "sweep.csv").read_text() == (tmp_path / "native" / "sweep.csv").read_text()
+    rows = (tmp_path / "dask" / "sweep.csv").read_text()
+    assert rows == (tmp_path / "native" / "sweep.csv").read_text()
+    # `fbrms sweep` on the Dask runner's directory finds every row, runs nothing, draws the
+    # figures and keeps the runner's sweep.json.
+    again = subprocess.run([fbrms(), "sweep", str(tmp_path / "spec.json"), "--out", str(tmp_path / "dask")], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert again.returncode == 0, again.stderr
+    assert "0 this time" in again.stdout, again.stdout
+    assert (tmp_path / "dask" / "sweep.csv").read_text() == rows
+    assert json.loads((tmp_path / "dask" / "sweep.json").read_text())["runner"] == "examples/python/sweep_dask.py"
+    assert sorted(p.name for p in (tmp_path / "dask").glob("sweep_*.svg")), "the 1-D grid's figures"
 
 
 def test_free_vibration_monte_carlo_and_a_failing_point(tmp_path):

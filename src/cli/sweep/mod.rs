@@ -231,17 +231,24 @@ pub fn run(request: Request) -> Result<(), CliError> {
         return fmu_plan::write(&plan, &columns, &spec_value, &versions, out);
     }
     let (csv_path, json_path) = (out.join("sweep.csv"), out.join("sweep.json"));
+    let mut previous_complete = false;
     if json_path.exists() && csv_path.exists() {
         let previous: Value = serde_json::from_str(&std::fs::read_to_string(&json_path).context(|| format!("cannot read {}", json_path.display()))?).unwrap_or(Value::Null);
         if previous.get("spec") != Some(&spec_value) {
             return Err(CliError(format!("{} holds another sweep (its SPEC differs); use another --out or remove it", out.display())));
         }
+        previous_complete = previous.get("status") == Some(&json!("complete"));
     }
     let done = existing_rows(&plan, &columns, &csv_path)?;
     let done_keys: HashSet<(usize, usize)> = done.iter().map(|(p, l, _)| (*p, *l)).collect();
     let todo: Vec<(usize, usize)> = (0..plan.points.len()).flat_map(|p| (0..plan.laws.len()).map(move |l| (p, l))).filter(|k| !done_keys.contains(k)).collect();
+    // A complete sweep run again (another runner's, such as sweep_dask.py's) only gets its
+    // figures drawn: its sweep.json describes the runs and is kept.
+    let keep_json = previous_complete && todo.is_empty();
     write_points(&plan, &columns, &out.join("points.csv"))?;
-    write_json(&json_path, &json!({"spec": spec_value, "versions": versions, "columns": header, "status": "running", "runs": plan.runs()}))?;
+    if !keep_json {
+        write_json(&json_path, &json!({"spec": spec_value, "versions": versions, "columns": header, "status": "running", "runs": plan.runs()}))?;
+    }
 
     let mut writer = BufWriter::new(OpenOptions::new().create(true).append(true).open(&csv_path).context(|| format!("cannot open {}", csv_path.display()))?);
     if done.is_empty() && std::fs::metadata(&csv_path).map(|m| m.len() == 0).unwrap_or(true) {
@@ -308,7 +315,9 @@ pub fn run(request: Request) -> Result<(), CliError> {
         // efficiency; the true one compares against a run on one core).
         "worker_busy_fraction": if wall > 0.0 && !todo.is_empty() { run_seconds / (wall * jobs as f64) } else { 0.0 },
     });
-    write_json(&json_path, &json!({"spec": spec_value, "versions": versions, "columns": header, "status": "complete", "runs": plan.runs(), "failed_runs": failed, "timing": timing}))?;
+    if !keep_json {
+        write_json(&json_path, &json!({"spec": spec_value, "versions": versions, "columns": header, "status": "complete", "runs": plan.runs(), "failed_runs": failed, "timing": timing}))?;
+    }
     println!(
         "{} runs ({} this time, {} kept from before), {} failed, in {wall:.2} s on {jobs} threads; wrote into {}: sweep.csv, points.csv, sweep.json and {} figures",
         plan.runs(),
