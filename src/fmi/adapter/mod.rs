@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::model::{Model, Mount};
 use crate::params::RunParams;
 use crate::scenario::{initial_state, start_tip};
-use crate::station::StationParams;
+use crate::params::StationParams;
 use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
 use crate::with_arm_links;
