@@ -32,42 +32,63 @@ fn number(v: f64) -> Value {
     serde_json::Number::from_f64(v).map(Value::Number).unwrap_or(Value::Null)
 }
 
-fn energy_entries(s: &Summary, object: &mut Map<String, Value>) {
-    for &(t, e) in &s.base_energy_at {
-        object.insert(energy_key(t), number(e));
+/// One metrics.json key of a run: its unit's scale from SI, and for each of its values (one,
+/// or a list's entries) the SI figure and the closed-loop FMU output that reports it, read at
+/// an energy checkpoint (`Some(t)`) or at the run's end.
+struct Metric {
+    key: String,
+    scale: f64,
+    listed: bool,
+    values: Vec<(f64, String, Option<f64>)>,
+}
+
+/// Every metric of the run `s`, tracking keys or free-vibration keys by its case, sorted by
+/// key (the order of metrics.json and of the sweep's columns): the one list that the JSON,
+/// the columns and the FMU sources are all read from.
+fn metrics(s: &Summary) -> Vec<Metric> {
+    use fbrms::fmi::rows::{indexed, metric_outputs as out};
+    let one = |key: &str, scale: f64, si: f64, output: &str, at: Option<f64>| Metric { key: key.to_string(), scale, listed: false, values: vec![(si, output.to_string(), at)] };
+    let mut list = Vec::new();
+    if s.spec.case == Case::Tracking {
+        list.push(one("rms_error_mm", MM_PER_M, s.rms_error, out::RMS_TRACKING_ERROR, None));
+        list.push(one("max_error_mm", MM_PER_M, s.max_error, out::MAX_TRACKING_ERROR, None));
+        list.push(one("peak_base_translation_mm", MM_PER_M, s.peak_base_translation, out::PEAK_BASE_TRANSLATION, None));
+        list.push(one("peak_base_rotation_mrad", MRAD_PER_RAD, s.peak_base_rotation, out::PEAK_BASE_ROTATION, None));
+        let torques = s.peak_torque.iter().enumerate().map(|(i, &v)| (v, indexed(out::PEAK_TAU, i), None)).collect();
+        list.push(Metric { key: "peak_torque_Nm".into(), scale: 1.0, listed: true, values: torques });
     }
-    object.insert("base_energy_integral_Js".into(), number(s.base_energy_integral));
+    for &(t, e) in &s.base_energy_at {
+        list.push(one(&energy_key(t), 1.0, e, out::BASE_ENERGY, Some(t)));
+    }
+    list.push(one("base_energy_integral_Js", 1.0, s.base_energy_integral, out::BASE_ENERGY_INTEGRAL, None));
+    list.sort_by(|a, b| a.key.cmp(&b.key));
+    list
+}
+
+impl Metric {
+    /// `(column, value, source)` per value: the key, or `key[i]` for a list's entries.
+    fn columns(self) -> impl Iterator<Item = (String, f64, String, Option<f64>)> {
+        let (key, scale, listed) = (self.key, self.scale, self.listed);
+        self.values.into_iter().enumerate().map(move |(i, (si, output, at))| (if listed { format!("{key}[{i}]") } else { key.clone() }, si * scale, output, at))
+    }
 }
 
 /// The metrics object of one run: tracking keys or free-vibration keys by its case.
 pub fn summary_json(s: &Summary) -> Value {
-    let mut object = Map::new();
-    if s.spec.case == Case::Tracking {
-        object.insert("rms_error_mm".into(), number(s.rms_error * MM_PER_M));
-        object.insert("max_error_mm".into(), number(s.max_error * MM_PER_M));
-        object.insert("peak_base_translation_mm".into(), number(s.peak_base_translation * MM_PER_M));
-        object.insert("peak_base_rotation_mrad".into(), number(s.peak_base_rotation * MRAD_PER_RAD));
-        energy_entries(s, &mut object);
-        object.insert("peak_torque_Nm".into(), Value::Array(s.peak_torque.iter().map(|&v| number(v)).collect()));
-    } else {
-        energy_entries(s, &mut object);
-    }
+    let object: Map<String, Value> = metrics(s)
+        .into_iter()
+        .map(|m| {
+            let value = if m.listed { Value::Array(m.values.iter().map(|(si, _, _)| number(si * m.scale)).collect()) } else { number(m.values[0].0 * m.scale) };
+            (m.key, value)
+        })
+        .collect();
     Value::Object(object)
 }
 
 /// The metrics of one run as flat `(column, value)` pairs: the metrics.json keys in their
 /// order there, a list's entries as `key[i]` (the sweep's CSV columns).
 pub fn metric_columns(s: &Summary) -> Vec<(String, f64)> {
-    let mut columns = Vec::new();
-    if let Value::Object(object) = summary_json(s) {
-        for (key, value) in object {
-            match value {
-                Value::Array(items) => columns.extend(items.iter().enumerate().map(|(i, v)| (format!("{key}[{i}]"), v.as_f64().unwrap_or(f64::NAN)))),
-                v => columns.push((key, v.as_f64().unwrap_or(f64::NAN))),
-            }
-        }
-    }
-    columns
+    metrics(s).into_iter().flat_map(Metric::columns).map(|(column, value, _, _)| (column, value)).collect()
 }
 
 /// Where one metric column comes from in the closed-loop FMU (`FBRMS.fmu`): the output
@@ -84,35 +105,13 @@ pub struct MetricSource {
 
 /// The sources of [`metric_columns`]' columns for a run of `s`'s shape, in the same order.
 pub fn metric_sources(s: &Summary) -> Vec<MetricSource> {
-    use fbrms::fmi::rows::{indexed, metric_outputs as out};
-    let source = |output: &str, scale: f64, at: Option<f64>| vec![(output.to_string(), scale, at)];
-    // Keyed as summary_json's object is (sorted), lists flattened as metric_columns does.
-    let mut keys: std::collections::BTreeMap<String, Vec<(String, f64, Option<f64>)>> = std::collections::BTreeMap::new();
-    let energy = |keys: &mut std::collections::BTreeMap<_, _>| {
-        for &(t, _) in &s.base_energy_at {
-            keys.insert(energy_key(t), source(out::BASE_ENERGY, 1.0, Some(t)));
-        }
-        keys.insert("base_energy_integral_Js".to_string(), source(out::BASE_ENERGY_INTEGRAL, 1.0, None));
-    };
-    if s.spec.case == Case::Tracking {
-        keys.insert("rms_error_mm".into(), source(out::RMS_TRACKING_ERROR, MM_PER_M, None));
-        keys.insert("max_error_mm".into(), source(out::MAX_TRACKING_ERROR, MM_PER_M, None));
-        keys.insert("peak_base_translation_mm".into(), source(out::PEAK_BASE_TRANSLATION, MM_PER_M, None));
-        keys.insert("peak_base_rotation_mrad".into(), source(out::PEAK_BASE_ROTATION, MRAD_PER_RAD, None));
-        energy(&mut keys);
-        keys.insert("peak_torque_Nm".into(), (0..s.peak_torque.len()).map(|i| (indexed(out::PEAK_TAU, i), 1.0, None)).collect());
-    } else {
-        energy(&mut keys);
-    }
-    let mut sources = Vec::new();
-    for (key, entries) in keys {
-        let listed = key == "peak_torque_Nm";
-        for (i, (output, scale, at)) in entries.into_iter().enumerate() {
-            let column = if listed { format!("{key}[{i}]") } else { key.clone() };
-            sources.push(MetricSource { column, output, scale, at });
-        }
-    }
-    sources
+    metrics(s)
+        .into_iter()
+        .flat_map(|m| {
+            let scale = m.scale;
+            m.columns().map(move |(column, _, output, at)| MetricSource { column, output, scale, at })
+        })
+        .collect()
 }
 
 /// `{"<law>": {...}}` for the given runs.
