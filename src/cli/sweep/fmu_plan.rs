@@ -13,11 +13,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use fbrms::fmi::adapter::{start_signals, FmuParams, ReferenceSource};
+use fbrms::fmi::adapter::{FmuParams, ReferenceSource};
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::ResourceFile;
-use fbrms::fmi::tables::table;
 use fbrms::fmi::variables::{Causality, VarType};
 use fbrms::model::{Model, Mount};
 use fbrms::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
@@ -35,15 +34,14 @@ const LAW_VARIABLE: &str = "controller";
 /// The enumeration that selects the reference.
 const REFERENCE_SOURCE_VARIABLE: &str = "reference_source";
 
-/// The real parameters of the closed-loop FMU made from `run` (its start values), by name.
-fn real_parameters(run: &RunParams) -> Result<BTreeMap<String, f64>, String> {
-    let params = FmuParams::from_run(run.clone());
-    let signals = start_signals(&params).map_err(|e| e.to_string())?;
-    Ok(table(Kind::ClosedLoop, &params, &signals)
-        .into_iter()
+/// The values of the real parameters of `fmu`'s table (the closed loop's, for an arm of
+/// `params`' size) in `params`, by name.
+fn real_parameters(fmu: &Interface, params: &FmuParams) -> BTreeMap<String, f64> {
+    fmu.variables
+        .iter()
         .filter(|v| v.causality == Causality::Parameter && matches!(v.ty, VarType::Real))
-        .map(|v| (v.name.clone(), v.start.expect("parameters have start values")))
-        .collect())
+        .filter_map(|v| Some((v.name.clone(), v.get_parameter(params)?)))
+        .collect()
 }
 
 /// The first field where two JSON values differ, as a path (`gains.kp`, `system.links[2].mass`).
@@ -66,18 +64,17 @@ fn fmu_view(run: &RunParams) -> Value {
     serde_json::to_value(run).expect("parameters serialize")
 }
 
-/// The FMU values of point `params` after checking that they express it completely.
-fn point_parameters(base: &RunParams, params: &RunParams) -> Result<BTreeMap<String, f64>, String> {
+/// The FMU values of point `params` after checking that they express it completely; `fmu`
+/// is the closed-loop FMU of the base parameters.
+fn point_parameters(fmu: &Interface, params: &RunParams) -> Result<BTreeMap<String, f64>, String> {
     if params.controller_system.is_some() {
         return Err("`controller_system` (the controller's own model) is not a parameter of the closed-loop FMU, which has one system; sweep it with `fbrms sweep`, or couple the controller and plant FMUs".into());
     }
-    let values = real_parameters(params)?;
+    let values = real_parameters(fmu, &FmuParams::from_run(params.clone()));
     // Written into the base through the FMU's own setters, the values must give the point back.
-    let mut rebuilt = FmuParams::from_run(base.clone());
-    let signals = start_signals(&rebuilt).map_err(|e| e.to_string())?;
-    let variables = table(Kind::ClosedLoop, &rebuilt, &signals);
-    let mut scratch = signals;
-    for v in &variables {
+    let mut rebuilt = fmu.params.clone();
+    let mut scratch = fmu.signals;
+    for v in &fmu.variables {
         if let Some(x) = values.get(&v.name) {
             v.set(&mut rebuilt, &mut scratch, *x);
         }
@@ -89,15 +86,15 @@ fn point_parameters(base: &RunParams, params: &RunParams) -> Result<BTreeMap<Str
 }
 
 /// The plan of point `i`: its FMU values and when to read what, or why it cannot run.
-fn plan_point(plan: &Plan, base: &RunParams, base_values: &BTreeMap<String, f64>, metric_sets: &mut Vec<Vec<MetricSource>>, i: usize) -> Value {
+fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>, metric_sets: &mut Vec<Vec<MetricSource>>, i: usize) -> Value {
     let values: Vec<String> = plan.points[i].iter().map(|v| csv::number(*v)).collect();
     let mut planned = || -> Result<Value, String> {
         let (params, duration) = plan.params_at(i)?;
         super::check_run_length(&params, duration)?;
-        if params.system.arm_links() != base.system.arm_links() {
+        if params.system.arm_links() != fmu.links() {
             return Err("a point cannot change the arm's number of links".into());
         }
-        let mut reals = point_parameters(base, &params)?;
+        let mut reals = point_parameters(fmu, &params)?;
         let mut inputs = BTreeMap::new();
         let reference = match plan.case {
             Case::Tracking => ReferenceSource::FigureEight,
@@ -149,12 +146,14 @@ fn plan_point(plan: &Plan, base: &RunParams, base_values: &BTreeMap<String, f64>
 /// Writes `out/FBRMS.fmu` and `out/fmu_plan.json`; runs nothing.
 pub(super) fn write(plan: &Plan, columns: &Columns, spec_value: &Value, versions: &Value, out: &Path) -> Result<(), CliError> {
     let base: RunParams = serde_json::from_value(plan.base.clone()).map_err(|e| CliError(format!("the SPEC's base parameters: {e}")))?;
-    let interface = Interface::new(Kind::ClosedLoop, &RunParams { controller_system: None, ..base.clone() }).map_err(|e| CliError(format!("the closed-loop FMU for the SPEC's base parameters: {e}")))?;
+    // The FMU has one system: a base with a controller model gives the FMU its plant's.
+    let base = RunParams { controller_system: None, ..base };
+    let interface = Interface::new(Kind::ClosedLoop, &base).map_err(|e| CliError(format!("the closed-loop FMU for the SPEC's base parameters: {e}")))?;
     let library = fbrms::fmi::package::find_library()?;
-    let fmu = fbrms::fmi::package::build_fmu_from(&library, out, &interface, &ResourceFile::new(Kind::ClosedLoop, RunParams { controller_system: None, ..base.clone() }))?;
-    let base_values = real_parameters(&base).map_err(|e| CliError(format!("the SPEC's base parameters: {e}")))?;
+    let fmu = fbrms::fmi::package::build_fmu_from(&library, out, &interface, &ResourceFile::new(Kind::ClosedLoop, base))?;
+    let base_values = real_parameters(&interface, &interface.params);
     let mut metric_sets = Vec::new();
-    let points: Vec<Value> = (0..plan.points.len()).map(|i| plan_point(plan, &base, &base_values, &mut metric_sets, i)).collect();
+    let points: Vec<Value> = (0..plan.points.len()).map(|i| plan_point(plan, &interface, &base_values, &mut metric_sets, i)).collect();
     let laws: Vec<Value> = plan.laws.iter().map(|l| json!({"name": l.name(), "code": l.code()})).collect();
     let document = json!({
         "spec": spec_value,
