@@ -211,16 +211,7 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     /// between grid points (see [`Simulation::run_until`]) goes back onto the grid with a
     /// shorter step: no step is ever longer than `dt`.
     fn next_grid_time(&self) -> f64 {
-        let dt = self.config.dt;
-        let eps = 1e-9 * dt;
-        let time = self.plant.time();
-        let k = ((time - self.start_time) / dt).floor() + 1.0;
-        let t = self.start_time + k * dt;
-        if t <= time + eps {
-            self.start_time + (k + 1.0) * dt
-        } else {
-            t
-        }
+        next_grid_point(self.start_time, self.plant.time(), self.config.dt)
     }
 
     /// One step to the next point of the grid `start + k dt`; times are never accumulated.
@@ -358,6 +349,21 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     }
 }
 
+
+/// The first point of the grid `grid_start + k dt` after `time` (a point within `1e-9 dt` of
+/// `time` counts as reached). Times are computed from the anchor, never accumulated: the
+/// simulation and the FMU's communication steps (`fmi::adapter::split_step`) step on the
+/// same points.
+pub(crate) fn next_grid_point(grid_start: f64, time: f64, dt: f64) -> f64 {
+    let eps = 1e-9 * dt;
+    let k = ((time - grid_start) / dt).floor() + 1.0;
+    let t = grid_start + k * dt;
+    if t <= time + eps {
+        grid_start + (k + 1.0) * dt
+    } else {
+        t
+    }
+}
 
 /// Plain-number export/import of everything that evolves during a run (state, time, step
 /// count, inputs, the current evaluation, the controller's memory and the metrics), so a

@@ -17,9 +17,9 @@ use nalgebra::Vector2;
 use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::model::{Model, Mount};
-use crate::params::RunParams;
+use crate::params::{RunParams, StationParams};
 use crate::scenario::{initial_state, start_tip};
-use crate::params::StationParams;
+use crate::sim::next_grid_point;
 use crate::state_io::{PlainSink, PlainSource};
 use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
 use crate::with_arm_links;
@@ -263,19 +263,12 @@ pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64,
 pub fn split_step(grid_start: f64, t: f64, h: f64, dt: f64, mut advance_to: impl FnMut(f64) -> Result<()>) -> Result<()> {
     let end = t + h;
     let eps = 1e-9 * dt;
-    // The first grid point after `t`, found as the simulation finds it.
-    let mut k = ((t - grid_start) / dt).floor() + 1.0;
-    if grid_start + k * dt <= t + eps {
-        k += 1.0;
-    }
-    loop {
-        let t_next = grid_start + k * dt;
-        if t_next >= end - eps {
-            return advance_to(end);
-        }
+    let mut t_next = next_grid_point(grid_start, t, dt);
+    while t_next < end - eps {
         advance_to(t_next)?;
-        k += 1.0;
+        t_next = next_grid_point(grid_start, t_next, dt);
     }
+    advance_to(end)
 }
 
 /// True for the failures that mean the run itself can go no further (the master should stop),
