@@ -24,25 +24,6 @@ fn sweep(spec: &Path, out: &Path, jobs: Option<&str>) -> std::process::Output {
     fbrms(&args)
 }
 
-/// Splits a CSV line written by the sweep (quoted fields allowed).
-fn fields(line: &str) -> Vec<String> {
-    let mut out = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                chars.next();
-                out.last_mut().unwrap().push('"');
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(String::new()),
-            c => out.last_mut().unwrap().push(c),
-        }
-    }
-    out
-}
-
 fn rows(csv: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(csv).unwrap();
     let mut lines = text.lines();

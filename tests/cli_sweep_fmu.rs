@@ -27,25 +27,6 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     path
 }
 
-/// Splits a CSV line as the sweep writes it (quoted fields allowed).
-fn fields(line: &str) -> Vec<String> {
-    let mut out = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                chars.next();
-                out.last_mut().unwrap().push('"');
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(String::new()),
-            c => out.last_mut().unwrap().push(c),
-        }
-    }
-    out
-}
-
 /// `fbrms sweep`'s number format: shortest round trip, exponent form outside [1e-5, 1e15).
 fn number(v: f64) -> String {
     if v == 0.0 || (1e-5..1e15).contains(&v.abs()) {

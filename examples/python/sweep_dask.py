@@ -109,7 +109,7 @@ class FmuSession:
         addLoggerProxy(byref(self.callbacks))
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"sweep-{threading.get_ident()}")
         self.fmu.instantiate(callbacks=self.callbacks)
-        self.fresh = True
+        # Runs started on this instance: every one after the first begins with fmi2Reset.
         self.runs = 0
 
     def _log(self, env, name, status, category, message):
@@ -129,9 +129,8 @@ class FmuSession:
         sources = plan["metric_sets"][point["metric_set"]]
         self.messages.clear()
         try:
-            if not self.fresh:
+            if self.runs:
                 self.fmu.reset()
-            self.fresh = False
             self.runs += 1
             self.fmu.setupExperiment(startTime=0.0, stopTime=point["stop_time"])
             self.fmu.enterInitializationMode()
@@ -159,7 +158,7 @@ class FmuSession:
             return values, None
         except FMICallException as e:
             errors = [m for m in self.messages if m]
-            return None, f"{point_label(plan, law)}: {errors[-1] if errors else e}"
+            return None, f"{plan['case']}/{law['name']}: {errors[-1] if errors else e}"
 
     def close(self):
         try:
@@ -167,10 +166,6 @@ class FmuSession:
         except Exception:
             pass
         self.fmu.freeInstance()
-
-
-def point_label(plan, law):
-    return f"{plan['case']}/{law['name']}"
 
 
 try:
@@ -240,7 +235,7 @@ def chunks(runs, workers, size=None):
 
 
 def row_fields(plan, point, law, values=None, error=None):
-    metrics = [c for c in plan["columns"][2 + len(plan["paths"]) : -2]]
+    metrics = plan["columns"][2 + len(plan["paths"]) : -2]
     fields = [str(point["point"]), law["name"], *point["values"]]
     if error is None:
         fields += [number(values[c]) if c in values else "" for c in metrics] + ["ok", ""]

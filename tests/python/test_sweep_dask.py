@@ -3,9 +3,9 @@ for the same SPEC to 1e-12 relative (the FMU takes the native run's steps, so in
 bit for bit), failed runs are rows on both, a SPEC the FMU cannot express is refused, and
 each worker's memory stays flat over its runs."""
 
+import csv
 import json
 import pathlib
-import shutil
 import subprocess
 import sys
 
@@ -24,9 +24,9 @@ def fbrms():
 
 
 def read_rows(path):
-    lines = path.read_text().splitlines()
-    split = lambda line: next(__import__("csv").reader([line]))
-    return split(lines[0]), [split(line) for line in lines[1:]]
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
 
 
 def run_both(tmp_path, spec_text, workers=2):
