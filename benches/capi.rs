@@ -12,8 +12,9 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
 use fbrms::capi::*;
-use fbrms::model::{Mount, compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
-use fbrms::{scenario, Controller, Law, RunParams, TaskPoint, Trajectory};
+use fbrms::multibody::{Mount, compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
+use fbrms::sim::scenario;
+use fbrms::{Controller, Law, RunParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
 
 struct Recorded {

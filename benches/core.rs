@@ -14,9 +14,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use fbrms::model::{compute_all_terms, Data, Model, State};
-use fbrms::trajectory::FigureEight;
-use fbrms::{scenario, Controller, Law, RunParams, Simulation, TaskPoint, Trajectory};
+use fbrms::multibody::{compute_all_terms, Data, Model, State};
+use fbrms::sim::trajectory::FigureEight;
+use fbrms::sim::scenario;
+use fbrms::{Controller, Law, RunParams, Simulation, TaskPoint, Trajectory};
 
 /// `count` consecutive (state, reference, time) of the LQR tracking run from `from` seconds on.
 fn recorded_states(params: &RunParams, from: f64, count: usize) -> Vec<(State<3>, TaskPoint, f64)> {

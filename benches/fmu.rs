@@ -31,7 +31,8 @@ use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
-use fbrms::{scenario, Law, RunParams};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 
 const STEPS: u64 = 1000;
 const START: f64 = 10.0;

@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release --example capi_reference -- SECONDS` (default 100).
 
-use fbrms::{scenario, Law, RunParams};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seconds: f64 = std::env::args().nth(1).map_or(Ok(100.0), |s| s.parse())?;

@@ -7,7 +7,8 @@
 //! cargo run --release --example model_mismatch [-- --duration S]
 //! ```
 
-use fbrms::{scenario, Law, RunParams, SystemParams};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, SystemParams};
 
 /// One way of being wrong: a name and what the controller believes instead of the truth.
 struct Belief {

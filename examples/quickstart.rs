@@ -5,8 +5,8 @@
 //! cargo run --release --example quickstart
 //! ```
 
-use fbrms::scenario::{initial_arm_angles, tip_position};
-use fbrms::trajectory::FigureEight;
+use fbrms::sim::scenario::{initial_arm_angles, tip_position};
+use fbrms::sim::trajectory::FigureEight;
 use fbrms::{FigureEightParams, GainParams, Law, Model, SimConfig, Simulation, State, SystemParams};
 use nalgebra::Vector3;
 

@@ -15,8 +15,9 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use fbrms::trajectory::FigureEight;
-use fbrms::{scenario, Law, RunParams, Simulation};
+use fbrms::sim::trajectory::FigureEight;
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, Simulation};
 
 /// Where the measured stretch starts, s (the bench's tracking phase).
 const START: f64 = 5.0;

@@ -5,12 +5,14 @@
 //! reaction it puts on the base: to zero (MBDF), to a damping force (BEDP), or to the
 //! optimum of an LQR on the base's energy and reaction (LQR).
 //!
-//! The crate is layered: [`model`] (physics), [`redundancy`] and [`riccati`] (numerics),
-//! [`control`] (the laws), [`trajectory`], [`sim`] and [`metrics`] are plain Rust; [`capi`]
-//! (C ABI) and [`fmi`] (FMI 2.0 co-simulation) are thin adapters on top.
+//! The crate is layered, bottom up: [`multibody`] (the mechanics), [`linalg`] (the
+//! numerics), [`control`] (the laws) and [`sim`] (plant, closed loop, references, metrics,
+//! the builder) are plain Rust; [`capi`] (C ABI) and [`fmi`] (FMI 2.0 co-simulation) are
+//! thin adapters on top, and the `fbrms` program's `cli` another.
 //!
 //! ```
-//! use fbrms::{scenario, Law, RunParams};
+//! use fbrms::sim::scenario;
+//! use fbrms::{Law, RunParams};
 //! let params = RunParams { duration: 1.0, ..RunParams::default() };
 //! let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
 //! sim.run_until(1.0, |_| {}).unwrap();
@@ -18,36 +20,25 @@
 //! ```
 
 pub mod capi;
-pub mod care;
 pub mod control;
 pub mod error;
 pub(crate) mod ffi_guard;
 pub mod fmi;
 pub mod limits;
-pub mod metrics;
-pub mod model;
-pub mod model_tangent;
+pub mod linalg;
+pub mod multibody;
 pub mod params;
-pub mod plant;
-pub mod reach;
-pub mod recorder;
-pub mod redundancy;
-pub mod riccati;
-pub mod scenario;
-pub mod schur;
 pub mod sim;
 pub mod state_io;
-pub mod station;
-pub mod trajectory;
 
 pub use control::{ControlOutput, Controller, ControllerConfig, Law};
 pub use error::{Error, Result};
-pub use metrics::RunMetrics;
-pub use model::{Coordinates, Data, Model, Mount, State};
-pub use plant::{Plant, PlantInputs, PlantOutputs};
+pub use sim::metrics::RunMetrics;
+pub use multibody::{Coordinates, Data, Model, Mount, State};
+pub use sim::plant::{Plant, PlantInputs, PlantOutputs};
 pub use params::{BodyParams, FigureEightParams, GainParams, RunParams, SystemParams};
 pub use sim::{SimConfig, Simulation};
-pub use trajectory::{TaskPoint, Trajectory};
+pub use sim::trajectory::{TaskPoint, Trajectory};
 
 /// Largest arm the runtime-sized front ends (CLI, C ABI) instantiate.
 pub const MAX_ARM_LINKS: usize = 6;

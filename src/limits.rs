@@ -15,7 +15,7 @@ use crate::error::{g, Error, Result};
 /// one `fmi2DoStep`. At 3-7 us a step that is one to two hours of computing.
 pub const MAX_STEPS: u64 = 1_000_000_000;
 
-/// Most rows a [`crate::recorder::Recorder`] holds (planned span / output interval + 1):
+/// Most rows a [`crate::sim::recorder::Recorder`] holds (planned span / output interval + 1):
 /// about 200 MB for the 3-link arm.
 pub const MAX_RECORDED_ROWS: u64 = 1_000_000;
 

@@ -455,7 +455,7 @@ fn check_shape(template: &Value, given: &Value, path: &mut String) -> Result<()>
     }
 }
 
-/// A station module for the embedding examples (`crate::station`): its constants, per axis
+/// A station module for the embedding examples (`crate::sim::station`): its constants, per axis
 /// `(x, y, theta)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -3,8 +3,9 @@
 //! the test harness's own threads do not disturb the count.
 
 
-use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Data, Model, State};
-use fbrms::{scenario, Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint};
+use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Data, Model, State};
+use fbrms::sim::scenario;
+use fbrms::{Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint};
 use nalgebra::{SVector, Vector3};
 
 #[path = "common/counting_allocator.rs"]

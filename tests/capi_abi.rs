@@ -4,8 +4,9 @@ use std::ffi::{CStr, CString};
 use std::ptr;
 
 use fbrms::capi::*;
-use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
-use fbrms::{scenario, Law, RunParams, SystemParams, Trajectory};
+use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, SystemParams, Trajectory};
 use nalgebra::{SVector, Vector3};
 
 fn last_message() -> String {
@@ -96,7 +97,7 @@ fn dims_and_physics_match_the_core() {
     let mut e = 0.0;
     assert_eq!(unsafe { fbrms_model_base_energy(m, q.as_ptr(), qd.as_ptr(), &mut e) }, FbrmsStatus::Ok);
     compute_all_terms(&model, &mut data, &s);
-    assert_eq!(e, fbrms::model::base_energy(&model, &data, &s, &Mount::FIXED));
+    assert_eq!(e, fbrms::multibody::base_energy(&model, &data, &s, &Mount::FIXED));
     unsafe { fbrms_model_free(m) };
 }
 

@@ -3,8 +3,9 @@
 //! code under test), in its own binary because a global allocator is per binary.
 
 
-use fbrms::recorder::Recorder;
-use fbrms::{scenario, Law, RunParams};
+use fbrms::sim::recorder::Recorder;
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 
 #[path = "common/counting_allocator.rs"]
 mod counting_allocator;

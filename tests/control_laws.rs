@@ -5,9 +5,10 @@
 mod common;
 
 use common::{jacobian, made_up_params, to_dvector, Rng};
-use fbrms::model::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
-use fbrms::redundancy::{ArmPseudoInverse, ReactionPseudoInverse};
-use fbrms::{scenario, Controller, ControllerConfig, Error, GainParams, Law, SystemParams, TaskPoint};
+use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::linalg::redundancy::{ArmPseudoInverse, ReactionPseudoInverse};
+use fbrms::sim::scenario;
+use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, SystemParams, TaskPoint};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector2, Vector3};
 
 fn dm<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
@@ -29,7 +30,7 @@ fn state_near<const NM: usize>(rng: &mut Rng, arm: &SVector<f64, NM>, spread: f6
 
 fn reference_near<const NM: usize>(rng: &mut Rng, model: &Model<NM>, s: &State<NM>) -> TaskPoint {
     let mut data = Data::new();
-    fbrms::model::compute_kinematics(model, &mut data, &s.q);
+    fbrms::multibody::compute_kinematics(model, &mut data, &s.q);
     TaskPoint { position: data.tip + rng.vector::<2>(0.005), velocity: rng.vector::<2>(0.1), acceleration: rng.vector::<2>(0.2) }
 }
 

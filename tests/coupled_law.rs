@@ -7,11 +7,12 @@
 mod common;
 
 use common::{made_up_params, Rng, FOUR_LINKS};
-use fbrms::care::Care;
+use fbrms::linalg::care::Care;
 use fbrms::control::coupled::linearize::closed_loop_jacobians;
-use fbrms::model::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, Mount, State};
-use fbrms::model_tangent::{terms_tangent, BodyJacobians};
-use fbrms::{scenario, Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint, Trajectory};
+use fbrms::multibody::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, Mount, State};
+use fbrms::multibody::planar::tangent::{terms_tangent, BodyJacobians};
+use fbrms::sim::scenario;
+use fbrms::{Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint, Trajectory};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 
 fn dm<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
@@ -27,7 +28,7 @@ fn terms_vector<const NM: usize>(d: &Data<NM>) -> DVector<f64> {
     flatten([d.tip.as_slice(), d.tip_velocity.as_slice(), d.h_b.as_slice(), d.h_bm.as_slice(), d.h_m.as_slice(), d.c_b.as_slice(), d.c_m.as_slice(), d.j_b.as_slice(), d.j_m.as_slice(), d.jdot_qd.as_slice()])
 }
 
-fn tangent_vector<const NM: usize>(t: &fbrms::model_tangent::TermsTangent<NM>) -> DVector<f64> {
+fn tangent_vector<const NM: usize>(t: &fbrms::multibody::planar::tangent::TermsTangent<NM>) -> DVector<f64> {
     flatten([t.tip.as_slice(), t.tip_velocity.as_slice(), t.h_b.as_slice(), t.h_bm.as_slice(), t.h_m.as_slice(), t.c_b.as_slice(), t.c_m.as_slice(), t.j_b.as_slice(), t.j_m.as_slice(), t.jdot_qd.as_slice()])
 }
 
@@ -213,7 +214,7 @@ fn closed_loop_eigenvalues_at_the_start_are_stable() {
     let c = running.coupled().unwrap();
     let sys = c.system().unwrap();
     let a_z = sys.a.fixed_view::<12, 12>(0, 0) - sys.b.fixed_view::<12, 1>(0, 0) * c.gain().fixed_view::<1, 12>(0, 0);
-    let own = fbrms::schur::RealSchur::new(&a_z.into_owned()).unwrap().eigenvalues();
+    let own = fbrms::linalg::schur::RealSchur::new(&a_z.into_owned()).unwrap().eigenvalues();
     for l in &eig {
         let closest = own.iter().map(|m| (m - l).norm()).fold(f64::INFINITY, f64::min);
         assert!(closest < 1e-4 * l.norm().max(1.0), "eigenvalue {l} of the loop is not one of the law's: {own:?}");

@@ -9,7 +9,8 @@ use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{Fmi2FmuState, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
-use fbrms::{scenario, Law, RunParams};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;
@@ -200,7 +201,7 @@ fn initial_unknowns_are_readable_in_initialization_mode() {
     assert_eq!(f.real("q_m[3]"), -1.0);
 }
 
-fn native(law: Law, duration: f64) -> fbrms::Simulation<3, fbrms::trajectory::FigureEight> {
+fn native(law: Law, duration: f64) -> fbrms::Simulation<3, fbrms::sim::trajectory::FigureEight> {
     let params = RunParams { duration, ..RunParams::default() };
     let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
     sim.run_until(duration, |_| {}).unwrap();

@@ -69,7 +69,7 @@ fn the_guid_changes_with_the_kind_the_arm_and_any_start_value() {
     let station: HashSet<&str> = all.iter().filter(|i| !i.kind.has_arm()).map(|i| i.guid()).collect();
     assert_eq!(station.len(), 1);
     assert!(!guids.iter().any(|g| station.contains(g.as_str())));
-    let heavy = RunParams { station: Some(fbrms::station::StationParams { inertia: [8000.0, 8000.0, 6.0e4], ..Default::default() }), ..RunParams::default() };
+    let heavy = RunParams { station: Some(fbrms::sim::station::StationParams { inertia: [8000.0, 8000.0, 6.0e4], ..Default::default() }), ..RunParams::default() };
     let heavy_station = Interface::new(Kind::Station, &heavy).unwrap();
     assert!(!station.contains(heavy_station.guid()));
     assert_eq!(heavy_station.by_name("M_station[3]").unwrap().start, Some(6.0e4));

@@ -12,8 +12,9 @@ use fbrms::fmi::ffi::Fmi2FmuState;
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::{directory_of, RESOURCE_FILE};
-use fbrms::station::StationParams;
-use fbrms::{scenario, Law, RunParams};
+use fbrms::sim::station::StationParams;
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;

@@ -7,7 +7,7 @@ use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::package::build_fmus;
 use fbrms::fmi::resources::{ResourceFile, RESOURCE_FILE};
-use fbrms::station::StationParams;
+use fbrms::sim::station::StationParams;
 use fbrms::{Law, RunParams};
 
 fn entry(zip: &mut zip::ZipArchive<std::fs::File>, name: &str) -> Vec<u8> {

@@ -7,10 +7,11 @@ use nalgebra::Vector3;
 
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
-use fbrms::model::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
-use fbrms::plant::PlantInputs;
-use fbrms::station::{Station, StationParams};
-use fbrms::{scenario, RunParams};
+use fbrms::multibody::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::sim::plant::PlantInputs;
+use fbrms::sim::station::{Station, StationParams};
+use fbrms::sim::scenario;
+use fbrms::{RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;

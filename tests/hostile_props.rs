@@ -16,7 +16,8 @@ use fbrms::capi::*;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{Fmi2FmuState, Status};
 use fbrms::fmi::kind::Kind;
-use fbrms::{scenario, Law, RunParams, SystemParams};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, SystemParams};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use serde_json::Value;
@@ -214,7 +215,7 @@ fn parameter_files_run_with_finite_results_or_are_refused_clearly() {
                     }
                 }
             }
-            match fbrms::recorder::planned_rows(0.0, 100.0, interval) {
+            match fbrms::sim::recorder::planned_rows(0.0, 100.0, interval) {
                 Ok(rows) => prop_assert!(rows as u64 <= fbrms::limits::MAX_RECORDED_ROWS),
                 Err(e) => check_message(&e.to_string())?,
             }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{core_mass_matrix, jacobian, kinetic_energy_from_bodies, made_up_params, mass_matrix, pose, random_state, to_dvector, Rng};
-use fbrms::model::{compute_all_terms, compute_kinematics, kinetic_energy, Coordinates, Data, Model};
+use fbrms::multibody::{compute_all_terms, compute_kinematics, kinetic_energy, Coordinates, Data, Model};
 use fbrms::SystemParams;
 use nalgebra::{DMatrix, DVector, Vector2};
 

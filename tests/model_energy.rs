@@ -4,8 +4,9 @@
 mod common;
 
 use common::rk4_step;
-use fbrms::model::{Mount, compute_all_terms, total_energy, Coordinates, Data, Model, State};
-use fbrms::{scenario, Law, RunParams, SystemParams};
+use fbrms::multibody::{Mount, compute_all_terms, total_energy, Coordinates, Data, Model, State};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, SystemParams};
 use nalgebra::{SVector, Vector3};
 
 /// Largest `|E(t) - E(0)| / E(0)` over `duration` of the free plant (tau = 0, D_b = 0).

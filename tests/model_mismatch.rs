@@ -2,9 +2,10 @@
 //! explicitly takes the controller's own-workspace path and must reproduce the shared-
 //! workspace run bit for bit; a wrong model changes the torque; sizes are checked.
 
-use fbrms::{scenario, Error, Law, RunParams};
+use fbrms::sim::scenario;
+use fbrms::{Error, Law, RunParams};
 
-fn state_bits(sim: &fbrms::Simulation<3, fbrms::trajectory::FigureEight>) -> Vec<u64> {
+fn state_bits(sim: &fbrms::Simulation<3, fbrms::sim::trajectory::FigureEight>) -> Vec<u64> {
     let s = sim.state();
     s.q.base.iter().chain(s.q.arm.iter()).chain(s.qd.base.iter()).chain(s.qd.arm.iter()).map(|v| v.to_bits()).collect()
 }

@@ -4,9 +4,10 @@
 mod common;
 
 use common::Rng;
-use fbrms::model::{compute_kinematics, compute_mass_matrix, Data, Model};
-use fbrms::riccati::{solve_care, solve_lyapunov, BaseRegulator, BaseSystem, Matrix6};
-use fbrms::{scenario, Law, RunParams, SystemParams};
+use fbrms::multibody::{compute_kinematics, compute_mass_matrix, Data, Model};
+use fbrms::linalg::riccati::{solve_care, solve_lyapunov, BaseRegulator, BaseSystem, Matrix6};
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams, SystemParams};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 /// A, B, Q of the base written out from eqs 31-34, as dense matrices.
@@ -329,7 +330,7 @@ fn lyapunov_solver_matches_the_kronecker_form_on_both_paths() {
 #[test]
 fn real_schur_form_agrees_with_nalgebra() {
     fn check<const N: usize>(a: &nalgebra::SMatrix<f64, N, N>) {
-        let s = fbrms::schur::RealSchur::new(a).expect("converges");
+        let s = fbrms::linalg::schur::RealSchur::new(a).expect("converges");
         assert!((s.u * s.t * s.u.transpose() - a).norm() <= 1e-12 * a.norm());
         let ours = s.eigenvalues();
         for l in DMatrix::from_column_slice(N, N, a.as_slice()).complex_eigenvalues().iter() {
@@ -354,8 +355,8 @@ fn bartels_stewart_lyapunov_matches_the_kronecker_form() {
         let a = nalgebra::SMatrix::<f64, 14, 14>::from_fn(|r, c| if r == c { -4.0 } else { 0.0 }) + nalgebra::SMatrix::<f64, 14, 14>::from_fn(|_, _| rng.range(-1.0, 1.0));
         let half = nalgebra::SMatrix::<f64, 14, 14>::from_fn(|_, _| rng.range(-1.0, 1.0));
         let m = half * half.transpose();
-        let schur = fbrms::schur::RealSchur::new(&a).unwrap();
-        let x = fbrms::care::solve_lyapunov(&schur, &m).unwrap();
+        let schur = fbrms::linalg::schur::RealSchur::new(&a).unwrap();
+        let x = fbrms::linalg::care::solve_lyapunov(&schur, &m).unwrap();
         let want = lyapunov_by_kronecker(&DMatrix::from_column_slice(14, 14, a.as_slice()), &DMatrix::from_column_slice(14, 14, m.as_slice()));
         let err = common::rel_diff(&DMatrix::from_column_slice(14, 14, x.as_slice()), &want);
         assert!(err < 1e-10, "Lyapunov solution off by {err:e}");

@@ -2,8 +2,9 @@
 //! laws' base damping, refusal of an unreachable figure, and divergence reported as an
 //! error for a figure just past the edge. The metrics are re-derived here from the states.
 
-use fbrms::model::{Mount, base_energy, compute_kinematics, compute_mass_matrix, Data};
-use fbrms::{scenario, Error, Law, RunParams, Simulation, Trajectory};
+use fbrms::multibody::{Mount, base_energy, compute_kinematics, compute_mass_matrix, Data};
+use fbrms::sim::scenario;
+use fbrms::{Error, Law, RunParams, Simulation, Trajectory};
 
 /// Metrics recomputed from each state the run passes through (not from the core's accumulator).
 #[derive(Default, Debug)]

@@ -1,9 +1,10 @@
 //! Non-finite inputs give errors, not panics or NaN numbers; a failed step leaves the
 //! simulation exactly where it was; divergence is detected and named.
 
-use fbrms::model::{Mount, forward_dynamics, Coordinates, Data, Model, State};
-use fbrms::trajectory::{FigureEight, HoldPoint};
-use fbrms::{scenario, Controller, ControllerConfig, Error, GainParams, Law, RunParams, SimConfig, Simulation, SystemParams, TaskPoint, Trajectory};
+use fbrms::multibody::{Mount, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::sim::trajectory::{FigureEight, HoldPoint};
+use fbrms::sim::scenario;
+use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, RunParams, SimConfig, Simulation, SystemParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
 
 fn model() -> Model<3> {

@@ -5,8 +5,9 @@
 mod common;
 
 use common::FOUR_LINKS;
-use fbrms::redundancy::ReactionPseudoInverse;
-use fbrms::{scenario, Error, Law, RunParams};
+use fbrms::linalg::redundancy::ReactionPseudoInverse;
+use fbrms::sim::scenario;
+use fbrms::{Error, Law, RunParams};
 use nalgebra::{Matrix3, SMatrix};
 
 #[test]

@@ -3,10 +3,10 @@
 //! to it changes nothing, the mount force is the spring energy's gradient, and a plant on a
 //! moving station exchanges energy with it without loss (to the co-simulation's order).
 
-use fbrms::model::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
-use fbrms::scenario::{self, LoopStart};
-use fbrms::trajectory::FigureEight;
-use fbrms::station::{Station, StationParams};
+use fbrms::multibody::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::sim::scenario::{self, LoopStart};
+use fbrms::sim::trajectory::FigureEight;
+use fbrms::sim::station::{Station, StationParams};
 use fbrms::{Law, Plant, PlantInputs, RunParams, SimConfig};
 use nalgebra::{SVector, Vector3};
 

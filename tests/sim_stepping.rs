@@ -2,8 +2,9 @@
 //! its end, other step sizes converging, `advance_to` taking any step, and the energy
 //! checkpoints of the metrics.
 
-use fbrms::trajectory::HoldPoint;
-use fbrms::{scenario, GainParams, Law, SimConfig, Simulation, State, SystemParams};
+use fbrms::sim::trajectory::HoldPoint;
+use fbrms::sim::scenario;
+use fbrms::{GainParams, Law, SimConfig, Simulation, State, SystemParams};
 use nalgebra::Vector3;
 
 fn free_vibration_sim(law: Law, dt: f64, checkpoints: &[f64]) -> Simulation<3, HoldPoint> {

@@ -1,7 +1,7 @@
 //! The references: figure-eight derivatives against finite differences of its position,
 //! its rest-to-rest timing and geometry, and the sampled table's spline accuracy.
 
-use fbrms::trajectory::{quintic_scaling, FigureEight, HoldPoint, SampledTrajectory};
+use fbrms::sim::trajectory::{quintic_scaling, FigureEight, HoldPoint, SampledTrajectory};
 use fbrms::{Error, FigureEightParams, TaskPoint, Trajectory};
 use nalgebra::Vector2;
 

@@ -10,9 +10,9 @@ use crate::ffi_guard::{self, Kind};
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::Error;
-use crate::model::{Data, Model, State};
+use crate::multibody::{Data, Model, State};
 use crate::params::GainParams;
-use crate::trajectory::TaskPoint;
+use crate::sim::trajectory::TaskPoint;
 
 /// Law code: no null-space action (`xi = 0`), the baseline.
 pub const FBRMS_LAW_NONE: i32 = 0;

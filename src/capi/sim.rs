@@ -10,12 +10,12 @@ use crate::limits;
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::Law;
 use crate::error::{check_finite, Error};
-use crate::metrics::{RunMetrics, MAX_CHECKPOINTS};
-use crate::model::{Mount, N_B};
+use crate::sim::metrics::{RunMetrics, MAX_CHECKPOINTS};
+use crate::multibody::{Mount, N_B};
 use crate::params::{GainParams, RunParams};
-use crate::scenario;
+use crate::sim::scenario;
 use crate::sim::Simulation;
-use crate::trajectory::FigureEight;
+use crate::sim::trajectory::FigureEight;
 use crate::with_arm_links;
 
 /// Most steps one `fbrms_sim_step` call runs (about an hour of computing).

@@ -11,7 +11,7 @@ use nalgebra::SVector;
 
 use crate::error::Error;
 use crate::ffi_guard::{self, Access, Kind, Lease, Refusal};
-use crate::model::{Coordinates, N_B};
+use crate::multibody::{Coordinates, N_B};
 
 /// Outcome of a call: `FBRMS_STATUS_OK` (0) or the kind of failure. The reason, in words, is
 /// in `fbrms_last_error_message()` on the calling thread.

@@ -80,7 +80,7 @@ enum Command {
         #[arg(long, value_name = "S")]
         dt: Option<f64>,
         /// Interval of the CSV rows, s.
-        #[arg(long, value_name = "S", default_value_t = fbrms::recorder::DEFAULT_OUTPUT_INTERVAL)]
+        #[arg(long, value_name = "S", default_value_t = fbrms::sim::recorder::DEFAULT_OUTPUT_INTERVAL)]
         output_interval: f64,
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/simulate")]
@@ -244,8 +244,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 params.dt = dt;
             }
             let case = match case {
-                CaseArg::Tracking => fbrms::scenario::Case::Tracking,
-                CaseArg::FreeVibration => fbrms::scenario::Case::FreeVibration,
+                CaseArg::Tracking => fbrms::sim::scenario::Case::Tracking,
+                CaseArg::FreeVibration => fbrms::sim::scenario::Case::FreeVibration,
             };
             let request = simulate::Request { law: law.0, case, duration, output_interval };
             simulate::run(params, request, &out)

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::sim::scenario::{Case, FREE_VIBRATION_DURATION};
 use fbrms::{Law, RunParams};
 
 use super::progress::Progress;
@@ -30,7 +30,7 @@ fn csv_path(out: &Path, spec: &RunSpec) -> PathBuf {
 }
 
 fn jobs(params: &RunParams) -> Vec<RunSpec> {
-    let interval = fbrms::recorder::DEFAULT_OUTPUT_INTERVAL;
+    let interval = fbrms::sim::recorder::DEFAULT_OUTPUT_INTERVAL;
     let mut jobs = Vec::new();
     for law in Law::ALL {
         jobs.push(RunSpec { case: Case::Tracking, law, duration: params.duration, output_interval: interval });

@@ -5,7 +5,7 @@
 use serde_json::{Map, Value};
 
 use super::run::Summary;
-use fbrms::scenario::Case;
+use fbrms::sim::scenario::Case;
 
 const MM_PER_M: f64 = 1e3;
 const MRAD_PER_RAD: f64 = 1e3;

@@ -5,9 +5,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use fbrms::recorder::Recorder;
-use fbrms::scenario::{self, Case};
-use fbrms::trajectory::Trajectory;
+use fbrms::sim::recorder::Recorder;
+use fbrms::sim::scenario::{self, Case};
+use fbrms::sim::trajectory::Trajectory;
 use fbrms::{Law, RunMetrics, RunParams, Simulation};
 
 use super::{CliError, Context};

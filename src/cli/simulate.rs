@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::sim::scenario::{Case, FREE_VIBRATION_DURATION};
 use fbrms::error::g;
 use fbrms::{Law, RunParams};
 
@@ -34,7 +34,7 @@ pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), Cl
     }
     // Both bounds before any work: the run's steps and the rows it would record.
     fbrms::limits::check_steps("--duration", duration, params.dt)?;
-    fbrms::recorder::planned_rows(0.0, duration, request.output_interval)?;
+    fbrms::sim::recorder::planned_rows(0.0, duration, request.output_interval)?;
     if request.case == Case::Tracking {
         params.duration = duration;
     }

@@ -7,9 +7,9 @@ use nalgebra::{Matrix3, Vector3};
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig};
 use crate::error::Result;
-use crate::model::Model;
+use crate::multibody::Model;
 use crate::params::GainParams;
-use crate::riccati::BaseRegulator;
+use crate::linalg::riccati::BaseRegulator;
 
 pub const INFO: LawInfo = LawInfo {
     name: "lqr",

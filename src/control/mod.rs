@@ -20,11 +20,11 @@ pub mod registry;
 use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
-use crate::model::{base_energy, compute_all_terms, Data, Model, Mount, State};
+use crate::multibody::{base_energy, compute_all_terms, Data, Model, Mount, State};
 use crate::params::GainParams;
-use crate::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
-use crate::riccati::{BaseRegulator, RiccatiStats};
-use crate::trajectory::TaskPoint;
+use crate::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
+use crate::linalg::riccati::{BaseRegulator, RiccatiStats};
+use crate::sim::trajectory::TaskPoint;
 
 pub use coupled::{Coupled, CoupledGains, CoupledSystem};
 pub use registry::{Law, LawInfo, PlotStyle};

@@ -6,8 +6,8 @@
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::model::{Mount, State};
-use crate::trajectory::TaskPoint;
+use crate::multibody::{Mount, State};
+use crate::sim::trajectory::TaskPoint;
 use crate::MAX_ARM_LINKS;
 
 /// A state `(q_b, q_m, qd_b, qd_m)` with room for the largest arm; entries past the arm's

@@ -18,8 +18,8 @@ use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::ResourceFile;
 use fbrms::fmi::variables::{Causality, VarType};
-use fbrms::model::{Model, Mount};
-use fbrms::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
+use fbrms::multibody::{Model, Mount};
+use fbrms::sim::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
 use fbrms::RunParams;
 use serde_json::{json, Value};
 

@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use fbrms::recorder::DEFAULT_OUTPUT_INTERVAL;
+use fbrms::sim::recorder::DEFAULT_OUTPUT_INTERVAL;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};

@@ -5,7 +5,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use fbrms::scenario::{Case, FREE_VIBRATION_DURATION};
+use fbrms::sim::scenario::{Case, FREE_VIBRATION_DURATION};
 use fbrms::{Law, RunParams};
 use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer};

@@ -9,7 +9,7 @@
 //! `qdd = [-h; a + Gamma h] + H^-1 [0; -D_mc qd_m]`, and `u` enters through `ydd = a + N u`:
 //! `B_q = [-H_c^-1 H_bm N; N + Gamma H_c^-1 H_bm N]`. Its derivative along each coordinate
 //! direction comes from the product rule over the tangents of `H`, `C`, `J`, `Jdot qd` and
-//! the tip ([`crate::model_tangent`]) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
+//! the tip ([`crate::multibody::planar::tangent`]) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
 //! No finite differences. On a moving mount the springs act on the deflection `q_b - pose`
 //! in the mount's axes, so their stiffness and damping enter turned into the inertial axes
 //! (`R K_b R^T`), and the mount itself, held over a step, is a constant of the linearisation.
@@ -19,10 +19,10 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use super::{CoupledGains, CoupledSystem, MAX_U, MAX_Z};
 use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
-use crate::model::{compute_all_terms, Coordinates, Data, MassMatrixFactor, Model, Mount, State};
+use crate::multibody::{compute_all_terms, Coordinates, Data, MassMatrixFactor, Model, Mount, State};
 use crate::params::GainParams;
-use crate::trajectory::TaskPoint;
-use crate::model_tangent::{terms_tangent, BodyJacobians};
+use crate::sim::trajectory::TaskPoint;
+use crate::multibody::planar::tangent::{terms_tangent, BodyJacobians};
 
 /// A diagonal matrix of the springs' frame (such as `K_b`) in the inertial axes, `R D R^T`
 /// with `R` the mount's rotation: the springs' stiffness as the base's inertial coordinates feel it.

@@ -19,7 +19,7 @@
 //! and `z` is evaluated at every step. Sizes: the Riccati problem has `N = 2 (3 + N_m)`
 //! states and `N_m - 2` inputs, which stable Rust cannot derive from `N_m` in a type, so the
 //! law stores its matrices padded to the largest arm ([`MAX_Z`], [`MAX_U`]) and dispatches
-//! once per refresh to the exact fixed-size solver ([`crate::care`]): padding costs copies,
+//! once per refresh to the exact fixed-size solver ([`crate::linalg::care`]): padding costs copies,
 //! never cubic work.
 
 pub mod linearize;
@@ -28,11 +28,11 @@ use nalgebra::{SMatrix, SVector};
 
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig, Evaluation};
-use crate::care::{Care, CareTracker};
+use crate::linalg::care::{Care, CareTracker};
 use crate::error::{Error, Result};
-use crate::model::Model;
+use crate::multibody::Model;
 use crate::params::GainParams;
-use crate::riccati::RiccatiStats;
+use crate::linalg::riccati::RiccatiStats;
 use crate::MAX_ARM_LINKS;
 
 pub const INFO: LawInfo = LawInfo {

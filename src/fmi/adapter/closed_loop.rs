@@ -3,8 +3,8 @@
 //! check, same configuration), so an FMU run and a native run take the same steps.
 
 use crate::error::{Error, Result};
-use crate::model::{Model, Mount};
-use crate::scenario::{self, LoopStart};
+use crate::multibody::{Model, Mount};
+use crate::sim::scenario::{self, LoopStart};
 use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 

@@ -7,11 +7,11 @@
 
 use crate::control::{ControlOutput, Controller};
 use crate::error::{Error, Result};
-use crate::model::{Data, Model, Mount, State};
-use crate::scenario::sim_config;
+use crate::multibody::{Data, Model, Mount, State};
+use crate::sim::scenario::sim_config;
 use crate::sim::{check_reach, SimConfig};
 use crate::state_io::{PlainSink, PlainSource};
-use crate::trajectory::{TaskPoint, Trajectory};
+use crate::sim::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
 use super::{export_mount, figure_eight, import_mount, reach_check_end, FmuParams, Reference, ReferenceSource, Running};

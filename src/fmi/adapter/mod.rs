@@ -16,12 +16,12 @@ use nalgebra::Vector2;
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::model::{Model, Mount};
+use crate::multibody::{Model, Mount};
 use crate::params::{RunParams, StationParams};
-use crate::scenario::{initial_state, start_tip};
+use crate::sim::scenario::{initial_state, start_tip};
 use crate::sim::next_grid_point;
 use crate::state_io::{PlainSink, PlainSource};
-use crate::trajectory::{FigureEight, TaskPoint, Trajectory};
+use crate::sim::trajectory::{FigureEight, TaskPoint, Trajectory};
 use crate::with_arm_links;
 
 use super::kind::Kind;

@@ -5,9 +5,9 @@
 //! (the reaction and the mount force feel it at once, the state does not).
 
 use crate::error::{Error, Result};
-use crate::model::Mount;
-use crate::plant::{Plant, PlantInputs};
-use crate::scenario;
+use crate::multibody::Mount;
+use crate::sim::plant::{Plant, PlantInputs};
+use crate::sim::scenario;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{FlatState, Signals};

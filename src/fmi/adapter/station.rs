@@ -7,7 +7,7 @@
 
 use crate::error::Result;
 use crate::state_io::PlainSource;
-use crate::station::Station;
+use crate::sim::station::Station;
 
 use super::super::signals::Signals;
 use super::{split_step, FmuParams, Running};

@@ -3,7 +3,7 @@
 //!
 //! Method: Newton-Kleinman, each step a Lyapunov equation for the closed loop `A - B K`
 //! solved by Bartels-Stewart on its real Schur form ([`RealSchur`]), `O(N^3)` where the
-//! Kronecker form of [`crate::riccati`] would be `O(N^6)` (78 to 171 unknowns). A cold start
+//! Kronecker form of [`crate::linalg::riccati`] would be `O(N^6)` (78 to 171 unknowns). A cold start
 //! needs a stabilizing gain, which the coupled loop does not offer in closed form (its
 //! self-motion is a free integrator), so it comes from the matrix sign function of the
 //! Hamiltonian, then Newton polishes it. Along a run the previous `P` is the warm start:
@@ -13,8 +13,8 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
-use crate::riccati::RiccatiStats;
-use crate::schur::RealSchur;
+use crate::linalg::riccati::RiccatiStats;
+use crate::linalg::schur::RealSchur;
 
 /// Solves `A^T X + X A + M = 0` for symmetric `M` given `A = U T U^T` (Bartels-Stewart:
 /// `T^T Y + Y T = -U^T M U` block by block, `X = U Y U^T`). `None` when `A` has eigenvalues
@@ -297,7 +297,7 @@ impl<const N: usize, const U: usize> Care<N, U> {
     }
 }
 
-/// Safety factor between the estimated error and the promised tolerance (as in [`crate::riccati`]).
+/// Safety factor between the estimated error and the promised tolerance (as in [`crate::linalg::riccati`]).
 const ESTIMATE_MARGIN: f64 = 10.0;
 
 /// Newton steps between measurements of the sensitivity (each costs a triangular Lyapunov

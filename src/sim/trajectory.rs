@@ -27,7 +27,7 @@ impl TaskPoint {
 
 /// A task-space reference. Implementations must be cheap and must not allocate in `sample`.
 ///
-/// The two bounds are optional and let the reach check ([`crate::reach`]) prove the whole
+/// The two bounds are optional and let the reach check ([`crate::sim::reach`]) prove the whole
 /// path reachable with a bounded number of samples, whatever the run's length; without them
 /// it samples every `dt` of the run instead. They must be true bounds, not estimates.
 pub trait Trajectory {

@@ -10,7 +10,7 @@
 use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::model::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, Data, Model, Mount, State};
+use crate::multibody::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, Data, Model, Mount, State};
 
 /// Bounds past which a run is declared diverged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,10 +62,10 @@ pub struct PlantOutputs<const NM: usize> {
     pub qdd: Coordinates<NM>,
     /// Tip position, inertial frame, m.
     pub tip: Vector2<f64>,
-    /// Base energy relative to the mount, J (see [`crate::model::base_energy`]).
+    /// Base energy relative to the mount, J (see [`crate::multibody::base_energy`]).
     pub base_energy: f64,
     /// Mechanical energy of arm and base, J: kinetic in the inertial frame plus the base
-    /// springs' (see [`crate::model::total_energy`]). The power the mount and the inputs put
+    /// springs' (see [`crate::multibody::total_energy`]). The power the mount and the inputs put
     /// in changes it; a station coupled through the mount adds its own to conserve the sum.
     pub mechanical_energy: f64,
     /// Reaction of the arm on the base, `F_ext = H_bm qdd_m + C_b` (eq 7).

@@ -5,11 +5,11 @@ use nalgebra::{SVector, Vector3};
 
 use crate::control::{ControllerConfig, Law};
 use crate::error::Result;
-use crate::model::{compute_kinematics, Data, Model, Mount, State};
+use crate::multibody::{compute_kinematics, Data, Model, Mount, State};
 use crate::params::{RunParams, INITIAL_ARM_ANGLES_DEG};
-use crate::plant::Plant;
+use crate::sim::plant::Plant;
 use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
-use crate::trajectory::{FigureEight, HoldPoint, Trajectory};
+use crate::sim::trajectory::{FigureEight, HoldPoint, Trajectory};
 
 /// Base deflection that starts the free-vibration case: 10 mm, 10 mm, 1 mrad.
 pub const FREE_VIBRATION_DEFLECTION: [f64; 3] = [0.010, 0.010, 0.001];

@@ -11,7 +11,7 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SymmetricEigen};
 
-use crate::model::N_T;
+use crate::multibody::N_T;
 
 /// Pseudo-inverse of the `2 x NM` arm Jacobian, exact (`J_m J_m^T` inverted in closed
 /// form), and the smallest singular value of `J_m` that guards it.

@@ -16,8 +16,8 @@ use nalgebra::Vector2;
 
 use crate::error::{g, Error, Result};
 use crate::limits;
-use crate::model::Model;
-use crate::trajectory::Trajectory;
+use crate::multibody::Model;
+use crate::sim::trajectory::Trajectory;
 
 /// Most samples the proof may take. A path needs many only where it grazes the annulus
 /// edge; past this it is refused as too close to the edge to be proven reachable.
@@ -193,8 +193,8 @@ impl<T: Trajectory> Sampler<'_, T> {
 mod tests {
     use super::*;
     use crate::params::{FigureEightParams, SystemParams};
-    use crate::scenario;
-    use crate::trajectory::{FigureEight, HoldPoint, SampledTrajectory, TaskPoint};
+    use crate::sim::scenario;
+    use crate::sim::trajectory::{FigureEight, HoldPoint, SampledTrajectory, TaskPoint};
     use nalgebra::Vector3;
 
     fn model() -> Model<3> {
@@ -203,7 +203,7 @@ mod tests {
 
     fn figure_eight(scale_x: f64, scale_y: f64) -> FigureEight {
         let m = model();
-        let center = scenario::tip_position(&m, &crate::model::State::at_rest(Vector3::zeros(), scenario::initial_arm_angles()));
+        let center = scenario::tip_position(&m, &crate::multibody::State::at_rest(Vector3::zeros(), scenario::initial_arm_angles()));
         let d = FigureEightParams::default();
         FigureEight::new(center, FigureEightParams { amplitude_x: d.amplitude_x * scale_x, amplitude_y: d.amplitude_y * scale_y, ..d }).unwrap()
     }

@@ -12,14 +12,14 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::metrics::{MetricsAccumulator, RunMetrics, Sample};
-use crate::model::{Coordinates, Data, Model, Mount, State};
-use crate::plant::Plant;
+use crate::sim::metrics::{MetricsAccumulator, RunMetrics, Sample};
+use crate::multibody::{Coordinates, Data, Model, Mount, State};
+use crate::sim::plant::Plant;
 use crate::params::GainParams;
-pub use crate::reach::check_reach;
-use crate::trajectory::{TaskPoint, Trajectory};
+pub use crate::sim::reach::check_reach;
+use crate::sim::trajectory::{TaskPoint, Trajectory};
 
-pub use crate::plant::DivergenceLimits;
+pub use crate::sim::plant::DivergenceLimits;
 
 /// How a simulation runs.
 #[derive(Debug, Clone, Copy, PartialEq)]

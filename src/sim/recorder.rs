@@ -13,9 +13,9 @@ use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::error::{g, Error, Result};
 pub use crate::limits::MAX_RECORDED_ROWS;
-use crate::model::State;
+use crate::multibody::State;
 use crate::sim::{Simulation, Snapshot};
-use crate::trajectory::Trajectory;
+use crate::sim::trajectory::Trajectory;
 
 /// The scenario's output interval, s.
 pub const DEFAULT_OUTPUT_INTERVAL: f64 = 0.01;
@@ -230,7 +230,8 @@ pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io:
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{scenario, Law, RunParams};
+    use crate::sim::scenario;
+    use crate::{Law, RunParams};
 
     #[test]
     fn rows_land_on_the_first_step_at_or_after_each_multiple_without_drift() {

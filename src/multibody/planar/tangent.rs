@@ -1,16 +1,16 @@
 //! Exact directional derivatives of the planar chain's terms: the tangent of what
-//! [`compute_all_terms`](crate::model::compute_all_terms) fills (`tip`, `H`, `C`, `J`,
+//! [`compute_all_terms`](crate::multibody::compute_all_terms) fills (`tip`, `H`, `C`, `J`,
 //! `Jdot qd`, the tip velocity) along a direction `(dq, dqd)` of the state.
 //!
 //! Forward-mode differentiation written out for the chain, step for step beside
-//! [`crate::model`]: every body axis turns with its absolute angle, so
+//! [`crate::multibody`]: every body axis turns with its absolute angle, so
 //! `d axis = perp(axis) d angle`, points move with the axes before them, and the Jacobian
 //! columns `perp(p - joint)` move with the points. No finite differences: the results are
 //! exact to rounding (the tests compare them with central differences of the model).
 
 use nalgebra::{Matrix2x3, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
-use crate::model::{body_rates, perp, point_jacobian, Coordinates, Data, Model};
+use crate::multibody::{body_rates, perp, point_jacobian, Coordinates, Data, Model};
 
 /// The Jacobians of every body's centre of mass at one configuration, computed once and
 /// shared by the tangents of all directions.
@@ -22,7 +22,7 @@ pub struct BodyJacobians<const NM: usize> {
 }
 
 impl<const NM: usize> BodyJacobians<NM> {
-    /// From `data` after [`compute_all_terms`](crate::model::compute_all_terms).
+    /// From `data` after [`compute_all_terms`](crate::multibody::compute_all_terms).
     pub fn new(data: &Data<NM>) -> Self {
         BodyJacobians { base: point_jacobian(data, data.base_com, 0), links: std::array::from_fn(|k| point_jacobian(data, data.link_com[k], k + 1)) }
     }
@@ -43,7 +43,7 @@ pub struct TermsTangent<const NM: usize> {
     pub jdot_qd: Vector2<f64>,
 }
 
-/// Tangents of the positions that [`crate::model::compute_kinematics`] fills.
+/// Tangents of the positions that [`crate::multibody::compute_kinematics`] fills.
 struct KinematicsTangent<const NM: usize> {
     root: Vector2<f64>,
     base_axis: Vector2<f64>,

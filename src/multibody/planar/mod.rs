@@ -6,6 +6,8 @@
 //! sizes are fixed at compile time by the number of arm links `NM`, so nothing here
 //! allocates. The base always has 3 DoF and the task is the 2-D tip position.
 
+pub mod tangent;
+
 use nalgebra::{Matrix2x3, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result};
@@ -98,8 +100,8 @@ impl From<&BodyParams> for Body {
 /// use nalgebra::{Vector3, Vector2};
 /// let model: Model<3> = Model::new(&SystemParams::default()).unwrap();
 /// let mut data = Data::new();
-/// let state = State::at_rest(Vector3::zeros(), fbrms::scenario::initial_arm_angles());
-/// fbrms::model::compute_kinematics(&model, &mut data, &state.q);
+/// let state = State::at_rest(Vector3::zeros(), fbrms::sim::scenario::initial_arm_angles());
+/// fbrms::multibody::compute_kinematics(&model, &mut data, &state.q);
 /// let start = Vector2::new(5.5527, -0.3048);
 /// assert!((data.tip - start).norm() < 1e-3);
 /// ```

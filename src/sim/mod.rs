@@ -1,0 +1,14 @@
+//! Simulation: the plant on its own, the closed loop, the references it tracks, the
+//! workspace check, the metrics and recordings, the station module, and the one builder of
+//! runs from parameters ([`scenario`]).
+
+pub mod closed_loop;
+pub mod metrics;
+pub mod plant;
+pub mod reach;
+pub mod recorder;
+pub mod scenario;
+pub mod station;
+pub mod trajectory;
+
+pub use closed_loop::*;
