@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
 use fbrms::capi::*;
-use fbrms::multibody::{Mount, compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
+use fbrms::multibody::planar;
+use fbrms::multibody::planar::{Mount, compute_kinematics, compute_mass_matrix, forward_dynamics, Data, Model, State};
 use fbrms::sim::scenario;
 use fbrms::{Controller, Law, RunParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
@@ -25,7 +26,7 @@ struct Recorded {
 }
 
 fn record(params: &RunParams) -> Vec<Recorded> {
-    let mut sim = scenario::tracking::<3>(params, Law::Lqr, scenario::sim_config(params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, Law::Lqr, scenario::sim_config(params)).unwrap();
     sim.run_until(10.0, |_| {}).unwrap();
     (0..2000)
         .map(|_| {
@@ -106,7 +107,7 @@ fn abi_overhead(c: &mut Criterion) {
     group.finish();
 
     let mut group = c.benchmark_group("controller_torque_lqr");
-    let mut core = Controller::<3>::new(&model, Law::Lqr, &params.gains, scenario::sim_config(&params).controller).unwrap();
+    let mut core = Controller::<3, 2, 3>::new(&model, Law::Lqr, &params.gains, scenario::sim_config(&params).controller).unwrap();
     let mut out = [0.0; 3];
     let mut k = 0;
     group.bench_function("core", |b| {
@@ -172,7 +173,7 @@ fn interleaved_overhead() {
     let gains = unsafe { gains.assume_init() };
     let mut ctrl = std::ptr::null_mut();
     assert_eq!(unsafe { fbrms_controller_new(handle, FBRMS_LAW_LQR, &gains, &mut ctrl) }, FbrmsStatus::Ok);
-    let mut core_ctrl = Controller::<3>::new(&model, Law::Lqr, &params.gains, scenario::sim_config(&params).controller).unwrap();
+    let mut core_ctrl = Controller::<3, 2, 3>::new(&model, Law::Lqr, &params.gains, scenario::sim_config(&params).controller).unwrap();
     let tau = [100.0, -50.0, 5.0];
     let (mut h, mut qdd, mut out) = ([0.0; 36], [0.0; 6], [0.0; 3]);
     let (mut best_core, mut best_abi) = ([f64::INFINITY; 3], [f64::INFINITY; 3]);

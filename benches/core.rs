@@ -14,14 +14,15 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use fbrms::multibody::{compute_all_terms, Data, Model, State};
+use fbrms::multibody::planar::{compute_all_terms, Data, Model, State};
+use fbrms::multibody::planar;
 use fbrms::sim::trajectory::FigureEight;
 use fbrms::sim::scenario;
-use fbrms::{Controller, Law, RunParams, Simulation, TaskPoint, Trajectory};
+use fbrms::{Controller, Law, RunParams, PlanarSimulation, TaskPoint, Trajectory};
 
 /// `count` consecutive (state, reference, time) of the LQR tracking run from `from` seconds on.
 fn recorded_states(params: &RunParams, from: f64, count: usize) -> Vec<(State<3>, TaskPoint, f64)> {
-    let mut sim = scenario::tracking::<3>(params, Law::Lqr, scenario::sim_config(params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, Law::Lqr, scenario::sim_config(params)).unwrap();
     sim.run_until(from, |_| {}).unwrap();
     (0..count)
         .map(|_| {
@@ -68,8 +69,8 @@ fn control(c: &mut Criterion) {
     group.finish();
 }
 
-fn simulation_at(params: &RunParams, law: Law, t: f64) -> Simulation<3, FigureEight> {
-    let mut sim = scenario::tracking::<3>(params, law, scenario::sim_config(params)).unwrap();
+fn simulation_at(params: &RunParams, law: Law, t: f64) -> PlanarSimulation<3, FigureEight> {
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, law, scenario::sim_config(params)).unwrap();
     sim.run_until(t, |_| {}).unwrap();
     sim
 }
@@ -128,7 +129,7 @@ fn whole_scenario(c: &mut Criterion) {
     for law in Law::ALL {
         group.bench_function(law.name(), |b| {
             b.iter_batched(
-                || scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap(),
+                || scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap(),
                 |mut sim| {
                     sim.run_until(params.duration, |_| {}).unwrap();
                     black_box(sim.metrics().rms_error)

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, Criterion};
 use fbrms::fmi::adapter::closed_loop::ClosedLoopRun;
+use fbrms::multibody::planar;
 use fbrms::fmi::adapter::FmuParams;
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
@@ -232,7 +233,7 @@ fn fmu_steps(c: Fmi2Component, k0: u64, k1: u64) {
 
 fn per_step(c: &mut Criterion) {
     let params = RunParams::default();
-    let mut native = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let mut native = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
     native.run_until(START, |_| {}).unwrap();
     let fmu = instantiate();
     let k0 = (START / DT).round() as u64;
@@ -301,7 +302,7 @@ fn per_step(c: &mut Criterion) {
         fmi2FreeFMUstate(fmu, &mut saved);
         fmi2FreeInstance(fmu);
     }
-    println!("\nper 1 ms LQR step (best of 200 alternating blocks of 1000 steps from t = 10 s): native {native_ns:.0} ns, native Simulation<3, Reference> {adapted_ns:.0} ns, fmi2DoStep {fmu_ns:.0} ns: FMU overhead {:+.1} % over the native step, {:+.1} % over the same simulation type", 100.0 * (fmu_ns / native_ns - 1.0), 100.0 * (fmu_ns / adapted_ns - 1.0));
+    println!("\nper 1 ms LQR step (best of 200 alternating blocks of 1000 steps from t = 10 s): native {native_ns:.0} ns, native PlanarSimulation<3, Reference> {adapted_ns:.0} ns, fmi2DoStep {fmu_ns:.0} ns: FMU overhead {:+.1} % over the native step, {:+.1} % over the same simulation type", 100.0 * (fmu_ns / native_ns - 1.0), 100.0 * (fmu_ns / adapted_ns - 1.0));
 }
 
 fn whole_run(c: &mut Criterion) {
@@ -311,7 +312,7 @@ fn whole_run(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(20));
     group.bench_function("native run_until", |b| {
         b.iter(|| {
-            let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+            let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
             sim.run_until(100.0, |_| {}).unwrap();
             black_box(sim.metrics())
         })
@@ -333,7 +334,7 @@ fn alternating_whole_runs() -> (f64, f64) {
     let (mut native, mut fmu) = (f64::INFINITY, f64::INFINITY);
     let run_native = || {
         let t = Instant::now();
-        let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
         sim.run_until(100.0, |_| {}).unwrap();
         black_box(sim.metrics());
         t.elapsed().as_secs_f64()
@@ -376,7 +377,7 @@ fn one_run(kind: &str) {
     match kind {
         "native" => {
             let params = RunParams::default();
-            let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+            let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
             sim.run_until(100.0, |_| {}).unwrap();
             black_box(sim.metrics());
         }

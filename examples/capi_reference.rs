@@ -5,6 +5,7 @@
 //! `cargo run --release --example capi_reference -- SECONDS` (default 100).
 
 use fbrms::sim::scenario;
+use fbrms::multibody::planar;
 use fbrms::{Law, RunParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -13,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("all seconds {seconds:?}");
     for law in Law::ALL {
         let params = RunParams::default();
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params))?;
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params))?;
         for _ in 0..steps {
             sim.step()?;
         }

@@ -8,6 +8,7 @@
 //! ```
 
 use fbrms::sim::scenario;
+use fbrms::multibody::planar;
 use fbrms::{Law, RunParams, SystemParams};
 
 /// One way of being wrong: a name and what the controller believes instead of the truth.
@@ -29,7 +30,7 @@ fn run(law: Law, belief: &Belief, duration: f64) -> Result<fbrms::RunMetrics<3>,
     let mut believed = params.system.clone();
     (belief.change)(&mut believed);
     params.controller_system = Some(believed);
-    let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params))?;
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params))?;
     sim.run_until(duration, |_| {})?;
     Ok(sim.metrics())
 }

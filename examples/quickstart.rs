@@ -7,7 +7,8 @@
 
 use fbrms::sim::scenario::{initial_arm_angles, tip_position};
 use fbrms::sim::trajectory::FigureEight;
-use fbrms::{FigureEightParams, GainParams, Law, Model, SimConfig, Simulation, State, SystemParams};
+use fbrms::multibody::planar::{Model, State};
+use fbrms::{FigureEightParams, GainParams, Law, SimConfig, Simulation, SystemParams};
 use nalgebra::Vector3;
 
 fn main() -> Result<(), fbrms::Error> {

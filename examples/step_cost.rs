@@ -16,14 +16,15 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use fbrms::sim::trajectory::FigureEight;
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
-use fbrms::{Law, RunParams, Simulation};
+use fbrms::{Law, RunParams, PlanarSimulation};
 
 /// Where the measured stretch starts, s (the bench's tracking phase).
 const START: f64 = 5.0;
 
 #[inline(never)]
-fn steps(sim: &mut Simulation<3, FigureEight>, count: usize) {
+fn steps(sim: &mut PlanarSimulation<3, FigureEight>, count: usize) {
     for _ in 0..count {
         sim.step().expect("scenario step");
     }
@@ -34,7 +35,7 @@ fn steps(sim: &mut Simulation<3, FigureEight>, count: usize) {
 macro_rules! measured {
     ($($name:ident = $tag:literal),*) => {
         $(#[inline(never)]
-        fn $name(sim: &mut Simulation<3, FigureEight>, count: usize) {
+        fn $name(sim: &mut PlanarSimulation<3, FigureEight>, count: usize) {
             black_box($tag);
             steps(sim, count)
         })*
@@ -50,7 +51,7 @@ fn main() {
     assert!(!laws.is_empty(), "{usage}");
     let params = RunParams::default();
     for law in laws {
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).expect("scenario");
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).expect("scenario");
         sim.run_until(START, |_| {}).expect("run to the measured stretch");
         let run = match law {
             Law::None => measured_steps_none,

@@ -110,7 +110,7 @@ pub enum Error {
     /// `H_bm S` collapsed: the null-space motion can no longer shape the base reaction.
     RedundancySingular { time: f64, health: f64, floor: f64 },
     /// The trajectory leaves the arm's workspace (with the configured margin).
-    Unreachable { time: f64, point: [f64; 2], distance: f64, limit: f64 },
+    Unreachable { time: f64, point: Vec<f64>, distance: f64, limit: f64 },
     /// The simulation blew up; `cause` says how.
     Diverged { time: f64, cause: String },
     /// The Riccati solver did not converge.
@@ -144,13 +144,12 @@ impl Error {
                 g(*floor)
             ),
             Error::Unreachable { time, point, distance, limit } => {
-                let side = if distance < limit { "short of the usable inner limit" } else { "beyond the usable limit" };
+                let side = if distance < limit { "inside the inner limit" } else { "beyond the reach limit" };
                 write!(
                     f,
-                    "trajectory unreachable at t = {} s: point ({}, {}) m is {} m from the first joint, {} m {side} {} m (reach and margin)",
+                    "trajectory unreachable at t = {} s: point ({}) m is {} m from the first joint, {} m {side} {} m",
                     g(*time),
-                    g(point[0]),
-                    g(point[1]),
+                    point.iter().map(|v| g(*v).to_string()).collect::<Vec<_>>().join(", "),
                     g(*distance),
                     g((distance - limit).abs()),
                     g(*limit)
@@ -266,7 +265,7 @@ mod tests {
                 Error::NonFinite { name: long.clone() },
                 Error::KinematicSingularity { time: v, sigma_min: v },
                 Error::RedundancySingular { time: v, health: v, floor: v },
-                Error::Unreachable { time: v, point: [v, v], distance: v, limit: v },
+                Error::Unreachable { time: v, point: vec![v, v, v], distance: v, limit: v },
                 Error::Diverged { time: v, cause: long.clone() },
                 Error::Riccati { reason: long.clone() },
                 Error::NotPositiveDefinite { what: long.clone() },
@@ -280,7 +279,7 @@ mod tests {
                 assert!(!text.contains('\n'), "{text}");
             }
             // Without long strings, the numbers alone keep a message short and whole.
-            let text = Error::Unreachable { time: v, point: [v, v], distance: v, limit: v }.to_string();
+            let text = Error::Unreachable { time: v, point: vec![v, v, v], distance: v, limit: v }.to_string();
             assert!(!text.ends_with("..."), "{text}");
         }
         // Cut at a character boundary.

@@ -11,10 +11,11 @@
 //! thin adapters on top, and the `fbrms` program's `cli` another.
 //!
 //! ```
+//! use fbrms::multibody::planar;
 //! use fbrms::sim::scenario;
 //! use fbrms::{Law, RunParams};
 //! let params = RunParams { duration: 1.0, ..RunParams::default() };
-//! let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+//! let mut sim = scenario::tracking::<planar::Model<3>, _, _, _>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
 //! sim.run_until(1.0, |_| {}).unwrap();
 //! assert!(sim.metrics().max_error < 1e-3);
 //! ```
@@ -31,13 +32,13 @@ pub mod params;
 pub mod sim;
 pub mod state_io;
 
-pub use control::{ControlOutput, Controller, ControllerConfig, Law};
+pub use control::{ControlOutput, Controller, ControllerConfig, Law, PlanarController};
 pub use error::{Error, Result};
 pub use sim::metrics::RunMetrics;
-pub use multibody::{Coordinates, Data, Model, Mount, State};
-pub use sim::plant::{Plant, PlantInputs, PlantOutputs};
+pub use multibody::{Coordinates, Data, MountFrame, Multibody, State};
+pub use sim::plant::{PlanarPlant, Plant, PlantInputs, PlantOutputs};
 pub use params::{BodyParams, FigureEightParams, GainParams, RunParams, SystemParams};
-pub use sim::{SimConfig, Simulation};
+pub use sim::{PlanarSimulation, SimConfig, Simulation};
 pub use sim::trajectory::{TaskPoint, Trajectory};
 
 /// Largest arm the runtime-sized front ends (CLI, C ABI) instantiate.

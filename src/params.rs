@@ -249,11 +249,15 @@ pub struct FigureEightParams {
     pub amplitude_y: f64,
     /// Duration of the one cycle, s; the point is held afterwards.
     pub period: f64,
+    /// A spatial task's plane of the figure: the plane `z = z0` through the start point
+    /// turned about x by this angle, rad (x stays along the figure's width). Zero for a
+    /// 2-D task.
+    pub tilt: f64,
 }
 
 impl Default for FigureEightParams {
     fn default() -> Self {
-        FigureEightParams { amplitude_x: 0.3, amplitude_y: 0.8, period: 40.0 }
+        FigureEightParams { amplitude_x: 0.3, amplitude_y: 0.8, period: 40.0, tilt: 0.0 }
     }
 }
 
@@ -262,12 +266,14 @@ impl FigureEightParams {
         check_finite("amplitude_x", self.amplitude_x)?;
         check_finite("amplitude_y", self.amplitude_y)?;
         check_finite("period", self.period)?;
+        check_finite("tilt", self.tilt)?;
         if self.period <= 0.0 {
             return Err(Error::InvalidParameter { name: "period".into(), reason: "must be positive".into() });
         }
         let amplitude = Range { min: -limits::LENGTH.max, ..limits::LENGTH };
         amplitude.check("amplitude_x", self.amplitude_x)?;
         amplitude.check("amplitude_y", self.amplitude_y)?;
+        Range { min: -std::f64::consts::PI, max: std::f64::consts::PI, unit: "rad" }.check("tilt", self.tilt)?;
         limits::TIME.check("period", self.period)
     }
 }

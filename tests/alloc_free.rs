@@ -3,7 +3,8 @@
 //! the test harness's own threads do not disturb the count.
 
 
-use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Data, Model, State};
+use fbrms::multibody::planar::{Mount, compute_all_terms, forward_dynamics, Data, Model, State};
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
 use fbrms::{Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint};
 use nalgebra::{SVector, Vector3};
@@ -24,7 +25,7 @@ fn the_counter_sees_allocations() {
 fn simulation_steps_allocate_nothing() {
     let params = RunParams::default();
     for law in Law::ALL {
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
         sim.step().unwrap();
         let (n, result) = allocations_in(|| {
             for _ in 0..1000 {

@@ -4,7 +4,8 @@ use std::ffi::{CStr, CString};
 use std::ptr;
 
 use fbrms::capi::*;
-use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::multibody::planar;
+use fbrms::multibody::planar::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams, SystemParams, Trajectory};
 use nalgebra::{SVector, Vector3};
@@ -166,7 +167,7 @@ fn controller_torque_is_the_core_controller() {
     for law in Law::ALL {
         let mut ctrl = ptr::null_mut();
         assert_eq!(unsafe { fbrms_controller_new(m, law.code(), &gains, &mut ctrl) }, FbrmsStatus::Ok);
-        let mut core = fbrms::Controller::<3>::new(&model, law, &fbrms::GainParams::default(), Default::default()).unwrap();
+        let mut core = fbrms::Controller::<3, 2, 3>::new(&model, law, &fbrms::GainParams::default(), Default::default()).unwrap();
         let reference = fbrms::TaskPoint { position: xd.into(), velocity: vd.into(), acceleration: ad.into() };
         // Twice: the LQR's second call starts from the first call's Riccati solution (COUPLED's
         // handle re-linearises at every call, at the same state here, and must agree).
@@ -211,7 +212,7 @@ fn simulation_equals_the_rust_scenario_run() {
     for law in [Law::None, Law::Lqr, Law::Coupled] {
         let abi = abi_run(law, steps);
         let params = RunParams::default();
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
         for _ in 0..steps {
             sim.step().unwrap();
         }
@@ -279,7 +280,7 @@ fn simulation_reports_its_reference_state_and_diagnostics() {
     assert_eq!(unsafe { fbrms_sim_new(m, FBRMS_LAW_BEDP, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
     assert_eq!(unsafe { fbrms_sim_step(sim, 1234) }, FbrmsStatus::Ok);
     let params = RunParams::default();
-    let mut rust = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    let mut rust = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
     for _ in 0..1234 {
         rust.step().unwrap();
     }
@@ -365,9 +366,9 @@ fn a_base_force_through_the_abi_drives_the_core_simulation_alike() {
     unsafe { fbrms_sim_free(sim) };
 
     let params = RunParams::default();
-    let mut forced = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let mut forced = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
     forced.set_base_force(Vector3::from(force)).unwrap();
-    let mut free = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let mut free = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
     for _ in 0..steps {
         forced.step().unwrap();
         free.step().unwrap();
@@ -406,8 +407,8 @@ fn a_mount_through_the_abi_drives_the_core_simulation_alike() {
     unsafe { fbrms_sim_free(sim) };
 
     let params = RunParams::default();
-    let mount = fbrms::Mount { pose: Vector3::from(pose), velocity: Vector3::from(velocity) };
-    let mut core = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    let mount = fbrms::multibody::planar::Mount { pose: Vector3::from(pose), velocity: Vector3::from(velocity) };
+    let mut core = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
     core.set_mount(mount).unwrap();
     for _ in 0..steps {
         core.step().unwrap();

@@ -4,6 +4,7 @@
 
 
 use fbrms::sim::recorder::Recorder;
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams};
 
@@ -21,8 +22,8 @@ fn the_counter_sees_allocations() {
 fn recording_a_run_allocates_nothing() {
     let params = RunParams { duration: 3.0, ..RunParams::default() };
     for law in Law::ALL {
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
-        let mut recorder = Recorder::<3>::new(0.0, params.duration, 0.01).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut recorder = Recorder::new(sim.model(), 0.0, params.duration, 0.01).unwrap();
         let mut progress = 0.0;
         let (n, result) = allocations_in(|| {
             recorder.observe(&sim);

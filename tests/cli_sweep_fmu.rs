@@ -145,7 +145,7 @@ fn fmu_runs_of_a_grid_give_the_native_rows_bit_for_bit_for_every_law() {
         "grid": {"gains.kp": [150, 250], "system.links[2].mass": [420], "gains.coupled_posture_weight": [20, 80]}}"#;
     let dir = scratch("cli_sweep_fmu", "base");
     // A small, fast figure-eight (the scenario's 0.3 x 0.8 m in 6 s would throw the base).
-    let base = RunParams { trajectory: fbrms::params::FigureEightParams { amplitude_x: 0.03, amplitude_y: 0.08, period: 6.0 }, ..RunParams::default() };
+    let base = RunParams { trajectory: fbrms::params::FigureEightParams { amplitude_x: 0.03, amplitude_y: 0.08, period: 6.0, ..Default::default() }, ..RunParams::default() };
     std::fs::write(dir.join("base.json"), base.to_json()).unwrap();
     let spec = spec.replace("base.json", dir.join("base.json").to_str().unwrap());
     let (header, native, plan, _) = native_and_plan("grid", &spec);

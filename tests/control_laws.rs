@@ -5,8 +5,8 @@
 mod common;
 
 use common::{jacobian, made_up_params, to_dvector, Rng};
-use fbrms::multibody::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
-use fbrms::linalg::redundancy::{ArmPseudoInverse, ReactionPseudoInverse};
+use fbrms::multibody::planar::{Mount, compute_all_terms, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use fbrms::sim::scenario;
 use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, SystemParams, TaskPoint};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector2, Vector3};
@@ -30,7 +30,7 @@ fn state_near<const NM: usize>(rng: &mut Rng, arm: &SVector<f64, NM>, spread: f6
 
 fn reference_near<const NM: usize>(rng: &mut Rng, model: &Model<NM>, s: &State<NM>) -> TaskPoint {
     let mut data = Data::new();
-    fbrms::multibody::compute_kinematics(model, &mut data, &s.q);
+    fbrms::multibody::planar::compute_kinematics(model, &mut data, &s.q);
     TaskPoint { position: data.tip + rng.vector::<2>(0.005), velocity: rng.vector::<2>(0.1), acceleration: rng.vector::<2>(0.2) }
 }
 
@@ -97,7 +97,7 @@ fn reaction_pseudo_inverse_cuts_the_rank_and_reports_health() {
         compute_all_terms(&model, &mut data, &s);
         let arm = ArmPseudoInverse::new(&data.j_m, 0.0).unwrap();
         let a = data.h_bm * arm.projector;
-        let r = ReactionPseudoInverse::new(&a);
+        let r = ReactionPseudoInverse::new(&a, reaction_rank(3, 2, 3));
         let sv = dm(&a).svd(false, false).singular_values;
         let mut sorted: Vec<f64> = sv.iter().copied().collect();
         sorted.sort_by(|x, y| y.total_cmp(x));
@@ -138,7 +138,7 @@ fn minimise_1d(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
 }
 
 /// What the laws' outputs must satisfy whatever xi is: feasibility of ydd and the reaction it predicts.
-fn check_common<const NM: usize>(model: &Model<NM>, data: &Data<NM>, s: &State<NM>, reference: &TaskPoint, out: &fbrms::ControlOutput<NM>, gains: &GainParams) {
+fn check_common<const NM: usize>(model: &Model<NM>, data: &Data<NM>, s: &State<NM>, reference: &TaskPoint, out: &fbrms::ControlOutput<3, 2, NM>, gains: &GainParams) {
     let xdd_r = reference.acceleration + (reference.velocity - data.j_b * s.qd.base - data.j_m * s.qd.arm) * gains.kd + (reference.position - data.tip) * gains.kp;
     assert!((out.xdd_r - xdd_r).norm() < 1e-10 * (1.0 + xdd_r.norm()), "xdd_r {:?} vs {:?}", out.xdd_r, xdd_r);
     let feasible = data.j_m * out.ydd - (out.xdd_r - data.jdot_qd);
@@ -217,7 +217,7 @@ fn mbdf_beats_random_null_space_choices_for_four_links() {
 }
 
 /// `predicted - target` orthogonal to range(H_bm S): the normal equations of the least squares.
-fn assert_least_squares<const NM: usize>(data: &Data<NM>, out: &fbrms::ControlOutput<NM>, target: &Vector3<f64>, what: &str) {
+fn assert_least_squares<const NM: usize>(data: &Data<NM>, out: &fbrms::ControlOutput<3, 2, NM>, target: &Vector3<f64>, what: &str) {
     let a = dm(&data.h_bm) * null_projector(&dm(&data.j_m));
     let residual = dv(&(out.predicted_reaction - target));
     let normal = a.transpose() * &residual;

@@ -8,8 +8,9 @@ mod common;
 
 use common::{made_up_params, Rng, FOUR_LINKS};
 use fbrms::linalg::care::Care;
+use fbrms::multibody::planar;
 use fbrms::control::coupled::linearize::closed_loop_jacobians;
-use fbrms::multibody::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, Mount, State};
+use fbrms::multibody::planar::{compute_all_terms, forward_dynamics, Coordinates, Data, Model, Mount, State};
 use fbrms::multibody::planar::tangent::{terms_tangent, BodyJacobians};
 use fbrms::sim::scenario;
 use fbrms::{Controller, ControllerConfig, GainParams, Law, RunParams, SystemParams, TaskPoint, Trajectory};
@@ -140,7 +141,7 @@ fn check_linearization<const NM: usize>(model: &Model<NM>, arm: SVector<f64, NM>
                 out.set_column(j, &((plus - minus) / (2.0 * h)));
             }
         }
-        let blocks = |b: &fbrms::control::coupled::linearize::QBlocks<NM>| DMatrix::from_fn(n, n, |r, c| b.get(r, c));
+        let blocks = |b: &fbrms::control::coupled::linearize::QBlocks<3, NM>| DMatrix::from_fn(n, n, |r, c| b.get(r, c));
         for (name, exact, fd) in [("A21", blocks(&lin.a21), a21), ("A22", blocks(&lin.a22), a22)] {
             let err = (&exact - &fd).norm() / fd.norm();
             worst = worst.max(err);
@@ -183,7 +184,7 @@ fn closed_loop_jacobians_match_central_differences_of_controller_and_plant() {
 #[test]
 fn closed_loop_eigenvalues_at_the_start_are_stable() {
     let params = RunParams::default();
-    let sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     let (model, start) = (sim.model().clone(), *sim.state());
     let reference = sim.trajectory().sample(0.0);
     let running = sim.controller().clone();
@@ -223,7 +224,7 @@ fn closed_loop_eigenvalues_at_the_start_are_stable() {
 }
 
 fn check_basis_along_a_run<const NM: usize>(params: &RunParams, steps: usize) {
-    let mut sim = scenario::tracking::<NM>(params, Law::Coupled, scenario::sim_config(params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<NM>, 3, 2, NM>(params, Law::Coupled, scenario::sim_config(params)).unwrap();
     let mut previous: Option<SMatrix<f64, NM, NM>> = None;
     let mut data = Data::new();
     let mut closest: f64 = 1.0;
@@ -299,12 +300,12 @@ fn feedforward_settles_at_the_static_optimum() {
 #[test]
 fn a_saved_run_continues_bitwise() {
     let params = RunParams { duration: 3.0, ..RunParams::default() };
-    let mut sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     sim.run_until(1.0, |_| {}).unwrap();
     let mut saved = Vec::new();
     sim.export_plain(&mut saved);
     sim.run_until(2.0, |_| {}).unwrap();
-    let mut other = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut other = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     other.run_until(0.3, |_| {}).unwrap();
     other.import_plain(&mut fbrms::state_io::PlainSource::new(&saved)).unwrap();
     other.run_until(2.0, |_| {}).unwrap();

@@ -6,6 +6,7 @@ use std::ptr::{null, null_mut};
 use std::sync::Mutex;
 
 use fbrms::fmi::exports::*;
+use fbrms::multibody::planar;
 use fbrms::fmi::ffi::{Fmi2FmuState, FMI2_CO_SIMULATION, FMI2_LAST_SUCCESSFUL_TIME, FMI2_MODEL_EXCHANGE, FMI2_TERMINATED};
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
@@ -201,9 +202,9 @@ fn initial_unknowns_are_readable_in_initialization_mode() {
     assert_eq!(f.real("q_m[3]"), -1.0);
 }
 
-fn native(law: Law, duration: f64) -> fbrms::Simulation<3, fbrms::sim::trajectory::FigureEight> {
+fn native(law: Law, duration: f64) -> fbrms::PlanarSimulation<3, fbrms::sim::trajectory::FigureEight> {
     let params = RunParams { duration, ..RunParams::default() };
-    let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
     sim.run_until(duration, |_| {}).unwrap();
     sim
 }
@@ -319,7 +320,7 @@ fn an_external_base_force_acts_as_on_the_plant_alone() {
     let f = started(&[("F_base_x", 40.0), ("M_base_z", -15.0)], &[("controller", 2)], 1.0);
     f.run(0.0, 0.5, 1e-3);
     let params = RunParams { duration: 0.5, ..RunParams::default() };
-    let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
     sim.set_base_force(nalgebra::Vector3::new(40.0, 0.0, -15.0)).unwrap();
     sim.run_until(0.5, |_| {}).unwrap();
     assert!(rel(f.real("q_b[1]"), sim.state().q.base.x) < 1e-9);

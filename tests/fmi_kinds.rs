@@ -8,6 +8,7 @@ use std::ptr::null_mut;
 use std::sync::Arc;
 
 use fbrms::fmi::exports::*;
+use fbrms::multibody::planar;
 use fbrms::fmi::ffi::Fmi2FmuState;
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
@@ -359,7 +360,7 @@ fn the_four_link_closed_loop_from_a_parameter_file_is_the_native_run() {
     let f = Fmu::instantiate(&interface, &resources("four-native", Kind::ClosedLoop, &params), false).start(&[], &[("controller", Law::Bedp.code())], 1.0);
     f.run(0.0, 1.0, 1e-3);
     let run = RunParams { duration: 1.0, ..params.clone() };
-    let mut sim = scenario::tracking::<4>(&run, Law::Bedp, scenario::sim_config(&run)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<4>, 3, 2, 4>(&run, Law::Bedp, scenario::sim_config(&run)).unwrap();
     sim.run_until(1.0, |_| {}).unwrap();
     for (i, name) in ["q_m[1]", "q_m[2]", "q_m[3]", "q_m[4]"].iter().enumerate() {
         assert_eq!(f.real(name), sim.state().q.arm[i], "{name}");

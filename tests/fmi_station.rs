@@ -6,8 +6,9 @@
 use nalgebra::Vector3;
 
 use fbrms::fmi::interface::Interface;
+use fbrms::multibody::planar;
 use fbrms::fmi::kind::Kind;
-use fbrms::multibody::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::multibody::planar::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
 use fbrms::sim::plant::PlantInputs;
 use fbrms::sim::station::{Station, StationParams};
 use fbrms::sim::scenario;
@@ -122,7 +123,7 @@ fn plant_and_station_fmus_under_a_jacobi_master_are_the_native_coupling() {
     let params = RunParams { initial_base_deflection: deflection, ..RunParams::default() };
     let config = scenario::sim_config(&params);
     let mut native_station = Station::new(StationParams { initial_pose: START_POSE, ..StationParams::default() }, 0.0).unwrap();
-    let mut native_plant = scenario::plant::<3>(&params, 0.0, &native_station.mount(), &config).unwrap();
+    let mut native_plant = scenario::plant::<planar::Model<3>, 3, 2, 3>(&params, 0.0, &native_station.mount(), &config).unwrap();
     native_station.set_force(native_plant.mount_force()).unwrap();
     let model = Model::<3>::new(&params.system).unwrap();
 

@@ -13,6 +13,7 @@ use std::ffi::{c_int, CString};
 use std::ptr::null_mut;
 
 use fbrms::capi::*;
+use fbrms::multibody::planar;
 use fbrms::fmi::exports::*;
 use fbrms::fmi::ffi::{Fmi2FmuState, Status};
 use fbrms::fmi::kind::Kind;
@@ -200,7 +201,7 @@ fn parameter_files_run_with_finite_results_or_are_refused_clearly() {
                     // A short stretch of the run the file describes (20 steps at most).
                     let p = RunParams { duration: p.duration.min(20.0 * p.dt), ..p };
                     let outcome: fbrms::Result<Vec<f64>> = fbrms::with_arm_links!(p.system.arm_links(), NM => {
-                        scenario::tracking::<NM>(&p, law, scenario::sim_config(&p)).and_then(|mut sim| {
+                        scenario::tracking::<planar::Model<NM>, 3, 2, NM>(&p, law, scenario::sim_config(&p)).and_then(|mut sim| {
                             sim.run_until(p.duration, |_| {})?;
                             let m = sim.metrics();
                             let s = sim.state();

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{core_mass_matrix, jacobian, kinetic_energy_from_bodies, made_up_params, mass_matrix, pose, random_state, to_dvector, Rng};
-use fbrms::multibody::{compute_all_terms, compute_kinematics, kinetic_energy, Coordinates, Data, Model};
+use fbrms::multibody::planar::{compute_all_terms, compute_kinematics, kinetic_energy, Coordinates, Data, Model};
 use fbrms::SystemParams;
 use nalgebra::{DMatrix, DVector, Vector2};
 
@@ -132,9 +132,9 @@ fn check_task_terms<const NM: usize>(model: &Model<NM>, seed: u64) {
         compute_all_terms(model, &mut data, &s);
         let p = pose(model, &s.q);
         assert!((data.tip - p.tip).norm() < 1e-12, "tip {:?} vs {:?}", data.tip, p.tip);
-        assert!((data.base_com - p.com[0]).norm() < 1e-12);
+        assert!((data.kinematics.base_com - p.com[0]).norm() < 1e-12);
         for k in 0..NM {
-            assert!((data.link_com[k] - p.com[k + 1]).norm() < 1e-12, "link {k} centre of mass");
+            assert!((data.kinematics.link_com[k] - p.com[k + 1]).norm() < 1e-12, "link {k} centre of mass");
         }
 
         let eps = 1e-6;

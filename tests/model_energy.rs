@@ -4,7 +4,8 @@
 mod common;
 
 use common::rk4_step;
-use fbrms::multibody::{Mount, compute_all_terms, total_energy, Coordinates, Data, Model, State};
+use fbrms::multibody::planar::{Mount, compute_all_terms, total_energy, Coordinates, Data, Model, State};
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams, SystemParams};
 use nalgebra::{SVector, Vector3};
@@ -68,7 +69,7 @@ fn free_plant_conserves_energy_for_other_arm_sizes() {
 fn simulation_step_is_rk4_with_the_held_torque() {
     let params = RunParams::default();
     for law in Law::ALL {
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
         let model = sim.model().clone();
         let mut data = Data::new();
         for k in 0..300 {

@@ -3,9 +3,10 @@
 //! workspace run bit for bit; a wrong model changes the torque; sizes are checked.
 
 use fbrms::sim::scenario;
+use fbrms::multibody::planar;
 use fbrms::{Error, Law, RunParams};
 
-fn state_bits(sim: &fbrms::Simulation<3, fbrms::sim::trajectory::FigureEight>) -> Vec<u64> {
+fn state_bits(sim: &fbrms::PlanarSimulation<3, fbrms::sim::trajectory::FigureEight>) -> Vec<u64> {
     let s = sim.state();
     s.q.base.iter().chain(s.q.arm.iter()).chain(s.qd.base.iter()).chain(s.qd.arm.iter()).map(|v| v.to_bits()).collect()
 }
@@ -15,8 +16,8 @@ fn the_plants_model_given_to_the_controller_reproduces_the_shared_run_bitwise() 
     for law in Law::ALL {
         let shared = RunParams { duration: 3.0, ..RunParams::default() };
         let own = RunParams { controller_system: Some(shared.system.clone()), ..shared.clone() };
-        let mut a = scenario::tracking::<3>(&shared, law, scenario::sim_config(&shared)).unwrap();
-        let mut b = scenario::tracking::<3>(&own, law, scenario::sim_config(&own)).unwrap();
+        let mut a = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&shared, law, scenario::sim_config(&shared)).unwrap();
+        let mut b = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&own, law, scenario::sim_config(&own)).unwrap();
         a.run_until(3.0, |_| {}).unwrap();
         b.run_until(3.0, |_| {}).unwrap();
         assert_eq!(state_bits(&a), state_bits(&b), "{law}: the controller's own workspace must compute what the plant's did");
@@ -31,8 +32,8 @@ fn a_wrong_model_changes_the_torque_and_the_plant_stays_the_truth() {
     let mut believed = truth.system.clone();
     believed.base_stiffness[0] *= 1.2;
     let wrong = RunParams { controller_system: Some(believed), ..truth.clone() };
-    let exact = scenario::tracking::<3>(&truth, Law::None, scenario::sim_config(&truth)).unwrap();
-    let off = scenario::tracking::<3>(&wrong, Law::None, scenario::sim_config(&wrong)).unwrap();
+    let exact = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&truth, Law::None, scenario::sim_config(&truth)).unwrap();
+    let off = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&wrong, Law::None, scenario::sim_config(&wrong)).unwrap();
     // The output-redefinition torque feeds the believed spring load forward.
     let d_tau = (exact.snapshot().control.tau - off.snapshot().control.tau).norm();
     // 20 % of k_x times 10 mm is 3.5 N of believed spring load; through the arm, 0.38 N m.

@@ -1,7 +1,7 @@
 //! Every kind of invalid parameter is refused with the documented `Error` variant naming
 //! the culprit, and JSON round-trips.
 
-use fbrms::multibody::Model;
+use fbrms::multibody::planar::Model;
 use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, RunParams, SystemParams};
 
 fn invalid_name(r: fbrms::Result<()>) -> String {

@@ -4,7 +4,8 @@
 mod common;
 
 use common::Rng;
-use fbrms::multibody::{compute_kinematics, compute_mass_matrix, Data, Model};
+use fbrms::multibody::planar::{compute_kinematics, compute_mass_matrix, Data, Model};
+use fbrms::multibody::planar;
 use fbrms::linalg::riccati::{solve_care, solve_lyapunov, BaseRegulator, BaseSystem, Matrix6};
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams, SystemParams};
@@ -155,13 +156,13 @@ fn regulator_updates_stay_within_tolerance() {
 #[test]
 fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     let params = RunParams::default();
-    let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
     let model = sim.model().clone();
     let (k, d, w) = (model.stiffness_matrix(), model.damping_matrix(), params.gains.lqr_weight);
     let mut data = Data::new();
     let mut worst: (f64, f64) = (0.0, 0.0);
     let mut worst_bound: f64 = 0.0;
-    let mut check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64), worst_bound: &mut f64| {
+    let mut check = |sim: &fbrms::PlanarSimulation<3, _>, worst: &mut (f64, f64), worst_bound: &mut f64| {
         compute_kinematics(&model, &mut data, &sim.state().q);
         compute_mass_matrix(&model, &mut data);
         let (cold, _) = solve_care(&BaseSystem::new(&data.h_b, &k, &d, w).unwrap()).unwrap();
@@ -369,11 +370,11 @@ fn bartels_stewart_lyapunov_matches_the_kronecker_form() {
 #[test]
 fn coupled_riccati_solution_is_accurate_at_every_refresh_of_the_scenario() {
     let params = RunParams::default();
-    let mut sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     let mut worst: (f64, f64) = (0.0, 0.0);
     let mut checked = 0;
     let mut last = 0;
-    let check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64)| {
+    let check = |sim: &fbrms::PlanarSimulation<3, _>, worst: &mut (f64, f64)| {
         let law = sim.controller().coupled().unwrap();
         let sys = law.system().unwrap();
         let n = sys.dim;

@@ -2,9 +2,10 @@
 //! laws' base damping, refusal of an unreachable figure, and divergence reported as an
 //! error for a figure just past the edge. The metrics are re-derived here from the states.
 
-use fbrms::multibody::{Mount, base_energy, compute_kinematics, compute_mass_matrix, Data};
+use fbrms::multibody::planar::{Mount, base_energy, compute_kinematics, compute_mass_matrix, Data};
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
-use fbrms::{Error, Law, RunParams, Simulation, Trajectory};
+use fbrms::{Error, Law, RunParams, PlanarSimulation, Trajectory};
 
 /// Metrics recomputed from each state the run passes through (not from the core's accumulator).
 #[derive(Default, Debug)]
@@ -19,7 +20,7 @@ struct Independent {
 }
 
 impl Independent {
-    fn observe<T: Trajectory>(&mut self, sim: &Simulation<3, T>, data: &mut Data<3>) {
+    fn observe<T: Trajectory>(&mut self, sim: &PlanarSimulation<3, T>, data: &mut Data<3>) {
         let s = sim.state();
         compute_kinematics(sim.model(), data, &s.q);
         compute_mass_matrix(sim.model(), data);
@@ -56,7 +57,7 @@ fn tracking_run_meets_the_expected_outcome() {
             .map(|law| {
                 let params = &params;
                 scope.spawn(move || {
-                    let mut sim = scenario::tracking::<3>(params, law, scenario::sim_config(params)).unwrap();
+                    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, law, scenario::sim_config(params)).unwrap();
                     let mut data = Data::new();
                     let mut ind = Independent::default();
                     ind.observe(&sim, &mut data);
@@ -109,7 +110,7 @@ fn free_vibration_damping_orders_lqr_bedp_mbdf() {
             .map(|law| {
                 let params = &params;
                 scope.spawn(move || {
-                    let mut sim = scenario::free_vibration::<3>(params, law, scenario::sim_config(params)).unwrap();
+                    let mut sim = scenario::free_vibration::<planar::Model<3>, 3, 2, 3>(params, law, scenario::sim_config(params)).unwrap();
                     sim.run_until(scenario::FREE_VIBRATION_DURATION, |_| {}).unwrap();
                     (law, sim.metrics())
                 })
@@ -141,7 +142,7 @@ fn a_figure_outside_the_workspace_is_refused_before_the_run() {
     params.trajectory.amplitude_x = 0.5;
     params.trajectory.amplitude_y = 1.0;
     for law in Law::ALL {
-        match scenario::tracking::<3>(&params, law, scenario::sim_config(&params)) {
+        match scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)) {
             Err(Error::Unreachable { time, distance, limit, point }) => {
                 println!("{law}: unreachable at t = {time:.3} s, point {point:?}, {distance:.4} m > {limit:.4} m");
                 assert!((8.0..10.0).contains(&time), "{law}: first unreachable time {time} s");
@@ -165,13 +166,13 @@ fn a_figure_ten_percent_larger_stops_the_reaction_laws_with_an_error() {
                 let params = &params;
                 scope.spawn(move || {
                     // Reachable: the refusal must come from the run, not from the reach check.
-                    let mut sim = scenario::tracking::<3>(params, law, scenario::sim_config(params)).unwrap();
+                    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, law, scenario::sim_config(params)).unwrap();
                     let outcome = sim.run_until(params.duration, |_| {});
                     // Without the health floor the same run really blows up: the guard names a
                     // divergence that is coming, it does not stop a healthy run.
                     let mut unguarded = scenario::sim_config(params);
                     unguarded.controller.relative_health_floor = 0.0;
-                    let mut sim2 = scenario::tracking::<3>(params, law, unguarded).unwrap();
+                    let mut sim2 = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, law, unguarded).unwrap();
                     let blow_up = sim2.run_until(params.duration, |_| {});
                     assert!(matches!(blow_up, Err(Error::Diverged { .. })), "{law}: without the floor: {blow_up:?}");
                     println!("{law}: without the health floor: {}", blow_up.unwrap_err());
@@ -198,7 +199,7 @@ fn a_figure_ten_percent_larger_stops_the_reaction_laws_with_an_error() {
 fn coupled_law_shakes_the_base_less_than_doing_nothing() {
     let params = RunParams::default();
     let run = |law: Law| {
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
         sim.run_until(params.duration, |_| {}).unwrap();
         sim.metrics()
     };
@@ -221,7 +222,7 @@ fn coupled_law_shakes_the_base_less_than_doing_nothing() {
     assert!(coupled.base_energy_integral <= 30.0, "integral {} J s", coupled.base_energy_integral);
     assert!(coupled.base_energy_at(100.0).unwrap() <= 1e-9);
 
-    let mut free = scenario::free_vibration::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut free = scenario::free_vibration::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     free.run_until(scenario::FREE_VIBRATION_DURATION, |_| {}).unwrap();
     let m = free.metrics();
     println!("COUPLED free vibration: integral of E_b {:.4} J s, E_b(60 s) {:.3e} J", m.base_energy_integral, m.base_energy_at(60.0).unwrap());
@@ -235,10 +236,10 @@ fn coupled_law_runs_the_figure_ten_percent_larger() {
     let mut params = RunParams::default();
     params.trajectory.amplitude_x = 0.33;
     params.trajectory.amplitude_y = 0.88;
-    let mut sim = scenario::tracking::<3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     sim.run_until(params.duration, |_| {}).unwrap();
     let m = sim.metrics();
-    let mut none = scenario::tracking::<3>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+    let mut none = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::None, scenario::sim_config(&params)).unwrap();
     none.run_until(params.duration, |_| {}).unwrap();
     println!(
         "10 % larger figure: COUPLED RMS {:.4} mm, peak {:.2} mm, integral {:.3} J s, peak torque {:.1?} N m (NONE integral {:.3} J s)",

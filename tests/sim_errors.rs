@@ -1,10 +1,10 @@
 //! Non-finite inputs give errors, not panics or NaN numbers; a failed step leaves the
 //! simulation exactly where it was; divergence is detected and named.
 
-use fbrms::multibody::{Mount, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::multibody::planar::{Mount, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::sim::trajectory::{FigureEight, HoldPoint};
 use fbrms::sim::scenario;
-use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, RunParams, SimConfig, Simulation, SystemParams, TaskPoint, Trajectory};
+use fbrms::{Controller, ControllerConfig, Error, GainParams, Law, RunParams, SimConfig, PlanarSimulation, Simulation, SystemParams, TaskPoint, Trajectory};
 use nalgebra::{SVector, Vector3};
 
 fn model() -> Model<3> {
@@ -104,7 +104,7 @@ impl Trajectory for PoisonedAfter {
 }
 
 /// The observable state of a simulation, to compare before and after a failed step.
-fn fingerprint<T: Trajectory>(sim: &Simulation<3, T>) -> String {
+fn fingerprint<T: Trajectory>(sim: &PlanarSimulation<3, T>) -> String {
     let snap = sim.snapshot();
     format!("{:?} {:?} {:?} {:?} {:?} {} {:?} {:?}", snap.time, snap.state, snap.control, snap.qdd, snap.reaction, sim.steps(), sim.metrics(), sim.controller().riccati_regulator().map(|r| *r.solution()))
 }

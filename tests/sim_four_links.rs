@@ -5,7 +5,8 @@
 mod common;
 
 use common::FOUR_LINKS;
-use fbrms::linalg::redundancy::ReactionPseudoInverse;
+use fbrms::linalg::redundancy::{reaction_rank, ReactionPseudoInverse};
+use fbrms::multibody::planar;
 use fbrms::sim::scenario;
 use fbrms::{Error, Law, RunParams};
 use nalgebra::{Matrix3, SMatrix};
@@ -14,7 +15,7 @@ use nalgebra::{Matrix3, SMatrix};
 fn the_exact_laws_refuse_and_the_truncated_ones_run_the_scenario() {
     let exact = RunParams::from_json(FOUR_LINKS).unwrap();
     for law in [Law::Mbdf, Law::Bedp, Law::Lqr] {
-        match scenario::tracking::<4>(&exact, law, scenario::sim_config(&exact)) {
+        match scenario::tracking::<planar::Model<4>, 3, 2, 4>(&exact, law, scenario::sim_config(&exact)) {
             Err(Error::RedundancySingular { time, .. }) => assert_eq!(time, 0.0),
             other => panic!("{law}: expected a refusal at t = 0, got {:?}", other.map(|_| ())),
         }
@@ -22,7 +23,7 @@ fn the_exact_laws_refuse_and_the_truncated_ones_run_the_scenario() {
     let truncated = RunParams { relative_rank_cutoff: 0.2, ..exact };
     let mut energy_at_100 = Vec::new();
     for law in [Law::Mbdf, Law::Bedp, Law::Lqr] {
-        let mut sim = scenario::tracking::<4>(&truncated, law, scenario::sim_config(&truncated)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<4>, 3, 2, 4>(&truncated, law, scenario::sim_config(&truncated)).unwrap();
         sim.run_until(truncated.duration, |_| {}).unwrap();
         let m = sim.metrics();
         assert!(m.rms_error < 1e-3, "{law}: RMS {} m", m.rms_error);
@@ -38,13 +39,13 @@ fn the_cutoff_keeps_the_strong_directions_as_an_exact_pseudo_inverse_of_them() {
     let u = Matrix3::new(0.36, 0.48, -0.8, -0.8, 0.6, 0.0, 0.48, 0.64, 0.6);
     let v = SMatrix::<f64, 4, 3>::new(0.5, 0.5, 0.5, 0.5, -0.5, 0.5, 0.5, 0.5, -0.5, 0.5, -0.5, -0.5);
     let a: SMatrix<f64, 3, 4> = u * Matrix3::from_diagonal(&nalgebra::Vector3::new(10.0, 1.0, 0.0)) * v.transpose();
-    let exact = ReactionPseudoInverse::new(&a);
+    let exact = ReactionPseudoInverse::new(&a, reaction_rank(3, 2, 4));
     assert_eq!(exact.kept, 2);
     assert!((exact.health - 1.0).abs() < 1e-12 && (exact.largest - 10.0).abs() < 1e-12);
     let expected_exact = v.column(0) * u.column(0).transpose() / 10.0 + v.column(1) * u.column(1).transpose();
     assert!((exact.pinv - expected_exact).norm() < 1e-12);
     for (cutoff, kept) in [(0.05, 2), (0.2, 1)] {
-        let t = ReactionPseudoInverse::truncated(&a, cutoff);
+        let t = ReactionPseudoInverse::truncated(&a, reaction_rank(3, 2, 4), cutoff);
         assert_eq!(t.kept, kept, "cutoff {cutoff}");
         let expected = if kept == 2 { expected_exact } else { v.column(0) * u.column(0).transpose() / 10.0 };
         assert!((t.pinv - expected).norm() < 1e-12, "cutoff {cutoff}");
@@ -58,10 +59,10 @@ fn the_cutoff_keeps_the_strong_directions_as_an_exact_pseudo_inverse_of_them() {
 #[test]
 fn the_coupled_law_runs_the_four_link_arm_without_a_cutoff() {
     let params = RunParams::from_json(FOUR_LINKS).unwrap();
-    let mut sim = scenario::tracking::<4>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<4>, 3, 2, 4>(&params, Law::Coupled, scenario::sim_config(&params)).unwrap();
     sim.run_until(params.duration, |_| {}).unwrap();
     let m = sim.metrics();
-    let mut none = scenario::tracking::<4>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+    let mut none = scenario::tracking::<planar::Model<4>, 3, 2, 4>(&params, Law::None, scenario::sim_config(&params)).unwrap();
     none.run_until(params.duration, |_| {}).unwrap();
     let n = none.metrics();
     println!("4 links: COUPLED RMS {:.4} mm, integral {:.3} J s, E_b(100 s) {:.3e} J; NONE integral {:.3} J s", m.rms_error * 1e3, m.base_energy_integral, m.base_energy_at(100.0).unwrap(), n.base_energy_integral);

@@ -3,11 +3,12 @@
 //! to it changes nothing, the mount force is the spring energy's gradient, and a plant on a
 //! moving station exchanges energy with it without loss (to the co-simulation's order).
 
-use fbrms::multibody::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::multibody::planar::{compute_kinematics, compute_mass_matrix, kinetic_energy, Data, Model, Mount, State};
+use fbrms::multibody::planar;
 use fbrms::sim::scenario::{self, LoopStart};
 use fbrms::sim::trajectory::FigureEight;
 use fbrms::sim::station::{Station, StationParams};
-use fbrms::{Law, Plant, PlantInputs, RunParams, SimConfig};
+use fbrms::{Law, PlanarPlant, PlantInputs, RunParams, SimConfig};
 use nalgebra::{SVector, Vector3};
 
 /// `q`, `qd` and `tau[2]` at t = 2 s of the tracking case as the ground-anchored plant (before
@@ -59,7 +60,7 @@ fn short_run(duration: f64) -> RunParams {
 fn the_fixed_mount_reproduces_the_ground_anchored_runs_bitwise() {
     for (law, expected, tau2) in GROUND_ANCHORED_AT_2S {
         let params = short_run(2.0);
-        let mut sim = scenario::tracking::<3>(&params, law, scenario::sim_config(&params)).unwrap();
+        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).unwrap();
         sim.run_until(2.0, |_| {}).unwrap();
         let s = sim.state();
         let got: Vec<f64> = s.q.base.iter().chain(s.q.arm.iter()).chain(s.qd.base.iter()).chain(s.qd.arm.iter()).copied().collect();
@@ -73,7 +74,7 @@ fn the_fixed_mount_reproduces_the_ground_anchored_runs_bitwise() {
 #[test]
 fn a_step_after_landing_between_grid_points_goes_back_to_the_grid() {
     let params = short_run(1.0);
-    let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+    let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
     sim.run_until(0.0105, |_| {}).unwrap();
     assert_eq!(sim.time(), 0.0105);
     let mut previous = sim.time();
@@ -88,17 +89,17 @@ fn a_step_after_landing_between_grid_points_goes_back_to_the_grid() {
 
 /// The tracking case with the figure-eight on a mount held at `mount`, everything (initial
 /// deflection, reference) relative to it.
-fn tracking_on(mount: Mount, law: Law, params: &RunParams) -> fbrms::Simulation<3, FigureEight> {
+fn tracking_on(mount: Mount, law: Law, params: &RunParams) -> fbrms::PlanarSimulation<3, FigureEight> {
     let model = Model::<3>::new(&params.system).unwrap();
-    let trajectory = FigureEight::new(scenario::start_tip(params, &model), params.trajectory).unwrap();
-    let start = LoopStart { start_time: 0.0, base_deflection: [0.004, -0.003, 0.0005], mount, check_reach_until: Some(params.duration), energy_checkpoints: &[] };
+    let trajectory = FigureEight::new(scenario::start_tip(params, &model).unwrap(), params.trajectory).unwrap();
+    let start = LoopStart { start_time: 0.0, base_deflection: &[0.004, -0.003, 0.0005], mount, check_reach_until: Some(params.duration), energy_checkpoints: &[] };
     scenario::closed_loop(params, law, scenario::sim_config(params), trajectory, start).unwrap()
 }
 
 /// Steps the ground-anchored run and the run on `mount` side by side for `params.duration`
 /// and returns the largest differences of (tracking error, deflection + its rate + arm
 /// angles, relative base energy), the mounted run's read relative to its mount.
-fn worst_differences(mount: Mount, law: Law, params: &RunParams) -> ([f64; 3], fbrms::Simulation<3, FigureEight>, fbrms::Simulation<3, FigureEight>) {
+fn worst_differences(mount: Mount, law: Law, params: &RunParams) -> ([f64; 3], fbrms::PlanarSimulation<3, FigureEight>, fbrms::PlanarSimulation<3, FigureEight>) {
     let mut ground = tracking_on(Mount::FIXED, law, params);
     let mut mounted = tracking_on(mount, law, params);
     let mut worst = [0.0f64; 3];
@@ -208,9 +209,9 @@ fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
     let config = SimConfig::default();
     let mut station = Station::new(StationParams { initial_pose: [0.004, -0.002, 0.0008], ..StationParams::default() }, 0.0).unwrap();
     let mount = station.mount();
-    let mut plant: Plant<3> = scenario::plant(&RunParams { initial_base_deflection: [0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
+    let mut plant: PlanarPlant<3> = scenario::plant(&RunParams { initial_base_deflection: [0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
     let mut data = Data::new();
-    let mut total = |plant: &Plant<3>, station: &Station| {
+    let mut total = |plant: &PlanarPlant<3>, station: &Station| {
         let s = plant.state();
         compute_kinematics(plant.model(), &mut data, &s.q);
         compute_mass_matrix(plant.model(), &mut data);

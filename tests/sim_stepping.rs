@@ -4,11 +4,12 @@
 
 use fbrms::sim::trajectory::HoldPoint;
 use fbrms::sim::scenario;
-use fbrms::{GainParams, Law, SimConfig, Simulation, State, SystemParams};
+use fbrms::{GainParams, Law, PlanarSimulation, SimConfig, Simulation, SystemParams};
+use fbrms::multibody::planar::State;
 use nalgebra::Vector3;
 
-fn free_vibration_sim(law: Law, dt: f64, checkpoints: &[f64]) -> Simulation<3, HoldPoint> {
-    let model = fbrms::Model::<3>::new(&SystemParams::default()).unwrap();
+fn free_vibration_sim(law: Law, dt: f64, checkpoints: &[f64]) -> PlanarSimulation<3, HoldPoint> {
+    let model = fbrms::multibody::planar::Model::<3>::new(&SystemParams::default()).unwrap();
     let initial = State::at_rest(Vector3::from(scenario::FREE_VIBRATION_DEFLECTION), scenario::initial_arm_angles());
     let hold = HoldPoint(scenario::tip_position(&model, &initial));
     Simulation::new(model, law, &GainParams::default(), hold, initial, 2.0, SimConfig { dt, ..SimConfig::default() }, checkpoints).unwrap()

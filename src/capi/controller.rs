@@ -8,9 +8,9 @@ use super::model::{ArmModel, FbrmsModel};
 use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::ffi_guard::{self, Kind};
 use super::FBRMS_MAX_ARM_LINKS;
-use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
+use crate::control::{ControlOutput, ControllerConfig, Law, PlanarController};
 use crate::error::Error;
-use crate::multibody::{Data, Model, State};
+use crate::multibody::planar::{Data, Model, State};
 use crate::params::GainParams;
 use crate::sim::trajectory::TaskPoint;
 
@@ -142,7 +142,7 @@ pub struct FbrmsDiagnostics {
 }
 
 impl FbrmsDiagnostics {
-    pub(crate) fn from_output<const NM: usize>(o: &ControlOutput<NM>) -> Self {
+    pub(crate) fn from_output<const NM: usize>(o: &ControlOutput<3, 2, NM>) -> Self {
         let per_joint = |v: &nalgebra::SVector<f64, NM>| {
             let mut a = [0.0; FBRMS_MAX_ARM_LINKS];
             a[..NM].copy_from_slice(v.as_slice());
@@ -198,7 +198,7 @@ pub unsafe extern "C" fn fbrms_gains_default(gains: *mut FbrmsGains) -> FbrmsSta
 pub(crate) struct ControllerWork<const NM: usize> {
     model: Model<NM>,
     data: Data<NM>,
-    controller: Controller<NM>,
+    controller: PlanarController<NM>,
     evaluated: bool,
 }
 
@@ -222,7 +222,7 @@ fn new_work<const NM: usize>(model: &Model<NM>, law: Law, gains: &GainParams) ->
     // The handle is called without a time: the coupled law re-linearises at every call.
     gains.validate(NM)?;
     let gains = GainParams { coupled_refresh_period: 0.0, ..gains.clone() };
-    let controller = Controller::new(model, law, &gains, ControllerConfig::default())?;
+    let controller = PlanarController::new(model, law, &gains, ControllerConfig::default())?;
     Ok(ControllerWork { model: model.clone(), data: Data::new(), controller, evaluated: false })
 }
 

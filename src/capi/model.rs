@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::status::{check_ptr, emit, guard, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::ffi_guard::{self, Kind};
-use crate::multibody::{self as core, Data, Model, Mount, State, N_B, N_T};
+use crate::multibody::planar::{self as core, Data, Model, Mount, State, N_B, N_T};
 use crate::params::SystemParams;
 use crate::with_arm_links;
 

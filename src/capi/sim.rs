@@ -11,10 +11,11 @@ use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::Law;
 use crate::error::{check_finite, Error};
 use crate::sim::metrics::{RunMetrics, MAX_CHECKPOINTS};
-use crate::multibody::{Mount, N_B};
+use crate::multibody::planar::{Mount, N_B};
 use crate::params::{GainParams, RunParams};
 use crate::sim::scenario;
-use crate::sim::Simulation;
+use crate::sim::PlanarSimulation;
+use crate::multibody::planar::Model;
 use crate::sim::trajectory::FigureEight;
 use crate::with_arm_links;
 
@@ -102,7 +103,7 @@ impl FbrmsMetrics {
     }
 }
 
-type Tracking<const NM: usize> = Simulation<NM, FigureEight>;
+type Tracking<const NM: usize> = PlanarSimulation<NM, FigureEight>;
 
 arm_sized_enum!(
     /// A tracking simulation of any supported arm size.
@@ -131,7 +132,7 @@ fn new_sim(model: &FbrmsModel, law: Law, gains: GainParams, dt: f64, arm_angles:
         ..defaults
     };
     let n = params.system.arm_links();
-    let arm = with_arm_links!(n, NM => scenario::tracking::<NM>(&params, law, scenario::sim_config(&params)).map(ArmSim::from))?;
+    let arm = with_arm_links!(n, NM => scenario::tracking::<Model<NM>, 3, 2, NM>(&params, law, scenario::sim_config(&params)).map(ArmSim::from))?;
     Ok(FbrmsSim { arm })
 }
 

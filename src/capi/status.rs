@@ -11,7 +11,7 @@ use nalgebra::SVector;
 
 use crate::error::Error;
 use crate::ffi_guard::{self, Access, Kind, Lease, Refusal};
-use crate::multibody::{Coordinates, N_B};
+use crate::multibody::planar::{Coordinates, N_B};
 
 /// Outcome of a call: `FBRMS_STATUS_OK` (0) or the kind of failure. The reason, in words, is
 /// in `fbrms_last_error_message()` on the calling thread.
@@ -379,7 +379,7 @@ mod tests {
             Error::NonFinite { name: "a".into() },
             Error::KinematicSingularity { time: 0.0, sigma_min: 0.0 },
             Error::RedundancySingular { time: 0.0, health: 0.0, floor: 1.0 },
-            Error::Unreachable { time: 0.0, point: [0.0, 0.0], distance: 1.0, limit: 0.5 },
+            Error::Unreachable { time: 0.0, point: vec![0.0, 0.0], distance: 1.0, limit: 0.5 },
             Error::Diverged { time: 0.0, cause: "x".into() },
             Error::Riccati { reason: "x".into() },
             Error::NotPositiveDefinite { what: "x".into() },

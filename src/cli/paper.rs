@@ -78,7 +78,7 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
                     let outcome = if failed.load(Ordering::Relaxed) {
                         Outcome::Skipped
                     } else {
-                        match execute::<NM>(params, spec, Some(&csv_path(out, &spec)), |f| progress.set(job, f)) {
+                        match execute::<fbrms::multibody::planar::Model<NM>, 3, 2, NM>(params, spec, Some(&csv_path(out, &spec)), |f| progress.set(job, f)) {
                             Ok(output) => Outcome::Done(Box::new(output)),
                             Err(e) => {
                                 failed.store(true, Ordering::Relaxed);

@@ -8,7 +8,7 @@ use std::path::Path;
 use fbrms::sim::recorder::Recorder;
 use fbrms::sim::scenario::{self, Case};
 use fbrms::sim::trajectory::Trajectory;
-use fbrms::{Law, RunMetrics, RunParams, Simulation};
+use fbrms::{Law, Multibody, RunMetrics, RunParams, Simulation, SystemParams};
 
 use super::{CliError, Context};
 
@@ -101,17 +101,17 @@ pub struct RunOutput {
 /// Runs `spec` with an arm of `NM` links and calls `progress` with the completed fraction
 /// after every step. With a `csv_path` it records the run, writes the CSV there after the run
 /// and returns the trace; without one (sweeps) it records nothing and the trace is empty.
-pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+pub fn execute<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
     let run = || -> Result<RunOutput, CliError> {
         match spec.case {
             Case::Tracking => {
                 let params = RunParams { duration: spec.duration, ..params.clone() };
-                let sim = scenario::tracking::<NM>(&params, spec.law, scenario::sim_config(&params))?;
+                let sim = scenario::tracking::<M, NB, NT, NM>(&params, spec.law, scenario::sim_config(&params))?;
                 simulate_and_record(sim, &params, spec, csv_path, progress)
             }
             Case::FreeVibration => {
                 // The scenario fixes 60 s; a longer hold of a constant point stays reachable.
-                let sim = scenario::free_vibration::<NM>(params, spec.law, scenario::sim_config(params))?;
+                let sim = scenario::free_vibration::<M, NB, NT, NM>(params, spec.law, scenario::sim_config(params))?;
                 simulate_and_record(sim, params, spec, csv_path, progress)
             }
         }
@@ -119,12 +119,12 @@ pub fn execute<const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: Opt
     run().map_err(|e| CliError(format!("{}: {e}", spec.label())))
 }
 
-fn simulate_and_record<const NM: usize, T: Trajectory>(mut sim: Simulation<NM, T>, params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+fn simulate_and_record<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(mut sim: Simulation<M, T, NB, NT, NM>, params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
     let Some(csv_path) = csv_path else {
         sim.run_until(spec.duration, |s| progress(s.time() / spec.duration))?;
         return Ok(RunOutput { summary: summarize(&sim.metrics(), params, spec)?, trace: Trace::default() });
     };
-    let mut recorder = Recorder::<NM>::new(0.0, spec.duration, spec.output_interval)?;
+    let mut recorder = Recorder::new(sim.model(), 0.0, spec.duration, spec.output_interval)?;
     recorder.observe(&sim);
     sim.run_until(spec.duration, |s| {
         recorder.observe(s);
@@ -136,7 +136,7 @@ fn simulate_and_record<const NM: usize, T: Trajectory>(mut sim: Simulation<NM, T
     let file = File::create(csv_path).context(|| format!("cannot create {}", csv_path.display()))?;
     recorder.write_csv(BufWriter::new(file)).context(|| format!("cannot write {}", csv_path.display()))?;
     let summary = summarize(&sim.metrics(), params, spec)?;
-    Ok(RunOutput { summary, trace: trace(&recorder) })
+    Ok(RunOutput { summary, trace: trace::<M, NB, NT, NM>(&recorder) })
 }
 
 fn summarize<const NM: usize>(m: &RunMetrics<NM>, params: &RunParams, spec: RunSpec) -> Result<Summary, CliError> {
@@ -171,16 +171,17 @@ fn summarize<const NM: usize>(m: &RunMetrics<NM>, params: &RunParams, spec: RunS
     Ok(summary)
 }
 
-fn trace<const NM: usize>(recorder: &Recorder<NM>) -> Trace {
+fn trace<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(recorder: &Recorder<NB, NT, NM>) -> Trace {
     let rows = recorder.rows();
     let mut t = Trace::default();
     for r in rows {
         t.time.push(r.time);
-        t.tip.push((r.tip.x, r.tip.y));
-        t.reference.push((r.reference.x, r.reference.y));
+        t.tip.push((r.tip[0], r.tip[1]));
+        t.reference.push((r.reference[0], r.reference[1]));
         t.tracking_error.push(r.error().norm());
-        t.base_translation.push(r.base_translation());
-        t.base_rotation.push(r.state.q.base.z);
+        // The runs stand on the fixed mount: the base coordinates are the deflection.
+        t.base_translation.push(M::deflection_size(&r.state.q.base).0);
+        t.base_rotation.push(r.state.q.base[NB - 1]);
         t.base_energy.push(r.base_energy);
         t.base_energy_integral.push(r.base_energy_integral);
     }

@@ -42,7 +42,7 @@ pub fn run(mut params: RunParams, request: Request, out: &Path) -> Result<(), Cl
     create_dir(out)?;
     let spec = RunSpec { case: request.case, law: request.law, duration, output_interval: request.output_interval };
     let csv_path = out.join(format!("{}.csv", spec.law.name()));
-    let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<NM>(&params, spec, Some(&csv_path), |_| {})))??;
+    let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<fbrms::multibody::planar::Model<NM>, 3, 2, NM>(&params, spec, Some(&csv_path), |_| {})))??;
 
     let summaries = [output.summary.clone()];
     match spec.case {

@@ -2,14 +2,14 @@
 //! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
 //! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector};
 
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig};
-use crate::error::Result;
-use crate::multibody::Model;
-use crate::params::GainParams;
+use crate::error::{Error, Result};
 use crate::linalg::riccati::BaseRegulator;
+use crate::multibody::Multibody;
+use crate::params::GainParams;
 
 pub const INFO: LawInfo = LawInfo {
     name: "lqr",
@@ -22,9 +22,10 @@ pub const INFO: LawInfo = LawInfo {
     relative_step_cost: 1.3,
 };
 
-/// The LQR's weight and its Riccati solution (made at the first evaluation, at its `H_b`).
+/// The LQR's weight and its Riccati solution (made at the first evaluation, at its `H_b`),
+/// for a base of `NB` coordinates.
 #[derive(Debug, Clone)]
-pub struct Lqr {
+pub struct Lqr<const NB: usize> {
     stiffness: Matrix3<f64>,
     damping: Matrix3<f64>,
     /// `W = w I`, 1/(N^2 s).
@@ -33,10 +34,18 @@ pub struct Lqr {
     regulator: Option<BaseRegulator>,
 }
 
-impl Lqr {
-    pub fn new<const NM: usize>(model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+/// `m` as the 3x3 matrix it is when `NB` is 3 (the regulator's size).
+fn as_3x3<const NB: usize>(m: &SMatrix<f64, NB, NB>) -> Matrix3<f64> {
+    Matrix3::from_column_slice(m.as_slice())
+}
+
+impl<const NB: usize> Lqr<NB> {
+    pub fn new<M: Multibody<NB, NT, NM>, const NT: usize, const NM: usize>(model: &M, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
         require_positive_stiffness(model, Law::Lqr)?;
-        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
+        if NB != 3 {
+            return Err(Error::InvalidParameter { name: "law".into(), reason: format!("the LQR law's regulator runs bases of 3 coordinates, not {NB}") });
+        }
+        Ok(Lqr { stiffness: as_3x3(&model.stiffness_matrix()), damping: as_3x3(&model.damping_matrix()), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
     }
 
     pub fn regulator(&self) -> Option<&BaseRegulator> {
@@ -45,7 +54,8 @@ impl Lqr {
 
     /// The reaction the LQR asks for, after bringing `P` to `h_b`; `h_b`, the deflection and
     /// its rate and the result all in the mount's axes (the inertial ones on the fixed mount).
-    pub fn target(&mut self, h_b: &Matrix3<f64>, deflection: &Vector3<f64>, deflection_rate: &Vector3<f64>) -> Result<Vector3<f64>> {
+    pub fn target(&mut self, h_b: &SMatrix<f64, NB, NB>, deflection: &SVector<f64, NB>, deflection_rate: &SVector<f64, NB>) -> Result<SVector<f64, NB>> {
+        let h_b = &as_3x3(h_b);
         let reg = match &mut self.regulator {
             Some(reg) => {
                 reg.update(h_b)?;
@@ -53,7 +63,8 @@ impl Lqr {
             }
             slot @ None => slot.insert(BaseRegulator::new(h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
         };
-        Ok(reg.desired_reaction(deflection, deflection_rate))
+        let reaction = reg.desired_reaction(&nalgebra::Vector3::from_column_slice(deflection.as_slice()), &nalgebra::Vector3::from_column_slice(deflection_rate.as_slice()));
+        Ok(SVector::from_column_slice(reaction.as_slice()))
     }
 
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {

@@ -1,7 +1,7 @@
 //! MBDF, minimum base deflection force (paper eq 21): the null-space step drives the base
 //! reaction `H_bm ydd + C_b` to zero, as far as `[H_bm S]^+` reaches.
 
-use nalgebra::Vector3;
+use nalgebra::SVector;
 
 use super::registry::{LawInfo, PlotStyle};
 
@@ -17,6 +17,6 @@ pub const INFO: LawInfo = LawInfo {
 };
 
 /// The reaction MBDF asks for.
-pub fn target() -> Vector3<f64> {
-    Vector3::zeros()
+pub fn target<const NB: usize>() -> SVector<f64, NB> {
+    SVector::zeros()
 }

@@ -17,10 +17,10 @@ mod mbdf;
 mod none;
 pub mod registry;
 
-use nalgebra::{SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
-use crate::multibody::{base_energy, compute_all_terms, Data, Model, Mount, State};
+use crate::multibody::{base_energy, DataOf, MountFrame, Multibody, TaskFrame, State};
 use crate::params::GainParams;
 use crate::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use crate::linalg::riccati::{BaseRegulator, RiccatiStats};
@@ -67,7 +67,7 @@ impl Default for ControllerConfig {
 
 /// Everything one control evaluation computed, for diagnostics, recording and outputs.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlOutput<const NM: usize> {
+pub struct ControlOutput<const NB: usize, const NT: usize, const NM: usize> {
     /// Joint torques `tau`, N m.
     pub tau: SVector<f64, NM>,
     /// The free vector `xi` (rad/s^2).
@@ -75,12 +75,12 @@ pub struct ControlOutput<const NM: usize> {
     /// Redefined output acceleration `ydd = J_m^+ (xdd_r - Jdot qd) + S xi`.
     pub ydd: SVector<f64, NM>,
     /// Reference task acceleration `xdd_r` (eq 41).
-    pub xdd_r: Vector2<f64>,
+    pub xdd_r: SVector<f64, NT>,
     /// Base reaction the law aims for (zero for MBDF). NONE and COUPLED aim for none and
     /// report the reaction they produce.
-    pub target_reaction: Vector3<f64>,
+    pub target_reaction: SVector<f64, NB>,
     /// Reaction `H_bm ydd + C_b` that the null-space step shapes (eq 20).
-    pub predicted_reaction: Vector3<f64>,
+    pub predicted_reaction: SVector<f64, NB>,
     /// Smallest kept singular value of `H_bm S`: the health figure of the redundancy resolution.
     pub health: f64,
     /// `health / ||H_bm||_F`, the dimensionless figure the floor applies to.
@@ -88,26 +88,26 @@ pub struct ControlOutput<const NM: usize> {
     /// Smallest singular value of `J_m`, m.
     pub jm_sigma_min: f64,
     /// Tip position and reference position, m.
-    pub tip: Vector2<f64>,
-    pub reference: Vector2<f64>,
+    pub tip: SVector<f64, NT>,
+    pub reference: SVector<f64, NT>,
     /// Base energy `E_b` at this state, J.
     pub base_energy: f64,
 }
 
-impl<const NM: usize> ControlOutput<NM> {
+impl<const NB: usize, const NT: usize, const NM: usize> ControlOutput<NB, NT, NM> {
     pub(crate) fn zeros() -> Self {
         ControlOutput {
             tau: SVector::zeros(),
             xi: SVector::zeros(),
             ydd: SVector::zeros(),
-            xdd_r: Vector2::zeros(),
-            target_reaction: Vector3::zeros(),
-            predicted_reaction: Vector3::zeros(),
+            xdd_r: SVector::zeros(),
+            target_reaction: SVector::zeros(),
+            predicted_reaction: SVector::zeros(),
             health: 0.0,
             relative_health: 0.0,
             jm_sigma_min: 0.0,
-            tip: Vector2::zeros(),
-            reference: Vector2::zeros(),
+            tip: SVector::zeros(),
+            reference: SVector::zeros(),
             base_energy: 0.0,
         }
     }
@@ -120,30 +120,30 @@ impl<const NM: usize> ControlOutput<NM> {
 
 /// What the laws see of one evaluation: the state, the dynamics terms at it (in `data`) and
 /// the task-space step every law shares.
-pub(crate) struct Evaluation<'a, const NM: usize> {
-    pub model: &'a Model<NM>,
-    pub data: &'a Data<NM>,
-    pub state: &'a State<NM>,
+pub(crate) struct Evaluation<'a, M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
+    pub model: &'a M,
+    pub data: &'a DataOf<M, NB, NT, NM>,
+    pub state: &'a State<NB, NM>,
     /// The springs' far end, measured.
-    pub mount: &'a Mount,
+    pub mount: &'a M::Mount,
     /// The base's deflection from the mount and its rate, in the mount's axes (the springs'
     /// frame, where BEDP's `G` and the LQR's base model are diagonal).
-    pub deflection: Vector3<f64>,
-    pub deflection_rate: Vector3<f64>,
+    pub deflection: SVector<f64, NB>,
+    pub deflection_rate: SVector<f64, NB>,
     /// The reference in the inertial frame.
-    pub reference: &'a TaskPoint,
+    pub reference: &'a TaskPoint<NT>,
     pub time: f64,
     pub gains: &'a Gains<NM>,
-    pub arm: &'a ArmPseudoInverse<NM>,
+    pub arm: &'a ArmPseudoInverse<NT, NM>,
     /// Reference task acceleration `xdd_r`.
-    pub xdd_r: Vector2<f64>,
+    pub xdd_r: SVector<f64, NT>,
     /// `J_m^+ (xdd_r - Jdot qd)`, the task part of `ydd`.
     pub task_acceleration: SVector<f64, NM>,
 }
 
 /// The task-space step every law shares, from `data` filled at the state: the reference task
 /// acceleration `xdd_r` (eq 41), `J_m^+` with `S`, and `a = J_m^+ (xdd_r - Jdot qd)`.
-pub(crate) fn task_step<const NM: usize>(data: &Data<NM>, reference: &TaskPoint, g: &Gains<NM>, kinematic_floor: f64, time: f64) -> Result<(Vector2<f64>, ArmPseudoInverse<NM>, SVector<f64, NM>)> {
+pub(crate) fn task_step<K, const NB: usize, const NT: usize, const NM: usize>(data: &crate::multibody::Data<K, NB, NT, NM>, reference: &TaskPoint<NT>, g: &Gains<NM>, kinematic_floor: f64, time: f64) -> Result<(SVector<f64, NT>, ArmPseudoInverse<NT, NM>, SVector<f64, NM>)> {
     let xdd_r = reference.acceleration + (reference.velocity - data.tip_velocity) * g.kd + (reference.position - data.tip) * g.kp;
     let arm = ArmPseudoInverse::new(&data.j_m, kinematic_floor)
         .ok_or_else(|| Error::KinematicSingularity { time, sigma_min: ArmPseudoInverse::new(&data.j_m, 0.0).map_or(0.0, |a| a.sigma_min) })?;
@@ -152,11 +152,11 @@ pub(crate) fn task_step<const NM: usize>(data: &Data<NM>, reference: &TaskPoint,
 }
 
 /// How a law acts on the null space.
-pub(crate) enum Action<const NM: usize> {
+pub(crate) enum Action<const NB: usize, const NM: usize> {
     /// Leave it alone: `xi = 0`.
     Nothing,
     /// Make the base reaction `H_bm ydd + C_b` this one (least squares, through `[H_bm S]^+`).
-    Reaction(Vector3<f64>),
+    Reaction(SVector<f64, NB>),
     /// This null-space acceleration `xi` (already in the null space of `J_m`).
     NullSpace(SVector<f64, NM>),
 }
@@ -165,26 +165,26 @@ pub(crate) enum Action<const NM: usize> {
 /// kilobytes are boxed so that the others stay small).
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
-enum LawState<const NM: usize> {
+enum LawState<const NB: usize, const NT: usize, const NM: usize> {
     None,
     Mbdf,
-    Bedp(bedp::Bedp),
-    Lqr(lqr::Lqr),
-    Coupled(Box<Coupled<NM>>),
+    Bedp(bedp::Bedp<NB>),
+    Lqr(lqr::Lqr<NB>),
+    Coupled(Box<Coupled<NB, NT, NM>>),
 }
 
-impl<const NM: usize> LawState<NM> {
-    fn new(law: Law, model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+impl<const NB: usize, const NT: usize, const NM: usize> LawState<NB, NT, NM> {
+    fn new<M: Multibody<NB, NT, NM>>(law: Law, model: &M, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
         Ok(match law {
             Law::None => LawState::None,
             Law::Mbdf => LawState::Mbdf,
-            Law::Bedp => LawState::Bedp(bedp::Bedp::new(gains)),
+            Law::Bedp => LawState::Bedp(bedp::Bedp::new(gains)?),
             Law::Lqr => LawState::Lqr(lqr::Lqr::new(model, gains, config)?),
             Law::Coupled => LawState::Coupled(Box::new(Coupled::new(model, gains, config)?)),
         })
     }
 
-    fn act(&mut self, e: &Evaluation<NM>) -> Result<Action<NM>> {
+    fn act<M: Multibody<NB, NT, NM>>(&mut self, e: &Evaluation<M, NB, NT, NM>) -> Result<Action<NB, NM>> {
         Ok(match self {
             LawState::None => Action::Nothing,
             LawState::Mbdf => Action::Reaction(mbdf::target()),
@@ -197,21 +197,25 @@ impl<const NM: usize> LawState<NM> {
 
 /// One null-space law with its gains and state, and the tracking controller around it.
 #[derive(Debug, Clone)]
-pub struct Controller<const NM: usize> {
+pub struct Controller<const NB: usize, const NT: usize, const NM: usize> {
     law: Law,
     gains: Gains<NM>,
     config: ControllerConfig,
-    state: LawState<NM>,
-    output: ControlOutput<NM>,
+    state: LawState<NB, NT, NM>,
+    output: ControlOutput<NB, NT, NM>,
 }
 
-impl<const NM: usize> Controller<NM> {
-    pub fn new(model: &Model<NM>, law: Law, gains: &GainParams, config: ControllerConfig) -> Result<Self> {
+/// The controller of the planar system (arm of `NM` links).
+pub type PlanarController<const NM: usize> = Controller<3, 2, NM>;
+
+impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
+    pub fn new<M: Multibody<NB, NT, NM>>(model: &M, law: Law, gains: &GainParams, config: ControllerConfig) -> Result<Self> {
         let task_gains = Gains::new(gains)?;
-        if law != Law::None && reaction_rank(NM) == 0 {
+        if law != Law::None && reaction_rank(NB, NT, NM) == 0 {
+            let joints = if NT == 2 { "links" } else { "joints" };
             return Err(Error::InvalidParameter {
                 name: "law".into(),
-                reason: format!("{law} needs a redundant arm (more than 2 links), this one has {NM}"),
+                reason: format!("{law} needs a redundant arm (more than {NT} {joints}), this one has {NM}"),
             });
         }
         for (name, v) in [("kinematic_floor", config.kinematic_floor), ("relative_health_floor", config.relative_health_floor)] {
@@ -243,7 +247,7 @@ impl<const NM: usize> Controller<NM> {
     }
 
     /// The last evaluation's results.
-    pub fn output(&self) -> &ControlOutput<NM> {
+    pub fn output(&self) -> &ControlOutput<NB, NT, NM> {
         &self.output
     }
 
@@ -265,7 +269,7 @@ impl<const NM: usize> Controller<NM> {
     }
 
     /// The coupled law's state (linearisation, Riccati solution, null-space basis).
-    pub fn coupled(&self) -> Option<&Coupled<NM>> {
+    pub fn coupled(&self) -> Option<&Coupled<NB, NT, NM>> {
         match &self.state {
             LawState::Coupled(law) => Some(law),
             _ => None,
@@ -275,15 +279,15 @@ impl<const NM: usize> Controller<NM> {
     /// Torques for `state` tracking `reference` on the fixed mount (the paper's ground).
     /// Fills `data` with every dynamics term at `state`. `time` names the moment in an error
     /// and schedules the coupled law's re-linearisation.
-    pub fn compute(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
-        self.compute_on(model, data, state, &Mount::FIXED, reference, time)
+    pub fn compute<M: Multibody<NB, NT, NM>>(&mut self, model: &M, data: &mut DataOf<M, NB, NT, NM>, state: &State<NB, NM>, reference: &TaskPoint<NT>, time: f64) -> Result<&ControlOutput<NB, NT, NM>> {
+        self.compute_on(model, data, state, &M::Mount::FIXED, reference, time)
     }
 
     /// Torques for `state` on a measured `mount`, tracking `reference` given in the mount's
     /// frame (a worksite that moves with the station). The laws act on the base's deflection
     /// from the mount and its rate relative to it; the reported tip and reference are in the
     /// inertial frame.
-    pub fn compute_on(&mut self, model: &Model<NM>, data: &mut Data<NM>, state: &State<NM>, mount: &Mount, reference: &TaskPoint, time: f64) -> Result<&ControlOutput<NM>> {
+    pub fn compute_on<M: Multibody<NB, NT, NM>>(&mut self, model: &M, data: &mut DataOf<M, NB, NT, NM>, state: &State<NB, NM>, mount: &M::Mount, reference: &TaskPoint<NT>, time: f64) -> Result<&ControlOutput<NB, NT, NM>> {
         // Checked first: a NaN would otherwise surface as a misleading kinematic singularity.
         if !state.is_finite() {
             return Err(Error::NonFinite { name: format!("state at t = {}", crate::error::g(time)) });
@@ -299,11 +303,11 @@ impl<const NM: usize> Controller<NM> {
         // The base's deflection from the mount and its rate, in the mount's axes: the frame
         // of the springs, where BEDP's G and the LQR's base model are diagonal.
         let (deflection, deflection_rate) = mount.deflection(state);
-        compute_all_terms(model, data, state);
+        model.compute_all_terms(data, state);
         let g = &self.gains;
         let (xdd_r, arm, a) = task_step(data, reference, g, self.config.kinematic_floor, time)?;
         let s = &arm.projector;
-        let reaction = ReactionPseudoInverse::truncated(&(data.h_bm * s), self.config.relative_rank_cutoff);
+        let reaction = ReactionPseudoInverse::truncated(&(data.h_bm * s), reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
         let h_bm_norm = data.h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;
@@ -323,10 +327,10 @@ impl<const NM: usize> Controller<NM> {
         let predicted_reaction = data.h_bm * ydd + data.c_b;
 
         // Output redefinition: eliminate qdd_b from the plant with qdd_m = ydd - Gamma qdd_b.
-        let gamma: SMatrix<f64, NM, 3> = arm.pinv * data.j_b;
+        let gamma: SMatrix<f64, NM, NB> = arm.pinv * data.j_b;
         let coupled = data.h_b - data.h_bm * gamma;
         let coupled_inv = coupled.try_inverse().ok_or_else(|| Error::Diverged { time, cause: "H_b - H_bm Gamma is singular".into() })?;
-        let m: SMatrix<f64, NM, 3> = (data.h_bm.transpose() - data.h_m * gamma) * coupled_inv;
+        let m: SMatrix<f64, NM, NB> = (data.h_bm.transpose() - data.h_m * gamma) * coupled_inv;
         let base_load = model.base_spring_force(state, mount) + data.c_b;
         let tau = (data.h_m - m * data.h_bm) * ydd - m * base_load + data.c_m - g.joint_damping.component_mul(&state.qd.arm);
 
@@ -353,7 +357,7 @@ impl<const NM: usize> Controller<NM> {
 
 /// Plain-number export/import of the evolving part of [`ControlOutput`] and [`Controller`]
 /// (the last output and the law's state), for saved simulation states.
-impl<const NM: usize> ControlOutput<NM> {
+impl<const NB: usize, const NT: usize, const NM: usize> ControlOutput<NB, NT, NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         for v in [self.tau.as_slice(), self.xi.as_slice(), self.ydd.as_slice()] {
             out.put_all(v);
@@ -384,7 +388,7 @@ impl<const NM: usize> ControlOutput<NM> {
     }
 }
 
-impl<const NM: usize> Controller<NM> {
+impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         self.output.export_plain(out);
         match &self.state {
@@ -406,11 +410,11 @@ impl<const NM: usize> Controller<NM> {
 }
 
 /// The stiffness check the two Riccati laws share: `Q` weighs `K_b`, so it must be positive definite.
-pub(crate) fn require_positive_stiffness<const NM: usize>(model: &Model<NM>, law: Law) -> Result<()> {
-    if model.stiffness.iter().any(|k| *k <= 0.0) {
+pub(crate) fn require_positive_stiffness<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, law: Law) -> Result<()> {
+    if !model.stiffness_is_positive_definite() {
         return Err(Error::InvalidParameter {
             name: "base_stiffness".into(),
-            reason: format!("the {} law needs every base stiffness positive (Q must be positive definite)", law.info().label),
+            reason: format!("the {} law needs a positive definite base stiffness (Q must be positive definite)", law.info().label),
         });
     }
     Ok(())

@@ -6,7 +6,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::multibody::{Mount, State};
+use crate::multibody::planar::{Mount, State};
 use crate::sim::trajectory::TaskPoint;
 use crate::MAX_ARM_LINKS;
 

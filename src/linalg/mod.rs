@@ -2,6 +2,7 @@
 //! Schur form, and the Riccati equations of the two LQR laws.
 
 pub mod care;
+pub mod eigen;
 pub mod redundancy;
 pub mod riccati;
 pub mod schur;

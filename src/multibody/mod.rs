@@ -1,6 +1,488 @@
 //! The mechanics: the model of the flexible base and the arm, the algorithms over
 //! `(model, data, q, qd)` that fill its workspace, and their exact tangents.
+//!
+//! **The dimension seam.** What differs between the planar system (a 3-DoF base, links in
+//! one plane, a 2-D tip) and the spatial one (a 6-DoF base, any serial chain of revolute
+//! joints in 3-D, a tip point or some of its rows) stands behind one trait, [`Multibody`]:
+//! the kinematics, the mass matrix, the velocity terms, the task terms, their tangents, the
+//! springs and the mount's frame. Everything above (the laws, the plant, the closed loop,
+//! metrics, recordings, the builders) is written once over it, sized by three constants:
+//! `NB` base coordinates, `NT` task rows and `NM` arm joints. They are const generics, not
+//! associated constants, because stable Rust cannot size a type by a trait's constant; a
+//! model type fixes them through its impl (`planar::Model<NM>: Multibody<3, 2, NM>`) and the
+//! front ends choose one combination at run time, once.
+//!
+//! As in Pinocchio, a model holds the constants and a [`Data`] the buffers the algorithms
+//! fill. The full mass matrix is kept as its blocks `H_b`, `H_bm`, `H_m` (what the laws use);
+//! forward dynamics solves by the Schur complement of `H_m`. Nothing here allocates.
 
 pub mod planar;
 
-pub use planar::*;
+use std::fmt::Debug;
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::error::{Error, Result};
+
+/// A vector over the generalized coordinates, split into the base part (`NB` coordinates)
+/// and the arm part (`q_1..q_NM`). Used for `q`, `qd`, `qdd` and generalized forces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coordinates<const NB: usize, const NM: usize> {
+    pub base: SVector<f64, NB>,
+    pub arm: SVector<f64, NM>,
+}
+
+impl<const NB: usize, const NM: usize> Coordinates<NB, NM> {
+    /// Total number of generalized coordinates, `NB + NM`.
+    pub const LEN: usize = NB + NM;
+
+    pub fn zeros() -> Self {
+        Coordinates { base: SVector::zeros(), arm: SVector::zeros() }
+    }
+
+    /// Reads `NB + NM` numbers, base first. Panics on a wrong length: callers check sizes.
+    pub fn from_slice(values: &[f64]) -> Self {
+        Coordinates { base: SVector::from_column_slice(&values[..NB]), arm: SVector::from_column_slice(&values[NB..NB + NM]) }
+    }
+
+    /// Writes `NB + NM` numbers, base first.
+    pub fn write_to(&self, out: &mut [f64]) {
+        out[..NB].copy_from_slice(self.base.as_slice());
+        out[NB..NB + NM].copy_from_slice(self.arm.as_slice());
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.base.iter().chain(self.arm.iter()).all(|v| v.is_finite())
+    }
+
+    /// `self + k * other`, the building block of the integrators.
+    #[inline]
+    pub fn add_scaled(&self, k: f64, other: &Self) -> Self {
+        Coordinates { base: self.base + other.base * k, arm: self.arm + other.arm * k }
+    }
+
+    pub fn dot(&self, other: &Self) -> f64 {
+        self.base.dot(&other.base) + self.arm.dot(&other.arm)
+    }
+
+    /// The unit vector along coordinate `j` (base coordinates first).
+    pub fn unit(j: usize) -> Self {
+        let mut unit = Self::zeros();
+        if j < NB {
+            unit.base[j] = 1.0;
+        } else {
+            unit.arm[j - NB] = 1.0;
+        }
+        unit
+    }
+}
+
+/// Position and velocity of the whole system.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State<const NB: usize, const NM: usize> {
+    pub q: Coordinates<NB, NM>,
+    pub qd: Coordinates<NB, NM>,
+}
+
+impl<const NB: usize, const NM: usize> State<NB, NM> {
+    /// At rest, with the given base deflection and arm angles.
+    pub fn at_rest(base: SVector<f64, NB>, arm: SVector<f64, NM>) -> Self {
+        State { q: Coordinates { base, arm }, qd: Coordinates::zeros() }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.q.is_finite() && self.qd.is_finite()
+    }
+}
+
+/// Workspace filled by the algorithms: the model's own kinematic buffers `kinematics` and
+/// the terms every law reads. Fields are valid after the call that names them; reading one
+/// before is reading stale numbers, which is why the algorithms that need others call them
+/// (see [`Multibody::compute_all_terms`]).
+#[derive(Debug, Clone)]
+pub struct Data<K, const NB: usize, const NT: usize, const NM: usize> {
+    /// What the model's kinematics keeps (frames, axes, points).
+    pub kinematics: K,
+    /// End-effector task position `x` (the tracked rows of the tip), inertial frame.
+    pub tip: SVector<f64, NT>,
+    /// Tip velocity `J qd`.
+    pub tip_velocity: SVector<f64, NT>,
+    /// Mass matrix blocks: `H = [[H_b, H_bm], [H_bm^T, H_m]]`.
+    pub h_b: SMatrix<f64, NB, NB>,
+    pub h_bm: SMatrix<f64, NB, NM>,
+    pub h_m: SMatrix<f64, NM, NM>,
+    /// Velocity terms `C = [C_b; C_m]` (Coriolis and centrifugal; springs not included).
+    pub c_b: SVector<f64, NB>,
+    pub c_m: SVector<f64, NM>,
+    /// Task Jacobian `J = [J_b J_m]`.
+    pub j_b: SMatrix<f64, NT, NB>,
+    pub j_m: SMatrix<f64, NT, NM>,
+    /// `Jdot qd`.
+    pub jdot_qd: SVector<f64, NT>,
+}
+
+impl<K: Default, const NB: usize, const NT: usize, const NM: usize> Default for Data<K, NB, NT, NM> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<K: Default, const NB: usize, const NT: usize, const NM: usize> Data<K, NB, NT, NM> {
+    pub fn new() -> Self {
+        Data {
+            kinematics: K::default(),
+            tip: SVector::zeros(),
+            tip_velocity: SVector::zeros(),
+            h_b: SMatrix::zeros(),
+            h_bm: SMatrix::zeros(),
+            h_m: SMatrix::zeros(),
+            c_b: SVector::zeros(),
+            c_m: SVector::zeros(),
+            j_b: SMatrix::zeros(),
+            j_m: SMatrix::zeros(),
+            jdot_qd: SVector::zeros(),
+        }
+    }
+}
+
+impl<K, const NB: usize, const NT: usize, const NM: usize> Data<K, NB, NT, NM> {
+    /// The full `(NB+NM) x (NB+NM)` mass matrix written column-major into `out`.
+    pub fn write_mass_matrix(&self, out: &mut [f64]) {
+        let n = NB + NM;
+        for c in 0..n {
+            for r in 0..n {
+                out[c * n + r] = match (r < NB, c < NB) {
+                    (true, true) => self.h_b[(r, c)],
+                    (true, false) => self.h_bm[(r, c - NB)],
+                    (false, true) => self.h_bm[(c, r - NB)],
+                    (false, false) => self.h_m[(r - NB, c - NB)],
+                };
+            }
+        }
+    }
+
+    /// The full `NT x (NB+NM)` task Jacobian written column-major into `out`.
+    pub fn write_jacobian(&self, out: &mut [f64]) {
+        for c in 0..NB {
+            for r in 0..NT {
+                out[NT * c + r] = self.j_b[(r, c)];
+            }
+        }
+        for c in 0..NM {
+            for r in 0..NT {
+                out[NT * (NB + c) + r] = self.j_m[(r, c)];
+            }
+        }
+    }
+
+    /// Whether the mass matrix blocks are all finite.
+    pub fn mass_matrix_is_finite(&self) -> bool {
+        self.h_b.iter().chain(self.h_bm.iter()).chain(self.h_m.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// The derivative of each term of [`Data`] along one direction of the state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TermsTangent<const NB: usize, const NT: usize, const NM: usize> {
+    pub tip: SVector<f64, NT>,
+    pub tip_velocity: SVector<f64, NT>,
+    pub h_b: SMatrix<f64, NB, NB>,
+    pub h_bm: SMatrix<f64, NB, NM>,
+    pub h_m: SMatrix<f64, NM, NM>,
+    pub c_b: SVector<f64, NB>,
+    pub c_m: SVector<f64, NM>,
+    pub j_b: SMatrix<f64, NT, NB>,
+    pub j_m: SMatrix<f64, NT, NM>,
+    pub jdot_qd: SVector<f64, NT>,
+}
+
+/// The arm's usable workspace in task space as the reach check sees it: every reachable
+/// task point lies between `inner_reach` and `reach` from `shoulder` (at zero base
+/// deflection), so a reference outside that shell is unreachable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Workspace<const NT: usize> {
+    /// The task rows of the first joint's position.
+    pub shoulder: SVector<f64, NT>,
+    /// Largest distance from the shoulder to the tip, m.
+    pub reach: f64,
+    /// Smallest distance the arm can fold to, m (0 where no bound is known).
+    pub inner_reach: f64,
+}
+
+/// One base coordinate as the front ends name it: `x` (m), `th` (rad).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BaseAxis {
+    pub name: &'static str,
+    /// A rotation (rad) rather than a translation (m).
+    pub rotation: bool,
+    /// The column of the arm's reaction on this coordinate, with its unit (`F_ext_x_N`).
+    pub reaction: &'static str,
+}
+
+/// The springs' far end: the point of a larger structure (a station) the base is mounted
+/// on, as each dimension describes it. The default, `FIXED`, is the paper's ground.
+pub trait MountFrame<const NB: usize>: Copy + Debug + PartialEq + Default + Send + Sync + 'static {
+    /// At rest at the origin: the mount frame is the inertial frame.
+    const FIXED: Self;
+
+    fn is_finite(&self) -> bool;
+
+    /// The mount `dt` later, moving on with its velocity (how a plant holds it over a step).
+    fn moved(&self, dt: f64) -> Self;
+
+    /// The base coordinates' rates of a base moving with the mount (at rest relative to it).
+    fn velocity(&self) -> SVector<f64, NB>;
+
+    /// Deflection of the base from the mount and its rate, both in the mount's axes: the
+    /// springs' frame, where BEDP's `G` and the LQR's base model act.
+    fn deflection<const NM: usize>(&self, state: &State<NB, NM>) -> (SVector<f64, NB>, SVector<f64, NB>);
+
+    /// Deflection of the base from the mount and its rate, in the inertial axes.
+    fn inertial_deflection<const NM: usize>(&self, state: &State<NB, NM>) -> (SVector<f64, NB>, SVector<f64, NB>);
+
+    /// A generalized force on the base given in the mount's axes, in the inertial ones.
+    fn to_inertial(&self, v: &SVector<f64, NB>) -> SVector<f64, NB>;
+
+    /// A matrix over the base coordinates (such as `H_b`) from the inertial axes to the mount's.
+    fn matrix_to_mount_axes(&self, m: &SMatrix<f64, NB, NB>) -> SMatrix<f64, NB, NB>;
+
+    /// A base pose given relative to the mount (a deflection in its axes) in the inertial frame.
+    fn base_pose(&self, deflection: &SVector<f64, NB>) -> SVector<f64, NB>;
+
+    /// Its numbers, for saved states.
+    fn export_plain(&self, out: &mut impl crate::state_io::PlainSink);
+
+    /// What [`MountFrame::export_plain`] wrote; refuses numbers that are not finite.
+    fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self>;
+}
+
+/// How the mount carries task points: a reference given in the mount's frame (a worksite
+/// that moves with the station) and its inertial counterpart.
+pub trait TaskFrame<const NT: usize> {
+    /// A task point, velocity and acceleration given in the mount frame in the inertial
+    /// frame. The mount's own acceleration is not an input, so the acceleration holds the
+    /// moving frame's terms only.
+    fn point_to_inertial(&self, p: &SVector<f64, NT>, v: &SVector<f64, NT>, a: &SVector<f64, NT>) -> (SVector<f64, NT>, SVector<f64, NT>, SVector<f64, NT>);
+
+    /// The opposite of [`TaskFrame::point_to_inertial`] for a position.
+    fn point_to_mount(&self, p: &SVector<f64, NT>) -> SVector<f64, NT>;
+}
+
+/// One model of the flexible-base system: its constants and the algorithms over them. See
+/// the module's header for the seam it is.
+pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + Debug + PartialEq + Send + Sync + Sized + 'static {
+    /// The kinematic buffers of [`Data`].
+    type Kinematics: Clone + Debug + Default + Send + Sync + 'static;
+    /// The springs' far end.
+    type Mount: MountFrame<NB> + TaskFrame<NT>;
+    /// The parameter set the model is built from.
+    type Params: Clone + Debug + PartialEq;
+    /// What the tangents of all directions at one configuration share.
+    type TangentCache;
+
+    /// Validates `params` and builds the model (an arm of `NM` joints, `NT` task rows).
+    fn from_params(params: &Self::Params) -> Result<Self>;
+
+    /// The parameters this model was built from.
+    fn params(&self) -> Self::Params;
+
+    /// The base coordinates as the front ends name them.
+    fn base_axes() -> [BaseAxis; NB];
+
+    /// The task rows' names (`x`, `y`, `z`).
+    fn task_axes(&self) -> [&'static str; NT];
+
+    /// Positions, frames and the tip at configuration `q`.
+    fn compute_kinematics(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, q: &Coordinates<NB, NM>);
+
+    /// `H_b`, `H_bm`, `H_m` at the configuration of the last kinematics.
+    fn compute_mass_matrix(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>);
+
+    /// `C(q, qd)` at the configuration of the last kinematics.
+    fn compute_velocity_terms(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, qd: &Coordinates<NB, NM>);
+
+    /// `J`, `Jdot qd` and the tip velocity at the configuration of the last kinematics.
+    fn compute_task_terms(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, qd: &Coordinates<NB, NM>);
+
+    /// Kinematics, `H` and `C`: what forward dynamics needs (an integrator's stage).
+    fn compute_dynamics_terms(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, state: &State<NB, NM>) {
+        self.compute_kinematics(data, &state.q);
+        self.compute_mass_matrix(data);
+        self.compute_velocity_terms(data, &state.qd);
+    }
+
+    /// Kinematics, `H`, `C`, `J` and `Jdot qd`: everything the controller needs, in one call.
+    fn compute_all_terms(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, state: &State<NB, NM>) {
+        self.compute_kinematics(data, &state.q);
+        self.compute_mass_matrix(data);
+        self.compute_velocity_terms(data, &state.qd);
+        self.compute_task_terms(data, &state.qd);
+    }
+
+    /// What the tangents at `data`'s configuration share (after `compute_all_terms`).
+    fn tangent_cache(&self, data: &Data<Self::Kinematics, NB, NT, NM>) -> Self::TangentCache;
+
+    /// The derivative of every term of `data` (filled by `compute_all_terms` at `(q, qd)`)
+    /// along `(dq, dqd)`.
+    fn terms_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>) -> TermsTangent<NB, NT, NM>;
+
+    /// `K_b` as a matrix over the springs' (the mount's) axes.
+    fn stiffness_matrix(&self) -> SMatrix<f64, NB, NB>;
+
+    /// `D_b` as a matrix over the springs' axes.
+    fn damping_matrix(&self) -> SMatrix<f64, NB, NB>;
+
+    /// Whether `K_b` is positive definite (the Riccati laws weigh the base's deflection with it).
+    fn stiffness_is_positive_definite(&self) -> bool;
+
+    /// `K_b` and `D_b` as the base's inertial coordinates feel them on `mount`.
+    fn springs_in_inertial_axes(&self, mount: &Self::Mount) -> (SMatrix<f64, NB, NB>, SMatrix<f64, NB, NB>);
+
+    /// The load `K_b d + D_b d'` of the springs and dampers on the deflection `d` from the
+    /// mount, in the inertial frame: the generalized force they exert on the base is its negative.
+    fn base_spring_force(&self, state: &State<NB, NM>, mount: &Self::Mount) -> SVector<f64, NB>;
+
+    /// Spring energy `1/2 d^T K_b d` of the deflection `d` from the mount.
+    fn spring_energy(&self, state: &State<NB, NM>, mount: &Self::Mount) -> f64;
+
+    /// What the springs and dampers put on the mount, in the inertial frame.
+    fn mount_reaction(&self, state: &State<NB, NM>, mount: &Self::Mount) -> SVector<f64, NB>;
+
+    /// The size of a deflection (in the mount's axes): its translation (m) and its rotation
+    /// (rad), what the metrics report and the divergence bounds limit.
+    fn deflection_size(deflection: &SVector<f64, NB>) -> (f64, f64);
+
+    /// The usable workspace for the reach check.
+    fn workspace(&self) -> Workspace<NT>;
+}
+
+/// The [`Data`] of model type `M`.
+pub type DataOf<M, const NB: usize, const NT: usize, const NM: usize> = Data<<M as Multibody<NB, NT, NM>>::Kinematics, NB, NT, NM>;
+
+/// Solves `H qdd = rhs` with the blocks in `data`, by the Schur complement of `H_m`
+/// (both Cholesky factors are of fixed size, so nothing allocates).
+pub fn solve_mass_matrix<K, const NB: usize, const NT: usize, const NM: usize>(data: &Data<K, NB, NT, NM>, rhs: &Coordinates<NB, NM>) -> Result<Coordinates<NB, NM>> {
+    Ok(MassMatrixFactor::new(data)?.solve(rhs))
+}
+
+/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration.
+#[derive(Debug, Clone)]
+pub struct MassMatrixFactor<const NB: usize, const NM: usize> {
+    chol_m: nalgebra::Cholesky<f64, nalgebra::Const<NM>>,
+    /// `H_m^-1 H_bm^T`.
+    hm_inv_hbm_t: SMatrix<f64, NM, NB>,
+    chol_s: nalgebra::Cholesky<f64, nalgebra::Const<NB>>,
+    h_bm: SMatrix<f64, NB, NM>,
+}
+
+impl<const NB: usize, const NM: usize> MassMatrixFactor<NB, NM> {
+    /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
+    pub fn new<K, const NT: usize>(data: &Data<K, NB, NT, NM>) -> Result<Self> {
+        let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
+        let hm_inv_hbm_t = chol_m.solve(&data.h_bm.transpose());
+        let schur = data.h_b - data.h_bm * hm_inv_hbm_t;
+        let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
+        Ok(MassMatrixFactor { chol_m, hm_inv_hbm_t, chol_s, h_bm: data.h_bm })
+    }
+
+    /// `H^-1 rhs`.
+    pub fn solve(&self, rhs: &Coordinates<NB, NM>) -> Coordinates<NB, NM> {
+        let z = self.chol_m.solve(&rhs.arm); // H_m^-1 r_m
+        let qdd_b = self.chol_s.solve(&(rhs.base - self.h_bm * z));
+        let qdd_m = z - self.hm_inv_hbm_t * qdd_b;
+        Coordinates { base: qdd_b, arm: qdd_m }
+    }
+
+    /// Smallest pivot of the two Cholesky factors (squared), for the usability check of a new model.
+    pub fn smallest_pivot(&self) -> f64 {
+        self.chol_m.l_dirty().diagonal().iter().chain(self.chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v))
+    }
+}
+
+/// Smallest Cholesky pivot of the mass matrix, relative to its largest diagonal entry,
+/// that a model accepts (about the reciprocal of the condition number).
+pub const MIN_RELATIVE_PIVOT: f64 = 1e-14;
+
+/// Refuses numbers that are each in range but together give an unusable plant: the mass
+/// matrix at `q = 0` must be finite and positive definite with pivots no smaller than
+/// [`MIN_RELATIVE_PIVOT`] of its largest diagonal entry (else forward dynamics would divide
+/// by rounding noise). `what` names the parameters in the messages.
+pub fn check_usable<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, what: &str) -> Result<()> {
+    let mut data = Data::<M::Kinematics, NB, NT, NM>::new();
+    model.compute_kinematics(&mut data, &Coordinates::zeros());
+    model.compute_mass_matrix(&mut data);
+    if !data.mass_matrix_is_finite() {
+        return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
+    }
+    let not_pd = || Error::NotPositiveDefinite { what: format!("mass matrix at q = 0 ({what})") };
+    let factor = MassMatrixFactor::new(&data).map_err(|_| not_pd())?;
+    let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
+    let smallest_pivot = factor.smallest_pivot();
+    if smallest_pivot.is_nan() || smallest_pivot < MIN_RELATIVE_PIVOT * largest {
+        return Err(Error::InvalidParameter {
+            name: "system".into(),
+            reason: format!("mass matrix at q = 0 is numerically singular (pivot {} against diagonal {}): {what} too far apart", crate::error::g(smallest_pivot), crate::error::g(largest)),
+        });
+    }
+    Ok(())
+}
+
+/// Joint accelerations of the plant: `H qdd = [f_base - K_b d - D_b d'; tau] - C`, with `d`
+/// the base's deflection from the `mount` (`q_b` itself for the fixed mount). `f_base` is an
+/// external generalized force on the base (planar: `(F_x, F_y, M_z)` at its root, inertial
+/// frame). Fills `data` with kinematics, `H` and `C` (not `J`).
+pub fn forward_dynamics<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(
+    model: &M,
+    data: &mut DataOf<M, NB, NT, NM>,
+    state: &State<NB, NM>,
+    tau: &SVector<f64, NM>,
+    f_base: &SVector<f64, NB>,
+    mount: &M::Mount,
+) -> Result<Coordinates<NB, NM>> {
+    // A NaN here would otherwise surface as a misleading "not positive definite".
+    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite()) && mount.is_finite()) {
+        return Err(Error::NonFinite { name: "plant state or input".into() });
+    }
+    model.compute_dynamics_terms(data, state);
+    accelerations_from_terms(model, data, state, tau, f_base, mount)
+}
+
+/// The second half of [`forward_dynamics`]: `data` must already hold `H` and `C` at
+/// `state` (e.g. after the controller's `compute_all_terms`), so they are not recomputed.
+pub fn accelerations_from_terms<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(
+    model: &M,
+    data: &DataOf<M, NB, NT, NM>,
+    state: &State<NB, NM>,
+    tau: &SVector<f64, NM>,
+    f_base: &SVector<f64, NB>,
+    mount: &M::Mount,
+) -> Result<Coordinates<NB, NM>> {
+    let rhs = Coordinates { base: f_base - model.base_spring_force(state, mount) - data.c_b, arm: tau - data.c_m };
+    solve_mass_matrix(data, &rhs)
+}
+
+/// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b` (eq 25), with `H_b` from
+/// `data` (current configuration). On a moving mount it is the energy of the base's
+/// vibration relative to the mount: `qd_b` is the rate relative to the mount and `q_b` the
+/// deflection from it (for the fixed mount, the paper's `E_b` exactly).
+pub fn base_energy<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, data: &DataOf<M, NB, NT, NM>, state: &State<NB, NM>, mount: &M::Mount) -> f64 {
+    let rate = state.qd.base - mount.velocity();
+    0.5 * rate.dot(&(data.h_b * rate)) + model.spring_energy(state, mount)
+}
+
+/// Kinetic energy `1/2 qd^T H qd`, with `H` from `data`.
+pub fn kinetic_energy<K, const NB: usize, const NT: usize, const NM: usize>(data: &Data<K, NB, NT, NM>, qd: &Coordinates<NB, NM>) -> f64 {
+    0.5 * (qd.base.dot(&(data.h_b * qd.base)) + 2.0 * qd.base.dot(&(data.h_bm * qd.arm)) + qd.arm.dot(&(data.h_m * qd.arm)))
+}
+
+/// Kinetic (inertial frame) plus spring energy of the whole system.
+pub fn total_energy<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, data: &DataOf<M, NB, NT, NM>, state: &State<NB, NM>, mount: &M::Mount) -> f64 {
+    kinetic_energy(data, &state.qd) + model.spring_energy(state, mount)
+}
+
+/// The tip's task position at configuration `q` by forward kinematics (a fresh workspace).
+pub fn tip_position<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, q: &Coordinates<NB, NM>) -> SVector<f64, NT> {
+    let mut data = Data::<M::Kinematics, NB, NT, NM>::new();
+    model.compute_kinematics(&mut data, q);
+    data.tip
+}

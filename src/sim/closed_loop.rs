@@ -8,14 +8,14 @@
 //! the controller uses the plant's own model, the plant reuses the `H` and `C` it computed.
 //! A step is transactional: when it fails, the simulation stays at the last good state.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::SVector;
 
 use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::sim::metrics::{MetricsAccumulator, RunMetrics, Sample};
-use crate::multibody::{Coordinates, Data, Model, Mount, State};
-use crate::sim::plant::Plant;
+use crate::multibody::{Coordinates, DataOf, MountFrame, Multibody, State};
 use crate::params::GainParams;
+use crate::sim::metrics::{MetricsAccumulator, RunMetrics, Sample};
+use crate::sim::plant::Plant;
 pub use crate::sim::reach::check_reach;
 use crate::sim::trajectory::{TaskPoint, Trajectory};
 
@@ -41,23 +41,23 @@ impl Default for SimConfig {
 /// The controller's own model of the system, when it differs from the plant's (model
 /// mismatch): the controller then fills its own workspace.
 #[derive(Debug, Clone)]
-struct ControllerModel<const NM: usize> {
-    model: Model<NM>,
-    data: Data<NM>,
+struct ControllerModel<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
+    model: M,
+    data: DataOf<M, NB, NT, NM>,
 }
 
 /// Everything [`Simulation::build`] needs. The plant's model is the truth; the controller
 /// uses `controller_model` when given, else the plant's.
 #[derive(Debug, Clone)]
-pub struct LoopParts<'a, const NM: usize, T: Trajectory> {
-    pub plant_model: Model<NM>,
-    pub controller_model: Option<Model<NM>>,
+pub struct LoopParts<'a, M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize> {
+    pub plant_model: M,
+    pub controller_model: Option<M>,
     pub law: Law,
     pub gains: &'a GainParams,
     pub trajectory: T,
-    pub initial: State<NM>,
+    pub initial: State<NB, NM>,
     pub start_time: f64,
-    pub mount: Mount,
+    pub mount: M::Mount,
     pub config: SimConfig,
     pub energy_checkpoints: &'a [f64],
 }
@@ -66,51 +66,54 @@ pub struct LoopParts<'a, const NM: usize, T: Trajectory> {
 /// its torque over the step, and the reference the controller tracks (in the mount's
 /// frame). The torque is computed from the state at the start of each step.
 #[derive(Debug, Clone)]
-pub struct Simulation<const NM: usize, T: Trajectory> {
-    plant: Plant<NM>,
-    controller: Controller<NM>,
-    controller_model: Option<Box<ControllerModel<NM>>>,
+pub struct Simulation<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize> {
+    plant: Plant<M, NB, NT, NM>,
+    controller: Controller<NB, NT, NM>,
+    controller_model: Option<Box<ControllerModel<M, NB, NT, NM>>>,
     trajectory: T,
     config: SimConfig,
     start_time: f64,
     steps: u64,
     /// Evaluation at the current state: control and reference (the plant keeps the rest).
-    control: ControlOutput<NM>,
-    reference: TaskPoint,
+    control: ControlOutput<NB, NT, NM>,
+    reference: TaskPoint<NT>,
     /// Inputs changed since the current state was evaluated.
     stale: bool,
     metrics: MetricsAccumulator<NM>,
 }
 
+/// The planar system's closed loop (arm of `NM` links) following `T`.
+pub type PlanarSimulation<const NM: usize, T> = Simulation<crate::multibody::planar::Model<NM>, T, 3, 2, NM>;
+
 /// Everything the simulation knows at its current time.
 #[derive(Debug, Clone, Copy)]
-pub struct Snapshot<'a, const NM: usize> {
+pub struct Snapshot<'a, Mt, const NB: usize, const NT: usize, const NM: usize> {
     pub time: f64,
-    pub state: &'a State<NM>,
-    pub control: &'a ControlOutput<NM>,
+    pub state: &'a State<NB, NM>,
+    pub control: &'a ControlOutput<NB, NT, NM>,
     /// The reference as the trajectory gives it (mount frame); `control.reference` is the
     /// same point in the inertial frame.
-    pub reference: &'a TaskPoint,
-    pub qdd: &'a Coordinates<NM>,
+    pub reference: &'a TaskPoint<NT>,
+    pub qdd: &'a Coordinates<NB, NM>,
     /// Actual base reaction of the arm `F_ext = H_bm qdd_m + C_b` (eq 7).
-    pub reaction: Vector3<f64>,
-    pub base_force: &'a Vector3<f64>,
-    pub mount: &'a Mount,
+    pub reaction: SVector<f64, NB>,
+    pub base_force: &'a SVector<f64, NB>,
+    pub mount: &'a Mt,
     /// The plant's base energy relative to the mount, J.
     pub base_energy: f64,
 }
 
-impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
+impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize> Simulation<M, T, NB, NT, NM> {
     /// Builds the loop at `start_time` on the fixed mount, the controller using the plant's
     /// model. Does not check reach (see [`check_reach`] and [`Simulation::checked`]); fails
     /// if the initial state cannot be controlled.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(model: Model<NM>, law: Law, gains: &GainParams, trajectory: T, initial: State<NM>, start_time: f64, config: SimConfig, energy_checkpoints: &[f64]) -> Result<Self> {
-        Self::build(LoopParts { plant_model: model, controller_model: None, law, gains, trajectory, initial, start_time, mount: Mount::FIXED, config, energy_checkpoints })
+    pub fn new(model: M, law: Law, gains: &GainParams, trajectory: T, initial: State<NB, NM>, start_time: f64, config: SimConfig, energy_checkpoints: &[f64]) -> Result<Self> {
+        Self::build(LoopParts { plant_model: model, controller_model: None, law, gains, trajectory, initial, start_time, mount: M::Mount::FIXED, config, energy_checkpoints })
     }
 
     /// Builds the loop from its parts. Does not check reach.
-    pub fn build(parts: LoopParts<'_, NM, T>) -> Result<Self> {
+    pub fn build(parts: LoopParts<'_, M, T, NB, NT, NM>) -> Result<Self> {
         let LoopParts { plant_model, controller_model, law, gains, trajectory, initial, start_time, mount, config, energy_checkpoints } = parts;
         if !initial.is_finite() {
             return Err(Error::NonFinite { name: "initial state".into() });
@@ -124,13 +127,13 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         let mut sim = Simulation {
             plant,
             controller,
-            controller_model: controller_model.map(|model| Box::new(ControllerModel { model, data: Data::new() })),
+            controller_model: controller_model.map(|model| Box::new(ControllerModel { model, data: DataOf::<M, NB, NT, NM>::new() })),
             trajectory,
             config,
             start_time,
             steps: 0,
             control: ControlOutput::zeros(),
-            reference: TaskPoint::at_rest(Vector2::zeros()),
+            reference: TaskPoint::at_rest(SVector::zeros()),
             stale: true,
             metrics: MetricsAccumulator::new(energy_checkpoints, config.dt),
         };
@@ -141,14 +144,14 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
 
     /// Like [`Simulation::new`], after checking that the trajectory stays reachable up to `end_time`.
     #[allow(clippy::too_many_arguments)]
-    pub fn checked(model: Model<NM>, law: Law, gains: &GainParams, trajectory: T, initial: State<NM>, start_time: f64, end_time: f64, config: SimConfig, energy_checkpoints: &[f64]) -> Result<Self> {
+    pub fn checked(model: M, law: Law, gains: &GainParams, trajectory: T, initial: State<NB, NM>, start_time: f64, end_time: f64, config: SimConfig, energy_checkpoints: &[f64]) -> Result<Self> {
         check_reach(&model, &trajectory, start_time, end_time, config.dt, config.reach_margin)?;
         Self::new(model, law, gains, trajectory, initial, start_time, config, energy_checkpoints)
     }
 
     /// Evaluates the controller at `next` (time `time`), then the plant under its torque, and
     /// takes both; on an error nothing changes.
-    fn evaluate_and_commit(&mut self, next: State<NM>, time: f64) -> Result<()> {
+    fn evaluate_and_commit(&mut self, next: State<NB, NM>, time: f64) -> Result<()> {
         let reference = self.trajectory.sample(time);
         if !reference.is_finite() {
             return Err(Error::NonFinite { name: format!("reference at t = {}", g(time)) });
@@ -173,11 +176,12 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
     fn sample(&self) -> Sample<NM> {
         let outputs = self.plant.last_outputs();
         let (deflection, _) = self.plant.inputs().mount.deflection(self.plant.state());
+        let (base_translation, base_rotation) = M::deflection_size(&deflection);
         Sample {
             time: self.plant.time(),
             tracking_error: self.control.tracking_error(),
-            base_translation: deflection.xy().norm(),
-            base_rotation: deflection.z.abs(),
+            base_translation,
+            base_rotation,
             base_energy: outputs.base_energy,
             tau: self.control.tau,
         }
@@ -252,25 +256,25 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         self.steps
     }
 
-    pub fn state(&self) -> &State<NM> {
+    pub fn state(&self) -> &State<NB, NM> {
         self.plant.state()
     }
 
     /// The plant's model (the truth).
-    pub fn model(&self) -> &Model<NM> {
+    pub fn model(&self) -> &M {
         self.plant.model()
     }
 
     /// The controller's model: its own when it was given one, else the plant's.
-    pub fn controller_model(&self) -> &Model<NM> {
+    pub fn controller_model(&self) -> &M {
         self.controller_model.as_ref().map_or(self.plant.model(), |own| &own.model)
     }
 
-    pub fn plant(&self) -> &Plant<NM> {
+    pub fn plant(&self) -> &Plant<M, NB, NT, NM> {
         &self.plant
     }
 
-    pub fn controller(&self) -> &Controller<NM> {
+    pub fn controller(&self) -> &Controller<NB, NT, NM> {
         &self.controller
     }
 
@@ -289,8 +293,9 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         &mut self.trajectory
     }
 
-    /// External force/torque `(F_x, F_y, M_z)` on the base root, held until changed.
-    pub fn set_base_force(&mut self, force: Vector3<f64>) -> Result<()> {
+    /// External generalized force on the base (planar: `(F_x, F_y, M_z)` on the base root),
+    /// held until changed.
+    pub fn set_base_force(&mut self, force: SVector<f64, NB>) -> Result<()> {
         check_all_finite("base force", force.as_slice())?;
         if force != self.plant.inputs().base_force {
             self.plant.set_base_force(force)?;
@@ -299,13 +304,13 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         Ok(())
     }
 
-    pub fn base_force(&self) -> &Vector3<f64> {
+    pub fn base_force(&self) -> &SVector<f64, NB> {
         &self.plant.inputs().base_force
     }
 
     /// The mount's pose and velocity, held until changed; both the plant and the controller
     /// (which measures it) see it.
-    pub fn set_mount(&mut self, mount: Mount) -> Result<()> {
+    pub fn set_mount(&mut self, mount: M::Mount) -> Result<()> {
         if mount != self.plant.inputs().mount {
             self.plant.set_mount(mount)?;
             self.stale = true;
@@ -313,17 +318,17 @@ impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
         Ok(())
     }
 
-    pub fn mount(&self) -> &Mount {
+    pub fn mount(&self) -> &M::Mount {
         &self.plant.inputs().mount
     }
 
-    /// What the springs and dampers put on the mount at the current state, `(F_x, F_y, M_z)`.
-    pub fn mount_force(&self) -> Vector3<f64> {
+    /// What the springs and dampers put on the mount at the current state (planar: `(F_x, F_y, M_z)`).
+    pub fn mount_force(&self) -> SVector<f64, NB> {
         self.plant.mount_force()
     }
 
     /// The current state with its evaluation. Call [`Simulation::refresh`] first after changing an input.
-    pub fn snapshot(&self) -> Snapshot<'_, NM> {
+    pub fn snapshot(&self) -> Snapshot<'_, M::Mount, NB, NT, NM> {
         let outputs = self.plant.last_outputs();
         Snapshot {
             time: self.plant.time(),
@@ -369,7 +374,7 @@ pub(crate) fn next_grid_point(grid_start: f64, time: f64, dt: f64) -> f64 {
 /// count, inputs, the current evaluation, the controller's memory and the metrics), so a
 /// saved run continues bitwise. The model, law, gains, config and trajectory are not
 /// included: restore into a simulation built from the same parameters, trajectory set first.
-impl<const NM: usize, T: Trajectory> Simulation<NM, T> {
+impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize> Simulation<M, T, NB, NT, NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         self.plant.export_plain(out);
         out.put(self.start_time);

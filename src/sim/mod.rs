@@ -12,3 +12,4 @@ pub mod station;
 pub mod trajectory;
 
 pub use closed_loop::*;
+pub use plant::PlanarPlant;

@@ -7,17 +7,19 @@
 //! evaluated once, lazily, after a step or an input change; the mount force, a function of
 //! the state and the mount alone, when it is asked for.
 
-use nalgebra::{SVector, Vector2, Vector3};
+use nalgebra::SVector;
 
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::multibody::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, Data, Model, Mount, State};
+use crate::multibody::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, DataOf, MountFrame, Multibody, State};
 
 /// Bounds past which a run is declared diverged.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DivergenceLimits {
-    /// Largest base deflection `|(x_b, y_b) - mount|`, m.
+    /// Largest base translation relative to the mount, m (`|(x_b, y_b)|` in the plane,
+    /// `|(x, y, z)|` in space).
     pub max_base_translation: f64,
-    /// Largest base rotation relative to the mount, rad.
+    /// Largest base rotation relative to the mount, rad (`|th_b|` in the plane,
+    /// `|(rx, ry, rz)|` in space).
     pub max_base_rotation: f64,
 }
 
@@ -29,39 +31,43 @@ impl Default for DivergenceLimits {
     }
 }
 
-/// What the plant holds over a step.
+/// What the plant holds over a step: joint torques, an external generalized force on the
+/// base and the mount (of type `Mt`, the model's).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlantInputs<const NM: usize> {
+pub struct PlantInputs<Mt, const NB: usize, const NM: usize> {
     /// Joint torques, N m.
     pub tau: SVector<f64, NM>,
-    /// External force/torque `(F_x, F_y, M_z)` on the base root, inertial frame.
-    pub base_force: Vector3<f64>,
+    /// External generalized force on the base (planar: `(F_x, F_y, M_z)` on the base root,
+    /// inertial frame).
+    pub base_force: SVector<f64, NB>,
     /// The springs' far end.
-    pub mount: Mount,
+    pub mount: Mt,
 }
 
-impl<const NM: usize> Default for PlantInputs<NM> {
+impl<Mt: MountFrame<NB>, const NB: usize, const NM: usize> Default for PlantInputs<Mt, NB, NM> {
     fn default() -> Self {
-        PlantInputs { tau: SVector::zeros(), base_force: Vector3::zeros(), mount: Mount::FIXED }
+        PlantInputs { tau: SVector::zeros(), base_force: SVector::zeros(), mount: Mt::FIXED }
     }
 }
 
-impl<const NM: usize> PlantInputs<NM> {
+impl<Mt: MountFrame<NB>, const NB: usize, const NM: usize> PlantInputs<Mt, NB, NM> {
     pub fn check_finite(&self) -> Result<()> {
         check_all_finite("tau", self.tau.as_slice())?;
         check_all_finite("base force", self.base_force.as_slice())?;
-        check_all_finite("mount pose", self.mount.pose.as_slice())?;
-        check_all_finite("mount velocity", self.mount.velocity.as_slice())
+        if !self.mount.is_finite() {
+            return Err(Error::NonFinite { name: "mount pose or velocity".into() });
+        }
+        Ok(())
     }
 }
 
 /// The plant's outputs at its current state under its current inputs.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlantOutputs<const NM: usize> {
+pub struct PlantOutputs<const NB: usize, const NT: usize, const NM: usize> {
     /// Accelerations `qdd` (also RK4's first stage of the next step).
-    pub qdd: Coordinates<NM>,
-    /// Tip position, inertial frame, m.
-    pub tip: Vector2<f64>,
+    pub qdd: Coordinates<NB, NM>,
+    /// Tip (task) position, inertial frame, m.
+    pub tip: SVector<f64, NT>,
     /// Base energy relative to the mount, J (see [`crate::multibody::base_energy`]).
     pub base_energy: f64,
     /// Mechanical energy of arm and base, J: kinetic in the inertial frame plus the base
@@ -69,46 +75,52 @@ pub struct PlantOutputs<const NM: usize> {
     /// in changes it; a station coupled through the mount adds its own to conserve the sum.
     pub mechanical_energy: f64,
     /// Reaction of the arm on the base, `F_ext = H_bm qdd_m + C_b` (eq 7).
-    pub reaction: Vector3<f64>,
+    pub reaction: SVector<f64, NB>,
 }
 
-impl<const NM: usize> PlantOutputs<NM> {
+impl<const NB: usize, const NT: usize, const NM: usize> PlantOutputs<NB, NT, NM> {
     fn zeros() -> Self {
-        PlantOutputs { qdd: Coordinates::zeros(), tip: Vector2::zeros(), base_energy: 0.0, mechanical_energy: 0.0, reaction: Vector3::zeros() }
+        PlantOutputs { qdd: Coordinates::zeros(), tip: SVector::zeros(), base_energy: 0.0, mechanical_energy: 0.0, reaction: SVector::zeros() }
     }
 }
 
+/// The inputs a plant of model `M` holds.
+pub type InputsOf<M, const NB: usize, const NT: usize, const NM: usize> = PlantInputs<<M as Multibody<NB, NT, NM>>::Mount, NB, NM>;
+
 /// One plant: model, workspace, state, time, held inputs and the outputs at the state.
 #[derive(Debug, Clone)]
-pub struct Plant<const NM: usize> {
-    model: Model<NM>,
-    data: Data<NM>,
-    state: State<NM>,
+pub struct Plant<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
+    model: M,
+    data: DataOf<M, NB, NT, NM>,
+    state: State<NB, NM>,
     time: f64,
-    inputs: PlantInputs<NM>,
+    inputs: InputsOf<M, NB, NT, NM>,
     limits: DivergenceLimits,
-    outputs: PlantOutputs<NM>,
+    outputs: PlantOutputs<NB, NT, NM>,
     /// The inputs or the state changed since `outputs` were evaluated.
     stale: bool,
 }
 
-impl<const NM: usize> Plant<NM> {
+/// The planar system's plant (arm of `NM` links).
+pub type PlanarPlant<const NM: usize> = Plant<crate::multibody::planar::Model<NM>, 3, 2, NM>;
+
+impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Plant<M, NB, NT, NM> {
     /// The plant at `time` in `initial`, with zero torque and force on the fixed mount.
-    pub fn new(model: Model<NM>, initial: State<NM>, time: f64, limits: DivergenceLimits) -> Result<Self> {
+    pub fn new(model: M, initial: State<NB, NM>, time: f64, limits: DivergenceLimits) -> Result<Self> {
         if !initial.is_finite() {
             return Err(Error::NonFinite { name: "initial state".into() });
         }
         if !time.is_finite() {
             return Err(Error::NonFinite { name: "start time".into() });
         }
-        Ok(Plant { model, data: Data::new(), state: initial, time, inputs: PlantInputs::default(), limits, outputs: PlantOutputs::zeros(), stale: true })
+        Ok(Plant { model, data: DataOf::<M, NB, NT, NM>::new(), state: initial, time, inputs: PlantInputs::default(), limits, outputs: PlantOutputs::zeros(), stale: true })
     }
 
-    pub fn model(&self) -> &Model<NM> {
+    pub fn model(&self) -> &M {
         &self.model
     }
 
-    pub fn state(&self) -> &State<NM> {
+    pub fn state(&self) -> &State<NB, NM> {
         &self.state
     }
 
@@ -116,7 +128,7 @@ impl<const NM: usize> Plant<NM> {
         self.time
     }
 
-    pub fn inputs(&self) -> &PlantInputs<NM> {
+    pub fn inputs(&self) -> &InputsOf<M, NB, NT, NM> {
         &self.inputs
     }
 
@@ -125,7 +137,7 @@ impl<const NM: usize> Plant<NM> {
     }
 
     /// Holds new inputs from the current time on (all checked before any is taken).
-    pub fn set_inputs(&mut self, inputs: PlantInputs<NM>) -> Result<()> {
+    pub fn set_inputs(&mut self, inputs: InputsOf<M, NB, NT, NM>) -> Result<()> {
         inputs.check_finite()?;
         if inputs != self.inputs {
             self.inputs = inputs;
@@ -138,16 +150,16 @@ impl<const NM: usize> Plant<NM> {
         self.set_inputs(PlantInputs { tau, ..self.inputs })
     }
 
-    pub fn set_base_force(&mut self, base_force: Vector3<f64>) -> Result<()> {
+    pub fn set_base_force(&mut self, base_force: SVector<f64, NB>) -> Result<()> {
         self.set_inputs(PlantInputs { base_force, ..self.inputs })
     }
 
-    pub fn set_mount(&mut self, mount: Mount) -> Result<()> {
+    pub fn set_mount(&mut self, mount: M::Mount) -> Result<()> {
         self.set_inputs(PlantInputs { mount, ..self.inputs })
     }
 
     /// The outputs at the current state, evaluated if an input or the state changed.
-    pub fn outputs(&mut self) -> Result<&PlantOutputs<NM>> {
+    pub fn outputs(&mut self) -> Result<&PlantOutputs<NB, NT, NM>> {
         if self.stale {
             let qdd = forward_dynamics(&self.model, &mut self.data, &self.state, &self.inputs.tau, &self.inputs.base_force, &self.inputs.mount)?;
             self.commit_outputs(qdd, self.time)?;
@@ -156,13 +168,13 @@ impl<const NM: usize> Plant<NM> {
     }
 
     /// What the springs and dampers put on the mount at the current state (see
-    /// [`Model::mount_reaction`]): a function of the state and the mount only, computed when asked.
-    pub fn mount_force(&self) -> Vector3<f64> {
+    /// [`Multibody::mount_reaction`]): a function of the state and the mount only, computed when asked.
+    pub fn mount_force(&self) -> SVector<f64, NB> {
         self.model.mount_reaction(&self.state, &self.inputs.mount)
     }
 
     /// The outputs of the last evaluation, without evaluating (they may predate an input change).
-    pub fn last_outputs(&self) -> &PlantOutputs<NM> {
+    pub fn last_outputs(&self) -> &PlantOutputs<NB, NT, NM> {
         &self.outputs
     }
 
@@ -173,7 +185,7 @@ impl<const NM: usize> Plant<NM> {
 
     /// For a controller whose model is this plant's: the model and workspace, to be filled at
     /// `state` (see [`Plant::commit_evaluated`]), so the plant does not compute `H` and `C` again.
-    pub(crate) fn model_and_workspace(&mut self) -> (&Model<NM>, &mut Data<NM>) {
+    pub(crate) fn model_and_workspace(&mut self) -> (&M, &mut DataOf<M, NB, NT, NM>) {
         (&self.model, &mut self.data)
     }
 
@@ -181,7 +193,7 @@ impl<const NM: usize> Plant<NM> {
     /// the outputs there; on an error nothing is taken. `terms_in_workspace`: a controller
     /// with this plant's model has just filled the workspace at `next`, so `H` and `C` are
     /// not computed again.
-    pub(crate) fn commit_evaluated(&mut self, next: State<NM>, time: f64, tau: SVector<f64, NM>, terms_in_workspace: bool) -> Result<()> {
+    pub(crate) fn commit_evaluated(&mut self, next: State<NB, NM>, time: f64, tau: SVector<f64, NM>, terms_in_workspace: bool) -> Result<()> {
         check_all_finite("tau", tau.as_slice())?;
         let base_force = self.inputs.base_force;
         let mount = self.mount_at(time);
@@ -200,14 +212,14 @@ impl<const NM: usize> Plant<NM> {
         Ok(())
     }
 
-    fn commit_outputs(&mut self, qdd: Coordinates<NM>, time: f64) -> Result<()> {
+    fn commit_outputs(&mut self, qdd: Coordinates<NB, NM>, time: f64) -> Result<()> {
         self.outputs = self.evaluate_outputs(&self.state, &self.inputs.mount, qdd, time)?;
         self.stale = false;
         Ok(())
     }
 
     /// The outputs at `state` from its accelerations and the terms in the workspace.
-    fn evaluate_outputs(&self, state: &State<NM>, mount: &Mount, qdd: Coordinates<NM>, time: f64) -> Result<PlantOutputs<NM>> {
+    fn evaluate_outputs(&self, state: &State<NB, NM>, mount: &M::Mount, qdd: Coordinates<NB, NM>, time: f64) -> Result<PlantOutputs<NB, NT, NM>> {
         if !qdd.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite acceleration".into() });
         }
@@ -222,7 +234,7 @@ impl<const NM: usize> Plant<NM> {
     }
 
     /// The mount at `time` (from the current time on): its pose moves on with its velocity.
-    pub fn mount_at(&self, time: f64) -> Mount {
+    pub fn mount_at(&self, time: f64) -> M::Mount {
         self.inputs.mount.moved(time - self.time)
     }
 
@@ -230,7 +242,7 @@ impl<const NM: usize> Plant<NM> {
     /// is the current evaluation. Torque, base force and the mount's velocity are held; the
     /// mount's pose moves with that velocity inside the step (a first-order hold, so a mount
     /// moving steadily is followed exactly). Checked against the divergence limits.
-    pub fn integrate(&mut self, h: f64) -> Result<State<NM>> {
+    pub fn integrate(&mut self, h: f64) -> Result<State<NB, NM>> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(Error::InvalidParameter { name: "step".into(), reason: format!("must be positive and finite, got {}", g(h)) });
         }
@@ -239,8 +251,8 @@ impl<const NM: usize> Plant<NM> {
         let PlantInputs { tau, base_force, mount } = self.inputs;
         let (mount_half, mount_end) = (mount.moved(0.5 * h), mount.moved(h));
         let (model, data) = (&self.model, &mut self.data);
-        let mut derivative = |s: &State<NM>, mount: &Mount| forward_dynamics(model, data, s, &tau, &base_force, mount);
-        let stage = |k_q: &Coordinates<NM>, k_qd: &Coordinates<NM>, c: f64| State { q: x0.q.add_scaled(c, k_q), qd: x0.qd.add_scaled(c, k_qd) };
+        let mut derivative = |s: &State<NB, NM>, mount: &M::Mount| forward_dynamics(model, data, s, &tau, &base_force, mount);
+        let stage = |k_q: &Coordinates<NB, NM>, k_qd: &Coordinates<NB, NM>, c: f64| State { q: x0.q.add_scaled(c, k_q), qd: x0.qd.add_scaled(c, k_qd) };
         let k1q = x0.qd;
         let s2 = stage(&k1q, &k1v, 0.5 * h);
         let k2v = derivative(&s2, &mount_half)?;
@@ -258,7 +270,7 @@ impl<const NM: usize> Plant<NM> {
     }
 
     /// Takes `next` (from [`Plant::integrate`]) as the state at `time`; outputs are evaluated lazily.
-    pub fn commit(&mut self, next: State<NM>, time: f64) {
+    pub fn commit(&mut self, next: State<NB, NM>, time: f64) {
         self.inputs.mount = self.mount_at(time);
         self.state = next;
         self.time = time;
@@ -272,16 +284,15 @@ impl<const NM: usize> Plant<NM> {
         Ok(())
     }
 
-    fn check_limits(&self, s: &State<NM>, mount: &Mount, time: f64) -> Result<()> {
+    fn check_limits(&self, s: &State<NB, NM>, mount: &M::Mount, time: f64) -> Result<()> {
         if !s.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite state".into() });
         }
         let (deflection, _) = mount.deflection(s);
-        let translation = deflection.xy().norm();
+        let (translation, rotation) = M::deflection_size(&deflection);
         if translation > self.limits.max_base_translation {
             return Err(Error::Diverged { time, cause: format!("base translation {} m exceeds the bound {} m", g(translation), g(self.limits.max_base_translation)) });
         }
-        let rotation = deflection.z.abs();
         if rotation > self.limits.max_base_rotation {
             return Err(Error::Diverged { time, cause: format!("base rotation {} rad exceeds the bound {} rad", g(rotation), g(self.limits.max_base_rotation)) });
         }
@@ -291,7 +302,7 @@ impl<const NM: usize> Plant<NM> {
 
 /// Plain-number export/import of the plant's evolving part (state, time, inputs, the
 /// outputs and whether they are current), so a saved plant continues bitwise.
-impl<const NM: usize> Plant<NM> {
+impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Plant<M, NB, NT, NM> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         for c in [&self.state.q, &self.state.qd, &self.outputs.qdd] {
             out.put_all(c.base.as_slice());
@@ -300,8 +311,7 @@ impl<const NM: usize> Plant<NM> {
         out.put(self.time);
         out.put_all(self.inputs.tau.as_slice());
         out.put_all(self.inputs.base_force.as_slice());
-        out.put_all(self.inputs.mount.pose.as_slice());
-        out.put_all(self.inputs.mount.velocity.as_slice());
+        self.inputs.mount.export_plain(out);
         out.put_all(self.outputs.tip.as_slice());
         out.put(self.outputs.base_energy);
         out.put(self.outputs.mechanical_energy);
@@ -317,8 +327,7 @@ impl<const NM: usize> Plant<NM> {
         self.time = input.take()?;
         input.take_into(self.inputs.tau.as_mut_slice())?;
         input.take_into(self.inputs.base_force.as_mut_slice())?;
-        input.take_into(self.inputs.mount.pose.as_mut_slice())?;
-        input.take_into(self.inputs.mount.velocity.as_mut_slice())?;
+        self.inputs.mount = M::Mount::import_plain(input)?;
         input.take_into(self.outputs.tip.as_mut_slice())?;
         self.outputs.base_energy = input.take()?;
         self.outputs.mechanical_energy = input.take()?;

@@ -1,6 +1,7 @@
-//! The workspace check before a run: the reference must stay inside the arm's annular
-//! workspace around joint 1 (at zero base deflection), shrunk by `margin * reach` on both
-//! sides, over the whole run.
+//! The workspace check before a run: the reference must stay inside the arm's workspace
+//! shell around joint 1 (at zero base deflection; an annulus for the planar arm, a spherical
+//! shell or its projection for a spatial one, [`Multibody::workspace`]), shrunk by
+//! `margin * reach` on both sides, over the whole run.
 //!
 //! The check is a proof, and its cost does not grow with the run: a trajectory that says
 //! when it settles ([`Trajectory::settle_time`]) is checked only up to then, and one with a
@@ -12,11 +13,11 @@
 //! sampled at every step `dt` of the run up to its settle time, which costs no more than
 //! the run itself and is bounded by [`crate::limits::MAX_STEPS`].
 
-use nalgebra::Vector2;
+use nalgebra::SVector;
 
 use crate::error::{g, Error, Result};
 use crate::limits;
-use crate::multibody::Model;
+use crate::multibody::Multibody;
 use crate::sim::trajectory::Trajectory;
 
 /// Most samples the proof may take. A path needs many only where it grazes the annulus
@@ -26,42 +27,42 @@ pub const MAX_SAMPLES: usize = 100_000;
 /// Intervals the span is cut into before bisection.
 const INITIAL_INTERVALS: usize = 8;
 
-/// The usable annulus around joint 1.
+/// The usable shell around joint 1.
 #[derive(Debug, Clone, Copy)]
-struct Annulus {
-    shoulder: Vector2<f64>,
+struct Annulus<const NT: usize> {
+    shoulder: SVector<f64, NT>,
     inner: f64,
     outer: f64,
 }
 
 /// One sample of the path: time, point and distance from joint 1.
 #[derive(Debug, Clone, Copy)]
-struct Sample {
+struct Sample<const NT: usize> {
     t: f64,
-    point: Vector2<f64>,
+    point: SVector<f64, NT>,
     d: f64,
 }
 
-impl Annulus {
+impl<const NT: usize> Annulus<NT> {
     fn contains(&self, d: f64) -> bool {
         d <= self.outer && d >= self.inner
     }
 
-    fn refusal(&self, s: &Sample) -> Error {
+    fn refusal(&self, s: &Sample<NT>) -> Error {
         let limit = if s.d > self.outer { self.outer } else { self.inner };
-        Error::Unreachable { time: s.t, point: [s.point.x, s.point.y], distance: s.d, limit }
+        Error::Unreachable { time: s.t, point: s.point.iter().copied().collect(), distance: s.d, limit }
     }
 }
 
 /// Refuses a trajectory that leaves the arm's usable workspace at some time of `[t0, t1]`,
 /// naming the first unreachable time found (to within `dt`) and the point. `dt` is the
 /// run's step, used as the time resolution and to sample trajectories without a speed bound.
-pub fn check_reach<const NM: usize>(model: &Model<NM>, trajectory: &impl Trajectory, t0: f64, t1: f64, dt: f64, margin: f64) -> Result<()> {
+pub fn check_reach<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, trajectory: &impl Trajectory<NT>, t0: f64, t1: f64, dt: f64, margin: f64) -> Result<()> {
     check_reach_counted(model, trajectory, t0, t1, dt, margin).map(|_| ())
 }
 
 /// [`check_reach`], returning how many samples it took.
-pub fn check_reach_counted<const NM: usize>(model: &Model<NM>, trajectory: &impl Trajectory, t0: f64, t1: f64, dt: f64, margin: f64) -> Result<usize> {
+pub fn check_reach_counted<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, trajectory: &impl Trajectory<NT>, t0: f64, t1: f64, dt: f64, margin: f64) -> Result<usize> {
     if !(t0.is_finite() && t1.is_finite() && t1 >= t0 && (t1 - t0).is_finite()) {
         return Err(Error::InvalidParameter { name: "reach check span".into(), reason: format!("needs finite t0 <= t1, got [{}, {}] s", g(t0), g(t1)) });
     }
@@ -71,11 +72,8 @@ pub fn check_reach_counted<const NM: usize>(model: &Model<NM>, trajectory: &impl
     if !(0.0..0.5).contains(&margin) {
         return Err(Error::InvalidParameter { name: "reach_margin".into(), reason: format!("must be in [0, 0.5), got {}", g(margin)) });
     }
-    let annulus = Annulus {
-        shoulder: Vector2::new(model.base.length, 0.0),
-        inner: model.arm_inner_reach + model.arm_reach * margin,
-        outer: model.arm_reach * (1.0 - margin),
-    };
+    let workspace = model.workspace();
+    let annulus = Annulus { shoulder: workspace.shoulder, inner: workspace.inner_reach + workspace.reach * margin, outer: workspace.reach * (1.0 - margin) };
     // From the settle time on the position is the one at the settle time.
     let end = match trajectory.settle_time() {
         Some(settle) if !settle.is_nan() => t1.min(settle.max(t0)),
@@ -88,17 +86,17 @@ pub fn check_reach_counted<const NM: usize>(model: &Model<NM>, trajectory: &impl
     }
 }
 
-struct Sampler<'a, T: Trajectory> {
-    annulus: Annulus,
+struct Sampler<'a, const NT: usize, T: Trajectory<NT>> {
+    annulus: Annulus<NT>,
     trajectory: &'a T,
     count: usize,
 }
 
-impl<T: Trajectory> Sampler<'_, T> {
-    fn sample(&mut self, t: f64) -> Result<Sample> {
+impl<const NT: usize, T: Trajectory<NT>> Sampler<'_, NT, T> {
+    fn sample(&mut self, t: f64) -> Result<Sample<NT>> {
         self.count += 1;
         let point = self.trajectory.sample(t).position;
-        if !(point.x.is_finite() && point.y.is_finite()) {
+        if !point.iter().all(|v| v.is_finite()) {
             return Err(Error::NonFinite { name: format!("reference position at t = {} s", g(t)) });
         }
         Ok(Sample { t, point, d: (point - self.annulus.shoulder).norm() })
@@ -133,12 +131,12 @@ impl<T: Trajectory> Sampler<'_, T> {
             nodes.push(self.sample(t)?);
         }
         // Pending intervals, the earliest on top.
-        let mut stack: Vec<(Sample, Sample)> = nodes.windows(2).rev().map(|w| (w[0], w[1])).collect();
-        let mut outside: Option<Sample> = nodes.iter().find(|s| !self.annulus.contains(s.d)).copied();
+        let mut stack: Vec<(Sample<NT>, Sample<NT>)> = nodes.windows(2).rev().map(|w| (w[0], w[1])).collect();
+        let mut outside: Option<Sample<NT>> = nodes.iter().find(|s| !self.annulus.contains(s.d)).copied();
         if let Some(bad) = outside {
             stack.retain(|(a, _)| a.t < bad.t);
         }
-        let mut closest_unproven: Option<(f64, Sample)> = None;
+        let mut closest_unproven: Option<(f64, Sample<NT>)> = None;
         while let Some((a, b)) = stack.pop() {
             if outside.is_some_and(|bad| a.t >= bad.t) {
                 continue;
@@ -192,7 +190,9 @@ impl<T: Trajectory> Sampler<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::multibody::planar::Model;
     use crate::params::{FigureEightParams, SystemParams};
+    use nalgebra::Vector2;
     use crate::sim::scenario;
     use crate::sim::trajectory::{FigureEight, HoldPoint, SampledTrajectory, TaskPoint};
     use nalgebra::Vector3;

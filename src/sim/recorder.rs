@@ -9,13 +9,13 @@
 
 use std::io::{self, Write};
 
-use nalgebra::{SVector, Vector2, Vector3};
+use nalgebra::SVector;
 
 use crate::error::{g, Error, Result};
 pub use crate::limits::MAX_RECORDED_ROWS;
-use crate::multibody::State;
-use crate::sim::{Simulation, Snapshot};
+use crate::multibody::{Multibody, State};
 use crate::sim::trajectory::Trajectory;
+use crate::sim::{Simulation, Snapshot};
 
 /// The scenario's output interval, s.
 pub const DEFAULT_OUTPUT_INTERVAL: f64 = 0.01;
@@ -47,16 +47,16 @@ pub fn planned_rows(start_time: f64, end_time: f64, interval: f64) -> Result<usi
 
 /// One recorded instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Row<const NM: usize> {
+pub struct Row<const NB: usize, const NT: usize, const NM: usize> {
     /// Simulation time, s.
     pub time: f64,
-    pub state: State<NM>,
+    pub state: State<NB, NM>,
     /// Tip position `x`, m.
-    pub tip: Vector2<f64>,
+    pub tip: SVector<f64, NT>,
     /// Reference position `x_d`, m.
-    pub reference: Vector2<f64>,
-    /// Base reaction of the arm `F_ext` (N, N, N m).
-    pub reaction: Vector3<f64>,
+    pub reference: SVector<f64, NT>,
+    /// Base reaction of the arm `F_ext` (N for translations, N m for rotations).
+    pub reaction: SVector<f64, NB>,
     /// `E_b`, J.
     pub base_energy: f64,
     /// `integral E_b dt` from the start of the run, J s.
@@ -65,22 +65,19 @@ pub struct Row<const NM: usize> {
     pub tau: SVector<f64, NM>,
 }
 
-impl<const NM: usize> Row<NM> {
+impl<const NB: usize, const NT: usize, const NM: usize> Row<NB, NT, NM> {
     /// Tracking error `x - x_d`, m.
-    pub fn error(&self) -> Vector2<f64> {
+    pub fn error(&self) -> SVector<f64, NT> {
         self.tip - self.reference
-    }
-
-    /// `|(x_b, y_b)|`, m.
-    pub fn base_translation(&self) -> f64 {
-        self.state.q.base.xy().norm()
     }
 }
 
 /// Takes a row at `start + k * interval` for k = 0, 1, ...: the first state at or after
 /// each such time. Targets are computed from `k`, never accumulated, so they do not drift.
 #[derive(Debug, Clone)]
-pub struct Recorder<const NM: usize> {
+pub struct Recorder<const NB: usize, const NT: usize, const NM: usize> {
+    /// The CSV's column names (see [`csv_header`]).
+    header: Vec<String>,
     start_time: f64,
     interval: f64,
     /// `k` of the next target time.
@@ -88,16 +85,16 @@ pub struct Recorder<const NM: usize> {
     /// How close below a target a time may be and still count as reaching it (rounding of
     /// `start + n dt` against `start + k interval`).
     tolerance: f64,
-    rows: Vec<Row<NM>>,
+    rows: Vec<Row<NB, NT, NM>>,
     dropped: u64,
 }
 
-impl<const NM: usize> Recorder<NM> {
-    /// A recorder for a run over `[start_time, end_time]`, sampled every `interval` seconds.
-    /// Refuses a plan of more than [`MAX_RECORDED_ROWS`] rows (see [`planned_rows`]).
-    pub fn new(start_time: f64, end_time: f64, interval: f64) -> Result<Self> {
+impl<const NB: usize, const NT: usize, const NM: usize> Recorder<NB, NT, NM> {
+    /// A recorder for a run of `model` over `[start_time, end_time]`, sampled every
+    /// `interval` seconds. Refuses a plan of more than [`MAX_RECORDED_ROWS`] rows (see [`planned_rows`]).
+    pub fn new<M: Multibody<NB, NT, NM>>(model: &M, start_time: f64, end_time: f64, interval: f64) -> Result<Self> {
         let rows = planned_rows(start_time, end_time, interval)?;
-        Ok(Recorder { start_time, interval, next_index: 0, tolerance: row_tolerance(interval), rows: Vec::with_capacity(rows), dropped: 0 })
+        Ok(Recorder { header: csv_header(model), start_time, interval, next_index: 0, tolerance: row_tolerance(interval), rows: Vec::with_capacity(rows), dropped: 0 })
     }
 
     fn target(&self, index: u64) -> f64 {
@@ -107,7 +104,7 @@ impl<const NM: usize> Recorder<NM> {
     /// Offers the simulation's current state; takes a row when a target time is due.
     /// Returns whether a row was taken. Call once before the run (for t = start) and then
     /// after every step.
-    pub fn observe<T: Trajectory>(&mut self, sim: &Simulation<NM, T>) -> bool {
+    pub fn observe<M: Multibody<NB, NT, NM>, T: Trajectory<NT>>(&mut self, sim: &Simulation<M, T, NB, NT, NM>) -> bool {
         if !self.is_due(sim.time()) {
             return false;
         }
@@ -121,14 +118,14 @@ impl<const NM: usize> Recorder<NM> {
 
     /// Offers one snapshot with the energy integral up to its time (for callers that drive
     /// the simulation themselves); takes a row when due.
-    pub fn record(&mut self, snapshot: &Snapshot<'_, NM>, base_energy_integral: f64) -> bool {
+    pub fn record<Mt>(&mut self, snapshot: &Snapshot<'_, Mt, NB, NT, NM>, base_energy_integral: f64) -> bool {
         if !self.is_due(snapshot.time) {
             return false;
         }
         self.take(snapshot, base_energy_integral)
     }
 
-    fn take(&mut self, s: &Snapshot<'_, NM>, base_energy_integral: f64) -> bool {
+    fn take<Mt>(&mut self, s: &Snapshot<'_, Mt, NB, NT, NM>, base_energy_integral: f64) -> bool {
         // A step longer than the interval passes several targets at once: skip to the
         // first target after this time.
         let passed = ((s.time - self.start_time + self.tolerance) / self.interval).floor();
@@ -150,7 +147,7 @@ impl<const NM: usize> Recorder<NM> {
         true
     }
 
-    pub fn rows(&self) -> &[Row<NM>] {
+    pub fn rows(&self) -> &[Row<NB, NT, NM>] {
         &self.rows
     }
 
@@ -170,19 +167,29 @@ impl<const NM: usize> Recorder<NM> {
 
     /// Writes the rows as CSV with a header row (see [`csv_header`]). Pass a buffered writer.
     pub fn write_csv<W: Write>(&self, out: W) -> io::Result<()> {
-        write_csv(&self.rows, out)
+        write_csv(&self.header, &self.rows, out)
     }
 }
 
-/// Column names, with units, in the order [`write_csv`] writes them.
-pub fn csv_header<const NM: usize>() -> Vec<String> {
-    let mut columns: Vec<String> = vec!["t_s".into(), "x_b_m".into(), "y_b_m".into(), "th_b_rad".into()];
+/// Column names, with units, in the order [`write_csv`] writes them, for a run of `model`:
+/// the base coordinates and joints (`x_b_m`, `th_b_rad`, `q1_rad`), their rates, the tip,
+/// reference and error per task row (`tip_x_m`), the base reaction (`F_ext_x_N`), the base
+/// energy and its integral, and the torques.
+pub fn csv_header<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M) -> Vec<String> {
+    let unit = |rotation: bool| if rotation { "rad" } else { "m" };
+    let base = M::base_axes();
+    let task = model.task_axes();
+    let mut columns: Vec<String> = vec!["t_s".into()];
+    columns.extend(base.iter().map(|a| format!("{}_b_{}", a.name, unit(a.rotation))));
     columns.extend((1..=NM).map(|i| format!("q{i}_rad")));
-    columns.extend(["xd_b_m_per_s".to_string(), "yd_b_m_per_s".into(), "thd_b_rad_per_s".into()]);
+    columns.extend(base.iter().map(|a| format!("{}d_b_{}_per_s", a.name, unit(a.rotation))));
     columns.extend((1..=NM).map(|i| format!("qd{i}_rad_per_s")));
-    for name in ["tip_x_m", "tip_y_m", "ref_x_m", "ref_y_m", "err_x_m", "err_y_m", "err_norm_m", "F_ext_x_N", "F_ext_y_N", "F_ext_z_Nm", "E_b_J", "E_b_integral_Js"] {
-        columns.push(name.into());
+    for stem in ["tip", "ref", "err"] {
+        columns.extend(task.iter().map(|axis| format!("{stem}_{axis}_m")));
     }
+    columns.push("err_norm_m".into());
+    columns.extend(base.iter().map(|a| a.reaction.to_string()));
+    columns.extend(["E_b_J".to_string(), "E_b_integral_Js".into()]);
     columns.extend((1..=NM).map(|i| format!("tau{i}_Nm")));
     columns
 }
@@ -198,9 +205,9 @@ fn write_number(line: &mut String, v: f64) {
 
 /// Writes `rows` as CSV with a header row. Numbers use the shortest form that reads back
 /// to the same `f64`.
-pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io::Result<()> {
-    writeln!(out, "{}", csv_header::<NM>().join(","))?;
-    let mut line = String::with_capacity(32 * (20 + 3 * NM));
+pub fn write_csv<const NB: usize, const NT: usize, const NM: usize, W: Write>(header: &[String], rows: &[Row<NB, NT, NM>], mut out: W) -> io::Result<()> {
+    writeln!(out, "{}", header.join(","))?;
+    let mut line = String::with_capacity(32 * (2 * NB + 4 * NT + 3 * NM + 4));
     for row in rows {
         line.clear();
         let error = row.error();
@@ -211,7 +218,10 @@ pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io:
             .chain(q.arm.iter().copied())
             .chain(qd.base.iter().copied())
             .chain(qd.arm.iter().copied())
-            .chain([row.tip.x, row.tip.y, row.reference.x, row.reference.y, error.x, error.y, error.norm()])
+            .chain(row.tip.iter().copied())
+            .chain(row.reference.iter().copied())
+            .chain(error.iter().copied())
+            .chain(std::iter::once(error.norm()))
             .chain(row.reaction.iter().copied())
             .chain([row.base_energy, row.base_energy_integral])
             .chain(row.tau.iter().copied());
@@ -230,6 +240,7 @@ pub fn write_csv<const NM: usize, W: Write>(rows: &[Row<NM>], mut out: W) -> io:
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::multibody::planar::Model;
     use crate::sim::scenario;
     use crate::{Law, RunParams};
 
@@ -237,8 +248,8 @@ mod tests {
     fn rows_land_on_the_first_step_at_or_after_each_multiple_without_drift() {
         // dt = 3 ms does not divide 10 ms: rows fall at 0, 12, 21, 30, 42, ... ms.
         let params = RunParams { duration: 1.0, dt: 0.003, ..RunParams::default() };
-        let mut sim = scenario::tracking::<3>(&params, Law::None, scenario::sim_config(&params)).unwrap();
-        let mut rec = Recorder::<3>::new(0.0, 1.0, 0.01).unwrap();
+        let mut sim = scenario::tracking::<Model<3>, _, _, _>(&params, Law::None, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::new(sim.model(), 0.0, 1.0, 0.01).unwrap();
         rec.observe(&sim);
         sim.run_until(1.0, |s| {
             rec.observe(s);
@@ -259,8 +270,8 @@ mod tests {
     #[test]
     fn capacity_is_reserved_up_front_and_never_grows() {
         let params = RunParams { duration: 2.0, ..RunParams::default() };
-        let mut sim = scenario::tracking::<3>(&params, Law::Mbdf, scenario::sim_config(&params)).unwrap();
-        let mut rec = Recorder::<3>::new(0.0, 2.0, 0.01).unwrap();
+        let mut sim = scenario::tracking::<Model<3>, _, _, _>(&params, Law::Mbdf, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::new(sim.model(), 0.0, 2.0, 0.01).unwrap();
         let reserved = rec.capacity();
         assert_eq!(reserved, 201);
         rec.observe(&sim);
@@ -282,8 +293,8 @@ mod tests {
     #[test]
     fn rows_carry_the_snapshot_and_the_integral() {
         let params = RunParams { duration: 0.5, ..RunParams::default() };
-        let mut sim = scenario::tracking::<3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
-        let mut rec = Recorder::<3>::new(0.0, 0.5, 0.1).unwrap();
+        let mut sim = scenario::tracking::<Model<3>, _, _, _>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::new(sim.model(), 0.0, 0.5, 0.1).unwrap();
         rec.observe(&sim);
         sim.run_until(0.5, |s| {
             rec.observe(s);
@@ -302,8 +313,8 @@ mod tests {
     #[test]
     fn csv_has_a_header_and_one_line_per_row_with_matching_columns() {
         let params = RunParams { duration: 0.2, ..RunParams::default() };
-        let mut sim = scenario::tracking::<3>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
-        let mut rec = Recorder::<3>::new(0.0, 0.2, 0.01).unwrap();
+        let mut sim = scenario::tracking::<Model<3>, _, _, _>(&params, Law::Bedp, scenario::sim_config(&params)).unwrap();
+        let mut rec = Recorder::new(sim.model(), 0.0, 0.2, 0.01).unwrap();
         rec.observe(&sim);
         sim.run_until(0.2, |s| {
             rec.observe(s);
@@ -330,25 +341,29 @@ mod tests {
         }
     }
 
+    fn model() -> Model<3> {
+        Model::new(&crate::SystemParams::default()).unwrap()
+    }
+
     #[test]
     fn bad_intervals_are_refused() {
-        assert!(Recorder::<3>::new(0.0, 1.0, 0.0).is_err());
-        assert!(Recorder::<3>::new(0.0, 1.0, f64::NAN).is_err());
-        assert!(Recorder::<3>::new(1.0, 0.0, 0.01).is_err());
-        assert!(Recorder::<3>::new(-1e308, 1e308, 0.01).is_err());
+        assert!(Recorder::new(&model(), 0.0, 1.0, 0.0).is_err());
+        assert!(Recorder::new(&model(), 0.0, 1.0, f64::NAN).is_err());
+        assert!(Recorder::new(&model(), 1.0, 0.0, 0.01).is_err());
+        assert!(Recorder::new(&model(), -1e308, 1e308, 0.01).is_err());
     }
 
     #[test]
     fn plans_past_the_row_limit_are_refused_before_reserving() {
         // What aborted with "memory allocation failed" before: 1e11 and 1e308 rows.
         for (end, interval) in [(100.0, 1e-9), (1e308, 0.01), (1e9, 0.01)] {
-            let e = Recorder::<3>::new(0.0, end, interval).unwrap_err();
+            let e = Recorder::new(&model(), 0.0, end, interval).unwrap_err();
             assert!(matches!(e, Error::LimitExceeded { limit, .. } if limit == MAX_RECORDED_ROWS as f64), "{e:?}");
             let text = e.to_string();
             assert!(text.len() < 200 && text.contains("exceeds the limit of 1e+06"), "{text}");
         }
         // The limit itself is allowed: 1e6 rows.
-        let at_limit = Recorder::<3>::new(0.0, (MAX_RECORDED_ROWS - 1) as f64 * 0.01, 0.01).unwrap();
+        let at_limit = Recorder::new(&model(), 0.0, (MAX_RECORDED_ROWS - 1) as f64 * 0.01, 0.01).unwrap();
         assert_eq!(at_limit.capacity(), MAX_RECORDED_ROWS as usize);
     }
 }

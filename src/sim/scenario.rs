@@ -1,15 +1,15 @@
 //! The one builder of closed loops and plants from [`RunParams`], and the reference
 //! scenario's two cases built with it (defaults = the scenario).
 
-use nalgebra::{SVector, Vector3};
+use nalgebra::SVector;
 
 use crate::control::{ControllerConfig, Law};
-use crate::error::Result;
-use crate::multibody::{compute_kinematics, Data, Model, Mount, State};
-use crate::params::{RunParams, INITIAL_ARM_ANGLES_DEG};
+use crate::error::{Error, Result};
+use crate::multibody::{self, MountFrame, Multibody, State};
+use crate::params::{RunParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
 use crate::sim::plant::Plant;
-use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
 use crate::sim::trajectory::{FigureEight, HoldPoint, Trajectory};
+use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
 
 /// Base deflection that starts the free-vibration case: 10 mm, 10 mm, 1 mrad.
 pub const FREE_VIBRATION_DEFLECTION: [f64; 3] = [0.010, 0.010, 0.001];
@@ -50,33 +50,39 @@ pub fn sim_config(params: &RunParams) -> SimConfig {
 /// The initial state of `params` on `mount`: at rest relative to the mount (the base moving
 /// with the mount's velocity), the base deflected from it by `base_deflection` (in the
 /// mount's axes), the arm at its initial angles.
-pub fn initial_state<const NM: usize>(params: &RunParams, base_deflection: [f64; 3], mount: &Mount) -> State<NM> {
-    let mut state = State::at_rest(mount.base_pose(&Vector3::from(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles));
-    state.qd.base = mount.velocity;
-    state
+///
+/// Checked: the deflection has one entry per base coordinate and the angles one per joint.
+pub fn initial_state<Mt: MountFrame<NB>, const NB: usize, const NM: usize>(params: &RunParams, base_deflection: &[f64], mount: &Mt) -> Result<State<NB, NM>> {
+    if base_deflection.len() != NB {
+        return Err(Error::WrongSize { name: "initial_base_deflection".into(), expected: NB, got: base_deflection.len() });
+    }
+    if params.initial_arm_angles.len() != NM {
+        return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: NM, got: params.initial_arm_angles.len() });
+    }
+    let mut state = State::at_rest(mount.base_pose(&SVector::from_column_slice(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles));
+    state.qd.base = mount.velocity();
+    Ok(state)
 }
 
-/// Tip position of a state by forward kinematics.
-pub fn tip_position<const NM: usize>(model: &Model<NM>, state: &State<NM>) -> nalgebra::Vector2<f64> {
-    let mut data = Data::new();
-    compute_kinematics(model, &mut data, &state.q);
-    data.tip
+/// Tip (task) position of a state by forward kinematics.
+pub fn tip_position<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, state: &State<NB, NM>) -> SVector<f64, NT> {
+    multibody::tip_position(model, &state.q)
 }
 
 /// Tip position at the initial arm angles with the base undeflected on the fixed mount: the
 /// figure-eight's centre, in the mount's frame.
-pub fn start_tip<const NM: usize>(params: &RunParams, model: &Model<NM>) -> nalgebra::Vector2<f64> {
-    tip_position(model, &initial_state(params, [0.0; 3], &Mount::FIXED))
+pub fn start_tip<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, model: &M) -> Result<SVector<f64, NT>> {
+    Ok(tip_position(model, &initial_state::<M::Mount, NB, NM>(params, &[0.0; NB], &M::Mount::FIXED)?))
 }
 
 /// How [`closed_loop`] starts a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoopStart<'a> {
+pub struct LoopStart<'a, Mt> {
     pub start_time: f64,
-    /// Initial base deflection from the mount (mount axes).
-    pub base_deflection: [f64; 3],
+    /// Initial base deflection from the mount (mount axes), one entry per base coordinate.
+    pub base_deflection: &'a [f64],
     /// The mount at the start (held until changed).
-    pub mount: Mount,
+    pub mount: Mt,
     /// Check that the reference stays reachable over `[start_time, check_reach_until]`.
     pub check_reach_until: Option<f64>,
     pub energy_checkpoints: &'a [f64],
@@ -85,15 +91,19 @@ pub struct LoopStart<'a> {
 /// The one builder of closed loops (CLI, C ABI, FMU and the scenario's cases): the plant
 /// from `params.system`, the controller from `params.controller_system` when it is given
 /// (model mismatch) else the same, `reference` in the mount's frame.
-pub fn closed_loop<const NM: usize, T: Trajectory>(params: &RunParams, law: Law, config: SimConfig, reference: T, start: LoopStart<'_>) -> Result<Simulation<NM, T>> {
+pub fn closed_loop<M, T, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig, reference: T, start: LoopStart<'_, M::Mount>) -> Result<Simulation<M, T, NB, NT, NM>>
+where
+    M: Multibody<NB, NT, NM, Params = SystemParams>,
+    T: Trajectory<NT>,
+{
     params.validate()?;
-    let plant_model = Model::<NM>::new(&params.system)?;
-    let controller_model = params.controller_system.as_ref().map(Model::<NM>::new).transpose()?;
+    let plant_model = M::from_params(&params.system)?;
+    let controller_model = params.controller_system.as_ref().map(M::from_params).transpose()?;
     if let Some(until) = start.check_reach_until {
         // The controller aims the arm; its own idea of the arm's reach is the one that matters.
         check_reach(controller_model.as_ref().unwrap_or(&plant_model), &reference, start.start_time, until, config.dt, config.reach_margin)?;
     }
-    let initial = initial_state::<NM>(params, start.base_deflection, &start.mount);
+    let initial = initial_state::<M::Mount, NB, NM>(params, start.base_deflection, &start.mount)?;
     Simulation::build(LoopParts {
         plant_model,
         controller_model,
@@ -109,10 +119,10 @@ pub fn closed_loop<const NM: usize, T: Trajectory>(params: &RunParams, law: Law,
 }
 
 /// The plant of `params` alone (no controller) at `start_time`, on `mount`.
-pub fn plant<const NM: usize>(params: &RunParams, start_time: f64, mount: &Mount, config: &SimConfig) -> Result<Plant<NM>> {
+pub fn plant<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, start_time: f64, mount: &M::Mount, config: &SimConfig) -> Result<Plant<M, NB, NT, NM>> {
     params.validate()?;
-    let model = Model::<NM>::new(&params.system)?;
-    let initial = initial_state::<NM>(params, params.initial_base_deflection, mount);
+    let model = M::from_params(&params.system)?;
+    let initial = initial_state::<M::Mount, NB, NM>(params, &params.initial_base_deflection, mount)?;
     let mut plant = Plant::new(model, initial, start_time, config.limits)?;
     plant.set_mount(*mount)?;
     Ok(plant)
@@ -120,22 +130,23 @@ pub fn plant<const NM: usize>(params: &RunParams, start_time: f64, mount: &Mount
 
 /// The tracking case: the figure-eight centred on the initial tip position, reach checked
 /// over the whole run, base energy recorded at the end of the cycle and of the run.
-pub fn tracking<const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<NM, FigureEight>> {
+pub fn tracking<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<M, FigureEight<NT>, NB, NT, NM>> {
     params.validate()?;
-    let model = Model::<NM>::new(params.controller_system.as_ref().unwrap_or(&params.system))?;
-    let trajectory = FigureEight::new(start_tip(params, &model), params.trajectory)?;
+    let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
+    let trajectory = FigureEight::new(start_tip(params, &model)?, params.trajectory)?;
     let checkpoints = [params.trajectory.period.min(params.duration), params.duration];
-    let start = LoopStart { start_time: 0.0, base_deflection: params.initial_base_deflection, mount: Mount::FIXED, check_reach_until: Some(params.duration), energy_checkpoints: &checkpoints };
+    let start = LoopStart { start_time: 0.0, base_deflection: &params.initial_base_deflection, mount: M::Mount::FIXED, check_reach_until: Some(params.duration), energy_checkpoints: &checkpoints };
     closed_loop(params, law, config, trajectory, start)
 }
 
 /// The free-vibration case: base deflected by [`FREE_VIBRATION_DEFLECTION`], tip held at its
 /// initial position for [`FREE_VIBRATION_DURATION`].
-pub fn free_vibration<const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<NM, HoldPoint>> {
+pub fn free_vibration<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<M, HoldPoint<NT>, NB, NT, NM>> {
     params.validate()?;
-    let model = Model::<NM>::new(params.controller_system.as_ref().unwrap_or(&params.system))?;
-    let hold = HoldPoint(tip_position(&model, &initial_state(params, FREE_VIBRATION_DEFLECTION, &Mount::FIXED)));
+    let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
+    let deflection = &FREE_VIBRATION_DEFLECTION[..];
+    let hold = HoldPoint(tip_position(&model, &initial_state::<M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
     let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
-    let start = LoopStart { start_time: 0.0, base_deflection: FREE_VIBRATION_DEFLECTION, mount: Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
+    let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
     closed_loop(params, law, config, hold, start)
 }

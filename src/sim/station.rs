@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 
 use crate::error::{check_all_finite, Error, Result};
-use crate::multibody::Mount;
+use crate::multibody::planar::Mount;
 
 // The parameters live with the others (a run's file has a `station` section); named here too.
 pub use crate::params::StationParams;

@@ -1,23 +1,24 @@
 //! Task-space references: a small trait and the scenario's figure-eight, a fixed point,
-//! and a sampled table (natural cubic spline) for users' own paths.
+//! and a sampled table (natural cubic spline) for users' own paths. All are sized by the
+//! task's rows `NT` (2 for the planar tip, 3 for a spatial one), 2 when not said.
 
-use nalgebra::Vector2;
+use nalgebra::SVector;
 
 use crate::error::{check_all_finite, Error, Result};
 use crate::params::FigureEightParams;
 
 /// Desired tip position, velocity and acceleration at one time (m, m/s, m/s^2).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskPoint {
-    pub position: Vector2<f64>,
-    pub velocity: Vector2<f64>,
-    pub acceleration: Vector2<f64>,
+pub struct TaskPoint<const NT: usize = 2> {
+    pub position: SVector<f64, NT>,
+    pub velocity: SVector<f64, NT>,
+    pub acceleration: SVector<f64, NT>,
 }
 
-impl TaskPoint {
+impl<const NT: usize> TaskPoint<NT> {
     /// A point held still.
-    pub fn at_rest(position: Vector2<f64>) -> Self {
-        TaskPoint { position, velocity: Vector2::zeros(), acceleration: Vector2::zeros() }
+    pub fn at_rest(position: SVector<f64, NT>) -> Self {
+        TaskPoint { position, velocity: SVector::zeros(), acceleration: SVector::zeros() }
     }
 
     pub fn is_finite(&self) -> bool {
@@ -30,8 +31,8 @@ impl TaskPoint {
 /// The two bounds are optional and let the reach check ([`crate::sim::reach`]) prove the whole
 /// path reachable with a bounded number of samples, whatever the run's length; without them
 /// it samples every `dt` of the run instead. They must be true bounds, not estimates.
-pub trait Trajectory {
-    fn sample(&self, t: f64) -> TaskPoint;
+pub trait Trajectory<const NT: usize = 2> {
+    fn sample(&self, t: f64) -> TaskPoint<NT>;
 
     /// A time `T` such that the position is the same at every `t >= T` as at `T` (the
     /// reference holds still from then on), if there is one.
@@ -45,8 +46,8 @@ pub trait Trajectory {
     }
 }
 
-impl<T: Trajectory + ?Sized> Trajectory for &T {
-    fn sample(&self, t: f64) -> TaskPoint {
+impl<const NT: usize, T: Trajectory<NT> + ?Sized> Trajectory<NT> for &T {
+    fn sample(&self, t: f64) -> TaskPoint<NT> {
         (**self).sample(t)
     }
 
@@ -59,8 +60,8 @@ impl<T: Trajectory + ?Sized> Trajectory for &T {
     }
 }
 
-impl<T: Trajectory + ?Sized> Trajectory for Box<T> {
-    fn sample(&self, t: f64) -> TaskPoint {
+impl<const NT: usize, T: Trajectory<NT> + ?Sized> Trajectory<NT> for Box<T> {
+    fn sample(&self, t: f64) -> TaskPoint<NT> {
         (**self).sample(t)
     }
 
@@ -91,23 +92,46 @@ pub fn quintic_scaling(t: f64, period: f64) -> (f64, f64, f64) {
 }
 
 /// One cycle of the 1:2 Lissajous figure-eight centred on `center`, then held:
-/// `x = x0 + A_x sin(4 pi s)`, `y = y0 + A_y sin(2 pi s)`.
+/// `x = x0 + A_x sin(4 pi s) e_x + A_y sin(2 pi s) e_v`, in the plane spanned by `e_x` and
+/// `e_v = (0, cos tilt, sin tilt)` (the plane `z = z0` turned about x by `tilt`; a 2-D task
+/// has `e_v = (0, 1)` and no tilt).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FigureEight {
-    pub center: Vector2<f64>,
+pub struct FigureEight<const NT: usize = 2> {
+    pub center: SVector<f64, NT>,
     pub params: FigureEightParams,
+    /// `(cos tilt, sin tilt)`.
+    plane: (f64, f64),
 }
 
-impl FigureEight {
-    pub fn new(center: Vector2<f64>, params: FigureEightParams) -> Result<Self> {
+impl<const NT: usize> FigureEight<NT> {
+    pub fn new(center: SVector<f64, NT>, params: FigureEightParams) -> Result<Self> {
         params.validate()?;
         check_all_finite("center", center.as_slice())?;
-        Ok(FigureEight { center, params })
+        if NT < 3 && params.tilt != 0.0 {
+            return Err(Error::InvalidParameter { name: "trajectory.tilt".into(), reason: format!("a {NT}-D task has no plane to tilt: must be 0, got {}", crate::error::g(params.tilt)) });
+        }
+        // Exactly (1, 0) without tilt, so that the plane's points are the plain sums.
+        let plane = if params.tilt == 0.0 { (1.0, 0.0) } else { (params.tilt.cos(), params.tilt.sin()) };
+        Ok(FigureEight { center, params, plane })
+    }
+
+    /// `a e_x + b e_v`.
+    #[inline]
+    fn in_plane(&self, a: f64, b: f64) -> SVector<f64, NT> {
+        let mut v = SVector::zeros();
+        v[0] = a;
+        if NT > 2 {
+            v[1] = b * self.plane.0;
+            v[2] = b * self.plane.1;
+        } else {
+            v[1] = b;
+        }
+        v
     }
 }
 
-impl Trajectory for FigureEight {
-    fn sample(&self, t: f64) -> TaskPoint {
+impl<const NT: usize> Trajectory<NT> for FigureEight<NT> {
+    fn sample(&self, t: f64) -> TaskPoint<NT> {
         use std::f64::consts::PI;
         let (s, ds, dds) = quintic_scaling(t, self.params.period);
         let axis = |amplitude: f64, omega: f64| {
@@ -117,9 +141,9 @@ impl Trajectory for FigureEight {
         let (x, xd, xdd) = axis(self.params.amplitude_x, 4.0 * PI);
         let (y, yd, ydd) = axis(self.params.amplitude_y, 2.0 * PI);
         TaskPoint {
-            position: self.center + Vector2::new(x, y),
-            velocity: Vector2::new(xd, yd),
-            acceleration: Vector2::new(xdd, ydd),
+            position: self.center + self.in_plane(x, y),
+            velocity: self.in_plane(xd, yd),
+            acceleration: self.in_plane(xdd, ydd),
         }
     }
 
@@ -148,10 +172,10 @@ impl Trajectory for FigureEight {
 
 /// A fixed point (the free-vibration case).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HoldPoint(pub Vector2<f64>);
+pub struct HoldPoint<const NT: usize = 2>(pub SVector<f64, NT>);
 
-impl Trajectory for HoldPoint {
-    fn sample(&self, _t: f64) -> TaskPoint {
+impl<const NT: usize> Trajectory<NT> for HoldPoint<NT> {
+    fn sample(&self, _t: f64) -> TaskPoint<NT> {
         TaskPoint::at_rest(self.0)
     }
 
@@ -167,16 +191,16 @@ impl Trajectory for HoldPoint {
 /// A reference given as a table of times and positions, interpolated by a natural cubic
 /// spline per axis (continuous velocity and acceleration), held at the ends.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SampledTrajectory {
+pub struct SampledTrajectory<const NT: usize = 2> {
     times: Vec<f64>,
-    points: Vec<Vector2<f64>>,
+    points: Vec<SVector<f64, NT>>,
     /// Second derivatives at the knots.
-    curvature: Vec<Vector2<f64>>,
+    curvature: Vec<SVector<f64, NT>>,
 }
 
-impl SampledTrajectory {
+impl<const NT: usize> SampledTrajectory<NT> {
     /// At least two samples, strictly increasing finite times, finite positions.
-    pub fn new(times: Vec<f64>, points: Vec<Vector2<f64>>) -> Result<Self> {
+    pub fn new(times: Vec<f64>, points: Vec<SVector<f64, NT>>) -> Result<Self> {
         if times.len() != points.len() {
             return Err(Error::WrongSize { name: "points".into(), expected: times.len(), got: points.len() });
         }
@@ -196,14 +220,14 @@ impl SampledTrajectory {
 }
 
 /// Solves the tridiagonal system of a natural cubic spline (Thomas algorithm).
-fn natural_spline_curvature(t: &[f64], p: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+fn natural_spline_curvature<const NT: usize>(t: &[f64], p: &[SVector<f64, NT>]) -> Vec<SVector<f64, NT>> {
     let n = t.len();
-    let mut m = vec![Vector2::zeros(); n];
+    let mut m = vec![SVector::zeros(); n];
     if n < 3 {
         return m;
     }
     let mut diag = vec![0.0; n];
-    let mut rhs = vec![Vector2::zeros(); n];
+    let mut rhs = vec![SVector::zeros(); n];
     let mut upper = vec![0.0; n];
     for i in 1..n - 1 {
         let h0 = t[i] - t[i - 1];
@@ -221,14 +245,14 @@ fn natural_spline_curvature(t: &[f64], p: &[Vector2<f64>]) -> Vec<Vector2<f64>> 
         rhs[i] = r;
     }
     for i in (1..n - 1).rev() {
-        let next = if i + 1 < n - 1 { m[i + 1] * upper[i] } else { Vector2::zeros() };
+        let next = if i + 1 < n - 1 { m[i + 1] * upper[i] } else { SVector::zeros() };
         m[i] = (rhs[i] - next) / diag[i];
     }
     m
 }
 
-impl Trajectory for SampledTrajectory {
-    fn sample(&self, t: f64) -> TaskPoint {
+impl<const NT: usize> Trajectory<NT> for SampledTrajectory<NT> {
+    fn sample(&self, t: f64) -> TaskPoint<NT> {
         let n = self.times.len();
         if t <= self.times[0] {
             return TaskPoint::at_rest(self.points[0]);

@@ -3,7 +3,7 @@
 //! few dense-matrix conversions. Each test binary uses a different subset.
 #![allow(dead_code)]
 
-use fbrms::multibody::{Mount, compute_mass_matrix, forward_dynamics, Coordinates, Data, Model, State};
+use fbrms::multibody::planar::{Mount, compute_mass_matrix, forward_dynamics, Coordinates, Data, Model, State};
 use fbrms::params::{BodyParams, SystemParams};
 use nalgebra::{DMatrix, DVector, SVector, Vector2, Vector3};
 
@@ -91,7 +91,7 @@ pub fn jacobian<const NM: usize>(data: &Data<NM>) -> DMatrix<f64> {
 /// Mass matrix at `q` from the core.
 pub fn core_mass_matrix<const NM: usize>(model: &Model<NM>, q: &Coordinates<NM>) -> DMatrix<f64> {
     let mut data = Data::new();
-    fbrms::multibody::compute_kinematics(model, &mut data, q);
+    fbrms::multibody::planar::compute_kinematics(model, &mut data, q);
     compute_mass_matrix(model, &mut data);
     mass_matrix(&data)
 }

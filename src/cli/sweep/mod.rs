@@ -112,7 +112,7 @@ fn run_row(plan: &Plan, columns: &Columns, i: usize, law: fbrms::Law) -> Vec<Str
         let (params, duration) = plan.params_at(i)?;
         check_run_length(&params, duration)?;
         let spec = run_spec(plan, law, duration);
-        let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<NM>(&params, spec, None, |_| {}))).map_err(|e| e.to_string())?;
+        let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<fbrms::multibody::planar::Model<NM>, 3, 2, NM>(&params, spec, None, |_| {}))).map_err(|e| e.to_string())?;
         Ok(report::metric_columns(&output.map_err(|e| e.0)?.summary))
     }));
     let mut row = vec![i.to_string(), law.name().to_string()];

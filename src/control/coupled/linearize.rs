@@ -9,49 +9,41 @@
 //! `qdd = [-h; a + Gamma h] + H^-1 [0; -D_mc qd_m]`, and `u` enters through `ydd = a + N u`:
 //! `B_q = [-H_c^-1 H_bm N; N + Gamma H_c^-1 H_bm N]`. Its derivative along each coordinate
 //! direction comes from the product rule over the tangents of `H`, `C`, `J`, `Jdot qd` and
-//! the tip ([`crate::multibody::planar::tangent`]) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
+//! the tip (the model's [`Multibody::terms_tangent`](crate::multibody::Multibody::terms_tangent)) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
 //! No finite differences. On a moving mount the springs act on the deflection `q_b - pose`
 //! in the mount's axes, so their stiffness and damping enter turned into the inertial axes
 //! (`R K_b R^T`), and the mount itself, held over a step, is a constant of the linearisation.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector};
 
 use super::{CoupledGains, CoupledSystem, MAX_U, MAX_Z};
 use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
-use crate::multibody::{compute_all_terms, Coordinates, Data, MassMatrixFactor, Model, Mount, State};
+use crate::multibody::{Coordinates, DataOf, MassMatrixFactor, MountFrame, Multibody, State};
 use crate::params::GainParams;
 use crate::sim::trajectory::TaskPoint;
-use crate::multibody::planar::tangent::{terms_tangent, BodyJacobians};
 
-/// A diagonal matrix of the springs' frame (such as `K_b`) in the inertial axes, `R D R^T`
-/// with `R` the mount's rotation: the springs' stiffness as the base's inertial coordinates feel it.
-fn inertial_axes(mount: &Mount, diagonal: &Vector3<f64>) -> Matrix3<f64> {
-    let column = |c: usize| mount.to_inertial(&diagonal.component_mul(&mount.to_mount_axes(&Vector3::ith(c, 1.0))));
-    Matrix3::from_columns(&[column(0), column(1), column(2)])
-}
-
-/// A `(3 + NM)`-square matrix as its base/arm blocks (`3 + NM` has no type of its own).
+/// A `(NB + NM)`-square matrix as its base/arm blocks (`NB + NM` has no type of its own).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct QBlocks<const NM: usize> {
-    pub bb: Matrix3<f64>,
-    pub bm: SMatrix<f64, 3, NM>,
-    pub mb: SMatrix<f64, NM, 3>,
+pub struct QBlocks<const NB: usize, const NM: usize> {
+    pub bb: SMatrix<f64, NB, NB>,
+    pub bm: SMatrix<f64, NB, NM>,
+    pub mb: SMatrix<f64, NM, NB>,
     pub mm: SMatrix<f64, NM, NM>,
 }
 
-impl<const NM: usize> QBlocks<NM> {
+impl<const NB: usize, const NM: usize> QBlocks<NB, NM> {
     pub fn zeros() -> Self {
-        QBlocks { bb: Matrix3::zeros(), bm: SMatrix::zeros(), mb: SMatrix::zeros(), mm: SMatrix::zeros() }
+        QBlocks { bb: SMatrix::zeros(), bm: SMatrix::zeros(), mb: SMatrix::zeros(), mm: SMatrix::zeros() }
     }
 
-    fn set_column(&mut self, j: usize, c: &Coordinates<NM>) {
-        if j < 3 {
+    fn set_column(&mut self, j: usize, c: &Coordinates<NB, NM>) {
+        if j < NB {
             self.bb.set_column(j, &c.base);
             self.mb.set_column(j, &c.arm);
         } else {
-            self.bm.set_column(j - 3, &c.base);
-            self.mm.set_column(j - 3, &c.arm);
+            self.bm.set_column(j - NB, &c.base);
+            self.mm.set_column(j - NB, &c.arm);
         }
     }
 
@@ -61,17 +53,17 @@ impl<const NM: usize> QBlocks<NM> {
 
     /// Entry `(r, c)` of the whole matrix.
     pub fn get(&self, r: usize, c: usize) -> f64 {
-        match (r < 3, c < 3) {
+        match (r < NB, c < NB) {
             (true, true) => self.bb[(r, c)],
-            (true, false) => self.bm[(r, c - 3)],
-            (false, true) => self.mb[(r - 3, c)],
-            (false, false) => self.mm[(r - 3, c - 3)],
+            (true, false) => self.bm[(r, c - NB)],
+            (false, true) => self.mb[(r - NB, c)],
+            (false, false) => self.mm[(r - NB, c - NB)],
         }
     }
 
     fn write_into(&self, out: &mut SMatrix<f64, MAX_Z, MAX_Z>, row: usize, col: usize) {
-        for r in 0..3 + NM {
-            for c in 0..3 + NM {
+        for r in 0..NB + NM {
+            for c in 0..NB + NM {
                 out[(row + r, col + c)] = self.get(r, c);
             }
         }
@@ -79,21 +71,21 @@ impl<const NM: usize> QBlocks<NM> {
 }
 
 /// The closed loop's Jacobians at one state in the joint coordinates `(q, qd)`:
-/// `d qdd = a21 dq + a22 dqd + b (u padded to NM entries, the first NM - 2 used)`.
+/// `d qdd = a21 dq + a22 dqd + b (u padded to NM entries, the first NM - NT used)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointLinearization<const NM: usize> {
-    pub a21: QBlocks<NM>,
-    pub a22: QBlocks<NM>,
+pub struct JointLinearization<const NB: usize, const NM: usize> {
+    pub a21: QBlocks<NB, NM>,
+    pub a22: QBlocks<NB, NM>,
     /// `B_q`: base rows and arm rows, one column per basis vector.
-    pub b_base: SMatrix<f64, 3, NM>,
+    pub b_base: SMatrix<f64, NB, NM>,
     pub b_arm: SMatrix<f64, NM, NM>,
     /// The closed loop's acceleration at `u = 0`.
-    pub qdd: Coordinates<NM>,
+    pub qdd: Coordinates<NB, NM>,
 }
 
 /// The closed loop at `u = 0` linearised at the evaluation's state. `basis` holds the
-/// null-space basis `N` in its first `NM - 2` columns, zeros after.
-pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>) -> Result<JointLinearization<NM>> {
+/// null-space basis `N` in its first `NM - NT` columns, zeros after.
+pub(crate) fn joint_linearization<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(e: &Evaluation<M, NB, NT, NM>, basis: &SMatrix<f64, NM, NM>) -> Result<JointLinearization<NB, NM>> {
     let (model, data, state) = (e.model, e.data, e.state);
     let singular = || Error::Diverged { time: e.time, cause: "H_b - H_bm Gamma is singular".into() };
     let jp = e.arm.pinv;
@@ -103,15 +95,15 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
     let gamma = jp * data.j_b;
     let hc_inv = (data.h_b - data.h_bm * gamma).try_inverse().ok_or_else(singular)?;
     let f_b = model.base_spring_force(state, e.mount) + data.c_b;
-    let (stiffness, damping_b) = (inertial_axes(e.mount, &model.stiffness), inertial_axes(e.mount, &model.damping));
+    let (stiffness, damping_b) = model.springs_in_inertial_axes(e.mount);
     let h = hc_inv * (data.h_bm * a + f_b);
     let mass = MassMatrixFactor::new(data)?;
     let damping = |qd_arm: &SVector<f64, NM>| -e.gains.joint_damping.component_mul(qd_arm);
-    let y = mass.solve(&Coordinates { base: Vector3::zeros(), arm: damping(&state.qd.arm) });
-    let jacobians = BodyJacobians::new(data);
+    let y = mass.solve(&Coordinates { base: SVector::zeros(), arm: damping(&state.qd.arm) });
+    let cache = model.tangent_cache(data);
 
-    let tangent = |dq: &Coordinates<NM>, dqd: &Coordinates<NM>| -> Coordinates<NM> {
-        let t = terms_tangent(model, data, &jacobians, &state.qd, dq, dqd);
+    let tangent = |dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>| -> Coordinates<NB, NM> {
+        let t = model.terms_tangent(data, &cache, &state.qd, dq, dqd);
         let d_gram = t.j_m * data.j_m.transpose() + data.j_m * t.j_m.transpose();
         let d_jp = t.j_m.transpose() * gram_inv - jp * d_gram * gram_inv;
         let d_r = -(t.tip_velocity * e.gains.kd) - t.tip * e.gains.kp - t.jdot_qd;
@@ -128,14 +120,9 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
 
     let qdd = Coordinates { base: y.base - h, arm: a + gamma * h + y.arm };
     let mut out = JointLinearization { a21: QBlocks::zeros(), a22: QBlocks::zeros(), b_base: SMatrix::zeros(), b_arm: SMatrix::zeros(), qdd };
-    let zero = Coordinates::<NM>::zeros();
-    for j in 0..3 + NM {
-        let mut unit = zero;
-        if j < 3 {
-            unit.base[j] = 1.0;
-        } else {
-            unit.arm[j - 3] = 1.0;
-        }
+    let zero = Coordinates::<NB, NM>::zeros();
+    for j in 0..NB + NM {
+        let unit = Coordinates::unit(j);
         out.a21.set_column(j, &tangent(&unit, &zero));
         out.a22.set_column(j, &tangent(&zero, &unit));
     }
@@ -148,18 +135,18 @@ pub(crate) fn joint_linearization<const NM: usize>(e: &Evaluation<NM>, basis: &S
 /// [`joint_linearization`] and the change of coordinates [`task_coordinates`] at `state`
 /// tracking `reference`, for analysis and tests: fills `data` with the terms at `state`.
 /// `basis` as in [`joint_linearization`].
-pub fn closed_loop_jacobians<const NM: usize>(
-    model: &Model<NM>,
-    data: &mut Data<NM>,
-    state: &State<NM>,
-    reference: &TaskPoint,
+pub fn closed_loop_jacobians<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(
+    model: &M,
+    data: &mut DataOf<M, NB, NT, NM>,
+    state: &State<NB, NM>,
+    reference: &TaskPoint<NT>,
     gains: &GainParams,
     basis: &SMatrix<f64, NM, NM>,
-) -> Result<(JointLinearization<NM>, QBlocks<NM>, QBlocks<NM>)> {
+) -> Result<(JointLinearization<NB, NM>, QBlocks<NB, NM>, QBlocks<NB, NM>)> {
     let task_gains = Gains::new(gains)?;
-    compute_all_terms(model, data, state);
+    model.compute_all_terms(data, state);
     let (xdd_r, arm, a) = task_step(data, reference, &task_gains, ControllerConfig::default().kinematic_floor, 0.0)?;
-    let mount = Mount::FIXED;
+    let mount = M::Mount::FIXED;
     let (deflection, deflection_rate) = mount.deflection(state);
     let e = Evaluation { model, data, state, mount: &mount, deflection, deflection_rate, reference, time: 0.0, gains: &task_gains, arm: &arm, xdd_r, task_acceleration: a };
     let (t, t_inv) = task_coordinates(&e, basis);
@@ -168,27 +155,30 @@ pub fn closed_loop_jacobians<const NM: usize>(
 
 /// The change of coordinates `z_q = Tq q`, `Tq = [[I, 0], [J_b, J_m], [0, N^T]]` (so
 /// `z_q = (q_b, e, phi)` to first order), and its inverse `[[I, 0], [-Gamma, [J_m^+ N]]]`.
-pub(crate) fn task_coordinates<const NM: usize>(e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>) -> (QBlocks<NM>, QBlocks<NM>) {
+pub(crate) fn task_coordinates<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(e: &Evaluation<M, NB, NT, NM>, basis: &SMatrix<f64, NM, NM>) -> (QBlocks<NB, NM>, QBlocks<NB, NM>) {
     let mut forward = QBlocks::zeros();
-    forward.bb = Matrix3::identity();
+    forward.bb = SMatrix::identity();
     let mut inverse = forward;
-    for c in 0..3 {
-        forward.mb[(0, c)] = e.data.j_b[(0, c)];
-        forward.mb[(1, c)] = e.data.j_b[(1, c)];
+    for c in 0..NB {
+        for r in 0..NT {
+            forward.mb[(r, c)] = e.data.j_b[(r, c)];
+        }
     }
     for c in 0..NM {
-        forward.mm[(0, c)] = e.data.j_m[(0, c)];
-        forward.mm[(1, c)] = e.data.j_m[(1, c)];
-        for k in 0..NM - 2 {
-            forward.mm[(2 + k, c)] = basis[(c, k)];
+        for r in 0..NT {
+            forward.mm[(r, c)] = e.data.j_m[(r, c)];
+        }
+        for k in 0..NM - NT {
+            forward.mm[(NT + k, c)] = basis[(c, k)];
         }
     }
     inverse.mb = -(e.arm.pinv * e.data.j_b);
     for r in 0..NM {
-        inverse.mm[(r, 0)] = e.arm.pinv[(r, 0)];
-        inverse.mm[(r, 1)] = e.arm.pinv[(r, 1)];
-        for k in 0..NM - 2 {
-            inverse.mm[(r, 2 + k)] = basis[(r, k)];
+        for c in 0..NT {
+            inverse.mm[(r, c)] = e.arm.pinv[(r, c)];
+        }
+        for k in 0..NM - NT {
+            inverse.mm[(r, NT + k)] = basis[(r, k)];
         }
     }
     (forward, inverse)
@@ -198,13 +188,13 @@ pub(crate) fn task_coordinates<const NM: usize>(e: &Evaluation<NM>, basis: &SMat
 /// `B_z = T B`, `T = blockdiag(Tq, Tq)`, `Q = blockdiag(K_b, 0, q_phi I, H_b, 0, q_phidot I)`,
 /// `R = r I`, and the drift `c` that makes `zdot = A_z z + B_z u + c` exact at `z` (the
 /// evaluation's coordinates).
-pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, gains: &CoupledGains, z: &SVector<f64, MAX_Z>) -> Result<CoupledSystem> {
+pub(crate) fn coupled_system<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(e: &Evaluation<M, NB, NT, NM>, basis: &SMatrix<f64, NM, NM>, gains: &CoupledGains, z: &SVector<f64, MAX_Z>) -> Result<CoupledSystem> {
     let lin = joint_linearization(e, basis)?;
     let (t, t_inv) = task_coordinates(e, basis);
     let f = t.mul(&lin.a21).mul(&t_inv);
     let g = t.mul(&lin.a22).mul(&t_inv);
-    let nq = 3 + NM;
-    let inputs = NM - 2;
+    let nq = NB + NM;
+    let inputs = NM - NT;
     let mut sys = CoupledSystem { dim: 2 * nq, inputs, a: SMatrix::zeros(), b: SMatrix::zeros(), q: SMatrix::zeros(), r: gains.input_weight, drift: SVector::zeros() };
     for i in 0..nq {
         sys.a[(i, nq + i)] = 1.0;
@@ -214,16 +204,16 @@ pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatri
     // B_z's lower half: Tq B_q, base rows unchanged.
     let b_arm = t.mb * lin.b_base + t.mm * lin.b_arm;
     for k in 0..inputs.min(MAX_U) {
-        for r in 0..3 {
+        for r in 0..NB {
             sys.b[(nq + r, k)] = lin.b_base[(r, k)];
         }
         for r in 0..NM {
-            sys.b[(nq + 3 + r, k)] = b_arm[(r, k)];
+            sys.b[(nq + NB + r, k)] = b_arm[(r, k)];
         }
     }
-    let stiffness = inertial_axes(e.mount, &e.model.stiffness);
-    for i in 0..3 {
-        for j in 0..3 {
+    let (stiffness, _) = e.model.springs_in_inertial_axes(e.mount);
+    for i in 0..NB {
+        for j in 0..NB {
             sys.q[(i, j)] = stiffness[(i, j)];
             sys.q[(nq + i, nq + j)] = e.data.h_b[(i, j)];
         }
@@ -233,17 +223,18 @@ pub(crate) fn coupled_system<const NM: usize>(e: &Evaluation<NM>, basis: &SMatri
     // mostly the reaction of the reference's own acceleration on the base and the self-motion.
     let tip_acceleration = e.data.j_b * lin.qdd.base + e.data.j_m * lin.qdd.arm + e.data.jdot_qd - e.reference.acceleration;
     let mut zdd = SVector::<f64, MAX_Z>::zeros();
-    zdd.fixed_rows_mut::<3>(0).copy_from(&lin.qdd.base);
-    zdd.fixed_rows_mut::<2>(3).copy_from(&tip_acceleration);
+    zdd.fixed_rows_mut::<NB>(0).copy_from(&lin.qdd.base);
+    zdd.fixed_rows_mut::<NT>(NB).copy_from(&tip_acceleration);
     for k in 0..inputs {
-        zdd[5 + k] = basis.column(k).dot(&lin.qdd.arm);
+        zdd[NB + NT + k] = basis.column(k).dot(&lin.qdd.arm);
     }
     for r in 0..nq {
         sys.drift[nq + r] = zdd[r] - (0..2 * nq).map(|c| sys.a[(nq + r, c)] * z[c]).sum::<f64>();
     }
     for k in 0..inputs {
-        sys.q[(5 + k, 5 + k)] = gains.posture_weight;
-        sys.q[(nq + 5 + k, nq + 5 + k)] = gains.posture_rate_weight;
+        let i = NB + NT + k;
+        sys.q[(i, i)] = gains.posture_weight;
+        sys.q[(nq + i, nq + i)] = gains.posture_rate_weight;
     }
     Ok(sys)
 }

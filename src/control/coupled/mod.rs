@@ -16,11 +16,11 @@
 //! and re-orthonormalised), so `phi`, `P` and the gain mean the same from one step to the
 //! next. The linearisation and the Riccati solution are refreshed every
 //! `coupled_refresh_period` seconds of the controller's clock; in between the gain is held
-//! and `z` is evaluated at every step. Sizes: the Riccati problem has `N = 2 (3 + N_m)`
-//! states and `N_m - 2` inputs, which stable Rust cannot derive from `N_m` in a type, so the
-//! law stores its matrices padded to the largest arm ([`MAX_Z`], [`MAX_U`]) and dispatches
-//! once per refresh to the exact fixed-size solver ([`crate::linalg::care`]): padding costs copies,
-//! never cubic work.
+//! and `z` is evaluated at every step. Sizes: the Riccati problem has `N = 2 (N_b + N_m)`
+//! states and `N_m - N_t` inputs, which stable Rust cannot derive from the sizes in a type,
+//! so the law stores its matrices padded to the largest system ([`MAX_Z`], [`MAX_U`]) and
+//! dispatches once per refresh to the exact fixed-size solver ([`crate::linalg::care`]):
+//! padding costs copies, never cubic work.
 
 pub mod linearize;
 
@@ -30,9 +30,9 @@ use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig, Evaluation};
 use crate::linalg::care::{Care, CareTracker};
 use crate::error::{Error, Result};
-use crate::multibody::Model;
-use crate::params::GainParams;
 use crate::linalg::riccati::RiccatiStats;
+use crate::multibody::{MountFrame, Multibody};
+use crate::params::GainParams;
 use crate::MAX_ARM_LINKS;
 
 pub const INFO: LawInfo = LawInfo {
@@ -46,9 +46,9 @@ pub const INFO: LawInfo = LawInfo {
     relative_step_cost: 2.0,
 };
 
-/// Largest `z`: `2 (3 + N_m)` for the largest arm.
+/// Largest `z`: `2 (N_b + N_m)` for the largest system.
 pub const MAX_Z: usize = 2 * (3 + MAX_ARM_LINKS);
-/// Largest number of inputs: `N_m - 2` for the largest arm.
+/// Largest number of inputs: `N_m - N_t` for the largest system.
 pub const MAX_U: usize = MAX_ARM_LINKS - 2;
 
 /// The coupled law's own gains (see `GainParams` for their units and defaults).
@@ -76,9 +76,9 @@ impl CoupledGains {
 /// `z^T Q z + r u^T u`, in the leading `dim x dim` (and `dim x inputs`) blocks of padded matrices.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CoupledSystem {
-    /// `2 (3 + N_m)`.
+    /// `2 (N_b + N_m)`.
     pub dim: usize,
-    /// `N_m - 2`.
+    /// `N_m - N_t`.
     pub inputs: usize,
     pub a: SMatrix<f64, MAX_Z, MAX_Z>,
     pub b: SMatrix<f64, MAX_Z, MAX_U>,
@@ -111,22 +111,23 @@ enum SizedTracker {
     Z18(CareTracker<18>),
 }
 
-/// Runs `$body` with `$n`, `$u`, `$n2` the problem's size, inputs and Hamiltonian size for an
-/// arm of `$links` links, and `$variant` the matching [`SizedTracker`] constructor.
+/// Runs `$body` with `$n`, `$u`, `$n2` the problem's size, inputs and Hamiltonian size for a
+/// problem of `$dim` states and `$inputs` inputs, and `$variant` the matching
+/// [`SizedTracker`] constructor.
 macro_rules! with_problem_size {
-    ($links:expr, $n:ident, $u:ident, $n2:ident, $variant:ident => $body:expr) => {
-        with_problem_size!(@arms $links, $n, $u, $n2, $variant, $body, (3, 12, 1, 24, Z12), (4, 14, 2, 28, Z14), (5, 16, 3, 32, Z16), (6, 18, 4, 36, Z18))
+    ($dim:expr, $inputs:expr, $n:ident, $u:ident, $n2:ident, $variant:ident => $body:expr) => {
+        with_problem_size!(@arms ($dim, $inputs), $n, $u, $n2, $variant, $body, (12, 1, 24, Z12), (14, 2, 28, Z14), (16, 3, 32, Z16), (18, 4, 36, Z18))
     };
-    (@arms $links:expr, $n:ident, $u:ident, $n2:ident, $variant:ident, $body:expr, $(($arm:literal, $nv:literal, $uv:literal, $n2v:literal, $v:ident)),*) => {
-        match $links {
-            $($arm => {
+    (@arms $size:expr, $n:ident, $u:ident, $n2:ident, $variant:ident, $body:expr, $(($nv:literal, $uv:literal, $n2v:literal, $v:ident)),*) => {
+        match $size {
+            $(($nv, $uv) => {
                 const $n: usize = $nv;
                 const $u: usize = $uv;
                 const $n2: usize = $n2v;
                 use SizedTracker::$v as $variant;
                 $body
             })*
-            n => Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of 3 to {MAX_ARM_LINKS} links, not {n}") }),
+            (n, u) => Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law has no solver for {n} states and {u} inputs") }),
         }
     };
 }
@@ -166,8 +167,8 @@ impl SizedTracker {
 /// and returns the gain `K = R^-1 B^T P` and the feedforward of `sys.drift` (times
 /// `feedforward_scale`), padded. On an error the slot is left empty, so the next refresh
 /// starts cold.
-fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, links: usize, tolerance: f64, extrapolation: f64, feedforward_scale: f64) -> Result<(SMatrix<f64, MAX_U, MAX_Z>, SVector<f64, MAX_U>)> {
-    with_problem_size!(links, N, U, N2, Variant => {
+fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, tolerance: f64, extrapolation: f64, feedforward_scale: f64) -> Result<(SMatrix<f64, MAX_U, MAX_Z>, SVector<f64, MAX_U>)> {
+    with_problem_size!(sys.dim, sys.inputs, N, U, N2, Variant => {
         let care = sys.care::<N, U>();
         let tracker = match slot.take() {
             Some(Variant(mut t)) => {
@@ -192,10 +193,10 @@ fn solve_riccati(slot: &mut Option<SizedTracker>, sys: &CoupledSystem, links: us
 
 /// The coupled law's gains and state.
 #[derive(Debug, Clone)]
-pub struct Coupled<const NM: usize> {
+pub struct Coupled<const NB: usize, const NT: usize, const NM: usize> {
     gains: CoupledGains,
     tolerance: f64,
-    /// Orthonormal basis of the null space of `J_m` in the first `NM - 2` columns, zeros after.
+    /// Orthonormal basis of the null space of `J_m` in the first `NM - NT` columns, zeros after.
     basis: Option<SMatrix<f64, NM, NM>>,
     /// `q_m0`, the arm angles at the first evaluation: the posture `phi` measures from.
     anchor: Option<SVector<f64, NM>>,
@@ -205,7 +206,7 @@ pub struct Coupled<const NM: usize> {
     refreshes: u64,
     /// The last linearisation.
     system: CoupledSystem,
-    /// `K = R^-1 B^T P` in the first `NM - 2` rows.
+    /// `K = R^-1 B^T P` in the first `NM - NT` rows.
     gain: SMatrix<f64, MAX_U, MAX_Z>,
     /// `u_ff = R^-1 B^T (A - B K)^-T P c`, held like the gain.
     feedforward: SVector<f64, MAX_U>,
@@ -227,12 +228,15 @@ const MAX_EXTRAPOLATION: f64 = 2.0;
 /// null space (a jump, not a step): the basis is then rebuilt and the Riccati solution cold.
 const CONTINUATION_FLOOR: f64 = 0.5;
 
-impl<const NM: usize> Coupled<NM> {
-    pub fn new(model: &Model<NM>, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
+    pub fn new<M: Multibody<NB, NT, NM>>(model: &M, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
         require_positive_stiffness(model, Law::Coupled)?;
-        if !(3..=MAX_ARM_LINKS).contains(&NM) {
-            return Err(Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of 3 to {MAX_ARM_LINKS} links, not {NM}") });
-        }
+        let (dim, inputs) = (2 * (NB + NM), NM.saturating_sub(NT));
+        let solvable: Result<()> = with_problem_size!(dim, inputs, N, U, N2, Variant => {
+            let _ = (N, U, N2, Variant);
+            Ok(())
+        });
+        solvable.map_err(|_| Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of {} to {MAX_ARM_LINKS} links, not {NM}", NT + 1) })?;
         Ok(Coupled {
             gains: CoupledGains::new(gains),
             tolerance: config.riccati_tolerance * TOLERANCE_FACTOR,
@@ -252,7 +256,7 @@ impl<const NM: usize> Coupled<NM> {
         &self.gains
     }
 
-    /// The null-space basis in use (first `NM - 2` columns).
+    /// The null-space basis in use (first `NM - NT` columns).
     pub fn basis(&self) -> Option<&SMatrix<f64, NM, NM>> {
         self.basis.as_ref()
     }
@@ -271,12 +275,12 @@ impl<const NM: usize> Coupled<NM> {
         self.riccati.as_ref().map(SizedTracker::padded_solution)
     }
 
-    /// The gain `K` in use, `u = u_ff - K z` (first `NM - 2` rows, first `dim` columns).
+    /// The gain `K` in use, `u = u_ff - K z` (first `NM - NT` rows, first `dim` columns).
     pub fn gain(&self) -> &SMatrix<f64, MAX_U, MAX_Z> {
         &self.gain
     }
 
-    /// The drift feedforward `u_ff` in use (first `NM - 2` entries).
+    /// The drift feedforward `u_ff` in use (first `NM - NT` entries).
     pub fn feedforward(&self) -> &SVector<f64, MAX_U> {
         &self.feedforward
     }
@@ -300,42 +304,42 @@ impl<const NM: usize> Coupled<NM> {
     fn update_basis(&mut self, s: &SMatrix<f64, NM, NM>) -> bool {
         if let Some(previous) = &self.basis {
             let mut next = s * previous;
-            if orthonormalize_columns(&mut next, NM - 2, CONTINUATION_FLOOR) {
+            if orthonormalize_columns(&mut next, NM - NT, CONTINUATION_FLOOR) {
                 self.basis = Some(next);
                 return false;
             }
         }
-        self.basis = Some(null_space_basis(s));
+        self.basis = Some(null_space_basis(s, NM - NT));
         true
     }
 
     /// `z = (q_b, e, phi, qd_b, edot, phidot)` at the evaluation, padded; `q_b` and `qd_b` are
     /// the deflection from the mount and its rate, in the inertial axes (`q_b` itself on the
     /// fixed mount).
-    fn coordinates(&self, e: &Evaluation<NM>, basis: &SMatrix<f64, NM, NM>, anchor: &SVector<f64, NM>) -> SVector<f64, MAX_Z> {
-        let nq = 3 + NM;
+    fn coordinates<M: Multibody<NB, NT, NM>>(&self, e: &Evaluation<M, NB, NT, NM>, basis: &SMatrix<f64, NM, NM>, anchor: &SVector<f64, NM>) -> SVector<f64, MAX_Z> {
+        let nq = NB + NM;
         let mut z = SVector::<f64, MAX_Z>::zeros();
         let error = e.data.tip - e.reference.position;
         let error_rate = e.data.tip_velocity - e.reference.velocity;
         let posture = e.state.q.arm - anchor;
-        let (deflection, rate) = (e.state.q.base - e.mount.pose, e.state.qd.base - e.mount.velocity);
-        for i in 0..3 {
+        let (deflection, rate) = e.mount.inertial_deflection(e.state);
+        for i in 0..NB {
             z[i] = deflection[i];
             z[nq + i] = rate[i];
         }
-        for i in 0..2 {
-            z[3 + i] = error[i];
-            z[nq + 3 + i] = error_rate[i];
+        for i in 0..NT {
+            z[NB + i] = error[i];
+            z[nq + NB + i] = error_rate[i];
         }
-        for k in 0..NM - 2 {
-            z[5 + k] = basis.column(k).dot(&posture);
-            z[nq + 5 + k] = basis.column(k).dot(&e.state.qd.arm);
+        for k in 0..NM - NT {
+            z[NB + NT + k] = basis.column(k).dot(&posture);
+            z[nq + NB + NT + k] = basis.column(k).dot(&e.state.qd.arm);
         }
         z
     }
 
     /// The null-space acceleration `xi = N u`, `u = u_ff - K z`, re-linearising when due.
-    pub(crate) fn xi(&mut self, e: &Evaluation<NM>) -> Result<SVector<f64, NM>> {
+    pub(crate) fn xi<M: Multibody<NB, NT, NM>>(&mut self, e: &Evaluation<M, NB, NT, NM>) -> Result<SVector<f64, NM>> {
         if self.update_basis(&e.arm.projector) {
             // A new basis changes the meaning of z: the held gain and P no longer apply.
             self.riccati = None;
@@ -367,7 +371,7 @@ impl<const NM: usize> Coupled<NM> {
                 }
                 _ => 0.0,
             };
-            (self.gain, self.feedforward) = solve_riccati(&mut self.riccati, &system, NM, self.tolerance, extrapolation.min(MAX_EXTRAPOLATION), self.gains.feedforward)?;
+            (self.gain, self.feedforward) = solve_riccati(&mut self.riccati, &system, self.tolerance, extrapolation.min(MAX_EXTRAPOLATION), self.gains.feedforward)?;
             self.system = system;
             self.previous_refresh = self.last_refresh;
             self.last_refresh = Some(e.time);
@@ -376,7 +380,7 @@ impl<const NM: usize> Coupled<NM> {
         let z = self.coordinates(e, &basis, &anchor);
         let u = self.feedforward - self.gain * z;
         let mut xi = SVector::<f64, NM>::zeros();
-        for k in 0..NM - 2 {
+        for k in 0..NM - NT {
             xi += basis.column(k) * u[k];
         }
         Ok(xi)
@@ -421,7 +425,7 @@ impl<const NM: usize> Coupled<NM> {
             *slot = known.then_some(t);
         }
         self.refreshes = input.take_u64()?;
-        let mut system = CoupledSystem { dim: 2 * (3 + NM), inputs: NM - 2, ..CoupledSystem::zeros() };
+        let mut system = CoupledSystem { dim: 2 * (NB + NM), inputs: NM - NT, ..CoupledSystem::zeros() };
         input.take_into(system.a.as_mut_slice())?;
         input.take_into(system.b.as_mut_slice())?;
         input.take_into(system.q.as_mut_slice())?;
@@ -431,7 +435,7 @@ impl<const NM: usize> Coupled<NM> {
         input.take_into(self.gain.as_mut_slice())?;
         input.take_into(self.feedforward.as_mut_slice())?;
         self.riccati = if input.take_bool()? {
-            Some(with_problem_size!(NM, N, U, N2, Variant => {
+            Some(with_problem_size!(2 * (NB + NM), NM - NT, N, U, N2, Variant => {
                 let _ = (U, N2);
                 Ok::<_, Error>(Variant(CareTracker::<N>::import_plain(input)?))
             })?)
@@ -460,12 +464,12 @@ fn orthonormalize_columns<const NM: usize>(m: &mut SMatrix<f64, NM, NM>, count: 
     true
 }
 
-/// An orthonormal basis of the range of the projector `s` (rank `NM - 2`): Gram-Schmidt over
-/// its columns, longest remaining first; zeros after the first `NM - 2` columns.
-fn null_space_basis<const NM: usize>(s: &SMatrix<f64, NM, NM>) -> SMatrix<f64, NM, NM> {
+/// An orthonormal basis of the range of the projector `s` (of rank `rank`): Gram-Schmidt over
+/// its columns, longest remaining first; zeros after the first `rank` columns.
+fn null_space_basis<const NM: usize>(s: &SMatrix<f64, NM, NM>, rank: usize) -> SMatrix<f64, NM, NM> {
     let mut remaining = *s;
     let mut basis = SMatrix::<f64, NM, NM>::zeros();
-    for k in 0..NM.saturating_sub(2) {
+    for k in 0..rank {
         let (best, _) = (0..NM).map(|c| (c, remaining.column(c).norm())).fold((0, -1.0), |acc, x| if x.1 > acc.1 { x } else { acc });
         let v = remaining.column(best).normalize();
         basis.set_column(k, &v);

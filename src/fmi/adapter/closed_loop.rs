@@ -1,19 +1,20 @@
-//! The closed loop: `Simulation<NM, Reference>` from the one builder `scenario::closed_loop`,
+//! The closed loop: `PlanarSimulation<NM, Reference>` from the one builder `scenario::closed_loop`,
 //! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
 //! check, same configuration), so an FMU run and a native run take the same steps.
 
 use crate::error::{Error, Result};
-use crate::multibody::{Model, Mount};
+use crate::multibody::planar::{Model, Mount};
+use crate::multibody::MountFrame;
 use crate::sim::scenario::{self, LoopStart};
-use crate::sim::Simulation;
+use crate::sim::PlanarSimulation;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{FlatState, RunMetricSignals, Signals};
-use super::{export_mount, figure_eight, import_mount, reach_check_end, split_step, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, reach_check_end, split_step, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<const NM: usize> {
-    pub sim: Simulation<NM, Reference>,
+    pub sim: PlanarSimulation<NM, Reference>,
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
     applied_mount: Mount,
@@ -35,8 +36,8 @@ impl<const NM: usize> ClosedLoopRun<NM> {
                 (Reference::External(signals.reference), None)
             }
         };
-        let start = LoopStart { start_time, base_deflection: run.initial_base_deflection, mount: signals.mount, check_reach_until, energy_checkpoints: &[] };
-        let mut sim = scenario::closed_loop(&run, params.law, config, reference, start)?;
+        let start = LoopStart { start_time, base_deflection: &run.initial_base_deflection, mount: signals.mount, check_reach_until, energy_checkpoints: &[] };
+        let mut sim = scenario::closed_loop::<Model<NM>, _, 3, 2, NM>(&run, params.law, config, reference, start)?;
         // Only a non-zero force re-evaluates the initial state, so a run without one is
         // bitwise the native run.
         if signals.base_force != nalgebra::Vector3::zeros() {
@@ -92,7 +93,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
 
     fn export_plain(&self, out: &mut Vec<f64>) {
         self.sim.trajectory().export_plain(out);
-        export_mount(&self.applied_mount, out);
+        self.applied_mount.export_plain(out);
         self.sim.export_plain(out);
     }
 
@@ -100,7 +101,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         let mut reference = *self.sim.trajectory();
         reference.import_plain(input)?;
         *self.sim.trajectory_mut() = reference;
-        self.applied_mount = import_mount(input)?;
+        self.applied_mount = Mount::import_plain(input)?;
         self.sim.import_plain(input)?;
         if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
             return Err(Error::NonFinite { name: "saved simulation state".into() });

@@ -5,23 +5,24 @@
 //! a Gauss-Seidel master that steps the controller before the plant reproduces the closed
 //! loop exactly, whose torque is also computed at `t` and held over `[t, t + h]`.
 
-use crate::control::{ControlOutput, Controller};
+use crate::control::{ControlOutput, PlanarController};
 use crate::error::{Error, Result};
-use crate::multibody::{Data, Model, Mount, State};
+use crate::multibody::planar::{Data, Model, Mount, State};
+use crate::multibody::MountFrame;
 use crate::sim::scenario::sim_config;
 use crate::sim::{check_reach, SimConfig};
 use crate::state_io::{PlainSink, PlainSource};
 use crate::sim::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
-use super::{export_mount, figure_eight, import_mount, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<const NM: usize> {
     /// The controller's own model of the system (may differ from the plant's).
     model: Model<NM>,
     data: Data<NM>,
-    controller: Controller<NM>,
+    controller: PlanarController<NM>,
     reference: Reference,
     /// The measured state, as last set.
     measured: State<NM>,
@@ -35,7 +36,7 @@ pub struct ControllerRun<const NM: usize> {
     sample_time: f64,
     /// The inputs changed since the held output was computed.
     stale: bool,
-    output: ControlOutput<NM>,
+    output: ControlOutput<3, 2, NM>,
     /// The reference of the held output as the trajectory gives it (mount frame).
     sampled_reference: TaskPoint,
 }
@@ -60,7 +61,7 @@ impl<const NM: usize> ControllerRun<NM> {
                 Reference::External(signals.reference)
             }
         };
-        let controller = Controller::new(&model, params.law, &run.gains, config.controller)?;
+        let controller = PlanarController::new(&model, params.law, &run.gains, config.controller)?;
         let mut run = ControllerRun {
             model,
             data: Data::new(),
@@ -142,7 +143,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             out.put_all(c.base.as_slice());
             out.put_all(c.arm.as_slice());
         }
-        export_mount(&self.mount, out);
+        self.mount.export_plain(out);
         out.put(self.mount_time);
         for v in [&self.sampled_reference.position, &self.sampled_reference.velocity, &self.sampled_reference.acceleration] {
             out.put_all(v.as_slice());
@@ -160,7 +161,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             input.take_into(c.base.as_mut_slice())?;
             input.take_into(c.arm.as_mut_slice())?;
         }
-        self.mount = import_mount(input)?;
+        self.mount = Mount::import_plain(input)?;
         self.mount_time = input.take()?;
         for v in [&mut self.sampled_reference.position, &mut self.sampled_reference.velocity, &mut self.sampled_reference.acceleration] {
             input.take_into(v.as_mut_slice())?;

@@ -16,7 +16,7 @@ use nalgebra::Vector2;
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::multibody::{Model, Mount};
+use crate::multibody::planar::{Model, Mount};
 use crate::params::{RunParams, StationParams};
 use crate::sim::scenario::{initial_state, start_tip};
 use crate::sim::next_grid_point;
@@ -112,7 +112,7 @@ impl Reference {
         let restored = if tag == 0.0 {
             let mut n = [0.0; 5];
             input.take_into(&mut n)?;
-            let params = crate::params::FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4] };
+            let params = crate::params::FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4], tilt: 0.0 };
             Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params)?)
         } else if tag == 1.0 {
             let mut n = [0.0; 6];
@@ -133,20 +133,6 @@ impl Reference {
     }
 }
 
-pub fn export_mount(mount: &Mount, out: &mut impl PlainSink) {
-    out.put_all(mount.pose.as_slice());
-    out.put_all(mount.velocity.as_slice());
-}
-
-pub fn import_mount(input: &mut PlainSource) -> Result<Mount> {
-    let mut mount = Mount::FIXED;
-    input.take_into(mount.pose.as_mut_slice())?;
-    input.take_into(mount.velocity.as_mut_slice())?;
-    if !mount.is_finite() {
-        return Err(Error::NonFinite { name: "saved mount".into() });
-    }
-    Ok(mount)
-}
 
 /// Every parameter of every kind. `run.duration` is unused (the master sets the time span).
 #[derive(Debug, Clone, PartialEq)]
@@ -196,8 +182,8 @@ pub fn start_signals(params: &FmuParams) -> Result<Signals> {
     let run = params.validated_run()?;
     with_arm_links!(run.system.arm_links(), NM => {
         let controller_model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
-        let initial = initial_state::<NM>(&run, run.initial_base_deflection, &Mount::FIXED);
-        Ok(Signals::start(FlatState::from_state(&initial), start_tip(&run, &controller_model)))
+        let initial = initial_state::<Mount, 3, NM>(&run, &run.initial_base_deflection, &Mount::FIXED)?;
+        Ok(Signals::start(FlatState::from_state(&initial), start_tip(&run, &controller_model)?))
     })
 }
 
@@ -212,7 +198,7 @@ pub fn reach_check_end(run: &RunParams, start_time: f64, stop_time: Option<f64>,
 /// The internal figure-eight: centred on the tip at the initial arm angles as `model` (the
 /// controller's) sees it, in the mount's frame.
 pub fn figure_eight<const NM: usize>(run: &RunParams, model: &Model<NM>) -> Result<Reference> {
-    Ok(Reference::FigureEight(FigureEight::new(start_tip(run, model), run.trajectory)?))
+    Ok(Reference::FigureEight(FigureEight::new(start_tip(run, model)?, run.trajectory)?))
 }
 
 /// A kind's model while it runs, whatever the arm size: what the generic FMI layer needs.

@@ -5,17 +5,18 @@
 //! (the reaction and the mount force feel it at once, the state does not).
 
 use crate::error::{Error, Result};
-use crate::multibody::Mount;
-use crate::sim::plant::{Plant, PlantInputs};
+use crate::multibody::planar::{Model, Mount};
+use crate::multibody::MountFrame;
+use crate::sim::plant::{PlanarPlant, PlantInputs};
 use crate::sim::scenario;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{FlatState, Signals};
-use super::{export_mount, import_mount, split_step, FmuParams, Running};
+use super::{split_step, FmuParams, Running};
 
 #[derive(Debug, Clone)]
 pub struct PlantRun<const NM: usize> {
-    plant: Plant<NM>,
+    plant: PlanarPlant<NM>,
     dt: f64,
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
@@ -26,7 +27,7 @@ impl<const NM: usize> PlantRun<NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
         let run = params.validated_run()?;
         let config = scenario::sim_config(&run);
-        let mut plant = scenario::plant::<NM>(&run, start_time, &signals.mount, &config)?;
+        let mut plant = scenario::plant::<Model<NM>, 3, 2, NM>(&run, start_time, &signals.mount, &config)?;
         plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount: signals.mount })?;
         plant.outputs()?;
         Ok(PlantRun { plant, dt: run.dt, applied_mount: signals.mount })
@@ -62,12 +63,12 @@ impl<const NM: usize> Running for PlantRun<NM> {
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {
-        export_mount(&self.applied_mount, out);
+        self.applied_mount.export_plain(out);
         self.plant.export_plain(out);
     }
 
     fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
-        self.applied_mount = import_mount(input)?;
+        self.applied_mount = Mount::import_plain(input)?;
         self.plant.import_plain(input)?;
         if !self.plant.state().is_finite() || !self.plant.time().is_finite() {
             return Err(Error::NonFinite { name: "saved plant state".into() });

@@ -1,16 +1,16 @@
 //! Exact directional derivatives of the planar chain's terms: the tangent of what
-//! [`compute_all_terms`](crate::multibody::compute_all_terms) fills (`tip`, `H`, `C`, `J`,
+//! [`compute_all_terms`](super::compute_all_terms) fills (`tip`, `H`, `C`, `J`,
 //! `Jdot qd`, the tip velocity) along a direction `(dq, dqd)` of the state.
 //!
 //! Forward-mode differentiation written out for the chain, step for step beside
-//! [`crate::multibody`]: every body axis turns with its absolute angle, so
+//! [`super`]: every body axis turns with its absolute angle, so
 //! `d axis = perp(axis) d angle`, points move with the axes before them, and the Jacobian
 //! columns `perp(p - joint)` move with the points. No finite differences: the results are
 //! exact to rounding (the tests compare them with central differences of the model).
 
 use nalgebra::{Matrix2x3, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
-use crate::multibody::{body_rates, perp, point_jacobian, Coordinates, Data, Model};
+use super::{body_rates, perp, point_jacobian, Coordinates, Data, Model, N_B, N_T};
 
 /// The Jacobians of every body's centre of mass at one configuration, computed once and
 /// shared by the tangents of all directions.
@@ -22,28 +22,16 @@ pub struct BodyJacobians<const NM: usize> {
 }
 
 impl<const NM: usize> BodyJacobians<NM> {
-    /// From `data` after [`compute_all_terms`](crate::multibody::compute_all_terms).
+    /// From `data` after [`compute_all_terms`](super::compute_all_terms).
     pub fn new(data: &Data<NM>) -> Self {
-        BodyJacobians { base: point_jacobian(data, data.base_com, 0), links: std::array::from_fn(|k| point_jacobian(data, data.link_com[k], k + 1)) }
+        BodyJacobians { base: point_jacobian(data, data.kinematics.base_com, 0), links: std::array::from_fn(|k| point_jacobian(data, data.kinematics.link_com[k], k + 1)) }
     }
 }
 
-/// The derivative of each term of [`Data`] along one direction of the state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TermsTangent<const NM: usize> {
-    pub tip: Vector2<f64>,
-    pub tip_velocity: Vector2<f64>,
-    pub h_b: Matrix3<f64>,
-    pub h_bm: SMatrix<f64, 3, NM>,
-    pub h_m: SMatrix<f64, NM, NM>,
-    pub c_b: Vector3<f64>,
-    pub c_m: SVector<f64, NM>,
-    pub j_b: Matrix2x3<f64>,
-    pub j_m: SMatrix<f64, 2, NM>,
-    pub jdot_qd: Vector2<f64>,
-}
+/// The derivative of each term of the planar [`Data`] along one direction of the state.
+pub type TermsTangent<const NM: usize> = crate::multibody::TermsTangent<N_B, N_T, NM>;
 
-/// Tangents of the positions that [`crate::multibody::compute_kinematics`] fills.
+/// Tangents of the positions that [`super::compute_kinematics`] fills.
 struct KinematicsTangent<const NM: usize> {
     root: Vector2<f64>,
     base_axis: Vector2<f64>,
@@ -57,12 +45,12 @@ struct KinematicsTangent<const NM: usize> {
 fn kinematics_tangent<const NM: usize>(model: &Model<NM>, data: &Data<NM>, dq: &Coordinates<NM>) -> KinematicsTangent<NM> {
     let root = Vector2::new(dq.base.x, dq.base.y);
     let mut angle = dq.base.z;
-    let base_axis = perp(data.base_axis) * angle;
+    let base_axis = perp(data.kinematics.base_axis) * angle;
     let mut joint = root + base_axis * model.base.length;
     let mut out = KinematicsTangent { root, base_axis, link_axis: [Vector2::zeros(); NM], joint: [Vector2::zeros(); NM], base_com: root + base_axis * model.base.com, link_com: [Vector2::zeros(); NM], tip: Vector2::zeros() };
     for k in 0..NM {
         angle += dq.arm[k];
-        let a = perp(data.link_axis[k]) * angle;
+        let a = perp(data.kinematics.link_axis[k]) * angle;
         out.link_axis[k] = a;
         out.joint[k] = joint;
         out.link_com[k] = joint + a * model.links[k].com;
@@ -117,16 +105,16 @@ pub fn terms_tangent<const NM: usize>(model: &Model<NM>, data: &Data<NM>, jacobi
     let (dw_base, dw_links) = body_rates(dqd);
     let (lb, cb) = (model.base.length, model.base.com);
     let (w2, dw2) = (w_base * w_base, 2.0 * w_base * dw_base);
-    let mut a_joint = -data.base_axis * (lb * w2);
-    let mut da_joint = -(kin.base_axis * (lb * w2) + data.base_axis * (lb * dw2));
-    let base_acceleration = (-data.base_axis * (cb * w2), -(kin.base_axis * (cb * w2) + data.base_axis * (cb * dw2)));
+    let mut a_joint = -data.kinematics.base_axis * (lb * w2);
+    let mut da_joint = -(kin.base_axis * (lb * w2) + data.kinematics.base_axis * (lb * dw2));
+    let base_acceleration = (-data.kinematics.base_axis * (cb * w2), -(kin.base_axis * (cb * w2) + data.kinematics.base_axis * (cb * dw2)));
     let mut link_accelerations = [(Vector2::zeros(), Vector2::zeros()); NM];
     for k in 0..NM {
         let l = &model.links[k];
         let (w2, dw2) = (w_links[k] * w_links[k], 2.0 * w_links[k] * dw_links[k]);
-        link_accelerations[k] = (a_joint - data.link_axis[k] * (l.com * w2), da_joint - (kin.link_axis[k] * (l.com * w2) + data.link_axis[k] * (l.com * dw2)));
-        a_joint -= data.link_axis[k] * (l.length * w2);
-        da_joint -= kin.link_axis[k] * (l.length * w2) + data.link_axis[k] * (l.length * dw2);
+        link_accelerations[k] = (a_joint - data.kinematics.link_axis[k] * (l.com * w2), da_joint - (kin.link_axis[k] * (l.com * w2) + data.kinematics.link_axis[k] * (l.com * dw2)));
+        a_joint -= data.kinematics.link_axis[k] * (l.length * w2);
+        da_joint -= kin.link_axis[k] * (l.length * w2) + data.kinematics.link_axis[k] * (l.length * dw2);
     }
     let (mut c_b, mut c_m) = (Vector3::zeros(), SVector::<f64, NM>::zeros());
     for ((m, (jb, jm), (djb, djm)), (a, da)) in bodies().zip(std::iter::once(base_acceleration).chain(link_accelerations)) {
