@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{c0b521cc-eab0-a90b-5e8e-edc757fd6dc2}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{7e467b08-c379-3565-4374-c16d4c38c424}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -396,6 +396,18 @@
     </ScalarVariable>
     <ScalarVariable name="peak_tau[3]" valueReference="99" description="Largest |torque| of joint 3 since the start" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
+    </ScalarVariable>
+    <ScalarVariable name="kinematic_floor" valueReference="100" description="Smallest singular value of J_m below which the arm is called kinematically singular and the run stops" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.001"/>
+    </ScalarVariable>
+    <ScalarVariable name="relative_health_floor" valueReference="101" description="Smallest health of H_bm S relative to ||H_bm|| below which the reaction laws stop (below 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.005"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_base_translation" valueReference="102" description="Divergence bound on the base's translation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_base_rotation" valueReference="103" description="Divergence bound on the base's rotation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" min="0" start="0.05"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -37,7 +37,7 @@ pub use error::{Error, Result};
 pub use sim::metrics::RunMetrics;
 pub use multibody::{Coordinates, Data, MountFrame, Multibody, State};
 pub use sim::plant::{PlanarPlant, Plant, PlantInputs, PlantOutputs};
-pub use params::{BodyParams, FigureEightParams, GainParams, RunParams, SystemParams};
+pub use params::{BodyParams, FigureEightParams, GainParams, Guards, ModelKind, RunParams, SystemParams};
 pub use sim::{PlanarSimulation, SimConfig, Simulation};
 pub use sim::trajectory::{TaskPoint, Trajectory};
 

@@ -80,7 +80,7 @@ fn wrong_sizes_are_refused() {
     Model::<4>::new(&four).unwrap();
 
     let gains = GainParams { joint_damping: vec![1.0, 2.0], ..GainParams::default() };
-    assert_eq!(gains.validate(3).unwrap_err(), Error::WrongSize { name: "joint_damping".into(), expected: 3, got: 2 });
+    assert_eq!(gains.validate(3, 3).unwrap_err(), Error::WrongSize { name: "joint_damping".into(), expected: 3, got: 2 });
     let model = Model::<3>::new(&SystemParams::default()).unwrap();
     assert!(matches!(Controller::new(&model, Law::Mbdf, &gains, ControllerConfig::default()), Err(Error::WrongSize { .. })));
 

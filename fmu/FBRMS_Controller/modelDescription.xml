@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{1b9063c8-9d93-0e69-6884-15fec79abfb0}" description="Null-space reaction controller (NONE, MBDF, BEDP, LQR, COUPLED) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Controller" guid="{c128e8ee-68b0-d874-62ae-ed6571f34de0}" description="Null-space reaction controller (NONE, MBDF, BEDP, LQR, COUPLED) of a 3-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Controller" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -324,6 +324,12 @@
     </ScalarVariable>
     <ScalarVariable name="redundancy_health" valueReference="75" description="Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3" causality="output" variability="continuous" initial="calculated">
       <Real/>
+    </ScalarVariable>
+    <ScalarVariable name="kinematic_floor" valueReference="76" description="Smallest singular value of J_m below which the arm is called kinematically singular and the run stops" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="0.001"/>
+    </ScalarVariable>
+    <ScalarVariable name="relative_health_floor" valueReference="77" description="Smallest health of H_bm S relative to ||H_bm|| below which the reaction laws stop (below 1)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="1" min="0" max="1" start="0.005"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

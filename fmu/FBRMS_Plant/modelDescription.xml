@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{18cf421f-045a-1272-8f31-4b3ca2b474ac}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{ef4f7d52-7e85-dfcb-cd84-40c3a79da852}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FBRMS_Plant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -268,6 +268,12 @@
     </ScalarVariable>
     <ScalarVariable name="mechanical_energy" valueReference="62" description="Mechanical energy of arm and base: kinetic in the inertial frame plus the base springs' (the torques, the base force and a moving mount put power in)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_base_translation" valueReference="63" description="Divergence bound on the base's translation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="m" min="0" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_base_rotation" valueReference="64" description="Divergence bound on the base's rotation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" min="0" start="0.05"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

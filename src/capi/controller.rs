@@ -74,12 +74,17 @@ impl FbrmsGains {
     pub(crate) fn from_params(p: &GainParams) -> Self {
         let mut joint_damping = [0.0; FBRMS_MAX_ARM_LINKS];
         joint_damping[..p.joint_damping.len()].copy_from_slice(&p.joint_damping);
+        // The planar base's three entries (the C library runs planar models).
+        let mut energy_gain = [0.0; 3];
+        for (out, g) in energy_gain.iter_mut().zip(&p.energy_gain) {
+            *out = *g;
+        }
         FbrmsGains {
             kp: p.kp,
             kd: p.kd,
             joint_damping,
             joint_damping_count: p.joint_damping.len(),
-            energy_gain: p.energy_gain,
+            energy_gain,
             lqr_weight: p.lqr_weight,
             coupled_posture_weight: p.coupled_posture_weight,
             coupled_posture_rate_weight: p.coupled_posture_rate_weight,
@@ -98,7 +103,7 @@ impl FbrmsGains {
             kp: self.kp,
             kd: self.kd,
             joint_damping: self.joint_damping[..self.joint_damping_count].to_vec(),
-            energy_gain: self.energy_gain,
+            energy_gain: self.energy_gain.to_vec(),
             lqr_weight: self.lqr_weight,
             coupled_posture_weight: self.coupled_posture_weight,
             coupled_posture_rate_weight: self.coupled_posture_rate_weight,
@@ -220,7 +225,7 @@ impl Handle for FbrmsController {
 
 fn new_work<const NM: usize>(model: &Model<NM>, law: Law, gains: &GainParams) -> crate::Result<ControllerWork<NM>> {
     // The handle is called without a time: the coupled law re-linearises at every call.
-    gains.validate(NM)?;
+    gains.validate(NM, 3)?;
     let gains = GainParams { coupled_refresh_period: 0.0, ..gains.clone() };
     let controller = PlanarController::new(model, law, &gains, ControllerConfig::default())?;
     Ok(ControllerWork { model: model.clone(), data: Data::new(), controller, evaluated: false })

@@ -39,8 +39,9 @@ pub struct Gains<const NM: usize> {
 }
 
 impl<const NM: usize> Gains<NM> {
-    pub fn new(params: &GainParams) -> Result<Self> {
-        params.validate(NM)?;
+    /// Checks `params` for an arm of `NM` joints on a base of `base_coordinates`.
+    pub fn new(params: &GainParams, base_coordinates: usize) -> Result<Self> {
+        params.validate(NM, base_coordinates)?;
         Ok(Gains { kp: params.kp, kd: params.kd, joint_damping: SVector::from_column_slice(&params.joint_damping) })
     }
 }
@@ -210,7 +211,7 @@ pub type PlanarController<const NM: usize> = Controller<3, 2, NM>;
 
 impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
     pub fn new<M: Multibody<NB, NT, NM>>(model: &M, law: Law, gains: &GainParams, config: ControllerConfig) -> Result<Self> {
-        let task_gains = Gains::new(gains)?;
+        let task_gains = Gains::new(gains, NB)?;
         if law != Law::None && reaction_rank(NB, NT, NM) == 0 {
             let joints = if NT == 2 { "links" } else { "joints" };
             return Err(Error::InvalidParameter {

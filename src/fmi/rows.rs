@@ -105,6 +105,40 @@ pub fn gains(b: &mut TableBuilder, links: usize) {
     );
 }
 
+/// The controller's floors: where it calls the arm or the redundancy resolution singular.
+/// (Appended after the other rows, so that the value references of the rows older FMUs had
+/// keep their numbers.)
+pub fn floors(b: &mut TableBuilder) {
+    b.parameter(
+        Row::new("kinematic_floor", "m", "Smallest singular value of J_m below which the arm is called kinematically singular and the run stops"),
+        NON_NEGATIVE,
+        |p| p.run.kinematic_floor,
+        |p, v| p.run.kinematic_floor = v,
+    );
+    b.parameter(
+        Row::new("relative_health_floor", "1", "Smallest health of H_bm S relative to ||H_bm|| below which the reaction laws stop (below 1)"),
+        (Some(0.0), Some(1.0)),
+        |p| p.run.relative_health_floor,
+        |p, v| p.run.relative_health_floor = v,
+    );
+}
+
+/// The plant's divergence bounds (appended last, as [`floors`]).
+pub fn divergence_bounds(b: &mut TableBuilder) {
+    b.parameter(
+        Row::new("max_base_translation", "m", "Divergence bound on the base's translation from the mount: beyond it the run stops as diverged"),
+        NON_NEGATIVE,
+        |p| p.run.max_base_translation,
+        |p, v| p.run.max_base_translation = v,
+    );
+    b.parameter(
+        Row::new("max_base_rotation", "rad", "Divergence bound on the base's rotation from the mount: beyond it the run stops as diverged"),
+        NON_NEGATIVE,
+        |p| p.run.max_base_rotation,
+        |p, v| p.run.max_base_rotation = v,
+    );
+}
+
 /// The physical system: base springs and dampers, the base body and the links.
 pub fn system(b: &mut TableBuilder, links: usize) {
     for i in 0..3 {

@@ -43,6 +43,8 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::redundancy_health(&mut b);
             rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
             rows::run_metrics(&mut b, n, &[Group::Reference, Group::Mount], &[Group::Mount]);
+            rows::floors(&mut b);
+            rows::divergence_bounds(&mut b);
         }
         Kind::Controller => {
             // Its own model of the system goes by the closed loop's names.
@@ -57,6 +59,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::torque(&mut b, n, Causality::Output, &[]);
             rows::tracking(&mut b, &[]);
             rows::redundancy_health(&mut b);
+            rows::floors(&mut b);
         }
         Kind::Plant => {
             rows::system(&mut b, n);
@@ -74,6 +77,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::base_energy(&mut b, &[Group::Mount]);
             rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
             rows::mechanical_energy(&mut b, &[Group::Mount]);
+            rows::divergence_bounds(&mut b);
         }
         Kind::Station => {
             rows::station(&mut b);

@@ -6,13 +6,20 @@ use nalgebra::SVector;
 use crate::control::{ControllerConfig, Law};
 use crate::error::{Error, Result};
 use crate::multibody::{self, MountFrame, Multibody, State};
-use crate::params::{RunParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
+use crate::params::{RunParams, SystemDescription, INITIAL_ARM_ANGLES_DEG};
+use crate::sim::plant::DivergenceLimits;
 use crate::sim::plant::Plant;
 use crate::sim::trajectory::{FigureEight, HoldPoint, Trajectory};
 use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
 
-/// Base deflection that starts the free-vibration case: 10 mm, 10 mm, 1 mrad.
+/// Base deflection that starts the planar free-vibration case: 10 mm, 10 mm, 1 mrad.
 pub const FREE_VIBRATION_DEFLECTION: [f64; 3] = [0.010, 0.010, 0.001];
+
+/// The free-vibration case's start for model `M`: 10 mm along every translation, 1 mrad
+/// about every rotation of the base ([`FREE_VIBRATION_DEFLECTION`] in the plane).
+pub fn free_vibration_deflection<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>() -> [f64; NB] {
+    M::base_axes().map(|axis| if axis.rotation { 0.001 } else { 0.010 })
+}
 /// Length of the free-vibration case, s.
 pub const FREE_VIBRATION_DURATION: f64 = 60.0;
 
@@ -41,10 +48,17 @@ impl Case {
     }
 }
 
-/// The sim configuration a run uses: defaults with the run's `dt`.
-pub fn sim_config(params: &RunParams) -> SimConfig {
+/// The sim configuration a run uses: its `dt`, its guards (divergence bounds and the
+/// controller's floors) and rank cut-off, the defaults otherwise.
+pub fn sim_config<S: SystemDescription>(params: &RunParams<S>) -> SimConfig {
     let defaults = SimConfig::default();
-    SimConfig { dt: params.dt, controller: ControllerConfig { relative_rank_cutoff: params.relative_rank_cutoff, ..defaults.controller }, ..defaults }
+    let guards = params.guards();
+    SimConfig {
+        dt: params.dt,
+        limits: DivergenceLimits { max_base_translation: guards.max_base_translation, max_base_rotation: guards.max_base_rotation },
+        controller: ControllerConfig { relative_rank_cutoff: params.relative_rank_cutoff, kinematic_floor: guards.kinematic_floor, relative_health_floor: guards.relative_health_floor, ..defaults.controller },
+        ..defaults
+    }
 }
 
 /// The initial state of `params` on `mount`: at rest relative to the mount (the base moving
@@ -52,7 +66,7 @@ pub fn sim_config(params: &RunParams) -> SimConfig {
 /// mount's axes), the arm at its initial angles.
 ///
 /// Checked: the deflection has one entry per base coordinate and the angles one per joint.
-pub fn initial_state<Mt: MountFrame<NB>, const NB: usize, const NM: usize>(params: &RunParams, base_deflection: &[f64], mount: &Mt) -> Result<State<NB, NM>> {
+pub fn initial_state<S: SystemDescription, Mt: MountFrame<NB>, const NB: usize, const NM: usize>(params: &RunParams<S>, base_deflection: &[f64], mount: &Mt) -> Result<State<NB, NM>> {
     if base_deflection.len() != NB {
         return Err(Error::WrongSize { name: "initial_base_deflection".into(), expected: NB, got: base_deflection.len() });
     }
@@ -71,8 +85,8 @@ pub fn tip_position<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, 
 
 /// Tip position at the initial arm angles with the base undeflected on the fixed mount: the
 /// figure-eight's centre, in the mount's frame.
-pub fn start_tip<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, model: &M) -> Result<SVector<f64, NT>> {
-    Ok(tip_position(model, &initial_state::<M::Mount, NB, NM>(params, &[0.0; NB], &M::Mount::FIXED)?))
+pub fn start_tip<S: SystemDescription, M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<S>, model: &M) -> Result<SVector<f64, NT>> {
+    Ok(tip_position(model, &initial_state::<S, M::Mount, NB, NM>(params, &[0.0; NB], &M::Mount::FIXED)?))
 }
 
 /// How [`closed_loop`] starts a run.
@@ -91,9 +105,10 @@ pub struct LoopStart<'a, Mt> {
 /// The one builder of closed loops (CLI, C ABI, FMU and the scenario's cases): the plant
 /// from `params.system`, the controller from `params.controller_system` when it is given
 /// (model mismatch) else the same, `reference` in the mount's frame.
-pub fn closed_loop<M, T, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig, reference: T, start: LoopStart<'_, M::Mount>) -> Result<Simulation<M, T, NB, NT, NM>>
+pub fn closed_loop<M, T, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig, reference: T, start: LoopStart<'_, M::Mount>) -> Result<Simulation<M, T, NB, NT, NM>>
 where
-    M: Multibody<NB, NT, NM, Params = SystemParams>,
+    M: Multibody<NB, NT, NM>,
+    M::Params: SystemDescription,
     T: Trajectory<NT>,
 {
     params.validate()?;
@@ -103,7 +118,7 @@ where
         // The controller aims the arm; its own idea of the arm's reach is the one that matters.
         check_reach(controller_model.as_ref().unwrap_or(&plant_model), &reference, start.start_time, until, config.dt, config.reach_margin)?;
     }
-    let initial = initial_state::<M::Mount, NB, NM>(params, start.base_deflection, &start.mount)?;
+    let initial = initial_state::<M::Params, M::Mount, NB, NM>(params, start.base_deflection, &start.mount)?;
     Simulation::build(LoopParts {
         plant_model,
         controller_model,
@@ -119,10 +134,13 @@ where
 }
 
 /// The plant of `params` alone (no controller) at `start_time`, on `mount`.
-pub fn plant<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, start_time: f64, mount: &M::Mount, config: &SimConfig) -> Result<Plant<M, NB, NT, NM>> {
+pub fn plant<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, start_time: f64, mount: &M::Mount, config: &SimConfig) -> Result<Plant<M, NB, NT, NM>>
+where
+    M::Params: SystemDescription,
+{
     params.validate()?;
     let model = M::from_params(&params.system)?;
-    let initial = initial_state::<M::Mount, NB, NM>(params, &params.initial_base_deflection, mount)?;
+    let initial = initial_state::<M::Params, M::Mount, NB, NM>(params, &params.initial_base_deflection, mount)?;
     let mut plant = Plant::new(model, initial, start_time, config.limits)?;
     plant.set_mount(*mount)?;
     Ok(plant)
@@ -130,7 +148,10 @@ pub fn plant<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, c
 
 /// The tracking case: the figure-eight centred on the initial tip position, reach checked
 /// over the whole run, base energy recorded at the end of the cycle and of the run.
-pub fn tracking<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<M, FigureEight<NT>, NB, NT, NM>> {
+pub fn tracking<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig) -> Result<Simulation<M, FigureEight<NT>, NB, NT, NM>>
+where
+    M::Params: SystemDescription,
+{
     params.validate()?;
     let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
     let trajectory = FigureEight::new(start_tip(params, &model)?, params.trajectory)?;
@@ -141,11 +162,14 @@ pub fn tracking<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize
 
 /// The free-vibration case: base deflected by [`FREE_VIBRATION_DEFLECTION`], tip held at its
 /// initial position for [`FREE_VIBRATION_DURATION`].
-pub fn free_vibration<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, law: Law, config: SimConfig) -> Result<Simulation<M, HoldPoint<NT>, NB, NT, NM>> {
+pub fn free_vibration<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig) -> Result<Simulation<M, HoldPoint<NT>, NB, NT, NM>>
+where
+    M::Params: SystemDescription,
+{
     params.validate()?;
     let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
-    let deflection = &FREE_VIBRATION_DEFLECTION[..];
-    let hold = HoldPoint(tip_position(&model, &initial_state::<M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
+    let deflection = &free_vibration_deflection::<M, NB, NT, NM>()[..];
+    let hold = HoldPoint(tip_position(&model, &initial_state::<M::Params, M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
     let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
     let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
     closed_loop(params, law, config, hold, start)

@@ -104,7 +104,7 @@ fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>,
                     reals.insert(fbrms::fmi::rows::indexed("q_b_start", k), *d);
                 }
                 let hold = fbrms::with_arm_links!(params.system.arm_links(), NM => {
-                    Model::<NM>::new(&params.system).and_then(|model| Ok(scenario::tip_position(&model, &scenario::initial_state::<Mount, 3, NM>(&params, &FREE_VIBRATION_DEFLECTION, &Mount::FIXED)?)))
+                    Model::<NM>::new(&params.system).and_then(|model| Ok(scenario::tip_position(&model, &scenario::initial_state::<_, Mount, 3, NM>(&params, &FREE_VIBRATION_DEFLECTION, &Mount::FIXED)?)))
                 })
                 .map_err(|e| e.to_string())?;
                 inputs.insert("x_d".to_string(), hold.x);

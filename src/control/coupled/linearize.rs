@@ -143,7 +143,7 @@ pub fn closed_loop_jacobians<M: Multibody<NB, NT, NM>, const NB: usize, const NT
     gains: &GainParams,
     basis: &SMatrix<f64, NM, NM>,
 ) -> Result<(JointLinearization<NB, NM>, QBlocks<NB, NM>, QBlocks<NB, NM>)> {
-    let task_gains = Gains::new(gains)?;
+    let task_gains = Gains::new(gains, NB)?;
     model.compute_all_terms(data, state);
     let (xdd_r, arm, a) = task_step(data, reference, &task_gains, ControllerConfig::default().kinematic_floor, 0.0)?;
     let mount = M::Mount::FIXED;

@@ -182,7 +182,7 @@ pub fn start_signals(params: &FmuParams) -> Result<Signals> {
     let run = params.validated_run()?;
     with_arm_links!(run.system.arm_links(), NM => {
         let controller_model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
-        let initial = initial_state::<Mount, 3, NM>(&run, &run.initial_base_deflection, &Mount::FIXED)?;
+        let initial = initial_state::<_, Mount, 3, NM>(&run, &run.initial_base_deflection, &Mount::FIXED)?;
         Ok(Signals::start(FlatState::from_state(&initial), start_tip(&run, &controller_model)?))
     })
 }

@@ -1,6 +1,16 @@
 //! Serializable parameters: the physical system, the controller gains and a whole run.
 //! Defaults are the reference scenario (paper Table I and Section V, with the corrections
 //! of the scenario specification). Everything is in SI units, angles in radians.
+//!
+//! A run's parameters are the same for every model but for its system ([`RunParams<S>`]:
+//! `S` is [`SystemParams`] for the planar model); a file names its model (`"model":
+//! "planar"`), and the fields it leaves out take a scenario's values ([`Scenario`]).
+
+pub mod planar;
+pub mod station;
+
+pub use planar::{BodyParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
+pub use station::StationParams;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -8,110 +18,6 @@ use serde_json::Value;
 
 use crate::error::{check_all_finite, check_finite, g, Error, Result};
 use crate::limits::{self, Range};
-
-/// One rigid body of the planar chain.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BodyParams {
-    /// Mass, kg.
-    pub mass: f64,
-    /// Moment of inertia about the body's own centre of mass, kg m^2.
-    pub inertia: f64,
-    /// Distance from the proximal joint to the distal joint (or tip), m.
-    pub length: f64,
-    /// Distance from the proximal joint to the centre of mass, along the body axis, m.
-    pub com: f64,
-}
-
-impl BodyParams {
-    pub(crate) fn validate(&self, name: impl std::fmt::Display) -> Result<()> {
-        for (field, v) in [("mass", self.mass), ("inertia", self.inertia), ("length", self.length), ("com", self.com)] {
-            if !v.is_finite() {
-                return Err(Error::NonFinite { name: format!("{name}.{field}") });
-            }
-        }
-        for (field, v, range) in [("mass", self.mass, limits::MASS), ("inertia", self.inertia, limits::INERTIA), ("length", self.length, limits::LENGTH)] {
-            if v <= 0.0 {
-                return Err(Error::InvalidParameter { name: format!("{name}.{field}"), reason: format!("must be positive, got {}", g(v)) });
-            }
-            range.check(format_args!("{name}.{field}"), v)?;
-        }
-        if !(0.0..=self.length).contains(&self.com) {
-            return Err(Error::InvalidParameter {
-                name: format!("{name}.com"),
-                reason: format!("centre of mass {} m lies outside the body [0, {}] m", g(self.com), g(self.length)),
-            });
-        }
-        Ok(())
-    }
-}
-
-/// The physical system: spring base and the arm's links.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SystemParams {
-    /// The flexible base body, from its spring-mounted root to the arm's first joint.
-    pub base: BodyParams,
-    /// The arm's links, proximal first. Their number is `N_m`.
-    pub links: Vec<BodyParams>,
-    /// Base spring stiffness `K_b = diag(k_x, k_y, k_theta)`: N/m, N/m, N m/rad.
-    pub base_stiffness: [f64; 3],
-    /// Base viscous damping `D_b = diag(...)`: N s/m, N s/m, N m s/rad.
-    pub base_damping: [f64; 3],
-}
-
-impl Default for SystemParams {
-    fn default() -> Self {
-        let body = |mass, inertia, length, com| BodyParams { mass, inertia, length, com };
-        SystemParams {
-            base: body(490.35, 87.56, 1.006, 0.700),
-            links: vec![
-                body(55.67, 49.52, 2.080, 1.040),
-                body(91.93, 74.91, 2.080, 0.780),
-                body(456.53, 80.11, 0.862, 0.475),
-            ],
-            base_stiffness: [1748.0, 751.0, 39321.0],
-            base_damping: [0.0, 0.0, 0.0],
-        }
-    }
-}
-
-impl SystemParams {
-    /// Checks every number; `Model::new` calls this.
-    pub fn validate(&self) -> Result<()> {
-        self.base.validate("base")?;
-        if self.links.len() < 2 {
-            return Err(Error::InvalidParameter {
-                name: "links".into(),
-                reason: format!("the arm needs at least 2 links for a 2-D task, got {}", self.links.len()),
-            });
-        }
-        for (i, link) in self.links.iter().enumerate() {
-            link.validate(format_args!("links[{i}]"))?;
-        }
-        check_all_finite("base_stiffness", &self.base_stiffness)?;
-        check_all_finite("base_damping", &self.base_damping)?;
-        for (name, values) in [("base_stiffness", &self.base_stiffness), ("base_damping", &self.base_damping)] {
-            if let Some(v) = values.iter().find(|v| **v < 0.0) {
-                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {}", g(*v)) });
-            }
-            check_all_in(name, values, limits::COEFFICIENT)?;
-        }
-        Ok(())
-    }
-
-    /// Number of arm joints `N_m`.
-    pub fn arm_links(&self) -> usize {
-        self.links.len()
-    }
-
-    /// Parses JSON as [`RunParams::from_json`] does and validates it.
-    pub fn from_json(text: &str) -> Result<Self> {
-        let params: SystemParams = parse_json(text)?;
-        params.validate()?;
-        Ok(params)
-    }
-}
 
 /// Controller gains (paper Sections III-IV).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,8 +29,9 @@ pub struct GainParams {
     pub kd: f64,
     /// Joint-space damping of the self-motion, `D_mc = diag(...)`, N m s/rad, one per joint.
     pub joint_damping: Vec<f64>,
-    /// BEDP's base damping gain `G = diag(...)`: N s/m, N s/m, N m s/rad.
-    pub energy_gain: [f64; 3],
+    /// BEDP's base damping gain `G = diag(...)`, one entry per base coordinate: N s/m for
+    /// translations, N m s/rad for rotations.
+    pub energy_gain: Vec<f64>,
     /// LQR's reaction weight `W = w I` (eq 33), in 1/(N^2 s) so that `u^T W u` is J/s like the state term.
     pub lqr_weight: f64,
     /// COUPLED's weight `q_phi` on the self-motion's displacement from the start posture,
@@ -148,7 +55,7 @@ impl Default for GainParams {
             kp: 200.0,
             kd: 14.14,
             joint_damping: vec![195.0, 130.0, 104.0],
-            energy_gain: [1500.0, 1000.0, 500.0],
+            energy_gain: vec![1500.0, 1000.0, 500.0],
             lqr_weight: 1e-3,
             coupled_posture_weight: 50.0,
             coupled_posture_rate_weight: 10.0,
@@ -160,8 +67,8 @@ impl Default for GainParams {
 }
 
 impl GainParams {
-    /// Checks the gains against an arm of `arm_links` joints.
-    pub fn validate(&self, arm_links: usize) -> Result<()> {
+    /// Checks the gains against an arm of `arm_links` joints on a base of `base_coordinates`.
+    pub fn validate(&self, arm_links: usize, base_coordinates: usize) -> Result<()> {
         check_finite("kp", self.kp)?;
         check_finite("kd", self.kd)?;
         check_all_finite("joint_damping", &self.joint_damping)?;
@@ -178,6 +85,9 @@ impl GainParams {
         }
         if self.joint_damping.len() != arm_links {
             return Err(Error::WrongSize { name: "joint_damping".into(), expected: arm_links, got: self.joint_damping.len() });
+        }
+        if self.energy_gain.len() != base_coordinates {
+            return Err(Error::WrongSize { name: "energy_gain".into(), expected: base_coordinates, got: self.energy_gain.len() });
         }
         if let Some(v) = self.joint_damping.iter().find(|v| **v < 0.0) {
             return Err(Error::InvalidParameter { name: "joint_damping".into(), reason: format!("must not be negative, got {}", g(*v)) });
@@ -278,30 +188,84 @@ impl FigureEightParams {
     }
 }
 
+/// Which model a parameter file describes: its `model` key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The planar arm on a 3-DoF base (`SystemParams`).
+    Planar,
+    /// A spatial arm on a 6-DoF base.
+    Spatial,
+}
+
+impl ModelKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Planar => "planar",
+            ModelKind::Spatial => "spatial",
+        }
+    }
+}
+
+/// What a run's parameters need of the system they describe (the planar [`SystemParams`],
+/// the spatial system's).
+pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + DeserializeOwned + Send + Sync + 'static {
+    /// The `model` key of a file describing such a system.
+    const MODEL: ModelKind;
+    /// Base coordinates `N_b`: the length of a base deflection, of BEDP's gain.
+    const BASE_COORDINATES: usize;
+    /// Checks every number.
+    fn validate(&self) -> Result<()>;
+    /// Arm joints `N_m`: the length of the initial angles and of `D_mc`.
+    fn arm_joints(&self) -> usize;
+    /// Task rows `N_t`.
+    fn task_rows(&self) -> usize;
+    /// The key under which the system lists its joints, for messages (`links`, `joints`).
+    fn joints_key() -> &'static str;
+}
+
 /// Everything one closed-loop run needs; `fbrms simulate --params FILE` reads this.
-/// Missing fields take the scenario's values.
+/// `S` is the system's parameters (the planar [`SystemParams`] unless said). Missing
+/// fields of a file take the scenario's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RunParams {
-    pub system: SystemParams,
+#[serde(deny_unknown_fields, bound(serialize = "S: Serialize", deserialize = "S: DeserializeOwned"))]
+pub struct RunParams<S = SystemParams> {
+    /// The model the file describes (`planar`, `spatial`): must be `S`'s.
+    pub model: ModelKind,
+    pub system: S,
     pub gains: GainParams,
-    /// Initial arm joint angles, rad (one per link).
+    /// Initial arm joint angles, rad (one per joint).
     pub initial_arm_angles: Vec<f64>,
-    /// Initial base deflection `(x_b, y_b, th_b)`: m, m, rad.
-    pub initial_base_deflection: [f64; 3],
+    /// Initial base deflection from the mount, one entry per base coordinate (planar
+    /// `(x_b, y_b, th_b)`: m, m, rad; spatial `(x, y, z, rx, ry, rz)`).
+    pub initial_base_deflection: Vec<f64>,
     pub trajectory: FigureEightParams,
     /// Simulated time, s.
     pub duration: f64,
     /// Integration step, s.
     pub dt: f64,
-    /// Arms of 4 or more links: drop directions of `H_bm S` weaker than this fraction of the
-    /// strongest (0, the default, keeps them all: the exact laws). See `ControllerConfig`.
+    /// Arms with more than one redundant direction: drop directions of `H_bm S` weaker than
+    /// this fraction of the strongest (0, the default, keeps them all: the exact laws). See
+    /// `ControllerConfig`.
     pub relative_rank_cutoff: f64,
+    /// Divergence bound on the base's translation from the mount, m: a run whose deflection
+    /// exceeds it stops as diverged (the linear springs and the small-deflection picture
+    /// mean nothing far beyond the scenario's peaks; a station's mount may deflect more).
+    pub max_base_translation: f64,
+    /// Divergence bound on the base's rotation from the mount, rad (as `max_base_translation`).
+    pub max_base_rotation: f64,
+    /// Smallest singular value of `J_m`, m, below which the arm is called kinematically
+    /// singular and the run stops: `J_m^+` would amplify the task error without bound.
+    pub kinematic_floor: f64,
+    /// Smallest health of `H_bm S` (its smallest kept singular value) relative to `||H_bm||`
+    /// below which the reaction laws (MBDF, BEDP, LQR) stop: `[H_bm S]^+` would turn
+    /// rounding into null-space accelerations.
+    pub relative_health_floor: f64,
     /// The controller's own model of the system, when it differs from `system` (model
     /// mismatch: `system` is the plant, the truth). Absent or `null`: the controller knows
-    /// the plant exactly. Same number of links as `system`.
+    /// the plant exactly. Same number of joints as `system`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub controller_system: Option<SystemParams>,
+    pub controller_system: Option<S>,
     /// The station module the arm is mounted on, for the station FMU (`FBRMS_Station.fmu`)
     /// that `fbrms fmu` builds from the same file: its start values. Absent or `null`: the
     /// default 4 t module. Closed-loop runs (`fbrms simulate`, the C library) stand on the
@@ -310,48 +274,77 @@ pub struct RunParams {
     pub station: Option<StationParams>,
 }
 
-/// The scenario's initial arm angles, deg (the paper prints +19.71 for q1; only -19.71
-/// reproduces its start point).
-pub const INITIAL_ARM_ANGLES_DEG: [f64; 3] = [-19.71, 45.0, -60.08];
-
-impl Default for RunParams {
+/// The run parameters of a spatial model's file... see the spatial system's parameters.
+impl Default for RunParams<SystemParams> {
     fn default() -> Self {
+        RunParams::with_system(SystemParams::default(), INITIAL_ARM_ANGLES_DEG.iter().map(|d| d.to_radians()).collect(), GainParams::default(), FigureEightParams::default())
+    }
+}
+
+impl<S: SystemDescription> RunParams<S> {
+    /// The scenario's settings around a system: its initial angles, gains and figure, the
+    /// base undeflected, 100 s at 1 ms, today's guards.
+    pub fn with_system(system: S, initial_arm_angles: Vec<f64>, gains: GainParams, trajectory: FigureEightParams) -> Self {
+        let guards = Guards::default();
         RunParams {
-            system: SystemParams::default(),
-            gains: GainParams::default(),
-            initial_arm_angles: INITIAL_ARM_ANGLES_DEG.iter().map(|d| d.to_radians()).collect(),
-            initial_base_deflection: [0.0; 3],
-            trajectory: FigureEightParams::default(),
+            model: S::MODEL,
+            initial_base_deflection: vec![0.0; S::BASE_COORDINATES],
+            system,
+            gains,
+            initial_arm_angles,
+            trajectory,
             duration: 100.0,
             dt: 1e-3,
             relative_rank_cutoff: 0.0,
+            max_base_translation: guards.max_base_translation,
+            max_base_rotation: guards.max_base_rotation,
+            kinematic_floor: guards.kinematic_floor,
+            relative_health_floor: guards.relative_health_floor,
             controller_system: None,
             station: None,
         }
     }
-}
 
-impl RunParams {
+    /// Arm joints `N_m`.
+    pub fn arm_joints(&self) -> usize {
+        self.system.arm_joints()
+    }
+
     /// Checks all parts and their sizes against each other.
     pub fn validate(&self) -> Result<()> {
+        if self.model != S::MODEL {
+            return Err(Error::InvalidParameter { name: "model".into(), reason: format!("these parameters describe a {} model, not a {} one", S::MODEL.name(), self.model.name()) });
+        }
         self.system.validate()?;
-        let n = self.system.arm_links();
+        let n = self.system.arm_joints();
         if let Some(own) = &self.controller_system {
             own.validate().map_err(|e| e.within("controller_system"))?;
-            if own.arm_links() != n {
-                return Err(Error::WrongSize { name: "controller_system.links".into(), expected: n, got: own.arm_links() });
+            if own.arm_joints() != n {
+                return Err(Error::WrongSize { name: format!("controller_system.{}", S::joints_key()), expected: n, got: own.arm_joints() });
+            }
+            if own.task_rows() != self.system.task_rows() {
+                return Err(Error::WrongSize { name: "controller_system.task".into(), expected: self.system.task_rows(), got: own.task_rows() });
             }
         }
         if let Some(station) = &self.station {
+            if S::MODEL != ModelKind::Planar {
+                return Err(Error::InvalidParameter { name: "station".into(), reason: "the station module carries a planar mount (x, y, theta); a spatial file has none".into() });
+            }
             station.validate()?;
         }
-        self.gains.validate(n)?;
+        self.gains.validate(n, S::BASE_COORDINATES)?;
         if self.initial_arm_angles.len() != n {
             return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: n, got: self.initial_arm_angles.len() });
+        }
+        if self.initial_base_deflection.len() != S::BASE_COORDINATES {
+            return Err(Error::WrongSize { name: "initial_base_deflection".into(), expected: S::BASE_COORDINATES, got: self.initial_base_deflection.len() });
         }
         check_all_finite("initial_arm_angles", &self.initial_arm_angles)?;
         check_all_finite("initial_base_deflection", &self.initial_base_deflection)?;
         self.trajectory.validate()?;
+        if self.system.task_rows() < 3 && self.trajectory.tilt != 0.0 {
+            return Err(Error::InvalidParameter { name: "trajectory.tilt".into(), reason: format!("a {}-row task has no plane to tilt: must be 0, got {}", self.system.task_rows(), g(self.trajectory.tilt)) });
+        }
         check_finite("duration", self.duration)?;
         check_finite("dt", self.dt)?;
         if self.duration <= 0.0 {
@@ -360,6 +353,7 @@ impl RunParams {
         if !(self.relative_rank_cutoff >= 0.0 && self.relative_rank_cutoff < 1.0) {
             return Err(Error::InvalidParameter { name: "relative_rank_cutoff".into(), reason: format!("must be in [0, 1), got {}", g(self.relative_rank_cutoff)) });
         }
+        self.guards().validate()?;
         if !(self.dt > 0.0 && self.dt <= self.duration) {
             return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be in (0, duration], got {}", g(self.dt)) });
         }
@@ -370,18 +364,76 @@ impl RunParams {
         limits::check_steps("duration", self.duration, self.dt).map(|_| ())
     }
 
+    /// The run's guards: its divergence bounds and the controller's floors.
+    pub fn guards(&self) -> Guards {
+        Guards { max_base_translation: self.max_base_translation, max_base_rotation: self.max_base_rotation, kinematic_floor: self.kinematic_floor, relative_health_floor: self.relative_health_floor }
+    }
+
     /// Parses JSON (objects where the parameters have objects, no unknown field at any
-    /// depth) and validates it.
-    pub fn from_json(text: &str) -> Result<Self> {
+    /// depth) over `defaults`, whose values the fields the text leaves out take, and
+    /// validates the result.
+    pub fn from_json_over(text: &str, defaults: &Self) -> Result<Self> {
         // The shape with every optional part present, so that those are checked too.
-        let template = RunParams { controller_system: Some(SystemParams::default()), station: Some(StationParams::default()), ..RunParams::default() };
-        let params: RunParams = parse_json_shaped(text, &template)?;
+        let mut template = defaults.clone();
+        template.controller_system.get_or_insert_with(|| defaults.system.clone());
+        if S::MODEL == ModelKind::Planar {
+            template.station.get_or_insert_with(StationParams::default);
+        }
+        let params: Self = parse_json_over(text, &template, defaults)?;
         params.validate()?;
         Ok(params)
     }
 
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain data always serializes")
+    }
+}
+
+impl RunParams<SystemParams> {
+    /// Parses a planar file over the planar scenario's defaults (see [`RunParams::from_json_over`]).
+    pub fn from_json(text: &str) -> Result<Self> {
+        Self::from_json_over(text, &RunParams::default())
+    }
+}
+
+/// The guards of a run, with what each protects (see the fields of [`RunParams`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guards {
+    pub max_base_translation: f64,
+    pub max_base_rotation: f64,
+    pub kinematic_floor: f64,
+    pub relative_health_floor: f64,
+}
+
+impl Default for Guards {
+    /// The bounds at four times the planar scenario's worst peaks (about 0.25 m and 12 mrad,
+    /// LQR); the floors where the planar scenario's singular runs stop.
+    fn default() -> Self {
+        Guards { max_base_translation: 1.0, max_base_rotation: 0.05, kinematic_floor: 1e-3, relative_health_floor: 5e-3 }
+    }
+}
+
+impl Guards {
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [("max_base_translation", self.max_base_translation), ("max_base_rotation", self.max_base_rotation)] {
+            check_finite(name, v)?;
+            if v <= 0.0 {
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be positive, got {}", g(v)) });
+            }
+        }
+        limits::DEFLECTION.check("max_base_translation", self.max_base_translation)?;
+        limits::DEFLECTION.check("max_base_rotation", self.max_base_rotation)?;
+        for (name, v) in [("kinematic_floor", self.kinematic_floor), ("relative_health_floor", self.relative_health_floor)] {
+            check_finite(name, v)?;
+            if v < 0.0 {
+                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must not be negative, got {}", g(v)) });
+            }
+        }
+        limits::LENGTH.check("kinematic_floor", self.kinematic_floor.max(limits::LENGTH.min))?;
+        if self.relative_health_floor >= 1.0 {
+            return Err(Error::InvalidParameter { name: "relative_health_floor".into(), reason: format!("must be below 1 (a fraction of ||H_bm||), got {}", g(self.relative_health_floor)) });
+        }
+        Ok(())
     }
 }
 
@@ -402,6 +454,89 @@ pub fn parse_json_shaped<T: Serialize + DeserializeOwned>(text: &str, template: 
     check_shape(&template, &given, &mut String::new())?;
     // Parsed again from the text (not the tree), so that a duplicated key is still refused.
     Ok(serde_json::from_str(text)?)
+}
+
+/// [`parse_json_shaped`] whose missing fields take the values of `defaults` instead of the
+/// type's `Default`: the text's objects are laid over the defaults' (recursively; an array,
+/// a number or a `null` replaces what it meets), so a file can change one field of a
+/// scenario that is not the type's default.
+pub fn parse_json_over<T: Serialize + DeserializeOwned>(text: &str, template: &T, defaults: &T) -> Result<T> {
+    let given: Value = serde_json::from_str(text)?;
+    let shape = serde_json::to_value(template).expect("plain data always serializes");
+    check_shape(&shape, &given, &mut String::new())?;
+    // A duplicated key is refused by parsing the text itself as a tree of the same shape.
+    refuse_duplicate_keys(text)?;
+    let mut merged = serde_json::to_value(defaults).expect("plain data always serializes");
+    lay_over(&mut merged, given);
+    Ok(serde_json::from_value(merged)?)
+}
+
+fn lay_over(base: &mut Value, given: Value) {
+    match (base, given) {
+        (Value::Object(fields), Value::Object(entries)) => {
+            for (key, value) in entries {
+                match fields.get_mut(&key) {
+                    Some(field) if value.is_object() && field.is_object() => lay_over(field, value),
+                    _ => {
+                        fields.insert(key, value);
+                    }
+                }
+            }
+        }
+        (base, given) => *base = given,
+    }
+}
+
+/// serde_json's `Value` keeps the last of duplicated keys; a typed parse of the text
+/// refuses them, so the text is parsed once into a map-checking visitor.
+fn refuse_duplicate_keys(text: &str) -> Result<()> {
+    struct Checked;
+    impl<'de> Deserialize<'de> for Checked {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+            d.deserialize_any(CheckedVisitor)
+        }
+    }
+    struct CheckedVisitor;
+    impl<'de> serde::de::Visitor<'de> for CheckedVisitor {
+        type Value = Checked;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("JSON")
+        }
+        fn visit_bool<E>(self, _: bool) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_i64<E>(self, _: i64) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_u64<E>(self, _: u64) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_f64<E>(self, _: f64) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_str<E>(self, _: &str) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_unit<E>(self) -> std::result::Result<Checked, E> {
+            Ok(Checked)
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Checked, A::Error> {
+            while seq.next_element::<Checked>()?.is_some() {}
+            Ok(Checked)
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> std::result::Result<Checked, A::Error> {
+            let mut keys = std::collections::BTreeSet::new();
+            while let Some(key) = map.next_key::<String>()? {
+                if !keys.insert(key.clone()) {
+                    return Err(serde::de::Error::custom(format!("duplicate field `{key}`")));
+                }
+                map.next_value::<Checked>()?;
+            }
+            Ok(Checked)
+        }
+    }
+    serde_json::from_str::<Checked>(text)?;
+    Ok(())
 }
 
 fn kind_of(v: &Value) -> &'static str {
@@ -458,53 +593,5 @@ fn check_shape(template: &Value, given: &Value, path: &mut String) -> Result<()>
         Value::Bool(_) if !given.is_boolean() => Err(shape_error(path, format!("must be a boolean, got {}", kind_of(given)))),
         Value::String(_) if !given.is_string() => Err(shape_error(path, format!("must be a string, got {}", kind_of(given)))),
         _ => Ok(()),
-    }
-}
-
-/// A station module for the embedding examples (`crate::sim::station`): its constants, per axis
-/// `(x, y, theta)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct StationParams {
-    /// Mass in x and y, kg, and moment of inertia about z, kg m^2.
-    pub inertia: [f64; 3],
-    /// Springs to the inertial frame: N/m, N/m, N m/rad.
-    pub stiffness: [f64; 3],
-    /// Viscous dampers to the inertial frame: N s/m, N s/m, N m s/rad.
-    pub damping: [f64; 3],
-    /// Initial pose `(x, y, theta)`, m and rad, at rest.
-    pub initial_pose: [f64; 3],
-}
-
-impl Default for StationParams {
-    /// A 4 t module, 3e4 kg m^2 about z, on springs that put its own modes at 0.71 Hz (x),
-    /// 0.62 Hz (y) and 0.65 Hz (rotation); no damping, so energy exchanges are visible.
-    fn default() -> Self {
-        StationParams { inertia: [4000.0, 4000.0, 3.0e4], stiffness: [8.0e4, 6.0e4, 5.0e5], damping: [0.0; 3], initial_pose: [0.0; 3] }
-    }
-}
-
-impl StationParams {
-    pub fn validate(&self) -> Result<()> {
-        for (name, values) in [("inertia", &self.inertia), ("stiffness", &self.stiffness), ("damping", &self.damping), ("initial_pose", &self.initial_pose)] {
-            check_all_finite(&format!("station.{name}"), values)?;
-        }
-        if let Some(v) = self.inertia.iter().find(|v| **v <= 0.0) {
-            return Err(Error::InvalidParameter { name: "station.inertia".into(), reason: format!("must be positive, got {}", g(*v)) });
-        }
-        for (name, values) in [("stiffness", &self.stiffness), ("damping", &self.damping)] {
-            if let Some(v) = values.iter().find(|v| **v < 0.0) {
-                return Err(Error::InvalidParameter { name: format!("station.{name}"), reason: format!("must not be negative, got {}", g(*v)) });
-            }
-        }
-        // The documented magnitudes (see `limits`), as for the arm's bodies and springs.
-        for i in 0..3 {
-            let inertia = if i < 2 { limits::MASS } else { limits::INERTIA };
-            inertia.check(format_args!("station.inertia[{i}]"), self.inertia[i])?;
-            limits::COEFFICIENT.check(format_args!("station.stiffness[{i}]"), self.stiffness[i])?;
-            limits::COEFFICIENT.check(format_args!("station.damping[{i}]"), self.damping[i])?;
-            limits::DEFLECTION.check(format_args!("station.initial_pose[{i}]"), self.initial_pose[i])?;
-        }
-        Ok(())
     }
 }
