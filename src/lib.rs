@@ -41,8 +41,11 @@ pub use params::{BodyParams, FigureEightParams, GainParams, Guards, ModelKind, R
 pub use sim::{PlanarSimulation, SimConfig, Simulation};
 pub use sim::trajectory::{TaskPoint, Trajectory};
 
-/// Largest arm the runtime-sized front ends (CLI, C ABI) instantiate.
+/// Largest planar arm the runtime-sized front ends (CLI, C ABI, FMU) instantiate.
 pub const MAX_ARM_LINKS: usize = 6;
+
+/// Largest spatial arm (joints) the runtime-sized front ends instantiate.
+pub const MAX_SPATIAL_JOINTS: usize = 7;
 
 /// Runs `$body` with the const `$nm` set to the runtime arm size `$n` (2..=6), or returns
 /// an error for other sizes. `$body` must evaluate to a `fbrms::Result`.

@@ -240,7 +240,7 @@ fn check_reaction_law<const NM: usize>(model: &Model<NM>, gains: &GainParams, po
         };
         check_common(model, &data, &s, &reference, &out, gains);
         let target = match law {
-            Law::Bedp => Vector3::from(gains.energy_gain).component_mul(&s.qd.base),
+            Law::Bedp => Vector3::from_column_slice(&gains.energy_gain).component_mul(&s.qd.base),
             Law::Lqr => {
                 // u* = -W^-1 B^T P x_b with B = [0; -H_b^-1], from the regulator's P.
                 let p = ctl.riccati_regulator().unwrap().solution();

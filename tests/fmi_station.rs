@@ -120,7 +120,7 @@ fn plant_and_station_fmus_under_a_jacobi_master_are_the_native_coupling() {
     }
 
     // The same coupling natively, the same exchange in the same order.
-    let params = RunParams { initial_base_deflection: deflection, ..RunParams::default() };
+    let params = RunParams { initial_base_deflection: deflection.to_vec(), ..RunParams::default() };
     let config = scenario::sim_config(&params);
     let mut native_station = Station::new(StationParams { initial_pose: START_POSE, ..StationParams::default() }, 0.0).unwrap();
     let mut native_plant = scenario::plant::<planar::Model<3>, 3, 2, 3>(&params, 0.0, &native_station.mount(), &config).unwrap();

@@ -28,7 +28,7 @@ fn the_plants_model_given_to_the_controller_reproduces_the_shared_run_bitwise() 
 
 #[test]
 fn a_wrong_model_changes_the_torque_and_the_plant_stays_the_truth() {
-    let truth = RunParams { duration: 1.0, initial_base_deflection: [0.01, 0.0, 0.001], ..RunParams::default() };
+    let truth = RunParams { duration: 1.0, initial_base_deflection: vec![0.01, 0.0, 0.001], ..RunParams::default() };
     let mut believed = truth.system.clone();
     believed.base_stiffness[0] *= 1.2;
     let wrong = RunParams { controller_system: Some(believed), ..truth.clone() };

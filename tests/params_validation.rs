@@ -27,7 +27,7 @@ fn system(edit: impl FnOnce(&mut SystemParams)) -> SystemParams {
 #[test]
 fn defaults_are_valid() {
     SystemParams::default().validate().unwrap();
-    GainParams::default().validate(3).unwrap();
+    GainParams::default().validate(3, 3).unwrap();
     RunParams::default().validate().unwrap();
     Model::<3>::new(&SystemParams::default()).unwrap();
 }
@@ -95,7 +95,7 @@ fn bad_gains_and_run_settings_are_refused() {
     let g = |edit: fn(&mut GainParams)| {
         let mut p = GainParams::default();
         edit(&mut p);
-        p.validate(3)
+        p.validate(3, 3)
     };
     assert_eq!(invalid_name(g(|p| p.kp = 0.0)), "kp");
     assert_eq!(invalid_name(g(|p| p.kd = -1.0)), "kd");
@@ -132,7 +132,7 @@ fn bad_gains_and_run_settings_are_refused() {
 fn json_round_trips_and_bad_json_is_refused() {
     let mut p = RunParams::default();
     p.system.links[1].mass = 77.25;
-    p.gains.energy_gain = [1.0, 2.0, 3.0];
+    p.gains.energy_gain = vec![1.0, 2.0, 3.0];
     p.duration = 12.5;
     let text = p.to_json();
     assert_eq!(RunParams::from_json(&text).unwrap(), p);

@@ -209,7 +209,7 @@ fn station_energy_drift(macro_step: f64, duration: f64) -> f64 {
     let config = SimConfig::default();
     let mut station = Station::new(StationParams { initial_pose: [0.004, -0.002, 0.0008], ..StationParams::default() }, 0.0).unwrap();
     let mount = station.mount();
-    let mut plant: PlanarPlant<3> = scenario::plant(&RunParams { initial_base_deflection: [0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
+    let mut plant: PlanarPlant<3> = scenario::plant(&RunParams { initial_base_deflection: vec![0.01, 0.01, 0.001], ..params }, 0.0, &mount, &config).unwrap();
     let mut data = Data::new();
     let mut total = |plant: &PlanarPlant<3>, station: &Station| {
         let s = plant.state();

@@ -326,6 +326,17 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// along `(dq, dqd)`.
     fn terms_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>) -> TermsTangent<NB, NT, NM>;
 
+    /// [`Multibody::terms_tangent`] along coordinate `j` of `q` (`dq = e_j`, `dqd = 0`), the
+    /// columns a linearisation asks for: a model may compute them faster than a general direction.
+    fn coordinate_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, j: usize) -> TermsTangent<NB, NT, NM> {
+        self.terms_tangent(data, cache, qd, &Coordinates::unit(j), &Coordinates::zeros())
+    }
+
+    /// [`Multibody::terms_tangent`] along coordinate `j` of `qd` (`dq = 0`, `dqd = e_j`).
+    fn rate_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, j: usize) -> TermsTangent<NB, NT, NM> {
+        self.terms_tangent(data, cache, qd, &Coordinates::zeros(), &Coordinates::unit(j))
+    }
+
     /// `K_b` as a matrix over the springs' (the mount's) axes.
     fn stiffness_matrix(&self) -> SMatrix<f64, NB, NB>;
 

@@ -222,13 +222,15 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
     fn task_rows(&self) -> usize;
     /// The key under which the system lists its joints, for messages (`links`, `joints`).
     fn joints_key() -> &'static str;
+    /// The reference scenario's run around such a system (the type's default run).
+    fn scenario() -> RunParams<Self>;
 }
 
 /// Everything one closed-loop run needs; `fbrms simulate --params FILE` reads this.
 /// `S` is the system's parameters (the planar [`SystemParams`] unless said). Missing
 /// fields of a file take the scenario's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, bound(serialize = "S: Serialize", deserialize = "S: DeserializeOwned"))]
+#[serde(deny_unknown_fields, default, bound(serialize = "S: Serialize", deserialize = "S: SystemDescription, RunParams<S>: Default"))]
 pub struct RunParams<S = SystemParams> {
     /// The model the file describes (`planar`, `spatial`): must be `S`'s.
     pub model: ModelKind,
@@ -274,10 +276,10 @@ pub struct RunParams<S = SystemParams> {
     pub station: Option<StationParams>,
 }
 
-/// The run parameters of a spatial model's file... see the spatial system's parameters.
+/// The planar scenario (each system's `Default` run is its scenario, [`SystemDescription::scenario`]).
 impl Default for RunParams<SystemParams> {
     fn default() -> Self {
-        RunParams::with_system(SystemParams::default(), INITIAL_ARM_ANGLES_DEG.iter().map(|d| d.to_radians()).collect(), GainParams::default(), FigureEightParams::default())
+        SystemParams::scenario()
     }
 }
 
@@ -372,7 +374,10 @@ impl<S: SystemDescription> RunParams<S> {
     /// Parses JSON (objects where the parameters have objects, no unknown field at any
     /// depth) over `defaults`, whose values the fields the text leaves out take, and
     /// validates the result.
-    pub fn from_json_over(text: &str, defaults: &Self) -> Result<Self> {
+    pub fn from_json_over(text: &str, defaults: &Self) -> Result<Self>
+    where
+        Self: Default,
+    {
         // The shape with every optional part present, so that those are checked too.
         let mut template = defaults.clone();
         template.controller_system.get_or_insert_with(|| defaults.system.clone());
@@ -459,13 +464,13 @@ pub fn parse_json_shaped<T: Serialize + DeserializeOwned>(text: &str, template: 
 /// [`parse_json_shaped`] whose missing fields take the values of `defaults` instead of the
 /// type's `Default`: the text's objects are laid over the defaults' (recursively; an array,
 /// a number or a `null` replaces what it meets), so a file can change one field of a
-/// scenario that is not the type's default.
+/// scenario that is not the type's default. The text is also parsed as the type itself, so
+/// that what the type refuses (a body missing a field, a duplicated key) is refused here too.
 pub fn parse_json_over<T: Serialize + DeserializeOwned>(text: &str, template: &T, defaults: &T) -> Result<T> {
     let given: Value = serde_json::from_str(text)?;
     let shape = serde_json::to_value(template).expect("plain data always serializes");
     check_shape(&shape, &given, &mut String::new())?;
-    // A duplicated key is refused by parsing the text itself as a tree of the same shape.
-    refuse_duplicate_keys(text)?;
+    serde_json::from_str::<T>(text)?;
     let mut merged = serde_json::to_value(defaults).expect("plain data always serializes");
     lay_over(&mut merged, given);
     Ok(serde_json::from_value(merged)?)
@@ -485,58 +490,6 @@ fn lay_over(base: &mut Value, given: Value) {
         }
         (base, given) => *base = given,
     }
-}
-
-/// serde_json's `Value` keeps the last of duplicated keys; a typed parse of the text
-/// refuses them, so the text is parsed once into a map-checking visitor.
-fn refuse_duplicate_keys(text: &str) -> Result<()> {
-    struct Checked;
-    impl<'de> Deserialize<'de> for Checked {
-        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-            d.deserialize_any(CheckedVisitor)
-        }
-    }
-    struct CheckedVisitor;
-    impl<'de> serde::de::Visitor<'de> for CheckedVisitor {
-        type Value = Checked;
-        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-            f.write_str("JSON")
-        }
-        fn visit_bool<E>(self, _: bool) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_i64<E>(self, _: i64) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_u64<E>(self, _: u64) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_f64<E>(self, _: f64) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_str<E>(self, _: &str) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_unit<E>(self) -> std::result::Result<Checked, E> {
-            Ok(Checked)
-        }
-        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Checked, A::Error> {
-            while seq.next_element::<Checked>()?.is_some() {}
-            Ok(Checked)
-        }
-        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> std::result::Result<Checked, A::Error> {
-            let mut keys = std::collections::BTreeSet::new();
-            while let Some(key) = map.next_key::<String>()? {
-                if !keys.insert(key.clone()) {
-                    return Err(serde::de::Error::custom(format!("duplicate field `{key}`")));
-                }
-                map.next_value::<Checked>()?;
-            }
-            Ok(Checked)
-        }
-    }
-    serde_json::from_str::<Checked>(text)?;
-    Ok(())
 }
 
 fn kind_of(v: &Value) -> &'static str {

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_all_in, parse_json, ModelKind, SystemDescription};
+use super::{check_all_in, parse_json, FigureEightParams, GainParams, ModelKind, RunParams, SystemDescription};
 use crate::error::{check_all_finite, g, Error, Result};
 use crate::limits;
 
@@ -130,6 +130,10 @@ impl SystemDescription for SystemParams {
 
     fn joints_key() -> &'static str {
         "links"
+    }
+
+    fn scenario() -> RunParams<SystemParams> {
+        RunParams::with_system(SystemParams::default(), INITIAL_ARM_ANGLES_DEG.iter().map(|d| d.to_radians()).collect(), GainParams::default(), FigureEightParams::default())
     }
 }
 

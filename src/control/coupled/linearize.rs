@@ -19,7 +19,7 @@ use nalgebra::{SMatrix, SVector};
 use super::{CoupledGains, CoupledSystem, MAX_U, MAX_Z};
 use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
-use crate::multibody::{Coordinates, DataOf, MassMatrixFactor, MountFrame, Multibody, State};
+use crate::multibody::{Coordinates, DataOf, MassMatrixFactor, MountFrame, Multibody, State, TermsTangent};
 use crate::params::GainParams;
 use crate::sim::trajectory::TaskPoint;
 
@@ -102,8 +102,8 @@ pub(crate) fn joint_linearization<M: Multibody<NB, NT, NM>, const NB: usize, con
     let y = mass.solve(&Coordinates { base: SVector::zeros(), arm: damping(&state.qd.arm) });
     let cache = model.tangent_cache(data);
 
-    let tangent = |dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>| -> Coordinates<NB, NM> {
-        let t = model.terms_tangent(data, &cache, &state.qd, dq, dqd);
+    // The loop's acceleration moved along (dq, dqd), from the terms' tangent `t` that way.
+    let tangent = |t: &TermsTangent<NB, NT, NM>, dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>| -> Coordinates<NB, NM> {
         let d_gram = t.j_m * data.j_m.transpose() + data.j_m * t.j_m.transpose();
         let d_jp = t.j_m.transpose() * gram_inv - jp * d_gram * gram_inv;
         let d_r = -(t.tip_velocity * e.gains.kd) - t.tip * e.gains.kp - t.jdot_qd;
@@ -123,8 +123,8 @@ pub(crate) fn joint_linearization<M: Multibody<NB, NT, NM>, const NB: usize, con
     let zero = Coordinates::<NB, NM>::zeros();
     for j in 0..NB + NM {
         let unit = Coordinates::unit(j);
-        out.a21.set_column(j, &tangent(&unit, &zero));
-        out.a22.set_column(j, &tangent(&zero, &unit));
+        out.a21.set_column(j, &tangent(&model.coordinate_tangent(data, &cache, &state.qd, j), &unit, &zero));
+        out.a22.set_column(j, &tangent(&model.rate_tangent(data, &cache, &state.qd, j), &zero, &unit));
     }
     let reaction = hc_inv * data.h_bm * basis;
     out.b_base = -reaction;

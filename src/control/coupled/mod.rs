@@ -33,7 +33,7 @@ use crate::error::{Error, Result};
 use crate::linalg::riccati::RiccatiStats;
 use crate::multibody::{MountFrame, Multibody};
 use crate::params::GainParams;
-use crate::MAX_ARM_LINKS;
+use crate::{MAX_ARM_LINKS, MAX_SPATIAL_JOINTS};
 
 pub const INFO: LawInfo = LawInfo {
     name: "coupled",
@@ -46,10 +46,13 @@ pub const INFO: LawInfo = LawInfo {
     relative_step_cost: 2.0,
 };
 
-/// Largest `z`: `2 (N_b + N_m)` for the largest system.
-pub const MAX_Z: usize = 2 * (3 + MAX_ARM_LINKS);
-/// Largest number of inputs: `N_m - N_t` for the largest system.
-pub const MAX_U: usize = MAX_ARM_LINKS - 2;
+/// Largest `z`: `2 (N_b + N_m)` for the largest system (a spatial arm on its 6-DoF base).
+pub const MAX_Z: usize = 2 * (6 + MAX_SPATIAL_JOINTS);
+/// Largest number of inputs: `N_m - N_t` for the largest system (a spatial arm tracking two rows).
+pub const MAX_U: usize = MAX_SPATIAL_JOINTS - 2;
+
+// The planar systems fit as well.
+const _: () = assert!(2 * (3 + MAX_ARM_LINKS) <= MAX_Z && MAX_ARM_LINKS - 2 <= MAX_U);
 
 /// The coupled law's own gains (see `GainParams` for their units and defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,6 +112,10 @@ enum SizedTracker {
     Z14(CareTracker<14>),
     Z16(CareTracker<16>),
     Z18(CareTracker<18>),
+    Z20(CareTracker<20>),
+    Z22(CareTracker<22>),
+    Z24(CareTracker<24>),
+    Z26(CareTracker<26>),
 }
 
 /// Runs `$body` with `$n`, `$u`, `$n2` the problem's size, inputs and Hamiltonian size for a
@@ -116,7 +123,13 @@ enum SizedTracker {
 /// [`SizedTracker`] constructor.
 macro_rules! with_problem_size {
     ($dim:expr, $inputs:expr, $n:ident, $u:ident, $n2:ident, $variant:ident => $body:expr) => {
-        with_problem_size!(@arms ($dim, $inputs), $n, $u, $n2, $variant, $body, (12, 1, 24, Z12), (14, 2, 28, Z14), (16, 3, 32, Z16), (18, 4, 36, Z18))
+        // Planar arms of 3..=6 links (N = 2 (3 + N_m), U = N_m - 2), spatial arms of
+        // 4..=7 joints tracking a point (N = 2 (6 + N_m), U = N_m - 3) and of 3..=7
+        // tracking two rows (U = N_m - 2).
+        with_problem_size!(@arms ($dim, $inputs), $n, $u, $n2, $variant, $body,
+            (12, 1, 24, Z12), (14, 2, 28, Z14), (16, 3, 32, Z16), (18, 4, 36, Z18),
+            (20, 1, 40, Z20), (22, 2, 44, Z22), (24, 3, 48, Z24), (26, 4, 52, Z26),
+            (18, 1, 36, Z18), (20, 2, 40, Z20), (22, 3, 44, Z22), (24, 4, 48, Z24), (26, 5, 52, Z26))
     };
     (@arms $size:expr, $n:ident, $u:ident, $n2:ident, $variant:ident, $body:expr, $(($nv:literal, $uv:literal, $n2v:literal, $v:ident)),*) => {
         match $size {
@@ -140,6 +153,10 @@ macro_rules! with_tracker {
             SizedTracker::Z14($t) => $body,
             SizedTracker::Z16($t) => $body,
             SizedTracker::Z18($t) => $body,
+            SizedTracker::Z20($t) => $body,
+            SizedTracker::Z22($t) => $body,
+            SizedTracker::Z24($t) => $body,
+            SizedTracker::Z26($t) => $body,
         }
     };
 }
@@ -236,7 +253,9 @@ impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
             let _ = (N, U, N2, Variant);
             Ok(())
         });
-        solvable.map_err(|_| Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of {} to {MAX_ARM_LINKS} links, not {NM}", NT + 1) })?;
+        let largest = if NB == 3 { MAX_ARM_LINKS } else { MAX_SPATIAL_JOINTS };
+        let joints = if NB == 3 { "links" } else { "joints" };
+        solvable.map_err(|_| Error::InvalidParameter { name: "links".into(), reason: format!("the coupled law runs arms of {} to {largest} {joints}, not {NM}", NT + 1) })?;
         Ok(Coupled {
             gains: CoupledGains::new(gains),
             tolerance: config.riccati_tolerance * TOLERANCE_FACTOR,
