@@ -2,5 +2,6 @@
 //! `(model, data, q, qd)` that fill its workspace, and their exact tangents.
 
 pub mod planar;
+pub mod spatial;
 
 pub use planar::*;

@@ -1,0 +1,835 @@
+//! The spatial plant: a rigid base on six springs, the joints of a serial chain
+//! `PX PY PZ RX RY RZ` from the world origin (five massless intermediate bodies, base body
+//! frame `T_b = Trans(x, y, z) Rx(rx) Ry(ry) Rz(rz)`), carrying a serial arm of `NM`
+//! revolute joints placed as URDF places them. The task is `NT` rows of the tip's world
+//! position.
+//!
+//! As in the planar model, a [`Model`] holds the constants and a [`Data`] the buffers the
+//! algorithms fill; the algorithms are plain functions over `(model, data, q, qd)`, all sizes
+//! are fixed at compile time and nothing allocates.
+//!
+//! Everything is computed in world axes about the world origin ([`algebra`]): joint `i`'s
+//! motion subspace is `s_i = (a_i, p_i x a_i)`, composite inertias are sums of compact
+//! inertias accumulated from the tip to the base, `H_ij = s_i . (I^c_j s_j)` for `i <= j`
+//! (the six base joints share the total composite inertia), and the velocity terms come
+//! from recursive Newton-Euler at `qdd = 0`, where joint `i`'s axis moves at
+//! `sdot_i = v_(i-1) x s_i`.
+
+pub mod algebra;
+pub mod params;
+pub mod tangent;
+
+use std::ops::{Index, IndexMut};
+
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+
+pub use algebra::{SpatialInertia, SpatialVector};
+pub use params::{planar6, planar6_initial_arm_angles, spatial7, spatial7_initial_arm_angles, JointParams, SpatialBodyParams, SpatialSystemParams, PLANAR6_INITIAL_ARM_DEG, SPATIAL7_INITIAL_ARM_DEG};
+
+use crate::error::{Error, Result};
+
+/// Base degrees of freedom `N_b`: x, y, z, rx, ry, rz.
+pub const N_B: usize = 6;
+
+/// A vector over the generalized coordinates, split into the base part
+/// `(x, y, z, rx, ry, rz)` and the arm part `(q_1..q_NM)`. Used for `q`, `qd`, `qdd` and
+/// generalized forces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coordinates<const NM: usize> {
+    pub base: Vector6<f64>,
+    pub arm: SVector<f64, NM>,
+}
+
+impl<const NM: usize> Coordinates<NM> {
+    /// Total number of generalized coordinates, `6 + NM`.
+    pub const LEN: usize = N_B + NM;
+
+    pub fn zeros() -> Self {
+        Coordinates { base: Vector6::zeros(), arm: SVector::zeros() }
+    }
+
+    /// Reads `6 + NM` numbers, base first. Panics on a wrong length: callers check sizes.
+    pub fn from_slice(values: &[f64]) -> Self {
+        Coordinates { base: Vector6::from_column_slice(&values[..N_B]), arm: SVector::from_column_slice(&values[N_B..N_B + NM]) }
+    }
+
+    /// Writes `6 + NM` numbers, base first.
+    pub fn write_to(&self, out: &mut [f64]) {
+        out[..N_B].copy_from_slice(self.base.as_slice());
+        out[N_B..N_B + NM].copy_from_slice(self.arm.as_slice());
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.base.iter().chain(self.arm.iter()).all(|v| v.is_finite())
+    }
+
+    /// `self + k * other`, the building block of the integrators.
+    #[inline]
+    pub fn add_scaled(&self, k: f64, other: &Self) -> Self {
+        Coordinates { base: self.base + other.base * k, arm: self.arm + other.arm * k }
+    }
+
+    pub fn dot(&self, other: &Self) -> f64 {
+        self.base.dot(&other.base) + self.arm.dot(&other.arm)
+    }
+
+    /// Entry `i` of the whole vector (base first).
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        if i < N_B {
+            self.base[i]
+        } else {
+            self.arm[i - N_B]
+        }
+    }
+
+    /// The `i`-th unit vector.
+    pub fn unit(i: usize) -> Self {
+        let mut c = Self::zeros();
+        if i < N_B {
+            c.base[i] = 1.0;
+        } else {
+            c.arm[i - N_B] = 1.0;
+        }
+        c
+    }
+}
+
+/// Position and velocity of the whole system.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State<const NM: usize> {
+    pub q: Coordinates<NM>,
+    pub qd: Coordinates<NM>,
+}
+
+impl<const NM: usize> State<NM> {
+    /// At rest, with the given base deflection and arm angles.
+    pub fn at_rest(base: Vector6<f64>, arm: SVector<f64, NM>) -> Self {
+        State { q: Coordinates { base, arm }, qd: Coordinates::zeros() }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.q.is_finite() && self.qd.is_finite()
+    }
+}
+
+/// One value per joint of the whole chain: the six base joints, then the arm's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chain<T, const NM: usize> {
+    pub base: [T; N_B],
+    pub arm: [T; NM],
+}
+
+impl<T: Copy, const NM: usize> Chain<T, NM> {
+    pub fn filled(value: T) -> Self {
+        Chain { base: [value; N_B], arm: [value; NM] }
+    }
+}
+
+impl<T, const NM: usize> Index<usize> for Chain<T, NM> {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, i: usize) -> &T {
+        if i < N_B {
+            &self.base[i]
+        } else {
+            &self.arm[i - N_B]
+        }
+    }
+}
+
+impl<T, const NM: usize> IndexMut<usize> for Chain<T, NM> {
+    #[inline(always)]
+    fn index_mut(&mut self, i: usize) -> &mut T {
+        if i < N_B {
+            &mut self.base[i]
+        } else {
+            &mut self.arm[i - N_B]
+        }
+    }
+}
+
+/// Constant parameters of one rigid body, checked: mass, centre of mass and inertia about
+/// it, in the body's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body {
+    pub mass: f64,
+    pub com: Vector3<f64>,
+    pub inertia: Matrix3<f64>,
+}
+
+impl From<&SpatialBodyParams> for Body {
+    fn from(p: &SpatialBodyParams) -> Self {
+        Body { mass: p.mass, com: Vector3::from(p.com), inertia: p.inertia_matrix() }
+    }
+}
+
+impl Body {
+    fn params(&self) -> SpatialBodyParams {
+        let i = &self.inertia;
+        SpatialBodyParams { mass: self.mass, com: self.com.into(), inertia: [i[(0, 0)], i[(0, 1)], i[(0, 2)], i[(1, 1)], i[(1, 2)], i[(2, 2)]] }
+    }
+
+    /// The compact spatial inertia about the world origin of this body in the frame
+    /// `(rotation, origin)`.
+    #[inline(always)]
+    fn world_inertia(&self, rotation: &Matrix3<f64>, origin: &Vector3<f64>) -> SpatialInertia {
+        let com = origin + rotation * self.com;
+        let inertia = rotation * self.inertia * rotation.transpose();
+        SpatialInertia::from_body(self.mass, &com, &inertia)
+    }
+}
+
+/// One revolute joint of the arm: its placement in the parent frame, its unit axis in its
+/// own frame, the body it carries, and constants derived from them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Joint {
+    pub xyz: Vector3<f64>,
+    pub rpy: Vector3<f64>,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    pub body: Option<Body>,
+    /// `R(rpy)`.
+    pub placement: Matrix3<f64>,
+    /// The axis in the parent frame, `R(rpy) axis`.
+    axis_in_parent: Vector3<f64>,
+    /// `R(rpy) Rot(axis, q) = cos q * rot_cos + sin q * rot_sin + rot_const` (Rodrigues).
+    rot_cos: Matrix3<f64>,
+    rot_sin: Matrix3<f64>,
+    rot_const: Matrix3<f64>,
+}
+
+impl Joint {
+    fn new(p: &JointParams, name: &str) -> Result<Self> {
+        let axis = params::unit_axis(name, &p.axis)?;
+        let rpy = Vector3::from(p.rpy);
+        let placement = algebra::rotation_rpy(&rpy);
+        let axis_in_parent = placement * axis;
+        let rot_const = axis_in_parent * axis.transpose();
+        Ok(Joint {
+            xyz: Vector3::from(p.xyz),
+            rpy,
+            axis,
+            body: p.body.as_ref().map(Body::from),
+            placement,
+            axis_in_parent,
+            rot_cos: placement - rot_const,
+            rot_sin: placement * algebra::skew(&axis),
+            rot_const,
+        })
+    }
+
+    /// The rotation of the joint frame after its turn by `q`, in the parent frame.
+    #[inline(always)]
+    fn rotation(&self, q: f64) -> Matrix3<f64> {
+        let (s, c) = q.sin_cos();
+        self.rot_cos * c + self.rot_sin * s + self.rot_const
+    }
+}
+
+/// The constant description of the system. Build it with [`Model::new`], which validates.
+///
+/// ```
+/// use fbrms::multibody::spatial::{self, compute_kinematics, Data, Model, State};
+/// use nalgebra::{Vector3, Vector6};
+/// let model: Model<3, 7> = Model::new(&spatial::spatial7()).unwrap();
+/// let mut data = Data::new();
+/// let state = State::at_rest(Vector6::zeros(), spatial::spatial7_initial_arm_angles());
+/// compute_kinematics(&model, &mut data, &state.q);
+/// let p0 = Vector3::new(4.995258808, 0.126214047, 0.479126548);
+/// assert!((data.tip - p0).norm() < 1e-8);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model<const NT: usize, const NM: usize> {
+    pub base: Body,
+    pub joints: [Joint; NM],
+    /// The tip in the last joint's frame.
+    pub tip_offset: Vector3<f64>,
+    /// The rows (0 = x, 1 = y, 2 = z) of the tip's world position that make the task.
+    pub task_rows: [usize; NT],
+    /// `K_b`.
+    pub stiffness: Matrix6<f64>,
+    /// `D_b`.
+    pub damping: Matrix6<f64>,
+}
+
+impl<const NT: usize, const NM: usize> Model<NT, NM> {
+    /// Validates the parameters and checks that they describe an arm of `NM` joints with a
+    /// task of `NT` rows and a usable mass matrix.
+    pub fn new(params: &SpatialSystemParams) -> Result<Self> {
+        params.validate()?;
+        if params.joints.len() != NM {
+            return Err(Error::WrongSize { name: "joints".into(), expected: NM, got: params.joints.len() });
+        }
+        let rows = params::task_rows(&params.task)?;
+        if rows.len() != NT {
+            return Err(Error::WrongSize { name: "task".into(), expected: NT, got: rows.len() });
+        }
+        let mut joints = [Joint::new(&params.joints[0], "joints[0].axis")?; NM];
+        for (i, j) in joints.iter_mut().enumerate().skip(1) {
+            *j = Joint::new(&params.joints[i], &format!("joints[{i}].axis"))?;
+        }
+        let model = Model {
+            base: Body::from(&params.base),
+            joints,
+            tip_offset: Vector3::from(params.tip_offset),
+            task_rows: std::array::from_fn(|r| rows[r]),
+            stiffness: params.stiffness_matrix(),
+            damping: params.damping_matrix(),
+        };
+        model.check_usable()?;
+        Ok(model)
+    }
+
+    /// Refuses numbers that are each in range but together give an unusable plant, as the
+    /// planar model does: the mass matrix at `q = 0` must be finite and positive definite
+    /// with pivots no smaller than [`Model::MIN_RELATIVE_PIVOT`] of its largest diagonal
+    /// entry, and the reach finite and positive.
+    fn check_usable(&self) -> Result<()> {
+        let reach = arm_reach(self);
+        if !(reach.is_finite() && reach > 0.0) {
+            return Err(Error::InvalidParameter { name: "joints".into(), reason: format!("arm reach (offsets after joint 1 and the tip offset) must be positive, got {}", crate::error::g(reach)) });
+        }
+        let mut data = Data::<NT, NM>::new();
+        compute_kinematics(self, &mut data, &Coordinates::zeros());
+        compute_mass_matrix(self, &mut data);
+        if !data.h_b.iter().chain(data.h_bm.iter()).chain(data.h_m.iter()).all(|v| v.is_finite()) {
+            return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
+        }
+        let singular = |detail: String| Error::InvalidParameter { name: "joints".into(), reason: format!("the mass matrix at q = 0 is {detail}: a joint moves no mass, two joints move alike, or masses and inertias are too far apart") };
+        let chol_m = data.h_m.cholesky().ok_or_else(|| singular("not positive definite".into()))?;
+        let schur = data.h_b - data.h_bm * chol_m.solve(&data.h_bm.transpose());
+        let chol_s = schur.cholesky().ok_or_else(|| singular("not positive definite".into()))?;
+        let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
+        let smallest_pivot = chol_m.l_dirty().diagonal().iter().chain(chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v));
+        if smallest_pivot.is_nan() || smallest_pivot < Self::MIN_RELATIVE_PIVOT * largest {
+            return Err(singular(format!("numerically singular (pivot {} against diagonal {})", crate::error::g(smallest_pivot), crate::error::g(largest))));
+        }
+        Ok(())
+    }
+
+    /// Smallest Cholesky pivot of the mass matrix, relative to its largest diagonal entry,
+    /// that [`Model::new`] accepts.
+    pub const MIN_RELATIVE_PIVOT: f64 = 1e-14;
+
+    /// The parameters this model was built from (axes normalised; a diagonal `K_b` or `D_b`
+    /// as its diagonal, a full one as its matrix).
+    pub fn params(&self) -> SpatialSystemParams {
+        let matrix = |m: &Matrix6<f64>| -> ([f64; 6], Option<[[f64; 6]; 6]>) {
+            let diagonal: [f64; 6] = m.diagonal().into();
+            let full = (*m != Matrix6::from_diagonal(&m.diagonal())).then(|| std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])));
+            (diagonal, full)
+        };
+        let (base_stiffness, base_stiffness_matrix) = matrix(&self.stiffness);
+        let (base_damping, base_damping_matrix) = matrix(&self.damping);
+        SpatialSystemParams {
+            base: self.base.params(),
+            joints: self.joints.iter().map(|j| JointParams { xyz: j.xyz.into(), rpy: j.rpy.into(), axis: j.axis.into(), body: j.body.as_ref().map(Body::params) }).collect(),
+            tip_offset: self.tip_offset.into(),
+            task: self.task_rows.iter().map(|r| ['x', 'y', 'z'][*r]).collect(),
+            base_stiffness,
+            base_damping,
+            base_stiffness_matrix,
+            base_damping_matrix,
+        }
+    }
+
+    /// `K_b q_b + D_b qd_b`: the generalized force the springs and dampers exert on the
+    /// base is its negative.
+    #[inline]
+    pub fn base_spring_force(&self, state: &State<NM>) -> Vector6<f64> {
+        self.stiffness * state.q.base + self.damping * state.qd.base
+    }
+
+    /// Spring energy `1/2 q_b^T K_b q_b`.
+    #[inline]
+    pub fn spring_energy(&self, q_base: &Vector6<f64>) -> f64 {
+        0.5 * q_base.dot(&(self.stiffness * q_base))
+    }
+}
+
+/// Joint 1's origin in the world at `q = 0` (the base frame is the world frame there).
+pub fn shoulder<const NT: usize, const NM: usize>(model: &Model<NT, NM>) -> Vector3<f64> {
+    model.joints[0].xyz
+}
+
+/// An upper bound of the tip's distance from joint 1's origin: the sum of the
+/// joint-to-joint offsets after joint 1 and of the tip offset.
+pub fn arm_reach<const NT: usize, const NM: usize>(model: &Model<NT, NM>) -> f64 {
+    model.joints.iter().skip(1).map(|j| j.xyz.norm()).sum::<f64>() + model.tip_offset.norm()
+}
+
+/// The per-body quantities the algorithms compute and share, in world axes about the world
+/// origin. Chain index `k < 6` is base joint `k` (PX PY PZ RX RY RZ; the body after RZ is the
+/// base body), `6 + i` arm joint `i`. Each group is valid after the call that fills it.
+#[derive(Debug, Clone)]
+pub struct Kinematics<const NM: usize> {
+    // [`compute_kinematics`]
+    /// Base frame origin `(x, y, z)` and rotation `Rx Ry Rz`.
+    pub base_position: Vector3<f64>,
+    pub base_rotation: Matrix3<f64>,
+    /// The axes of the base's RX, RY, RZ joints (columns), in world axes.
+    pub base_axes: Matrix3<f64>,
+    /// Arm joint frames after their rotation: origin and rotation.
+    pub joint_position: [Vector3<f64>; NM],
+    pub joint_rotation: [Matrix3<f64>; NM],
+    /// The tip's world position (all three rows).
+    pub tip_position: Vector3<f64>,
+    /// Motion subspace `s_k` of every joint.
+    pub axes: Chain<SpatialVector, NM>,
+    /// Inertias of the base body and of each arm body (zero for a massless one).
+    pub base_inertia: SpatialInertia,
+    pub body_inertia: [SpatialInertia; NM],
+    // [`compute_mass_matrix`]
+    /// Composite inertia of the bodies from arm joint `i` on, and of the whole system.
+    pub composite: [SpatialInertia; NM],
+    pub total_inertia: SpatialInertia,
+    /// `I^c_i s_i` for each arm joint.
+    pub composite_force: [SpatialVector; NM],
+    // [`compute_velocity_terms`], [`compute_task_terms`]
+    /// Twist of the body after each joint, and its acceleration at `qdd = 0`.
+    pub velocity: Chain<SpatialVector, NM>,
+    pub bias: Chain<SpatialVector, NM>,
+    /// `sdot_k = v_(k-1) x s_k`, the rate of each joint's axis.
+    pub axis_rate: Chain<SpatialVector, NM>,
+    // [`compute_velocity_terms`]
+    /// Momentum `I v` and Newton-Euler force `I a + v x* I v` of the base body and of each
+    /// arm body (zero for a massless one).
+    pub base_momentum: SpatialVector,
+    pub base_body_force: SpatialVector,
+    pub momentum: [SpatialVector; NM],
+    pub body_force: [SpatialVector; NM],
+    /// Force transmitted by arm joint `i` (the sum over the bodies from it on), and by the base joints.
+    pub joint_force: [SpatialVector; NM],
+    pub base_force: SpatialVector,
+}
+
+impl<const NM: usize> Kinematics<NM> {
+    pub fn new() -> Self {
+        let z = SpatialVector::ZERO;
+        Kinematics {
+            base_position: Vector3::zeros(),
+            base_rotation: Matrix3::identity(),
+            base_axes: Matrix3::identity(),
+            joint_position: [Vector3::zeros(); NM],
+            joint_rotation: [Matrix3::identity(); NM],
+            tip_position: Vector3::zeros(),
+            axes: Chain::filled(z),
+            base_inertia: SpatialInertia::ZERO,
+            body_inertia: [SpatialInertia::ZERO; NM],
+            composite: [SpatialInertia::ZERO; NM],
+            total_inertia: SpatialInertia::ZERO,
+            composite_force: [z; NM],
+            velocity: Chain::filled(z),
+            bias: Chain::filled(z),
+            axis_rate: Chain::filled(z),
+            base_momentum: z,
+            base_body_force: z,
+            momentum: [z; NM],
+            body_force: [z; NM],
+            joint_force: [z; NM],
+            base_force: z,
+        }
+    }
+}
+
+impl<const NM: usize> Default for Kinematics<NM> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Workspace filled by the algorithms below. Fields are valid after the call that names
+/// them; reading one before is reading stale numbers (see [`compute_all_terms`]).
+#[derive(Debug, Clone)]
+pub struct Data<const NT: usize, const NM: usize> {
+    /// Task rows of the tip's world position.
+    pub tip: SVector<f64, NT>,
+    /// Task rows of the tip velocity, `J qd`.
+    pub tip_velocity: SVector<f64, NT>,
+    /// Mass matrix blocks: `H = [[H_b, H_bm], [H_bm^T, H_m]]`.
+    pub h_b: Matrix6<f64>,
+    pub h_bm: SMatrix<f64, 6, NM>,
+    pub h_m: SMatrix<f64, NM, NM>,
+    /// Velocity terms `C = [C_b; C_m]` (Coriolis and centrifugal; no springs, no gravity).
+    pub c_b: Vector6<f64>,
+    pub c_m: SVector<f64, NM>,
+    /// Task Jacobian `J = [J_b J_m]`.
+    pub j_b: SMatrix<f64, NT, 6>,
+    pub j_m: SMatrix<f64, NT, NM>,
+    /// `Jdot qd`, the tip's classical acceleration at `qdd = 0` (task rows).
+    pub jdot_qd: SVector<f64, NT>,
+    pub kinematics: Kinematics<NM>,
+}
+
+impl<const NT: usize, const NM: usize> Default for Data<NT, NM> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const NT: usize, const NM: usize> Data<NT, NM> {
+    pub fn new() -> Self {
+        Data {
+            tip: SVector::zeros(),
+            tip_velocity: SVector::zeros(),
+            h_b: Matrix6::zeros(),
+            h_bm: SMatrix::zeros(),
+            h_m: SMatrix::zeros(),
+            c_b: Vector6::zeros(),
+            c_m: SVector::zeros(),
+            j_b: SMatrix::zeros(),
+            j_m: SMatrix::zeros(),
+            jdot_qd: SVector::zeros(),
+            kinematics: Kinematics::new(),
+        }
+    }
+
+    /// Entry `(r, c)` of the whole mass matrix.
+    #[inline]
+    pub fn mass_matrix_entry(&self, r: usize, c: usize) -> f64 {
+        match (r < N_B, c < N_B) {
+            (true, true) => self.h_b[(r, c)],
+            (true, false) => self.h_bm[(r, c - N_B)],
+            (false, true) => self.h_bm[(c, r - N_B)],
+            (false, false) => self.h_m[(r - N_B, c - N_B)],
+        }
+    }
+
+    /// The full `(6+NM) x (6+NM)` mass matrix written column-major into `out`.
+    pub fn write_mass_matrix(&self, out: &mut [f64]) {
+        let n = N_B + NM;
+        for c in 0..n {
+            for r in 0..n {
+                out[c * n + r] = self.mass_matrix_entry(r, c);
+            }
+        }
+    }
+
+    /// The full `NT x (6+NM)` task Jacobian written column-major into `out`.
+    pub fn write_jacobian(&self, out: &mut [f64]) {
+        for r in 0..NT {
+            for c in 0..N_B {
+                out[NT * c + r] = self.j_b[(r, c)];
+            }
+            for c in 0..NM {
+                out[NT * (N_B + c) + r] = self.j_m[(r, c)];
+            }
+        }
+    }
+}
+
+/// `R = Rx(rx) Ry(ry) Rz(rz)` and the world axes of the RX, RY, RZ joints (columns).
+#[inline(always)]
+fn base_frame(rx: f64, ry: f64, rz: f64) -> (Matrix3<f64>, Matrix3<f64>) {
+    let (sx, cx) = rx.sin_cos();
+    let (sy, cy) = ry.sin_cos();
+    let (sz, cz) = rz.sin_cos();
+    let rotation = Matrix3::new(
+        cy * cz,
+        -cy * sz,
+        sy,
+        sx * sy * cz + cx * sz,
+        -sx * sy * sz + cx * cz,
+        -sx * cy,
+        -cx * sy * cz + sx * sz,
+        cx * sy * sz + sx * cz,
+        cx * cy,
+    );
+    // RX turns about the world x axis, RY about Rx e_y, RZ about Rx Ry e_z = R e_z.
+    let axes = Matrix3::new(1.0, 0.0, sy, 0.0, cx, -sx * cy, 0.0, sx, cx * cy);
+    (rotation, axes)
+}
+
+/// Positions, frames, joint axes and body inertias at configuration `q`; fills `tip`.
+pub fn compute_kinematics<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, q: &Coordinates<NM>) {
+    let k = &mut data.kinematics;
+    let p = Vector3::new(q.base[0], q.base[1], q.base[2]);
+    let (mut rotation, axes) = base_frame(q.base[3], q.base[4], q.base[5]);
+    k.base_position = p;
+    k.base_rotation = rotation;
+    k.base_axes = axes;
+    for r in 0..3 {
+        k.axes.base[r] = SpatialVector::prismatic(Vector3::ith(r, 1.0));
+        k.axes.base[3 + r] = SpatialVector::revolute(axes.column(r).into_owned(), &p);
+    }
+    k.base_inertia = model.base.world_inertia(&rotation, &p);
+    let mut origin = p;
+    for (i, joint) in model.joints.iter().enumerate() {
+        origin += rotation * joint.xyz;
+        let axis = rotation * joint.axis_in_parent;
+        rotation *= joint.rotation(q.arm[i]);
+        k.joint_position[i] = origin;
+        k.joint_rotation[i] = rotation;
+        k.axes.arm[i] = SpatialVector::revolute(axis, &origin);
+        k.body_inertia[i] = match &joint.body {
+            Some(body) => body.world_inertia(&rotation, &origin),
+            None => SpatialInertia::ZERO,
+        };
+    }
+    k.tip_position = origin + rotation * model.tip_offset;
+    data.tip = SVector::from_fn(|r, _| k.tip_position[model.task_rows[r]]);
+}
+
+/// The mass matrix blocks `H_b`, `H_bm`, `H_m` at the configuration of the last
+/// [`compute_kinematics`], by composite rigid bodies.
+pub fn compute_mass_matrix<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
+    let k = &mut data.kinematics;
+    let mut composite = SpatialInertia::ZERO;
+    for i in (0..NM).rev() {
+        if model.joints[i].body.is_some() {
+            composite += k.body_inertia[i];
+        }
+        k.composite[i] = composite;
+    }
+    k.total_inertia = composite + k.base_inertia;
+    let p = k.base_position;
+    let axes = k.base_axes;
+    for j in 0..NM {
+        let f = k.composite[j].apply(&k.axes.arm[j]);
+        k.composite_force[j] = f;
+        for i in 0..=j {
+            let v = k.axes.arm[i].dot(&f);
+            data.h_m[(i, j)] = v;
+            data.h_m[(j, i)] = v;
+        }
+        // Base rows: the prismatic joints take the force, the rotational ones its moment
+        // about the base origin along their axes.
+        let n = axes.tr_mul(&f.moment_about(&p));
+        for r in 0..3 {
+            data.h_bm[(r, j)] = f.linear[r];
+            data.h_bm[(3 + r, j)] = n[r];
+        }
+    }
+    data.h_b = base_block(&k.total_inertia, &p, &axes);
+}
+
+/// `S_b^T I S_b` for the base joints, with the inertia `I` moved to the base origin `p`
+/// (mass `m`, first moment `h' = h - m p`, rotational `I_p`) and `A` the rotation axes:
+/// `[[m 1, -[h']x A], [A^T [h']x, A^T I_p A]]`.
+#[inline(always)]
+fn base_block(inertia: &SpatialInertia, p: &Vector3<f64>, axes: &Matrix3<f64>) -> Matrix6<f64> {
+    let m = inertia.mass;
+    let h = inertia.first_moment;
+    let hp = h - p * m;
+    // I_p = I_O + [p]x [h]x + [h]x [p]x - m [p]x [p]x.
+    let hpt = h * p.transpose();
+    let mut i_p = inertia.rotational + hpt + hpt.transpose() - p * p.transpose() * m;
+    let d = m * p.norm_squared() - 2.0 * p.dot(&h);
+    i_p[(0, 0)] += d;
+    i_p[(1, 1)] += d;
+    i_p[(2, 2)] += d;
+    let coupling = -(algebra::skew(&hp) * axes);
+    let rot = axes.transpose() * i_p * axes;
+    let mut out = Matrix6::zeros();
+    for r in 0..3 {
+        out[(r, r)] = m;
+        for c in 0..3 {
+            out[(r, 3 + c)] = coupling[(r, c)];
+            out[(3 + c, r)] = coupling[(r, c)];
+            // Upper triangle mirrored: exactly symmetric.
+            out[(3 + r, 3 + c)] = rot[(r.min(c), r.max(c))];
+        }
+    }
+    out
+}
+
+/// Twists and accelerations at `qdd = 0` of every body, and the axis rates, forward along
+/// the chain, at the configuration of the last [`compute_kinematics`].
+fn compute_motion<const NM: usize>(k: &mut Kinematics<NM>, qd: &Coordinates<NM>) {
+    let mut v = SpatialVector::ZERO;
+    let mut a = SpatialVector::ZERO;
+    // The translations move along fixed axes: no axis rate, no bias acceleration.
+    for r in 0..3 {
+        v.linear[r] = qd.base[r];
+        k.velocity.base[r] = v;
+        k.bias.base[r] = a;
+        k.axis_rate.base[r] = SpatialVector::ZERO;
+    }
+    for r in 3..6 {
+        let s = k.axes.base[r];
+        let sd = v.cross_motion(&s);
+        a += sd * qd.base[r];
+        v += s * qd.base[r];
+        k.axis_rate.base[r] = sd;
+        k.velocity.base[r] = v;
+        k.bias.base[r] = a;
+    }
+    for i in 0..NM {
+        let s = k.axes.arm[i];
+        let sd = v.cross_motion(&s);
+        a += sd * qd.arm[i];
+        v += s * qd.arm[i];
+        k.axis_rate.arm[i] = sd;
+        k.velocity.arm[i] = v;
+        k.bias.arm[i] = a;
+    }
+}
+
+/// Momentum and Newton-Euler force of one body.
+#[inline(always)]
+fn body_force(inertia: &SpatialInertia, v: &SpatialVector, a: &SpatialVector) -> (SpatialVector, SpatialVector) {
+    let momentum = inertia.apply(v);
+    (momentum, inertia.apply(a) + v.cross_force(&momentum))
+}
+
+/// The backward Newton-Euler pass: `C = S^T F` from the motion of [`compute_motion`].
+fn velocity_terms_from_motion<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
+    let k = &mut data.kinematics;
+    let mut force = SpatialVector::ZERO;
+    for i in (0..NM).rev() {
+        if model.joints[i].body.is_some() {
+            let (momentum, f) = body_force(&k.body_inertia[i], &k.velocity.arm[i], &k.bias.arm[i]);
+            k.momentum[i] = momentum;
+            k.body_force[i] = f;
+            force += f;
+        } else {
+            k.momentum[i] = SpatialVector::ZERO;
+            k.body_force[i] = SpatialVector::ZERO;
+        }
+        k.joint_force[i] = force;
+        data.c_m[i] = k.axes.arm[i].dot(&force);
+    }
+    let (momentum, f) = body_force(&k.base_inertia, &k.velocity.base[5], &k.bias.base[5]);
+    k.base_momentum = momentum;
+    k.base_body_force = f;
+    force += f;
+    k.base_force = force;
+    let n = k.base_axes.tr_mul(&force.moment_about(&k.base_position));
+    data.c_b = Vector6::new(force.linear.x, force.linear.y, force.linear.z, n.x, n.y, n.z);
+}
+
+/// The velocity terms `C(q, qd)` (at `qdd = 0`, no springs, no gravity) at the
+/// configuration of the last [`compute_kinematics`], by recursive Newton-Euler.
+pub fn compute_velocity_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, qd: &Coordinates<NM>) {
+    compute_motion(&mut data.kinematics, qd);
+    velocity_terms_from_motion(model, data);
+}
+
+/// `J`, `Jdot qd` and the tip velocity from the motion of [`compute_motion`].
+fn task_terms_from_motion<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
+    let k = &data.kinematics;
+    let tip = k.tip_position;
+    let from_base = tip - k.base_position;
+    for c in 0..3 {
+        let rot = k.base_axes.column(c).cross(&from_base);
+        for (r, row) in model.task_rows.iter().enumerate() {
+            data.j_b[(r, c)] = if *row == c { 1.0 } else { 0.0 };
+            data.j_b[(r, 3 + c)] = rot[*row];
+        }
+    }
+    for i in 0..NM {
+        let col = k.axes.arm[i].angular.cross(&(tip - k.joint_position[i]));
+        for (r, row) in model.task_rows.iter().enumerate() {
+            data.j_m[(r, i)] = col[*row];
+        }
+    }
+    let v = &k.velocity.arm[NM - 1];
+    let a = &k.bias.arm[NM - 1];
+    let velocity = v.at_point(&tip);
+    let acceleration = a.at_point(&tip) + v.angular.cross(&velocity);
+    data.tip_velocity = SVector::from_fn(|r, _| velocity[model.task_rows[r]]);
+    data.jdot_qd = SVector::from_fn(|r, _| acceleration[model.task_rows[r]]);
+}
+
+/// The task Jacobian `J = [J_b J_m]` (the task rows of `d tip / dq`), `Jdot qd` and the tip
+/// velocity at the configuration of the last [`compute_kinematics`].
+pub fn compute_task_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, qd: &Coordinates<NM>) {
+    compute_motion(&mut data.kinematics, qd);
+    task_terms_from_motion(model, data);
+}
+
+/// Kinematics, `H` and `C`: what an integrator stage needs, in one pass over the chain.
+pub fn compute_dynamics_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, state: &State<NM>) {
+    compute_kinematics(model, data, &state.q);
+    compute_mass_matrix(model, data);
+    compute_velocity_terms(model, data, &state.qd);
+}
+
+/// Kinematics, `H`, `C`, `J` and `Jdot qd`: everything the controller needs, in one call.
+pub fn compute_all_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, state: &State<NM>) {
+    compute_dynamics_terms(model, data, state);
+    task_terms_from_motion(model, data);
+}
+
+/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration
+/// (both Cholesky factors are of fixed size, so nothing allocates).
+#[derive(Debug, Clone)]
+pub struct MassMatrixFactor<const NM: usize> {
+    chol_m: nalgebra::Cholesky<f64, nalgebra::Const<NM>>,
+    /// `H_m^-1 H_bm^T`.
+    hm_inv_hbm_t: SMatrix<f64, NM, 6>,
+    chol_s: nalgebra::Cholesky<f64, nalgebra::U6>,
+    h_bm: SMatrix<f64, 6, NM>,
+}
+
+impl<const NM: usize> MassMatrixFactor<NM> {
+    /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
+    pub fn new<const NT: usize>(data: &Data<NT, NM>) -> Result<Self> {
+        let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
+        let hm_inv_hbm_t = chol_m.solve(&data.h_bm.transpose());
+        let schur = data.h_b - data.h_bm * hm_inv_hbm_t;
+        let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
+        Ok(MassMatrixFactor { chol_m, hm_inv_hbm_t, chol_s, h_bm: data.h_bm })
+    }
+
+    /// `H^-1 rhs`.
+    pub fn solve(&self, rhs: &Coordinates<NM>) -> Coordinates<NM> {
+        let z = self.chol_m.solve(&rhs.arm);
+        let qdd_b = self.chol_s.solve(&(rhs.base - self.h_bm * z));
+        let qdd_m = z - self.hm_inv_hbm_t * qdd_b;
+        Coordinates { base: qdd_b, arm: qdd_m }
+    }
+}
+
+/// Solves `H qdd = rhs` with the blocks in `data`.
+pub fn solve_mass_matrix<const NT: usize, const NM: usize>(data: &Data<NT, NM>, rhs: &Coordinates<NM>) -> Result<Coordinates<NM>> {
+    Ok(MassMatrixFactor::new(data)?.solve(rhs))
+}
+
+/// Joint accelerations of the plant: `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C`.
+/// `f_base` is a generalized force on `q_b`. Fills `data` with kinematics, `H` and `C`
+/// (not `J`).
+pub fn forward_dynamics<const NT: usize, const NM: usize>(
+    model: &Model<NT, NM>,
+    data: &mut Data<NT, NM>,
+    state: &State<NM>,
+    tau: &SVector<f64, NM>,
+    f_base: &Vector6<f64>,
+) -> Result<Coordinates<NM>> {
+    // A NaN here would otherwise surface as a misleading "not positive definite".
+    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite())) {
+        return Err(Error::NonFinite { name: "plant state or input".into() });
+    }
+    compute_dynamics_terms(model, data, state);
+    accelerations_from_terms(model, data, state, tau, f_base)
+}
+
+/// The second half of [`forward_dynamics`]: `data` must already hold `H` and `C` at
+/// `state` (e.g. after the controller's [`compute_all_terms`]).
+pub fn accelerations_from_terms<const NT: usize, const NM: usize>(
+    model: &Model<NT, NM>,
+    data: &Data<NT, NM>,
+    state: &State<NM>,
+    tau: &SVector<f64, NM>,
+    f_base: &Vector6<f64>,
+) -> Result<Coordinates<NM>> {
+    let rhs = Coordinates { base: f_base - model.base_spring_force(state) - data.c_b, arm: tau - data.c_m };
+    solve_mass_matrix(data, &rhs)
+}
+
+/// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b`, with `H_b` from `data`.
+pub fn base_energy<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &Data<NT, NM>, state: &State<NM>) -> f64 {
+    let rate = &state.qd.base;
+    0.5 * rate.dot(&(data.h_b * rate)) + model.spring_energy(&state.q.base)
+}
+
+/// Kinetic energy `1/2 qd^T H qd`, with `H` from `data`.
+pub fn kinetic_energy<const NT: usize, const NM: usize>(data: &Data<NT, NM>, qd: &Coordinates<NM>) -> f64 {
+    0.5 * (qd.base.dot(&(data.h_b * qd.base)) + 2.0 * qd.base.dot(&(data.h_bm * qd.arm)) + qd.arm.dot(&(data.h_m * qd.arm)))
+}
+
+/// Kinetic plus spring energy of the whole system.
+pub fn total_energy<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &Data<NT, NM>, state: &State<NM>) -> f64 {
+    kinetic_energy(data, &state.qd) + model.spring_energy(&state.q.base)
+}
