@@ -156,11 +156,14 @@ pub struct Body {
     pub mass: f64,
     pub com: Vector3<f64>,
     pub inertia: Matrix3<f64>,
+    /// Whether `inertia` is diagonal (then `R I R^T` is a sum of three outer products).
+    diagonal: bool,
 }
 
 impl From<&SpatialBodyParams> for Body {
     fn from(p: &SpatialBodyParams) -> Self {
-        Body { mass: p.mass, com: Vector3::from(p.com), inertia: p.inertia_matrix() }
+        let inertia = p.inertia_matrix();
+        Body { mass: p.mass, com: Vector3::from(p.com), inertia, diagonal: inertia == Matrix3::from_diagonal(&inertia.diagonal()) }
     }
 }
 
@@ -175,7 +178,14 @@ impl Body {
     #[inline(always)]
     fn world_inertia(&self, rotation: &Matrix3<f64>, origin: &Vector3<f64>) -> SpatialInertia {
         let com = origin + rotation * self.com;
-        let inertia = rotation * self.inertia * rotation.transpose();
+        let inertia = if self.diagonal {
+            let column = |k: usize| rotation.column(k).into_owned();
+            let (c0, c1, c2) = (column(0), column(1), column(2));
+            let (i0, i1, i2) = (self.inertia[(0, 0)], self.inertia[(1, 1)], self.inertia[(2, 2)]);
+            (c0 * i0) * c0.transpose() + (c1 * i1) * c1.transpose() + (c2 * i2) * c2.transpose()
+        } else {
+            rotation * self.inertia * rotation.transpose()
+        };
         SpatialInertia::from_body(self.mass, &com, &inertia)
     }
 }
@@ -197,6 +207,12 @@ pub struct Joint {
     rot_cos: Matrix3<f64>,
     rot_sin: Matrix3<f64>,
     rot_const: Matrix3<f64>,
+    /// `Some((k, a, b, sign))` when `rpy = 0` and the axis is `sign e_k`: the turn then mixes
+    /// the parent rotation's columns `a = k+1` and `b = k+2` (cyclic), and the world axis is
+    /// its column `k`.
+    aligned: Option<(usize, usize, usize, f64)>,
+    /// Whether `xyz` is not zero.
+    offset: bool,
 }
 
 impl Joint {
@@ -216,13 +232,40 @@ impl Joint {
             rot_cos: placement - rot_const,
             rot_sin: placement * algebra::skew(&axis),
             rot_const,
+            aligned: if rpy == Vector3::zeros() {
+                (0..3).find(|k| axis[*k].abs() == 1.0 && axis[(k + 1) % 3] == 0.0 && axis[(k + 2) % 3] == 0.0).map(|k| (k, (k + 1) % 3, (k + 2) % 3, axis[k]))
+            } else {
+                None
+            },
+            offset: p.xyz != [0.0; 3],
         })
+    }
+
+    /// The joint's world axis and the rotation of its frame after a turn by `q`, from the
+    /// parent frame's rotation.
+    #[inline(always)]
+    fn turn(&self, rotation: &mut Matrix3<f64>, q: f64) -> Vector3<f64> {
+        match self.aligned {
+            Some((k, a, b, sign)) => {
+                let (s, c) = algebra::sin_cos(q);
+                let s = s * sign;
+                let (ca, cb) = (rotation.column(a).into_owned(), rotation.column(b).into_owned());
+                rotation.set_column(a, &(ca * c + cb * s));
+                rotation.set_column(b, &(cb * c - ca * s));
+                rotation.column(k) * sign
+            }
+            None => {
+                let axis = *rotation * self.axis_in_parent;
+                *rotation *= self.rotation(q);
+                axis
+            }
+        }
     }
 
     /// The rotation of the joint frame after its turn by `q`, in the parent frame.
     #[inline(always)]
     fn rotation(&self, q: f64) -> Matrix3<f64> {
-        let (s, c) = q.sin_cos();
+        let (s, c) = algebra::sin_cos(q);
         self.rot_cos * c + self.rot_sin * s + self.rot_const
     }
 }
@@ -251,6 +294,8 @@ pub struct Model<const NT: usize, const NM: usize> {
     pub stiffness: Matrix6<f64>,
     /// `D_b`.
     pub damping: Matrix6<f64>,
+    /// The diagonals of `K_b` and `D_b` when both are diagonal (the springs' fast path).
+    diagonal_springs: Option<(Vector6<f64>, Vector6<f64>)>,
 }
 
 impl<const NT: usize, const NM: usize> Model<NT, NM> {
@@ -276,6 +321,7 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
             task_rows: std::array::from_fn(|r| rows[r]),
             stiffness: params.stiffness_matrix(),
             damping: params.damping_matrix(),
+            diagonal_springs: (params.base_stiffness_matrix.is_none() && params.base_damping_matrix.is_none()).then(|| (params.base_stiffness.into(), params.base_damping.into())),
         };
         model.check_usable()?;
         Ok(model)
@@ -297,11 +343,9 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
             return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
         }
         let singular = |detail: String| Error::InvalidParameter { name: "joints".into(), reason: format!("the mass matrix at q = 0 is {detail}: a joint moves no mass, two joints move alike, or masses and inertias are too far apart") };
-        let chol_m = data.h_m.cholesky().ok_or_else(|| singular("not positive definite".into()))?;
-        let schur = data.h_b - data.h_bm * chol_m.solve(&data.h_bm.transpose());
-        let chol_s = schur.cholesky().ok_or_else(|| singular("not positive definite".into()))?;
+        let factor = MassMatrixFactor::new(&data).map_err(|_| singular("not positive definite".into()))?;
         let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
-        let smallest_pivot = chol_m.l_dirty().diagonal().iter().chain(chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v));
+        let smallest_pivot = factor.smallest_pivot();
         if smallest_pivot.is_nan() || smallest_pivot < Self::MIN_RELATIVE_PIVOT * largest {
             return Err(singular(format!("numerically singular (pivot {} against diagonal {})", crate::error::g(smallest_pivot), crate::error::g(largest))));
         }
@@ -338,7 +382,10 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
     /// base is its negative.
     #[inline]
     pub fn base_spring_force(&self, state: &State<NM>) -> Vector6<f64> {
-        self.stiffness * state.q.base + self.damping * state.qd.base
+        match &self.diagonal_springs {
+            Some((k, d)) => k.component_mul(&state.q.base) + d.component_mul(&state.qd.base),
+            None => self.stiffness * state.q.base + self.damping * state.qd.base,
+        }
     }
 
     /// Spring energy `1/2 q_b^T K_b q_b`.
@@ -522,9 +569,9 @@ impl<const NT: usize, const NM: usize> Data<NT, NM> {
 /// `R = Rx(rx) Ry(ry) Rz(rz)` and the world axes of the RX, RY, RZ joints (columns).
 #[inline(always)]
 fn base_frame(rx: f64, ry: f64, rz: f64) -> (Matrix3<f64>, Matrix3<f64>) {
-    let (sx, cx) = rx.sin_cos();
-    let (sy, cy) = ry.sin_cos();
-    let (sz, cz) = rz.sin_cos();
+    let (sx, cx) = algebra::sin_cos(rx);
+    let (sy, cy) = algebra::sin_cos(ry);
+    let (sz, cz) = algebra::sin_cos(rz);
     let rotation = Matrix3::new(
         cy * cz,
         -cy * sz,
@@ -543,6 +590,13 @@ fn base_frame(rx: f64, ry: f64, rz: f64) -> (Matrix3<f64>, Matrix3<f64>) {
 
 /// Positions, frames, joint axes and body inertias at configuration `q`; fills `tip`.
 pub fn compute_kinematics<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, q: &Coordinates<NM>) {
+    forward_pass::<false, NT, NM>(model, data, q, &Coordinates::zeros());
+}
+
+/// The pass from the base to the tip: frames, axes and body inertias at `q`, and with
+/// `MOTION` the twists, bias accelerations and axis rates at `qd` (as [`compute_motion`]).
+#[inline(always)]
+fn forward_pass<const MOTION: bool, const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, q: &Coordinates<NM>, qd: &Coordinates<NM>) {
     let k = &mut data.kinematics;
     let p = Vector3::new(q.base[0], q.base[1], q.base[2]);
     let (mut rotation, axes) = base_frame(q.base[3], q.base[4], q.base[5]);
@@ -554,18 +608,32 @@ pub fn compute_kinematics<const NT: usize, const NM: usize>(model: &Model<NT, NM
         k.axes.base[3 + r] = SpatialVector::revolute(axes.column(r).into_owned(), &p);
     }
     k.base_inertia = model.base.world_inertia(&rotation, &p);
+    let (mut v, mut a) = (SpatialVector::ZERO, SpatialVector::ZERO);
+    if MOTION {
+        base_motion(k, qd, &mut v, &mut a);
+    }
     let mut origin = p;
     for (i, joint) in model.joints.iter().enumerate() {
-        origin += rotation * joint.xyz;
-        let axis = rotation * joint.axis_in_parent;
-        rotation *= joint.rotation(q.arm[i]);
+        if joint.offset {
+            origin += rotation * joint.xyz;
+        }
+        let axis = joint.turn(&mut rotation, q.arm[i]);
         k.joint_position[i] = origin;
         k.joint_rotation[i] = rotation;
-        k.axes.arm[i] = SpatialVector::revolute(axis, &origin);
+        let s = SpatialVector::revolute(axis, &origin);
+        k.axes.arm[i] = s;
         k.body_inertia[i] = match &joint.body {
             Some(body) => body.world_inertia(&rotation, &origin),
             None => SpatialInertia::ZERO,
         };
+        if MOTION {
+            let sd = v.cross_motion(&s);
+            a += sd * qd.arm[i];
+            v += s * qd.arm[i];
+            k.axis_rate.arm[i] = sd;
+            k.velocity.arm[i] = v;
+            k.bias.arm[i] = a;
+        }
     }
     k.tip_position = origin + rotation * model.tip_offset;
     data.tip = SVector::from_fn(|r, _| k.tip_position[model.task_rows[r]]);
@@ -574,34 +642,71 @@ pub fn compute_kinematics<const NT: usize, const NM: usize>(model: &Model<NT, NM
 /// The mass matrix blocks `H_b`, `H_bm`, `H_m` at the configuration of the last
 /// [`compute_kinematics`], by composite rigid bodies.
 pub fn compute_mass_matrix<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
+    backward_pass::<true, false, NT, NM>(model, data);
+}
+
+/// The pass from the tip to the base. With `MASS`: composite inertias, `I^c_j s_j` and `H`
+/// (`H_ij = s_i . I^c_j s_j` for `i <= j`). With `FORCES`: the bodies' momenta and
+/// Newton-Euler forces from the motion of [`compute_motion`], summed into the joint
+/// forces, and `C = S^T F`.
+#[inline(always)]
+fn backward_pass<const MASS: bool, const FORCES: bool, const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
     let k = &mut data.kinematics;
-    let mut composite = SpatialInertia::ZERO;
-    for i in (0..NM).rev() {
-        if model.joints[i].body.is_some() {
-            composite += k.body_inertia[i];
-        }
-        k.composite[i] = composite;
-    }
-    k.total_inertia = composite + k.base_inertia;
     let p = k.base_position;
     let axes = k.base_axes;
-    for j in 0..NM {
-        let f = k.composite[j].apply(&k.axes.arm[j]);
-        k.composite_force[j] = f;
-        for i in 0..=j {
-            let v = k.axes.arm[i].dot(&f);
-            data.h_m[(i, j)] = v;
-            data.h_m[(j, i)] = v;
+    let mut composite = SpatialInertia::ZERO;
+    let mut force = SpatialVector::ZERO;
+    for j in (0..NM).rev() {
+        let s = k.axes.arm[j];
+        if model.joints[j].body.is_some() {
+            if MASS {
+                composite += k.body_inertia[j];
+            }
+            if FORCES {
+                let (momentum, f) = body_force(&k.body_inertia[j], &k.velocity.arm[j], &k.bias.arm[j]);
+                k.momentum[j] = momentum;
+                k.body_force[j] = f;
+                force += f;
+            }
+        } else if FORCES {
+            k.momentum[j] = SpatialVector::ZERO;
+            k.body_force[j] = SpatialVector::ZERO;
         }
-        // Base rows: the prismatic joints take the force, the rotational ones its moment
-        // about the base origin along their axes.
-        let n = axes.tr_mul(&f.moment_about(&p));
-        for r in 0..3 {
-            data.h_bm[(r, j)] = f.linear[r];
-            data.h_bm[(3 + r, j)] = n[r];
+        if MASS {
+            k.composite[j] = composite;
+            let f = composite.apply(&s);
+            k.composite_force[j] = f;
+            for i in 0..=j {
+                let v = k.axes.arm[i].dot(&f);
+                data.h_m[(i, j)] = v;
+                data.h_m[(j, i)] = v;
+            }
+            // Base rows: the prismatic joints take the force, the rotational ones its
+            // moment about the base origin along their axes.
+            let n = axes.tr_mul(&f.moment_about(&p));
+            for r in 0..3 {
+                data.h_bm[(r, j)] = f.linear[r];
+                data.h_bm[(3 + r, j)] = n[r];
+            }
+        }
+        if FORCES {
+            k.joint_force[j] = force;
+            data.c_m[j] = s.dot(&force);
         }
     }
-    data.h_b = base_block(&k.total_inertia, &p, &axes);
+    if MASS {
+        k.total_inertia = composite + k.base_inertia;
+        data.h_b = base_block(&k.total_inertia, &p, &axes);
+    }
+    if FORCES {
+        let (momentum, f) = body_force(&k.base_inertia, &k.velocity.base[5], &k.bias.base[5]);
+        k.base_momentum = momentum;
+        k.base_body_force = f;
+        force += f;
+        k.base_force = force;
+        let n = axes.tr_mul(&force.moment_about(&p));
+        data.c_b = Vector6::new(force.linear.x, force.linear.y, force.linear.z, n.x, n.y, n.z);
+    }
 }
 
 /// `S_b^T I S_b` for the base joints, with the inertia `I` moved to the base origin `p`
@@ -637,24 +742,8 @@ fn base_block(inertia: &SpatialInertia, p: &Vector3<f64>, axes: &Matrix3<f64>) -
 /// Twists and accelerations at `qdd = 0` of every body, and the axis rates, forward along
 /// the chain, at the configuration of the last [`compute_kinematics`].
 fn compute_motion<const NM: usize>(k: &mut Kinematics<NM>, qd: &Coordinates<NM>) {
-    let mut v = SpatialVector::ZERO;
-    let mut a = SpatialVector::ZERO;
-    // The translations move along fixed axes: no axis rate, no bias acceleration.
-    for r in 0..3 {
-        v.linear[r] = qd.base[r];
-        k.velocity.base[r] = v;
-        k.bias.base[r] = a;
-        k.axis_rate.base[r] = SpatialVector::ZERO;
-    }
-    for r in 3..6 {
-        let s = k.axes.base[r];
-        let sd = v.cross_motion(&s);
-        a += sd * qd.base[r];
-        v += s * qd.base[r];
-        k.axis_rate.base[r] = sd;
-        k.velocity.base[r] = v;
-        k.bias.base[r] = a;
-    }
+    let (mut v, mut a) = (SpatialVector::ZERO, SpatialVector::ZERO);
+    base_motion(k, qd, &mut v, &mut a);
     for i in 0..NM {
         let s = k.axes.arm[i];
         let sd = v.cross_motion(&s);
@@ -666,6 +755,28 @@ fn compute_motion<const NM: usize>(k: &mut Kinematics<NM>, qd: &Coordinates<NM>)
     }
 }
 
+/// The motion through the six base joints, leaving in `v` and `a` the base body's twist and
+/// bias acceleration.
+#[inline(always)]
+fn base_motion<const NM: usize>(k: &mut Kinematics<NM>, qd: &Coordinates<NM>, v: &mut SpatialVector, a: &mut SpatialVector) {
+    // The translations move along fixed axes: no axis rate, no bias acceleration.
+    for r in 0..3 {
+        v.linear[r] = qd.base[r];
+        k.velocity.base[r] = *v;
+        k.bias.base[r] = SpatialVector::ZERO;
+        k.axis_rate.base[r] = SpatialVector::ZERO;
+    }
+    for r in 3..6 {
+        let s = k.axes.base[r];
+        let sd = v.cross_motion(&s);
+        *a += sd * qd.base[r];
+        *v += s * qd.base[r];
+        k.axis_rate.base[r] = sd;
+        k.velocity.base[r] = *v;
+        k.bias.base[r] = *a;
+    }
+}
+
 /// Momentum and Newton-Euler force of one body.
 #[inline(always)]
 fn body_force(inertia: &SpatialInertia, v: &SpatialVector, a: &SpatialVector) -> (SpatialVector, SpatialVector) {
@@ -673,37 +784,11 @@ fn body_force(inertia: &SpatialInertia, v: &SpatialVector, a: &SpatialVector) ->
     (momentum, inertia.apply(a) + v.cross_force(&momentum))
 }
 
-/// The backward Newton-Euler pass: `C = S^T F` from the motion of [`compute_motion`].
-fn velocity_terms_from_motion<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>) {
-    let k = &mut data.kinematics;
-    let mut force = SpatialVector::ZERO;
-    for i in (0..NM).rev() {
-        if model.joints[i].body.is_some() {
-            let (momentum, f) = body_force(&k.body_inertia[i], &k.velocity.arm[i], &k.bias.arm[i]);
-            k.momentum[i] = momentum;
-            k.body_force[i] = f;
-            force += f;
-        } else {
-            k.momentum[i] = SpatialVector::ZERO;
-            k.body_force[i] = SpatialVector::ZERO;
-        }
-        k.joint_force[i] = force;
-        data.c_m[i] = k.axes.arm[i].dot(&force);
-    }
-    let (momentum, f) = body_force(&k.base_inertia, &k.velocity.base[5], &k.bias.base[5]);
-    k.base_momentum = momentum;
-    k.base_body_force = f;
-    force += f;
-    k.base_force = force;
-    let n = k.base_axes.tr_mul(&force.moment_about(&k.base_position));
-    data.c_b = Vector6::new(force.linear.x, force.linear.y, force.linear.z, n.x, n.y, n.z);
-}
-
 /// The velocity terms `C(q, qd)` (at `qdd = 0`, no springs, no gravity) at the
 /// configuration of the last [`compute_kinematics`], by recursive Newton-Euler.
 pub fn compute_velocity_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, qd: &Coordinates<NM>) {
     compute_motion(&mut data.kinematics, qd);
-    velocity_terms_from_motion(model, data);
+    backward_pass::<false, true, NT, NM>(model, data);
 }
 
 /// `J`, `Jdot qd` and the tip velocity from the motion of [`compute_motion`].
@@ -741,9 +826,8 @@ pub fn compute_task_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM
 
 /// Kinematics, `H` and `C`: what an integrator stage needs, in one pass over the chain.
 pub fn compute_dynamics_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, state: &State<NM>) {
-    compute_kinematics(model, data, &state.q);
-    compute_mass_matrix(model, data);
-    compute_velocity_terms(model, data, &state.qd);
+    forward_pass::<true, NT, NM>(model, data, &state.q, &state.qd);
+    backward_pass::<true, true, NT, NM>(model, data);
 }
 
 /// Kinematics, `H`, `C`, `J` and `Jdot qd`: everything the controller needs, in one call.
@@ -752,33 +836,144 @@ pub fn compute_all_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>
     task_terms_from_motion(model, data);
 }
 
-/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration
-/// (both Cholesky factors are of fixed size, so nothing allocates).
+/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration.
+/// With the arm first, `H = L D L^T` with `L = [[L_m, 0], [X, L_s]]` unit lower triangular:
+/// `L_m D_m L_m^T = H_m`, `X = Y D_m^-1` with `Y = H_bm L_m^-T`, and
+/// `L_s D_s L_s^T = H_b - Y D_m^-1 Y^T`, the Schur complement of `H_m`. Both factors are
+/// Cholesky factors of fixed size in their square-root-free form (`L sqrt(D)`), so nothing
+/// allocates and no pivot waits on a square root.
 #[derive(Debug, Clone)]
 pub struct MassMatrixFactor<const NM: usize> {
-    chol_m: nalgebra::Cholesky<f64, nalgebra::Const<NM>>,
-    /// `H_m^-1 H_bm^T`.
-    hm_inv_hbm_t: SMatrix<f64, NM, 6>,
-    chol_s: nalgebra::Cholesky<f64, nalgebra::U6>,
-    h_bm: SMatrix<f64, 6, NM>,
+    arm: Ldl<NM>,
+    /// `Y = H_bm L_m^-T`.
+    y: SMatrix<f64, 6, NM>,
+    base: Ldl<6>,
+}
+
+/// `A = L D L^T` with `L` unit lower triangular (its strict lower triangle; the rest of the
+/// matrix holds stale numbers) and `D` diagonal, kept as its reciprocals.
+#[derive(Debug, Clone, Copy)]
+struct Ldl<const N: usize> {
+    l: SMatrix<f64, N, N>,
+    d: SVector<f64, N>,
+    inv_d: SVector<f64, N>,
+}
+
+impl<const N: usize> Ldl<N> {
+    /// Factors the symmetric matrix `a` (read from its lower triangle); `None` if a pivot
+    /// is not positive (not positive definite, or NaN).
+    #[inline(always)]
+    fn new(mut a: SMatrix<f64, N, N>) -> Option<Self> {
+        let mut d = SVector::<f64, N>::zeros();
+        let mut inv_d = SVector::<f64, N>::zeros();
+        let mut w = SVector::<f64, N>::zeros();
+        for j in 0..N {
+            // w_k = L_jk D_k.
+            let mut pivot = a[(j, j)];
+            for k in 0..j {
+                w[k] = a[(j, k)] * d[k];
+                pivot -= a[(j, k)] * w[k];
+            }
+            if !(pivot > 0.0) {
+                return None;
+            }
+            d[j] = pivot;
+            let inv = 1.0 / pivot;
+            inv_d[j] = inv;
+            for i in j + 1..N {
+                let mut v = a[(i, j)];
+                for k in 0..j {
+                    v -= a[(i, k)] * w[k];
+                }
+                a[(i, j)] = v * inv;
+            }
+        }
+        Some(Ldl { l: a, d, inv_d })
+    }
+
+    /// `L^-1 b`.
+    #[inline(always)]
+    fn forward(&self, b: &mut SVector<f64, N>) {
+        for i in 1..N {
+            let mut v = b[i];
+            for k in 0..i {
+                v -= self.l[(i, k)] * b[k];
+            }
+            b[i] = v;
+        }
+    }
+
+    /// `L^-T b`.
+    #[inline(always)]
+    fn backward(&self, b: &mut SVector<f64, N>) {
+        for i in (0..N.saturating_sub(1)).rev() {
+            let mut v = b[i];
+            for k in i + 1..N {
+                v -= self.l[(k, i)] * b[k];
+            }
+            b[i] = v;
+        }
+    }
+
+    /// `A^-1 b`.
+    #[inline(always)]
+    fn solve(&self, b: &mut SVector<f64, N>) {
+        self.forward(b);
+        b.component_mul_assign(&self.inv_d);
+        self.backward(b);
+    }
 }
 
 impl<const NM: usize> MassMatrixFactor<NM> {
     /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
+    #[inline(always)]
     pub fn new<const NT: usize>(data: &Data<NT, NM>) -> Result<Self> {
-        let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
-        let hm_inv_hbm_t = chol_m.solve(&data.h_bm.transpose());
-        let schur = data.h_b - data.h_bm * hm_inv_hbm_t;
-        let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
-        Ok(MassMatrixFactor { chol_m, hm_inv_hbm_t, chol_s, h_bm: data.h_bm })
+        let arm = Ldl::new(data.h_m).ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
+        // Y L_m^T = H_bm, one column of Y at a time, all six rows together.
+        let mut y = data.h_bm;
+        for i in 1..NM {
+            let mut column = y.column(i).into_owned();
+            for k in 0..i {
+                column -= y.column(k) * arm.l[(i, k)];
+            }
+            y.set_column(i, &column);
+        }
+        // H_b - Y D_m^-1 Y^T, lower triangle only (the factorisation reads no more).
+        let mut schur = data.h_b;
+        for c in 0..6 {
+            let mut yc = SVector::<f64, NM>::zeros();
+            for k in 0..NM {
+                yc[k] = y[(c, k)] * arm.inv_d[k];
+            }
+            for r in c..6 {
+                let mut v = schur[(r, c)];
+                for k in 0..NM {
+                    v -= y[(r, k)] * yc[k];
+                }
+                schur[(r, c)] = v;
+            }
+        }
+        let base = Ldl::new(schur).ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
+        Ok(MassMatrixFactor { arm, y, base })
     }
 
     /// `H^-1 rhs`.
+    #[inline(always)]
     pub fn solve(&self, rhs: &Coordinates<NM>) -> Coordinates<NM> {
-        let z = self.chol_m.solve(&rhs.arm);
-        let qdd_b = self.chol_s.solve(&(rhs.base - self.h_bm * z));
-        let qdd_m = z - self.hm_inv_hbm_t * qdd_b;
-        Coordinates { base: qdd_b, arm: qdd_m }
+        // Forward with [[L_m, 0], [X, L_s]], X = Y D_m^-1; scale by D^-1; back with the transpose.
+        let mut u_m = rhs.arm;
+        self.arm.forward(&mut u_m);
+        let v_m = u_m.component_mul(&self.arm.inv_d);
+        let mut x_b = rhs.base - self.y * v_m;
+        self.base.solve(&mut x_b);
+        let mut x_m = (u_m - self.y.tr_mul(&x_b)).component_mul(&self.arm.inv_d);
+        self.arm.backward(&mut x_m);
+        Coordinates { base: x_b, arm: x_m }
+    }
+
+    /// The smallest pivot `D_kk` of the factorisation (`L_kk^2` of the Cholesky factor).
+    pub fn smallest_pivot(&self) -> f64 {
+        self.arm.d.min().min(self.base.d.min())
     }
 }
 
