@@ -53,8 +53,10 @@ fn spatial7(c: &mut Criterion) {
         b.iter(|| {
             let cache = TangentCache::new(&model, black_box(&data));
             for k in 0..N_B + 7 {
-                black_box(coordinate_tangent(&model, &data, &cache, k));
-                black_box(rate_tangent(&model, &data, &cache, k));
+                let t = coordinate_tangent(&model, &data, &cache, k);
+                black_box(&t);
+                let t = rate_tangent(&model, &data, &cache, k);
+                black_box(&t);
             }
         })
     });

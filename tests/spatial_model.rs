@@ -140,8 +140,12 @@ fn dvec<const N: usize>(v: &SVector<f64, N>) -> DMatrix<f64> {
     DMatrix::from_column_slice(N, 1, v.as_slice())
 }
 
-/// The world pose of every massive body (centre of mass and rotation) and its parameters.
-fn body_poses<const NT: usize, const NM: usize>(model: &Model<NT, NM>, q: &Coordinates<NM>) -> Vec<(f64, Matrix3<f64>, Vector3<f64>, Matrix3<f64>)> {
+/// A massive body's mass, inertia about its centre of mass (own axes), world centre of mass
+/// and world rotation.
+type BodyPose = (f64, Matrix3<f64>, Vector3<f64>, Matrix3<f64>);
+
+/// The world pose of every massive body.
+fn body_poses<const NT: usize, const NM: usize>(model: &Model<NT, NM>, q: &Coordinates<NM>) -> Vec<BodyPose> {
     let mut data = Data::<NT, NM>::new();
     compute_kinematics(model, &mut data, q);
     let k = &data.kinematics;

@@ -235,6 +235,8 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 /// library. About a quarter of the cost of `f64::sin_cos`, which saves and restores the
 /// floating-point environment on every call.
 #[inline(always)]
+// fdlibm's constants as it prints them: each is exactly the double of its published hex pattern.
+#[allow(clippy::excessive_precision)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     // pi/2 = PIO2_1 + PIO2_1T, PIO2_1 with 33 significant bits (so n * PIO2_1 is exact).
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
@@ -251,7 +253,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     const C4: f64 = -2.755_731_435_139_066_330_35e-07;
     const C5: f64 = 2.087_572_321_298_174_827_90e-09;
     const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-    if !(x.abs() <= 1e5) {
+    if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
     let n = (x * std::f64::consts::FRAC_2_PI).round();

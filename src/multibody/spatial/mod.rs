@@ -713,7 +713,7 @@ fn backward_pass<const MASS: bool, const FORCES: bool, const NT: usize, const NM
 /// (mass `m`, first moment `h' = h - m p`, rotational `I_p`) and `A` the rotation axes:
 /// `[[m 1, -[h']x A], [A^T [h']x, A^T I_p A]]`.
 #[inline(always)]
-fn base_block(inertia: &SpatialInertia, p: &Vector3<f64>, axes: &Matrix3<f64>) -> Matrix6<f64> {
+pub(crate) fn base_block(inertia: &SpatialInertia, p: &Vector3<f64>, axes: &Matrix3<f64>) -> Matrix6<f64> {
     let m = inertia.mass;
     let h = inertia.first_moment;
     let hp = h - p * m;
@@ -874,7 +874,7 @@ impl<const N: usize> Ldl<N> {
                 w[k] = a[(j, k)] * d[k];
                 pivot -= a[(j, k)] * w[k];
             }
-            if !(pivot > 0.0) {
+            if pivot.is_nan() || pivot <= 0.0 {
                 return None;
             }
             d[j] = pivot;

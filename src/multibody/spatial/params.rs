@@ -50,7 +50,7 @@ impl SpatialBodyParams {
         // Symmetric by construction; positive definite and in range by its eigenvalues.
         let eigen = self.inertia_matrix().symmetric_eigenvalues();
         let (min, max) = (eigen.min(), eigen.max());
-        if !(min > 0.0) {
+        if min.is_nan() || min <= 0.0 {
             return Err(Error::InvalidParameter { name: format!("{name}.inertia"), reason: format!("must be positive definite, smallest principal moment {} kg m^2", g(min)) });
         }
         for v in [min, max] {
@@ -238,9 +238,8 @@ pub(crate) fn unit_axis(name: &str, axis: &[f64; 3]) -> Result<Vector3<f64>> {
 /// A checked symmetric positive semi-definite 6x6 matrix from its rows.
 fn check_psd_matrix(name: &str, rows: &[[f64; 6]; 6]) -> Result<Matrix6<f64>> {
     check_finite_all(name, rows.as_flattened())?;
-    for r in 0..6 {
-        for c in 0..6 {
-            let v = rows[r][c];
+    for (r, row) in rows.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
             if v.abs() > limits::COEFFICIENT.max {
                 return Err(Error::InvalidParameter { name: format!("{name}[{r}][{c}]"), reason: format!("magnitude {} exceeds {} {}", g(v.abs()), g(limits::COEFFICIENT.max), limits::COEFFICIENT.unit) });
             }

@@ -187,6 +187,7 @@ fn composite<const NT: usize, const NM: usize>(data: &Data<NT, NM>, i: usize) ->
 /// `dC` from the sums `T_i = sum_{b >= i} I_b x + Idot_b y + y x* p_b` for `i >= k`:
 /// `dC_i = sign s_i . T_i` there, and `dC_i = s_i . (extra + sign T_k)` for `i < k`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn velocity_terms_tangent<const NT: usize, const NM: usize>(
     model: &Model<NT, NM>,
     data: &Data<NT, NM>,
@@ -221,25 +222,42 @@ pub fn coordinate_tangent<const NT: usize, const NM: usize>(model: &Model<NT, NM
     let s_k = axes[k];
     let mut out = TermsTangent::zeros();
 
-    // H: only pairs with i < k change.
+    // H: only pairs with i < k change. For i <= j < k only the bodies after joint k move,
+    // so dH_ij = s_i . (dI^c_k s_j) with dI^c_k the composite's rate along s_k; for
+    // i < k <= j, s_j and I^c_j move rigidly and dH_ij = (s_i x s_k) . I^c_j s_j.
     if k > 0 && s_k.angular != Vector3::zeros() {
-        let ic = composite(data, k);
+        let rate = composite(data, k).rate(&s_k);
+        let p = &kin.base_position;
+        if k >= N_B {
+            // The base block at once, as H_b is built.
+            out.h_b = super::base_block(&rate, p, &kin.base_axes);
+            for j in N_B..k {
+                let f = rate.apply(&axes[j]);
+                let n = kin.base_axes.tr_mul(&f.moment_about(p));
+                for r in 0..3 {
+                    out.h_bm[(r, j - N_B)] = f.linear[r];
+                    out.h_bm[(3 + r, j - N_B)] = n[r];
+                }
+                for i in N_B..=j {
+                    out.set_h(i, j, axes[i].dot(&f));
+                }
+            }
+        } else {
+            for j in 0..k {
+                let f = rate.apply(&axes[j]);
+                for i in 0..=j {
+                    out.set_h(i, j, axes[i].dot(&f));
+                }
+            }
+        }
         let mut u = Chain::<SpatialVector, NM>::filled(SpatialVector::ZERO);
-        let mut w = Chain::<SpatialVector, NM>::filled(SpatialVector::ZERO);
         for i in 0..k {
             u[i] = axes[i].cross_motion(&s_k);
-            w[i] = ic.apply(&axes[i]);
         }
-        for j in 0..n {
-            if j < k {
-                for i in 0..=j {
-                    out.set_h(i, j, u[i].dot(&w[j]) + u[j].dot(&w[i]));
-                }
-            } else {
-                let f = &cache.inertia_force[j];
-                for i in 0..k {
-                    out.set_h(i, j, u[i].dot(f));
-                }
+        for j in k..n {
+            let f = &cache.inertia_force[j];
+            for i in 0..k {
+                out.set_h(i, j, u[i].dot(f));
             }
         }
     }
