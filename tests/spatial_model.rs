@@ -6,7 +6,8 @@
 
 use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache, TermsTangent};
 use fbrms::multibody::spatial::{
-    self, arm_reach, compute_all_terms, compute_dynamics_terms, compute_kinematics, forward_dynamics, kinetic_energy, shoulder, total_energy, Coordinates, Data, JointParams, Model,
+    self, arm_reach, base_energy, compute_all_terms, compute_dynamics_terms, compute_kinematics, compute_mass_matrix, compute_task_terms, compute_velocity_terms, forward_dynamics,
+    kinetic_energy, shoulder, total_energy, Coordinates, Data, JointParams, Model,
     SpatialBodyParams, SpatialSystemParams, State, N_B,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, SVector, Vector3, Vector6};
@@ -215,6 +216,50 @@ fn mass_matrix_is_symmetric_positive_definite() {
             assert!(asym == 0.0, "H not symmetric: {asym:e}");
             let min = h.clone().symmetric_eigen().eigenvalues.min();
             assert!(min > 0.0, "H has eigenvalue {min}");
+        }
+    }
+    for_each_system!(check);
+}
+
+/// The separate algorithms, the fused one and `compute_all_terms` give the same numbers;
+/// the energies and the column-major writers agree with the dense matrices.
+#[test]
+fn separate_and_fused_algorithms_agree() {
+    fn check<const NT: usize, const NM: usize>(model: &Model<NT, NM>, seed: u64) {
+        let mut rng = Rng::new(seed);
+        let n = N_B + NM;
+        for _ in 0..STATES {
+            let s = random_state::<NM>(&mut rng);
+            let all = terms(model, &s);
+            let mut d = Data::new();
+            compute_kinematics(model, &mut d, &s.q);
+            compute_velocity_terms(model, &mut d, &s.qd);
+            compute_task_terms(model, &mut d, &s.qd);
+            compute_mass_matrix(model, &mut d);
+            let mut fused = Data::new();
+            compute_dynamics_terms(model, &mut fused, &s);
+            for (a, b) in term_list(&all).iter().zip(term_list(&d).iter()) {
+                assert!(rel(b, a, 1e-300) < 1e-15, "separate calls differ");
+            }
+            let (a, b) = (term_list(&all), term_list(&fused));
+            for i in [0, 2, 3, 4, 5, 6] {
+                assert!(rel(&b[i], &a[i], 1e-300) < 1e-15, "fused {} differs", TERM_NAMES[i]);
+            }
+            let h = full_h(&all);
+            let qd = to_dvector(&s.qd);
+            let springs = 0.5 * s.q.base.dot(&(model.stiffness * s.q.base));
+            let qdb = DVector::from_column_slice(s.qd.base.as_slice());
+            let eb = 0.5 * qdb.dot(&(h.view((0, 0), (6, 6)) * &qdb)) + springs;
+            assert!((base_energy(model, &all, &s) - eb).abs() <= 1e-13 * eb);
+            let t = 0.5 * qd.dot(&(&h * &qd));
+            assert!((kinetic_energy(&all, &s.qd) - t).abs() <= 1e-13 * t);
+            assert!((total_energy(model, &all, &s) - t - springs).abs() <= 1e-13 * (t + springs));
+            let mut written = vec![0.0; n * n];
+            all.write_mass_matrix(&mut written);
+            assert_eq!(DMatrix::from_column_slice(n, n, &written), h);
+            let mut written = vec![0.0; NT * n];
+            all.write_jacobian(&mut written);
+            assert_eq!(DMatrix::from_column_slice(NT, n, &written), full_j(&all));
         }
     }
     for_each_system!(check);
