@@ -17,6 +17,7 @@
 //! forward dynamics solves by the Schur complement of `H_m`. Nothing here allocates.
 
 pub mod planar;
+pub mod spatial;
 
 use std::fmt::Debug;
 
