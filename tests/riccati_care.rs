@@ -5,10 +5,20 @@ mod common;
 
 use common::Rng;
 use fbrms::multibody::{compute_kinematics, compute_mass_matrix, Data, Model};
-use fbrms::linalg::riccati::{solve_care, solve_lyapunov, BaseRegulator, BaseSystem, Matrix6};
+use fbrms::control::BaseRegulator3;
+use fbrms::linalg::care::BaseCare3;
+use fbrms::linalg::lyapunov::{self, SecondOrderLyapunov3};
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams, SystemParams};
 use nalgebra::{DMatrix, Matrix3, Vector3};
+
+type Matrix6 = nalgebra::Matrix6<f64>;
+
+/// The planar base's cold solve as the LQR makes it: Newton-Kleinman from the damping gain
+/// over the second-order Lyapunov solver.
+fn solve_care(sys: &BaseCare3) -> fbrms::Result<(Matrix6, usize)> {
+    sys.solve_from_gain::<SecondOrderLyapunov3>(&sys.base_damping_gain())
+}
 
 /// A, B, Q of the base written out from eqs 31-34, as dense matrices.
 fn base_matrices(h_b: &Matrix3<f64>, k: &Matrix3<f64>, d: &Matrix3<f64>) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
@@ -96,7 +106,7 @@ fn care_solution_is_the_stabilizing_one() {
     for (i, h_b) in sample_base_inertias(8).iter().enumerate() {
         for d in [Matrix3::zeros(), Matrix3::from_diagonal(&Vector3::new(30.0, 12.0, 400.0))] {
             let w = 1e-3;
-            let sys = BaseSystem::new(h_b, &k, &d, w).unwrap();
+            let sys = BaseCare3::base(h_b, &k, &d, w).unwrap();
             let (p, iterations) = solve_care(&sys).unwrap();
             let (a, b, q) = base_matrices(h_b, &k, &d);
             assert!(common::rel_diff(&dense6(&sys.a), &a) < 1e-14 && common::rel_diff(&dense6(&sys.q), &q) < 1e-14);
@@ -129,7 +139,7 @@ fn regulator_updates_stay_within_tolerance() {
     let d = Matrix3::zeros();
     let tolerance = 1e-6;
     let inertias = sample_base_inertias(6);
-    let mut reg = BaseRegulator::new(&inertias[0], &k, &d, 1e-3, tolerance).unwrap();
+    let mut reg = BaseRegulator3::new(&inertias[0], &k, &d, 1e-3, tolerance).unwrap();
     let mut rng = Rng::new(3);
     let mut worst: f64 = 0.0;
     for step in 0..300 {
@@ -141,7 +151,7 @@ fn regulator_updates_stay_within_tolerance() {
             continue;
         }
         reg.update(&h_b).unwrap();
-        let (cold, _) = solve_care(&BaseSystem::new(&h_b, &k, &d, 1e-3).unwrap()).unwrap();
+        let (cold, _) = solve_care(&BaseCare3::base(&h_b, &k, &d, 1e-3).unwrap()).unwrap();
         let err = (reg.solution() - cold).norm() / cold.norm();
         worst = worst.max(err);
     }
@@ -164,7 +174,7 @@ fn lqr_riccati_solution_is_accurate_at_every_step_of_the_scenario() {
     let mut check = |sim: &fbrms::Simulation<3, _>, worst: &mut (f64, f64), worst_bound: &mut f64| {
         compute_kinematics(&model, &mut data, &sim.state().q);
         compute_mass_matrix(&model, &mut data);
-        let (cold, _) = solve_care(&BaseSystem::new(&data.h_b, &k, &d, w).unwrap()).unwrap();
+        let (cold, _) = solve_care(&BaseCare3::base(&data.h_b, &k, &d, w).unwrap()).unwrap();
         let reg = sim.controller().riccati_regulator().unwrap();
         let err = (reg.solution() - cold).norm() / cold.norm();
         // The proven bound must hold (the cold solve's own error is ~1e-15, far below).
@@ -199,8 +209,8 @@ fn residual_bound_holds_for_perturbed_candidates() {
     let mut tightest: f64 = f64::INFINITY;
     for (i, h_b) in sample_base_inertias(6).iter().enumerate() {
         for d in [Matrix3::zeros(), Matrix3::from_diagonal(&Vector3::new(30.0, 12.0, 400.0))] {
-            let reg = BaseRegulator::new(h_b, &k, &d, 1e-3, 1e-6).unwrap();
-            let (exact, _) = solve_care(&BaseSystem::new(h_b, &k, &d, 1e-3).unwrap()).unwrap();
+            let reg = BaseRegulator3::new(h_b, &k, &d, 1e-3, 1e-6).unwrap();
+            let (exact, _) = solve_care(&BaseCare3::base(h_b, &k, &d, 1e-3).unwrap()).unwrap();
             for e in 0..=14 {
                 let size = 10f64.powf(-12.0 + 0.5 * e as f64);
                 let half = Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
@@ -235,7 +245,7 @@ fn residual_reference_bound_holds_and_follows_the_true_error() {
     let (mut aligned, mut random) = (0, 0);
     let mut loosest_aligned: f64 = 0.0;
     for (i, h_b) in sample_base_inertias(6).iter().enumerate() {
-        let mut reg = BaseRegulator::new(h_b, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
+        let mut reg = BaseRegulator3::new(h_b, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
         // Along a straight path in H_b until an update takes a reference and proves its
         // prediction with it (the plain bound having failed).
         let half = Matrix3::from_fn(|_, _| rng.range(-1.0, 1.0));
@@ -254,10 +264,10 @@ fn residual_reference_bound_holds_and_follows_the_true_error() {
         if !found {
             continue;
         }
-        let (exact, _) = solve_care(&BaseSystem::new(&h_b2, &k, &Matrix3::zeros(), 1e-3).unwrap()).unwrap();
+        let (exact, _) = solve_care(&BaseCare3::base(&h_b2, &k, &Matrix3::zeros(), 1e-3).unwrap()).unwrap();
         let off = reg.solution() - exact;
         // The plain bound, from an operator anchored at this very H_b and no reference.
-        let fresh = BaseRegulator::new(&h_b2, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
+        let fresh = BaseRegulator3::new(&h_b2, &k, &Matrix3::zeros(), 1e-3, 1e-6).unwrap();
         for e in 0..=8 {
             let scale = 10f64.powf(-2.0 + 0.5 * e as f64);
             let half = Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
@@ -303,25 +313,31 @@ fn lyapunov_solver_matches_the_kronecker_form_on_both_paths() {
     let k = Matrix3::from_diagonal(&Vector3::new(1748.0, 751.0, 39321.0));
     let mut rng = Rng::new(91);
     for (i, h_b) in sample_base_inertias(5).iter().enumerate() {
-        let sys = BaseSystem::new(h_b, &k, &Matrix3::from_diagonal(&Vector3::new(5.0, 0.0, 50.0)), 1e-3).unwrap();
+        let sys = BaseCare3::base(h_b, &k, &Matrix3::from_diagonal(&Vector3::new(5.0, 0.0, 50.0)), 1e-3).unwrap();
         let (p, _) = solve_care(&sys).unwrap();
         let m_half = nalgebra::Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0));
         let m = m_half * m_half.transpose() * 100.0;
         // The base's closed loops, [[0, I], [X, Y]] (the fast path), at two gains, and a
-        // general stable matrix (the full 21-unknown path).
+        // general stable matrix (Bartels-Stewart's alone).
         let general = nalgebra::Matrix6::from_fn(|r, c| if r == c { -3.0 } else { 0.0 }) + nalgebra::Matrix6::from_fn(|_, _| rng.range(-0.4, 0.4));
-        for (what, ac) in [("optimal loop", sys.a - sys.b * sys.gain(&p)), ("damping loop", sys.a - sys.b * sys.damping_gain(400.0)), ("general", general)] {
-            let got = solve_lyapunov(&ac, &m).unwrap();
-            let want = lyapunov_by_kronecker(&dense6(&ac), &dense6(&m));
-            let err = common::rel_diff(&dense6(&got), &want);
-            assert!(err < 1e-9, "state {i}, {what}: Lyapunov solution off by {err:e}");
-            assert!((got - got.transpose()).norm() <= 1e-14 * got.norm());
+        // The second-order solver serves the base's loops and refuses the general one;
+        // Bartels-Stewart serves all three.
+        for (what, ac, second_order) in [("optimal loop", sys.a - sys.b * sys.gain(&p), true), ("damping loop", sys.a - sys.b * sys.damping_gain(400.0), true), ("general", general, false)] {
+            let structured = SecondOrderLyapunov3::from_closed_loop(&ac).map(|op| op.solve(&m).unwrap());
+            assert_eq!(structured.is_some(), second_order, "state {i}, {what}");
+            for got in structured.into_iter().chain([lyapunov::solve(&ac, &m).unwrap()]) {
+                let want = lyapunov_by_kronecker(&dense6(&ac), &dense6(&m));
+                let err = common::rel_diff(&dense6(&got), &want);
+                assert!(err < 1e-9, "state {i}, {what}: Lyapunov solution off by {err:e}");
+                assert!((got - got.transpose()).norm() <= 1e-14 * got.norm());
+            }
         }
     }
     // An unstable loop with eigenvalues a + b = 0 has no unique solution: refused, not garbage.
     let mut marginal = nalgebra::Matrix6::zeros();
     marginal.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
-    assert!(solve_lyapunov(&marginal, &Matrix6::identity()).is_none());
+    assert!(SecondOrderLyapunov3::from_closed_loop(&marginal).and_then(|op| op.solve(&Matrix6::identity())).is_none());
+    assert!(lyapunov::solve(&marginal, &Matrix6::identity()).is_none());
 }
 
 /// The real Schur form against nalgebra's eigenvalues, on random matrices, a companion-like
@@ -356,7 +372,7 @@ fn bartels_stewart_lyapunov_matches_the_kronecker_form() {
         let half = nalgebra::SMatrix::<f64, 14, 14>::from_fn(|_, _| rng.range(-1.0, 1.0));
         let m = half * half.transpose();
         let schur = fbrms::linalg::schur::RealSchur::new(&a).unwrap();
-        let x = fbrms::linalg::care::solve_lyapunov(&schur, &m).unwrap();
+        let x = lyapunov::solve_schur(&schur, &m).unwrap();
         let want = lyapunov_by_kronecker(&DMatrix::from_column_slice(14, 14, a.as_slice()), &DMatrix::from_column_slice(14, 14, m.as_slice()));
         let err = common::rel_diff(&DMatrix::from_column_slice(14, 14, x.as_slice()), &want);
         assert!(err < 1e-10, "Lyapunov solution off by {err:e}");

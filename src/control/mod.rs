@@ -23,10 +23,11 @@ use crate::error::{Error, Result};
 use crate::multibody::{base_energy, compute_all_terms, Data, Model, Mount, State};
 use crate::params::GainParams;
 use crate::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
-use crate::linalg::riccati::{BaseRegulator, RiccatiStats};
+use crate::linalg::care::RiccatiStats;
 use crate::sim::trajectory::TaskPoint;
 
 pub use coupled::{Coupled, CoupledGains, CoupledSystem};
+pub use lqr::{BaseRegulator, BaseRegulator3, BaseRegulator6};
 pub use registry::{Law, LawInfo, PlotStyle};
 
 /// The task-space gains every law uses, in fixed-size form, checked against the arm size.
@@ -257,7 +258,7 @@ impl<const NM: usize> Controller<NM> {
     }
 
     /// The LQR's current Riccati solution.
-    pub fn riccati_regulator(&self) -> Option<&BaseRegulator> {
+    pub fn riccati_regulator(&self) -> Option<&BaseRegulator3> {
         match &self.state {
             LawState::Lqr(law) => law.regulator(),
             _ => None,

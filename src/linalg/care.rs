@@ -1,119 +1,41 @@
 //! The continuous algebraic Riccati equation `A^T P + P A - P B R^-1 B^T P + Q = 0` for `N`
-//! states and `U` inputs, `R = r I`: the coupled law's, whose `N = 2 (3 + N_m)` is 12 to 18.
+//! states and `U` inputs, `R = r I`: one solver for every problem of the crate, the LQR's
+//! on the base (`N = 2 M`, `U = M`, `M` = 3 planar or 6 spatial, built by [`Care::base`])
+//! and the coupled law's (`N = 2 (3 + N_m)`, 12 to 18 today, 26 for a spatial base with a
+//! seven-link arm).
 //!
-//! Method: Newton-Kleinman, each step a Lyapunov equation for the closed loop `A - B K`
-//! solved by Bartels-Stewart on its real Schur form ([`RealSchur`]), `O(N^3)` where the
-//! Kronecker form of [`crate::linalg::riccati`] would be `O(N^6)` (78 to 171 unknowns). A cold start
-//! needs a stabilizing gain, which the coupled loop does not offer in closed form (its
-//! self-motion is a free integrator), so it comes from the matrix sign function of the
-//! Hamiltonian, then Newton polishes it. Along a run the previous `P` is the warm start:
-//! one Newton step per re-linearisation, sometimes none (see [`CareTracker::update`]).
-//! Everything is fixed-size on the stack.
+//! Method: Newton-Kleinman. Each step solves one Lyapunov equation for the closed loop
+//! `A - B K` through a [`LyapunovOperator`] of the caller's choice: Bartels-Stewart on the
+//! real Schur form ([`SchurLyapunov`], any closed loop) or the second-order solver of the
+//! base's loops `[[0, I], [X, Y]]` ([`SecondOrderLyapunov`]). It converges quadratically
+//! from any stabilizing gain. A cold start needs one: the base always has one in closed form
+//! (pure damping, [`Care::base_damping_gain`], [`Care::solve_from_gain`]); the coupled loop
+//! does not (its self-motion is a free integrator), so its gain comes from the matrix sign
+//! function of the Hamiltonian, then Newton polishes it ([`Care::solve_cold`]). Along a run
+//! the previous `P` is the warm start: one Newton step per re-linearisation, sometimes none
+//! ([`CareTracker::update`]); the LQR keeps its `P` by proven predictions instead
+//! ([`crate::control::BaseRegulator`]). Everything is fixed-size on the stack.
 
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
-use crate::linalg::riccati::RiccatiStats;
+use crate::linalg::lyapunov::{solve_quasi_triangular, LyapunovOperator, SchurLyapunov};
 use crate::linalg::schur::RealSchur;
 
-/// Solves `A^T X + X A + M = 0` for symmetric `M` given `A = U T U^T` (Bartels-Stewart:
-/// `T^T Y + Y T = -U^T M U` block by block, `X = U Y U^T`). `None` when `A` has eigenvalues
-/// with `a + b = 0` (the operator is singular).
-pub fn solve_lyapunov<const N: usize>(schur: &RealSchur<N>, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-    let c = schur.u.transpose() * m * schur.u;
-    let y = solve_lyapunov_quasi_triangular(&schur.t, &c)?;
-    let x = schur.u * y * schur.u.transpose();
-    let x = (x + x.transpose()) * 0.5;
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-/// `T^T Y + Y T + C = 0` for quasi-upper-triangular `T` (blocks as in [`RealSchur::blocks`])
-/// and symmetric `C`; `Y` is symmetric, so only the blocks on and above the diagonal are solved.
-pub fn solve_lyapunov_quasi_triangular<const N: usize>(t: &SMatrix<f64, N, N>, c: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-    let mut blocks = [(0usize, 0usize); N];
-    let mut count = 0;
-    let mut i = 0;
-    while i < N {
-        let size = if i + 1 < N && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
-        blocks[count] = (i, size);
-        count += 1;
-        i += size;
-    }
-    let mut y = SMatrix::<f64, N, N>::zeros();
-    for bi in 0..count {
-        let (is, isz) = blocks[bi];
-        for &(js, jsz) in &blocks[bi..count] {
-            // Right-hand side: -C_ij - sum_{r < is} T_ri^T Y_rj - sum_{r < js} Y_ir T_rj.
-            let mut rhs = [[0.0; 2]; 2];
-            for (a, row) in rhs.iter_mut().enumerate().take(isz) {
-                for (b, entry) in row.iter_mut().enumerate().take(jsz) {
-                    let (i, j) = (is + a, js + b);
-                    let earlier_rows: f64 = (0..is).map(|r| t[(r, i)] * y[(r, j)]).sum();
-                    let earlier_columns: f64 = (0..js).map(|r| y[(i, r)] * t[(r, j)]).sum();
-                    *entry = -c[(i, j)] - earlier_rows - earlier_columns;
-                }
-            }
-            let block = solve_small_sylvester(t, (is, isz), (js, jsz), rhs)?;
-            for a in 0..isz {
-                for b in 0..jsz {
-                    y[(is + a, js + b)] = block[a][b];
-                    y[(js + b, is + a)] = block[a][b];
-                }
-            }
-        }
-    }
-    Some(y)
-}
-
-/// `T_ii^T Y + Y T_jj = rhs` for one block pair (at most 2x2 unknowns), by Gaussian
-/// elimination with partial pivoting on its Kronecker form.
-fn solve_small_sylvester<const N: usize>(t: &SMatrix<f64, N, N>, (is, isz): (usize, usize), (js, jsz): (usize, usize), rhs: [[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
-    let n = isz * jsz;
-    let mut op = [[0.0; 4]; 4];
-    let mut x = [0.0; 4];
-    for a in 0..isz {
-        for b in 0..jsz {
-            let row = a * jsz + b;
-            x[row] = rhs[a][b];
-            for p in 0..isz {
-                op[row][p * jsz + b] += t[(is + p, is + a)];
-            }
-            for q in 0..jsz {
-                op[row][a * jsz + q] += t[(js + q, js + b)];
-            }
-        }
-    }
-    for k in 0..n {
-        let pivot = (k..n).max_by(|&r, &s| op[r][k].abs().total_cmp(&op[s][k].abs()))?;
-        let largest = op[pivot][k].abs();
-        if largest.is_nan() || largest == 0.0 {
-            return None;
-        }
-        op.swap(k, pivot);
-        x.swap(k, pivot);
-        let pivot_row = op[k];
-        for r in k + 1..n {
-            let f = op[r][k] / pivot_row[k];
-            for (entry, p) in op[r].iter_mut().zip(pivot_row).skip(k).take(n - k) {
-                *entry -= f * p;
-            }
-            x[r] -= f * x[k];
-        }
-    }
-    for k in (0..n).rev() {
-        let mut s = x[k];
-        for c in k + 1..n {
-            s -= op[k][c] * x[c];
-        }
-        x[k] = s / op[k][k];
-    }
-    let mut out = [[0.0; 2]; 2];
-    for a in 0..isz {
-        for b in 0..jsz {
-            out[a][b] = x[a * jsz + b];
-        }
-    }
-    Some(out)
+/// How a tracked Riccati solution was kept up to date: counts over the tracker's life.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RiccatiStats {
+    /// Solves from scratch (the first update, and any the warm path could not serve).
+    pub cold_solves: u64,
+    /// Newton-Kleinman steps from a warm start (for the LQR regulator, each making a new expansion).
+    pub warm_iterations: u64,
+    /// Factorizations of the Lyapunov operator alone, at a proven prediction's closed loop
+    /// (the LQR regulator).
+    pub operator_refreshes: u64,
+    /// Updates served without a Newton step (a proven prediction, or the previous `P` reused).
+    pub predictions: u64,
+    /// Residual references taken (the LQR regulator: a back-substitution each).
+    pub residual_references: u64,
 }
 
 /// The inverse of `m` and `ln |det m|`, by Gauss-Jordan elimination with partial pivoting;
@@ -223,20 +145,48 @@ impl<const N: usize, const U: usize> Care<N, U> {
         Some(self.b.transpose() * s / self.r)
     }
 
-    /// One Newton-Kleinman step from `p`, measuring the sensitivity if `measure`: `None` if
-    /// `A - B K(p)` is not stable or its Schur form does not converge.
+    /// One Newton-Kleinman step from the gain `k`: the `P` of the Lyapunov equation
+    /// `(A - B K)^T P + P (A - B K) + Q + K^T R K = 0`, solved by `S`, and `S`'s operator of
+    /// the closed loop (for more right-hand sides). `None` when `S` cannot factor the closed
+    /// loop (for [`SchurLyapunov`]: it is not stable) or the solution is not finite.
+    pub fn newton_step_over<S: LyapunovOperator<N>>(&self, k: &SMatrix<f64, U, N>) -> Option<(SMatrix<f64, N, N>, S)> {
+        let closed = self.a - self.b * k;
+        let operator = S::factor(&closed)?;
+        let m = self.q + k.transpose() * k * self.r;
+        let next = operator.solve(&m)?;
+        Some((next, operator))
+    }
+
+    /// One Newton-Kleinman step from `p` by Bartels-Stewart, measuring the sensitivity if
+    /// `measure`: `None` if `A - B K(p)` is not stable or its Schur form does not converge.
     pub fn newton_step(&self, p: &SMatrix<f64, N, N>, measure: bool) -> Option<NewtonStep<N>> {
         let k = self.gain(p);
-        let closed = self.a - self.b * k;
-        let schur = RealSchur::new(&closed)?;
-        let abscissa = schur.spectral_abscissa();
-        if abscissa.is_nan() || abscissa >= 0.0 {
-            return None;
-        }
-        let m = self.q + k.transpose() * k * self.r;
-        let next = solve_lyapunov(&schur, &m)?;
-        let sensitivity = if measure { Some(solve_lyapunov_quasi_triangular(&schur.t, &SMatrix::identity())?.norm()) } else { None };
+        let (next, operator) = self.newton_step_over::<SchurLyapunov<N>>(&k)?;
+        let schur = operator.schur;
+        let sensitivity = if measure { Some(solve_quasi_triangular(&schur.t, &SMatrix::identity())?.norm()) } else { None };
         Some(NewtonStep { p: next, closed_loop: schur, sensitivity })
+    }
+
+    /// Cold solve by Newton-Kleinman from the stabilizing gain `k0`, each step's Lyapunov
+    /// equation solved by `S`, to convergence (a relative change below 1e-14, or below 1e-10
+    /// and no longer shrinking: rounding noise). Returns `P` and the iterations used.
+    pub fn solve_from_gain<S: LyapunovOperator<N>>(&self, k0: &SMatrix<f64, U, N>) -> Result<(SMatrix<f64, N, N>, usize)> {
+        let mut k = *k0;
+        let mut p = SMatrix::<f64, N, N>::zeros();
+        let mut last_change = f64::INFINITY;
+        for iteration in 1..=100 {
+            let (next, _) = self.newton_step_over::<S>(&k).ok_or_else(|| Error::Riccati { reason: "closed loop lost stability during Newton-Kleinman".into() })?;
+            let change = (next - p).norm() / next.norm();
+            p = next;
+            k = self.gain(&p);
+            // Quadratic convergence: once the change is small and stops shrinking, it is rounding
+            // noise (which can sit above 1e-14 for a badly scaled H_b) and P is converged.
+            if change < 1e-14 || (change < 1e-10 && change >= last_change) {
+                return Ok((p, iteration));
+            }
+            last_change = change;
+        }
+        Err(Error::Riccati { reason: "Newton-Kleinman did not converge in 100 iterations".into() })
     }
 
     /// The stabilizing solution from the sign function of the Hamiltonian
@@ -245,7 +195,7 @@ impl<const N: usize, const U: usize> Care<N, U> {
     /// full accuracy. Returns the last Newton step.
     pub fn solve_cold<const N2: usize>(&self) -> Result<NewtonStep<N>> {
         assert_eq!(N2, 2 * N, "the Hamiltonian is 2N x 2N");
-        let fail = |reason: &str| Error::Riccati { reason: format!("coupled law, cold solve: {reason}") };
+        let fail = |reason: &str| Error::Riccati { reason: format!("cold solve by the sign function: {reason}") };
         let mut z = SMatrix::<f64, N2, N2>::zeros();
         let g = self.b * self.b.transpose() / self.r;
         z.fixed_view_mut::<N, N>(0, 0).copy_from(&self.a);
@@ -297,7 +247,53 @@ impl<const N: usize, const U: usize> Care<N, U> {
     }
 }
 
-/// Safety factor between the estimated error and the promised tolerance (as in [`crate::linalg::riccati`]).
+/// The base's problem (paper eqs 30-38): `M = U` base coordinates, `N = 2 M` states
+/// `x_b = (q_b, qd_b)`, the base reaction as input.
+impl<const N: usize, const U: usize> Care<N, U> {
+    /// Compile-time check that the problem has the base's shape.
+    const BASE_SIZES: () = assert!(N == 2 * U, "the base's problem has N = 2 M states for M inputs");
+
+    /// `A = [[0, I], [-H^-1 K, -H^-1 D]]`, `B = [0; -H^-1]`, `Q = blockdiag(K, H)`, `R = w I`
+    /// (eqs 31-34), for the base's mass matrix `h_b`, stiffness and damping; `None` unless
+    /// `h_b` is positive definite.
+    pub fn base(h_b: &SMatrix<f64, U, U>, stiffness: &SMatrix<f64, U, U>, damping: &SMatrix<f64, U, U>, w: f64) -> Option<Self> {
+        let () = Self::BASE_SIZES;
+        let h_inv = h_b.cholesky()?.inverse();
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        a.fixed_view_mut::<U, U>(0, U).copy_from(&SMatrix::<f64, U, U>::identity());
+        a.fixed_view_mut::<U, U>(U, 0).copy_from(&(-h_inv * stiffness));
+        a.fixed_view_mut::<U, U>(U, U).copy_from(&(-h_inv * damping));
+        let mut b = SMatrix::<f64, N, U>::zeros();
+        b.fixed_view_mut::<U, U>(U, 0).copy_from(&(-h_inv));
+        let mut q = SMatrix::<f64, N, N>::zeros();
+        q.fixed_view_mut::<U, U>(0, 0).copy_from(stiffness);
+        q.fixed_view_mut::<U, U>(U, U).copy_from(h_b);
+        Some(Care { a, b, q, r: w })
+    }
+
+    /// A stabilizing gain of the base for any configuration: pure damping `u = g qd_b`, `g > 0`.
+    pub fn damping_gain(&self, g: f64) -> SMatrix<f64, U, N> {
+        let () = Self::BASE_SIZES;
+        let mut k = SMatrix::<f64, U, N>::zeros();
+        k.fixed_view_mut::<U, U>(0, U).copy_from(&(-SMatrix::<f64, U, U>::identity() * g));
+        k
+    }
+
+    /// The damping gain on the scale of the optimum (`sqrt(K H)` per axis, from `Q`'s
+    /// blocks), which keeps the Newton-Kleinman iterations from it few (any `g > 0` stabilizes).
+    pub fn base_damping_gain(&self) -> SMatrix<f64, U, N> {
+        let () = Self::BASE_SIZES;
+        let g = (self.q.fixed_view::<U, U>(0, 0).trace() * self.q.fixed_view::<U, U>(U, U).trace()).sqrt().max(1e-12);
+        self.damping_gain(g)
+    }
+}
+
+/// The planar base's problem: 6 states, 3 inputs.
+pub type BaseCare3 = Care<6, 3>;
+/// The spatial base's problem: 12 states, 6 inputs.
+pub type BaseCare6 = Care<12, 6>;
+
+/// Safety factor between the estimated error and the promised tolerance.
 const ESTIMATE_MARGIN: f64 = 10.0;
 
 /// Newton steps between measurements of the sensitivity (each costs a triangular Lyapunov

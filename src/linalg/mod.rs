@@ -1,7 +1,7 @@
 //! Linear algebra the laws stand on: the redundancy resolution's pseudo-inverses, the real
-//! Schur form, and the Riccati equations of the two LQR laws.
+//! Schur form, the Lyapunov solvers and the one Riccati solver of the LQR and coupled laws.
 
 pub mod care;
+pub mod lyapunov;
 pub mod redundancy;
-pub mod riccati;
 pub mod schur;

@@ -28,11 +28,10 @@ use nalgebra::{SMatrix, SVector};
 
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig, Evaluation};
-use crate::linalg::care::{Care, CareTracker};
+use crate::linalg::care::{Care, CareTracker, RiccatiStats};
 use crate::error::{Error, Result};
 use crate::multibody::Model;
 use crate::params::GainParams;
-use crate::linalg::riccati::RiccatiStats;
 use crate::MAX_ARM_LINKS;
 
 pub const INFO: LawInfo = LawInfo {

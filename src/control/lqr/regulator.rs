@@ -1,13 +1,16 @@
-//! The LQR's Riccati solution kept along a run, proven within its tolerance at every update.
+//! The LQR's Riccati solution kept along a run, proven within its tolerance at every update,
+//! for a base of `M` coordinates (`N = 2 M` states, `M` inputs): the planar base's `M = 3`
+//! ([`BaseRegulator3`]) and the spatial base's `M = 6` ([`BaseRegulator6`]).
 //!
 //! `P(H_b)` is smooth, and a run moves `H_b` a little per step (P by about 1e-5 relative per
 //! millisecond in the scenario, ten times the tolerance). An *expansion* is made at a
-//! Newton-Kleinman step at some `H_b0`: its `P0`, the derivative `dP/dH_b` (six
-//! back-substitutions with the step's factored Lyapunov operator) and the change of that
-//! derivative since the previous expansion (the curvature along the path). Each update
-//! predicts `P0 + P'[dH] + P''[dH, dH] / 2` for the cost of one small matrix-vector product
-//! and accepts it only when the bound below proves it within the tolerance; otherwise a
-//! Newton step from the prediction makes a new expansion, and a cold solve is the last resort.
+//! Newton-Kleinman step at some `H_b0`: its `P0`, the derivative `dP/dH_b` along the
+//! `M (M + 1) / 2` symmetric unit directions of `H_b` (one back-substitution each with the
+//! step's factored Lyapunov operator) and the change of that derivative since the previous
+//! expansion (the curvature along the path). Each update predicts
+//! `P0 + P'[dH] + P''[dH, dH] / 2` for the cost of one small matrix-vector product and
+//! accepts it only when the bound below proves it within the tolerance; otherwise a Newton
+//! step from the prediction makes a new expansion, and a cold solve is the last resort.
 //!
 //! The bound (in the manner of Sun's residual bounds for the CARE). For a candidate `P~` with
 //! residual `R = A^T P~ + P~ A - P~ G P~ + Q` (`G = B W^-1 B^T`) and closed loop
@@ -22,7 +25,7 @@
 //! `d + 2 s0 g rho < 1`); its fixed point `E^` solves the CARE at `P~ - E^`, whose closed loop
 //! `Ac0 + dA + G E^` joins `Ac0` by a path along which `||L0^-1|| ||L - L0|| < 1`, so no
 //! eigenvalue crosses the imaginary axis: it is the stabilizing solution, `E = E^`,
-//! `||E||_2 <= rho` and `||E||_F <= sqrt(6) rho`.
+//! `||E||_2 <= rho` and `||E||_F <= sqrt(N) rho`.
 //!
 //! `s0`: `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
 //! `||L0^-1|| = ||L0^-1(I)||_2` exactly, and `L0^-1(I)` is one more back-substitution (its
@@ -35,7 +38,7 @@
 //! for any `c`, `||L0^-1(R)|| <= |c| ||L0^-1(R_ref)|| + s0 ||R - c R_ref||`; with `c` the
 //! projection of `R` on `R_ref`, the second term stays small while the predictions' error
 //! keeps its shape, and `b` follows `||L0^-1(R)||` (the error's first-order part) within a
-//! few percent: the bound is then about `sqrt(6) / (1 - d)` times the true error, against
+//! few percent: the bound is then about `sqrt(N) / (1 - d)` times the true error, against
 //! hundreds of times with `s0 ||R||`. A reference is taken when the bound fails, and dropped
 //! with its anchor. The computed residual's rounding
 //! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`.
@@ -44,26 +47,20 @@
 //! `MAX_OPERATOR_DRIFT`, then ahead of the candidate along the closed loop's path
 //! (`ANCHOR_LEAD`), so that the drift first shrinks and lasts longer before the next
 //! factorization.
+//!
+//! Sizes: stable Rust cannot compute `2 M` or `M (M + 1) / 2` in types, so the regulator
+//! takes them as const parameters (`N = 2 M`, `D = M (M + 1) / 2` directions of `H_b`,
+//! `S = N (N + 1) / 2` packed entries of `P`, `L = M^2 + D` unknowns of the Lyapunov
+//! operator), checked at compile time; the aliases name the two sizes. The index tables
+//! (packing, directions, packed index) are computed by const fns for any `M`.
 
-use nalgebra::{Matrix3, SMatrix, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector};
 
-use super::{solve_care, BaseSystem, Matrix6, SecondOrderLyapunov, PACKING, SYM};
 use crate::error::{Error, Result};
+use crate::linalg::care::{Care, RiccatiStats};
+use crate::linalg::lyapunov::SecondOrderLyapunov;
 
-/// How the regulator's `P` was kept up to date: counts over the regulator's life.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct RiccatiStats {
-    /// Solves from the damping gain (the first update, and any the warm path could not prove).
-    pub cold_solves: u64,
-    /// Newton-Kleinman steps from a prediction, each making a new expansion.
-    pub warm_iterations: u64,
-    /// Factorizations of the Lyapunov operator alone, at a proven prediction's closed loop.
-    pub operator_refreshes: u64,
-    /// Updates where the prediction was proven within the tolerance (no Newton step).
-    pub predictions: u64,
-    /// Residual references taken (a back-substitution each).
-    pub residual_references: u64,
-}
+type Square<const K: usize> = SMatrix<f64, K, K>;
 
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
@@ -79,7 +76,7 @@ const MAX_LEAD_DRIFT: f64 = 0.9;
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
 
 /// Inverse of a symmetric 3x3 matrix, `None` unless it is positive definite (leading minors).
-fn spd_inverse(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+fn spd_inverse3(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let c00 = h[(1, 1)] * h[(2, 2)] - h[(1, 2)] * h[(1, 2)];
     let c01 = h[(0, 2)] * h[(1, 2)] - h[(0, 1)] * h[(2, 2)];
     let c02 = h[(0, 1)] * h[(1, 2)] - h[(0, 2)] * h[(1, 1)];
@@ -94,54 +91,111 @@ fn spd_inverse(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     inv.iter().all(|v| v.is_finite()).then_some(inv)
 }
 
+/// Inverse of a symmetric `M x M` matrix, `None` unless it is positive definite: by
+/// cofactors for `M = 3`, else through its Cholesky factor (symmetrized).
+fn spd_inverse<const M: usize>(h: &Square<M>) -> Option<Square<M>> {
+    if M == 3 {
+        let inv = spd_inverse3(&h.fixed_view::<3, 3>(0, 0).into_owned())?;
+        return Some(Square::<M>::from_fn(|r, c| inv[(r, c)]));
+    }
+    let inv = h.cholesky()?.inverse();
+    let inv = (inv + inv.transpose()) * 0.5;
+    inv.iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// The symmetric unit directions of an `M x M` `H_b`: `E_aa` for each `a`, then `E_ab + E_ba`
+/// for `a < b` row by row (`D = M (M + 1) / 2` of them).
+const fn directions<const M: usize, const D: usize>() -> [(usize, usize); D] {
+    let mut out = [(0, 0); D];
+    let mut n = 0;
+    let mut i = 0;
+    while i < M {
+        out[n] = (i, i);
+        n += 1;
+        i += 1;
+    }
+    let mut i = 0;
+    while i < M {
+        let mut j = i + 1;
+        while j < M {
+            out[n] = (i, j);
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// `(i, j)` with `i <= j` for each of the `S = N (N + 1) / 2` packed entries of a symmetric
+/// `N x N` matrix (row by row), and the packed index of any `(i, j)`.
+const fn packing<const N: usize, const S: usize>() -> ([(usize, usize); S], [[usize; N]; N]) {
+    let mut pairs = [(0, 0); S];
+    let mut index = [[0; N]; N];
+    let mut n = 0;
+    let mut i = 0;
+    while i < N {
+        let mut j = i;
+        while j < N {
+            pairs[n] = (i, j);
+            index[i][j] = n;
+            index[j][i] = n;
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    (pairs, index)
+}
+
 /// The blocks of the base model at one `H_b`: `A = [[0, I], [F, Dm]]`, `G = [[0, 0], [0, Hi2]]`,
 /// `Q = blockdiag(K, H_b)`.
 #[derive(Debug, Clone, Copy)]
-struct BaseBlocks {
-    h_b: Matrix3<f64>,
-    h_inv: Matrix3<f64>,
+struct BaseBlocks<const M: usize, const N: usize> {
+    h_b: Square<M>,
+    h_inv: Square<M>,
     /// `-H_b^-1 K`.
-    f: Matrix3<f64>,
+    f: Square<M>,
     /// `-H_b^-1 D`.
-    dm: Matrix3<f64>,
+    dm: Square<M>,
     /// `D != 0`: without damping the terms of `Dm` are skipped.
     damped: bool,
     /// `H_b^-1 H_b^-1 / w`.
-    hi2: Matrix3<f64>,
+    hi2: Square<M>,
     /// `||A||_F`, `||Q||_F` and `g = ||G||_F`, the sizes behind the residual's rounding.
     a_norm: f64,
     q_norm: f64,
     g: f64,
 }
 
-impl BaseBlocks {
-    fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64) -> Result<Self> {
+impl<const M: usize, const N: usize> BaseBlocks<M, N> {
+    fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<Self> {
         // Symmetric up to rounding (a rotation into the mount's axes leaves ~1e-16 of skew).
         let h_b = &((h_b + h_b.transpose()) * 0.5);
         let h_inv = spd_inverse(h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
         let damped = damping.iter().any(|v| *v != 0.0);
-        let dm = if damped { -h_inv * damping } else { Matrix3::zeros() };
+        let dm = if damped { -h_inv * damping } else { Square::<M>::zeros() };
         let f = -h_inv * stiffness;
         let hi2 = h_inv * h_inv / w;
-        let a_norm = (3.0 + norm_squared(&f) + norm_squared(&dm)).sqrt();
+        let a_norm = (M as f64 + norm_squared(&f) + norm_squared(&dm)).sqrt();
         let q_norm = (norm_squared(stiffness) + norm_squared(h_b)).sqrt();
         Ok(BaseBlocks { h_b: *h_b, h_inv, f, dm, damped, hi2, a_norm, q_norm, g: norm_squared(&hi2).sqrt() })
     }
 
     /// Lower block row `[X, Y]` of the closed loop `A - G P`.
-    fn closed_loop(&self, p: &Matrix6) -> (Matrix3<f64>, Matrix3<f64>) {
-        let y = -self.hi2 * p.fixed_view::<3, 3>(3, 3);
-        (self.f - self.hi2 * p.fixed_view::<3, 3>(3, 0), if self.damped { self.dm + y } else { y })
+    fn closed_loop(&self, p: &Square<N>) -> (Square<M>, Square<M>) {
+        let y = -self.hi2 * p.fixed_view::<M, M>(M, M);
+        (self.f - self.hi2 * p.fixed_view::<M, M>(M, 0), if self.damped { self.dm + y } else { y })
     }
 
     /// `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` in blocks `(R11, R12, R22)` and the
     /// closed loop `Ac`'s lower block row, sharing their products (the hot path).
-    fn residual_and_closed_loop(&self, stiffness: &Matrix3<f64>, p: &Matrix6) -> ([Matrix3<f64>; 3], Matrix3<f64>, Matrix3<f64>) {
+    fn residual_and_closed_loop(&self, stiffness: &Square<M>, p: &Square<N>) -> ([Square<M>; 3], Square<M>, Square<M>) {
         let (x, y) = self.closed_loop(p);
-        let p11 = p.fixed_view::<3, 3>(0, 0);
-        let p12 = p.fixed_view::<3, 3>(0, 3);
-        let p21 = p.fixed_view::<3, 3>(3, 0);
-        let p22 = p.fixed_view::<3, 3>(3, 3);
+        let p11 = p.fixed_view::<M, M>(0, 0);
+        let p12 = p.fixed_view::<M, M>(0, M);
+        let p21 = p.fixed_view::<M, M>(M, 0);
+        let p22 = p.fixed_view::<M, M>(M, M);
         let r11 = x.transpose() * p21 + p12 * self.f + stiffness;
         let mut r12 = x.transpose() * p22 + p11;
         let mut r22 = y.transpose() * p22 + p12 + p21 + self.h_b;
@@ -155,12 +209,12 @@ impl BaseBlocks {
 }
 
 /// Frobenius norm of the symmetric matrix with blocks `(11, 12, 22)`.
-fn blocks_norm(r: &[Matrix3<f64>; 3]) -> f64 {
+fn blocks_norm<const M: usize>(r: &[Square<M>; 3]) -> f64 {
     blocks_dot(r, r).sqrt()
 }
 
 /// Frobenius inner product of two symmetric matrices given by their blocks `(11, 12, 22)`.
-fn blocks_dot(a: &[Matrix3<f64>; 3], b: &[Matrix3<f64>; 3]) -> f64 {
+fn blocks_dot<const M: usize>(a: &[Square<M>; 3], b: &[Square<M>; 3]) -> f64 {
     dot(&a[0], &b[0]) + 2.0 * dot(&a[1], &b[1]) + dot(&a[2], &b[2])
 }
 
@@ -176,41 +230,38 @@ fn norm_squared<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> f64 {
 }
 
 /// `Ac^T X + X Ac + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric `X`, `M`.
-fn lyapunov_residual(x: &Matrix3<f64>, y: &Matrix3<f64>, xi: &Matrix6, m: &Matrix6) -> [Matrix3<f64>; 3] {
+fn lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M>, xi: &Square<N>, m: &Square<N>) -> [Square<M>; 3] {
     // Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
-    let (x11, x12) = (xi.fixed_view::<3, 3>(0, 0), xi.fixed_view::<3, 3>(0, 3));
-    let (x21, x22) = (xi.fixed_view::<3, 3>(3, 0), xi.fixed_view::<3, 3>(3, 3));
+    let (x11, x12) = (xi.fixed_view::<M, M>(0, 0), xi.fixed_view::<M, M>(0, M));
+    let (x21, x22) = (xi.fixed_view::<M, M>(M, 0), xi.fixed_view::<M, M>(M, M));
     let a11 = x.transpose() * x21;
     let a12 = x.transpose() * x22;
     let a21 = x11 + y.transpose() * x21;
     let a22 = x12 + y.transpose() * x22;
-    [a11 + a11.transpose() + m.fixed_view::<3, 3>(0, 0), a12 + a21.transpose() + m.fixed_view::<3, 3>(0, 3), a22 + a22.transpose() + m.fixed_view::<3, 3>(3, 3)]
+    [a11 + a11.transpose() + m.fixed_view::<M, M>(0, 0), a12 + a21.transpose() + m.fixed_view::<M, M>(0, M), a22 + a22.transpose() + m.fixed_view::<M, M>(M, M)]
 }
-
-/// The six symmetric unit directions of `H_b`: `E_aa`, then `E_ab + E_ba`.
-const DIRECTIONS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 
 /// The factored Lyapunov operator of one closed loop `Ac0 = [[0, I], [X0, Y0]]` and a proven
 /// bound on the norm of its inverse.
 #[derive(Debug, Clone, Copy)]
-struct Operator {
-    closed_loop: (Matrix3<f64>, Matrix3<f64>),
-    lyapunov: SecondOrderLyapunov,
+struct Operator<const M: usize, const N: usize, const L: usize> {
+    closed_loop: (Square<M>, Square<M>),
+    lyapunov: SecondOrderLyapunov<M, N, L>,
     /// `s0 >= ||L0^-1||`.
     inverse_norm: f64,
 }
 
-impl Operator {
+impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
     /// `None` unless `Ac0` is proven stable.
-    fn new(x: &Matrix3<f64>, y: &Matrix3<f64>) -> Option<Operator> {
+    fn new(x: &Square<M>, y: &Square<M>) -> Option<Self> {
         let lyapunov = SecondOrderLyapunov::new(x, y)?;
         // ||L0^-1|| = ||X||_2 for L0(X) + I = 0, bounded above through the computed X's
         // residual rho: ||X_true|| <= ||X|| + ||L0^-1|| rho. X positive definite (with
         // rho < 1/2) proves Ac0 stable.
-        let xi = lyapunov.solve(&Matrix6::identity())?;
+        let xi = lyapunov.solve(&Square::<N>::identity())?;
         xi.cholesky()?;
-        let ac_norm = (3.0 + x.norm_squared() + y.norm_squared()).sqrt();
-        let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Matrix6::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + 6f64.sqrt());
+        let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
+        let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Square::<N>::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + (N as f64).sqrt());
         // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
         let xi_norm = (xi * xi).norm().sqrt();
         (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
@@ -218,17 +269,17 @@ impl Operator {
 
     /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
     /// bound on its norm.
-    fn reference(&self, r: &[Matrix3<f64>; 3]) -> Option<ResidualReference> {
-        let mut minus_r = Matrix6::zeros();
-        minus_r.fixed_view_mut::<3, 3>(0, 0).copy_from(&-r[0]);
-        minus_r.fixed_view_mut::<3, 3>(0, 3).copy_from(&-r[1]);
-        minus_r.fixed_view_mut::<3, 3>(3, 0).copy_from(&-r[1].transpose());
-        minus_r.fixed_view_mut::<3, 3>(3, 3).copy_from(&-r[2]);
+    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M>> {
+        let mut minus_r = Square::<N>::zeros();
+        minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
+        minus_r.fixed_view_mut::<M, M>(0, M).copy_from(&-r[1]);
+        minus_r.fixed_view_mut::<M, M>(M, 0).copy_from(&-r[1].transpose());
+        minus_r.fixed_view_mut::<M, M>(M, M).copy_from(&-r[2]);
         // solve(m) is the X of L0(X) + m = 0, so image = L0^-1(R) up to the solve's error,
         // which is L0^-1 of its residual: at most s0 rho.
         let image = self.lyapunov.solve(&minus_r)?;
         let (x, y) = &self.closed_loop;
-        let ac_norm = (3.0 + x.norm_squared() + y.norm_squared()).sqrt();
+        let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
         let image_fro = image.norm();
         let r_norm = blocks_norm(r);
         let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
@@ -239,7 +290,7 @@ impl Operator {
 
     /// A proven bound on `||L0^-1(R)||_2` for the (symmetric, computed) residual blocks `r`
     /// of norm `r_norm`: `s0 ||R||`, or through `reference` when that is tighter.
-    fn image_bound(&self, r: &[Matrix3<f64>; 3], r_norm: f64, reference: Option<&ResidualReference>) -> f64 {
+    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M>>) -> f64 {
         let plain = self.inverse_norm * r_norm;
         let Some(reference) = reference else { return plain };
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
@@ -256,7 +307,7 @@ impl Operator {
     }
 
     /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
-    fn drift(&self, x: &Matrix3<f64>, y: &Matrix3<f64>) -> f64 {
+    fn drift(&self, x: &Square<M>, y: &Square<M>) -> f64 {
         2.0 * self.inverse_norm * (norm_squared(&(x - self.closed_loop.0)) + norm_squared(&(y - self.closed_loop.1))).sqrt()
     }
 }
@@ -266,44 +317,47 @@ impl Operator {
 /// predictions are mostly a multiple of it, so the bound on their image follows that of
 /// `R_ref` instead of the operator's worst direction (see the module's header).
 #[derive(Debug, Clone, Copy)]
-struct ResidualReference {
-    residual: [Matrix3<f64>; 3],
+struct ResidualReference<const M: usize> {
+    residual: [Square<M>; 3],
     /// `||R_ref||_F^2`.
     norm_sq: f64,
     image_norm: f64,
 }
 
-/// Coefficients of an [`Expansion`]: `dP/dH_b` along the six [`DIRECTIONS`], then the change
-/// of each since the previous expansion, as columns of packed symmetric 6x6 matrices.
-type ExpansionTerms = SMatrix<f64, SYM, 12>;
-
-/// `P` about `H_b0` to second order along the path.
+/// `P` about `H_b0` to second order along the path. The coefficients are columns of packed
+/// symmetric `N x N` matrices (`S` entries each): `terms`, `dP/dH_b` along the `D`
+/// [`directions`]; `curvature`, the change of each since the previous expansion.
 #[derive(Debug, Clone, Copy)]
-struct Expansion {
-    h_b: Matrix3<f64>,
-    p: Matrix6,
-    terms: ExpansionTerms,
-    /// `H_b0` less the previous expansion's: the columns 6..12 of `terms` approximate `P''[delta, .]`.
-    delta: Matrix3<f64>,
+struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize> {
+    h_b: Square<M>,
+    p: Square<N>,
+    terms: SMatrix<f64, S, D>,
+    /// Approximates `P''[delta, .]` along each direction.
+    curvature: SMatrix<f64, S, D>,
+    /// `H_b0` less the previous expansion's.
+    delta: Square<M>,
 }
 
-impl Expansion {
+impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M, N, D, S> {
+    const DIRECTIONS: [(usize, usize); D] = directions::<M, D>();
+    const PACKING: ([(usize, usize); S], [[usize; N]; N]) = packing::<N, S>();
+
     /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
-    fn new(b: &BaseBlocks, op: &Operator, p: &Matrix6, previous: Option<&Expansion>) -> Option<Expansion> {
-        let mut terms = ExpansionTerms::zeros();
-        // With W = P[:, 3..6] H^-1 dH, the residual's derivative along dH at fixed P is
-        // dR = -(W Ac_low + Ac_low^T W^T) + blockdiag(0, dH), Ac_low = [F, Dm] - Hi2 P[3..6, :]
+    fn new<const L: usize>(b: &BaseBlocks<M, N>, op: &Operator<M, N, L>, p: &Square<N>, previous: Option<&Self>) -> Option<Self> {
+        let mut terms = SMatrix::<f64, S, D>::zeros();
+        // With W = P[:, M..] H^-1 dH, the residual's derivative along dH at fixed P is
+        // dR = -(W Ac_low + Ac_low^T W^T) + blockdiag(0, dH), Ac_low = [F, Dm] - Hi2 P[M.., :]
         // the closed loop's lower block row (from dA = [0; -H^-1 dH [F, Dm]] and
         // dG = -(H^-1 dH Hi2 + Hi2 dH H^-1) in A^T P + P A - P G P + Q).
         let (x, y) = b.closed_loop(p);
-        let mut ac_low = SMatrix::<f64, 3, 6>::zeros();
-        ac_low.fixed_view_mut::<3, 3>(0, 0).copy_from(&x);
-        ac_low.fixed_view_mut::<3, 3>(0, 3).copy_from(&y);
-        // W = V dH with V = P[:, 3..6] H^-1: dH's unit entries pick V's columns, so that
+        let mut ac_low = SMatrix::<f64, M, N>::zeros();
+        ac_low.fixed_view_mut::<M, M>(0, 0).copy_from(&x);
+        ac_low.fixed_view_mut::<M, M>(0, M).copy_from(&y);
+        // W = V dH with V = P[:, M..] H^-1: dH's unit entries pick V's columns, so that
         // W Ac_low is one or two outer products.
-        let v = p.fixed_view::<6, 3>(0, 3) * b.h_inv;
-        for (d, &(i, j)) in DIRECTIONS.iter().enumerate() {
-            let mut dh = Matrix3::zeros();
+        let v = p.fixed_view::<N, M>(0, M) * b.h_inv;
+        for (d, &(i, j)) in Self::DIRECTIONS.iter().enumerate() {
+            let mut dh = Square::<M>::zeros();
             dh[(i, j)] = 1.0;
             dh[(j, i)] = 1.0;
             let mut w_ac = v.column(j) * ac_low.row(i);
@@ -311,104 +365,104 @@ impl Expansion {
                 w_ac += v.column(i) * ac_low.row(j);
             }
             let mut derivative = -(w_ac + w_ac.transpose());
-            let mut lower_right = derivative.fixed_view_mut::<3, 3>(3, 3);
+            let mut lower_right = derivative.fixed_view_mut::<M, M>(M, M);
             lower_right += dh;
             // Linearized CARE: L(dP) + dR = 0.
             let dp = op.lyapunov.solve(&derivative)?;
-            for (n, &(r, c)) in PACKING.0.iter().enumerate() {
+            for (n, &(r, c)) in Self::PACKING.0.iter().enumerate() {
                 terms[(n, d)] = dp[(r, c)];
             }
         }
-        let mut delta = Matrix3::zeros();
+        let mut delta = Square::<M>::zeros();
+        let mut curvature = SMatrix::<f64, S, D>::zeros();
         if let Some(prev) = previous {
             if prev.h_b == b.h_b {
                 // Another iteration at the same H_b keeps the curvature seen on the way there.
                 delta = prev.delta;
-                terms.fixed_view_mut::<SYM, 6>(0, 6).copy_from(&prev.terms.fixed_view::<SYM, 6>(0, 6));
+                curvature = prev.curvature;
             } else {
                 delta = b.h_b - prev.h_b;
-                let change = terms.fixed_view::<SYM, 6>(0, 0) - prev.terms.fixed_view::<SYM, 6>(0, 0);
-                terms.fixed_view_mut::<SYM, 6>(0, 6).copy_from(&change);
+                curvature = terms - prev.terms;
             }
         }
-        Some(Expansion { h_b: b.h_b, p: *p, terms, delta })
+        Some(Expansion { h_b: b.h_b, p: *p, terms, curvature, delta })
     }
 
     /// `P0 + P'[dH] + P''[dH, dH] / 2`, the second derivative taken along the path: with
     /// `dH = a delta + (the rest)`, `P''[dH, dH] ~ a P''[delta, dH]`.
-    fn predict(&self, h_b: &Matrix3<f64>) -> Matrix6 {
+    fn predict(&self, h_b: &Square<M>) -> Square<N> {
         let dh = h_b - self.h_b;
         let delta_sq = norm_squared(&self.delta);
         let half_a = if delta_sq > 0.0 { 0.5 * dot(&dh, &self.delta) / delta_sq } else { 0.0 };
-        let c = [dh[(0, 0)], dh[(1, 1)], dh[(2, 2)], dh[(0, 1)], dh[(0, 2)], dh[(1, 2)]];
-        let coefficients = [c[0], c[1], c[2], c[3], c[4], c[5], half_a * c[0], half_a * c[1], half_a * c[2], half_a * c[3], half_a * c[4], half_a * c[5]];
-        // The packed step, a column at a time over `terms`' contiguous columns, with fixed
+        let c: [f64; D] = std::array::from_fn(|k| dh[Self::DIRECTIONS[k]]);
+        // The packed step, a column at a time over the terms' contiguous columns, with fixed
         // bounds throughout (the hot path: nalgebra's general product, iterators and a
         // branchy unpacking cost four times this).
-        let columns = self.terms.as_slice();
-        let mut step = [0.0; SYM];
-        for (k, coefficient) in coefficients.iter().enumerate() {
-            let column: &[f64; SYM] = columns[k * SYM..(k + 1) * SYM].try_into().expect("a column of SYM entries");
-            for n in 0..SYM {
+        let mut step = [0.0; S];
+        for (column, coefficient) in self.terms.data.0.iter().zip(&c) {
+            for n in 0..S {
+                step[n] += coefficient * column[n];
+            }
+        }
+        for (column, coefficient) in self.curvature.data.0.iter().zip(&c) {
+            let coefficient = half_a * coefficient;
+            for n in 0..S {
                 step[n] += coefficient * column[n];
             }
         }
         let mut p = self.p;
-        let entries: &mut [f64; 36] = p.as_mut_slice().try_into().expect("36 entries");
-        for k in 0..36 {
-            entries[k] += step[PACKED_INDEX[k]];
+        for (column, indices) in p.data.0.iter_mut().zip(&Self::PACKING.1) {
+            for (entry, &index) in column.iter_mut().zip(indices) {
+                *entry += step[index];
+            }
         }
         p
     }
 }
 
-/// The packed index of each entry of a 6x6 matrix in column-major order.
-const PACKED_INDEX: [usize; 36] = {
-    let mut out = [0; 36];
-    let mut k = 0;
-    while k < 36 {
-        out[k] = PACKING.1[k % 6][k / 6];
-        k += 1;
-    }
-    out
-};
-
-/// The bound of the module's header on `||P~ - P||_F / ||P||_F` from `s0 >= ||L0^-1||`,
-/// `drift >= s0 ||L~ - L0||`, `g >= ||G||`, `image >= ||L0^-1(R)||` and `p_norm = ||P~||_F`;
-/// infinite when the theorem does not apply.
-fn relative_error_bound(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64) -> f64 {
+/// The bound of the module's header on `||P~ - P||_F / ||P||_F` (`P` of `N x N`) from
+/// `s0 >= ||L0^-1||`, `drift >= s0 ||L~ - L0||`, `g >= ||G||`, `image >= ||L0^-1(R)||` and
+/// `p_norm = ||P~||_F`; infinite when the theorem does not apply.
+fn relative_error_bound<const N: usize>(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64) -> f64 {
     let contraction = 1.0 - drift;
     let discriminant = contraction * contraction - 4.0 * s0 * g * image;
     // NaN fails too.
     if !(contraction > 0.0 && discriminant > 0.0) {
         return f64::INFINITY;
     }
-    let error = 6f64.sqrt() * 2.0 * image / (contraction + discriminant.sqrt());
+    let error = (N as f64).sqrt() * 2.0 * image / (contraction + discriminant.sqrt());
     if error.is_nan() || error >= p_norm {
         return f64::INFINITY;
     }
     error / (p_norm - error)
 }
 
-/// The LQR's Riccati solution tracked along a run: updated as `H_b` changes, each update
-/// proven within `tolerance` (relative, Frobenius norm) of the exact solution.
+/// The LQR's Riccati solution tracked along a run: updated as `H_b` (`M x M`) changes, each
+/// update proven within `tolerance` (relative, Frobenius norm) of the exact solution. The
+/// derived sizes `N = 2 M`, `D = M (M + 1) / 2`, `S = N (N + 1) / 2` and `L = M^2 + D` are
+/// checked at compile time: use [`BaseRegulator3`] or [`BaseRegulator6`].
 #[derive(Debug, Clone)]
-pub struct BaseRegulator {
-    stiffness: Matrix3<f64>,
-    damping: Matrix3<f64>,
+pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> {
+    stiffness: Square<M>,
+    damping: Square<M>,
     w: f64,
     /// Relative accuracy of `P` proven at every update.
     tolerance: f64,
-    blocks: BaseBlocks,
-    p: Matrix6,
+    blocks: BaseBlocks<M, N>,
+    p: Square<N>,
     /// The proven bound on `P`'s relative error.
     error_bound: f64,
-    operator: Operator,
+    operator: Operator<M, N, L>,
     /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
-    reference: Option<ResidualReference>,
-    expansion: Expansion,
+    reference: Option<ResidualReference<M>>,
+    expansion: Expansion<M, N, D, S>,
     pub stats: RiccatiStats,
 }
+
+/// The planar base's regulator: `H_b` 3x3, `P` 6x6.
+pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, 15>;
+/// The spatial base's regulator: `H_b` 6x6, `P` 12x12.
+pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, 57>;
 
 /// The outcome of judging a candidate.
 enum Verdict {
@@ -419,9 +473,16 @@ enum Verdict {
     Unproven,
 }
 
-impl BaseRegulator {
+impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+    /// Compile-time check of the derived sizes (evaluated where a regulator is made).
+    const SIZES: () = assert!(
+        M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2 && L == M * M + D,
+        "BaseRegulator<M, N, D, S, L> needs N = 2 M, D = M (M + 1) / 2, S = N (N + 1) / 2 and L = M^2 + D"
+    );
+
     /// Solves cold at `h_b`. `tolerance` is the relative accuracy of `P` kept at every update.
-    pub fn new(h_b: &Matrix3<f64>, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, tolerance: f64) -> Result<Self> {
+    pub fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
+        let () = Self::SIZES;
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
         let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
         let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, stats: RiccatiStats::default() };
@@ -432,39 +493,41 @@ impl BaseRegulator {
 
     /// A Newton-Kleinman step from `from` at `b`: the factored operator of `from`'s closed
     /// loop and the expansion at the step's result. `None` when `from` is not provably stabilizing.
-    fn newton_step(b: &BaseBlocks, stiffness: &Matrix3<f64>, from: &Matrix6, previous: Option<&Expansion>) -> Option<(Operator, Expansion)> {
+    fn newton_step(b: &BaseBlocks<M, N>, stiffness: &Square<M>, from: &Square<N>, previous: Option<&Expansion<M, N, D, S>>) -> Option<(Operator<M, N, L>, Expansion<M, N, D, S>)> {
         let (x, y) = b.closed_loop(from);
         let operator = Operator::new(&x, &y)?;
         // Ac^T P + P Ac + Q + K^T W K = 0, with K^T W K = P G P.
-        let p12_g = from.fixed_view::<3, 3>(0, 3) * b.hi2;
-        let p22 = from.fixed_view::<3, 3>(3, 3);
-        let mut m = Matrix6::zeros();
-        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(stiffness + p12_g * from.fixed_view::<3, 3>(3, 0)));
+        let p12_g = from.fixed_view::<M, M>(0, M) * b.hi2;
+        let p22 = from.fixed_view::<M, M>(M, M);
+        let mut m = Square::<N>::zeros();
+        m.fixed_view_mut::<M, M>(0, 0).copy_from(&(stiffness + p12_g * from.fixed_view::<M, M>(M, 0)));
         let m12 = p12_g * p22;
-        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&m12);
-        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&m12.transpose());
-        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&(b.h_b + p22 * b.hi2 * p22));
+        m.fixed_view_mut::<M, M>(0, M).copy_from(&m12);
+        m.fixed_view_mut::<M, M>(M, 0).copy_from(&m12.transpose());
+        m.fixed_view_mut::<M, M>(M, M).copy_from(&(b.h_b + p22 * b.hi2 * p22));
         let p = operator.lyapunov.solve(&m)?;
         let expansion = Expansion::new(b, &operator, &p, previous)?;
         Some((operator, expansion))
     }
 
-    /// A cold solve at `b` and one more Newton step from it, for the operator and expansion.
-    fn cold(b: &BaseBlocks, stiffness: &Matrix3<f64>, damping: &Matrix3<f64>, w: f64, previous: Option<&Expansion>) -> Result<(Matrix6, Operator, Expansion)> {
-        let sys = BaseSystem::new(&b.h_b, stiffness, damping, w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
-        let (p, _) = solve_care(&sys)?;
+    /// A cold solve at `b` (Newton-Kleinman from the damping gain, [`Care::solve_from_gain`]
+    /// over the structured Lyapunov solver) and one more Newton step from it, for the
+    /// operator and expansion.
+    fn cold(b: &BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, previous: Option<&Expansion<M, N, D, S>>) -> Result<(Square<N>, Operator<M, N, L>, Expansion<M, N, D, S>)> {
+        let care = Care::<N, M>::base(&b.h_b, stiffness, damping, w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let (p, _) = care.solve_from_gain::<SecondOrderLyapunov<M, N, L>>(&care.base_damping_gain())?;
         let (operator, expansion) = Self::newton_step(b, stiffness, &p, previous).ok_or_else(|| Error::Riccati { reason: "the converged closed loop is not provably stable".into() })?;
         Ok((expansion.p, operator, expansion))
     }
 
     /// Judges candidate `p` at the current `H_b` against the current operator.
-    fn judge(&self, p: &Matrix6) -> Verdict {
+    fn judge(&self, p: &Square<N>) -> Verdict {
         let (blocks, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, p);
         self.judge_residual(p, &blocks, &x, &y)
     }
 
     /// [`Self::judge`] given `p`'s residual blocks and closed loop.
-    fn judge_residual(&self, p: &Matrix6, blocks: &[Matrix3<f64>; 3], x: &Matrix3<f64>, y: &Matrix3<f64>) -> Verdict {
+    fn judge_residual(&self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
         let b = &self.blocks;
         let residual = blocks_norm(blocks);
         let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
@@ -479,10 +542,10 @@ impl BaseRegulator {
             // Worth a new factorization only if the candidate would prove with it (the inverse
             // and the image change little between nearby closed loops; half the tolerance
             // allows for that).
-            let hopeful = relative_error_bound(s0, 0.0, g, image, p_norm);
+            let hopeful = relative_error_bound::<N>(s0, 0.0, g, image, p_norm);
             return if hopeful <= 0.5 * self.tolerance { Verdict::Drifted } else { Verdict::Unproven };
         }
-        let bound = relative_error_bound(s0, drift, g, image, p_norm);
+        let bound = relative_error_bound::<N>(s0, drift, g, image, p_norm);
         if bound <= self.tolerance {
             Verdict::Proven(bound)
         } else {
@@ -494,7 +557,7 @@ impl BaseRegulator {
     /// the closed loop came since the last anchor, so that the drift first shrinks and lasts
     /// longer before the next factorization; at `(x, y)` itself when that one does not prove
     /// stable or starts too far. `false` when neither proves stable.
-    fn refresh_operator(&mut self, x: &Matrix3<f64>, y: &Matrix3<f64>) -> bool {
+    fn refresh_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
         let (x0, y0) = &self.operator.closed_loop;
         let ahead = Operator::new(&(x + (x - x0) * ANCHOR_LEAD), &(y + (y - y0) * ANCHOR_LEAD)).filter(|op| op.drift(x, y) < MAX_LEAD_DRIFT);
         let Some(operator) = ahead.or_else(|| Operator::new(x, y)) else { return false };
@@ -505,7 +568,7 @@ impl BaseRegulator {
     }
 
     /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
-    fn prove(&mut self, p: &Matrix6) -> Option<f64> {
+    fn prove(&mut self, p: &Square<N>) -> Option<f64> {
         match self.judge(p) {
             Verdict::Proven(bound) => Some(bound),
             Verdict::Unproven => None,
@@ -537,7 +600,7 @@ impl BaseRegulator {
 
     /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
     /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
-    pub fn update(&mut self, h_b: &Matrix3<f64>) -> Result<()> {
+    pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
         self.blocks = BaseBlocks::new(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
@@ -587,7 +650,7 @@ impl BaseRegulator {
     }
 
     /// The current solution `P`.
-    pub fn solution(&self) -> &Matrix6 {
+    pub fn solution(&self) -> &Square<N> {
         &self.p
     }
 
@@ -598,7 +661,7 @@ impl BaseRegulator {
 
     /// The bound the regulator proves for a candidate `p` at the current `H_b` with its
     /// current operator (infinite when it can prove none within the tolerance).
-    pub fn error_bound_of(&self, p: &Matrix6) -> f64 {
+    pub fn error_bound_of(&self, p: &Square<N>) -> f64 {
         match self.judge(p) {
             Verdict::Proven(bound) => bound,
             _ => f64::INFINITY,
@@ -606,16 +669,16 @@ impl BaseRegulator {
     }
 
     /// Desired base reaction `u* = -W^-1 B^T P x_b = W^-1 H_b^-1 (P_21 q_b + P_22 qd_b)` (eq 35).
-    pub fn desired_reaction(&self, q_b: &Vector3<f64>, qd_b: &Vector3<f64>) -> Vector3<f64> {
-        let p21 = self.p.fixed_view::<3, 3>(3, 0);
-        let p22 = self.p.fixed_view::<3, 3>(3, 3);
+    pub fn desired_reaction(&self, q_b: &SVector<f64, M>, qd_b: &SVector<f64, M>) -> SVector<f64, M> {
+        let p21 = self.p.fixed_view::<M, M>(M, 0);
+        let p22 = self.p.fixed_view::<M, M>(M, M);
         self.blocks.h_inv * (p21 * q_b + p22 * qd_b) / self.w
     }
 }
 
 /// Plain-number export/import of the regulator, for saved simulation states. The operator is
 /// saved as its closed loop and factored again on import, bitwise the same.
-impl BaseRegulator {
+impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         out.put_all(self.stiffness.as_slice());
         out.put_all(self.damping.as_slice());
@@ -627,7 +690,8 @@ impl BaseRegulator {
         out.put_all(self.operator.closed_loop.0.as_slice());
         out.put_all(self.operator.closed_loop.1.as_slice());
         let e = &self.expansion;
-        for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.delta.as_slice()] {
+        // The terms, then the curvature: the columns of one packed `S x 2D` table.
+        for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.curvature.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
         for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.residual_references] {
@@ -645,24 +709,26 @@ impl BaseRegulator {
 
     /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
     pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
-        let mut stiffness = Matrix3::zeros();
-        let mut damping = Matrix3::zeros();
+        let () = Self::SIZES;
+        let mut stiffness = Square::<M>::zeros();
+        let mut damping = Square::<M>::zeros();
         input.take_into(stiffness.as_mut_slice())?;
         input.take_into(damping.as_mut_slice())?;
         let w = input.take()?;
         let tolerance = input.take()?;
-        let mut h_b = Matrix3::zeros();
+        let mut h_b = Square::<M>::zeros();
         input.take_into(h_b.as_mut_slice())?;
-        let mut p = Matrix6::zeros();
+        let mut p = Square::<N>::zeros();
         input.take_into(p.as_mut_slice())?;
         let error_bound = input.take()?;
-        let (mut x, mut y) = (Matrix3::zeros(), Matrix3::zeros());
+        let (mut x, mut y) = (Square::<M>::zeros(), Square::<M>::zeros());
         input.take_into(x.as_mut_slice())?;
         input.take_into(y.as_mut_slice())?;
-        let mut e = Expansion { h_b: Matrix3::zeros(), p: Matrix6::zeros(), terms: ExpansionTerms::zeros(), delta: Matrix3::zeros() };
+        let mut e = Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), delta: Square::<M>::zeros() };
         input.take_into(e.h_b.as_mut_slice())?;
         input.take_into(e.p.as_mut_slice())?;
         input.take_into(e.terms.as_mut_slice())?;
+        input.take_into(e.curvature.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
         let stats = RiccatiStats {
             cold_solves: input.take_u64()?,
@@ -672,7 +738,7 @@ impl BaseRegulator {
             residual_references: input.take_u64()?,
         };
         let reference = if input.take_bool()? {
-            let mut residual = [Matrix3::zeros(); 3];
+            let mut residual = [Square::<M>::zeros(); 3];
             for block in &mut residual {
                 input.take_into(block.as_mut_slice())?;
             }
@@ -683,5 +749,23 @@ impl BaseRegulator {
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
         let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
         Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, stats })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_tables_follow_the_planar_orders() {
+        assert_eq!(directions::<3, 6>(), [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]);
+        let six = directions::<6, 21>();
+        assert_eq!(&six[..7], &[(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (5, 5), (0, 1)]);
+        assert_eq!(six[20], (4, 5));
+        let (pairs, index) = packing::<6, 21>();
+        assert_eq!(&pairs[..7], &[(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5), (1, 1)]);
+        assert_eq!((index[5][5], index[3][1], index[1][3]), (20, 8, 8));
+        let (pairs, index) = packing::<12, 78>();
+        assert_eq!((pairs[77], index[11][11], index[0][11], index[11][0]), ((11, 11), 77, 11, 11));
     }
 }

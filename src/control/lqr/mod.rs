@@ -1,6 +1,10 @@
 //! LQR on the base state (paper eqs 30-38): the base reaction is driven to
 //! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
-//! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman).
+//! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman),
+//! here the planar base's [`BaseRegulator3`].
+
+mod regulator;
+pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6};
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -9,7 +13,6 @@ use super::{require_positive_stiffness, ControllerConfig};
 use crate::error::Result;
 use crate::multibody::Model;
 use crate::params::GainParams;
-use crate::linalg::riccati::BaseRegulator;
 
 pub const INFO: LawInfo = LawInfo {
     name: "lqr",
@@ -30,7 +33,7 @@ pub struct Lqr {
     /// `W = w I`, 1/(N^2 s).
     weight: f64,
     tolerance: f64,
-    regulator: Option<BaseRegulator>,
+    regulator: Option<BaseRegulator3>,
 }
 
 impl Lqr {
@@ -39,7 +42,7 @@ impl Lqr {
         Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
     }
 
-    pub fn regulator(&self) -> Option<&BaseRegulator> {
+    pub fn regulator(&self) -> Option<&BaseRegulator3> {
         self.regulator.as_ref()
     }
 
@@ -51,7 +54,7 @@ impl Lqr {
                 reg.update(h_b)?;
                 reg
             }
-            slot @ None => slot.insert(BaseRegulator::new(h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
+            slot @ None => slot.insert(BaseRegulator3::new(h_b, &self.stiffness, &self.damping, self.weight, self.tolerance)?),
         };
         Ok(reg.desired_reaction(deflection, deflection_rate))
     }
@@ -64,7 +67,7 @@ impl Lqr {
     }
 
     pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
-        self.regulator = if input.take_bool()? { Some(BaseRegulator::import_plain(input)?) } else { None };
+        self.regulator = if input.take_bool()? { Some(BaseRegulator3::import_plain(input)?) } else { None };
         Ok(())
     }
 }

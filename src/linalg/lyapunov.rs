@@ -1,0 +1,427 @@
+//! Lyapunov equations `Ac^T X + X Ac + M = 0` (symmetric `M`, `X`) for the Newton-Kleinman
+//! steps of [`crate::linalg::care`], by two solvers behind one interface
+//! ([`LyapunovOperator`]):
+//!
+//! - [`SchurLyapunov`], any stable `Ac` of `N` states: Bartels-Stewart on its real Schur form
+//!   ([`RealSchur`]), `O(N^3)`. The coupled law's closed loops (12 to 26 states).
+//! - [`SecondOrderLyapunov`], the closed loops `[[0, I], [X, Y]]` of a second-order system
+//!   of half size `M` whose input acts on the rates alone (the base's, `M` = 3 planar or 6
+//!   spatial): the block structure leaves `M^2 + M (M + 1) / 2` unknowns instead of
+//!   `M (2 M + 1)`, eliminated once by a fixed-size LU ([`LuFactors`]) on the stack, after
+//!   which every right-hand side costs a back-substitution. For these sizes that beats
+//!   Bartels-Stewart, which needs a Schur form first, and the LQR regulator solves many
+//!   right-hand sides per factorization.
+//!
+//! Everything is fixed-size on the stack: the solvers run inside control steps, where
+//! nothing may allocate.
+
+use nalgebra::SMatrix;
+
+use crate::linalg::schur::RealSchur;
+
+/// The Lyapunov operator `L(X) = Ac^T X + X Ac` of one closed loop, prepared once for many
+/// right-hand sides.
+pub trait LyapunovOperator<const N: usize>: Sized {
+    /// Prepares the operator of `closed_loop`; `None` when this solver cannot (its structure
+    /// is not the solver's, the operator is singular, or the solver requires a stable loop
+    /// and this one is not).
+    fn factor(closed_loop: &SMatrix<f64, N, N>) -> Option<Self>;
+
+    /// The symmetric `X` with `Ac^T X + X Ac + m = 0`; `None` if it is not finite.
+    fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>>;
+}
+
+/// Solves `A^T X + X A + M = 0` for symmetric `M` given `A = U T U^T` (Bartels-Stewart:
+/// `T^T Y + Y T = -U^T M U` block by block, `X = U Y U^T`). `None` when `A` has eigenvalues
+/// with `a + b = 0` (the operator is singular).
+pub fn solve_schur<const N: usize>(schur: &RealSchur<N>, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let c = schur.u.transpose() * m * schur.u;
+    let y = solve_quasi_triangular(&schur.t, &c)?;
+    let x = schur.u * y * schur.u.transpose();
+    let x = (x + x.transpose()) * 0.5;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// Solves `Ac^T X + X Ac + M = 0` for any `Ac` (stable or not) whose operator is regular,
+/// by Bartels-Stewart; `None` when the Schur form does not converge or the operator is
+/// singular (eigenvalues `a + b = 0`).
+pub fn solve<const N: usize>(ac: &SMatrix<f64, N, N>, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    solve_schur(&RealSchur::new(ac)?, m)
+}
+
+/// `T^T Y + Y T + C = 0` for quasi-upper-triangular `T` (blocks as in [`RealSchur::blocks`])
+/// and symmetric `C`; `Y` is symmetric, so only the blocks on and above the diagonal are solved.
+pub fn solve_quasi_triangular<const N: usize>(t: &SMatrix<f64, N, N>, c: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let mut blocks = [(0usize, 0usize); N];
+    let mut count = 0;
+    let mut i = 0;
+    while i < N {
+        let size = if i + 1 < N && t[(i + 1, i)] != 0.0 { 2 } else { 1 };
+        blocks[count] = (i, size);
+        count += 1;
+        i += size;
+    }
+    let mut y = SMatrix::<f64, N, N>::zeros();
+    for bi in 0..count {
+        let (is, isz) = blocks[bi];
+        for &(js, jsz) in &blocks[bi..count] {
+            // Right-hand side: -C_ij - sum_{r < is} T_ri^T Y_rj - sum_{r < js} Y_ir T_rj.
+            let mut rhs = [[0.0; 2]; 2];
+            for (a, row) in rhs.iter_mut().enumerate().take(isz) {
+                for (b, entry) in row.iter_mut().enumerate().take(jsz) {
+                    let (i, j) = (is + a, js + b);
+                    let earlier_rows: f64 = (0..is).map(|r| t[(r, i)] * y[(r, j)]).sum();
+                    let earlier_columns: f64 = (0..js).map(|r| y[(i, r)] * t[(r, j)]).sum();
+                    *entry = -c[(i, j)] - earlier_rows - earlier_columns;
+                }
+            }
+            let block = solve_small_sylvester(t, (is, isz), (js, jsz), rhs)?;
+            for a in 0..isz {
+                for b in 0..jsz {
+                    y[(is + a, js + b)] = block[a][b];
+                    y[(js + b, is + a)] = block[a][b];
+                }
+            }
+        }
+    }
+    Some(y)
+}
+
+/// `T_ii^T Y + Y T_jj = rhs` for one block pair (at most 2x2 unknowns), by Gaussian
+/// elimination with partial pivoting on its Kronecker form.
+fn solve_small_sylvester<const N: usize>(t: &SMatrix<f64, N, N>, (is, isz): (usize, usize), (js, jsz): (usize, usize), rhs: [[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+    let n = isz * jsz;
+    let mut op = [[0.0; 4]; 4];
+    let mut x = [0.0; 4];
+    for a in 0..isz {
+        for b in 0..jsz {
+            let row = a * jsz + b;
+            x[row] = rhs[a][b];
+            for p in 0..isz {
+                op[row][p * jsz + b] += t[(is + p, is + a)];
+            }
+            for q in 0..jsz {
+                op[row][a * jsz + q] += t[(js + q, js + b)];
+            }
+        }
+    }
+    for k in 0..n {
+        let pivot = (k..n).max_by(|&r, &s| op[r][k].abs().total_cmp(&op[s][k].abs()))?;
+        let largest = op[pivot][k].abs();
+        if largest.is_nan() || largest == 0.0 {
+            return None;
+        }
+        op.swap(k, pivot);
+        x.swap(k, pivot);
+        let pivot_row = op[k];
+        for r in k + 1..n {
+            let f = op[r][k] / pivot_row[k];
+            for (entry, p) in op[r].iter_mut().zip(pivot_row).skip(k).take(n - k) {
+                *entry -= f * p;
+            }
+            x[r] -= f * x[k];
+        }
+    }
+    for k in (0..n).rev() {
+        let mut s = x[k];
+        for c in k + 1..n {
+            s -= op[k][c] * x[c];
+        }
+        x[k] = s / op[k][k];
+    }
+    let mut out = [[0.0; 2]; 2];
+    for a in 0..isz {
+        for b in 0..jsz {
+            out[a][b] = x[a * jsz + b];
+        }
+    }
+    Some(out)
+}
+
+/// Bartels-Stewart's operator: the closed loop's real Schur form, for a closed loop proven
+/// stable (spectral abscissa below zero) by it.
+#[derive(Debug, Clone, Copy)]
+pub struct SchurLyapunov<const N: usize> {
+    pub schur: RealSchur<N>,
+}
+
+impl<const N: usize> LyapunovOperator<N> for SchurLyapunov<N> {
+    /// `None` unless the Schur form converges and shows `closed_loop` stable.
+    fn factor(closed_loop: &SMatrix<f64, N, N>) -> Option<Self> {
+        let schur = RealSchur::new(closed_loop)?;
+        let abscissa = schur.spectral_abscissa();
+        if abscissa.is_nan() || abscissa >= 0.0 {
+            return None;
+        }
+        Some(SchurLyapunov { schur })
+    }
+
+    fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        solve_schur(&self.schur, m)
+    }
+}
+
+/// The packed index of `(a, b)` over the pairs `a <= b` of an `M x M` symmetric matrix in
+/// row-major order (`(0, 0), (0, 1), .., (0, M-1), (1, 1), ..`), the same for `(b, a)`.
+pub const fn upper_packing<const M: usize>() -> [[usize; M]; M] {
+    let mut index = [[0; M]; M];
+    let mut n = 0;
+    let mut a = 0;
+    while a < M {
+        let mut b = a;
+        while b < M {
+            index[a][b] = n;
+            index[b][a] = n;
+            n += 1;
+            b += 1;
+        }
+        a += 1;
+    }
+    index
+}
+
+/// The Lyapunov operator of a second-order closed loop `Ac = [[0, I], [X, Y]]` with `M x M`
+/// blocks (`N = 2 M` states: any gain keeps the top block row when the input acts on the
+/// rates alone, as the base's does), factored once so that many right-hand sides cost only
+/// a back-substitution each (the LQR regulator solves `M (M + 1) / 2 + 2` per factorization).
+///
+/// With `P = [[P11, P12], [P12^T, P22]]` the blocks of `Ac^T P + P Ac + M = 0` read
+/// `X^T P12^T + P12 X + M11 = 0`, `P12 + P12^T + Y^T P22 + P22 Y + M22 = 0` and
+/// `P11 = -(X^T P22 + P12 Y + M12)`, which must be symmetric. That leaves `L = M^2 + M (M + 1) / 2`
+/// unknowns (`P12` row by row, then `P22` packed by [`upper_packing`]) instead of
+/// `M (2 M + 1)`: for `M = 3`, 15 instead of 21, the elimination costing a third.
+///
+/// `N` and `L` follow from `M` (stable Rust cannot compute them in types); a mismatch fails
+/// to compile. [`SecondOrderLyapunov3`] and [`SecondOrderLyapunov6`] name the two base sizes.
+#[derive(Debug, Clone, Copy)]
+pub struct SecondOrderLyapunov<const M: usize, const N: usize, const L: usize> {
+    lu: LuFactors<L>,
+    x: SMatrix<f64, M, M>,
+    y: SMatrix<f64, M, M>,
+}
+
+/// The planar base's closed loops: 6 states, 15 unknowns.
+pub type SecondOrderLyapunov3 = SecondOrderLyapunov<3, 6, 15>;
+/// The spatial base's closed loops: 12 states, 57 unknowns.
+pub type SecondOrderLyapunov6 = SecondOrderLyapunov<6, 12, 57>;
+
+impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L> {
+    /// Compile-time check of the derived sizes (evaluated where the type is used).
+    const SIZES: () = assert!(N == 2 * M && L == M * M + M * (M + 1) / 2, "SecondOrderLyapunov<M, N, L> needs N = 2 M and L = M^2 + M (M + 1) / 2");
+    /// Unknowns of `P22`, and rows of each of the (1,1) and (2,2) blocks.
+    const PACKED: usize = M * (M + 1) / 2;
+    const UPPER: [[usize; M]; M] = upper_packing::<M>();
+
+    fn p22(a: usize, b: usize) -> usize {
+        M * M + Self::UPPER[a][b]
+    }
+
+    const fn p12(a: usize, b: usize) -> usize {
+        M * a + b
+    }
+
+    /// Factors the operator of `[[0, I], [x, y]]`; `None` when it is singular.
+    pub fn new(x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> Option<Self> {
+        let () = Self::SIZES;
+        let (p12, p22) = (Self::p12, Self::p22);
+        let mut op = [[0.0; L]; L];
+        let mut row = 0;
+        for a in 0..M {
+            for b in a..M {
+                // (1,1) block.
+                for c in 0..M {
+                    op[row][p12(b, c)] += x[(c, a)];
+                    op[row][p12(a, c)] += x[(c, b)];
+                }
+                // (2,2) block.
+                let r2 = row + Self::PACKED;
+                op[r2][p12(a, b)] += 1.0;
+                op[r2][p12(b, a)] += 1.0;
+                for c in 0..M {
+                    op[r2][p22(c, b)] += y[(c, a)];
+                    op[r2][p22(a, c)] += y[(c, b)];
+                }
+                row += 1;
+            }
+        }
+        // Symmetry of P11: the antisymmetric part of X^T P22 + P12 Y + M12 vanishes.
+        let mut r3 = 2 * Self::PACKED;
+        for a in 0..M {
+            for b in a + 1..M {
+                for c in 0..M {
+                    op[r3][p22(c, b)] += x[(c, a)];
+                    op[r3][p12(a, c)] += y[(c, b)];
+                    op[r3][p22(c, a)] -= x[(c, b)];
+                    op[r3][p12(b, c)] -= y[(c, a)];
+                }
+                r3 += 1;
+            }
+        }
+        Some(SecondOrderLyapunov { lu: LuFactors::new(op)?, x: *x, y: *y })
+    }
+
+    /// The operator of `closed_loop` if its top block row is exactly `[0, I]`, else `None`
+    /// (as when it is singular).
+    pub fn from_closed_loop(closed_loop: &SMatrix<f64, N, N>) -> Option<Self> {
+        let () = Self::SIZES;
+        let top_is_integrator = (0..M).all(|r| (0..N).all(|c| closed_loop[(r, c)] == if c == r + M { 1.0 } else { 0.0 }));
+        if !top_is_integrator {
+            return None;
+        }
+        let x = closed_loop.fixed_view::<M, M>(M, 0).into_owned();
+        let y = closed_loop.fixed_view::<M, M>(M, M).into_owned();
+        Self::new(&x, &y)
+    }
+
+    /// The closed loop's lower block row `(X, Y)`.
+    pub fn closed_loop(&self) -> (&SMatrix<f64, M, M>, &SMatrix<f64, M, M>) {
+        (&self.x, &self.y)
+    }
+
+    /// The symmetric `P` with `Ac^T P + P Ac + m = 0`; `None` if it is not finite.
+    pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let (p12, p22) = (Self::p12, Self::p22);
+        let mut rhs = [0.0; L];
+        let mut row = 0;
+        for a in 0..M {
+            for b in a..M {
+                rhs[row] = -m[(a, b)];
+                rhs[row + Self::PACKED] = -m[(M + a, M + b)];
+                row += 1;
+            }
+        }
+        let mut r3 = 2 * Self::PACKED;
+        for a in 0..M {
+            for b in a + 1..M {
+                rhs[r3] = -(m[(a, M + b)] - m[(b, M + a)]);
+                r3 += 1;
+            }
+        }
+        self.lu.solve(&mut rhs);
+        let mut out = SMatrix::<f64, N, N>::zeros();
+        for a in 0..M {
+            for b in 0..M {
+                out[(a, M + b)] = rhs[p12(a, b)];
+                out[(M + b, a)] = rhs[p12(a, b)];
+                out[(M + a, M + b)] = rhs[p22(a, b)];
+            }
+        }
+        let p12m = out.fixed_view::<M, M>(0, M).into_owned();
+        let p22m = out.fixed_view::<M, M>(M, M).into_owned();
+        let e = -(self.x.transpose() * p22m + p12m * self.y + m.fixed_view::<M, M>(0, M));
+        out.fixed_view_mut::<M, M>(0, 0).copy_from(&((e + e.transpose()) * 0.5));
+        out.iter().all(|v| v.is_finite()).then_some(out)
+    }
+}
+
+impl<const M: usize, const N: usize, const L: usize> LyapunovOperator<N> for SecondOrderLyapunov<M, N, L> {
+    /// `None` unless `closed_loop` is `[[0, I], [X, Y]]` with a regular operator. It does not
+    /// prove the loop stable: Newton-Kleinman from a stabilizing gain stays stabilizing.
+    fn factor(closed_loop: &SMatrix<f64, N, N>) -> Option<Self> {
+        Self::from_closed_loop(closed_loop)
+    }
+
+    fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        SecondOrderLyapunov::solve(self, m)
+    }
+}
+
+/// `P A = L U` by Gaussian elimination with partial pivoting, for many right-hand sides.
+/// Row-major on the stack: nalgebra's generic LU spent most of the LQR step's time on copies
+/// and permutation bookkeeping at this size (profiled).
+#[derive(Debug, Clone, Copy)]
+pub struct LuFactors<const N: usize> {
+    /// `U` on and above the diagonal, the multipliers of `L` below it (rows in pivoted order).
+    lu: [[f64; N]; N],
+    /// Row exchanged with row `k` at step `k`.
+    pivots: [usize; N],
+}
+
+impl<const N: usize> LuFactors<N> {
+    /// `None` when a pivot vanishes (or is NaN).
+    pub fn new(mut a: [[f64; N]; N]) -> Option<Self> {
+        let mut pivots = [0; N];
+        for k in 0..N {
+            let mut pivot_row = k;
+            let mut largest = a[k][k].abs();
+            for (i, row) in a.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > largest {
+                    largest = row[k].abs();
+                    pivot_row = i;
+                }
+            }
+            if largest.is_nan() || largest == 0.0 {
+                return None;
+            }
+            pivots[k] = pivot_row;
+            a.swap(k, pivot_row);
+            let (done, rest) = a.split_at_mut(k + 1);
+            let pivot = &done[k];
+            for row in rest.iter_mut() {
+                let factor = row[k] / pivot[k];
+                row[k] = factor;
+                if factor != 0.0 {
+                    for (r, p) in row[k + 1..].iter_mut().zip(&pivot[k + 1..]) {
+                        *r -= factor * p;
+                    }
+                }
+            }
+        }
+        Some(LuFactors { lu: a, pivots })
+    }
+
+    /// Overwrites `b` with `A^-1 b`.
+    pub fn solve(&self, b: &mut [f64; N]) {
+        for (k, &p) in self.pivots.iter().enumerate() {
+            b.swap(k, p);
+        }
+        for k in 0..N {
+            let (done, rest) = b.split_at_mut(k + 1);
+            let bk = done[k];
+            for (bi, row) in rest.iter_mut().zip(&self.lu[k + 1..]) {
+                *bi -= row[k] * bk;
+            }
+        }
+        for k in (0..N).rev() {
+            let row = &self.lu[k];
+            let sum = b[k] - row[k + 1..].iter().zip(&b[k + 1..]).map(|(a, x)| a * x).sum::<f64>();
+            b[k] = sum / row[k];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn upper_packing_orders_pairs_row_by_row() {
+        assert_eq!(upper_packing::<3>(), [[0, 1, 2], [1, 3, 4], [2, 4, 5]]);
+        let six = upper_packing::<6>();
+        assert_eq!(six[0], [0, 1, 2, 3, 4, 5]);
+        assert_eq!((six[1][1], six[2][2], six[5][5], six[4][5], six[5][4]), (6, 11, 20, 19, 19));
+    }
+
+    /// The structured solver against Bartels-Stewart on a damped second-order loop of each size.
+    fn structured_matches_schur<const M: usize, const N: usize, const L: usize>() {
+        let x = SMatrix::<f64, M, M>::from_fn(|r, c| if r == c { -4.0 - r as f64 } else { 0.3 * ((r * 7 + c * 3) % 5) as f64 - 0.6 });
+        let y = SMatrix::<f64, M, M>::from_fn(|r, c| if r == c { -2.0 } else { 0.1 * ((r + 2 * c) % 3) as f64 - 0.1 });
+        let mut ac = SMatrix::<f64, N, N>::zeros();
+        ac.fixed_view_mut::<M, M>(0, M).copy_from(&SMatrix::<f64, M, M>::identity());
+        ac.fixed_view_mut::<M, M>(M, 0).copy_from(&x);
+        ac.fixed_view_mut::<M, M>(M, M).copy_from(&y);
+        let half = SMatrix::<f64, N, N>::from_fn(|r, c| ((r * 5 + c * 11) % 7) as f64 - 3.0);
+        let m = half * half.transpose() + SMatrix::<f64, N, N>::identity();
+        let structured = SecondOrderLyapunov::<M, N, L>::from_closed_loop(&ac).unwrap().solve(&m).unwrap();
+        let general = solve(&ac, &m).unwrap();
+        assert!((structured - general).norm() <= 1e-11 * general.norm(), "M = {M}: {:e}", (structured - general).norm() / general.norm());
+        assert!(SecondOrderLyapunov::<M, N, L>::from_closed_loop(&(ac + SMatrix::<f64, N, N>::identity())).is_none());
+    }
+
+    #[test]
+    fn structured_solver_matches_bartels_stewart() {
+        structured_matches_schur::<3, 6, 15>();
+        structured_matches_schur::<6, 12, 57>();
+        structured_matches_schur::<2, 4, 7>();
+    }
+}
