@@ -7,7 +7,7 @@
 //! Method: Newton-Kleinman. Each step solves one Lyapunov equation for the closed loop
 //! `A - B K` through a [`LyapunovOperator`] of the caller's choice: Bartels-Stewart on the
 //! real Schur form ([`SchurLyapunov`], any closed loop) or the second-order solver of the
-//! base's loops `[[0, I], [X, Y]]` ([`SecondOrderLyapunov`]). It converges quadratically
+//! base's loops `[[0, I], [X, Y]]` ([`crate::linalg::lyapunov::SecondOrderLyapunov`]). It converges quadratically
 //! from any stabilizing gain. A cold start needs one: the base always has one in closed form
 //! (pure damping, [`Care::base_damping_gain`], [`Care::solve_from_gain`]); the coupled loop
 //! does not (its self-motion is a free integrator), so its gain comes from the matrix sign

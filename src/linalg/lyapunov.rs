@@ -280,7 +280,33 @@ impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L
 
     /// The symmetric `P` with `Ac^T P + P Ac + m = 0`; `None` if it is not finite.
     pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-        let (p12, p22) = (Self::p12, Self::p22);
+        let mut rhs = Self::right_hand_side(m);
+        self.lu.solve(&mut rhs);
+        self.assemble(&rhs, m)
+    }
+
+    /// [`Self::solve`] for `K` right-hand sides at once, each with the same arithmetic as
+    /// alone (so the same bits); the substitutions run over all of them in lockstep, which
+    /// keeps the processor busy where one alone waits on its running sums. `None` if any
+    /// solution is not finite.
+    pub fn solve_many<const K: usize>(&self, ms: &[SMatrix<f64, N, N>; K]) -> Option<[SMatrix<f64, N, N>; K]> {
+        let mut rhs = [[0.0; K]; L];
+        for (r, m) in ms.iter().enumerate() {
+            for (row, value) in rhs.iter_mut().zip(Self::right_hand_side(m)) {
+                row[r] = value;
+            }
+        }
+        self.lu.solve_many(&mut rhs);
+        let mut out = [SMatrix::<f64, N, N>::zeros(); K];
+        for (r, (o, m)) in out.iter_mut().zip(ms).enumerate() {
+            let column: [f64; L] = std::array::from_fn(|i| rhs[i][r]);
+            *o = self.assemble(&column, m)?;
+        }
+        Some(out)
+    }
+
+    /// The unknowns' right-hand side for `m`.
+    fn right_hand_side(m: &SMatrix<f64, N, N>) -> [f64; L] {
         let mut rhs = [0.0; L];
         let mut row = 0;
         for a in 0..M {
@@ -297,7 +323,12 @@ impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L
                 r3 += 1;
             }
         }
-        self.lu.solve(&mut rhs);
+        rhs
+    }
+
+    /// `P` from the solved unknowns `rhs` of `m`; `None` if it is not finite.
+    fn assemble(&self, rhs: &[f64; L], m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let (p12, p22) = (Self::p12, Self::p22);
         let mut out = SMatrix::<f64, N, N>::zeros();
         for a in 0..M {
             for b in 0..M {
@@ -370,6 +401,37 @@ impl<const N: usize> LuFactors<N> {
         Some(LuFactors { lu: a, pivots })
     }
 
+    /// Overwrites the `K` right-hand sides `b[.][r]` with `A^-1 b[.][r]`, each by the same
+    /// operations in the same order as [`Self::solve`] (the same bits), in lockstep.
+    pub fn solve_many<const K: usize>(&self, b: &mut [[f64; K]; N]) {
+        for (k, &p) in self.pivots.iter().enumerate() {
+            b.swap(k, p);
+        }
+        for k in 0..N {
+            let (done, rest) = b.split_at_mut(k + 1);
+            let bk = done[k];
+            for (bi, row) in rest.iter_mut().zip(&self.lu[k + 1..]) {
+                let l = row[k];
+                for (x, y) in bi.iter_mut().zip(&bk) {
+                    *x -= l * y;
+                }
+            }
+        }
+        for k in (0..N).rev() {
+            let row = &self.lu[k];
+            // The running sums start as `Sum` does, at -0.0.
+            let mut sums = [-0.0; K];
+            for (u, bj) in row[k + 1..].iter().zip(&b[k + 1..]) {
+                for (s, x) in sums.iter_mut().zip(bj) {
+                    *s += u * x;
+                }
+            }
+            for (x, s) in b[k].iter_mut().zip(&sums) {
+                *x = (*x - s) / row[k];
+            }
+        }
+    }
+
     /// Overwrites `b` with `A^-1 b`.
     pub fn solve(&self, b: &mut [f64; N]) {
         for (k, &p) in self.pivots.iter().enumerate() {
@@ -416,6 +478,13 @@ mod tests {
         let general = solve(&ac, &m).unwrap();
         assert!((structured - general).norm() <= 1e-11 * general.norm(), "M = {M}: {:e}", (structured - general).norm() / general.norm());
         assert!(SecondOrderLyapunov::<M, N, L>::from_closed_loop(&(ac + SMatrix::<f64, N, N>::identity())).is_none());
+        // Many right-hand sides at once: bit for bit the single solves.
+        let op = SecondOrderLyapunov::<M, N, L>::from_closed_loop(&ac).unwrap();
+        let ms: [SMatrix<f64, N, N>; 3] = std::array::from_fn(|i| m * (i as f64 - 0.5) + SMatrix::<f64, N, N>::from_fn(|r, c| ((r * c + i) % 4) as f64));
+        let many = op.solve_many(&ms).unwrap();
+        for (one, m) in many.iter().zip(&ms) {
+            assert_eq!(one.as_slice(), op.solve(m).unwrap().as_slice());
+        }
     }
 
     #[test]

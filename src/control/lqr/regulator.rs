@@ -53,6 +53,13 @@
 //! `S = N (N + 1) / 2` packed entries of `P`, `L = M^2 + D` unknowns of the Lyapunov
 //! operator), checked at compile time; the aliases name the two sizes. The index tables
 //! (packing, directions, packed index) are computed by const fns for any `M`.
+//!
+//! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
+//! Other sizes differ in three places, each for speed at `M = 6` and none in what is proven:
+//! the prediction's curvature is kept along the path in one column instead of one per
+//! direction ([`Expansion`]), sums run in interleaved partial sums ([`sequential_sums`]),
+//! and a proof that fails only for the anchor's drift takes an operator refresh before a
+//! Newton step ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
@@ -71,6 +78,10 @@ const MAX_OPERATOR_DRIFT: f64 = 0.95;
 const ANCHOR_LEAD: f64 = 0.85;
 /// Largest drift of an operator anchored ahead from the closed loop it is made for.
 const MAX_LEAD_DRIFT: f64 = 0.9;
+/// For the sizes that refresh the operator before a Newton step (see
+/// [`BaseRegulator::REFRESH_BEFORE_NEWTON`]): the fraction of the tolerance within which a
+/// candidate must prove with a fresh operator (no drift) for a refresh to be tried.
+const REFRESH_HOPE: f64 = 0.25;
 /// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
 /// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
 const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
@@ -88,19 +99,55 @@ fn spd_inverse3(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let c11 = h[(0, 0)] * h[(2, 2)] - h[(0, 2)] * h[(0, 2)];
     let c12 = h[(0, 1)] * h[(0, 2)] - h[(0, 0)] * h[(1, 2)];
     let inv = Matrix3::new(c00, c01, c02, c01, c11, c12, c02, c12, minor2) / det;
-    inv.iter().all(|v| v.is_finite()).then_some(inv)
+    inv.as_slice().iter().all(|v| v.is_finite()).then_some(inv)
 }
 
 /// Inverse of a symmetric `M x M` matrix, `None` unless it is positive definite: by
-/// cofactors for `M = 3`, else through its Cholesky factor (symmetrized).
+/// cofactors for `M = 3`, else `L^-T L^-1` from the Cholesky factor `H = L L^T` (on plain
+/// arrays: nalgebra's generic decomposition cost a third of the spatial update), exactly
+/// symmetric.
 fn spd_inverse<const M: usize>(h: &Square<M>) -> Option<Square<M>> {
     if M == 3 {
         let inv = spd_inverse3(&h.fixed_view::<3, 3>(0, 0).into_owned())?;
         return Some(Square::<M>::from_fn(|r, c| inv[(r, c)]));
     }
-    let inv = h.cholesky()?.inverse();
-    let inv = (inv + inv.transpose()) * 0.5;
-    inv.iter().all(|v| v.is_finite()).then_some(inv)
+    // L row by row, lower triangle.
+    let mut l = [[0.0; M]; M];
+    for j in 0..M {
+        let mut d = h[(j, j)];
+        for v in &l[j][..j] {
+            d -= v * v;
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        l[j][j] = d.sqrt();
+        // Reciprocals: a chain of divisions was most of this inverse's time.
+        let reciprocal = 1.0 / l[j][j];
+        let row_j = l[j];
+        for i in j + 1..M {
+            let mut s = h[(i, j)];
+            for (a, b) in l[i][..j].iter().zip(&row_j[..j]) {
+                s -= a * b;
+            }
+            l[i][j] = s * reciprocal;
+        }
+    }
+    // L^-1, lower triangle, by forward substitution.
+    let mut li = [[0.0; M]; M];
+    for i in 0..M {
+        li[i][i] = 1.0 / l[i][i];
+        for j in 0..i {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i][k] * li[k][j];
+            }
+            li[i][j] = s * li[i][i];
+        }
+    }
+    // (L^-T L^-1)_ij = sum_{k >= max(i, j)} li_ki li_kj, the same sum for (j, i).
+    let inv = Square::<M>::from_fn(|i, j| (i.max(j)..M).map(|k| li[k][i] * li[k][j]).sum());
+    inv.as_slice().iter().all(|v| v.is_finite()).then_some(inv)
 }
 
 /// The symmetric unit directions of an `M x M` `H_b`: `E_aa` for each `a`, then `E_ab + E_ba`
@@ -166,45 +213,84 @@ struct BaseBlocks<const M: usize, const N: usize> {
     a_norm: f64,
     q_norm: f64,
     g: f64,
+    /// `||K||_F^2`.
+    stiffness_norm_sq: f64,
 }
 
 impl<const M: usize, const N: usize> BaseBlocks<M, N> {
     fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<Self> {
+        let zero = Square::<M>::zeros();
+        let damped = damping.as_slice().iter().any(|v| *v != 0.0);
+        let stiffness_norm_sq = norm_squared::<M>(stiffness.as_slice());
+        let mut blocks = BaseBlocks { h_b: zero, h_inv: zero, f: zero, dm: zero, damped, hi2: zero, a_norm: 0.0, q_norm: 0.0, g: 0.0, stiffness_norm_sq };
+        blocks.renew(h_b, stiffness, damping, w)?;
+        Ok(blocks)
+    }
+
+    /// The blocks at a new `h_b`, in place (the stiffness, damping and `w` those of
+    /// [`Self::new`]); unchanged on an error.
+    fn renew(&mut self, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<()> {
         // Symmetric up to rounding (a rotation into the mount's axes leaves ~1e-16 of skew).
-        let h_b = &((h_b + h_b.transpose()) * 0.5);
-        let h_inv = spd_inverse(h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
-        let damped = damping.iter().any(|v| *v != 0.0);
-        let dm = if damped { -h_inv * damping } else { Square::<M>::zeros() };
-        let f = -h_inv * stiffness;
-        let hi2 = h_inv * h_inv / w;
-        let a_norm = (M as f64 + norm_squared(&f) + norm_squared(&dm)).sqrt();
-        let q_norm = (norm_squared(stiffness) + norm_squared(h_b)).sqrt();
-        Ok(BaseBlocks { h_b: *h_b, h_inv, f, dm, damped, hi2, a_norm, q_norm, g: norm_squared(&hi2).sqrt() })
+        let h_b = symmetric_part(h_b);
+        let h_inv = spd_inverse(&h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let minus_h_inv = neg(&h_inv);
+        // -h_inv * damping, -h_inv * stiffness, h_inv * h_inv / w.
+        if self.damped {
+            self.dm = mul(&minus_h_inv, damping);
+        }
+        self.f = mul(&minus_h_inv, stiffness);
+        self.hi2 = mul(&h_inv, &h_inv);
+        if sequential_sums(M) {
+            for v in self.hi2.as_mut_slice() {
+                *v /= w;
+            }
+        } else {
+            // One division instead of M^2 (the planar base's recorded runs pin the quotients).
+            let inverse_w = 1.0 / w;
+            for v in self.hi2.as_mut_slice() {
+                *v *= inverse_w;
+            }
+        }
+        // Undamped, Dm is zero and adds exactly nothing.
+        let dm_norm_sq = if self.damped { norm_squared::<M>(self.dm.as_slice()) } else { 0.0 };
+        self.a_norm = (M as f64 + norm_squared::<M>(self.f.as_slice()) + dm_norm_sq).sqrt();
+        self.q_norm = (self.stiffness_norm_sq + norm_squared::<M>(h_b.as_slice())).sqrt();
+        self.g = norm_squared::<M>(self.hi2.as_slice()).sqrt();
+        self.h_b = h_b;
+        self.h_inv = h_inv;
+        Ok(())
     }
 
     /// Lower block row `[X, Y]` of the closed loop `A - G P`.
     fn closed_loop(&self, p: &Square<N>) -> (Square<M>, Square<M>) {
-        let y = -self.hi2 * p.fixed_view::<M, M>(M, M);
-        (self.f - self.hi2 * p.fixed_view::<M, M>(M, 0), if self.damped { self.dm + y } else { y })
+        self.closed_loop_of(&block(p, M, 0), &block(p, M, M))
+    }
+
+    /// [`Self::closed_loop`] from `P`'s blocks `P21`, `P22`:
+    /// `(F - Hi2 P21, Dm + (-Hi2) P22)` (without `Dm` undamped).
+    #[inline(always)]
+    fn closed_loop_of(&self, p21: &Square<M>, p22: &Square<M>) -> (Square<M>, Square<M>) {
+        let y = mul(&neg(&self.hi2), p22);
+        (sub(&self.f, &mul(&self.hi2, p21)), if self.damped { add(&self.dm, &y) } else { y })
     }
 
     /// `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` in blocks `(R11, R12, R22)` and the
     /// closed loop `Ac`'s lower block row, sharing their products (the hot path).
+    #[inline(always)]
     fn residual_and_closed_loop(&self, stiffness: &Square<M>, p: &Square<N>) -> ([Square<M>; 3], Square<M>, Square<M>) {
-        let (x, y) = self.closed_loop(p);
-        let p11 = p.fixed_view::<M, M>(0, 0);
-        let p12 = p.fixed_view::<M, M>(0, M);
-        let p21 = p.fixed_view::<M, M>(M, 0);
-        let p22 = p.fixed_view::<M, M>(M, M);
-        let r11 = x.transpose() * p21 + p12 * self.f + stiffness;
-        let mut r12 = x.transpose() * p22 + p11;
-        let mut r22 = y.transpose() * p22 + p12 + p21 + self.h_b;
+        let (p11, p12, p21, p22) = (block(p, 0, 0), block(p, 0, M), block(p, M, 0), block(p, M, M));
+        let (x, y) = self.closed_loop_of(&p21, &p22);
+        let (xt, yt) = (transposed(&x), transposed(&y));
+        // x^T P21 + P12 F + K, x^T P22 + P11, y^T P22 + P12 + P21 + H_b.
+        let r11 = add(&add(&mul(&xt, &p21), &mul(&p12, &self.f)), stiffness);
+        let mut r12 = add(&mul(&xt, &p22), &p11);
+        let mut r22 = add(&add(&add(&mul(&yt, &p22), &p12), &p21), &self.h_b);
         if self.damped {
-            r12 += p12 * self.dm;
-            r22 += p22 * self.dm;
+            r12 = add(&r12, &mul(&p12, &self.dm));
+            r22 = add(&r22, &mul(&p22, &self.dm));
         }
         // The exact residual of a symmetric P is symmetric: the diagonal blocks' skew parts are rounding.
-        ([(r11 + r11.transpose()) * 0.5, r12, (r22 + r22.transpose()) * 0.5], x, y)
+        ([symmetric_part(&r11), r12, symmetric_part(&r22)], x, y)
     }
 }
 
@@ -215,18 +301,125 @@ fn blocks_norm<const M: usize>(r: &[Square<M>; 3]) -> f64 {
 
 /// Frobenius inner product of two symmetric matrices given by their blocks `(11, 12, 22)`.
 fn blocks_dot<const M: usize>(a: &[Square<M>; 3], b: &[Square<M>; 3]) -> f64 {
-    dot(&a[0], &b[0]) + 2.0 * dot(&a[1], &b[1]) + dot(&a[2], &b[2])
+    dot::<M>(a[0].as_slice(), b[0].as_slice()) + 2.0 * dot::<M>(a[1].as_slice(), b[1].as_slice()) + dot::<M>(a[2].as_slice(), b[2].as_slice())
 }
 
-/// `sum a_ij b_ij` over the entries in storage order (as nalgebra's `dot`, without its
-/// generic iteration on the hot path).
-fn dot<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>, b: &SMatrix<f64, R, C>) -> f64 {
-    a.as_slice().iter().zip(b.as_slice()).map(|(x, y)| x * y).sum()
+/// Whether the sums of a base of size `M` run sequentially, as nalgebra's `dot` and `Sum`
+/// (the planar base: its recorded runs pin those bits), or in four interleaved partial sums
+/// (any other size: at `M = 6` the sequential sums' chains of dependent additions took a
+/// quarter of the update's time; interleaved, their rounding is no worse).
+const fn sequential_sums(m: usize) -> bool {
+    m == 3
 }
 
-/// `||a||_F^2`.
-fn norm_squared<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> f64 {
-    dot(a, a)
+/// `sum a_i b_i` over equally long slices, summed as [`sequential_sums`] says for `M`.
+#[inline(always)]
+fn dot<const M: usize>(a: &[f64], b: &[f64]) -> f64 {
+    if sequential_sums(M) {
+        return a.iter().zip(b).map(|(x, y)| x * y).sum();
+    }
+    let mut lanes = [-0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
+}
+
+/// `||a||^2` of a slice, summed as [`sequential_sums`] says for `M`.
+#[inline(always)]
+fn norm_squared<const M: usize>(a: &[f64]) -> f64 {
+    dot::<M>(a, a)
+}
+
+// The hot path's small-matrix arithmetic on plain column arrays. Each kernel performs the
+// operations of the nalgebra expression named in its comment in the same order, hence gives
+// the same bits: a product accumulates `a_ik b_kj` over `k` in order from the first product
+// (as nalgebra's `gemm` on static sizes), elementwise operations are elementwise, and sums
+// of squares start as `Sum` does, at -0.0. nalgebra's generic iteration cost half the
+// spatial update's time.
+
+/// `a * b`.
+#[inline(always)]
+fn mul<const R: usize, const K: usize, const C: usize>(a: &SMatrix<f64, R, K>, b: &SMatrix<f64, K, C>) -> SMatrix<f64, R, C> {
+    let (a, b) = (&a.data.0, &b.data.0);
+    let mut out = [[0.0; R]; C];
+    for j in 0..C {
+        let mut column = [0.0; R];
+        for i in 0..R {
+            column[i] = a[0][i] * b[j][0];
+        }
+        for k in 1..K {
+            let bkj = b[j][k];
+            for i in 0..R {
+                column[i] += a[k][i] * bkj;
+            }
+        }
+        out[j] = column;
+    }
+    SMatrix::from_data(nalgebra::ArrayStorage(out))
+}
+
+/// `a.transpose()`.
+#[inline(always)]
+fn transposed<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SMatrix<f64, C, R> {
+    SMatrix::<f64, C, R>::from_fn(|r, c| a.data.0[r][c])
+}
+
+/// The `M x M` block of `p` at `(row, column)`, copied.
+#[inline(always)]
+fn block<const M: usize, const N: usize>(p: &Square<N>, row: usize, column: usize) -> Square<M> {
+    let mut out = Square::<M>::zeros();
+    for (o, source) in out.data.0.iter_mut().zip(&p.data.0[column..column + M]) {
+        o.copy_from_slice(&source[row..row + M]);
+    }
+    out
+}
+
+/// `a + b` (also for `a += b`).
+#[inline(always)]
+fn add<const M: usize>(a: &Square<M>, b: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for (o, y) in out.as_mut_slice().iter_mut().zip(b.as_slice()) {
+        *o += y;
+    }
+    out
+}
+
+/// `a - b`.
+#[inline(always)]
+fn sub<const M: usize>(a: &Square<M>, b: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for (o, y) in out.as_mut_slice().iter_mut().zip(b.as_slice()) {
+        *o -= y;
+    }
+    out
+}
+
+/// `-a`.
+#[inline(always)]
+fn neg<const M: usize>(a: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for o in out.as_mut_slice() {
+        *o = -*o;
+    }
+    out
+}
+
+/// `(a + a.transpose()) * 0.5`.
+#[inline(always)]
+fn symmetric_part<const M: usize>(a: &Square<M>) -> Square<M> {
+    Square::<M>::from_fn(|r, c| (a.data.0[c][r] + a.data.0[r][c]) * 0.5)
+}
+
+/// `norm_squared(&(a - b))`.
+#[inline(always)]
+fn distance_squared<const M: usize>(a: &Square<M>, b: &Square<M>) -> f64 {
+    let d = sub(a, b);
+    norm_squared::<M>(d.as_slice())
 }
 
 /// `Ac^T X + X Ac + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric `X`, `M`.
@@ -295,7 +488,14 @@ impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
         let Some(reference) = reference else { return plain };
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
         let c = blocks_dot(r, &reference.residual) / reference.norm_sq;
-        let rest = [r[0] - reference.residual[0] * c, r[1] - reference.residual[1] * c, r[2] - reference.residual[2] * c];
+        // r - reference * c, blockwise.
+        let rest: [Square<M>; 3] = std::array::from_fn(|b| {
+            let mut out = r[b];
+            for (o, v) in out.as_mut_slice().iter_mut().zip(reference.residual[b].as_slice()) {
+                *o -= v * c;
+            }
+            out
+        });
         let rest_norm = blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt());
         let through_reference = c.abs() * reference.image_norm + self.inverse_norm * rest_norm;
         // NaN falls back to the plain bound.
@@ -308,7 +508,7 @@ impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
 
     /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
     fn drift(&self, x: &Square<M>, y: &Square<M>) -> f64 {
-        2.0 * self.inverse_norm * (norm_squared(&(x - self.closed_loop.0)) + norm_squared(&(y - self.closed_loop.1))).sqrt()
+        2.0 * self.inverse_norm * (distance_squared(x, &self.closed_loop.0) + distance_squared(y, &self.closed_loop.1)).sqrt()
     }
 }
 
@@ -327,6 +527,12 @@ struct ResidualReference<const M: usize> {
 /// `P` about `H_b0` to second order along the path. The coefficients are columns of packed
 /// symmetric `N x N` matrices (`S` entries each): `terms`, `dP/dH_b` along the `D`
 /// [`directions`]; `curvature`, the change of each since the previous expansion.
+///
+/// The second-order term `P''[dH, dH] / 2` is taken along the path, `dH = a delta + r`. The
+/// planar regulator keeps `a P''[delta, dH] / 2`, one curvature column per direction (its
+/// recorded runs pin that arithmetic); larger bases keep `a^2 P''[delta, delta] / 2` through
+/// the one column `along = P''[delta, delta]` (the part dropped, `a P''[delta, r] / 2`, is of
+/// third order on a smooth path), which halves the prediction's cost at `M = 6`.
 #[derive(Debug, Clone, Copy)]
 struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize> {
     h_b: Square<M>,
@@ -334,6 +540,8 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
     terms: SMatrix<f64, S, D>,
     /// Approximates `P''[delta, .]` along each direction.
     curvature: SMatrix<f64, S, D>,
+    /// `curvature` applied to `delta` (packed), for `M != 3`; derived, not saved.
+    along: [f64; S],
     /// `H_b0` less the previous expansion's.
     delta: Square<M>,
 }
@@ -341,6 +549,23 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
 impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M, N, D, S> {
     const DIRECTIONS: [(usize, usize); D] = directions::<M, D>();
     const PACKING: ([(usize, usize); S], [[usize; N]; N]) = packing::<N, S>();
+    /// One curvature column per direction (the planar regulator), else one along the path.
+    const PER_DIRECTION_CURVATURE: bool = M == 3;
+
+    /// `curvature` applied to `delta`: `sum_k delta_k curvature_k` over the directions'
+    /// coordinates of `delta` (zeros where [`Self::PER_DIRECTION_CURVATURE`]).
+    fn along_path(curvature: &SMatrix<f64, S, D>, delta: &Square<M>) -> [f64; S] {
+        let mut along = [0.0; S];
+        if !Self::PER_DIRECTION_CURVATURE {
+            for (column, &(i, j)) in curvature.data.0.iter().zip(&Self::DIRECTIONS) {
+                let coefficient = delta[(i, j)];
+                for n in 0..S {
+                    along[n] += coefficient * column[n];
+                }
+            }
+        }
+        along
+    }
 
     /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
     fn new<const L: usize>(b: &BaseBlocks<M, N>, op: &Operator<M, N, L>, p: &Square<N>, previous: Option<&Self>) -> Option<Self> {
@@ -356,7 +581,8 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         // W = V dH with V = P[:, M..] H^-1: dH's unit entries pick V's columns, so that
         // W Ac_low is one or two outer products.
         let v = p.fixed_view::<N, M>(0, M) * b.h_inv;
-        for (d, &(i, j)) in Self::DIRECTIONS.iter().enumerate() {
+        let mut derivatives = [Square::<N>::zeros(); D];
+        for (derivative, &(i, j)) in derivatives.iter_mut().zip(&Self::DIRECTIONS) {
             let mut dh = Square::<M>::zeros();
             dh[(i, j)] = 1.0;
             dh[(j, i)] = 1.0;
@@ -364,11 +590,13 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
             if i != j {
                 w_ac += v.column(i) * ac_low.row(j);
             }
-            let mut derivative = -(w_ac + w_ac.transpose());
+            *derivative = -(w_ac + w_ac.transpose());
             let mut lower_right = derivative.fixed_view_mut::<M, M>(M, M);
             lower_right += dh;
-            // Linearized CARE: L(dP) + dR = 0.
-            let dp = op.lyapunov.solve(&derivative)?;
+        }
+        // Linearized CARE: L(dP) + dR = 0, for all directions at once.
+        let dps = op.lyapunov.solve_many(&derivatives)?;
+        for (d, dp) in dps.iter().enumerate() {
             for (n, &(r, c)) in Self::PACKING.0.iter().enumerate() {
                 terms[(n, d)] = dp[(r, c)];
             }
@@ -385,29 +613,33 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
                 curvature = terms - prev.terms;
             }
         }
-        Some(Expansion { h_b: b.h_b, p: *p, terms, curvature, delta })
+        let along = Self::along_path(&curvature, &delta);
+        Some(Expansion { h_b: b.h_b, p: *p, terms, curvature, along, delta })
     }
 
     /// `P0 + P'[dH] + P''[dH, dH] / 2`, the second derivative taken along the path: with
     /// `dH = a delta + (the rest)`, `P''[dH, dH] ~ a P''[delta, dH]`.
+    #[inline(always)]
     fn predict(&self, h_b: &Square<M>) -> Square<N> {
-        let dh = h_b - self.h_b;
-        let delta_sq = norm_squared(&self.delta);
-        let half_a = if delta_sq > 0.0 { 0.5 * dot(&dh, &self.delta) / delta_sq } else { 0.0 };
+        let dh = sub(h_b, &self.h_b);
+        let delta_sq = norm_squared::<M>(self.delta.as_slice());
+        let half_a = if delta_sq > 0.0 { 0.5 * dot::<M>(dh.as_slice(), self.delta.as_slice()) / delta_sq } else { 0.0 };
         let c: [f64; D] = std::array::from_fn(|k| dh[Self::DIRECTIONS[k]]);
-        // The packed step, a column at a time over the terms' contiguous columns, with fixed
-        // bounds throughout (the hot path: nalgebra's general product, iterators and a
-        // branchy unpacking cost four times this).
+        // The packed step over the terms' contiguous columns, with fixed bounds throughout
+        // (the hot path: nalgebra's general product, iterators and a branchy unpacking cost
+        // four times this), a block of entries at a time held in registers across the
+        // columns. Columns of a zero coefficient are skipped (a base's translational block,
+        // its total mass, stays constant): the step starts at +0 and a sum of two numbers
+        // is -0 only when both are, so adding their +-0 products would change no bit.
         let mut step = [0.0; S];
-        for (column, coefficient) in self.terms.data.0.iter().zip(&c) {
-            for n in 0..S {
-                step[n] += coefficient * column[n];
-            }
-        }
-        for (column, coefficient) in self.curvature.data.0.iter().zip(&c) {
-            let coefficient = half_a * coefficient;
-            for n in 0..S {
-                step[n] += coefficient * column[n];
+        accumulate_columns(&mut step, &self.terms.data.0, &c, 1.0);
+        if Self::PER_DIRECTION_CURVATURE {
+            accumulate_columns(&mut step, &self.curvature.data.0, &c, half_a);
+        } else {
+            // a^2 / 2 with a = 2 half_a.
+            let coefficient = 2.0 * half_a * half_a;
+            for (entry, along) in step.iter_mut().zip(&self.along) {
+                *entry += coefficient * along;
             }
         }
         let mut p = self.p;
@@ -417,6 +649,40 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
             }
         }
         p
+    }
+}
+
+/// `step[n] += (scale * coefficients[k]) * columns[k][n]` for each `n`, over `k` in order
+/// (`scale * c` with `scale = 1` is `c`), skipping the columns of zero coefficients, a block
+/// of `step` at a time.
+#[inline(always)]
+fn accumulate_columns<const S: usize, const D: usize>(step: &mut [f64; S], columns: &[[f64; S]; D], coefficients: &[f64; D], scale: f64) {
+    const BLOCK: usize = 8;
+    let mut active = [(0usize, 0.0f64); D];
+    let mut count = 0;
+    for (k, &c) in coefficients.iter().enumerate() {
+        if c != 0.0 {
+            active[count] = (k, scale * c);
+            count += 1;
+        }
+    }
+    let active = &active[..count];
+    let mut start = 0;
+    while start + BLOCK <= S {
+        let mut block: [f64; BLOCK] = step[start..start + BLOCK].try_into().expect("a block of BLOCK entries");
+        for &(k, c) in active {
+            let column: &[f64; BLOCK] = columns[k][start..start + BLOCK].try_into().expect("a block of BLOCK entries");
+            for i in 0..BLOCK {
+                block[i] += c * column[i];
+            }
+        }
+        step[start..start + BLOCK].copy_from_slice(&block);
+        start += BLOCK;
+    }
+    for &(k, c) in active {
+        for n in start..S {
+            step[n] += c * columns[k][n];
+        }
     }
 }
 
@@ -474,6 +740,15 @@ enum Verdict {
 }
 
 impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+    /// Whether a candidate the drifted operator cannot prove, but a fresh one would within
+    /// [`REFRESH_HOPE`] of the tolerance, takes an operator refresh (one factorization)
+    /// before a Newton step (a factorization and `D + 2` solves, and a new expansion). The
+    /// planar regulator refreshes only once the drift reaches [`MAX_OPERATOR_DRIFT`] (its
+    /// recorded runs pin those decisions); on the spatial base, whose closed loops drift
+    /// faster against the operator's inverse norm, half the failed proofs near that limit
+    /// were the drift's alone, and a refresh serves them at a third of a Newton step's cost.
+    const REFRESH_BEFORE_NEWTON: bool = M != 3;
+
     /// Compile-time check of the derived sizes (evaluated where a regulator is made).
     const SIZES: () = assert!(
         M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2 && L == M * M + D,
@@ -531,7 +806,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
         let b = &self.blocks;
         let residual = blocks_norm(blocks);
         let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
-        let p_norm = norm_squared(p).sqrt();
+        let p_norm = norm_squared::<M>(p.as_slice()).sqrt();
         // The computed residual is within `rounding` of the exact one, whose image is then
         // within s0 rounding of the computed one's.
         let rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
@@ -548,6 +823,8 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
         let bound = relative_error_bound::<N>(s0, drift, g, image, p_norm);
         if bound <= self.tolerance {
             Verdict::Proven(bound)
+        } else if Self::REFRESH_BEFORE_NEWTON && relative_error_bound::<N>(s0, 0.0, g, image, p_norm) <= REFRESH_HOPE * self.tolerance {
+            Verdict::Drifted
         } else {
             Verdict::Unproven
         }
@@ -601,7 +878,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
     /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
     /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
     pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
-        self.blocks = BaseBlocks::new(h_b, &self.stiffness, &self.damping, self.w)?;
+        self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
         let operator_ready = match self.judge_residual(&predicted, &r, &x, &y) {
@@ -724,12 +1001,13 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
         let (mut x, mut y) = (Square::<M>::zeros(), Square::<M>::zeros());
         input.take_into(x.as_mut_slice())?;
         input.take_into(y.as_mut_slice())?;
-        let mut e = Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), delta: Square::<M>::zeros() };
+        let mut e = Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros() };
         input.take_into(e.h_b.as_mut_slice())?;
         input.take_into(e.p.as_mut_slice())?;
         input.take_into(e.terms.as_mut_slice())?;
         input.take_into(e.curvature.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
+        e.along = Expansion::<M, N, D, S>::along_path(&e.curvature, &e.delta);
         let stats = RiccatiStats {
             cold_solves: input.take_u64()?,
             warm_iterations: input.take_u64()?,
