@@ -23,10 +23,11 @@ use crate::error::{Error, Result};
 use crate::multibody::{base_energy, DataOf, MountFrame, Multibody, TaskFrame, State};
 use crate::params::GainParams;
 use crate::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
-use crate::linalg::riccati::{BaseRegulator, RiccatiStats};
+use crate::linalg::care::RiccatiStats;
 use crate::sim::trajectory::TaskPoint;
 
 pub use coupled::{Coupled, CoupledGains, CoupledSystem};
+pub use lqr::{BaseRegulator, BaseRegulator3, BaseRegulator6};
 pub use registry::{Law, LawInfo, PlotStyle};
 
 /// The task-space gains every law uses, in fixed-size form, checked against the arm size.
@@ -255,16 +256,24 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
     /// The LQR's Riccati bookkeeping (None before the first LQR evaluation or for other laws).
     pub fn riccati_stats(&self) -> Option<RiccatiStats> {
         match &self.state {
-            LawState::Lqr(law) => law.regulator().map(|r| r.stats),
+            LawState::Lqr(law) => law.stats(),
             LawState::Coupled(law) => law.riccati_stats(),
             _ => None,
         }
     }
 
-    /// The LQR's current Riccati solution.
-    pub fn riccati_regulator(&self) -> Option<&BaseRegulator> {
+    /// The LQR's current Riccati solution on a planar base.
+    pub fn riccati_regulator(&self) -> Option<&BaseRegulator3> {
         match &self.state {
             LawState::Lqr(law) => law.regulator(),
+            _ => None,
+        }
+    }
+
+    /// The LQR's current Riccati solution on a spatial base.
+    pub fn spatial_riccati_regulator(&self) -> Option<&BaseRegulator6> {
+        match &self.state {
+            LawState::Lqr(law) => law.spatial_regulator(),
             _ => None,
         }
     }

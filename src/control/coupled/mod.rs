@@ -28,9 +28,8 @@ use nalgebra::{SMatrix, SVector};
 
 use super::registry::{Law, LawInfo, PlotStyle};
 use super::{require_positive_stiffness, ControllerConfig, Evaluation};
-use crate::linalg::care::{Care, CareTracker};
+use crate::linalg::care::{Care, CareTracker, RiccatiStats};
 use crate::error::{Error, Result};
-use crate::linalg::riccati::RiccatiStats;
 use crate::multibody::{MountFrame, Multibody};
 use crate::params::GainParams;
 use crate::{MAX_ARM_LINKS, MAX_SPATIAL_JOINTS};

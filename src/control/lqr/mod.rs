@@ -1,0 +1,143 @@
+//! LQR on the base state (paper eqs 30-38): the base reaction is driven to
+//! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
+//! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman), at
+//! the base's size: [`BaseRegulator3`] for the planar base (6 states), [`BaseRegulator6`]
+//! for the spatial one (12 states).
+
+mod regulator;
+pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6};
+
+use nalgebra::{SMatrix, SVector};
+
+use super::registry::{Law, LawInfo, PlotStyle};
+use super::{require_positive_stiffness, ControllerConfig};
+use crate::error::{Error, Result};
+use crate::linalg::care::RiccatiStats;
+use crate::multibody::Multibody;
+use crate::params::GainParams;
+
+pub const INFO: LawInfo = LawInfo {
+    name: "lqr",
+    code: 3,
+    label: "LQR",
+    note: None,
+    description: "LQR on the base state: drive the base reaction to -W^-1 B^T P x_b (eqs 30-38)",
+    style: PlotStyle { rgb: (0, 0, 0), width: 2, dash: None },
+    gains: &["lqr_weight"],
+    relative_step_cost: 1.3,
+};
+
+/// The regulator at the base's size. Stable Rust cannot name `BaseRegulator<NB, 2 NB, ...>`
+/// for a generic `NB`, so the two sizes the models have are the two variants, and a base
+/// vector or matrix crosses into them by copy ([`resize`]): when `NB` is 3 an
+/// `SMatrix<f64, NB, NB>` is a `Matrix3` already, the copy keeps every bit.
+#[derive(Debug, Clone)]
+enum SizedRegulator {
+    Base3(BaseRegulator3),
+    Base6(Box<BaseRegulator6>),
+}
+
+/// `m` as the same matrix at sizes the compiler cannot see are equal (`R x C` to `R2 x C2`,
+/// with `R C = R2 C2`; the callers' branches on the sizes make them so).
+fn resize<const R: usize, const C: usize, const R2: usize, const C2: usize>(m: &SMatrix<f64, R, C>) -> SMatrix<f64, R2, C2> {
+    SMatrix::from_column_slice(m.as_slice())
+}
+
+/// The LQR's weight and its Riccati solution (made at the first evaluation, at its `H_b`),
+/// for a base of `NB` coordinates (3 or 6).
+#[derive(Debug, Clone)]
+pub struct Lqr<const NB: usize> {
+    stiffness: SMatrix<f64, NB, NB>,
+    damping: SMatrix<f64, NB, NB>,
+    /// `W = w I`, 1/(N^2 s).
+    weight: f64,
+    tolerance: f64,
+    regulator: Option<SizedRegulator>,
+}
+
+impl<const NB: usize> Lqr<NB> {
+    pub fn new<M: Multibody<NB, NT, NM>, const NT: usize, const NM: usize>(model: &M, gains: &GainParams, config: &ControllerConfig) -> Result<Self> {
+        require_positive_stiffness(model, Law::Lqr)?;
+        if NB != 3 && NB != 6 {
+            return Err(Error::InvalidParameter { name: "law".into(), reason: format!("the LQR law's regulator runs bases of 3 or 6 coordinates, not {NB}") });
+        }
+        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
+    }
+
+    /// The planar base's regulator (None before the first evaluation or for a spatial base).
+    pub fn regulator(&self) -> Option<&BaseRegulator3> {
+        match &self.regulator {
+            Some(SizedRegulator::Base3(r)) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// The spatial base's regulator (None before the first evaluation or for a planar base).
+    pub fn spatial_regulator(&self) -> Option<&BaseRegulator6> {
+        match &self.regulator {
+            Some(SizedRegulator::Base6(r)) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// The regulator's bookkeeping.
+    pub fn stats(&self) -> Option<RiccatiStats> {
+        self.regulator.as_ref().map(|r| match r {
+            SizedRegulator::Base3(r) => r.stats,
+            SizedRegulator::Base6(r) => r.stats,
+        })
+    }
+
+    /// The reaction the LQR asks for, after bringing `P` to `h_b`; `h_b`, the deflection and
+    /// its rate and the result all in the mount's axes (the inertial ones on the fixed mount).
+    pub fn target(&mut self, h_b: &SMatrix<f64, NB, NB>, deflection: &SVector<f64, NB>, deflection_rate: &SVector<f64, NB>) -> Result<SVector<f64, NB>> {
+        let (stiffness, damping, w, tolerance) = (&self.stiffness, &self.damping, self.weight, self.tolerance);
+        let reaction = match &mut self.regulator {
+            Some(SizedRegulator::Base3(reg)) => {
+                reg.update(&resize(h_b))?;
+                resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)))
+            }
+            Some(SizedRegulator::Base6(reg)) => {
+                reg.update(&resize(h_b))?;
+                resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)))
+            }
+            slot @ None => match NB {
+                3 => {
+                    let reg = BaseRegulator3::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                    let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
+                    *slot = Some(SizedRegulator::Base3(reg));
+                    reaction
+                }
+                _ => {
+                    let reg = BaseRegulator6::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                    let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
+                    *slot = Some(SizedRegulator::Base6(Box::new(reg)));
+                    reaction
+                }
+            },
+        };
+        Ok(reaction)
+    }
+
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_bool(self.regulator.is_some());
+        match &self.regulator {
+            Some(SizedRegulator::Base3(reg)) => reg.export_plain(out),
+            Some(SizedRegulator::Base6(reg)) => reg.export_plain(out),
+            None => {}
+        }
+    }
+
+    /// Restores what [`Lqr::export_plain`] wrote, into a law made for a base of the same size.
+    pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
+        self.regulator = if input.take_bool()? {
+            Some(match NB {
+                3 => SizedRegulator::Base3(BaseRegulator3::import_plain(input)?),
+                _ => SizedRegulator::Base6(Box::new(BaseRegulator6::import_plain(input)?)),
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+}

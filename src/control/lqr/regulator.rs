@@ -1,0 +1,1049 @@
+//! The LQR's Riccati solution kept along a run, proven within its tolerance at every update,
+//! for a base of `M` coordinates (`N = 2 M` states, `M` inputs): the planar base's `M = 3`
+//! ([`BaseRegulator3`]) and the spatial base's `M = 6` ([`BaseRegulator6`]).
+//!
+//! `P(H_b)` is smooth, and a run moves `H_b` a little per step (P by about 1e-5 relative per
+//! millisecond in the scenario, ten times the tolerance). An *expansion* is made at a
+//! Newton-Kleinman step at some `H_b0`: its `P0`, the derivative `dP/dH_b` along the
+//! `M (M + 1) / 2` symmetric unit directions of `H_b` (one back-substitution each with the
+//! step's factored Lyapunov operator) and the change of that derivative since the previous
+//! expansion (the curvature along the path). Each update predicts
+//! `P0 + P'[dH] + P''[dH, dH] / 2` for the cost of one small matrix-vector product and
+//! accepts it only when the bound below proves it within the tolerance; otherwise a Newton
+//! step from the prediction makes a new expansion, and a cold solve is the last resort.
+//!
+//! The bound (in the manner of Sun's residual bounds for the CARE). For a candidate `P~` with
+//! residual `R = A^T P~ + P~ A - P~ G P~ + Q` (`G = B W^-1 B^T`) and closed loop
+//! `Ac~ = A - G P~`, the error `E = P~ - P` obeys `R = L~(E) + E G E`, `L~(X) = Ac~^T X + X Ac~`.
+//! The regulator holds the factored operator `L0` of some nearby stable closed loop `Ac0`
+//! (the *anchor*), with `L~ = L0 + D` and `D(X) = dA^T X + X dA`, `dA = Ac~ - Ac0`, so that
+//! `E = L0^-1(R) - L0^-1(D(E) + E G E)`. Norms are spectral (on symmetric arguments). Let
+//! `s0 >= ||L0^-1||`, `d = 2 s0 ||dA||_F >= ||L0^-1|| ||D||` (the *drift*), `g >= ||G||` and
+//! `b >= ||L0^-1(R)||`. If `d < 1` and `(1 - d)^2 > 4 s0 g b`, the map
+//! `X -> L0^-1(R - D(X) - X G X)` takes the ball of radius
+//! `rho = 2 b / (1 - d + sqrt((1 - d)^2 - 4 s0 g b))` into itself and contracts it (ratio
+//! `d + 2 s0 g rho < 1`); its fixed point `E^` solves the CARE at `P~ - E^`, whose closed loop
+//! `Ac0 + dA + G E^` joins `Ac0` by a path along which `||L0^-1|| ||L - L0|| < 1`, so no
+//! eigenvalue crosses the imaginary axis: it is the stabilizing solution, `E = E^`,
+//! `||E||_2 <= rho` and `||E||_F <= sqrt(N) rho`.
+//!
+//! `s0`: `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
+//! `||L0^-1|| = ||L0^-1(I)||_2` exactly, and `L0^-1(I)` is one more back-substitution (its
+//! positive definiteness also proves `Ac0` stable).
+//!
+//! `b`: `s0 ||R||` always holds but is loose by a factor of hundreds, for the residuals of
+//! predictions lie far from `L0^-1`'s worst direction. Tighter, from a *residual reference*:
+//! a residual `R_ref` of an earlier candidate with `L0^-1(R_ref)` solved (one
+//! back-substitution, its own error bounded through its residual) gives, by linearity and
+//! for any `c`, `||L0^-1(R)|| <= |c| ||L0^-1(R_ref)|| + s0 ||R - c R_ref||`; with `c` the
+//! projection of `R` on `R_ref`, the second term stays small while the predictions' error
+//! keeps its shape, and `b` follows `||L0^-1(R)||` (the error's first-order part) within a
+//! few percent: the bound is then about `sqrt(N) / (1 - d)` times the true error, against
+//! hundreds of times with `s0 ||R||`. A reference is taken when the bound fails, and dropped
+//! with its anchor. The computed residual's rounding
+//! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`.
+//!
+//! The anchor: factored at a Newton step's closed loop, or anew when the drift reaches
+//! `MAX_OPERATOR_DRIFT`, then ahead of the candidate along the closed loop's path
+//! (`ANCHOR_LEAD`), so that the drift first shrinks and lasts longer before the next
+//! factorization.
+//!
+//! Sizes: stable Rust cannot compute `2 M` or `M (M + 1) / 2` in types, so the regulator
+//! takes them as const parameters (`N = 2 M`, `D = M (M + 1) / 2` directions of `H_b`,
+//! `S = N (N + 1) / 2` packed entries of `P`, `L = M^2 + D` unknowns of the Lyapunov
+//! operator), checked at compile time; the aliases name the two sizes. The index tables
+//! (packing, directions, packed index) are computed by const fns for any `M`.
+//!
+//! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
+//! Other sizes differ in three places, each for speed at `M = 6` and none in what is proven:
+//! the prediction's curvature is kept along the path in one column instead of one per
+//! direction ([`Expansion`]), sums run in interleaved partial sums ([`sequential_sums`]),
+//! and a proof that fails only for the anchor's drift takes an operator refresh before a
+//! Newton step ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
+
+use nalgebra::{Matrix3, SMatrix, SVector};
+
+use crate::error::{Error, Result};
+use crate::linalg::care::{Care, RiccatiStats};
+use crate::linalg::lyapunov::SecondOrderLyapunov;
+
+type Square<const K: usize> = SMatrix<f64, K, K>;
+
+/// Newton steps tried before a cold solve.
+const MAX_WARM_ITERATIONS: usize = 8;
+/// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
+const MAX_OPERATOR_DRIFT: f64 = 0.95;
+/// How far ahead a refreshed operator is anchored, as a fraction of the closed loop's change
+/// since the previous anchor.
+const ANCHOR_LEAD: f64 = 0.85;
+/// Largest drift of an operator anchored ahead from the closed loop it is made for.
+const MAX_LEAD_DRIFT: f64 = 0.9;
+/// For the sizes that refresh the operator before a Newton step (see
+/// [`BaseRegulator::REFRESH_BEFORE_NEWTON`]): the fraction of the tolerance within which a
+/// candidate must prove with a fresh operator (no drift) for a refresh to be tried.
+const REFRESH_HOPE: f64 = 0.25;
+/// Multiple of the unit roundoff allowed for the rounding of a computed residual (and of the
+/// Lyapunov solve behind the operator's inverse norm), per unit of the terms' sizes.
+const ROUNDING_ALLOWANCE: f64 = 64.0 * f64::EPSILON;
+
+/// Inverse of a symmetric 3x3 matrix, `None` unless it is positive definite (leading minors).
+fn spd_inverse3(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let c00 = h[(1, 1)] * h[(2, 2)] - h[(1, 2)] * h[(1, 2)];
+    let c01 = h[(0, 2)] * h[(1, 2)] - h[(0, 1)] * h[(2, 2)];
+    let c02 = h[(0, 1)] * h[(1, 2)] - h[(0, 2)] * h[(1, 1)];
+    let det = h[(0, 0)] * c00 + h[(0, 1)] * c01 + h[(0, 2)] * c02;
+    let minor2 = h[(0, 0)] * h[(1, 1)] - h[(0, 1)] * h[(0, 1)];
+    if !(h[(0, 0)] > 0.0 && minor2 > 0.0 && det > 0.0) {
+        return None;
+    }
+    let c11 = h[(0, 0)] * h[(2, 2)] - h[(0, 2)] * h[(0, 2)];
+    let c12 = h[(0, 1)] * h[(0, 2)] - h[(0, 0)] * h[(1, 2)];
+    let inv = Matrix3::new(c00, c01, c02, c01, c11, c12, c02, c12, minor2) / det;
+    inv.as_slice().iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// Inverse of a symmetric `M x M` matrix, `None` unless it is positive definite: by
+/// cofactors for `M = 3`, else `L^-T L^-1` from the Cholesky factor `H = L L^T` (on plain
+/// arrays: nalgebra's generic decomposition cost a third of the spatial update), exactly
+/// symmetric.
+fn spd_inverse<const M: usize>(h: &Square<M>) -> Option<Square<M>> {
+    if M == 3 {
+        let inv = spd_inverse3(&h.fixed_view::<3, 3>(0, 0).into_owned())?;
+        return Some(Square::<M>::from_fn(|r, c| inv[(r, c)]));
+    }
+    // L row by row, lower triangle.
+    let mut l = [[0.0; M]; M];
+    for j in 0..M {
+        let mut d = h[(j, j)];
+        for v in &l[j][..j] {
+            d -= v * v;
+        }
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        l[j][j] = d.sqrt();
+        // Reciprocals: a chain of divisions was most of this inverse's time.
+        let reciprocal = 1.0 / l[j][j];
+        let row_j = l[j];
+        for i in j + 1..M {
+            let mut s = h[(i, j)];
+            for (a, b) in l[i][..j].iter().zip(&row_j[..j]) {
+                s -= a * b;
+            }
+            l[i][j] = s * reciprocal;
+        }
+    }
+    // L^-1, lower triangle, by forward substitution.
+    let mut li = [[0.0; M]; M];
+    for i in 0..M {
+        li[i][i] = 1.0 / l[i][i];
+        for j in 0..i {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i][k] * li[k][j];
+            }
+            li[i][j] = s * li[i][i];
+        }
+    }
+    // (L^-T L^-1)_ij = sum_{k >= max(i, j)} li_ki li_kj, the same sum for (j, i).
+    let inv = Square::<M>::from_fn(|i, j| (i.max(j)..M).map(|k| li[k][i] * li[k][j]).sum());
+    inv.as_slice().iter().all(|v| v.is_finite()).then_some(inv)
+}
+
+/// The symmetric unit directions of an `M x M` `H_b`: `E_aa` for each `a`, then `E_ab + E_ba`
+/// for `a < b` row by row (`D = M (M + 1) / 2` of them).
+const fn directions<const M: usize, const D: usize>() -> [(usize, usize); D] {
+    let mut out = [(0, 0); D];
+    let mut n = 0;
+    let mut i = 0;
+    while i < M {
+        out[n] = (i, i);
+        n += 1;
+        i += 1;
+    }
+    let mut i = 0;
+    while i < M {
+        let mut j = i + 1;
+        while j < M {
+            out[n] = (i, j);
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    out
+}
+
+/// `(i, j)` with `i <= j` for each of the `S = N (N + 1) / 2` packed entries of a symmetric
+/// `N x N` matrix (row by row), and the packed index of any `(i, j)`.
+const fn packing<const N: usize, const S: usize>() -> ([(usize, usize); S], [[usize; N]; N]) {
+    let mut pairs = [(0, 0); S];
+    let mut index = [[0; N]; N];
+    let mut n = 0;
+    let mut i = 0;
+    while i < N {
+        let mut j = i;
+        while j < N {
+            pairs[n] = (i, j);
+            index[i][j] = n;
+            index[j][i] = n;
+            n += 1;
+            j += 1;
+        }
+        i += 1;
+    }
+    (pairs, index)
+}
+
+/// The blocks of the base model at one `H_b`: `A = [[0, I], [F, Dm]]`, `G = [[0, 0], [0, Hi2]]`,
+/// `Q = blockdiag(K, H_b)`.
+#[derive(Debug, Clone, Copy)]
+struct BaseBlocks<const M: usize, const N: usize> {
+    h_b: Square<M>,
+    h_inv: Square<M>,
+    /// `-H_b^-1 K`.
+    f: Square<M>,
+    /// `-H_b^-1 D`.
+    dm: Square<M>,
+    /// `D != 0`: without damping the terms of `Dm` are skipped.
+    damped: bool,
+    /// `H_b^-1 H_b^-1 / w`.
+    hi2: Square<M>,
+    /// `||A||_F`, `||Q||_F` and `g = ||G||_F`, the sizes behind the residual's rounding.
+    a_norm: f64,
+    q_norm: f64,
+    g: f64,
+    /// `||K||_F^2`.
+    stiffness_norm_sq: f64,
+}
+
+impl<const M: usize, const N: usize> BaseBlocks<M, N> {
+    fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<Self> {
+        let zero = Square::<M>::zeros();
+        let damped = damping.as_slice().iter().any(|v| *v != 0.0);
+        let stiffness_norm_sq = norm_squared::<M>(stiffness.as_slice());
+        let mut blocks = BaseBlocks { h_b: zero, h_inv: zero, f: zero, dm: zero, damped, hi2: zero, a_norm: 0.0, q_norm: 0.0, g: 0.0, stiffness_norm_sq };
+        blocks.renew(h_b, stiffness, damping, w)?;
+        Ok(blocks)
+    }
+
+    /// The blocks at a new `h_b`, in place (the stiffness, damping and `w` those of
+    /// [`Self::new`]); unchanged on an error.
+    fn renew(&mut self, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<()> {
+        // Symmetric up to rounding (a rotation into the mount's axes leaves ~1e-16 of skew).
+        let h_b = symmetric_part(h_b);
+        let h_inv = spd_inverse(&h_b).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let minus_h_inv = neg(&h_inv);
+        // -h_inv * damping, -h_inv * stiffness, h_inv * h_inv / w.
+        if self.damped {
+            self.dm = mul(&minus_h_inv, damping);
+        }
+        self.f = mul(&minus_h_inv, stiffness);
+        self.hi2 = mul(&h_inv, &h_inv);
+        if sequential_sums(M) {
+            for v in self.hi2.as_mut_slice() {
+                *v /= w;
+            }
+        } else {
+            // One division instead of M^2 (the planar base's recorded runs pin the quotients).
+            let inverse_w = 1.0 / w;
+            for v in self.hi2.as_mut_slice() {
+                *v *= inverse_w;
+            }
+        }
+        // Undamped, Dm is zero and adds exactly nothing.
+        let dm_norm_sq = if self.damped { norm_squared::<M>(self.dm.as_slice()) } else { 0.0 };
+        self.a_norm = (M as f64 + norm_squared::<M>(self.f.as_slice()) + dm_norm_sq).sqrt();
+        self.q_norm = (self.stiffness_norm_sq + norm_squared::<M>(h_b.as_slice())).sqrt();
+        self.g = norm_squared::<M>(self.hi2.as_slice()).sqrt();
+        self.h_b = h_b;
+        self.h_inv = h_inv;
+        Ok(())
+    }
+
+    /// Lower block row `[X, Y]` of the closed loop `A - G P`.
+    fn closed_loop(&self, p: &Square<N>) -> (Square<M>, Square<M>) {
+        self.closed_loop_of(&block(p, M, 0), &block(p, M, M))
+    }
+
+    /// [`Self::closed_loop`] from `P`'s blocks `P21`, `P22`:
+    /// `(F - Hi2 P21, Dm + (-Hi2) P22)` (without `Dm` undamped).
+    #[inline(always)]
+    fn closed_loop_of(&self, p21: &Square<M>, p22: &Square<M>) -> (Square<M>, Square<M>) {
+        let y = mul(&neg(&self.hi2), p22);
+        (sub(&self.f, &mul(&self.hi2, p21)), if self.damped { add(&self.dm, &y) } else { y })
+    }
+
+    /// `R = A^T P + P A - P G P + Q = Ac^T P + P A + Q` in blocks `(R11, R12, R22)` and the
+    /// closed loop `Ac`'s lower block row, sharing their products (the hot path).
+    #[inline(always)]
+    fn residual_and_closed_loop(&self, stiffness: &Square<M>, p: &Square<N>) -> ([Square<M>; 3], Square<M>, Square<M>) {
+        let (p11, p12, p21, p22) = (block(p, 0, 0), block(p, 0, M), block(p, M, 0), block(p, M, M));
+        let (x, y) = self.closed_loop_of(&p21, &p22);
+        let (xt, yt) = (transposed(&x), transposed(&y));
+        // x^T P21 + P12 F + K, x^T P22 + P11, y^T P22 + P12 + P21 + H_b.
+        let r11 = add(&add(&mul(&xt, &p21), &mul(&p12, &self.f)), stiffness);
+        let mut r12 = add(&mul(&xt, &p22), &p11);
+        let mut r22 = add(&add(&add(&mul(&yt, &p22), &p12), &p21), &self.h_b);
+        if self.damped {
+            r12 = add(&r12, &mul(&p12, &self.dm));
+            r22 = add(&r22, &mul(&p22, &self.dm));
+        }
+        // The exact residual of a symmetric P is symmetric: the diagonal blocks' skew parts are rounding.
+        ([symmetric_part(&r11), r12, symmetric_part(&r22)], x, y)
+    }
+}
+
+/// Frobenius norm of the symmetric matrix with blocks `(11, 12, 22)`.
+fn blocks_norm<const M: usize>(r: &[Square<M>; 3]) -> f64 {
+    blocks_dot(r, r).sqrt()
+}
+
+/// Frobenius inner product of two symmetric matrices given by their blocks `(11, 12, 22)`.
+fn blocks_dot<const M: usize>(a: &[Square<M>; 3], b: &[Square<M>; 3]) -> f64 {
+    dot::<M>(a[0].as_slice(), b[0].as_slice()) + 2.0 * dot::<M>(a[1].as_slice(), b[1].as_slice()) + dot::<M>(a[2].as_slice(), b[2].as_slice())
+}
+
+/// Whether the sums of a base of size `M` run sequentially, as nalgebra's `dot` and `Sum`
+/// (the planar base: its recorded runs pin those bits), or in four interleaved partial sums
+/// (any other size: at `M = 6` the sequential sums' chains of dependent additions took a
+/// quarter of the update's time; interleaved, their rounding is no worse).
+const fn sequential_sums(m: usize) -> bool {
+    m == 3
+}
+
+/// `sum a_i b_i` over equally long slices, summed as [`sequential_sums`] says for `M`.
+#[inline(always)]
+fn dot<const M: usize>(a: &[f64], b: &[f64]) -> f64 {
+    if sequential_sums(M) {
+        return a.iter().zip(b).map(|(x, y)| x * y).sum();
+    }
+    let mut lanes = [-0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            lanes[l] += x[l] * y[l];
+        }
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
+}
+
+/// `||a||^2` of a slice, summed as [`sequential_sums`] says for `M`.
+#[inline(always)]
+fn norm_squared<const M: usize>(a: &[f64]) -> f64 {
+    dot::<M>(a, a)
+}
+
+// The hot path's small-matrix arithmetic on plain column arrays. Each kernel performs the
+// operations of the nalgebra expression named in its comment in the same order, hence gives
+// the same bits: a product accumulates `a_ik b_kj` over `k` in order from the first product
+// (as nalgebra's `gemm` on static sizes), elementwise operations are elementwise, and sums
+// of squares start as `Sum` does, at -0.0. nalgebra's generic iteration cost half the
+// spatial update's time.
+
+/// `a * b`.
+#[inline(always)]
+fn mul<const R: usize, const K: usize, const C: usize>(a: &SMatrix<f64, R, K>, b: &SMatrix<f64, K, C>) -> SMatrix<f64, R, C> {
+    let (a, b) = (&a.data.0, &b.data.0);
+    let mut out = [[0.0; R]; C];
+    for j in 0..C {
+        let mut column = [0.0; R];
+        for i in 0..R {
+            column[i] = a[0][i] * b[j][0];
+        }
+        for k in 1..K {
+            let bkj = b[j][k];
+            for i in 0..R {
+                column[i] += a[k][i] * bkj;
+            }
+        }
+        out[j] = column;
+    }
+    SMatrix::from_data(nalgebra::ArrayStorage(out))
+}
+
+/// `a.transpose()`.
+#[inline(always)]
+fn transposed<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SMatrix<f64, C, R> {
+    SMatrix::<f64, C, R>::from_fn(|r, c| a.data.0[r][c])
+}
+
+/// The `M x M` block of `p` at `(row, column)`, copied.
+#[inline(always)]
+fn block<const M: usize, const N: usize>(p: &Square<N>, row: usize, column: usize) -> Square<M> {
+    let mut out = Square::<M>::zeros();
+    for (o, source) in out.data.0.iter_mut().zip(&p.data.0[column..column + M]) {
+        o.copy_from_slice(&source[row..row + M]);
+    }
+    out
+}
+
+/// `a + b` (also for `a += b`).
+#[inline(always)]
+fn add<const M: usize>(a: &Square<M>, b: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for (o, y) in out.as_mut_slice().iter_mut().zip(b.as_slice()) {
+        *o += y;
+    }
+    out
+}
+
+/// `a - b`.
+#[inline(always)]
+fn sub<const M: usize>(a: &Square<M>, b: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for (o, y) in out.as_mut_slice().iter_mut().zip(b.as_slice()) {
+        *o -= y;
+    }
+    out
+}
+
+/// `-a`.
+#[inline(always)]
+fn neg<const M: usize>(a: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for o in out.as_mut_slice() {
+        *o = -*o;
+    }
+    out
+}
+
+/// `(a + a.transpose()) * 0.5`.
+#[inline(always)]
+fn symmetric_part<const M: usize>(a: &Square<M>) -> Square<M> {
+    Square::<M>::from_fn(|r, c| (a.data.0[c][r] + a.data.0[r][c]) * 0.5)
+}
+
+/// `norm_squared(&(a - b))`.
+#[inline(always)]
+fn distance_squared<const M: usize>(a: &Square<M>, b: &Square<M>) -> f64 {
+    let d = sub(a, b);
+    norm_squared::<M>(d.as_slice())
+}
+
+/// `Ac^T X + X Ac + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric `X`, `M`.
+fn lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M>, xi: &Square<N>, m: &Square<N>) -> [Square<M>; 3] {
+    // Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
+    let (x11, x12) = (xi.fixed_view::<M, M>(0, 0), xi.fixed_view::<M, M>(0, M));
+    let (x21, x22) = (xi.fixed_view::<M, M>(M, 0), xi.fixed_view::<M, M>(M, M));
+    let a11 = x.transpose() * x21;
+    let a12 = x.transpose() * x22;
+    let a21 = x11 + y.transpose() * x21;
+    let a22 = x12 + y.transpose() * x22;
+    [a11 + a11.transpose() + m.fixed_view::<M, M>(0, 0), a12 + a21.transpose() + m.fixed_view::<M, M>(0, M), a22 + a22.transpose() + m.fixed_view::<M, M>(M, M)]
+}
+
+/// The factored Lyapunov operator of one closed loop `Ac0 = [[0, I], [X0, Y0]]` and a proven
+/// bound on the norm of its inverse.
+#[derive(Debug, Clone, Copy)]
+struct Operator<const M: usize, const N: usize, const L: usize> {
+    closed_loop: (Square<M>, Square<M>),
+    lyapunov: SecondOrderLyapunov<M, N, L>,
+    /// `s0 >= ||L0^-1||`.
+    inverse_norm: f64,
+}
+
+impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
+    /// `None` unless `Ac0` is proven stable.
+    fn new(x: &Square<M>, y: &Square<M>) -> Option<Self> {
+        let lyapunov = SecondOrderLyapunov::new(x, y)?;
+        // ||L0^-1|| = ||X||_2 for L0(X) + I = 0, bounded above through the computed X's
+        // residual rho: ||X_true|| <= ||X|| + ||L0^-1|| rho. X positive definite (with
+        // rho < 1/2) proves Ac0 stable.
+        let xi = lyapunov.solve(&Square::<N>::identity())?;
+        xi.cholesky()?;
+        let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
+        let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Square::<N>::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + (N as f64).sqrt());
+        // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
+        let xi_norm = (xi * xi).norm().sqrt();
+        (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
+    }
+
+    /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
+    /// bound on its norm.
+    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M>> {
+        let mut minus_r = Square::<N>::zeros();
+        minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
+        minus_r.fixed_view_mut::<M, M>(0, M).copy_from(&-r[1]);
+        minus_r.fixed_view_mut::<M, M>(M, 0).copy_from(&-r[1].transpose());
+        minus_r.fixed_view_mut::<M, M>(M, M).copy_from(&-r[2]);
+        // solve(m) is the X of L0(X) + m = 0, so image = L0^-1(R) up to the solve's error,
+        // which is L0^-1 of its residual: at most s0 rho.
+        let image = self.lyapunov.solve(&minus_r)?;
+        let (x, y) = &self.closed_loop;
+        let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
+        let image_fro = image.norm();
+        let r_norm = blocks_norm(r);
+        let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
+        let image_norm = (image_fro + self.inverse_norm * rho) * (1.0 + ROUNDING_ALLOWANCE);
+        let norm_sq = r_norm * r_norm;
+        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm })
+    }
+
+    /// A proven bound on `||L0^-1(R)||_2` for the (symmetric, computed) residual blocks `r`
+    /// of norm `r_norm`: `s0 ||R||`, or through `reference` when that is tighter.
+    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M>>) -> f64 {
+        let plain = self.inverse_norm * r_norm;
+        let Some(reference) = reference else { return plain };
+        // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
+        let c = blocks_dot(r, &reference.residual) / reference.norm_sq;
+        // r - reference * c, blockwise.
+        let rest: [Square<M>; 3] = std::array::from_fn(|b| {
+            let mut out = r[b];
+            for (o, v) in out.as_mut_slice().iter_mut().zip(reference.residual[b].as_slice()) {
+                *o -= v * c;
+            }
+            out
+        });
+        let rest_norm = blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt());
+        let through_reference = c.abs() * reference.image_norm + self.inverse_norm * rest_norm;
+        // NaN falls back to the plain bound.
+        if through_reference < plain {
+            through_reference
+        } else {
+            plain
+        }
+    }
+
+    /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
+    fn drift(&self, x: &Square<M>, y: &Square<M>) -> f64 {
+        2.0 * self.inverse_norm * (distance_squared(x, &self.closed_loop.0) + distance_squared(y, &self.closed_loop.1)).sqrt()
+    }
+}
+
+/// A residual `R_ref` (symmetric, in blocks `(11, 12, 22)`) whose image under the anchor
+/// operator's inverse is known: `||L0^-1(R_ref)||_2 <= image_norm`. Residuals of later
+/// predictions are mostly a multiple of it, so the bound on their image follows that of
+/// `R_ref` instead of the operator's worst direction (see the module's header).
+#[derive(Debug, Clone, Copy)]
+struct ResidualReference<const M: usize> {
+    residual: [Square<M>; 3],
+    /// `||R_ref||_F^2`.
+    norm_sq: f64,
+    image_norm: f64,
+}
+
+/// `P` about `H_b0` to second order along the path. The coefficients are columns of packed
+/// symmetric `N x N` matrices (`S` entries each): `terms`, `dP/dH_b` along the `D`
+/// [`directions`]; `curvature`, the change of each since the previous expansion.
+///
+/// The second-order term `P''[dH, dH] / 2` is taken along the path, `dH = a delta + r`. The
+/// planar regulator keeps `a P''[delta, dH] / 2`, one curvature column per direction (its
+/// recorded runs pin that arithmetic); larger bases keep `a^2 P''[delta, delta] / 2` through
+/// the one column `along = P''[delta, delta]` (the part dropped, `a P''[delta, r] / 2`, is of
+/// third order on a smooth path), which halves the prediction's cost at `M = 6`.
+#[derive(Debug, Clone, Copy)]
+struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize> {
+    h_b: Square<M>,
+    p: Square<N>,
+    terms: SMatrix<f64, S, D>,
+    /// Approximates `P''[delta, .]` along each direction.
+    curvature: SMatrix<f64, S, D>,
+    /// `curvature` applied to `delta` (packed), for `M != 3`; derived, not saved.
+    along: [f64; S],
+    /// `H_b0` less the previous expansion's.
+    delta: Square<M>,
+}
+
+impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M, N, D, S> {
+    const DIRECTIONS: [(usize, usize); D] = directions::<M, D>();
+    const PACKING: ([(usize, usize); S], [[usize; N]; N]) = packing::<N, S>();
+    /// One curvature column per direction (the planar regulator), else one along the path.
+    const PER_DIRECTION_CURVATURE: bool = M == 3;
+
+    /// `curvature` applied to `delta`: `sum_k delta_k curvature_k` over the directions'
+    /// coordinates of `delta` (zeros where [`Self::PER_DIRECTION_CURVATURE`]).
+    fn along_path(curvature: &SMatrix<f64, S, D>, delta: &Square<M>) -> [f64; S] {
+        let mut along = [0.0; S];
+        if !Self::PER_DIRECTION_CURVATURE {
+            for (column, &(i, j)) in curvature.data.0.iter().zip(&Self::DIRECTIONS) {
+                let coefficient = delta[(i, j)];
+                for n in 0..S {
+                    along[n] += coefficient * column[n];
+                }
+            }
+        }
+        along
+    }
+
+    /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
+    fn new<const L: usize>(b: &BaseBlocks<M, N>, op: &Operator<M, N, L>, p: &Square<N>, previous: Option<&Self>) -> Option<Self> {
+        let mut terms = SMatrix::<f64, S, D>::zeros();
+        // With W = P[:, M..] H^-1 dH, the residual's derivative along dH at fixed P is
+        // dR = -(W Ac_low + Ac_low^T W^T) + blockdiag(0, dH), Ac_low = [F, Dm] - Hi2 P[M.., :]
+        // the closed loop's lower block row (from dA = [0; -H^-1 dH [F, Dm]] and
+        // dG = -(H^-1 dH Hi2 + Hi2 dH H^-1) in A^T P + P A - P G P + Q).
+        let (x, y) = b.closed_loop(p);
+        let mut ac_low = SMatrix::<f64, M, N>::zeros();
+        ac_low.fixed_view_mut::<M, M>(0, 0).copy_from(&x);
+        ac_low.fixed_view_mut::<M, M>(0, M).copy_from(&y);
+        // W = V dH with V = P[:, M..] H^-1: dH's unit entries pick V's columns, so that
+        // W Ac_low is one or two outer products.
+        let v = p.fixed_view::<N, M>(0, M) * b.h_inv;
+        let mut derivatives = [Square::<N>::zeros(); D];
+        for (derivative, &(i, j)) in derivatives.iter_mut().zip(&Self::DIRECTIONS) {
+            let mut dh = Square::<M>::zeros();
+            dh[(i, j)] = 1.0;
+            dh[(j, i)] = 1.0;
+            let mut w_ac = v.column(j) * ac_low.row(i);
+            if i != j {
+                w_ac += v.column(i) * ac_low.row(j);
+            }
+            *derivative = -(w_ac + w_ac.transpose());
+            let mut lower_right = derivative.fixed_view_mut::<M, M>(M, M);
+            lower_right += dh;
+        }
+        // Linearized CARE: L(dP) + dR = 0, for all directions at once.
+        let dps = op.lyapunov.solve_many(&derivatives)?;
+        for (d, dp) in dps.iter().enumerate() {
+            for (n, &(r, c)) in Self::PACKING.0.iter().enumerate() {
+                terms[(n, d)] = dp[(r, c)];
+            }
+        }
+        let mut delta = Square::<M>::zeros();
+        let mut curvature = SMatrix::<f64, S, D>::zeros();
+        if let Some(prev) = previous {
+            if prev.h_b == b.h_b {
+                // Another iteration at the same H_b keeps the curvature seen on the way there.
+                delta = prev.delta;
+                curvature = prev.curvature;
+            } else {
+                delta = b.h_b - prev.h_b;
+                curvature = terms - prev.terms;
+            }
+        }
+        let along = Self::along_path(&curvature, &delta);
+        Some(Expansion { h_b: b.h_b, p: *p, terms, curvature, along, delta })
+    }
+
+    /// `P0 + P'[dH] + P''[dH, dH] / 2`, the second derivative taken along the path: with
+    /// `dH = a delta + (the rest)`, `P''[dH, dH] ~ a P''[delta, dH]`.
+    #[inline(always)]
+    fn predict(&self, h_b: &Square<M>) -> Square<N> {
+        let dh = sub(h_b, &self.h_b);
+        let delta_sq = norm_squared::<M>(self.delta.as_slice());
+        let half_a = if delta_sq > 0.0 { 0.5 * dot::<M>(dh.as_slice(), self.delta.as_slice()) / delta_sq } else { 0.0 };
+        let c: [f64; D] = std::array::from_fn(|k| dh[Self::DIRECTIONS[k]]);
+        // The packed step over the terms' contiguous columns, with fixed bounds throughout
+        // (the hot path: nalgebra's general product, iterators and a branchy unpacking cost
+        // four times this), a block of entries at a time held in registers across the
+        // columns. Columns of a zero coefficient are skipped (a base's translational block,
+        // its total mass, stays constant): the step starts at +0 and a sum of two numbers
+        // is -0 only when both are, so adding their +-0 products would change no bit.
+        let mut step = [0.0; S];
+        accumulate_columns(&mut step, &self.terms.data.0, &c, 1.0);
+        if Self::PER_DIRECTION_CURVATURE {
+            accumulate_columns(&mut step, &self.curvature.data.0, &c, half_a);
+        } else {
+            // a^2 / 2 with a = 2 half_a.
+            let coefficient = 2.0 * half_a * half_a;
+            for (entry, along) in step.iter_mut().zip(&self.along) {
+                *entry += coefficient * along;
+            }
+        }
+        let mut p = self.p;
+        for (column, indices) in p.data.0.iter_mut().zip(&Self::PACKING.1) {
+            for (entry, &index) in column.iter_mut().zip(indices) {
+                *entry += step[index];
+            }
+        }
+        p
+    }
+}
+
+/// `step[n] += (scale * coefficients[k]) * columns[k][n]` for each `n`, over `k` in order
+/// (`scale * c` with `scale = 1` is `c`), skipping the columns of zero coefficients, a block
+/// of `step` at a time.
+#[inline(always)]
+fn accumulate_columns<const S: usize, const D: usize>(step: &mut [f64; S], columns: &[[f64; S]; D], coefficients: &[f64; D], scale: f64) {
+    const BLOCK: usize = 8;
+    let mut active = [(0usize, 0.0f64); D];
+    let mut count = 0;
+    for (k, &c) in coefficients.iter().enumerate() {
+        if c != 0.0 {
+            active[count] = (k, scale * c);
+            count += 1;
+        }
+    }
+    let active = &active[..count];
+    let mut start = 0;
+    while start + BLOCK <= S {
+        let mut block: [f64; BLOCK] = step[start..start + BLOCK].try_into().expect("a block of BLOCK entries");
+        for &(k, c) in active {
+            let column: &[f64; BLOCK] = columns[k][start..start + BLOCK].try_into().expect("a block of BLOCK entries");
+            for i in 0..BLOCK {
+                block[i] += c * column[i];
+            }
+        }
+        step[start..start + BLOCK].copy_from_slice(&block);
+        start += BLOCK;
+    }
+    for &(k, c) in active {
+        for n in start..S {
+            step[n] += c * columns[k][n];
+        }
+    }
+}
+
+/// The bound of the module's header on `||P~ - P||_F / ||P||_F` (`P` of `N x N`) from
+/// `s0 >= ||L0^-1||`, `drift >= s0 ||L~ - L0||`, `g >= ||G||`, `image >= ||L0^-1(R)||` and
+/// `p_norm = ||P~||_F`; infinite when the theorem does not apply.
+fn relative_error_bound<const N: usize>(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64) -> f64 {
+    let contraction = 1.0 - drift;
+    let discriminant = contraction * contraction - 4.0 * s0 * g * image;
+    // NaN fails too.
+    if !(contraction > 0.0 && discriminant > 0.0) {
+        return f64::INFINITY;
+    }
+    let error = (N as f64).sqrt() * 2.0 * image / (contraction + discriminant.sqrt());
+    if error.is_nan() || error >= p_norm {
+        return f64::INFINITY;
+    }
+    error / (p_norm - error)
+}
+
+/// The LQR's Riccati solution tracked along a run: updated as `H_b` (`M x M`) changes, each
+/// update proven within `tolerance` (relative, Frobenius norm) of the exact solution. The
+/// derived sizes `N = 2 M`, `D = M (M + 1) / 2`, `S = N (N + 1) / 2` and `L = M^2 + D` are
+/// checked at compile time: use [`BaseRegulator3`] or [`BaseRegulator6`].
+#[derive(Debug, Clone)]
+pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> {
+    stiffness: Square<M>,
+    damping: Square<M>,
+    w: f64,
+    /// Relative accuracy of `P` proven at every update.
+    tolerance: f64,
+    blocks: BaseBlocks<M, N>,
+    p: Square<N>,
+    /// The proven bound on `P`'s relative error.
+    error_bound: f64,
+    operator: Operator<M, N, L>,
+    /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
+    reference: Option<ResidualReference<M>>,
+    expansion: Expansion<M, N, D, S>,
+    pub stats: RiccatiStats,
+}
+
+/// The planar base's regulator: `H_b` 3x3, `P` 6x6.
+pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, 15>;
+/// The spatial base's regulator: `H_b` 6x6, `P` 12x12.
+pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, 57>;
+
+/// The outcome of judging a candidate.
+enum Verdict {
+    Proven(f64),
+    /// The operator is too far from the candidate's closed loop to judge it.
+    Drifted,
+    /// The bound exceeds the tolerance, or cannot be formed.
+    Unproven,
+}
+
+impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+    /// Whether a candidate the drifted operator cannot prove, but a fresh one would within
+    /// [`REFRESH_HOPE`] of the tolerance, takes an operator refresh (one factorization)
+    /// before a Newton step (a factorization and `D + 2` solves, and a new expansion). The
+    /// planar regulator refreshes only once the drift reaches [`MAX_OPERATOR_DRIFT`] (its
+    /// recorded runs pin those decisions); on the spatial base, whose closed loops drift
+    /// faster against the operator's inverse norm, half the failed proofs near that limit
+    /// were the drift's alone, and a refresh serves them at a third of a Newton step's cost.
+    const REFRESH_BEFORE_NEWTON: bool = M != 3;
+
+    /// Compile-time check of the derived sizes (evaluated where a regulator is made).
+    const SIZES: () = assert!(
+        M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2 && L == M * M + D,
+        "BaseRegulator<M, N, D, S, L> needs N = 2 M, D = M (M + 1) / 2, S = N (N + 1) / 2 and L = M^2 + D"
+    );
+
+    /// Solves cold at `h_b`. `tolerance` is the relative accuracy of `P` kept at every update.
+    pub fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
+        let () = Self::SIZES;
+        let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
+        let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
+        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, stats: RiccatiStats::default() };
+        reg.stats.cold_solves += 1;
+        reg.accept_expansion()?;
+        Ok(reg)
+    }
+
+    /// A Newton-Kleinman step from `from` at `b`: the factored operator of `from`'s closed
+    /// loop and the expansion at the step's result. `None` when `from` is not provably stabilizing.
+    fn newton_step(b: &BaseBlocks<M, N>, stiffness: &Square<M>, from: &Square<N>, previous: Option<&Expansion<M, N, D, S>>) -> Option<(Operator<M, N, L>, Expansion<M, N, D, S>)> {
+        let (x, y) = b.closed_loop(from);
+        let operator = Operator::new(&x, &y)?;
+        // Ac^T P + P Ac + Q + K^T W K = 0, with K^T W K = P G P.
+        let p12_g = from.fixed_view::<M, M>(0, M) * b.hi2;
+        let p22 = from.fixed_view::<M, M>(M, M);
+        let mut m = Square::<N>::zeros();
+        m.fixed_view_mut::<M, M>(0, 0).copy_from(&(stiffness + p12_g * from.fixed_view::<M, M>(M, 0)));
+        let m12 = p12_g * p22;
+        m.fixed_view_mut::<M, M>(0, M).copy_from(&m12);
+        m.fixed_view_mut::<M, M>(M, 0).copy_from(&m12.transpose());
+        m.fixed_view_mut::<M, M>(M, M).copy_from(&(b.h_b + p22 * b.hi2 * p22));
+        let p = operator.lyapunov.solve(&m)?;
+        let expansion = Expansion::new(b, &operator, &p, previous)?;
+        Some((operator, expansion))
+    }
+
+    /// A cold solve at `b` (Newton-Kleinman from the damping gain, [`Care::solve_from_gain`]
+    /// over the structured Lyapunov solver) and one more Newton step from it, for the
+    /// operator and expansion.
+    fn cold(b: &BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, previous: Option<&Expansion<M, N, D, S>>) -> Result<(Square<N>, Operator<M, N, L>, Expansion<M, N, D, S>)> {
+        let care = Care::<N, M>::base(&b.h_b, stiffness, damping, w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let (p, _) = care.solve_from_gain::<SecondOrderLyapunov<M, N, L>>(&care.base_damping_gain())?;
+        let (operator, expansion) = Self::newton_step(b, stiffness, &p, previous).ok_or_else(|| Error::Riccati { reason: "the converged closed loop is not provably stable".into() })?;
+        Ok((expansion.p, operator, expansion))
+    }
+
+    /// Judges candidate `p` at the current `H_b` against the current operator.
+    fn judge(&self, p: &Square<N>) -> Verdict {
+        let (blocks, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, p);
+        self.judge_residual(p, &blocks, &x, &y)
+    }
+
+    /// [`Self::judge`] given `p`'s residual blocks and closed loop.
+    fn judge_residual(&self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
+        let b = &self.blocks;
+        let residual = blocks_norm(blocks);
+        let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
+        let p_norm = norm_squared::<M>(p.as_slice()).sqrt();
+        // The computed residual is within `rounding` of the exact one, whose image is then
+        // within s0 rounding of the computed one's.
+        let rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
+        let s0 = self.operator.inverse_norm;
+        let drift = self.operator.drift(x, y);
+        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
+        if drift.is_nan() || drift >= MAX_OPERATOR_DRIFT {
+            // Worth a new factorization only if the candidate would prove with it (the inverse
+            // and the image change little between nearby closed loops; half the tolerance
+            // allows for that).
+            let hopeful = relative_error_bound::<N>(s0, 0.0, g, image, p_norm);
+            return if hopeful <= 0.5 * self.tolerance { Verdict::Drifted } else { Verdict::Unproven };
+        }
+        let bound = relative_error_bound::<N>(s0, drift, g, image, p_norm);
+        if bound <= self.tolerance {
+            Verdict::Proven(bound)
+        } else if Self::REFRESH_BEFORE_NEWTON && relative_error_bound::<N>(s0, 0.0, g, image, p_norm) <= REFRESH_HOPE * self.tolerance {
+            Verdict::Drifted
+        } else {
+            Verdict::Unproven
+        }
+    }
+
+    /// A new operator for the closed loop `(x, y)` reached: anchored ahead of it along the way
+    /// the closed loop came since the last anchor, so that the drift first shrinks and lasts
+    /// longer before the next factorization; at `(x, y)` itself when that one does not prove
+    /// stable or starts too far. `false` when neither proves stable.
+    fn refresh_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
+        let (x0, y0) = &self.operator.closed_loop;
+        let ahead = Operator::new(&(x + (x - x0) * ANCHOR_LEAD), &(y + (y - y0) * ANCHOR_LEAD)).filter(|op| op.drift(x, y) < MAX_LEAD_DRIFT);
+        let Some(operator) = ahead.or_else(|| Operator::new(x, y)) else { return false };
+        self.operator = operator;
+        self.reference = None;
+        self.stats.operator_refreshes += 1;
+        true
+    }
+
+    /// Judges `p`, first factoring the operator at `p`'s closed loop if the current one drifted.
+    fn prove(&mut self, p: &Square<N>) -> Option<f64> {
+        match self.judge(p) {
+            Verdict::Proven(bound) => Some(bound),
+            Verdict::Unproven => None,
+            Verdict::Drifted => {
+                let (x, y) = self.blocks.closed_loop(p);
+                self.operator = Operator::new(&x, &y)?;
+                self.reference = None;
+                self.stats.operator_refreshes += 1;
+                match self.judge(p) {
+                    Verdict::Proven(bound) => Some(bound),
+                    _ => None,
+                }
+            }
+        }
+    }
+
+    /// Takes the expansion's `P` when it is proven within the tolerance.
+    fn accept_expansion(&mut self) -> Result<()> {
+        let p = self.expansion.p;
+        match self.prove(&p) {
+            Some(bound) => {
+                self.p = p;
+                self.error_bound = bound;
+                Ok(())
+            }
+            None => Err(Error::Riccati { reason: format!("the solution cannot be proven within the tolerance {:e}", self.tolerance) }),
+        }
+    }
+
+    /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
+    /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
+    pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
+        self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
+        let predicted = self.expansion.predict(h_b);
+        let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
+        let operator_ready = match self.judge_residual(&predicted, &r, &x, &y) {
+            Verdict::Proven(bound) => {
+                self.p = predicted;
+                self.error_bound = bound;
+                self.stats.predictions += 1;
+                return Ok(());
+            }
+            Verdict::Drifted => self.refresh_operator(&x, &y),
+            Verdict::Unproven => true,
+        };
+        // The residual's image through the factored operator: a new reference for the bound,
+        // with which the prediction itself may prove.
+        if operator_ready {
+            if let Some(reference) = self.operator.reference(&r) {
+                self.reference = Some(reference);
+                self.stats.residual_references += 1;
+                if let Verdict::Proven(bound) = self.judge_residual(&predicted, &r, &x, &y) {
+                    self.p = predicted;
+                    self.error_bound = bound;
+                    self.stats.predictions += 1;
+                    return Ok(());
+                }
+            }
+        }
+        // Newton-Kleinman steps from the prediction, each renewing the expansion.
+        let mut from = predicted;
+        for _ in 0..MAX_WARM_ITERATIONS {
+            let Some((operator, expansion)) = Self::newton_step(&self.blocks, &self.stiffness, &from, Some(&self.expansion)) else { break };
+            self.stats.warm_iterations += 1;
+            from = expansion.p;
+            self.operator = operator;
+            self.reference = None;
+            self.expansion = expansion;
+            if self.accept_expansion().is_ok() {
+                return Ok(());
+            }
+        }
+        let (_, operator, expansion) = Self::cold(&self.blocks, &self.stiffness, &self.damping, self.w, Some(&self.expansion))?;
+        self.operator = operator;
+        self.reference = None;
+        self.expansion = expansion;
+        self.stats.cold_solves += 1;
+        self.accept_expansion()
+    }
+
+    /// The current solution `P`.
+    pub fn solution(&self) -> &Square<N> {
+        &self.p
+    }
+
+    /// The proven bound on the current `P`'s error relative to the exact solution (Frobenius).
+    pub fn error_bound(&self) -> f64 {
+        self.error_bound
+    }
+
+    /// The bound the regulator proves for a candidate `p` at the current `H_b` with its
+    /// current operator (infinite when it can prove none within the tolerance).
+    pub fn error_bound_of(&self, p: &Square<N>) -> f64 {
+        match self.judge(p) {
+            Verdict::Proven(bound) => bound,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Desired base reaction `u* = -W^-1 B^T P x_b = W^-1 H_b^-1 (P_21 q_b + P_22 qd_b)` (eq 35).
+    pub fn desired_reaction(&self, q_b: &SVector<f64, M>, qd_b: &SVector<f64, M>) -> SVector<f64, M> {
+        let p21 = self.p.fixed_view::<M, M>(M, 0);
+        let p22 = self.p.fixed_view::<M, M>(M, M);
+        self.blocks.h_inv * (p21 * q_b + p22 * qd_b) / self.w
+    }
+}
+
+/// Plain-number export/import of the regulator, for saved simulation states. The operator is
+/// saved as its closed loop and factored again on import, bitwise the same.
+impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+    pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
+        out.put_all(self.stiffness.as_slice());
+        out.put_all(self.damping.as_slice());
+        out.put(self.w);
+        out.put(self.tolerance);
+        out.put_all(self.blocks.h_b.as_slice());
+        out.put_all(self.p.as_slice());
+        out.put(self.error_bound);
+        out.put_all(self.operator.closed_loop.0.as_slice());
+        out.put_all(self.operator.closed_loop.1.as_slice());
+        let e = &self.expansion;
+        // The terms, then the curvature: the columns of one packed `S x 2D` table.
+        for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.curvature.as_slice(), e.delta.as_slice()] {
+            out.put_all(m);
+        }
+        for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.residual_references] {
+            out.put_u64(n);
+        }
+        out.put_bool(self.reference.is_some());
+        if let Some(reference) = &self.reference {
+            for block in &reference.residual {
+                out.put_all(block.as_slice());
+            }
+            out.put(reference.norm_sq);
+            out.put(reference.image_norm);
+        }
+    }
+
+    /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
+    pub fn import_plain(input: &mut crate::state_io::PlainSource) -> Result<Self> {
+        let () = Self::SIZES;
+        let mut stiffness = Square::<M>::zeros();
+        let mut damping = Square::<M>::zeros();
+        input.take_into(stiffness.as_mut_slice())?;
+        input.take_into(damping.as_mut_slice())?;
+        let w = input.take()?;
+        let tolerance = input.take()?;
+        let mut h_b = Square::<M>::zeros();
+        input.take_into(h_b.as_mut_slice())?;
+        let mut p = Square::<N>::zeros();
+        input.take_into(p.as_mut_slice())?;
+        let error_bound = input.take()?;
+        let (mut x, mut y) = (Square::<M>::zeros(), Square::<M>::zeros());
+        input.take_into(x.as_mut_slice())?;
+        input.take_into(y.as_mut_slice())?;
+        let mut e = Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros() };
+        input.take_into(e.h_b.as_mut_slice())?;
+        input.take_into(e.p.as_mut_slice())?;
+        input.take_into(e.terms.as_mut_slice())?;
+        input.take_into(e.curvature.as_mut_slice())?;
+        input.take_into(e.delta.as_mut_slice())?;
+        e.along = Expansion::<M, N, D, S>::along_path(&e.curvature, &e.delta);
+        let stats = RiccatiStats {
+            cold_solves: input.take_u64()?,
+            warm_iterations: input.take_u64()?,
+            operator_refreshes: input.take_u64()?,
+            predictions: input.take_u64()?,
+            residual_references: input.take_u64()?,
+        };
+        let reference = if input.take_bool()? {
+            let mut residual = [Square::<M>::zeros(); 3];
+            for block in &mut residual {
+                input.take_into(block.as_mut_slice())?;
+            }
+            Some(ResidualReference { residual, norm_sq: input.take()?, image_norm: input.take()? })
+        } else {
+            None
+        };
+        let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
+        let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
+        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, stats })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_tables_follow_the_planar_orders() {
+        assert_eq!(directions::<3, 6>(), [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]);
+        let six = directions::<6, 21>();
+        assert_eq!(&six[..7], &[(0, 0), (1, 1), (2, 2), (3, 3), (4, 4), (5, 5), (0, 1)]);
+        assert_eq!(six[20], (4, 5));
+        let (pairs, index) = packing::<6, 21>();
+        assert_eq!(&pairs[..7], &[(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5), (1, 1)]);
+        assert_eq!((index[5][5], index[3][1], index[1][3]), (20, 8, 8));
+        let (pairs, index) = packing::<12, 78>();
+        assert_eq!((pairs[77], index[11][11], index[0][11], index[11][0]), ((11, 11), 77, 11, 11));
+    }
+}
