@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache};
-use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Model, State, N_B};
+use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Ground, Model, State, N_B};
 use nalgebra::{SVector, Vector6};
 
 /// A moving, deflected state near the start configuration.
@@ -45,7 +45,7 @@ fn spatial7(c: &mut Criterion) {
     group.bench_function("forward_dynamics_stage", |b| {
         b.iter(|| {
             compute_dynamics_terms(&model, &mut data, black_box(&s));
-            black_box(accelerations_from_terms(&model, &data, black_box(&s), &tau, &f_base).unwrap())
+            black_box(accelerations_from_terms(&model, &data, black_box(&s), &tau, &f_base, &Ground).unwrap())
         })
     });
     compute_all_terms(&model, &mut data, &s);

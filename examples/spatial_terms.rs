@@ -14,7 +14,7 @@
 
 use std::io::Read;
 
-use fbrms::multibody::spatial::{self, compute_all_terms, forward_dynamics, total_energy, Coordinates, Data, Model, SpatialSystemParams, State, N_B};
+use fbrms::multibody::spatial::{self, compute_all_terms, forward_dynamics, total_energy, Coordinates, Data, Ground, Model, SpatialSystemParams, State, N_B};
 use fbrms::{Error, Result};
 use nalgebra::{SVector, Vector6};
 use serde::Deserialize;
@@ -61,7 +61,7 @@ fn terms<const NT: usize, const NM: usize>(input: &Input) -> Result<Value> {
         sized(&format!("states[{i}].tau"), tau, NM)?;
         sized(&format!("states[{i}].f_base"), f_base, N_B)?;
         let state = State { q: Coordinates::from_slice(&s.q), qd: Coordinates::from_slice(&s.qd) };
-        let qdd = forward_dynamics(&model, &mut data, &state, &SVector::from_column_slice(tau), &Vector6::from_column_slice(f_base))?;
+        let qdd = forward_dynamics(&model, &mut data, &state, &SVector::from_column_slice(tau), &Vector6::from_column_slice(f_base), &Ground)?;
         compute_all_terms(&model, &mut data, &state);
         let h: Vec<Vec<f64>> = (0..n).map(|r| (0..n).map(|c| data.mass_matrix_entry(r, c)).collect()).collect();
         let j: Vec<Vec<f64>> = (0..NT).map(|r| (0..N_B).map(|c| data.j_b[(r, c)]).chain((0..NM).map(|c| data.j_m[(r, c)])).collect()).collect();
@@ -76,7 +76,7 @@ fn terms<const NT: usize, const NM: usize>(input: &Input) -> Result<Value> {
             "j": j,
             "jdot_qd": data.jdot_qd.as_slice(),
             "qdd": qdd_all,
-            "energy": total_energy(&model, &data, &state),
+            "energy": total_energy(&model, &data, &state, &Ground),
         }));
     }
     Ok(json!({"n_t": NT, "n_m": NM, "terms": out}))

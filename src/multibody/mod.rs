@@ -16,6 +16,7 @@
 //! fill. The full mass matrix is kept as its blocks `H_b`, `H_bm`, `H_m` (what the laws use);
 //! forward dynamics solves by the Schur complement of `H_m`. Nothing here allocates.
 
+pub mod mass;
 pub mod planar;
 pub mod spatial;
 
@@ -24,6 +25,8 @@ use std::fmt::Debug;
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
+
+pub use mass::{CholeskyFactor, LdlFactor, MassMatrixSolver};
 
 /// A vector over the generalized coordinates, split into the base part (`NB` coordinates)
 /// and the arm part (`q_1..q_NM`). Used for `q`, `qd`, `qdd` and generalized forces.
@@ -64,6 +67,16 @@ impl<const NB: usize, const NM: usize> Coordinates<NB, NM> {
 
     pub fn dot(&self, other: &Self) -> f64 {
         self.base.dot(&other.base) + self.arm.dot(&other.arm)
+    }
+
+    /// Entry `i` of the whole vector (base coordinates first).
+    #[inline]
+    pub fn get(&self, i: usize) -> f64 {
+        if i < NB {
+            self.base[i]
+        } else {
+            self.arm[i - NB]
+        }
     }
 
     /// The unit vector along coordinate `j` (base coordinates first).
@@ -147,17 +160,23 @@ impl<K: Default, const NB: usize, const NT: usize, const NM: usize> Data<K, NB, 
 }
 
 impl<K, const NB: usize, const NT: usize, const NM: usize> Data<K, NB, NT, NM> {
+    /// Entry `(r, c)` of the whole mass matrix.
+    #[inline]
+    pub fn mass_matrix_entry(&self, r: usize, c: usize) -> f64 {
+        match (r < NB, c < NB) {
+            (true, true) => self.h_b[(r, c)],
+            (true, false) => self.h_bm[(r, c - NB)],
+            (false, true) => self.h_bm[(c, r - NB)],
+            (false, false) => self.h_m[(r - NB, c - NB)],
+        }
+    }
+
     /// The full `(NB+NM) x (NB+NM)` mass matrix written column-major into `out`.
     pub fn write_mass_matrix(&self, out: &mut [f64]) {
         let n = NB + NM;
         for c in 0..n {
             for r in 0..n {
-                out[c * n + r] = match (r < NB, c < NB) {
-                    (true, true) => self.h_b[(r, c)],
-                    (true, false) => self.h_bm[(r, c - NB)],
-                    (false, true) => self.h_bm[(c, r - NB)],
-                    (false, false) => self.h_m[(r - NB, c - NB)],
-                };
+                out[c * n + r] = self.mass_matrix_entry(r, c);
             }
         }
     }
@@ -195,6 +214,23 @@ pub struct TermsTangent<const NB: usize, const NT: usize, const NM: usize> {
     pub j_b: SMatrix<f64, NT, NB>,
     pub j_m: SMatrix<f64, NT, NM>,
     pub jdot_qd: SVector<f64, NT>,
+}
+
+impl<const NB: usize, const NT: usize, const NM: usize> TermsTangent<NB, NT, NM> {
+    pub fn zeros() -> Self {
+        TermsTangent {
+            tip: SVector::zeros(),
+            tip_velocity: SVector::zeros(),
+            h_b: SMatrix::zeros(),
+            h_bm: SMatrix::zeros(),
+            h_m: SMatrix::zeros(),
+            c_b: SVector::zeros(),
+            c_m: SVector::zeros(),
+            j_b: SMatrix::zeros(),
+            j_m: SMatrix::zeros(),
+            jdot_qd: SVector::zeros(),
+        }
+    }
 }
 
 /// The arm's usable workspace in task space as the reach check sees it: every reachable
@@ -280,6 +316,8 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     type Params: Clone + Debug + PartialEq;
     /// What the tangents of all directions at one configuration share.
     type TangentCache;
+    /// How the model factors its mass matrix for solves.
+    type MassFactor: MassMatrixSolver<NB, NM>;
 
     /// Validates `params` and builds the model (an arm of `NM` joints, `NT` task rows).
     fn from_params(params: &Self::Params) -> Result<Self>;
@@ -371,44 +409,10 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
 /// The [`Data`] of model type `M`.
 pub type DataOf<M, const NB: usize, const NT: usize, const NM: usize> = Data<<M as Multibody<NB, NT, NM>>::Kinematics, NB, NT, NM>;
 
-/// Solves `H qdd = rhs` with the blocks in `data`, by the Schur complement of `H_m`
-/// (both Cholesky factors are of fixed size, so nothing allocates).
-pub fn solve_mass_matrix<K, const NB: usize, const NT: usize, const NM: usize>(data: &Data<K, NB, NT, NM>, rhs: &Coordinates<NB, NM>) -> Result<Coordinates<NB, NM>> {
-    Ok(MassMatrixFactor::new(data)?.solve(rhs))
-}
-
-/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration.
-#[derive(Debug, Clone)]
-pub struct MassMatrixFactor<const NB: usize, const NM: usize> {
-    chol_m: nalgebra::Cholesky<f64, nalgebra::Const<NM>>,
-    /// `H_m^-1 H_bm^T`.
-    hm_inv_hbm_t: SMatrix<f64, NM, NB>,
-    chol_s: nalgebra::Cholesky<f64, nalgebra::Const<NB>>,
-    h_bm: SMatrix<f64, NB, NM>,
-}
-
-impl<const NB: usize, const NM: usize> MassMatrixFactor<NB, NM> {
-    /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
-    pub fn new<K, const NT: usize>(data: &Data<K, NB, NT, NM>) -> Result<Self> {
-        let chol_m = data.h_m.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
-        let hm_inv_hbm_t = chol_m.solve(&data.h_bm.transpose());
-        let schur = data.h_b - data.h_bm * hm_inv_hbm_t;
-        let chol_s = schur.cholesky().ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
-        Ok(MassMatrixFactor { chol_m, hm_inv_hbm_t, chol_s, h_bm: data.h_bm })
-    }
-
-    /// `H^-1 rhs`.
-    pub fn solve(&self, rhs: &Coordinates<NB, NM>) -> Coordinates<NB, NM> {
-        let z = self.chol_m.solve(&rhs.arm); // H_m^-1 r_m
-        let qdd_b = self.chol_s.solve(&(rhs.base - self.h_bm * z));
-        let qdd_m = z - self.hm_inv_hbm_t * qdd_b;
-        Coordinates { base: qdd_b, arm: qdd_m }
-    }
-
-    /// Smallest pivot of the two Cholesky factors (squared), for the usability check of a new model.
-    pub fn smallest_pivot(&self) -> f64 {
-        self.chol_m.l_dirty().diagonal().iter().chain(self.chol_s.l_dirty().diagonal().iter()).fold(f64::INFINITY, |a, v| a.min(v * v))
-    }
+/// Solves `H qdd = rhs` with the blocks in `data`, by the model's factorisation of the mass
+/// matrix (fixed-size, so nothing allocates).
+pub fn solve_mass_matrix<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(data: &DataOf<M, NB, NT, NM>, rhs: &Coordinates<NB, NM>) -> Result<Coordinates<NB, NM>> {
+    Ok(M::MassFactor::factor(data)?.solve(rhs))
 }
 
 /// Smallest Cholesky pivot of the mass matrix, relative to its largest diagonal entry,
@@ -427,7 +431,7 @@ pub fn check_usable<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, 
         return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
     }
     let not_pd = || Error::NotPositiveDefinite { what: format!("mass matrix at q = 0 ({what})") };
-    let factor = MassMatrixFactor::new(&data).map_err(|_| not_pd())?;
+    let factor = M::MassFactor::factor(&data).map_err(|_| not_pd())?;
     let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
     let smallest_pivot = factor.smallest_pivot();
     if smallest_pivot.is_nan() || smallest_pivot < MIN_RELATIVE_PIVOT * largest {
@@ -470,7 +474,7 @@ pub fn accelerations_from_terms<M: Multibody<NB, NT, NM>, const NB: usize, const
     mount: &M::Mount,
 ) -> Result<Coordinates<NB, NM>> {
     let rhs = Coordinates { base: f_base - model.base_spring_force(state, mount) - data.c_b, arm: tau - data.c_m };
-    solve_mass_matrix(data, &rhs)
+    solve_mass_matrix::<M, NB, NT, NM>(data, &rhs)
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b` (eq 25), with `H_b` from

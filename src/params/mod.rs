@@ -7,9 +7,11 @@
 //! "planar"`), and the fields it leaves out take a scenario's values ([`Scenario`]).
 
 pub mod planar;
+pub mod spatial;
 pub mod station;
 
 pub use planar::{BodyParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
+pub use spatial::SpatialSystemParams;
 pub use station::StationParams;
 
 use serde::de::DeserializeOwned;
@@ -230,7 +232,7 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
 /// `S` is the system's parameters (the planar [`SystemParams`] unless said). Missing
 /// fields of a file take the scenario's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default, bound(serialize = "S: Serialize", deserialize = "S: SystemDescription, RunParams<S>: Default"))]
+#[serde(deny_unknown_fields, default = "SystemDescription::scenario", bound(serialize = "S: Serialize", deserialize = "S: SystemDescription"))]
 pub struct RunParams<S = SystemParams> {
     /// The model the file describes (`planar`, `spatial`): must be `S`'s.
     pub model: ModelKind,
@@ -374,10 +376,7 @@ impl<S: SystemDescription> RunParams<S> {
     /// Parses JSON (objects where the parameters have objects, no unknown field at any
     /// depth) over `defaults`, whose values the fields the text leaves out take, and
     /// validates the result.
-    pub fn from_json_over(text: &str, defaults: &Self) -> Result<Self>
-    where
-        Self: Default,
-    {
+    pub fn from_json_over(text: &str, defaults: &Self) -> Result<Self> {
         // The shape with every optional part present, so that those are checked too.
         let mut template = defaults.clone();
         template.controller_system.get_or_insert_with(|| defaults.system.clone());

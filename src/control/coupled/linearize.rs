@@ -19,7 +19,7 @@ use nalgebra::{SMatrix, SVector};
 use super::{CoupledGains, CoupledSystem, MAX_U, MAX_Z};
 use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
-use crate::multibody::{Coordinates, DataOf, MassMatrixFactor, MountFrame, Multibody, State, TermsTangent};
+use crate::multibody::{Coordinates, DataOf, MassMatrixSolver, MountFrame, Multibody, State, TermsTangent};
 use crate::params::GainParams;
 use crate::sim::trajectory::TaskPoint;
 
@@ -97,7 +97,7 @@ pub(crate) fn joint_linearization<M: Multibody<NB, NT, NM>, const NB: usize, con
     let f_b = model.base_spring_force(state, e.mount) + data.c_b;
     let (stiffness, damping_b) = model.springs_in_inertial_axes(e.mount);
     let h = hc_inv * (data.h_bm * a + f_b);
-    let mass = MassMatrixFactor::new(data)?;
+    let mass = M::MassFactor::factor(data)?;
     let damping = |qd_arm: &SVector<f64, NM>| -e.gains.joint_damping.component_mul(qd_arm);
     let y = mass.solve(&Coordinates { base: SVector::zeros(), arm: damping(&state.qd.arm) });
     let cache = model.tangent_cache(data);

@@ -30,8 +30,8 @@ pub type Coordinates<const NM: usize> = super::Coordinates<N_B, NM>;
 pub type State<const NM: usize> = super::State<N_B, NM>;
 /// The planar model's workspace.
 pub type Data<const NM: usize> = super::Data<Kinematics<NM>, N_B, N_T, NM>;
-/// The planar mass matrix factored for several solves.
-pub type MassMatrixFactor<const NM: usize> = super::MassMatrixFactor<N_B, NM>;
+/// The planar mass matrix factored for several solves (nalgebra's Cholesky factors).
+pub type MassMatrixFactor<const NM: usize> = super::CholeskyFactor<N_B, NM>;
 
 /// Constant parameters of one rigid body, checked.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -162,6 +162,7 @@ impl<const NM: usize> Multibody<N_B, N_T, NM> for Model<NM> {
     type Mount = Mount;
     type Params = SystemParams;
     type TangentCache = tangent::BodyJacobians<NM>;
+    type MassFactor = super::CholeskyFactor<N_B, NM>;
 
     fn from_params(params: &SystemParams) -> Result<Self> {
         Model::new(params)

@@ -16,102 +16,36 @@
 //! `sdot_i = v_(i-1) x s_i`.
 
 pub mod algebra;
-pub mod params;
 pub mod tangent;
+
+pub mod mount;
 
 use std::ops::{Index, IndexMut};
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
 
 pub use algebra::{SpatialInertia, SpatialVector};
-pub use params::{planar6, planar6_initial_arm_angles, spatial7, spatial7_initial_arm_angles, JointParams, SpatialBodyParams, SpatialSystemParams, PLANAR6_INITIAL_ARM_DEG, SPATIAL7_INITIAL_ARM_DEG};
+use crate::params::spatial as params;
+pub use crate::params::spatial::{planar6, planar6_initial_arm_angles, spatial7, spatial7_initial_arm_angles, JointParams, SpatialBodyParams, SpatialSystemParams, PLANAR6_INITIAL_ARM_DEG, SPATIAL7_INITIAL_ARM_DEG};
 
+use super::{BaseAxis, MassMatrixSolver, Multibody, TermsTangent, Workspace};
 use crate::error::{Error, Result};
+
+pub use mount::Ground;
+// The generic algorithms, for the spatial model's users in one place.
+pub use super::{accelerations_from_terms, base_energy, forward_dynamics, kinetic_energy, solve_mass_matrix, total_energy};
 
 /// Base degrees of freedom `N_b`: x, y, z, rx, ry, rz.
 pub const N_B: usize = 6;
 
-/// A vector over the generalized coordinates, split into the base part
-/// `(x, y, z, rx, ry, rz)` and the arm part `(q_1..q_NM)`. Used for `q`, `qd`, `qdd` and
-/// generalized forces.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Coordinates<const NM: usize> {
-    pub base: Vector6<f64>,
-    pub arm: SVector<f64, NM>,
-}
-
-impl<const NM: usize> Coordinates<NM> {
-    /// Total number of generalized coordinates, `6 + NM`.
-    pub const LEN: usize = N_B + NM;
-
-    pub fn zeros() -> Self {
-        Coordinates { base: Vector6::zeros(), arm: SVector::zeros() }
-    }
-
-    /// Reads `6 + NM` numbers, base first. Panics on a wrong length: callers check sizes.
-    pub fn from_slice(values: &[f64]) -> Self {
-        Coordinates { base: Vector6::from_column_slice(&values[..N_B]), arm: SVector::from_column_slice(&values[N_B..N_B + NM]) }
-    }
-
-    /// Writes `6 + NM` numbers, base first.
-    pub fn write_to(&self, out: &mut [f64]) {
-        out[..N_B].copy_from_slice(self.base.as_slice());
-        out[N_B..N_B + NM].copy_from_slice(self.arm.as_slice());
-    }
-
-    pub fn is_finite(&self) -> bool {
-        self.base.iter().chain(self.arm.iter()).all(|v| v.is_finite())
-    }
-
-    /// `self + k * other`, the building block of the integrators.
-    #[inline]
-    pub fn add_scaled(&self, k: f64, other: &Self) -> Self {
-        Coordinates { base: self.base + other.base * k, arm: self.arm + other.arm * k }
-    }
-
-    pub fn dot(&self, other: &Self) -> f64 {
-        self.base.dot(&other.base) + self.arm.dot(&other.arm)
-    }
-
-    /// Entry `i` of the whole vector (base first).
-    #[inline]
-    pub fn get(&self, i: usize) -> f64 {
-        if i < N_B {
-            self.base[i]
-        } else {
-            self.arm[i - N_B]
-        }
-    }
-
-    /// The `i`-th unit vector.
-    pub fn unit(i: usize) -> Self {
-        let mut c = Self::zeros();
-        if i < N_B {
-            c.base[i] = 1.0;
-        } else {
-            c.arm[i - N_B] = 1.0;
-        }
-        c
-    }
-}
-
-/// Position and velocity of the whole system.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct State<const NM: usize> {
-    pub q: Coordinates<NM>,
-    pub qd: Coordinates<NM>,
-}
-
-impl<const NM: usize> State<NM> {
-    /// At rest, with the given base deflection and arm angles.
-    pub fn at_rest(base: Vector6<f64>, arm: SVector<f64, NM>) -> Self {
-        State { q: Coordinates { base, arm }, qd: Coordinates::zeros() }
-    }
-
-    pub fn is_finite(&self) -> bool {
-        self.q.is_finite() && self.qd.is_finite()
-    }
-}
+/// Generalized coordinates of the spatial system: base `(x, y, z, rx, ry, rz)`, then the arm.
+pub type Coordinates<const NM: usize> = super::Coordinates<N_B, NM>;
+/// Position and velocity of the spatial system.
+pub type State<const NM: usize> = super::State<N_B, NM>;
+/// The spatial model's workspace: its [`Kinematics`] and the terms.
+pub type Data<const NT: usize, const NM: usize> = super::Data<Kinematics<NM>, N_B, NT, NM>;
+/// The spatial mass matrix factored for several solves.
+pub type MassMatrixFactor<const NM: usize> = super::LdlFactor<N_B, NM>;
 
 /// One value per joint of the whole chain: the six base joints, then the arm's.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -343,7 +277,7 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
             return Err(Error::NonFinite { name: "mass matrix at q = 0".into() });
         }
         let singular = |detail: String| Error::InvalidParameter { name: "joints".into(), reason: format!("the mass matrix at q = 0 is {detail}: a joint moves no mass, two joints move alike, or masses and inertias are too far apart") };
-        let factor = MassMatrixFactor::new(&data).map_err(|_| singular("not positive definite".into()))?;
+        let factor = MassMatrixFactor::<NM>::factor(&data).map_err(|_| singular("not positive definite".into()))?;
         let largest = data.h_b.diagonal().iter().chain(data.h_m.diagonal().iter()).fold(0.0_f64, |a, v| a.max(*v));
         let smallest_pivot = factor.smallest_pivot();
         if smallest_pivot.is_nan() || smallest_pivot < Self::MIN_RELATIVE_PIVOT * largest {
@@ -483,86 +417,6 @@ impl<const NM: usize> Kinematics<NM> {
 impl<const NM: usize> Default for Kinematics<NM> {
     fn default() -> Self {
         Self::new()
-    }
-}
-
-/// Workspace filled by the algorithms below. Fields are valid after the call that names
-/// them; reading one before is reading stale numbers (see [`compute_all_terms`]).
-#[derive(Debug, Clone)]
-pub struct Data<const NT: usize, const NM: usize> {
-    /// Task rows of the tip's world position.
-    pub tip: SVector<f64, NT>,
-    /// Task rows of the tip velocity, `J qd`.
-    pub tip_velocity: SVector<f64, NT>,
-    /// Mass matrix blocks: `H = [[H_b, H_bm], [H_bm^T, H_m]]`.
-    pub h_b: Matrix6<f64>,
-    pub h_bm: SMatrix<f64, 6, NM>,
-    pub h_m: SMatrix<f64, NM, NM>,
-    /// Velocity terms `C = [C_b; C_m]` (Coriolis and centrifugal; no springs, no gravity).
-    pub c_b: Vector6<f64>,
-    pub c_m: SVector<f64, NM>,
-    /// Task Jacobian `J = [J_b J_m]`.
-    pub j_b: SMatrix<f64, NT, 6>,
-    pub j_m: SMatrix<f64, NT, NM>,
-    /// `Jdot qd`, the tip's classical acceleration at `qdd = 0` (task rows).
-    pub jdot_qd: SVector<f64, NT>,
-    pub kinematics: Kinematics<NM>,
-}
-
-impl<const NT: usize, const NM: usize> Default for Data<NT, NM> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<const NT: usize, const NM: usize> Data<NT, NM> {
-    pub fn new() -> Self {
-        Data {
-            tip: SVector::zeros(),
-            tip_velocity: SVector::zeros(),
-            h_b: Matrix6::zeros(),
-            h_bm: SMatrix::zeros(),
-            h_m: SMatrix::zeros(),
-            c_b: Vector6::zeros(),
-            c_m: SVector::zeros(),
-            j_b: SMatrix::zeros(),
-            j_m: SMatrix::zeros(),
-            jdot_qd: SVector::zeros(),
-            kinematics: Kinematics::new(),
-        }
-    }
-
-    /// Entry `(r, c)` of the whole mass matrix.
-    #[inline]
-    pub fn mass_matrix_entry(&self, r: usize, c: usize) -> f64 {
-        match (r < N_B, c < N_B) {
-            (true, true) => self.h_b[(r, c)],
-            (true, false) => self.h_bm[(r, c - N_B)],
-            (false, true) => self.h_bm[(c, r - N_B)],
-            (false, false) => self.h_m[(r - N_B, c - N_B)],
-        }
-    }
-
-    /// The full `(6+NM) x (6+NM)` mass matrix written column-major into `out`.
-    pub fn write_mass_matrix(&self, out: &mut [f64]) {
-        let n = N_B + NM;
-        for c in 0..n {
-            for r in 0..n {
-                out[c * n + r] = self.mass_matrix_entry(r, c);
-            }
-        }
-    }
-
-    /// The full `NT x (6+NM)` task Jacobian written column-major into `out`.
-    pub fn write_jacobian(&self, out: &mut [f64]) {
-        for r in 0..NT {
-            for c in 0..N_B {
-                out[NT * c + r] = self.j_b[(r, c)];
-            }
-            for c in 0..NM {
-                out[NT * (N_B + c) + r] = self.j_m[(r, c)];
-            }
-        }
     }
 }
 
@@ -836,195 +690,132 @@ pub fn compute_all_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>
     task_terms_from_motion(model, data);
 }
 
-/// `H` factored by the Schur complement of `H_m`, for several solves at one configuration.
-/// With the arm first, `H = L D L^T` with `L = [[L_m, 0], [X, L_s]]` unit lower triangular:
-/// `L_m D_m L_m^T = H_m`, `X = Y D_m^-1` with `Y = H_bm L_m^-T`, and
-/// `L_s D_s L_s^T = H_b - Y D_m^-1 Y^T`, the Schur complement of `H_m`. Both factors are
-/// Cholesky factors of fixed size in their square-root-free form (`L sqrt(D)`), so nothing
-/// allocates and no pivot waits on a square root.
-#[derive(Debug, Clone)]
-pub struct MassMatrixFactor<const NM: usize> {
-    arm: Ldl<NM>,
-    /// `Y = H_bm L_m^-T`.
-    y: SMatrix<f64, 6, NM>,
-    base: Ldl<6>,
-}
+impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> {
+    type Kinematics = Kinematics<NM>;
+    type Mount = Ground;
+    type Params = SpatialSystemParams;
+    type TangentCache = tangent::TangentCache<NM>;
+    type MassFactor = MassMatrixFactor<NM>;
 
-/// `A = L D L^T` with `L` unit lower triangular (its strict lower triangle; the rest of the
-/// matrix holds stale numbers) and `D` diagonal, kept as its reciprocals.
-#[derive(Debug, Clone, Copy)]
-struct Ldl<const N: usize> {
-    l: SMatrix<f64, N, N>,
-    d: SVector<f64, N>,
-    inv_d: SVector<f64, N>,
-}
-
-impl<const N: usize> Ldl<N> {
-    /// Factors the symmetric matrix `a` (read from its lower triangle); `None` if a pivot
-    /// is not positive (not positive definite, or NaN).
-    #[inline(always)]
-    fn new(mut a: SMatrix<f64, N, N>) -> Option<Self> {
-        let mut d = SVector::<f64, N>::zeros();
-        let mut inv_d = SVector::<f64, N>::zeros();
-        let mut w = SVector::<f64, N>::zeros();
-        for j in 0..N {
-            // w_k = L_jk D_k.
-            let mut pivot = a[(j, j)];
-            for k in 0..j {
-                w[k] = a[(j, k)] * d[k];
-                pivot -= a[(j, k)] * w[k];
-            }
-            if pivot.is_nan() || pivot <= 0.0 {
-                return None;
-            }
-            d[j] = pivot;
-            let inv = 1.0 / pivot;
-            inv_d[j] = inv;
-            for i in j + 1..N {
-                let mut v = a[(i, j)];
-                for k in 0..j {
-                    v -= a[(i, k)] * w[k];
-                }
-                a[(i, j)] = v * inv;
-            }
-        }
-        Some(Ldl { l: a, d, inv_d })
+    fn from_params(params: &SpatialSystemParams) -> Result<Self> {
+        Model::new(params)
     }
 
-    /// `L^-1 b`.
-    #[inline(always)]
-    fn forward(&self, b: &mut SVector<f64, N>) {
-        for i in 1..N {
-            let mut v = b[i];
-            for k in 0..i {
-                v -= self.l[(i, k)] * b[k];
-            }
-            b[i] = v;
-        }
+    fn params(&self) -> SpatialSystemParams {
+        Model::params(self)
     }
 
-    /// `L^-T b`.
-    #[inline(always)]
-    fn backward(&self, b: &mut SVector<f64, N>) {
-        for i in (0..N.saturating_sub(1)).rev() {
-            let mut v = b[i];
-            for k in i + 1..N {
-                v -= self.l[(k, i)] * b[k];
-            }
-            b[i] = v;
-        }
+    fn base_axes() -> [BaseAxis; N_B] {
+        // Generalized forces on the chain's coordinates: forces along x, y, z and the
+        // moments about the RX, RY, RZ joints' axes.
+        [
+            BaseAxis { name: "x", rotation: false, reaction: "F_ext_x_N" },
+            BaseAxis { name: "y", rotation: false, reaction: "F_ext_y_N" },
+            BaseAxis { name: "z", rotation: false, reaction: "F_ext_z_N" },
+            BaseAxis { name: "rx", rotation: true, reaction: "M_ext_rx_Nm" },
+            BaseAxis { name: "ry", rotation: true, reaction: "M_ext_ry_Nm" },
+            BaseAxis { name: "rz", rotation: true, reaction: "M_ext_rz_Nm" },
+        ]
     }
 
-    /// `A^-1 b`.
-    #[inline(always)]
-    fn solve(&self, b: &mut SVector<f64, N>) {
-        self.forward(b);
-        b.component_mul_assign(&self.inv_d);
-        self.backward(b);
-    }
-}
-
-impl<const NM: usize> MassMatrixFactor<NM> {
-    /// Factors the blocks in `data`; refuses a mass matrix that is not positive definite.
-    #[inline(always)]
-    pub fn new<const NT: usize>(data: &Data<NT, NM>) -> Result<Self> {
-        let arm = Ldl::new(data.h_m).ok_or_else(|| Error::NotPositiveDefinite { what: "arm mass matrix H_m".into() })?;
-        // Y L_m^T = H_bm, one column of Y at a time, all six rows together.
-        let mut y = data.h_bm;
-        for i in 1..NM {
-            let mut column = y.column(i).into_owned();
-            for k in 0..i {
-                column -= y.column(k) * arm.l[(i, k)];
-            }
-            y.set_column(i, &column);
-        }
-        // H_b - Y D_m^-1 Y^T, lower triangle only (the factorisation reads no more).
-        let mut schur = data.h_b;
-        for c in 0..6 {
-            let mut yc = SVector::<f64, NM>::zeros();
-            for k in 0..NM {
-                yc[k] = y[(c, k)] * arm.inv_d[k];
-            }
-            for r in c..6 {
-                let mut v = schur[(r, c)];
-                for k in 0..NM {
-                    v -= y[(r, k)] * yc[k];
-                }
-                schur[(r, c)] = v;
-            }
-        }
-        let base = Ldl::new(schur).ok_or_else(|| Error::NotPositiveDefinite { what: "base Schur complement of H".into() })?;
-        Ok(MassMatrixFactor { arm, y, base })
+    fn task_axes(&self) -> [&'static str; NT] {
+        self.task_rows.map(|r| ["x", "y", "z"][r])
     }
 
-    /// `H^-1 rhs`.
-    #[inline(always)]
-    pub fn solve(&self, rhs: &Coordinates<NM>) -> Coordinates<NM> {
-        // Forward with [[L_m, 0], [X, L_s]], X = Y D_m^-1; scale by D^-1; back with the transpose.
-        let mut u_m = rhs.arm;
-        self.arm.forward(&mut u_m);
-        let v_m = u_m.component_mul(&self.arm.inv_d);
-        let mut x_b = rhs.base - self.y * v_m;
-        self.base.solve(&mut x_b);
-        let mut x_m = (u_m - self.y.tr_mul(&x_b)).component_mul(&self.arm.inv_d);
-        self.arm.backward(&mut x_m);
-        Coordinates { base: x_b, arm: x_m }
+    #[inline]
+    fn compute_kinematics(&self, data: &mut Data<NT, NM>, q: &Coordinates<NM>) {
+        compute_kinematics(self, data, q)
     }
 
-    /// The smallest pivot `D_kk` of the factorisation (`L_kk^2` of the Cholesky factor).
-    pub fn smallest_pivot(&self) -> f64 {
-        self.arm.d.min().min(self.base.d.min())
+    #[inline]
+    fn compute_mass_matrix(&self, data: &mut Data<NT, NM>) {
+        compute_mass_matrix(self, data)
+    }
+
+    #[inline]
+    fn compute_velocity_terms(&self, data: &mut Data<NT, NM>, qd: &Coordinates<NM>) {
+        compute_velocity_terms(self, data, qd)
+    }
+
+    #[inline]
+    fn compute_task_terms(&self, data: &mut Data<NT, NM>, qd: &Coordinates<NM>) {
+        compute_task_terms(self, data, qd)
+    }
+
+    #[inline]
+    fn compute_dynamics_terms(&self, data: &mut Data<NT, NM>, state: &State<NM>) {
+        compute_dynamics_terms(self, data, state)
+    }
+
+    #[inline]
+    fn compute_all_terms(&self, data: &mut Data<NT, NM>, state: &State<NM>) {
+        compute_all_terms(self, data, state)
+    }
+
+    fn tangent_cache(&self, data: &Data<NT, NM>) -> tangent::TangentCache<NM> {
+        tangent::TangentCache::new(self, data)
+    }
+
+    fn terms_tangent(&self, data: &Data<NT, NM>, cache: &tangent::TangentCache<NM>, qd: &Coordinates<NM>, dq: &Coordinates<NM>, dqd: &Coordinates<NM>) -> TermsTangent<N_B, NT, NM> {
+        tangent::terms_tangent(self, data, cache, qd, dq, dqd)
+    }
+
+    fn coordinate_tangent(&self, data: &Data<NT, NM>, cache: &tangent::TangentCache<NM>, _qd: &Coordinates<NM>, j: usize) -> TermsTangent<N_B, NT, NM> {
+        tangent::coordinate_tangent(self, data, cache, j)
+    }
+
+    fn rate_tangent(&self, data: &Data<NT, NM>, cache: &tangent::TangentCache<NM>, _qd: &Coordinates<NM>, j: usize) -> TermsTangent<N_B, NT, NM> {
+        tangent::rate_tangent(self, data, cache, j)
+    }
+
+    fn stiffness_matrix(&self) -> Matrix6<f64> {
+        self.stiffness
+    }
+
+    fn damping_matrix(&self) -> Matrix6<f64> {
+        self.damping
+    }
+
+    fn stiffness_is_positive_definite(&self) -> bool {
+        self.stiffness.cholesky().is_some()
+    }
+
+    fn springs_in_inertial_axes(&self, _mount: &Ground) -> (Matrix6<f64>, Matrix6<f64>) {
+        (self.stiffness, self.damping)
+    }
+
+    #[inline]
+    fn base_spring_force(&self, state: &State<NM>, _mount: &Ground) -> Vector6<f64> {
+        Model::base_spring_force(self, state)
+    }
+
+    #[inline]
+    fn spring_energy(&self, state: &State<NM>, _mount: &Ground) -> f64 {
+        Model::spring_energy(self, &state.q.base)
+    }
+
+    fn mount_reaction(&self, state: &State<NM>, _mount: &Ground) -> Vector6<f64> {
+        Model::base_spring_force(self, state)
+    }
+
+    #[inline]
+    fn deflection_size(deflection: &Vector6<f64>) -> (f64, f64) {
+        (deflection.fixed_rows::<3>(0).norm(), deflection.fixed_rows::<3>(3).norm())
+    }
+
+    fn workspace(&self) -> Workspace<NT> {
+        let shoulder = shoulder(self);
+        // A projection onto fewer rows keeps the outer bound but loses the inner one.
+        let inner_reach = if NT == 3 { arm_inner_reach(self) } else { 0.0 };
+        Workspace { shoulder: SVector::from_fn(|r, _| shoulder[self.task_rows[r]]), reach: arm_reach(self), inner_reach }
     }
 }
 
-/// Solves `H qdd = rhs` with the blocks in `data`.
-pub fn solve_mass_matrix<const NT: usize, const NM: usize>(data: &Data<NT, NM>, rhs: &Coordinates<NM>) -> Result<Coordinates<NM>> {
-    Ok(MassMatrixFactor::new(data)?.solve(rhs))
-}
-
-/// Joint accelerations of the plant: `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C`.
-/// `f_base` is a generalized force on `q_b`. Fills `data` with kinematics, `H` and `C`
-/// (not `J`).
-pub fn forward_dynamics<const NT: usize, const NM: usize>(
-    model: &Model<NT, NM>,
-    data: &mut Data<NT, NM>,
-    state: &State<NM>,
-    tau: &SVector<f64, NM>,
-    f_base: &Vector6<f64>,
-) -> Result<Coordinates<NM>> {
-    // A NaN here would otherwise surface as a misleading "not positive definite".
-    if !(state.is_finite() && tau.iter().chain(f_base.iter()).all(|v| v.is_finite())) {
-        return Err(Error::NonFinite { name: "plant state or input".into() });
-    }
-    compute_dynamics_terms(model, data, state);
-    accelerations_from_terms(model, data, state, tau, f_base)
-}
-
-/// The second half of [`forward_dynamics`]: `data` must already hold `H` and `C` at
-/// `state` (e.g. after the controller's [`compute_all_terms`]).
-pub fn accelerations_from_terms<const NT: usize, const NM: usize>(
-    model: &Model<NT, NM>,
-    data: &Data<NT, NM>,
-    state: &State<NM>,
-    tau: &SVector<f64, NM>,
-    f_base: &Vector6<f64>,
-) -> Result<Coordinates<NM>> {
-    let rhs = Coordinates { base: f_base - model.base_spring_force(state) - data.c_b, arm: tau - data.c_m };
-    solve_mass_matrix(data, &rhs)
-}
-
-/// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b`, with `H_b` from `data`.
-pub fn base_energy<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &Data<NT, NM>, state: &State<NM>) -> f64 {
-    let rate = &state.qd.base;
-    0.5 * rate.dot(&(data.h_b * rate)) + model.spring_energy(&state.q.base)
-}
-
-/// Kinetic energy `1/2 qd^T H qd`, with `H` from `data`.
-pub fn kinetic_energy<const NT: usize, const NM: usize>(data: &Data<NT, NM>, qd: &Coordinates<NM>) -> f64 {
-    0.5 * (qd.base.dot(&(data.h_b * qd.base)) + 2.0 * qd.base.dot(&(data.h_bm * qd.arm)) + qd.arm.dot(&(data.h_m * qd.arm)))
-}
-
-/// Kinetic plus spring energy of the whole system.
-pub fn total_energy<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &Data<NT, NM>, state: &State<NM>) -> f64 {
-    kinetic_energy(data, &state.qd) + model.spring_energy(&state.q.base)
+/// A lower bound of the tip's distance from joint 1's origin: the chain of joint origins
+/// (and the tip) has fixed segment lengths, so the tip is no closer than the longest segment
+/// less all the others.
+pub fn arm_inner_reach<const NT: usize, const NM: usize>(model: &Model<NT, NM>) -> f64 {
+    let segments = model.joints.iter().skip(1).map(|j| j.xyz.norm()).chain(std::iter::once(model.tip_offset.norm()));
+    let (longest, total) = segments.fold((0.0_f64, 0.0), |(l, t), s| (l.max(s), t + s));
+    (2.0 * longest - total).max(0.0)
 }

@@ -22,41 +22,21 @@
 //!   - along `dqd = e_k` the same sums with `(2 sdot_k, s_k)` in place of `(beta, sigma)`
 //!     give `dC_i = s_i . T_max(i,k)`.
 
-use nalgebra::{Matrix6, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{SVector, Vector3};
 
 use super::{Chain, Coordinates, Data, Model, SpatialInertia, SpatialVector, N_B};
 
-/// The derivative of each term of [`Data`] along one direction of the state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TermsTangent<const NT: usize, const NM: usize> {
-    pub tip: SVector<f64, NT>,
-    pub tip_velocity: SVector<f64, NT>,
-    pub h_b: Matrix6<f64>,
-    pub h_bm: SMatrix<f64, 6, NM>,
-    pub h_m: SMatrix<f64, NM, NM>,
-    pub c_b: Vector6<f64>,
-    pub c_m: SVector<f64, NM>,
-    pub j_b: SMatrix<f64, NT, 6>,
-    pub j_m: SMatrix<f64, NT, NM>,
-    pub jdot_qd: SVector<f64, NT>,
+/// The derivative of each term of the spatial [`Data`] along one direction of the state.
+pub type TermsTangent<const NT: usize, const NM: usize> = crate::multibody::TermsTangent<N_B, NT, NM>;
+
+/// Filling a tangent entry by entry, by chain index (the six base joints first).
+trait SetEntries<const NT: usize> {
+    fn set_h(&mut self, i: usize, j: usize, v: f64);
+    fn set_c(&mut self, i: usize, v: f64);
+    fn set_j(&mut self, rows: &[usize; NT], j: usize, col: &Vector3<f64>);
 }
 
-impl<const NT: usize, const NM: usize> TermsTangent<NT, NM> {
-    pub fn zeros() -> Self {
-        TermsTangent {
-            tip: SVector::zeros(),
-            tip_velocity: SVector::zeros(),
-            h_b: Matrix6::zeros(),
-            h_bm: SMatrix::zeros(),
-            h_m: SMatrix::zeros(),
-            c_b: Vector6::zeros(),
-            c_m: SVector::zeros(),
-            j_b: SMatrix::zeros(),
-            j_m: SMatrix::zeros(),
-            jdot_qd: SVector::zeros(),
-        }
-    }
-
+impl<const NT: usize, const NM: usize> SetEntries<NT> for TermsTangent<NT, NM> {
     /// Sets `dH_ij` and `dH_ji` (chain indices, `i <= j`).
     #[inline(always)]
     fn set_h(&mut self, i: usize, j: usize, v: f64) {

@@ -10,6 +10,7 @@
 use nalgebra::{Matrix3, Matrix6, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::{FigureEightParams, GainParams, ModelKind, RunParams, SystemDescription};
 use crate::error::{g, Error, Result};
 use crate::limits::{self, Range};
 
@@ -323,9 +324,13 @@ impl SpatialSystemParams {
         full_or_diagonal(&self.base_damping_matrix, &self.base_damping)
     }
 
-    /// Parses JSON (unknown fields refused) and validates it.
+    /// Parses JSON as [`super::RunParams::from_json_over`] does (unknown fields refused,
+    /// missing ones spatial7's) and validates it.
     pub fn from_json(text: &str) -> Result<Self> {
-        let params: SpatialSystemParams = serde_json::from_str(text)?;
+        let mut template = SpatialSystemParams::default();
+        template.base_stiffness_matrix = Some([[0.0; 6]; 6]);
+        template.base_damping_matrix = Some([[0.0; 6]; 6]);
+        let params: SpatialSystemParams = super::parse_json_over(text, &template, &SpatialSystemParams::default())?;
         params.validate()?;
         Ok(params)
     }
@@ -337,3 +342,49 @@ fn full_or_diagonal(full: &Option<[[f64; 6]; 6]>, diagonal: &[f64; 6]) -> Matrix
         None => Matrix6::from_diagonal(&nalgebra::Vector6::from(*diagonal)),
     }
 }
+
+impl SystemDescription for SpatialSystemParams {
+    const MODEL: ModelKind = ModelKind::Spatial;
+    const BASE_COORDINATES: usize = 6;
+
+    fn validate(&self) -> Result<()> {
+        SpatialSystemParams::validate(self)
+    }
+
+    fn arm_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    fn task_rows(&self) -> usize {
+        self.task_len()
+    }
+
+    fn joints_key() -> &'static str {
+        "joints"
+    }
+
+    fn scenario() -> RunParams<SpatialSystemParams> {
+        spatial7_run()
+    }
+}
+
+/// spatial7's run (SCENARIO-3D): the arm at its start posture, `K_p = 200`, `K_d = 14.14`,
+/// `D_mc` the paper's per joint group, BEDP's 6-axis `G`, `W = 1e-3`, and the half-size
+/// figure-eight in the plane through the start point turned 30 deg about x.
+pub fn spatial7_run() -> RunParams<SpatialSystemParams> {
+    let gains = GainParams { joint_damping: vec![195.0, 195.0, 130.0, 130.0, 130.0, 104.0, 104.0], energy_gain: SPATIAL_ENERGY_GAIN.to_vec(), ..GainParams::default() };
+    let trajectory = FigureEightParams { amplitude_x: 0.15, amplitude_y: 0.4, period: 40.0, tilt: 30f64.to_radians() };
+    RunParams::with_system(spatial7(), SPATIAL7_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, trajectory)
+}
+
+/// planar6's run (SCENARIO-3D): the planar scenario's arm, angles, `D_mc` and figure-eight
+/// on the 6-DoF base with its `K_b`, `G` and `W`.
+pub fn planar6_run() -> RunParams<SpatialSystemParams> {
+    let gains = GainParams { energy_gain: SPATIAL_ENERGY_GAIN.to_vec(), ..GainParams::default() };
+    RunParams::with_system(planar6(), PLANAR6_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, FigureEightParams::default())
+}
+
+/// BEDP's `G` on the 6-DoF base: N s/m (x, y, z), N m s/rad (rx, ry, rz). The in-plane
+/// entries are the paper's; g_z the smaller translational one, g_rx large enough to damp the
+/// base's roll (SCENARIO-3D).
+pub const SPATIAL_ENERGY_GAIN: [f64; 6] = [1500.0, 1000.0, 1000.0, 1500.0, 500.0, 500.0];
