@@ -65,3 +65,29 @@ macro_rules! with_arm_links {
         }
     };
 }
+
+/// Runs `$body` with the type `$model` set to the spatial model of the run-time task rows
+/// `$nt` (2 or 3) and arm joints `$nm` (`$nt..=7`), or returns an error for other sizes:
+/// the one place where a spatial parameter file's sizes become a type. `$body` must
+/// evaluate to a `fbrms::Result`.
+#[macro_export]
+macro_rules! with_spatial_model {
+    ($nt:expr, $nm:expr, $model:ident => $body:expr) => {
+        $crate::with_spatial_model!(@sizes ($nt, $nm), $model, $body,
+            (2, 2), (2, 3), (2, 4), (2, 5), (2, 6), (2, 7),
+            (3, 3), (3, 4), (3, 5), (3, 6), (3, 7))
+    };
+    (@sizes $sizes:expr, $model:ident, $body:expr, $(($t:literal, $m:literal)),*) => {
+        match $sizes {
+            $(($t, $m) => {
+                #[allow(dead_code)]
+                type $model = $crate::multibody::spatial::Model<$t, $m>;
+                $body
+            })*
+            (nt, nm) => Err($crate::Error::InvalidParameter {
+                name: "joints".into(),
+                reason: format!("spatial arms of {} joints tracking {} rows are not supported (2 or 3 rows, as many joints as rows up to {})", nm, nt, $crate::MAX_SPATIAL_JOINTS),
+            }),
+        }
+    };
+}

@@ -374,7 +374,13 @@ impl SystemDescription for SpatialSystemParams {
 pub fn spatial7_run() -> RunParams<SpatialSystemParams> {
     let gains = GainParams { joint_damping: vec![195.0, 195.0, 130.0, 130.0, 130.0, 104.0, 104.0], energy_gain: SPATIAL_ENERGY_GAIN.to_vec(), ..GainParams::default() };
     let trajectory = FigureEightParams { amplitude_x: 0.15, amplitude_y: 0.4, period: 40.0, tilt: 30f64.to_radians() };
-    RunParams::with_system(spatial7(), SPATIAL7_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, trajectory)
+    let mut run = RunParams::with_system(spatial7(), SPATIAL7_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, trajectory);
+    // The health of H_bm S relative to ||H_bm||_F: the 6 x 7 H_bm's Frobenius norm stands
+    // farther above its 4th singular value than the planar 3 x 3's above its 1st, so the
+    // floor is the planar one's tenth. Along the five laws' runs the figure stays above
+    // 1.5e-3 (the scenario's "4th singular value above 2e-2 of the largest").
+    run.relative_health_floor = 5e-4;
+    run
 }
 
 /// planar6's run (SCENARIO-3D): the planar scenario's arm, angles, `D_mc` and figure-eight
