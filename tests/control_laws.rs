@@ -109,6 +109,9 @@ fn reaction_pseudo_inverse_cuts_the_rank_and_reports_health() {
         let rank_one = dm(&a).transpose() / (sorted[0] * sorted[0]);
         let err = common::rel_diff(&dm(&r.pinv), &rank_one);
         assert!(err < 1e-8, "rank-cut pseudo-inverse differs from the SVD one by {err:e}; sv {sorted:?}");
+        // The health-only path (laws that do not invert) reports the same figures, bit for bit.
+        let h = ReactionPseudoInverse::health_only(&a, reaction_rank(3, 2, 3), 0.0);
+        assert_eq!((h.health.to_bits(), h.largest.to_bits(), h.kept), (r.health.to_bits(), r.largest.to_bits(), r.kept));
     }
 }
 

@@ -47,6 +47,8 @@ fn the_cutoff_keeps_the_strong_directions_as_an_exact_pseudo_inverse_of_them() {
     for (cutoff, kept) in [(0.05, 2), (0.2, 1)] {
         let t = ReactionPseudoInverse::truncated(&a, reaction_rank(3, 2, 4), cutoff);
         assert_eq!(t.kept, kept, "cutoff {cutoff}");
+        let h = ReactionPseudoInverse::health_only(&a, reaction_rank(3, 2, 4), cutoff);
+        assert_eq!((h.health.to_bits(), h.largest.to_bits(), h.kept), (t.health.to_bits(), t.largest.to_bits(), t.kept), "cutoff {cutoff}");
         let expected = if kept == 2 { expected_exact } else { v.column(0) * u.column(0).transpose() / 10.0 };
         assert!((t.pinv - expected).norm() < 1e-12, "cutoff {cutoff}");
     }

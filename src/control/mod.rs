@@ -186,6 +186,11 @@ impl<const NB: usize, const NT: usize, const NM: usize> LawState<NB, NT, NM> {
         })
     }
 
+    /// Whether the law answers with a base reaction (and so needs `[H_bm S]^+`).
+    fn acts_through_reaction(&self) -> bool {
+        matches!(self, LawState::Mbdf | LawState::Bedp(_) | LawState::Lqr(_))
+    }
+
     fn act<M: Multibody<NB, NT, NM>>(&mut self, e: &Evaluation<M, NB, NT, NM>) -> Result<Action<NB, NM>> {
         Ok(match self {
             LawState::None => Action::Nothing,
@@ -317,7 +322,10 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         let g = &self.gains;
         let (xdd_r, arm, a) = task_step(data, reference, g, self.config.kinematic_floor, time)?;
         let s = &arm.projector;
-        let reaction = ReactionPseudoInverse::truncated(&(data.h_bm * s), reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
+        // The laws that shape the reaction invert H_bm S; the others only report its health.
+        let h_bm_s = data.h_bm * s;
+        let (rank, cutoff) = (reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
+        let reaction = if self.state.acts_through_reaction() { ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff) } else { ReactionPseudoInverse::health_only(&h_bm_s, rank, cutoff) };
         let h_bm_norm = data.h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;

@@ -103,25 +103,55 @@ impl<const NB: usize, const NM: usize> ReactionPseudoInverse<NB, NM> {
         }
         let gram: SMatrix<f64, NB, NB> = a * a.transpose();
         let (eigenvalues, eigenvectors) = symmetric_eigen(&gram);
-        let mut order: [usize; NB] = std::array::from_fn(|i| i);
-        order.sort_by(|&i, &j| eigenvalues[j].total_cmp(&eigenvalues[i]));
-        let largest_eigenvalue = eigenvalues[order[0]];
-        let threshold = relative_cutoff * relative_cutoff * largest_eigenvalue;
+        let kept = Kept::new(&eigenvalues, rank, relative_cutoff);
         let mut core = SMatrix::<f64, NB, NB>::zeros();
-        let mut kept = 0;
-        for (n, &i) in order.iter().take(rank).enumerate() {
+        for &i in kept.order.iter().take(kept.count) {
             let lambda = eigenvalues[i];
-            if n > 0 && lambda < threshold {
-                break;
-            }
             if lambda > 0.0 {
                 let u = eigenvectors.column(i);
                 core += u * u.transpose() / lambda;
             }
-            kept += 1;
         }
-        let health = eigenvalues[order[kept - 1]].max(0.0).sqrt();
-        let largest = largest_eigenvalue.max(0.0).sqrt();
-        ReactionPseudoInverse { pinv: a.transpose() * core, health, largest, kept }
+        ReactionPseudoInverse { pinv: a.transpose() * core, health: kept.health, largest: kept.largest, kept: kept.count }
+    }
+
+    /// The health figures of [`ReactionPseudoInverse::truncated`] alone (`pinv` left zero),
+    /// from the eigenvalues without the eigenvectors: for the laws that do not act through
+    /// the base reaction, which report the health but never invert. The same figures, bit
+    /// for bit (nalgebra's eigenvalue iteration does not depend on the vectors it may keep).
+    pub fn health_only(a: &SMatrix<f64, NB, NM>, rank: usize, relative_cutoff: f64) -> Self {
+        if rank == 0 {
+            return ReactionPseudoInverse { pinv: SMatrix::zeros(), health: 0.0, largest: 0.0, kept: 0 };
+        }
+        let gram: SMatrix<f64, NB, NB> = a * a.transpose();
+        let kept = Kept::new(&symmetric_eigenvalues(&gram), rank, relative_cutoff);
+        ReactionPseudoInverse { pinv: SMatrix::zeros(), health: kept.health, largest: kept.largest, kept: kept.count }
+    }
+}
+
+/// Which eigenvalues of `A A^T` the truncation keeps: the `rank` largest, less those below
+/// `cutoff^2` of the largest (but the largest itself).
+struct Kept<const NB: usize> {
+    /// Indices by decreasing eigenvalue.
+    order: [usize; NB],
+    count: usize,
+    health: f64,
+    largest: f64,
+}
+
+impl<const NB: usize> Kept<NB> {
+    fn new(eigenvalues: &nalgebra::SVector<f64, NB>, rank: usize, relative_cutoff: f64) -> Self {
+        let mut order: [usize; NB] = std::array::from_fn(|i| i);
+        order.sort_by(|&i, &j| eigenvalues[j].total_cmp(&eigenvalues[i]));
+        let largest_eigenvalue = eigenvalues[order[0]];
+        let threshold = relative_cutoff * relative_cutoff * largest_eigenvalue;
+        let mut count = 0;
+        for (n, &i) in order.iter().take(rank).enumerate() {
+            if n > 0 && eigenvalues[i] < threshold {
+                break;
+            }
+            count += 1;
+        }
+        Kept { order, count, health: eigenvalues[order[count - 1]].max(0.0).sqrt(), largest: largest_eigenvalue.max(0.0).sqrt() }
     }
 }
