@@ -1,16 +1,23 @@
 //! Speed of the spatial model on spatial7 (13 coordinates): everything the controller needs
 //! (`compute_all_terms`), one forward-dynamics stage of the integrator
 //! (`compute_dynamics_terms` and the solve), and the tangents a linearisation asks for
-//! (all 2 x 13 unit directions, with their shared cache).
+//! (all 2 x 13 unit directions, with their shared cache); and the whole closed-loop step of
+//! the spatial7 tracking run (control and RK4) per law, beside the planar scenario's NONE
+//! step measured in the same process.
 //!
 //! ```text
 //! cargo bench --bench spatial
+//! cargo bench --bench spatial -- step/    # the closed-loop steps alone
 //! ```
 
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use fbrms::multibody::planar;
+use fbrms::params::spatial::spatial7_run;
+use fbrms::sim::scenario;
+use fbrms::{Law, RunParams};
 use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache};
 use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Ground, Model, State, N_B};
 use nalgebra::{SVector, Vector6};
@@ -69,9 +76,46 @@ fn spatial7(c: &mut Criterion) {
     group.finish();
 }
 
+/// Steps `count` times from a copy of `start`, restarting from it when the stretch is used
+/// up: the tracking phase from 5 s on, whole in every measurement.
+macro_rules! step_bench {
+    ($group:expr, $name:expr, $start:expr) => {{
+        let start = $start;
+        let mut sim = start.clone();
+        let limit = start.steps() + 30_000;
+        $group.bench_function($name, |b| {
+            b.iter(|| {
+                if sim.steps() >= limit {
+                    sim = start.clone();
+                }
+                sim.step().unwrap();
+            })
+        });
+    }};
+}
+
+/// The whole closed-loop step (control at the state, then RK4 with the torque held): the
+/// spatial7 tracking run per law, and the planar scenario's NONE step as the baseline in the
+/// same process.
+fn step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("step");
+    group.throughput(Throughput::Elements(1));
+    let planar_params = RunParams::default();
+    let mut planar_none = scenario::tracking::<planar::Model<3>, _, _, _>(&planar_params, Law::None, scenario::sim_config(&planar_params)).unwrap();
+    planar_none.run_until(5.0, |_| {}).unwrap();
+    step_bench!(group, "planar/none", planar_none);
+    let params = spatial7_run();
+    for law in [Law::None, Law::Mbdf, Law::Lqr, Law::Coupled] {
+        let mut sim = scenario::tracking::<Model<3, 7>, _, _, _>(&params, law, scenario::sim_config(&params)).unwrap();
+        sim.run_until(5.0, |_| {}).unwrap();
+        step_bench!(group, format!("spatial7/{}", law.name()), sim);
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
-    targets = spatial7
+    targets = spatial7, step
 }
 criterion_main!(benches);

@@ -10,6 +10,12 @@ fn main() {
         let t0 = Instant::now();
         if which == "spatial7" {
             let mut p = spatial7_run();
+            let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+            if let Some(v) = env("QPHI") { p.gains.coupled_posture_weight = v; }
+            if let Some(v) = env("QPHID") { p.gains.coupled_posture_rate_weight = v; }
+            if let Some(v) = env("RU") { p.gains.coupled_input_weight = v; }
+            if let Some(v) = env("FF") { p.gains.coupled_feedforward = v; }
+            if let Some(v) = env("REFRESH") { p.gains.coupled_refresh_period = v; }
             p.duration = std::env::var("DURATION").ok().and_then(|v| v.parse().ok()).unwrap_or(p.duration);
             p.relative_health_floor = std::env::var("FLOOR").ok().and_then(|v| v.parse().ok()).unwrap_or(p.relative_health_floor);
             let mut minh = f64::INFINITY;

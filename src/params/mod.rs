@@ -226,6 +226,9 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
     fn joints_key() -> &'static str;
     /// The reference scenario's run around such a system (the type's default run).
     fn scenario() -> RunParams<Self>;
+    /// The free-vibration case's start by default: 10 mm along every translation of the
+    /// base, 1 mrad about every rotation.
+    fn free_vibration_deflection() -> Vec<f64>;
 }
 
 /// Everything one closed-loop run needs; `fbrms simulate --params FILE` reads this.
@@ -243,6 +246,10 @@ pub struct RunParams<S = SystemParams> {
     /// Initial base deflection from the mount, one entry per base coordinate (planar
     /// `(x_b, y_b, th_b)`: m, m, rad; spatial `(x, y, z, rx, ry, rz)`).
     pub initial_base_deflection: Vec<f64>,
+    /// The free-vibration case's start: the base's deflection when it is released, one entry
+    /// per base coordinate (10 mm along every translation and 1 mrad about every rotation the
+    /// arm couples to).
+    pub free_vibration_deflection: Vec<f64>,
     pub trajectory: FigureEightParams,
     /// Simulated time, s.
     pub duration: f64,
@@ -293,6 +300,7 @@ impl<S: SystemDescription> RunParams<S> {
         RunParams {
             model: S::MODEL,
             initial_base_deflection: vec![0.0; S::BASE_COORDINATES],
+            free_vibration_deflection: S::free_vibration_deflection(),
             system,
             gains,
             initial_arm_angles,
@@ -340,11 +348,14 @@ impl<S: SystemDescription> RunParams<S> {
         if self.initial_arm_angles.len() != n {
             return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: n, got: self.initial_arm_angles.len() });
         }
-        if self.initial_base_deflection.len() != S::BASE_COORDINATES {
-            return Err(Error::WrongSize { name: "initial_base_deflection".into(), expected: S::BASE_COORDINATES, got: self.initial_base_deflection.len() });
+        for (name, deflection) in [("initial_base_deflection", &self.initial_base_deflection), ("free_vibration_deflection", &self.free_vibration_deflection)] {
+            if deflection.len() != S::BASE_COORDINATES {
+                return Err(Error::WrongSize { name: name.into(), expected: S::BASE_COORDINATES, got: deflection.len() });
+            }
+            check_all_finite(name, deflection)?;
+            check_all_in(name, deflection, limits::DEFLECTION)?;
         }
         check_all_finite("initial_arm_angles", &self.initial_arm_angles)?;
-        check_all_finite("initial_base_deflection", &self.initial_base_deflection)?;
         self.trajectory.validate()?;
         if self.system.task_rows() < 3 && self.trajectory.tilt != 0.0 {
             return Err(Error::InvalidParameter { name: "trajectory.tilt".into(), reason: format!("a {}-row task has no plane to tilt: must be 0, got {}", self.system.task_rows(), g(self.trajectory.tilt)) });
@@ -362,7 +373,6 @@ impl<S: SystemDescription> RunParams<S> {
             return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be in (0, duration], got {}", g(self.dt)) });
         }
         check_all_in("initial_arm_angles", &self.initial_arm_angles, limits::ANGLE)?;
-        check_all_in("initial_base_deflection", &self.initial_base_deflection, limits::DEFLECTION)?;
         limits::TIME.check("duration", self.duration)?;
         limits::TIME.check("dt", self.dt)?;
         limits::check_steps("duration", self.duration, self.dt).map(|_| ())

@@ -132,6 +132,10 @@ impl SystemDescription for SystemParams {
         "links"
     }
 
+    fn free_vibration_deflection() -> Vec<f64> {
+        vec![0.010, 0.010, 0.001]
+    }
+
     fn scenario() -> RunParams<SystemParams> {
         RunParams::with_system(SystemParams::default(), INITIAL_ARM_ANGLES_DEG.iter().map(|d| d.to_radians()).collect(), GainParams::default(), FigureEightParams::default())
     }

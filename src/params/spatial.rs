@@ -363,6 +363,10 @@ impl SystemDescription for SpatialSystemParams {
         "joints"
     }
 
+    fn free_vibration_deflection() -> Vec<f64> {
+        vec![0.010, 0.010, 0.010, 0.001, 0.001, 0.001]
+    }
+
     fn scenario() -> RunParams<SpatialSystemParams> {
         spatial7_run()
     }
@@ -372,7 +376,16 @@ impl SystemDescription for SpatialSystemParams {
 /// `D_mc` the paper's per joint group, BEDP's 6-axis `G`, `W = 1e-3`, and the half-size
 /// figure-eight in the plane through the start point turned 30 deg about x.
 pub fn spatial7_run() -> RunParams<SpatialSystemParams> {
-    let gains = GainParams { joint_damping: vec![195.0, 195.0, 130.0, 130.0, 130.0, 104.0, 104.0], energy_gain: SPATIAL_ENERGY_GAIN.to_vec(), ..GainParams::default() };
+    // COUPLED's posture anchor, firmer than the planar arm's 50 J/rad^2: the spatial arm's
+    // four null-space directions left loose put more energy into the base during the
+    // figure-eight than NONE does (4.45 against 4.18 J s over 0-40 s); anchored at 1000 the
+    // law stays below NONE through the task and takes the residual vibration out after it.
+    let gains = GainParams {
+        joint_damping: vec![195.0, 195.0, 130.0, 130.0, 130.0, 104.0, 104.0],
+        energy_gain: SPATIAL_ENERGY_GAIN.to_vec(),
+        coupled_posture_weight: 1000.0,
+        ..GainParams::default()
+    };
     let trajectory = FigureEightParams { amplitude_x: 0.15, amplitude_y: 0.4, period: 40.0, tilt: 30f64.to_radians() };
     let mut run = RunParams::with_system(spatial7(), SPATIAL7_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, trajectory);
     // The health of H_bm S relative to ||H_bm||_F: the 6 x 7 H_bm's Frobenius norm stands
@@ -384,10 +397,13 @@ pub fn spatial7_run() -> RunParams<SpatialSystemParams> {
 }
 
 /// planar6's run (SCENARIO-3D): the planar scenario's arm, angles, `D_mc` and figure-eight
-/// on the 6-DoF base with its `K_b`, `G` and `W`.
+/// on the 6-DoF base with its `K_b`, `G` and `W`. Its free vibration starts from the planar
+/// case's deflection (x, y, rz): the planar arm couples to no other coordinate, which stay 0.
 pub fn planar6_run() -> RunParams<SpatialSystemParams> {
     let gains = GainParams { energy_gain: SPATIAL_ENERGY_GAIN.to_vec(), ..GainParams::default() };
-    RunParams::with_system(planar6(), PLANAR6_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, FigureEightParams::default())
+    let mut run = RunParams::with_system(planar6(), PLANAR6_INITIAL_ARM_DEG.iter().map(|d| d.to_radians()).collect(), gains, FigureEightParams::default());
+    run.free_vibration_deflection = vec![0.010, 0.010, 0.0, 0.0, 0.0, 0.001];
+    run
 }
 
 /// BEDP's `G` on the 6-DoF base: N s/m (x, y, z), N m s/rad (rx, ry, rz). The in-plane

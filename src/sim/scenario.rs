@@ -15,11 +15,7 @@ use crate::sim::{check_reach, LoopParts, SimConfig, Simulation};
 /// Base deflection that starts the planar free-vibration case: 10 mm, 10 mm, 1 mrad.
 pub const FREE_VIBRATION_DEFLECTION: [f64; 3] = [0.010, 0.010, 0.001];
 
-/// The free-vibration case's start for model `M`: 10 mm along every translation, 1 mrad
-/// about every rotation of the base ([`FREE_VIBRATION_DEFLECTION`] in the plane).
-pub fn free_vibration_deflection<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>() -> [f64; NB] {
-    M::base_axes().map(|axis| if axis.rotation { 0.001 } else { 0.010 })
-}
+
 /// Length of the free-vibration case, s.
 pub const FREE_VIBRATION_DURATION: f64 = 60.0;
 
@@ -89,6 +85,29 @@ pub fn start_tip<S: SystemDescription, M: Multibody<NB, NT, NM>, const NB: usize
     Ok(tip_position(model, &initial_state::<S, M::Mount, NB, NM>(params, &[0.0; NB], &M::Mount::FIXED)?))
 }
 
+/// Refuses a start posture at which the arm is kinematically singular (as the controller's
+/// model sees it, the base undeflected), naming the parameter, before any other work: the
+/// run's first evaluation would stop there.
+pub fn check_start_posture<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, params: &RunParams<M::Params>, kinematic_floor: f64) -> Result<()>
+where
+    M::Params: SystemDescription,
+{
+    let start = initial_state::<M::Params, M::Mount, NB, NM>(params, &[0.0; NB], &M::Mount::FIXED)?;
+    let mut data = crate::multibody::DataOf::<M, NB, NT, NM>::new();
+    model.compute_kinematics(&mut data, &start.q);
+    model.compute_task_terms(&mut data, &start.qd);
+    let sigma_min = crate::linalg::redundancy::ArmPseudoInverse::new(&data.j_m, 0.0).map_or(0.0, |a| a.sigma_min);
+    // Written so that a NaN is refused too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(sigma_min > kinematic_floor) {
+        return Err(Error::InvalidParameter {
+            name: "initial_arm_angles".into(),
+            reason: format!("the start posture is kinematically singular: smallest singular value of J_m {} m, below kinematic_floor {} m", crate::error::g(sigma_min), crate::error::g(kinematic_floor)),
+        });
+    }
+    Ok(())
+}
+
 /// How [`closed_loop`] starts a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopStart<'a, Mt> {
@@ -114,6 +133,7 @@ where
     params.validate()?;
     let plant_model = M::from_params(&params.system)?;
     let controller_model = params.controller_system.as_ref().map(M::from_params).transpose()?;
+    check_start_posture(controller_model.as_ref().unwrap_or(&plant_model), params, config.controller.kinematic_floor)?;
     if let Some(until) = start.check_reach_until {
         // The controller aims the arm; its own idea of the arm's reach is the one that matters.
         check_reach(controller_model.as_ref().unwrap_or(&plant_model), &reference, start.start_time, until, config.dt, config.reach_margin)?;
@@ -160,15 +180,16 @@ where
     closed_loop(params, law, config, trajectory, start)
 }
 
-/// The free-vibration case: base deflected by [`FREE_VIBRATION_DEFLECTION`], tip held at its
-/// initial position for [`FREE_VIBRATION_DURATION`].
+/// The free-vibration case: base deflected by the run's `free_vibration_deflection`
+/// ([`FREE_VIBRATION_DEFLECTION`] for the planar scenario), tip held at its initial position
+/// for [`FREE_VIBRATION_DURATION`].
 pub fn free_vibration<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig) -> Result<Simulation<M, HoldPoint<NT>, NB, NT, NM>>
 where
     M::Params: SystemDescription,
 {
     params.validate()?;
     let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
-    let deflection = &free_vibration_deflection::<M, NB, NT, NM>()[..];
+    let deflection = &params.free_vibration_deflection[..];
     let hold = HoldPoint(tip_position(&model, &initial_state::<M::Params, M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
     let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
     let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };

@@ -19,7 +19,7 @@ use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::ResourceFile;
 use fbrms::fmi::variables::{Causality, VarType};
 use fbrms::multibody::planar::{Model, Mount};
-use fbrms::sim::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
+use fbrms::sim::scenario::{self, Case};
 use fbrms::RunParams;
 use serde_json::{json, Value};
 
@@ -100,11 +100,11 @@ fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>,
             Case::Tracking => ReferenceSource::FigureEight,
             Case::FreeVibration => {
                 // The case's own start: the base deflected, the tip held where it starts.
-                for (k, d) in FREE_VIBRATION_DEFLECTION.iter().enumerate() {
+                for (k, d) in params.free_vibration_deflection.iter().enumerate() {
                     reals.insert(fbrms::fmi::rows::indexed("q_b_start", k), *d);
                 }
                 let hold = fbrms::with_arm_links!(params.system.arm_links(), NM => {
-                    Model::<NM>::new(&params.system).and_then(|model| Ok(scenario::tip_position(&model, &scenario::initial_state::<_, Mount, 3, NM>(&params, &FREE_VIBRATION_DEFLECTION, &Mount::FIXED)?)))
+                    Model::<NM>::new(&params.system).and_then(|model| Ok(scenario::tip_position(&model, &scenario::initial_state::<_, Mount, 3, NM>(&params, &params.free_vibration_deflection, &Mount::FIXED)?)))
                 })
                 .map_err(|e| e.to_string())?;
                 inputs.insert("x_d".to_string(), hold.x);
