@@ -51,6 +51,26 @@ fn simulation_steps_allocate_nothing() {
 }
 
 #[test]
+fn spatial_simulation_steps_allocate_nothing() {
+    let params = fbrms::params::spatial::spatial7_run();
+    for law in Law::ALL {
+        let mut sim = scenario::tracking::<fbrms::multibody::spatial::Model<3, 7>, _, _, _>(&params, law, scenario::sim_config(&params)).unwrap();
+        // Past the first steps (the Riccati laws' first solves, the coupled law's first refreshes).
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+        let (n, result) = allocations_in(|| {
+            for _ in 0..500 {
+                sim.step()?;
+            }
+            Ok::<_, fbrms::Error>(sim.metrics().rms_error)
+        });
+        result.unwrap();
+        assert_eq!(n, 0, "{law}: {n} allocations in 500 spatial steps");
+    }
+}
+
+#[test]
 fn control_and_plant_evaluations_allocate_nothing() {
     let model = Model::<3>::new(&SystemParams::default()).unwrap();
     let state = State {
