@@ -547,3 +547,178 @@ fn check_shape(template: &Value, given: &Value, path: &mut String) -> Result<()>
         _ => Ok(()),
     }
 }
+
+/// The scenarios whose values a parameter file's missing fields take (`fbrms --scenario`,
+/// a sweep SPEC's `scenario`): the paper's planar case and the two of SCENARIO-3D.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scenario {
+    /// The paper's planar 3-link arm on a 3-DoF base ([`RunParams::default`]).
+    Planar,
+    /// The 7-joint spatial arm on a 6-DoF base, task (x, y, z) ([`spatial::spatial7_run`]).
+    Spatial7,
+    /// The paper's planar arm on the same 6-DoF base, task (x, y): the check against the
+    /// planar scenario ([`spatial::planar6_run`]).
+    Planar6,
+}
+
+impl Scenario {
+    pub const ALL: [Scenario; 3] = [Scenario::Planar, Scenario::Spatial7, Scenario::Planar6];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::Planar => "planar",
+            Scenario::Spatial7 => "spatial7",
+            Scenario::Planar6 => "planar6",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Scenario> {
+        Scenario::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// The model its runs describe.
+    pub fn model(self) -> ModelKind {
+        match self {
+            Scenario::Planar => ModelKind::Planar,
+            Scenario::Spatial7 | Scenario::Planar6 => ModelKind::Spatial,
+        }
+    }
+
+    /// The scenario a file of `model` takes its missing fields from when none is named: the
+    /// planar one, or spatial7 for a spatial file.
+    pub fn default_for(model: ModelKind) -> Scenario {
+        match model {
+            ModelKind::Planar => Scenario::Planar,
+            ModelKind::Spatial => Scenario::Spatial7,
+        }
+    }
+
+    /// The scenario's run: its every parameter.
+    pub fn defaults(self) -> AnyRunParams {
+        match self {
+            Scenario::Planar => AnyRunParams::Planar(RunParams::default()),
+            Scenario::Spatial7 => AnyRunParams::Spatial(spatial::spatial7_run()),
+            Scenario::Planar6 => AnyRunParams::Spatial(spatial::planar6_run()),
+        }
+    }
+}
+
+impl std::fmt::Display for Scenario {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A run's parameters for any model: what a parameter file holds before its sizes become
+/// types (`with_arm_links!`, `with_spatial_model!`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyRunParams {
+    Planar(RunParams<SystemParams>),
+    Spatial(RunParams<SpatialSystemParams>),
+}
+
+/// `$body` with `$p` bound to the parameters of either model.
+macro_rules! either {
+    ($any:expr, $p:ident => $body:expr) => {
+        match $any {
+            AnyRunParams::Planar($p) => $body,
+            AnyRunParams::Spatial($p) => $body,
+        }
+    };
+}
+
+impl AnyRunParams {
+    /// The `model` key of a parameter file's text (`planar` when it has none), without
+    /// parsing the rest.
+    pub fn model_of(text: &str) -> Result<ModelKind> {
+        let given: Value = serde_json::from_str(text)?;
+        match given.get("model") {
+            None | Some(Value::Null) => Ok(ModelKind::Planar),
+            Some(model) => serde_json::from_value(model.clone()).map_err(|_| Error::InvalidParameter { name: "model".into(), reason: format!("must be \"planar\" or \"spatial\", got {model}") }),
+        }
+    }
+
+    /// The one loader of parameter files: `text` (a file's contents, or none) parsed over
+    /// the defaults of `scenario`, with the scenario it was read over. A file without a
+    /// `model` key is planar; with a `scenario` the file's model must be the scenario's,
+    /// without one the file's model picks it ([`Scenario::default_for`]). Validated.
+    pub fn load(text: Option<&str>, scenario: Option<Scenario>) -> Result<(Scenario, AnyRunParams)> {
+        let Some(text) = text else {
+            let scenario = scenario.unwrap_or(Scenario::Planar);
+            return Ok((scenario, scenario.defaults()));
+        };
+        let model = Self::model_of(text)?;
+        let scenario = match scenario {
+            Some(s) if s.model() != model => {
+                let how = if serde_json::from_str::<Value>(text).ok().and_then(|v| v.get("model").cloned()).is_none() { " (it has no `model` key)" } else { "" };
+                return Err(Error::InvalidParameter {
+                    name: "model".into(),
+                    reason: format!("the file describes a {} model{how}, but scenario {s} is a {} one", model.name(), s.model().name()),
+                });
+            }
+            Some(s) => s,
+            None => Scenario::default_for(model),
+        };
+        let params = match scenario.defaults() {
+            AnyRunParams::Planar(defaults) => AnyRunParams::Planar(RunParams::from_json_over(text, &defaults)?),
+            AnyRunParams::Spatial(defaults) => AnyRunParams::Spatial(RunParams::from_json_over(text, &defaults)?),
+        };
+        Ok((scenario, params))
+    }
+
+    /// Parameters from their complete JSON form (as [`AnyRunParams::to_value`] writes them)
+    /// for a model: what a sweep's point is after its paths are set. Not validated.
+    pub fn from_value(model: ModelKind, value: Value) -> Result<AnyRunParams> {
+        Ok(match model {
+            ModelKind::Planar => AnyRunParams::Planar(serde_json::from_value(value)?),
+            ModelKind::Spatial => AnyRunParams::Spatial(serde_json::from_value(value)?),
+        })
+    }
+
+    pub fn model(&self) -> ModelKind {
+        either!(self, p => p.model)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        either!(self, p => p.validate())
+    }
+
+    pub fn to_json(&self) -> String {
+        either!(self, p => p.to_json())
+    }
+
+    pub fn to_value(&self) -> Value {
+        either!(self, p => serde_json::to_value(p).expect("plain data always serializes"))
+    }
+
+    /// Arm joints `N_m`.
+    pub fn arm_joints(&self) -> usize {
+        either!(self, p => p.system.arm_joints())
+    }
+
+    /// Task rows `N_t`.
+    pub fn task_rows(&self) -> usize {
+        either!(self, p => p.system.task_rows())
+    }
+
+    pub fn duration(&self) -> f64 {
+        either!(self, p => p.duration)
+    }
+
+    pub fn set_duration(&mut self, duration: f64) {
+        either!(self, p => p.duration = duration)
+    }
+
+    pub fn dt(&self) -> f64 {
+        either!(self, p => p.dt)
+    }
+
+    pub fn set_dt(&mut self, dt: f64) {
+        either!(self, p => p.dt = dt)
+    }
+
+    pub fn trajectory(&self) -> &FigureEightParams {
+        either!(self, p => &p.trajectory)
+    }
+}

@@ -174,3 +174,19 @@ where
     let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
     closed_loop(params, law, config, hold, start)
 }
+
+/// The free-vibration case released from `deflection` (one entry per base coordinate)
+/// instead of [`free_vibration_deflection`]: a base under an arm that moves in the base's
+/// plane only is released from its in-plane deflection (planar6), whose other modes the arm
+/// cannot reach. The tip is held at its initial position for [`FREE_VIBRATION_DURATION`].
+pub fn free_vibration_from<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig, deflection: &[f64]) -> Result<Simulation<M, HoldPoint<NT>, NB, NT, NM>>
+where
+    M::Params: SystemDescription,
+{
+    params.validate()?;
+    let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
+    let hold = HoldPoint(tip_position(&model, &initial_state::<M::Params, M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
+    let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
+    let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
+    closed_loop(params, law, config, hold, start)
+}
