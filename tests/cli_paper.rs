@@ -64,6 +64,12 @@ fn paper_writes_exact_metrics_series_and_figures() {
         }
         assert!(svg.matches("<polyline").count() >= 5, "{figure} has too few curves");
     }
+    // The planar headings as they always read; every law runs, so none is left out.
+    assert!(stdout.starts_with("Tracking: figure-eight 40 s, then hold; 100 s at dt = 0.001 s, 3 links\n"), "{stdout}");
+    assert!(stdout.contains("\nFree vibration: base released from (10 mm, 10 mm, 1 mrad), tip held; 60 s\n"), "{stdout}");
+    assert!(!stdout.contains("left out"));
+    // A 2-row task has Fig. 3 in its one plane.
+    assert!(!out.join("fig3_xz_path.svg").exists() && !out.join("fig3_yz_path.svg").exists());
     for heading in ["Tracking", "Free vibration", "NONE", "MBDF", "BEDP", "LQR", "COUPLED (beyond the paper)", "metrics.json"] {
         assert!(stdout.contains(heading), "{heading} missing from the output");
     }

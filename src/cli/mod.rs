@@ -7,12 +7,14 @@ mod report;
 mod run;
 mod simulate;
 mod sweep;
+mod typed;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use clap::builder::PossibleValue;
 use clap::{Parser, Subcommand, ValueEnum};
+use fbrms::params::{AnyRunParams, ModelKind, Scenario};
 use fbrms::{Law, RunParams};
 
 /// Flexible-base redundant manipulator: simulation and null-space reaction control.
@@ -21,7 +23,9 @@ use fbrms::{Law, RunParams};
 /// (null-space) motion shapes the reaction on the base: NONE (baseline), MBDF (zero
 /// reaction), BEDP (damping reaction) or LQR (optimal reaction), the paper's laws, or
 /// COUPLED (beyond the paper: an LQR on the whole closed loop). Defaults are the reference
-/// scenario; `fbrms defaults` prints them as a parameter file.
+/// scenario; `fbrms defaults` prints them as a parameter file. `--scenario spatial7` (a
+/// 7-joint arm on a 6-DoF base, a 3-D task) or `--scenario planar6` (the planar arm on that
+/// base) takes the spatial scenarios' defaults instead.
 #[derive(Debug, Parser)]
 #[command(name = "fbrms", version, propagate_version = true)]
 pub struct Cli {
@@ -41,6 +45,11 @@ enum Command {
     /// With a --params file whose `duration` is not 100 s, the tracking energy keys are
     /// named by their times as in `simulate`. Exits non-zero, writing no metrics, if any
     /// run fails.
+    ///
+    /// With a 3-row task (spatial7) Fig. 3 is drawn in three views (fig3_xy_path,
+    /// fig3_xz_path, fig3_yz_path) and Figs. 4 and 5 show |(x, y, z)| and |(rx, ry, rz)|. A
+    /// law that cannot run on the system (COUPLED on planar6) is left out, said on the first
+    /// line.
     Paper {
         /// Output directory.
         #[arg(long, value_name = "DIR", default_value = "out/paper")]
@@ -49,6 +58,8 @@ enum Command {
         /// The tracking run lasts the file's `duration`; the free vibration always 60 s.
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
+        #[command(flatten)]
+        scenario: ScenarioOption,
     },
     /// One run of one law; writes DIR/<law>.csv, DIR/metrics.json and the case's SVG
     /// figures (as `paper` does, for this law alone) and prints the metrics.
@@ -58,7 +69,8 @@ enum Command {
     /// `base_energy_<T1>s_J`, `base_energy_<T2>s_J`, `base_energy_integral_Js` and
     /// `peak_torque_Nm` (one per joint); T1 is the end of the figure-eight
     /// (min(period, duration), 40 by default) and T2 the duration (100 by default), one key
-    /// if they coincide. For the free-vibration case: `base_energy_0s_J`,
+    /// if they coincide. On a spatial base the peaks are of |(x, y, z)| and |(rx, ry, rz)|.
+    /// For the free-vibration case: `base_energy_0s_J`,
     /// `base_energy_40s_J` (when the run reaches 40 s), `base_energy_<duration>s_J` and
     /// `base_energy_integral_Js`. Times print without a trailing `.0` (`10`, `2.5`).
     Simulate {
@@ -69,9 +81,12 @@ enum Command {
         #[arg(long, value_enum, default_value_t = CaseArg::Tracking)]
         case: CaseArg,
         /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
-        /// The arm's number of links (2..=6) comes from this file.
+        /// The model and the arm's size (2..=6 planar links, 2..=7 spatial joints) come from
+        /// this file.
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
+        #[command(flatten)]
+        scenario: ScenarioOption,
         /// Simulated time, s [default: the file's `duration` (100) for tracking, 60 for
         /// the free vibration].
         #[arg(long, value_name = "S")]
@@ -91,11 +106,13 @@ enum Command {
     ///
     /// SPEC (JSON): {"laws": ["bedp", "lqr"], "case": "tracking" | "free-vibration",
     /// "params": "FILE" (optional base parameters, relative to the SPEC's folder),
-    /// "duration": S (optional), and either "grid": {"PATH": [v, ...] | "start:stop:count", ...}
+    /// "duration": S (optional), "scenario": "planar" | "spatial7" | "planar6" (optional: the
+    /// defaults the base parameters take, chosen by the file's model when not given), and either "grid": {"PATH": [v, ...] | "start:stop:count", ...}
     /// (the product of the values, the first path varying slowest) or "monte_carlo":
     /// {"samples": N, "seed": S, "vary": {"PATH": {"normal": [mean, sd]} | {"uniform": [lo, hi]}
     /// | {"log_uniform": [lo, hi]}, ...}}}. A PATH names a number as `fbrms defaults` prints
-    /// it: `system.links[2].mass`, `gains.energy_gain[0]`, `duration`.
+    /// it: `system.links[2].mass`, `gains.energy_gain[0]`, `duration`; in a spatial file
+    /// `system.joints[1].body.mass`, `trajectory.tilt`.
     ///
     /// Writes into DIR: sweep.csv (columns point, law, each PATH, every metrics.json key of the
     /// case with a list's entries as key[i], status ok|error, error), points.csv, sweep.json
@@ -121,8 +138,12 @@ enum Command {
         #[arg(long)]
         fmu_plan: bool,
     },
-    /// Print the default run parameters as JSON (a starting point for --params).
-    Defaults,
+    /// Print the default run parameters as JSON (a starting point for --params): every
+    /// parameter of the scenario, its `model` key included.
+    Defaults {
+        #[command(flatten)]
+        scenario: ScenarioOption,
+    },
     /// Build the FMI 2.0 co-simulation FMUs into DIR and print their paths: FBRMS.fmu (the
     /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
     /// in, torque out), FBRMS_Plant.fmu (the arm on its base alone: torque in, state out)
@@ -134,11 +155,14 @@ enum Command {
     /// changes whenever its interface does. A file with a `controller_system` (the
     /// controller's own model) gives the controller FMU that model and the plant FMU
     /// `system`; the closed loop, which has one model, is then not built (said on stderr).
-    /// Its `station` section gives the station FMU its start values.
+    /// Its `station` section gives the station FMU its start values. The FMUs are built
+    /// for the planar model only: a spatial file or scenario is refused.
     Fmu {
         /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
+        #[command(flatten)]
+        scenario: ScenarioOption,
         /// Start value of the law parameter `controller` of FBRMS.fmu and
         /// FBRMS_Controller.fmu, for masters that cannot set an FMI enumeration (libcosim
         /// ignores them). Default: lqr (none for a 2-link arm).
@@ -185,11 +209,49 @@ impl ValueEnum for LawArg {
     }
 }
 
+/// `--scenario`: the scenario whose values a parameter file's missing fields take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::Args)]
+struct ScenarioOption {
+    /// The scenario [default: planar, or spatial7 for a --params file of the spatial model].
+    /// A --params file's model must be the scenario's.
+    #[arg(long, value_enum, value_name = "SCENARIO")]
+    scenario: Option<ScenarioArg>,
+}
+
+impl ScenarioOption {
+    fn get(self) -> Option<Scenario> {
+        self.scenario.map(|s| s.0)
+    }
+}
+
+/// The scenarios as command-line values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ScenarioArg(Scenario);
+
+const SCENARIO_ARGS: [ScenarioArg; Scenario::ALL.len()] = [ScenarioArg(Scenario::ALL[0]), ScenarioArg(Scenario::ALL[1]), ScenarioArg(Scenario::ALL[2])];
+
+impl ValueEnum for ScenarioArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &SCENARIO_ARGS
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let help = match self.0 {
+            Scenario::Planar => "the paper's 3-link planar arm on a 3-DoF base",
+            Scenario::Spatial7 => "a 7-joint spatial arm on a 6-DoF base, task (x, y, z), the figure-eight in a tilted plane",
+            Scenario::Planar6 => "the paper's planar arm on the 6-DoF base, task (x, y): the check against planar",
+        };
+        Some(PossibleValue::new(self.0.name()).help(help))
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum CaseArg {
     /// The figure-eight (40 s), then holding the point.
     Tracking,
-    /// The base released from a 10 mm, 10 mm, 1 mrad deflection, tip held still.
+    /// The base released from a 10 mm, 10 mm, 1 mrad deflection, tip held still (a spatial
+    /// base: 10 mm along and 1 mrad about each axis; under an arm that moves in the base's
+    /// plane, planar6, its in-plane part).
     FreeVibration,
 }
 
@@ -220,14 +282,30 @@ impl<T, E: fmt::Display> Context<T> for Result<T, E> {
     }
 }
 
-/// Reads and validates a parameter file, or the scenario's defaults without one.
-fn load_params(path: Option<&Path>) -> Result<RunParams, CliError> {
-    match path {
-        None => Ok(RunParams::default()),
-        Some(path) => {
-            let text = std::fs::read_to_string(path).context(|| format!("cannot read parameter file {}", path.display()))?;
-            RunParams::from_json(&text).context(|| format!("parameter file {}", path.display()))
+/// Reads and validates a parameter file over the scenario's defaults (the file's model
+/// picks the scenario when none is given), or the scenario's defaults without one.
+fn load_params(path: Option<&Path>, scenario: Option<Scenario>) -> Result<AnyRunParams, CliError> {
+    let Some(path) = path else { return Ok(AnyRunParams::load(None, scenario)?.1) };
+    let text = std::fs::read_to_string(path).context(|| format!("cannot read parameter file {}", path.display()))?;
+    // The file's model against the scenario, naming the option that chose it.
+    if let (Ok(model), Some(s)) = (AnyRunParams::model_of(&text), scenario) {
+        if model != s.model() {
+            let keyless = serde_json::from_str::<serde_json::Value>(&text).ok().is_some_and(|v| v.get("model").is_none());
+            let how = if keyless { " (it has no `model` key)" } else { "" };
+            return Err(CliError(format!("parameter file {} describes a {} model{how}, but --scenario {s} is a {} one", path.display(), model.name(), s.model().name())));
         }
+    }
+    AnyRunParams::load(Some(&text), scenario).map(|(_, params)| params).context(|| format!("parameter file {}", path.display()))
+}
+
+/// The planar parameters of the FMUs, which have no spatial form yet.
+fn planar_fmu_params(params: AnyRunParams, path: Option<&Path>) -> Result<RunParams, CliError> {
+    match params {
+        AnyRunParams::Planar(p) => Ok(p),
+        AnyRunParams::Spatial(_) => Err(CliError(format!(
+            "parameter file {} describes a spatial model: the FMUs are built for the planar model only (spatial FMUs are future work)",
+            path.map(|p| p.display().to_string()).unwrap_or_default()
+        ))),
     }
 }
 
@@ -237,11 +315,11 @@ fn create_dir(dir: &Path) -> Result<(), CliError> {
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Paper { out, params } => paper::run(&load_params(params.as_deref())?, &out),
-        Command::Simulate { law, case, params, duration, dt, output_interval, out } => {
-            let mut params = load_params(params.as_deref())?;
+        Command::Paper { out, params, scenario } => paper::run(&load_params(params.as_deref(), scenario.get())?, &out),
+        Command::Simulate { law, case, params, scenario, duration, dt, output_interval, out } => {
+            let mut params = load_params(params.as_deref(), scenario.get())?;
             if let Some(dt) = dt {
-                params.dt = dt;
+                params.set_dt(dt);
             }
             let case = match case {
                 CaseArg::Tracking => fbrms::sim::scenario::Case::Tracking,
@@ -251,12 +329,15 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             simulate::run(params, request, &out)
         }
         Command::Sweep { spec, out, jobs, fmu_plan } => sweep::run(sweep::Request { spec, out, jobs, fmu_plan }),
-        Command::Defaults => {
-            println!("{}", RunParams::default().to_json());
+        Command::Defaults { scenario } => {
+            println!("{}", scenario.get().unwrap_or(Scenario::Planar).defaults().to_json());
             Ok(())
         }
-        Command::Fmu { params, law, out } => {
-            let params = load_params(params.as_deref())?;
+        Command::Fmu { params, scenario, law, out } => {
+            if let Some(s) = scenario.get().filter(|s| s.model() != ModelKind::Planar) {
+                return Err(CliError(format!("--scenario {s}: the FMUs are built for the planar model only (spatial FMUs are future work)")));
+            }
+            let params = planar_fmu_params(load_params(params.as_deref(), scenario.get())?, params.as_deref())?;
             create_dir(&out)?;
             let built = fbrms::fmi::package::build_fmus(&out, &params, law.map(|l| l.0))?;
             for path in &built.paths {

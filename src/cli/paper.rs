@@ -7,19 +7,48 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use fbrms::params::{AnyRunParams, SystemDescription};
 use fbrms::sim::scenario::{Case, FREE_VIBRATION_DURATION};
-use fbrms::{Law, RunParams};
+use fbrms::{Law, Multibody, RunParams};
 
 use super::progress::Progress;
-use super::run::{execute, RunOutput, RunSpec};
+use super::run::{execute, free_vibration_deflection, RunOutput, RunSpec};
+use super::typed::{coupled_unavailable, dispatch, in_plane, TypedJob};
 use super::{create_dir, plots, report, CliError, Context};
 
 /// How often the terminal line is redrawn.
 const REDRAW_PERIOD: Duration = Duration::from_millis(100);
 
-pub fn run(params: &RunParams, out: &Path) -> Result<(), CliError> {
+pub fn run(params: &AnyRunParams, out: &Path) -> Result<(), CliError> {
     create_dir(out)?;
-    fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(run_sized::<NM>(params, out)))?
+    // The laws that cannot run on this system are left out, with the reason on the first line.
+    let mut laws = Law::ALL.to_vec();
+    let mut left_out = None;
+    if let Some(reason) = coupled_unavailable(params) {
+        laws.retain(|l| *l != Law::Coupled);
+        left_out = Some(format!("{} left out: {reason}.", Law::Coupled.info().table_label()));
+    }
+    dispatch(params, Paper { out, laws, left_out, in_plane: in_plane(params) })
+}
+
+/// The job on the typed run.
+struct Paper<'a> {
+    out: &'a Path,
+    laws: Vec<Law>,
+    left_out: Option<String>,
+    in_plane: bool,
+}
+
+impl TypedJob for Paper<'_> {
+    type Output = ();
+
+    fn run<M, const NB: usize, const NT: usize, const NM: usize>(self, params: &RunParams<M::Params>) -> Result<(), CliError>
+    where
+        M: Multibody<NB, NT, NM>,
+        M::Params: SystemDescription,
+    {
+        run_typed::<M, NB, NT, NM>(params, self.out, &jobs(params, &self.laws, self.in_plane), self.left_out.as_deref())
+    }
 }
 
 fn csv_path(out: &Path, spec: &RunSpec) -> PathBuf {
@@ -29,14 +58,14 @@ fn csv_path(out: &Path, spec: &RunSpec) -> PathBuf {
     }
 }
 
-fn jobs(params: &RunParams) -> Vec<RunSpec> {
+fn jobs<S: SystemDescription>(params: &RunParams<S>, laws: &[Law], in_plane: bool) -> Vec<RunSpec> {
     let interval = fbrms::sim::recorder::DEFAULT_OUTPUT_INTERVAL;
     let mut jobs = Vec::new();
-    for law in Law::ALL {
-        jobs.push(RunSpec { case: Case::Tracking, law, duration: params.duration, output_interval: interval });
+    for &law in laws {
+        jobs.push(RunSpec { case: Case::Tracking, law, duration: params.duration, output_interval: interval, in_plane });
     }
-    for law in Law::ALL {
-        jobs.push(RunSpec { case: Case::FreeVibration, law, duration: FREE_VIBRATION_DURATION, output_interval: interval });
+    for &law in laws {
+        jobs.push(RunSpec { case: Case::FreeVibration, law, duration: FREE_VIBRATION_DURATION, output_interval: interval, in_plane });
     }
     jobs
 }
@@ -56,7 +85,11 @@ enum Outcome {
 }
 
 /// Runs every job on at most `available_parallelism` threads; outcomes in job order.
-fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) -> Vec<Outcome> {
+fn run_all<M, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, out: &Path, jobs: &[RunSpec]) -> Vec<Outcome>
+where
+    M: Multibody<NB, NT, NM>,
+    M::Params: SystemDescription,
+{
     let threads = std::thread::available_parallelism().map(NonZeroUsize::get).unwrap_or(1).min(jobs.len());
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|a, b| expected_cost(&jobs[*b]).total_cmp(&expected_cost(&jobs[*a])));
@@ -78,7 +111,7 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
                     let outcome = if failed.load(Ordering::Relaxed) {
                         Outcome::Skipped
                     } else {
-                        match execute::<fbrms::multibody::planar::Model<NM>, 3, 2, NM>(params, spec, Some(&csv_path(out, &spec)), |f| progress.set(job, f)) {
+                        match execute::<M, NB, NT, NM>(params, spec, Some(&csv_path(out, &spec)), |f| progress.set(job, f)) {
                             Ok(output) => Outcome::Done(Box::new(output)),
                             Err(e) => {
                                 failed.store(true, Ordering::Relaxed);
@@ -113,12 +146,15 @@ fn run_all<const NM: usize>(params: &RunParams, out: &Path, jobs: &[RunSpec]) ->
     outcomes.into_iter().zip(jobs).map(|(o, spec)| o.unwrap_or_else(|| Outcome::Failed(CliError(format!("{}: the worker thread stopped without a result", spec.label()))))).collect()
 }
 
-fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliError> {
-    let jobs = jobs(params);
+fn run_typed<M, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, out: &Path, jobs: &[RunSpec], left_out: Option<&str>) -> Result<(), CliError>
+where
+    M: Multibody<NB, NT, NM>,
+    M::Params: SystemDescription,
+{
     let mut outputs = Vec::new();
     let mut failures = 0;
     let mut skipped = Vec::new();
-    for (outcome, spec) in run_all::<NM>(params, out, &jobs).into_iter().zip(&jobs) {
+    for (outcome, spec) in run_all::<M, NB, NT, NM>(params, out, jobs).into_iter().zip(jobs) {
         match outcome {
             Outcome::Done(output) => outputs.push(*output),
             Outcome::Failed(e) => {
@@ -138,10 +174,14 @@ fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliE
     let summaries = |runs: &[&RunOutput]| runs.iter().map(|o| o.summary.clone()).collect::<Vec<_>>();
     let (tracking_summaries, free_summaries) = (summaries(&tracking), summaries(&free_vibration));
 
-    println!("Tracking: figure-eight {} s, then hold; {} s at dt = {} s, {} links", params.trajectory.period, params.duration, params.dt, NM);
+    if let Some(line) = left_out {
+        println!("{line}");
+        println!();
+    }
+    println!("Tracking: figure-eight {} s{}, then hold; {} s at dt = {} s, {}", params.trajectory.period, tilt_phrase(params.trajectory.tilt), params.duration, params.dt, arm_phrase::<M, NB, NT, NM>(params)?);
     print!("{}", report::tracking_table(&tracking_summaries));
     println!();
-    println!("Free vibration: base released from (10 mm, 10 mm, 1 mrad), tip held; {FREE_VIBRATION_DURATION} s");
+    println!("Free vibration: base released from {}, tip held; {FREE_VIBRATION_DURATION} s", deflection_phrase::<M, NB, NT, NM>(free_summaries[0].spec));
     print!("{}", report::free_vibration_table(&free_summaries));
     println!();
 
@@ -152,11 +192,37 @@ fn run_sized<const NM: usize>(params: &RunParams, out: &Path) -> Result<(), CliE
 
     println!("wrote into {}:", out.display());
     println!("  metrics.json");
-    for spec in &jobs {
+    for spec in jobs {
         println!("  {}", csv_path(out, spec).file_name().unwrap_or_default().to_string_lossy());
     }
     for figure in figures {
         println!("  {}", figure.file_name().unwrap_or_default().to_string_lossy());
     }
     Ok(())
+}
+
+/// The arm as the headings name it: `3 links` for the planar arm, `7 joints on a 6-DoF base,
+/// task (x, y, z)` for a spatial one.
+pub fn arm_phrase<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>) -> Result<String, CliError> {
+    if NB == 3 {
+        return Ok(format!("{NM} links"));
+    }
+    let task = M::from_params(&params.system)?.task_axes();
+    Ok(format!("{NM} joints on a {NB}-DoF base, task ({})", task.join(", ")))
+}
+
+/// ` in a plane tilted 30 deg about x` for a tilted figure, nothing for the plane z = z0.
+pub fn tilt_phrase(tilt: f64) -> String {
+    if tilt == 0.0 {
+        String::new()
+    } else {
+        format!(" in a plane tilted {} deg about x", (tilt.to_degrees() * 1e6).round() / 1e6)
+    }
+}
+
+/// The free vibration's start, `(10 mm, 10 mm, 1 mrad)` on the planar base.
+fn deflection_phrase<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(spec: RunSpec) -> String {
+    let axes = M::base_axes();
+    let parts: Vec<String> = free_vibration_deflection::<M, NB, NT, NM>(spec).iter().zip(&axes).map(|(d, a)| if a.rotation { format!("{} mrad", d * 1e3) } else { format!("{} mm", d * 1e3) }).collect();
+    format!("({})", parts.join(", "))
 }

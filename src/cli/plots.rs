@@ -236,24 +236,52 @@ fn law_curves(runs: &[&RunOutput], value: impl Fn(&Trace, usize) -> f64) -> Vec<
         .collect()
 }
 
-/// Writes the tracking figures (Figs. 3-7 and the tracking error) and the free-vibration
-/// figures; returns their paths.
+/// The planes the path is drawn in, as pairs of task rows: the task's plane for a 2-row
+/// task, the xy, xz and yz views for a 3-row one.
+fn path_views(task_rows: usize) -> Vec<(usize, usize)> {
+    match task_rows {
+        3 => vec![(0, 1), (0, 2), (1, 2)],
+        _ => vec![(0, 1)],
+    }
+}
+
+/// Writes the tracking figures (Figs. 3-7 and the tracking error; Fig. 3 in three views for
+/// a 3-row task) and the free-vibration figures; returns their paths.
 pub fn paper_figures(out: &Path, tracking: &[&RunOutput], free_vibration: &[&RunOutput]) -> Result<Vec<PathBuf>, CliError> {
     let mut written = Vec::new();
     if let Some(first) = tracking.first() {
-        let mut curves =
-            vec![Curve { label: "planned".into(), style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid }, points: thinned(first.trace.reference.iter().copied()) }];
-        for run in tracking {
-            let law = run.summary.spec.law;
-            curves.push(Curve { label: format!("actual, {}", law.info().label), style: law_style(law), points: thinned(run.trace.tip.iter().copied()) });
+        let axes = &first.trace.axes;
+        for (a, b) in path_views(axes.task.len()) {
+            let (name_a, name_b) = (axes.task[a], axes.task[b]);
+            let view = |p: &[f64; 3]| (p[a], p[b]);
+            let mut curves = vec![Curve {
+                label: "planned".into(),
+                style: LineStyle { color: RGBColor(0, 170, 90), width: 5, pattern: Pattern::Solid },
+                points: thinned(first.trace.reference.iter().map(view)),
+            }];
+            for run in tracking {
+                let law = run.summary.spec.law;
+                curves.push(Curve { label: format!("actual, {}", law.info().label), style: law_style(law), points: thinned(run.trace.tip.iter().map(view)) });
+            }
+            let file = format!("fig3_{name_a}{name_b}_path.svg");
+            let title = format!("Fig. 3: end-effector path in the {}-{} plane", name_a.to_uppercase(), name_b.to_uppercase());
+            let (x_label, y_label) = (format!("{name_a} (m)"), format!("{name_b} (m)"));
+            let figure = Figure { file: &file, title: &title, x_label: &x_label, y_label: &y_label, legend: SeriesLabelPosition::MiddleRight, curves };
+            written.push(path_figure(out, &figure)?);
         }
-        let figure = Figure { file: "fig3_xy_path.svg", title: "Fig. 3: end-effector path in the X-Y plane", x_label: "x (m)", y_label: "y (m)", legend: SeriesLabelPosition::MiddleRight, curves };
-        written.push(path_figure(out, &figure)?);
 
         use SeriesLabelPosition::{UpperLeft, UpperRight};
+        // The planar base's translation |(x_b, y_b)| and signed rotation th_b, as the paper
+        // plots them; a base with several rotations gets the norms |(x, y, z)|, |(rx, ry, rz)|.
+        let (translation, rotation) = match axes.base_rotation[..] {
+            [th] => (format!("|({})|", axes.base_translation.iter().map(|n| format!("{n}_b")).collect::<Vec<_>>().join(", ")), format!("{th}_b")),
+            _ => (format!("|({})|", axes.base_translation.join(", ")), format!("|({})|", axes.base_rotation.join(", "))),
+        };
+        let (translation_title, translation_label) = (format!("Fig. 4: base translation deflection {translation}"), format!("{translation} (mm)"));
+        let (rotation_title, rotation_label) = (format!("Fig. 5: base rotation deflection {rotation}"), format!("{rotation} (mrad)"));
         let figures = [
-            ("fig4_base_translation.svg", "Fig. 4: base translation deflection |(x_b, y_b)|", "|(x_b, y_b)| (mm)", UpperRight, law_curves(tracking, |t, i| t.base_translation[i] * 1e3)),
-            ("fig5_base_rotation.svg", "Fig. 5: base rotation deflection th_b", "th_b (mrad)", UpperRight, law_curves(tracking, |t, i| t.base_rotation[i] * 1e3)),
+            ("fig4_base_translation.svg", translation_title.as_str(), translation_label.as_str(), UpperRight, law_curves(tracking, |t, i| t.base_translation[i] * 1e3)),
+            ("fig5_base_rotation.svg", rotation_title.as_str(), rotation_label.as_str(), UpperRight, law_curves(tracking, |t, i| t.base_rotation[i] * 1e3)),
             ("fig6_base_energy.svg", "Fig. 6: instantaneous base energy E_b", "E_b (J)", UpperRight, law_curves(tracking, |t, i| t.base_energy[i])),
             ("fig7_base_energy_integral.svg", "Fig. 7: time integral of the base energy", "integral of E_b dt (J s)", UpperLeft, law_curves(tracking, |t, i| t.base_energy_integral[i])),
             ("tracking_error.svg", "End-effector tracking error |x - x_d|", "|x - x_d| (mm)", UpperRight, law_curves(tracking, |t, i| t.tracking_error[i] * 1e3)),

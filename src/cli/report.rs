@@ -214,7 +214,7 @@ mod tests {
 
     fn summary(case: Case, checkpoints: &[(f64, f64)]) -> Summary {
         Summary {
-            spec: RunSpec { case, law: Law::Lqr, duration: checkpoints.last().unwrap().0, output_interval: 0.01 },
+            spec: RunSpec { case, law: Law::Lqr, duration: checkpoints.last().unwrap().0, output_interval: 0.01, in_plane: false },
             rms_error: 0.000322,
             max_error: 0.001,
             peak_base_translation: 0.25,

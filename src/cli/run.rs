@@ -7,8 +7,10 @@ use std::path::Path;
 
 use fbrms::sim::recorder::Recorder;
 use fbrms::sim::scenario::{self, Case};
+use fbrms::params::AnyRunParams;
 use fbrms::sim::trajectory::Trajectory;
-use fbrms::{Law, Multibody, RunMetrics, RunParams, Simulation, SystemParams};
+use fbrms::params::SystemDescription;
+use fbrms::{Law, Multibody, RunMetrics, RunParams, Simulation};
 
 use super::{CliError, Context};
 
@@ -24,6 +26,9 @@ pub struct RunSpec {
     pub duration: f64,
     /// CSV row interval, s.
     pub output_interval: f64,
+    /// Free vibration: release the base from its in-plane deflection only (x, y, rz), for an
+    /// arm that moves in the base's plane and cannot reach its other modes (planar6).
+    pub in_plane: bool,
 }
 
 impl RunSpec {
@@ -32,11 +37,12 @@ impl RunSpec {
         format!("{}/{}", self.case.name(), self.law.name())
     }
 
-    /// Times at which the base energy is reported: the end of the figure-eight and of the
-    /// run when tracking; 0, 40 s (if reached) and the end in free vibration.
-    pub fn energy_checkpoints(&self, params: &RunParams) -> Vec<f64> {
+    /// Times at which the base energy is reported: the end of the figure-eight (of
+    /// `period`) and of the run when tracking; 0, 40 s (if reached) and the end in free
+    /// vibration.
+    pub fn energy_checkpoints(&self, period: f64) -> Vec<f64> {
         let mut times = match self.case {
-            Case::Tracking => vec![params.trajectory.period.min(self.duration), self.duration],
+            Case::Tracking => vec![period.min(self.duration), self.duration],
             Case::FreeVibration => vec![0.0, FREE_VIBRATION_MIDPOINT, self.duration],
         };
         times.retain(|t| *t <= self.duration);
@@ -64,29 +70,44 @@ pub struct Summary {
 impl Summary {
     /// A summary of zeros with the shape `spec` gives for `params` (its keys, checkpoints and
     /// joints): what a run's metrics will be called before it runs.
-    pub fn template(params: &RunParams, spec: RunSpec) -> Summary {
+    pub fn template(params: &AnyRunParams, spec: RunSpec) -> Summary {
         Summary {
             spec,
             rms_error: 0.0,
             max_error: 0.0,
             peak_base_translation: 0.0,
             peak_base_rotation: 0.0,
-            base_energy_at: spec.energy_checkpoints(params).into_iter().map(|t| (t, 0.0)).collect(),
+            base_energy_at: spec.energy_checkpoints(params.trajectory().period).into_iter().map(|t| (t, 0.0)).collect(),
             base_energy_integral: 0.0,
-            peak_torque: vec![0.0; params.system.arm_links()],
+            peak_torque: vec![0.0; params.arm_joints()],
         }
     }
+}
+
+/// How a run's model names its task rows and base coordinates, for the plots.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Axes {
+    /// The task rows (`x`, `y`, and `z` for a 3-row task).
+    pub task: Vec<&'static str>,
+    /// The base's translations (`x`, `y`[, `z`]).
+    pub base_translation: Vec<&'static str>,
+    /// The base's rotations (`th`; `rx`, `ry`, `rz`).
+    pub base_rotation: Vec<&'static str>,
 }
 
 /// The recorded series the plots need, SI units.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trace {
+    pub axes: Axes,
     pub time: Vec<f64>,
-    pub tip: Vec<(f64, f64)>,
-    pub reference: Vec<(f64, f64)>,
+    /// The tip's task rows (those of `axes.task`, the rest zero).
+    pub tip: Vec<[f64; 3]>,
+    pub reference: Vec<[f64; 3]>,
     pub tracking_error: Vec<f64>,
+    /// `|(x, y[, z])|` of the base deflection, m.
     pub base_translation: Vec<f64>,
-    /// Signed `th_b`, rad.
+    /// The base's rotation deflection, rad: signed for a base with one rotation (the
+    /// planar `th_b`), the norm of its rotations otherwise.
     pub base_rotation: Vec<f64>,
     pub base_energy: Vec<f64>,
     pub base_energy_integral: Vec<f64>,
@@ -101,7 +122,11 @@ pub struct RunOutput {
 /// Runs `spec` with an arm of `NM` links and calls `progress` with the completed fraction
 /// after every step. With a `csv_path` it records the run, writes the CSV there after the run
 /// and returns the trace; without one (sweeps) it records nothing and the trace is empty.
-pub fn execute<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+pub fn execute<M, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, spec: RunSpec, csv_path: Option<&Path>, progress: impl FnMut(f64)) -> Result<RunOutput, CliError>
+where
+    M: Multibody<NB, NT, NM>,
+    M::Params: SystemDescription,
+{
     let run = || -> Result<RunOutput, CliError> {
         match spec.case {
             Case::Tracking => {
@@ -109,8 +134,13 @@ pub fn execute<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize,
                 let sim = scenario::tracking::<M, NB, NT, NM>(&params, spec.law, scenario::sim_config(&params))?;
                 simulate_and_record(sim, &params, spec, csv_path, progress)
             }
+            // The scenario fixes 60 s; a longer hold of a constant point stays reachable.
+            Case::FreeVibration if spec.in_plane => {
+                let deflection = free_vibration_deflection::<M, NB, NT, NM>(spec);
+                let sim = scenario::free_vibration_from::<M, NB, NT, NM>(params, spec.law, scenario::sim_config(params), &deflection)?;
+                simulate_and_record(sim, params, spec, csv_path, progress)
+            }
             Case::FreeVibration => {
-                // The scenario fixes 60 s; a longer hold of a constant point stays reachable.
                 let sim = scenario::free_vibration::<M, NB, NT, NM>(params, spec.law, scenario::sim_config(params))?;
                 simulate_and_record(sim, params, spec, csv_path, progress)
             }
@@ -119,7 +149,21 @@ pub fn execute<M: Multibody<NB, NT, NM, Params = SystemParams>, const NB: usize,
     run().map_err(|e| CliError(format!("{}: {e}", spec.label())))
 }
 
-fn simulate_and_record<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(mut sim: Simulation<M, T, NB, NT, NM>, params: &RunParams, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
+/// The base deflection the free vibration of `spec` starts from: the scenario's (10 mm along
+/// every translation, 1 mrad about every rotation), its in-plane part when `spec.in_plane`.
+pub fn free_vibration_deflection<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(spec: RunSpec) -> [f64; NB] {
+    let mut deflection = scenario::free_vibration_deflection::<M, NB, NT, NM>();
+    if spec.in_plane {
+        for (d, axis) in deflection.iter_mut().zip(M::base_axes()) {
+            if matches!(axis.name, "z" | "rx" | "ry") {
+                *d = 0.0;
+            }
+        }
+    }
+    deflection
+}
+
+fn simulate_and_record<M: Multibody<NB, NT, NM>, S: SystemDescription, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(mut sim: Simulation<M, T, NB, NT, NM>, params: &RunParams<S>, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
     let Some(csv_path) = csv_path else {
         sim.run_until(spec.duration, |s| progress(s.time() / spec.duration))?;
         return Ok(RunOutput { summary: summarize(&sim.metrics(), params, spec)?, trace: Trace::default() });
@@ -136,12 +180,12 @@ fn simulate_and_record<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: us
     let file = File::create(csv_path).context(|| format!("cannot create {}", csv_path.display()))?;
     recorder.write_csv(BufWriter::new(file)).context(|| format!("cannot write {}", csv_path.display()))?;
     let summary = summarize(&sim.metrics(), params, spec)?;
-    Ok(RunOutput { summary, trace: trace::<M, NB, NT, NM>(&recorder) })
+    Ok(RunOutput { summary, trace: trace::<M, NB, NT, NM>(sim.model(), &recorder) })
 }
 
-fn summarize<const NM: usize>(m: &RunMetrics<NM>, params: &RunParams, spec: RunSpec) -> Result<Summary, CliError> {
+fn summarize<S: SystemDescription, const NM: usize>(m: &RunMetrics<NM>, params: &RunParams<S>, spec: RunSpec) -> Result<Summary, CliError> {
     let mut base_energy_at = Vec::new();
-    for t in spec.energy_checkpoints(params) {
+    for t in spec.energy_checkpoints(params.trajectory.period) {
         let at_end = (t - m.end_time).abs() < 1e-9;
         let energy = m.base_energy_at(t).or(at_end.then_some(m.final_base_energy));
         match energy {
@@ -171,17 +215,27 @@ fn summarize<const NM: usize>(m: &RunMetrics<NM>, params: &RunParams, spec: RunS
     Ok(summary)
 }
 
-fn trace<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(recorder: &Recorder<NB, NT, NM>) -> Trace {
+fn trace<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, recorder: &Recorder<NB, NT, NM>) -> Trace {
     let rows = recorder.rows();
-    let mut t = Trace::default();
+    let base = M::base_axes();
+    let axes = Axes {
+        task: model.task_axes().to_vec(),
+        base_translation: base.iter().filter(|a| !a.rotation).map(|a| a.name).collect(),
+        base_rotation: base.iter().filter(|a| a.rotation).map(|a| a.name).collect(),
+    };
+    // One rotation (the planar th_b) is plotted signed; several by their norm.
+    let signed_rotation = base.iter().position(|a| a.rotation).filter(|_| axes.base_rotation.len() == 1);
+    let rows3 = |v: &nalgebra::SVector<f64, NT>| std::array::from_fn(|i| if i < NT { v[i] } else { 0.0 });
+    let mut t = Trace { axes, ..Trace::default() };
     for r in rows {
         t.time.push(r.time);
-        t.tip.push((r.tip[0], r.tip[1]));
-        t.reference.push((r.reference[0], r.reference[1]));
+        t.tip.push(rows3(&r.tip));
+        t.reference.push(rows3(&r.reference));
         t.tracking_error.push(r.error().norm());
         // The runs stand on the fixed mount: the base coordinates are the deflection.
-        t.base_translation.push(M::deflection_size(&r.state.q.base).0);
-        t.base_rotation.push(r.state.q.base[NB - 1]);
+        let (translation, rotation) = M::deflection_size(&r.state.q.base);
+        t.base_translation.push(translation);
+        t.base_rotation.push(signed_rotation.map_or(rotation, |k| r.state.q.base[k]));
         t.base_energy.push(r.base_energy);
         t.base_energy_integral.push(r.base_energy_integral);
     }

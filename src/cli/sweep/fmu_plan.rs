@@ -20,6 +20,7 @@ use fbrms::fmi::resources::ResourceFile;
 use fbrms::fmi::variables::{Causality, VarType};
 use fbrms::multibody::planar::{Model, Mount};
 use fbrms::sim::scenario::{self, Case, FREE_VIBRATION_DEFLECTION};
+use fbrms::params::AnyRunParams;
 use fbrms::RunParams;
 use serde_json::{json, Value};
 
@@ -89,8 +90,9 @@ fn point_parameters(fmu: &Interface, params: &RunParams) -> Result<BTreeMap<Stri
 fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>, metric_sets: &mut Vec<Vec<MetricSource>>, i: usize) -> Value {
     let values: Vec<String> = plan.points[i].iter().map(|v| csv::number(*v)).collect();
     let mut planned = || -> Result<Value, String> {
-        let (params, duration) = plan.params_at(i)?;
-        super::check_run_length(&params, duration)?;
+        let (any, duration) = plan.params_at(i)?;
+        super::check_run_length(&any, duration)?;
+        let AnyRunParams::Planar(params) = any.clone() else { return Err("the closed-loop FMU has the planar model only".into()) };
         if params.system.arm_links() != fmu.links() {
             return Err("a point cannot change the arm's number of links".into());
         }
@@ -113,12 +115,12 @@ fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>,
             }
         };
         let spec = run_spec(plan, plan.laws[0], duration);
-        let sources = report::metric_sources(&Summary::template(&params, spec));
+        let sources = report::metric_sources(&Summary::template(&any, spec));
         let set = metric_sets.iter().position(|s| *s == sources).unwrap_or_else(|| {
             metric_sets.push(sources);
             metric_sets.len() - 1
         });
-        let mut checkpoints: Vec<f64> = spec.energy_checkpoints(&params);
+        let mut checkpoints: Vec<f64> = spec.energy_checkpoints(params.trajectory.period);
         checkpoints.push(duration);
         checkpoints.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
         // Only the values that differ from the base's are listed per point.
@@ -145,7 +147,9 @@ fn plan_point(plan: &Plan, fmu: &Interface, base_values: &BTreeMap<String, f64>,
 
 /// Writes `out/FBRMS.fmu` and `out/fmu_plan.json`; runs nothing.
 pub(super) fn write(plan: &Plan, columns: &Columns, spec_value: &Value, versions: &Value, out: &Path) -> Result<(), CliError> {
-    let base: RunParams = serde_json::from_value(plan.base.clone()).map_err(|e| CliError(format!("the SPEC's base parameters: {e}")))?;
+    let AnyRunParams::Planar(base) = plan.base_params() else {
+        return Err(CliError(format!("--fmu-plan: the closed-loop FMU is built for the planar model only (spatial FMUs are future work); this SPEC's scenario is {}", plan.scenario)));
+    };
     // The FMU has one system: a base with a controller model gives the FMU its plant's.
     let base = RunParams { controller_system: None, ..base };
     let interface = Interface::new(Kind::ClosedLoop, &base).map_err(|e| CliError(format!("the closed-loop FMU for the SPEC's base parameters: {e}")))?;

@@ -25,7 +25,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use super::run::{execute, RunSpec, Summary};
+use fbrms::params::{AnyRunParams, SystemDescription};
+use fbrms::{Multibody, RunParams};
+
+use super::run::{execute, RunOutput, RunSpec, Summary};
+use super::typed::{check_law, dispatch, in_plane, TypedJob};
 use super::{create_dir, report, CliError, Context};
 use spec::Plan;
 
@@ -78,7 +82,7 @@ impl Columns {
             }
         }
         if !any {
-            let params: fbrms::RunParams = serde_json::from_value(plan.base.clone()).unwrap_or_default();
+            let params = plan.base_params();
             add(&Summary::template(&params, run_spec(plan, plan.laws[0], plan.run_duration(&params))));
         }
         Columns { paths: plan.paths.iter().map(|p| p.text.clone()).collect(), metrics }
@@ -95,15 +99,32 @@ impl Columns {
 }
 
 /// Refuses a run of more than [`MAX_STEPS_PER_RUN`] steps.
-fn check_run_length(params: &fbrms::RunParams, duration: f64) -> Result<(), String> {
-    if duration / params.dt > MAX_STEPS_PER_RUN {
-        return Err(format!("{duration} s at dt = {} s is more than {MAX_STEPS_PER_RUN:e} steps", params.dt));
+fn check_run_length(params: &AnyRunParams, duration: f64) -> Result<(), String> {
+    if duration / params.dt() > MAX_STEPS_PER_RUN {
+        return Err(format!("{duration} s at dt = {} s is more than {MAX_STEPS_PER_RUN:e} steps", params.dt()));
     }
     Ok(())
 }
 
 fn run_spec(plan: &Plan, law: fbrms::Law, duration: f64) -> RunSpec {
-    RunSpec { case: plan.case, law, duration, output_interval: DEFAULT_OUTPUT_INTERVAL }
+    RunSpec { case: plan.case, law, duration, output_interval: DEFAULT_OUTPUT_INTERVAL, in_plane: false }
+}
+
+/// A run that records nothing: its summary is a row.
+struct Unrecorded {
+    spec: RunSpec,
+}
+
+impl TypedJob for Unrecorded {
+    type Output = RunOutput;
+
+    fn run<M, const NB: usize, const NT: usize, const NM: usize>(self, params: &RunParams<M::Params>) -> Result<RunOutput, CliError>
+    where
+        M: Multibody<NB, NT, NM>,
+        M::Params: SystemDescription,
+    {
+        execute::<M, NB, NT, NM>(params, self.spec, None, |_| {})
+    }
 }
 
 /// One run of point `i` under `law`, as its CSV fields. Never fails: a failure is a row.
@@ -111,9 +132,10 @@ fn run_row(plan: &Plan, columns: &Columns, i: usize, law: fbrms::Law) -> Vec<Str
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> Result<Vec<(String, f64)>, String> {
         let (params, duration) = plan.params_at(i)?;
         check_run_length(&params, duration)?;
-        let spec = run_spec(plan, law, duration);
-        let output = fbrms::with_arm_links!(params.system.arm_links(), NM => Ok(execute::<fbrms::multibody::planar::Model<NM>, 3, 2, NM>(&params, spec, None, |_| {}))).map_err(|e| e.to_string())?;
-        Ok(report::metric_columns(&output.map_err(|e| e.0)?.summary))
+        let spec = RunSpec { in_plane: in_plane(&params), ..run_spec(plan, law, duration) };
+        check_law(&params, law).map_err(|e| format!("{}: {}", spec.label(), e.0))?;
+        let output = dispatch(&params, Unrecorded { spec }).map_err(|e| e.0)?;
+        Ok(report::metric_columns(&output.summary))
     }));
     let mut row = vec![i.to_string(), law.name().to_string()];
     row.extend(plan.points[i].iter().map(|v| table::number(*v)));

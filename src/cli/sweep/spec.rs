@@ -5,8 +5,9 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use fbrms::params::{AnyRunParams, Scenario};
 use fbrms::sim::scenario::{Case, FREE_VIBRATION_DURATION};
-use fbrms::{Law, RunParams};
+use fbrms::Law;
 use serde::de::{MapAccess, Visitor};
 use serde::{Deserialize, Deserializer};
 use serde_json::Value;
@@ -58,6 +59,8 @@ struct SpecFile {
     #[serde(default)]
     params: Option<PathBuf>,
     #[serde(default)]
+    scenario: Option<String>,
+    #[serde(default)]
     duration: Option<f64>,
     #[serde(default)]
     grid: Option<Ordered>,
@@ -88,6 +91,9 @@ pub struct Plan {
     pub case: Case,
     /// `duration` of the SPEC, if given (else each point's own, or 60 s in free vibration).
     pub duration: Option<f64>,
+    /// The scenario whose values the base parameters took (the SPEC's `scenario`, else
+    /// chosen by the `params` file's model).
+    pub scenario: Scenario,
     /// The base parameters as JSON (defaults, or the SPEC's `params` file).
     pub base: Value,
     pub paths: Vec<ParamPath>,
@@ -216,15 +222,19 @@ impl Plan {
                 return Err(format!("SPEC: `duration` must be positive and finite, got {d}"));
             }
         }
-        let base_params = match &spec.params {
-            None => RunParams::default(),
+        let scenario = match &spec.scenario {
+            None => None,
+            Some(name) => Some(Scenario::from_name(name).ok_or_else(|| format!("SPEC: unknown scenario `{name}` (expected {})", Scenario::ALL.map(Scenario::name).join(", ")))?),
+        };
+        let (scenario, base_params) = match &spec.params {
+            None => AnyRunParams::load(None, scenario).map_err(|e| format!("SPEC: {e}"))?,
             Some(file) => {
                 let path = if file.is_absolute() { file.clone() } else { spec_dir.join(file) };
                 let text = std::fs::read_to_string(&path).map_err(|e| format!("SPEC: cannot read parameter file {}: {e}", path.display()))?;
-                RunParams::from_json(&text).map_err(|e| format!("SPEC: parameter file {}: {e}", path.display()))?
+                AnyRunParams::load(Some(&text), scenario).map_err(|e| format!("SPEC: parameter file {}: {e}", path.display()))?
             }
         };
-        let base = serde_json::to_value(&base_params).map_err(|e| format!("SPEC: {e}"))?;
+        let base = base_params.to_value();
         let (entries, design_of): (Vec<(String, Value)>, bool) = match (&spec.grid, &spec.monte_carlo) {
             (Some(g), None) => (g.0.clone(), true),
             (None, Some(mc)) => (mc.vary.0.clone(), false),
@@ -270,32 +280,37 @@ impl Plan {
             let points = (0..mc.samples).map(|_| distributions.iter().map(|d| rng.draw(*d)).collect()).collect();
             (Design::MonteCarlo { samples: mc.samples, seed: mc.seed, distributions }, points)
         };
-        Ok(Plan { laws, case, duration: spec.duration, base, paths, design, points })
+        Ok(Plan { laws, case, duration: spec.duration, scenario, base, paths, design, points })
     }
 
     /// The parameters of point `i`, validated, and the run's duration.
-    pub fn params_at(&self, i: usize) -> Result<(RunParams, f64), String> {
+    pub fn params_at(&self, i: usize) -> Result<(AnyRunParams, f64), String> {
         let mut v = self.base.clone();
         for (path, &x) in self.paths.iter().zip(&self.points[i]) {
             path.set(&mut v, x)?;
         }
-        let mut params: RunParams = serde_json::from_value(v).map_err(|e| e.to_string())?;
+        let mut params = AnyRunParams::from_value(self.scenario.model(), v).map_err(|e| e.to_string())?;
         let duration = self.run_duration(&params);
         if self.case == Case::Tracking {
-            params.duration = duration;
+            params.set_duration(duration);
         }
         params.validate().map_err(|e| e.to_string())?;
-        if params.dt > duration {
-            return Err(format!("the step dt = {} s is longer than the run ({duration} s)", params.dt));
+        if params.dt() > duration {
+            return Err(format!("the step dt = {} s is longer than the run ({duration} s)", params.dt()));
         }
         Ok((params, duration))
     }
 
+    /// The base parameters (those of the SPEC's file or scenario), typed.
+    pub fn base_params(&self) -> AnyRunParams {
+        AnyRunParams::from_value(self.scenario.model(), self.base.clone()).expect("the base was written from parameters of its model")
+    }
+
     /// How long a run with `params` lasts: the SPEC's `duration`, else the parameters' own
     /// (tracking) or the scenario's 60 s (free vibration).
-    pub fn run_duration(&self, params: &RunParams) -> f64 {
+    pub fn run_duration(&self, params: &AnyRunParams) -> f64 {
         match self.case {
-            Case::Tracking => self.duration.unwrap_or(params.duration),
+            Case::Tracking => self.duration.unwrap_or(params.duration()),
             Case::FreeVibration => self.duration.unwrap_or(FREE_VIBRATION_DURATION),
         }
     }
@@ -324,6 +339,7 @@ mod tests {
         assert!((p.points[1][1] - 2e-4).abs() < 1e-18);
         assert_eq!(p.runs(), 12);
         let (params, duration) = p.params_at(4).unwrap();
+        let fbrms::params::AnyRunParams::Planar(params) = params else { panic!("a planar SPEC gives planar points") };
         assert_eq!((params.gains.kp, duration), (200.0, 100.0));
     }
 
@@ -362,6 +378,23 @@ mod tests {
         assert!(err(r#"{"laws": ["lqr"], "monte_carlo": {"samples": 5, "seed": 1, "vary": {"gains.kp": {"beta": [1, 2]}}}}"#).contains("unknown distribution"));
         assert!(err(r#"{"laws": ["lqr"], "grid": {"gains.kp": [1]}, "extra": 1}"#).contains("unknown field"));
         assert!(err(r#"{"laws": ["lqr"], "grid": {"gains.kp": [1]}, "duration": -1}"#).contains("positive"));
+    }
+
+    #[test]
+    fn a_spatial_scenario_sweeps_paths_into_its_file() {
+        let p = plan(r#"{"laws": ["bedp"], "scenario": "spatial7", "grid": {"system.joints[1].body.mass": [50, 60], "gains.energy_gain[3]": [1500], "trajectory.tilt": [0.2]}}"#).unwrap();
+        assert_eq!(p.scenario, Scenario::Spatial7);
+        let (AnyRunParams::Spatial(params), _) = p.params_at(1).unwrap() else { panic!("a spatial SPEC gives spatial points") };
+        assert_eq!(params.system.joints[1].body.unwrap().mass, 60.0);
+        assert_eq!((params.gains.energy_gain[3], params.trajectory.tilt), (1500.0, 0.2));
+        // Everything else is spatial7's.
+        assert_eq!(params.system.joints[3], fbrms::params::spatial::spatial7().joints[3]);
+        let p = plan(r#"{"laws": ["lqr"], "scenario": "planar6", "grid": {"gains.kp": [100]}}"#).unwrap();
+        assert_eq!(p.params_at(0).unwrap().0.arm_joints(), 3);
+        let err = |t: &str| plan(t).unwrap_err();
+        assert!(err(r#"{"laws": ["lqr"], "scenario": "spatial7", "grid": {"system.links[2].mass": [1]}}"#).contains("has no field `links`"));
+        assert!(err(r#"{"laws": ["lqr"], "scenario": "spatial7", "grid": {"gains.energy_gain[6]": [1]}}"#).contains("index 6 is past the end"));
+        assert!(err(r#"{"laws": ["lqr"], "scenario": "spatial8", "grid": {"gains.kp": [1]}}"#).contains("unknown scenario `spatial8`"));
     }
 
     #[test]
