@@ -4,9 +4,11 @@
  *
  * Conventions: every function returning FbrmsStatus returns FBRMS_STATUS_OK (0) on success
  * and a distinct code per kind of failure, with the reason in fbrms_last_error_message().
- * Arrays are double, SI units, matrices column-major; n_b = 3 base coordinates, n_m arm
- * joints, n = n_b + n_m generalized coordinates (base first), n_t = 2 task coordinates:
- * read them with fbrms_model_dims. Inputs must be finite; an output that would not be
+ * Arrays are double, SI units, matrices column-major; n_b base coordinates, n_m arm
+ * joints, n = n_b + n_m generalized coordinates (base first), n_t task coordinates: read
+ * them with fbrms_model_dims. A planar model has n_b = 3 and n_t = 2, a spatial one n_b = 6
+ * and n_t = 2 or 3; the fbrms_model_* functions serve both, the controllers and simulations
+ * planar models only. Inputs must be finite; an output that would not be
  * (inputs too extreme for the model) is FBRMS_STATUS_NON_FINITE with nothing written, never
  * OK. Messages are one line under 200 characters.
  *
@@ -15,7 +17,7 @@
  * each gives bitwise the result it gives alone. A handle serves one thread at a time: a call
  * on a handle that another thread is changing at that moment returns
  * FBRMS_STATUS_HANDLE_BUSY (nothing done), never a data race; calls that only read a model
- * (fbrms_model_dims, fbrms_model_base_spring, fbrms_controller_new, fbrms_sim_new*) may
+ * (fbrms_model_dims, fbrms_model_base_spring*, fbrms_controller_new, fbrms_sim_new*) may
  * share it. A pointer that is not a live handle of the expected type (freed, foreign, of
  * another type) is FBRMS_STATUS_INVALID_HANDLE, not undefined behaviour.
  *
@@ -42,9 +44,16 @@
 #define FBRMS_VERSION_STRING "0.1.0"
 
 /**
- * Largest number of arm links a model may have; sizes the per-joint arrays of the structs.
+ * Largest number of arm links a planar model may have; sizes the per-joint arrays of the
+ * structs (the controllers and simulations serve planar models).
  */
 #define FBRMS_MAX_ARM_LINKS 6
+
+/**
+ * Largest number of arm joints a spatial model may have: its arrays hold up to
+ * `6 + FBRMS_MAX_SPATIAL_JOINTS` coordinates.
+ */
+#define FBRMS_MAX_SPATIAL_JOINTS 7
 
 /**
  * Major version of the library this header belongs to.
@@ -119,7 +128,8 @@ typedef enum {
    */
   FBRMS_STATUS_NON_FINITE = 3,
   /**
-   * A parameter is out of its valid range.
+   * A parameter is out of its valid range, or a handle is of a kind the function does not
+   * serve (a spatial model given to a controller or a simulation).
    */
   FBRMS_STATUS_INVALID_PARAMETER = 4,
   /**
@@ -195,13 +205,15 @@ typedef enum {
 typedef struct FbrmsController FbrmsController;
 
 /**
- * Opaque handle to a system model: the base, the arm's links and the base springs, plus a
- * workspace. Create with `fbrms_model_new_default` or `fbrms_model_new_from_json`, free with
- * `fbrms_model_free`. The computing functions write into the workspace: a call on a model
- * that another thread is using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`.
- * Functions that only read it (`fbrms_model_dims`, `fbrms_model_base_spring`, and making
- * controllers and simulations from it) may share it between threads. Different handles
- * are independent.
+ * Opaque handle to a system model with a workspace: a planar arm on a 3-DoF base (the
+ * links, the base and its springs) or a spatial arm on a 6-DoF base (its joints, the base
+ * and its springs). Create with `fbrms_model_new_default` or `fbrms_model_new_from_json`,
+ * free with `fbrms_model_free`; `fbrms_model_dims` tells the sizes of its arrays. The
+ * computing functions write into the workspace: a call on a model that another thread is
+ * using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`. Functions that only read
+ * it (`fbrms_model_dims`, `fbrms_model_base_spring`, `fbrms_model_base_spring_matrices`,
+ * and making controllers and simulations from it) may share it between threads. Different
+ * handles are independent.
  */
 typedef struct FbrmsModel FbrmsModel;
 
@@ -428,6 +440,8 @@ FbrmsStatus fbrms_gains_default(FbrmsGains *gains);
  * `_BEDP`, `_LQR` or `_COUPLED`) and `gains` (`joint_damping_count` must equal the model's
  * `n_m`). The other laws than NONE need `n_m >= 3`; LQR and COUPLED need every base
  * stiffness positive. COUPLED re-linearises at every call here (the handle has no clock).
+ * A spatial model is refused with `FBRMS_STATUS_INVALID_PARAMETER`: spatial controllers are
+ * not available through the C library yet.
  *
  * `controller` (out): a new handle for `fbrms_controller_free`, NULL on failure. The model
  * and gains are copied: they may be changed or freed afterwards. Thread-safe given
@@ -496,14 +510,36 @@ void fbrms_controller_free(FbrmsController *controller);
 FbrmsStatus fbrms_model_new_default(FbrmsModel **model);
 
 /**
- * Creates a model from the JSON of the library's `SystemParams`: an object with `base`
- * (`{"mass": kg, "inertia": kg m^2 about the CoM, "length": m, "com": m from the proximal
- * joint}`), `links` (an array of 2 to `FBRMS_MAX_ARM_LINKS` such bodies, proximal first),
- * `base_stiffness` (`[N/m, N/m, N m/rad]`) and `base_damping` (`[N s/m, N s/m, N m s/rad]`).
- * Missing fields take the scenario's values; unknown fields (at any depth) and arrays where
- * an object is meant are refused, named by their path (`links[1].mas`). Each number must be
- * in its documented range (masses 1e-6..1e9 kg, inertias 1e-12..1e12 kg m^2, lengths
- * 1e-4..1e4 m, springs and dampers 0..1e12) and the mass matrix at q = 0 usable.
+ * Creates a model from JSON text describing a planar or a spatial system.
+ *
+ * **Planar** (the library's `SystemParams`): an object with `base` (`{"mass": kg,
+ * "inertia": kg m^2 about the CoM, "length": m, "com": m from the proximal joint}`), `links`
+ * (an array of 2 to `FBRMS_MAX_ARM_LINKS` such bodies, proximal first), `base_stiffness`
+ * (`[N/m, N/m, N m/rad]`) and `base_damping` (`[N s/m, N s/m, N m s/rad]`). Missing fields
+ * take the planar scenario's values.
+ *
+ * **Spatial** (`SpatialSystemParams`): a rigid base on six springs, the joints
+ * `x, y, z, rx, ry, rz` from the world origin (base frame `Trans(x, y, z) Rx(rx) Ry(ry)
+ * Rz(rz)`), carrying a serial arm of revolute joints placed as URDF places them: `base`
+ * (`{"mass": kg, "com": [3] m, "inertia": [ixx, ixy, ixz, iyy, iyz, izz] kg m^2 about the
+ * CoM}`, base frame), `joints` (an array of `{"xyz": [3] m, "rpy": [3] rad, "axis": [3],
+ * "body": a body as the base's, in the frame after the turn, or null}`, proximal first),
+ * `tip_offset` (`[3]` m in the last joint's frame), `task` (the tracked rows of the tip's
+ * world position: "xyz" or "xy", "xz", "yz"), `base_stiffness` and `base_damping` (the
+ * diagonals of `K_b`, `D_b`: N/m, N m/rad; N s/m, N m s/rad), and optionally
+ * `base_stiffness_matrix` / `base_damping_matrix` (full symmetric positive semi-definite
+ * 6x6, as rows, overriding the diagonals). A task of 2 rows takes 2 to
+ * `FBRMS_MAX_SPATIAL_JOINTS` joints, one of 3 rows 3 to `FBRMS_MAX_SPATIAL_JOINTS`.
+ * Missing fields take the 7-joint scenario system's (`spatial7`) values.
+ *
+ * Which one: a text with `joints` is spatial, one with `links` (or neither) planar; a
+ * `"model": "planar"` or `"model": "spatial"` key, if present, says so explicitly. A text
+ * with both `links` and `joints`, a `model` that contradicts them or names another model is
+ * refused (`FBRMS_STATUS_JSON`, the fields named). Unknown fields (at any depth), duplicated
+ * keys and arrays where an object is meant are refused, named by their path
+ * (`links[1].mas`). Each number must be in its documented range (masses 1e-6..1e9 kg,
+ * inertias 1e-12..1e12 kg m^2, lengths 1e-4..1e4 m, springs and dampers 0..1e12) and the
+ * mass matrix at q = 0 usable.
  *
  * `json`: NUL-terminated UTF-8 text, read only during the call. `model` (out): a new handle
  * for `fbrms_model_free`, NULL on failure. Fails with `FBRMS_STATUS_JSON` on malformed text,
@@ -528,9 +564,14 @@ FbrmsStatus fbrms_model_new_from_json(const char *json,
 void fbrms_model_free(FbrmsModel *model);
 
 /**
- * The model's sizes: `n_b` base coordinates (3: x_b, y_b, th_b), `n_m` arm joints, `n_t`
- * task coordinates (2: the tip's x, y). The generalized coordinates `q` have `n = n_b + n_m`
- * entries, base first. All three out-pointers are required.
+ * The model's sizes: `n_b` base coordinates, `n_m` arm joints, `n_t` task coordinates. The
+ * generalized coordinates `q` have `n = n_b + n_m` entries, base first. All three
+ * out-pointers are required.
+ *
+ * - Planar: `n_b = 3` (x_b, y_b, th_b: m, m, rad), `n_m` = 2..`FBRMS_MAX_ARM_LINKS` links,
+ *   `n_t = 2` (the tip's x, y).
+ * - Spatial: `n_b = 6` (x, y, z: m; rx, ry, rz: rad), `n_m` = 2..`FBRMS_MAX_SPATIAL_JOINTS`
+ *   joints, `n_t` = 2 or 3 (the rows of the tip's world position its `task` names).
  *
  * # Safety
  * `model` must be NULL or a live handle; the out-pointers NULL or writable.
@@ -538,20 +579,52 @@ void fbrms_model_free(FbrmsModel *model);
 FbrmsStatus fbrms_model_dims(const FbrmsModel *model, size_t *n_b, size_t *n_m, size_t *n_t);
 
 /**
- * The base springs: `stiffness[3]` = diagonal of `K_b` (N/m, N/m, N m/rad) and
- * `damping[3]` = diagonal of `D_b` (N s/m, N s/m, N m s/rad).
+ * The base springs' diagonals: `stiffness[n_b]` = diagonal of `K_b` and `damping[n_b]` =
+ * diagonal of `D_b`, in the order of the base coordinates.
+ *
+ * - Planar: 3 doubles each, N/m, N/m, N m/rad and N s/m, N s/m, N m s/rad (the planar
+ *   springs are always diagonal).
+ * - Spatial: 6 doubles each, N/m along x, y, z then N m/rad about rx, ry, rz (N s/m, N m s/rad
+ *   for `D_b`), when both `K_b` and `D_b` are diagonal. A spatial model given a full
+ *   `base_stiffness_matrix` or `base_damping_matrix` with off-diagonal entries is refused
+ *   here with `FBRMS_STATUS_WRONG_SIZE` and nothing written: a diagonal would misstate it;
+ *   read it whole with `fbrms_model_base_spring_matrices`.
  *
  * # Safety
- * `model` must be NULL or a live handle; `stiffness`, `damping` NULL or 3 writable doubles each.
+ * `model` must be NULL or a live handle; `stiffness`, `damping` NULL or `n_b` writable doubles each.
  */
-FbrmsStatus fbrms_model_base_spring(const FbrmsModel *model, double *stiffness, double *damping);
+FbrmsStatus fbrms_model_base_spring(const FbrmsModel *model,
+                                    double *stiffness,
+                                    double *damping);
+
+/**
+ * The base springs whole: `stiffness` = `K_b` and `damping` = `D_b`, each `n_b x n_b`
+ * column-major, over the base coordinates (what the springs and dampers put on the base is
+ * `-(K_b q_b + D_b qd_b)`, the model standing on its fixed mount).
+ *
+ * - Planar: 3x3, diagonal (N/m, N/m, N m/rad; N s/m, N s/m, N m s/rad).
+ * - Spatial: 6x6 over x, y, z, rx, ry, rz, symmetric positive semi-definite: the file's
+ *   `base_stiffness` / `base_damping` as a diagonal, or its full `base_stiffness_matrix` /
+ *   `base_damping_matrix` (N/m between translations, N m/rad between rotations, N across;
+ *   `D_b` the same times s).
+ *
+ * # Safety
+ * `model` must be NULL or a live handle; `stiffness`, `damping` NULL or `n_b * n_b` writable doubles each.
+ */
+FbrmsStatus fbrms_model_base_spring_matrices(const FbrmsModel *model,
+                                             double *stiffness,
+                                             double *damping);
 
 /**
  * Mass matrix `H(q)`, symmetric positive definite, `n x n` column-major, `n = n_b + n_m`:
- * `H = [[H_b, H_bm], [H_bm^T, H_m]]`, kg, kg m, kg m^2 by block.
+ * `H = [[H_b, H_bm], [H_bm^T, H_m]]`.
  *
- * `q`: `n` finite coordinates (m, m, rad, then the joint angles, rad). `H` (out): `n * n`
- * doubles. The handle's workspace is used: one thread per handle at a time.
+ * - Planar: `n = 3 + n_m`; kg, kg m, kg m^2 by block.
+ * - Spatial: `n = 6 + n_m`; kg, kg m, kg m^2 by the coordinates' kinds (translations x, y,
+ *   z; rotations rx, ry, rz and the joints).
+ *
+ * `q`: `n` finite coordinates (base first: m and rad; then the joint angles, rad). `H`
+ * (out): `n * n` doubles. The handle's workspace is used: one thread per handle at a time.
  *
  * # Safety
  * `model` a live handle or NULL; `q` NULL or `n` readable doubles; `H` NULL or `n*n` writable ones.
@@ -560,8 +633,11 @@ FbrmsStatus fbrms_model_mass_matrix(FbrmsModel *model, const double *q, double *
 
 /**
  * Velocity terms `C(q, qd)` of `H qdd + C + [K_b q_b + D_b qd_b; 0] = [f_base; tau]`:
- * Coriolis and centrifugal forces only, no springs, no damping. `n` entries
- * (N, N, N m, then N m per joint).
+ * Coriolis and centrifugal forces only, no springs, no damping, no gravity. `n` entries,
+ * base first.
+ *
+ * - Planar: N, N, N m, then N m per joint.
+ * - Spatial: N along x, y, z; N m about the rx, ry, rz joints' axes; then N m per joint.
  *
  * `q`, `qd`: `n` finite numbers each (positions; rates in m/s and rad/s). `c` (out): `n` doubles.
  * One thread per handle at a time.
@@ -575,33 +651,42 @@ FbrmsStatus fbrms_model_bias_forces(FbrmsModel *model,
                                     double *c);
 
 /**
- * End-effector position `x = (x_E, y_E)`, m, world frame.
+ * End-effector position `x`, m, world frame: `n_t` doubles.
  *
- * `q`: `n` finite coordinates. `x` (out): 2 doubles. One thread per handle at a time.
+ * - Planar: `(x_E, y_E)`.
+ * - Spatial: the rows of the tip's world position the model's `task` names (`(x, y, z)`
+ *   for "xyz", `(x, y)` for "xy").
+ *
+ * `q`: `n` finite coordinates. `x` (out): `n_t` doubles. One thread per handle at a time.
  *
  * # Safety
- * `model` a live handle or NULL; `q` NULL or `n` doubles; `x` NULL or 2 writable doubles.
+ * `model` a live handle or NULL; `q` NULL or `n` doubles; `x` NULL or `n_t` writable doubles.
  */
 FbrmsStatus fbrms_model_end_effector(FbrmsModel *model, const double *q, double *x);
 
 /**
- * Task Jacobian `J = dx/dq = [J_b J_m]`, `n_t x n` = `2 x n` column-major (column `k` is
- * the tip velocity per unit rate of coordinate `k`).
+ * Task Jacobian `J = dx/dq = [J_b J_m]`, `n_t x n` column-major (column `k` is the tip
+ * velocity per unit rate of coordinate `k`, the rows those of `fbrms_model_end_effector`).
  *
- * `q`: `n` finite coordinates. `J` (out): `2 n` doubles. One thread per handle at a time.
+ * - Planar: `2 x (3 + n_m)`.
+ * - Spatial: `n_t x (6 + n_m)`; the rx, ry, rz columns are per unit rate of those joints
+ *   (about their own axes, not the world's).
+ *
+ * `q`: `n` finite coordinates. `J` (out): `n_t * n` doubles. One thread per handle at a time.
  *
  * # Safety
- * `model` a live handle or NULL; `q` NULL or `n` doubles; `J` NULL or `2 n` writable doubles.
+ * `model` a live handle or NULL; `q` NULL or `n` doubles; `J` NULL or `n_t * n` writable doubles.
  */
 FbrmsStatus fbrms_model_jacobian(FbrmsModel *model, const double *q, double *j);
 
 /**
- * `Jdot(q, qd) qd`, the tip acceleration at zero `qdd`, m/s^2 (2 doubles).
+ * `Jdot(q, qd) qd`, the tip acceleration at zero `qdd`, m/s^2: `n_t` doubles (2 for a
+ * planar model, the task's rows for a spatial one).
  *
- * `q`, `qd`: `n` finite numbers each. `a` (out): 2 doubles. One thread per handle at a time.
+ * `q`, `qd`: `n` finite numbers each. `a` (out): `n_t` doubles. One thread per handle at a time.
  *
  * # Safety
- * `model` a live handle or NULL; `q`, `qd` NULL or `n` doubles; `a` NULL or 2 writable doubles.
+ * `model` a live handle or NULL; `q`, `qd` NULL or `n` doubles; `a` NULL or `n_t` writable doubles.
  */
 FbrmsStatus fbrms_model_jacobian_dot_qd(FbrmsModel *model,
                                         const double *q,
@@ -609,10 +694,16 @@ FbrmsStatus fbrms_model_jacobian_dot_qd(FbrmsModel *model,
                                         double *a);
 
 /**
- * Forward dynamics: `qdd` solving `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C(q, qd)`.
+ * Forward dynamics: `qdd` solving `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C(q, qd)`,
+ * the springs' far end fixed (the ground).
  *
- * `q`, `qd`: `n` finite numbers each. `tau`: `n_m` joint torques, N m. `f_base`: external
- * force/torque on the base root `(F_x, F_y, M_z)` in N, N, N m, world frame; NULL means zero.
+ * `q`, `qd`: `n` finite numbers each. `tau`: `n_m` joint torques, N m. `f_base`: `n_b`
+ * numbers, an external generalized force on the base coordinates; NULL means zero.
+ * - Planar: `(F_x, F_y, M_z)` on the base root, N, N, N m, world frame.
+ * - Spatial: `(F_x, F_y, F_z, M_rx, M_ry, M_rz)`: forces along the world x, y, z (N) and
+ *   moments about the rx, ry, rz joints' axes (N m; the rx axis is the world x, ry's is
+ *   turned by rx, rz's by rx and ry), the generalized forces of those coordinates.
+ *
  * `qdd` (out): `n` accelerations (m/s^2, rad/s^2). One thread per handle at a time.
  *
  * # Safety
@@ -626,7 +717,8 @@ FbrmsStatus fbrms_model_forward_dynamics(FbrmsModel *model,
                                          double *qdd);
 
 /**
- * Base energy `E_b = 1/2 qd_b^T H_b(q) qd_b + 1/2 q_b^T K_b q_b`, J (paper eq 25).
+ * Base energy `E_b = 1/2 qd_b^T H_b(q) qd_b + 1/2 q_b^T K_b q_b`, J (paper eq 25), over the
+ * `n_b` base coordinates (3 planar, 6 spatial), the springs' far end fixed.
  *
  * `q`, `qd`: `n` finite numbers each. `energy` (out): one double. One thread per handle at a time.
  *
@@ -645,7 +737,9 @@ FbrmsStatus fbrms_model_base_energy(FbrmsModel *model,
  * reach is checked over the scenario's 100 s; base-energy checkpoints at 40 s and 100 s.
  * `law`: an `FBRMS_LAW_*` code; `gains` as for `fbrms_controller_new`; `dt`: the RK4 step, s
  * (the scenario uses 1e-3). For other arm sizes use `fbrms_sim_new_with_angles`
- * (`FBRMS_STATUS_WRONG_SIZE` here).
+ * (`FBRMS_STATUS_WRONG_SIZE` here). A spatial model is refused with
+ * `FBRMS_STATUS_INVALID_PARAMETER`: spatial simulations are not available through the C
+ * library yet.
  *
  * `sim` (out): a new handle for `fbrms_sim_free`, NULL on failure. The model and gains are
  * copied. Thread-safe given distinct out-pointers and no concurrent use of `model`.
@@ -660,8 +754,9 @@ FbrmsStatus fbrms_sim_new(const FbrmsModel *model,
                           FbrmsSim **sim);
 
 /**
- * As `fbrms_sim_new`, for any arm size, starting at rest at `arm_angles` (`n_m` joint
- * angles, rad, relative, counter-clockwise positive) with the base undeflected.
+ * As `fbrms_sim_new`, for any planar arm size, starting at rest at `arm_angles` (`n_m`
+ * joint angles, rad, relative, counter-clockwise positive) with the base undeflected. A
+ * spatial model is refused as by `fbrms_sim_new`.
  *
  * # Safety
  * As `fbrms_sim_new`; `arm_angles` NULL or `n_m` readable doubles.

@@ -1,5 +1,6 @@
 //! The per-call paths of the C ABI allocate nothing on success: a counting global allocator
-//! watches `fbrms_model_*`, `fbrms_controller_torque` (every law) and `fbrms_sim_step`.
+//! watches `fbrms_model_*` (planar and spatial models), `fbrms_controller_torque` (every
+//! law) and `fbrms_sim_step`.
 
 use std::ptr;
 
@@ -68,4 +69,33 @@ fn per_call_paths_do_not_allocate() {
         fbrms_sim_free(sim);
         fbrms_model_free(m);
     }
+}
+
+#[test]
+fn spatial_model_calls_do_not_allocate() {
+    let json = std::ffi::CString::new(serde_json::to_string(&fbrms::multibody::spatial::spatial7()).unwrap()).unwrap();
+    let mut m = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_model_new_from_json(json.as_ptr(), &mut m) }, FbrmsStatus::Ok);
+    let q: Vec<f64> = (0..13).map(|i| 0.05 * i as f64 - 0.2).collect();
+    let qd: Vec<f64> = (0..13).map(|i| 0.3 - 0.04 * i as f64).collect();
+    let (tau, f) = ([5.0; 7], [1.0, -2.0, 3.0, -4.0, 5.0, -6.0]);
+    let (mut h, mut c, mut j, mut x, mut a, mut qdd, mut e) = ([0.0; 169], [0.0; 13], [0.0; 39], [0.0; 3], [0.0; 3], [0.0; 13], 0.0);
+    let (mut k, mut d, mut kk, mut dd) = ([0.0; 6], [0.0; 6], [0.0; 36], [0.0; 36]);
+    let (mut nb, mut nm, mut nt) = (0, 0, 0);
+    let (n, ()) = allocations_in(|| unsafe {
+        for _ in 0..100 {
+            assert_eq!(fbrms_model_dims(m, &mut nb, &mut nm, &mut nt), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_base_spring(m, k.as_mut_ptr(), d.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_base_spring_matrices(m, kk.as_mut_ptr(), dd.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_mass_matrix(m, q.as_ptr(), h.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_bias_forces(m, q.as_ptr(), qd.as_ptr(), c.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_jacobian(m, q.as_ptr(), j.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_end_effector(m, q.as_ptr(), x.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_jacobian_dot_qd(m, q.as_ptr(), qd.as_ptr(), a.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_forward_dynamics(m, q.as_ptr(), qd.as_ptr(), tau.as_ptr(), f.as_ptr(), qdd.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_model_base_energy(m, q.as_ptr(), qd.as_ptr(), &mut e), FbrmsStatus::Ok);
+        }
+    });
+    assert_eq!(n, 0, "spatial model functions allocated {n} times");
+    unsafe { fbrms_model_free(m) };
 }

@@ -235,6 +235,8 @@ fn new_work<const NM: usize>(model: &Model<NM>, law: Law, gains: &GainParams) ->
 /// `_BEDP`, `_LQR` or `_COUPLED`) and `gains` (`joint_damping_count` must equal the model's
 /// `n_m`). The other laws than NONE need `n_m >= 3`; LQR and COUPLED need every base
 /// stiffness positive. COUPLED re-linearises at every call here (the handle has no clock).
+/// A spatial model is refused with `FBRMS_STATUS_INVALID_PARAMETER`: spatial controllers are
+/// not available through the C library yet.
 ///
 /// `controller` (out): a new handle for `fbrms_controller_free`, NULL on failure. The model
 /// and gains are copied: they may be changed or freed afterwards. Thread-safe given
@@ -248,9 +250,10 @@ pub unsafe extern "C" fn fbrms_controller_new(model: *const FbrmsModel, law: i32
         check_ptr(controller, "controller")?;
         store(controller, std::ptr::null_mut());
         let m = handle(model, "model")?;
+        let planar = m.planar()?;
         let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
-        let arm = arm_dispatch!(ArmModel, &m.arm, w => new_work(&w.model, law, &gains).map(ArmController::from))?;
+        let arm = arm_dispatch!(ArmModel, planar, w => new_work(&w.model, law, &gains).map(ArmController::from))?;
         hand_out(controller, FbrmsController { arm });
         Ok(())
     })

@@ -4,7 +4,10 @@
 //! Conventions: every function returns an [`FbrmsStatus`] (0 = success) and leaves the
 //! reason of a failure in the thread-local `fbrms_last_error_message()`; pointers are
 //! checked, non-finite inputs refused, and no panic crosses the boundary. Arrays are
-//! `double`, matrices column-major, sized by `fbrms_model_dims`. Handles are opaque and
+//! `double`, matrices column-major, sized by `fbrms_model_dims`. A model is planar (3 base
+//! coordinates, 2 task rows) or spatial (6 base coordinates, 2 or 3 task rows): the model
+//! functions serve both over the dimension seam; controllers and simulations serve planar
+//! models only and refuse a spatial one. Handles are opaque and
 //! checked against the live-handle registry of [`crate::ffi_guard`] (shared with the FMU):
 //! different handles from any threads at once; one handle used by two threads at once is
 //! refused with `FBRMS_STATUS_HANDLE_BUSY`; outputs are checked finite before they are written.
@@ -23,9 +26,15 @@ pub use model::*;
 pub use sim::*;
 pub use status::FbrmsStatus;
 
-/// Largest number of arm links a model may have; sizes the per-joint arrays of the structs.
+/// Largest number of arm links a planar model may have; sizes the per-joint arrays of the
+/// structs (the controllers and simulations serve planar models).
 pub const FBRMS_MAX_ARM_LINKS: usize = 6;
 const _: () = assert!(FBRMS_MAX_ARM_LINKS == crate::MAX_ARM_LINKS);
+
+/// Largest number of arm joints a spatial model may have: its arrays hold up to
+/// `6 + FBRMS_MAX_SPATIAL_JOINTS` coordinates.
+pub const FBRMS_MAX_SPATIAL_JOINTS: usize = 7;
+const _: () = assert!(FBRMS_MAX_SPATIAL_JOINTS == crate::MAX_SPATIAL_JOINTS);
 
 /// Major version of the library this header belongs to.
 pub const FBRMS_VERSION_MAJOR: u32 = 0;

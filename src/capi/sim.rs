@@ -3,7 +3,7 @@
 
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::controller::{law_from_code, FbrmsDiagnostics, FbrmsGains};
-use super::model::FbrmsModel;
+use super::model::{ArmModel, FbrmsModel};
 use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::ffi_guard::{self, Kind};
 use crate::limits;
@@ -121,7 +121,7 @@ impl Handle for FbrmsSim {
     const KIND: Kind = Kind::Simulation;
 }
 
-fn new_sim(model: &FbrmsModel, law: Law, gains: GainParams, dt: f64, arm_angles: Option<Vec<f64>>) -> Result<FbrmsSim, Fault> {
+fn new_sim(model: &ArmModel, law: Law, gains: GainParams, dt: f64, arm_angles: Option<Vec<f64>>) -> Result<FbrmsSim, Fault> {
     check_finite("dt", dt)?;
     let defaults = RunParams::default();
     let params = RunParams {
@@ -142,7 +142,9 @@ fn new_sim(model: &FbrmsModel, law: Law, gains: GainParams, dt: f64, arm_angles:
 /// reach is checked over the scenario's 100 s; base-energy checkpoints at 40 s and 100 s.
 /// `law`: an `FBRMS_LAW_*` code; `gains` as for `fbrms_controller_new`; `dt`: the RK4 step, s
 /// (the scenario uses 1e-3). For other arm sizes use `fbrms_sim_new_with_angles`
-/// (`FBRMS_STATUS_WRONG_SIZE` here).
+/// (`FBRMS_STATUS_WRONG_SIZE` here). A spatial model is refused with
+/// `FBRMS_STATUS_INVALID_PARAMETER`: spatial simulations are not available through the C
+/// library yet.
 ///
 /// `sim` (out): a new handle for `fbrms_sim_free`, NULL on failure. The model and gains are
 /// copied. Thread-safe given distinct out-pointers and no concurrent use of `model`.
@@ -155,18 +157,20 @@ pub unsafe extern "C" fn fbrms_sim_new(model: *const FbrmsModel, law: i32, gains
         check_ptr(sim, "sim")?;
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
+        let planar = m.planar()?;
         let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
-        if m.arm_links() != 3 {
-            return Err(Error::WrongSize { name: "model links (fbrms_sim_new has initial angles for 3; use fbrms_sim_new_with_angles)".into(), expected: 3, got: m.arm_links() }.into());
+        if planar.links() != 3 {
+            return Err(Error::WrongSize { name: "model links (fbrms_sim_new has initial angles for 3; use fbrms_sim_new_with_angles)".into(), expected: 3, got: planar.links() }.into());
         }
-        hand_out(sim, new_sim(&m, law, gains, dt, None)?);
+        hand_out(sim, new_sim(planar, law, gains, dt, None)?);
         Ok(())
     })
 }
 
-/// As `fbrms_sim_new`, for any arm size, starting at rest at `arm_angles` (`n_m` joint
-/// angles, rad, relative, counter-clockwise positive) with the base undeflected.
+/// As `fbrms_sim_new`, for any planar arm size, starting at rest at `arm_angles` (`n_m`
+/// joint angles, rad, relative, counter-clockwise positive) with the base undeflected. A
+/// spatial model is refused as by `fbrms_sim_new`.
 ///
 /// # Safety
 /// As `fbrms_sim_new`; `arm_angles` NULL or `n_m` readable doubles.
@@ -183,10 +187,11 @@ pub unsafe extern "C" fn fbrms_sim_new_with_angles(
         check_ptr(sim, "sim")?;
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
+        let planar = m.planar()?;
         let gains = read_struct(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
-        let angles = ffi_guard::finite_slice(arm_angles, m.arm_links(), "arm_angles")?.to_vec();
-        hand_out(sim, new_sim(&m, law, gains, dt, Some(angles))?);
+        let angles = ffi_guard::finite_slice(arm_angles, planar.links(), "arm_angles")?.to_vec();
+        hand_out(sim, new_sim(planar, law, gains, dt, Some(angles))?);
         Ok(())
     })
 }

@@ -27,7 +27,8 @@ pub enum FbrmsStatus {
     /// An input number is NaN or infinite, or a result would be (the inputs are too extreme
     /// for the model); nothing is written then.
     NonFinite = 3,
-    /// A parameter is out of its valid range.
+    /// A parameter is out of its valid range, or a handle is of a kind the function does not
+    /// serve (a spatial model given to a controller or a simulation).
     InvalidParameter = 4,
     /// An array has the wrong number of entries (e.g. gains for another arm size).
     WrongSize = 5,
@@ -242,8 +243,20 @@ pub(crate) unsafe fn read_vector<const N: usize>(ptr: *const f64, name: &'static
     Ok(SVector::from_column_slice(ffi_guard::finite_slice(ptr, N, name)?))
 }
 
-/// Most doubles one output array holds: the mass matrix of the largest arm.
-pub(crate) const MAX_OUTPUT: usize = (N_B + crate::MAX_ARM_LINKS) * (N_B + crate::MAX_ARM_LINKS);
+/// Most generalized coordinates a model has: the larger of the largest planar arm on its
+/// 3-DoF base and the largest spatial arm on its 6-DoF base.
+pub(crate) const MAX_COORDINATES: usize = {
+    let planar = N_B + crate::MAX_ARM_LINKS;
+    let spatial = crate::multibody::spatial::N_B + crate::MAX_SPATIAL_JOINTS;
+    if planar > spatial {
+        planar
+    } else {
+        spatial
+    }
+};
+
+/// Most doubles one output array holds: the mass matrix of the largest model.
+pub(crate) const MAX_OUTPUT: usize = MAX_COORDINATES * MAX_COORDINATES;
 
 /// Computes an output of `len` doubles with `fill` into a stack buffer and copies it to
 /// `ptr` only when every entry is finite: a NaN never reaches the caller behind an OK.
