@@ -50,8 +50,8 @@ struct Model {
         CHECK_OK(fbrms_model_bias_forces(ptr, q.data(), qd.data(), c.data()));
         return c;
     }
-    Eigen::Vector2d tip(const VectorXd& q) const {
-        Eigen::Vector2d x;
+    VectorXd tip(const VectorXd& q) const {
+        VectorXd x(nt);
         CHECK_OK(fbrms_model_end_effector(ptr, q.data(), x.data()));
         return x;
     }
@@ -60,10 +60,21 @@ struct Model {
         CHECK_OK(fbrms_model_jacobian(ptr, q.data(), j.data()));
         return j;
     }
-    Eigen::Vector2d jdot_qd(const VectorXd& q, const VectorXd& qd) const {
-        Eigen::Vector2d a;
+    VectorXd jdot_qd(const VectorXd& q, const VectorXd& qd) const {
+        VectorXd a(nt);
         CHECK_OK(fbrms_model_jacobian_dot_qd(ptr, q.data(), qd.data(), a.data()));
         return a;
+    }
+    double base_energy(const VectorXd& q, const VectorXd& qd) const {
+        double e = 0.0;
+        CHECK_OK(fbrms_model_base_energy(ptr, q.data(), qd.data(), &e));
+        return e;
+    }
+    // K_b and D_b whole, n_b x n_b.
+    std::pair<MatrixXd, MatrixXd> springs() const {
+        MatrixXd k(nb, nb), d(nb, nb);
+        CHECK_OK(fbrms_model_base_spring_matrices(ptr, k.data(), d.data()));
+        return {k, d};
     }
     VectorXd forward(const VectorXd& q, const VectorXd& qd, const VectorXd& tau, const double* f) const {
         VectorXd qdd(n());
@@ -519,6 +530,192 @@ void mount_force_is_the_turned_spring_law() {
     fbrms_sim_free(sim);
 }
 
+// ------------------------------------------------------------------ spatial models
+
+// spatial7, the 7-joint arm on the 6-DoF base, written out in full.
+const char* spatial7_json = R"({
+  "model": "spatial",
+  "base": {"mass": 490.35, "com": [0.7, 0, 0], "inertia": [92.41, 0, 0, 87.56, 0, 87.56]},
+  "joints": [
+    {"xyz": [1.006, 0, 0], "rpy": [0, 0, 0], "axis": [0, 0, 1], "body": null},
+    {"xyz": [0, 0, 0], "rpy": [0, 0, 0], "axis": [0, 1, 0], "body": {"mass": 55.67, "com": [1.04, 0, 0], "inertia": [1.1134, 0, 0, 49.52, 0, 49.52]}},
+    {"xyz": [2.08, 0, 0], "rpy": [0, 0, 0], "axis": [0, 0, 1], "body": null},
+    {"xyz": [0, 0, 0], "rpy": [0, 0, 0], "axis": [0, 1, 0], "body": {"mass": 68.9475, "com": [0.52, 0, 0], "inertia": [1.37895, 0, 0, 42.199947, 0, 42.199947]}},
+    {"xyz": [1.04, 0, 0], "rpy": [0, 0, 0], "axis": [0, 0, 1], "body": {"mass": 22.9825, "com": [0.52, 0, 0], "inertia": [0.45965, 0, 0, 14.066649, 0, 14.066649]}},
+    {"xyz": [1.04, 0, 0], "rpy": [0, 0, 0], "axis": [0, 0, 1], "body": null},
+    {"xyz": [0, 0, 0], "rpy": [0, 0, 0], "axis": [0, 1, 0], "body": {"mass": 456.53, "com": [0.475, 0, 0], "inertia": [36.5224, 0, 0, 80.11, 0, 80.11]}}
+  ],
+  "tip_offset": [0.862, 0, 0],
+  "task": "xyz",
+  "base_stiffness": [1748, 751, 1000, 60000, 39321, 39321],
+  "base_damping": [0, 0, 0, 0, 0, 0]
+})";
+
+// A 4-joint arm with general axes and rotated joint frames on full (coupled) springs and
+// dampers, tracking x and z; the base is spatial7's.
+const char* general4_json = R"({
+  "joints": [
+    {"xyz": [0.8, 0.1, 0.2], "rpy": [0.3, -0.2, 0.5], "axis": [0.2, 0.9, 0.4], "body": {"mass": 40, "com": [0.4, 0.05, -0.02], "inertia": [2, 0.1, 0, 3, 0.2, 2.5]}},
+    {"xyz": [1.2, 0, 0.1], "rpy": [-0.4, 0.1, 0.2], "axis": [1, 0.3, -0.2], "body": null},
+    {"xyz": [0.9, -0.1, 0], "rpy": [0.1, 0.6, -0.3], "axis": [0, 0.5, 1], "body": {"mass": 25, "com": [0.3, 0, 0.05], "inertia": [1, 0, 0.05, 1.5, 0, 1.2]}},
+    {"xyz": [0.7, 0.2, -0.1], "rpy": [0, 0, 0.4], "axis": [0.3, -0.4, 0.8], "body": {"mass": 60, "com": [0.2, 0.02, 0], "inertia": [3, 0.2, 0.1, 2.5, 0, 2]}}
+  ],
+  "tip_offset": [0.3, 0.1, -0.2],
+  "task": "xz",
+  "base_stiffness_matrix": [[2000, 100, 0, 0, 50, 0], [100, 1500, 0, 20, 0, 0], [0, 0, 1800, 0, 0, 30],
+                            [0, 20, 0, 50000, 500, 0], [50, 0, 0, 500, 40000, 0], [0, 0, 30, 0, 0, 30000]],
+  "base_damping_matrix": [[20, 1, 0, 0, 0, 0], [1, 15, 0, 0, 0, 0], [0, 0, 18, 0, 0, 0.5],
+                          [0, 0, 0, 200, 2, 0], [0, 0, 0, 2, 150, 0], [0, 0, 0.5, 0, 0, 100]]
+})";
+
+// States of a spatial model, deterministic: the base a little deflected, the joints far
+// around, every rate non-zero.
+std::vector<std::pair<VectorXd, VectorXd>> spatial_states(size_t nm, int count) {
+    std::vector<std::pair<VectorXd, VectorXd>> out;
+    const double start[7] = {-0.17, -0.17, 1.05, 0.26, -0.44, -1.57, -0.26};
+    for (int k = 0; k < count; ++k) {
+        VectorXd q(6 + nm), qd(6 + nm);
+        for (size_t i = 0; i < 6; ++i) q(i) = (i < 3 ? 0.03 : 0.02) * std::sin(1.3 * k + 0.7 * i + 0.1);
+        for (size_t i = 0; i < nm; ++i) q(6 + i) = start[i % 7] + 0.6 * std::sin(0.9 * k + 1.7 * i);
+        for (size_t i = 0; i < 6 + nm; ++i) qd(i) = 0.4 * std::cos(0.37 * k + 1.1 * i) * (i < 6 ? 0.3 : 1.0);
+        out.emplace_back(q, qd);
+    }
+    return out;
+}
+
+void spatial_model_sizes_and_mass_matrix() {
+    Model m(spatial7_json);
+    CHECK(m.nb == 6 && m.nm == 7 && m.nt == 3);
+    // All defaults is spatial7 itself: the same H, bit for bit.
+    Model defaults("{\"model\": \"spatial\"}");
+    Model general(general4_json);
+    CHECK(general.nb == 6 && general.nm == 4 && general.nt == 2);
+    for (const auto& s : spatial_states(m.nm, 20)) {
+        // Mapped straight from the library's column-major array.
+        std::vector<double> raw(m.n() * m.n());
+        CHECK_OK(fbrms_model_mass_matrix(m.ptr, s.first.data(), raw.data()));
+        Eigen::Map<const MatrixXd> h(raw.data(), m.n(), m.n());
+        CHECK(h == defaults.mass(s.first));
+        CHECK(h == h.transpose());
+        Eigen::LLT<MatrixXd> llt(h);
+        CHECK(llt.info() == Eigen::Success);
+        MatrixXd l = llt.matrixL();
+        CHECK((l * l.transpose() - h).norm() <= 1e-10 * h.norm());
+        CHECK(s.second.dot(h * s.second) > 0.0);
+        // H_b(0,0) .. (2,2) is the whole system's mass, whatever the posture.
+        const double mass = 490.35 + 55.67 + 68.9475 + 22.9825 + 456.53;
+        for (int i = 0; i < 3; ++i) CHECK_CLOSE(h(i, i), mass, 1e-14, 0.0);
+    }
+    for (const auto& s : spatial_states(general.nm, 20)) {
+        MatrixXd h = general.mass(s.first);
+        CHECK(h == h.transpose());
+        CHECK(Eigen::LLT<MatrixXd>(h).info() == Eigen::Success);
+    }
+}
+
+void spatial_jacobian_matches_finite_differences_of_the_tip() {
+    for (const char* json : {spatial7_json, general4_json}) {
+        Model m(json);
+        for (const auto& s : spatial_states(m.nm, 10)) {
+            MatrixXd j = m.jacobian(s.first);
+            CHECK(j.rows() == static_cast<Eigen::Index>(m.nt) && j.cols() == static_cast<Eigen::Index>(m.n()));
+            const double h = 1e-6;
+            for (size_t k = 0; k < m.n(); ++k) {
+                VectorXd qp = s.first, qm = s.first;
+                qp(k) += h;
+                qm(k) -= h;
+                VectorXd fd = (m.tip(qp) - m.tip(qm)) / (2 * h);
+                for (size_t r = 0; r < m.nt; ++r) CHECK_CLOSE(j(r, k), fd(r), 1e-7, 1e-8);
+            }
+            // Translating the base moves the tip alike: J_b's first three columns select the task's rows.
+            const std::vector<size_t> rows = m.nt == 3 ? std::vector<size_t>{0, 1, 2} : std::vector<size_t>{0, 2};
+            for (size_t r = 0; r < m.nt; ++r)
+                for (size_t c = 0; c < 3; ++c) CHECK(j(r, c) == (rows[r] == c ? 1.0 : 0.0));
+            const double dt = 1e-6;
+            MatrixXd jdot = (m.jacobian(s.first + dt * s.second) - m.jacobian(s.first - dt * s.second)) / (2 * dt);
+            VectorXd expected = jdot * s.second, got = m.jdot_qd(s.first, s.second);
+            for (size_t r = 0; r < m.nt; ++r) CHECK_CLOSE(got(r), expected(r), 1e-6, 1e-8);
+        }
+    }
+}
+
+void spatial_forward_dynamics_solves_the_equations_of_motion() {
+    for (const char* json : {spatial7_json, general4_json}) {
+        Model m(json);
+        auto springs = m.springs();
+        const MatrixXd &kb = springs.first, &db = springs.second;
+        CHECK(kb == kb.transpose() && db == db.transpose());
+        if (json == spatial7_json) {
+            double k[6], d[6];
+            CHECK_OK(fbrms_model_base_spring(m.ptr, k, d));
+            CHECK(kb == MatrixXd(Eigen::Map<const VectorXd>(k, 6).asDiagonal()));
+            CHECK(db.isZero(0.0));
+        } else {
+            CHECK(kb(0, 1) == 100.0 && kb(4, 0) == 50.0 && db(5, 2) == 0.5);
+            double k[6] = {-1, -1, -1, -1, -1, -1}, d[6];
+            CHECK(fbrms_model_base_spring(m.ptr, k, d) == FBRMS_STATUS_WRONG_SIZE);
+            CHECK(k[0] == -1.0);
+        }
+        for (const auto& s : spatial_states(m.nm, 10)) {
+            const VectorXd &q = s.first, &qd = s.second;
+            VectorXd tau(m.nm);
+            for (size_t i = 0; i < m.nm; ++i) tau(i) = 50.0 * std::sin(1.0 + i);
+            const double f[6] = {20.0, -10.0, 5.0, 3.0, -2.0, 1.5};
+            MatrixXd h = m.mass(q);
+            VectorXd rhs = -m.bias(q, qd);
+            rhs.head(6) += Eigen::Map<const VectorXd>(f, 6) - kb * q.head(6) - db * qd.head(6);
+            rhs.tail(m.nm) += tau;
+            VectorXd expected = h.llt().solve(rhs);
+            VectorXd got = m.forward(q, qd, tau, f);
+            CHECK((got - expected).norm() <= 1e-9 * expected.norm());
+            rhs.head(6) -= Eigen::Map<const VectorXd>(f, 6);
+            VectorXd free = m.forward(q, qd, tau, nullptr);
+            CHECK((free - h.llt().solve(rhs)).norm() <= 1e-9 * free.norm());
+            // E_b from H_b and K_b.
+            const double e = 0.5 * qd.head(6).dot(h.topLeftCorner(6, 6) * qd.head(6)) + 0.5 * q.head(6).dot(kb * q.head(6));
+            CHECK_CLOSE(m.base_energy(q, qd), e, 1e-12, 0.0);
+        }
+        auto s = spatial_states(m.nm, 1)[0];
+        VectorXd c1 = m.bias(s.first, s.second), c2 = m.bias(s.first, 2.0 * s.second);
+        CHECK((c2 - 4.0 * c1).norm() <= 1e-10 * c2.norm());
+        CHECK(m.bias(s.first, VectorXd::Zero(m.n())).norm() == 0.0);
+    }
+}
+
+void spatial_models_are_refused_by_controllers_and_simulations() {
+    Model m(spatial7_json);
+    FbrmsGains g;
+    CHECK_OK(fbrms_gains_default(&g));
+    auto message_has = [](const char* needle) { return std::strstr(fbrms_last_error_message(), needle) != nullptr; };
+    const char* expected = "spatial controllers and simulations are not available through the C library yet";
+    FbrmsController* ctrl = reinterpret_cast<FbrmsController*>(&g);
+    CHECK(fbrms_controller_new(m.ptr, FBRMS_LAW_LQR, &g, &ctrl) == FBRMS_STATUS_INVALID_PARAMETER);
+    CHECK(ctrl == nullptr && message_has(expected));
+    FbrmsSim* sim = reinterpret_cast<FbrmsSim*>(&g);
+    CHECK(fbrms_sim_new(m.ptr, FBRMS_LAW_BEDP, &g, 1e-3, &sim) == FBRMS_STATUS_INVALID_PARAMETER);
+    CHECK(sim == nullptr && message_has(expected));
+    const double angles[7] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
+    CHECK(fbrms_sim_new_with_angles(m.ptr, FBRMS_LAW_MBDF, &g, 1e-3, angles, &sim) == FBRMS_STATUS_INVALID_PARAMETER);
+    CHECK(sim == nullptr && message_has(expected));
+    // The text's kind is checked: both arms at once is no system.
+    FbrmsModel* bad = nullptr;
+    CHECK(fbrms_model_new_from_json("{\"links\": [], \"joints\": []}", &bad) == FBRMS_STATUS_JSON);
+    CHECK(bad == nullptr && message_has("both `links`"));
+    CHECK(fbrms_model_new_from_json("{\"model\": \"spatial\", \"joints\": [{\"xyz\": [1, 0, 0], \"rpy\": [0, 0, 0], \"axis\": [0, 0, 0]}, {\"xyz\": [1, 0, 0], \"rpy\": [0, 0, 0], \"axis\": [0, 0, 1]}], \"task\": \"xy\"}", &bad) == FBRMS_STATUS_INVALID_PARAMETER);
+    CHECK(message_has("joints[0].axis"));
+    // Hostile numbers stay refused, nothing written.
+    VectorXd q = VectorXd::Zero(13), qd = VectorXd::Zero(13);
+    q(12) = std::nan("");
+    std::vector<double> h(169, -3.0);
+    CHECK(fbrms_model_mass_matrix(m.ptr, q.data(), h.data()) == FBRMS_STATUS_NON_FINITE);
+    CHECK(h[0] == -3.0 && h[168] == -3.0);
+    q(12) = 0.0;
+    const double f_inf[6] = {0, 0, 0, 0, 0, INFINITY};
+    VectorXd tau = VectorXd::Zero(7), qdd(13);
+    CHECK(fbrms_model_forward_dynamics(m.ptr, q.data(), qd.data(), tau.data(), f_inf, qdd.data()) == FBRMS_STATUS_NON_FINITE);
+    CHECK(message_has("f_base"));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -535,5 +732,9 @@ int main(int argc, char** argv) {
         {"10000 create/free cycles", create_free_cycles},
         {"different handles on different threads", handles_run_on_threads_at_once},
         {"mount force is the turned spring law (Eigen::Rotation2D)", mount_force_is_the_turned_spring_law},
+        {"spatial: sizes, H symmetric positive definite (Eigen::Map, LLT)", spatial_model_sizes_and_mass_matrix},
+        {"spatial: Jacobian and Jdot qd match finite differences", spatial_jacobian_matches_finite_differences_of_the_tip},
+        {"spatial: forward dynamics = H \\ (tau - C - K_b q_b - D_b qd_b), E_b", spatial_forward_dynamics_solves_the_equations_of_motion},
+        {"spatial: controllers and simulations refuse it, hostile input refused", spatial_models_are_refused_by_controllers_and_simulations},
     });
 }
