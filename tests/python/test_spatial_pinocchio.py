@@ -1,19 +1,22 @@
-"""The spatial model (src/multibody/spatial) against Pinocchio.
+"""The spatial model (src/multibody/spatial) against Pinocchio, through the C library.
 
 The same systems are built with Pinocchio's API: the base as the joints PX, PY, PZ, RX,
 RY, RZ from the world origin with bodies of zero inertia except the last, which carries
 the base body; then one JointModelRevoluteUnaligned per arm joint, with the joint's axis
 and placement SE3(R(rpy), xyz) (URDF's convention, R = Rz Ry Rx), its body in the frame
-after the turn, and a tip frame at tip_offset; gravity zero. At random states fbrms's H,
-C, task Jacobian, Jdot qd, tip, tip velocity and forward-dynamics accelerations must match
-crba, rnea at zero acceleration, the tip frame's Jacobian and classical acceleration in
+after the turn, and a tip frame at tip_offset; gravity zero. fbrms's numbers come from
+libfbrms.so's model functions (ctypes): at random states its H, C, task Jacobian,
+Jdot qd, tip, tip velocity (J qd) and forward-dynamics accelerations must match crba,
+rnea at zero acceleration, the tip frame's Jacobian and classical acceleration in
 LOCAL_WORLD_ALIGNED, and aba with tau and the springs' generalised force, to 1e-10
 relative. Systems: spatial7, and two arms with general axes and rotated joint frames.
 
-Run on its own (it needs only numpy and pin):
+Run on its own (it needs numpy, pin and cargo, which builds the library):
     python -m pytest --noconftest -s tests/python/test_spatial_pinocchio.py
+FBRMS_LIB=path/to/libfbrms.so uses a library already built instead.
 """
 
+import ctypes
 import json
 import os
 import pathlib
@@ -30,36 +33,122 @@ TOLERANCE = 1e-10
 STATES = 25
 TERMS = ["tip", "tip_velocity", "h", "c", "j", "jdot_qd", "qdd"]
 
+DOUBLES = ctypes.POINTER(ctypes.c_double)
+SIZE = ctypes.c_size_t
 
-def spatial_terms_binary():
-    """The example that prints fbrms's terms, built once (release)."""
-    given = os.environ.get("FBRMS_SPATIAL_TERMS")
+
+def library_path():
+    """libfbrms.so, freshly built (release) in the target directory, as tests/python/run.sh
+    builds it before the other tests; or the library FBRMS_LIB names."""
+    given = os.environ.get("FBRMS_LIB")
     if given:
         return pathlib.Path(given)
     cargo = shutil.which("cargo") or "cargo"
-    subprocess.run([cargo, "build", "--release", "--quiet", "--example", "spatial_terms"], cwd=ROOT, check=True)
+    # `cargo run` does not rebuild the cdylib: build the library explicitly.
+    subprocess.run([cargo, "build", "--release", "--lib", "--quiet"], cwd=ROOT, check=True)
     target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
     if not target.is_absolute():
         target = ROOT / target
-    return target / "release" / "examples" / "spatial_terms"
+    return target / "release" / "libfbrms.so"
 
 
 @pytest.fixture(scope="module")
-def binary():
-    return spatial_terms_binary()
+def lib():
+    lib = ctypes.CDLL(str(library_path()))
+    lib.fbrms_last_error_message.restype = ctypes.c_char_p
+    lib.fbrms_model_new_from_json.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_void_p)]
+    lib.fbrms_model_free.argtypes = [ctypes.c_void_p]
+    lib.fbrms_model_free.restype = None
+    lib.fbrms_model_dims.argtypes = [ctypes.c_void_p, ctypes.POINTER(SIZE), ctypes.POINTER(SIZE), ctypes.POINTER(SIZE)]
+    for name, inputs in [("mass_matrix", 1), ("end_effector", 1), ("jacobian", 1), ("bias_forces", 2), ("jacobian_dot_qd", 2)]:
+        getattr(lib, f"fbrms_model_{name}").argtypes = [ctypes.c_void_p] + [DOUBLES] * (inputs + 1)
+    lib.fbrms_model_forward_dynamics.argtypes = [ctypes.c_void_p] + [DOUBLES] * 5
+    return lib
 
 
-def fbrms_terms(binary, system, states):
+class Model:
+    """One fbrms model handle, built from a system's JSON text."""
+
+    def __init__(self, lib, system):
+        self.lib = lib
+        self.ptr = ctypes.c_void_p()
+        self.check(lib.fbrms_model_new_from_json(json.dumps(system).encode(), ctypes.byref(self.ptr)), "fbrms_model_new_from_json")
+        nb, nm, nt = SIZE(), SIZE(), SIZE()
+        self.check(lib.fbrms_model_dims(self.ptr, ctypes.byref(nb), ctypes.byref(nm), ctypes.byref(nt)), "fbrms_model_dims")
+        self.nb, self.nm, self.nt = nb.value, nm.value, nt.value
+        self.n = self.nb + self.nm
+
+    def check(self, status, call):
+        if status != 0:
+            raise RuntimeError(f"{call}: status {status}: {self.lib.fbrms_last_error_message().decode()}")
+
+    def call(self, name, inputs, shape):
+        """fbrms_model_<name>(model, inputs..., out), `out` column-major of `shape`."""
+        out = np.zeros(shape, order="F")
+        arrays = [np.ascontiguousarray(v, dtype=float) for v in inputs]
+        pointers = [a.ctypes.data_as(DOUBLES) for a in arrays] + [out.ctypes.data_as(DOUBLES)]
+        self.check(getattr(self.lib, f"fbrms_model_{name}")(self.ptr, *pointers), f"fbrms_model_{name}")
+        return out
+
+    def terms(self, state):
+        q, qd = np.asarray(state["q"], dtype=float), np.asarray(state["qd"], dtype=float)
+        assert q.shape == qd.shape == (self.n,)
+        j = self.call("jacobian", [q], (self.nt, self.n))
+        return {
+            "tip": self.call("end_effector", [q], self.nt),
+            "tip_velocity": j @ qd,
+            "h": self.call("mass_matrix", [q], (self.n, self.n)),
+            "c": self.call("bias_forces", [q, qd], self.n),
+            "j": j,
+            "jdot_qd": self.call("jacobian_dot_qd", [q, qd], self.nt),
+            "qdd": self.call("forward_dynamics", [q, qd, state["tau"], state["f_base"]], self.n),
+        }
+
+    def close(self):
+        self.lib.fbrms_model_free(self.ptr)
+
+
+def fbrms_terms(lib, system, states):
     """fbrms's terms at each state, as dicts of numpy arrays (tip, tip_velocity, h, c, j,
-    jdot_qd, qdd). The one place that asks fbrms; it may call the C library instead."""
-    text = json.dumps({"system": system, "states": [{k: list(map(float, v)) for k, v in s.items()} for s in states]})
-    run = subprocess.run([str(binary)], input=text, capture_output=True, text=True, check=True)
-    return [{k: np.asarray(v) for k, v in t.items()} for t in json.loads(run.stdout)["terms"]]
+    jdot_qd, qdd): the one place that asks fbrms, through the C library."""
+    model = Model(lib, system)
+    try:
+        return [model.terms(s) for s in states]
+    finally:
+        model.close()
 
 
-def scenario_system(binary, name):
-    run = subprocess.run([str(binary), "--print", name], capture_output=True, text=True, check=True)
-    return json.loads(run.stdout)
+def body(mass, com, ixx, iyy_izz):
+    """An axisymmetric body about its own x axis, centre of mass on it (spatial7's bodies)."""
+    return {"mass": mass, "com": [com, 0.0, 0.0], "inertia": [ixx, 0.0, 0.0, iyy_izz, 0.0, iyy_izz]}
+
+
+def joint(d, axis, carried=None):
+    return {"xyz": [d, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0], "axis": axis, "body": carried}
+
+
+Y, Z = [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]
+
+# SCENARIO-3D's spatial7, written out here (test_spatial7_is_the_librarys checks it is the
+# library's, whose missing fields take exactly these values).
+SPATIAL7 = {
+    "base": body(490.35, 0.700, 92.41, 87.56),
+    "joints": [
+        joint(1.006, Z),
+        joint(0.0, Y, body(55.67, 1.040, 1.1134, 49.52)),
+        joint(2.080, Z),
+        joint(0.0, Y, body(68.9475, 0.520, 1.37895, 42.199947)),
+        joint(1.040, Z, body(22.9825, 0.520, 0.45965, 14.066649)),
+        joint(1.040, Z),
+        joint(0.0, Y, body(456.53, 0.475, 36.5224, 80.11)),
+    ],
+    "tip_offset": [0.862, 0.0, 0.0],
+    "task": "xyz",
+    "base_stiffness": [1748.0, 751.0, 1000.0, 60000.0, 39321.0, 39321.0],
+    "base_damping": [0.0] * 6,
+    "base_stiffness_matrix": None,
+    "base_damping_matrix": None,
+}
 
 
 def inertia_matrix(six):
@@ -177,10 +266,10 @@ def relative(a, b):
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
-def compare(binary, system, seed):
+def compare(lib, system, seed):
     model, frame = pinocchio_model(system)
     states = random_states(len(system["joints"]), seed)
-    ours = fbrms_terms(binary, system, states)
+    ours = fbrms_terms(lib, system, states)
     worst = dict.fromkeys(TERMS, 0.0)
     for state, mine in zip(states, ours):
         theirs = pinocchio_terms(system, model, frame, state)
@@ -191,25 +280,38 @@ def compare(binary, system, seed):
 
 
 CASES = {
-    "spatial7": lambda binary: scenario_system(binary, "spatial7"),
-    "general5_xyz": lambda binary: general_system(5, "xyz", 21),
-    "general7_xy": lambda binary: general_system(7, "xy", 22),
+    "spatial7": lambda: SPATIAL7,
+    "general5_xyz": lambda: general_system(5, "xyz", 21),
+    "general7_xy": lambda: general_system(7, "xy", 22),
 }
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_terms_match_pinocchio(binary, case):
-    system = CASES[case](binary)
-    worst = compare(binary, system, seed=100 + list(CASES).index(case))
+def test_terms_match_pinocchio(lib, case):
+    system = CASES[case]()
+    worst = compare(lib, system, seed=100 + list(CASES).index(case))
     print(f"\n{case}: largest relative errors against Pinocchio " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
     for term, error in worst.items():
         assert error < TOLERANCE, f"{case}: {term} differs from Pinocchio by {error:.2e} relative"
 
 
-def test_start_configuration_of_spatial7(binary):
+def test_spatial7_is_the_librarys(lib):
+    """The table above is the library's spatial7: a model with every field left out (which
+    then takes spatial7's values) gives the same terms, bit for bit, and the sizes (6, 7, 3)."""
+    states = random_states(7, 7)
+    written = fbrms_terms(lib, SPATIAL7, states)
+    defaults = fbrms_terms(lib, {"model": "spatial"}, states)
+    for mine, theirs in zip(written, defaults):
+        for term in TERMS:
+            assert np.array_equal(mine[term], theirs[term]), term
+    model = Model(lib, SPATIAL7)
+    assert (model.nb, model.nm, model.nt) == (6, 7, 3)
+    model.close()
+
+
+def test_start_configuration_of_spatial7():
     """Pinocchio puts spatial7's tip at SCENARIO-3D's p0 and finds its J_m singular values."""
-    system = scenario_system(binary, "spatial7")
-    model, frame = pinocchio_model(system)
+    model, frame = pinocchio_model(SPATIAL7)
     q = np.concatenate([np.zeros(6), np.radians([-10, -10, 60, 15, -25, -90, -15])])
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
