@@ -4,13 +4,14 @@
 
 use std::ffi::{c_char, CStr};
 
+use nalgebra::SVector;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
 
 use super::arm::{arm_dispatch, arm_sized_enum};
-use super::status::{check_ptr, emit, guard, hand_out, handle, handle_mut, release, store, Fault, FbrmsStatus, Handle, MAX_COORDINATES};
+use super::status::{check_ptr, guard, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::error::Error;
-use crate::ffi_guard::{self, Kind};
+use crate::ffi_guard::{self, Kind, Refusal};
 use crate::multibody::{self, planar, Coordinates, DataOf, MountFrame, Multibody, State};
 use crate::params::{ModelKind, SpatialSystemParams, SystemParams};
 use crate::{with_arm_links, with_spatial_model};
@@ -56,35 +57,55 @@ pub(crate) struct Sizes {
     pub(crate) task: usize,
 }
 
-impl Sizes {
-    /// Generalized coordinates `n = n_b + n_m`.
-    pub(crate) fn n(&self) -> usize {
-        self.base + self.joints
-    }
-}
-
 /// What the model functions ask of a model, whatever its kind and size: its sizes, its
-/// springs, and each term from plain arrays into plain arrays, column-major. The caller
-/// checks the lengths against [`ModelTerms::sizes`] (`n` coordinates, `n_t` task rows,
-/// `n_m` torques, `n_b` base forces) and the finiteness of what it reads and writes.
+/// springs, and each term read from and written to C arrays. The arrays' lengths are the
+/// model's constants (`n` coordinates, `n_t` task rows, `n_m` torques, `n_b` base forces),
+/// so each implementation checks and copies fixed-size arrays; every output is checked
+/// finite before anything is written, and written straight from the workspace.
 pub(crate) trait ModelTerms: Send + Sync {
     fn sizes(&self) -> Sizes;
-    /// `K_b` and `D_b`, `n_b x n_b` each.
+    /// `K_b` and `D_b`, `n_b x n_b` each, column-major.
     fn springs(&self, stiffness: &mut [f64], damping: &mut [f64]);
-    /// `H(q)`, `n x n`.
-    fn mass_matrix(&mut self, q: &[f64], h: &mut [f64]);
-    /// `C(q, qd)`, `n`.
-    fn bias_forces(&mut self, q: &[f64], qd: &[f64], c: &mut [f64]);
-    /// The task rows of the tip, `n_t`.
-    fn end_effector(&mut self, q: &[f64], x: &mut [f64]);
-    /// `J(q)`, `n_t x n`.
-    fn jacobian(&mut self, q: &[f64], j: &mut [f64]);
-    /// `Jdot(q, qd) qd`, `n_t`.
-    fn jacobian_dot_qd(&mut self, q: &[f64], qd: &[f64], a: &mut [f64]);
-    /// `qdd`, `n`, on the fixed mount; `f_base` (`n_b`) absent is zero.
-    fn forward_dynamics(&mut self, q: &[f64], qd: &[f64], tau: &[f64], f_base: Option<&[f64]>, qdd: &mut [f64]) -> Result<(), Error>;
-    /// `E_b` on the fixed mount.
-    fn base_energy(&mut self, q: &[f64], qd: &[f64]) -> f64;
+    /// `H(q)` into `h`, `n x n`.
+    unsafe fn mass_matrix(&mut self, q: *const f64, h: *mut f64) -> Result<(), Fault>;
+    /// `C(q, qd)` into `c`, `n`.
+    unsafe fn bias_forces(&mut self, q: *const f64, qd: *const f64, c: *mut f64) -> Result<(), Fault>;
+    /// The task rows of the tip into `x`, `n_t`.
+    unsafe fn end_effector(&mut self, q: *const f64, x: *mut f64) -> Result<(), Fault>;
+    /// `J(q)` into `j`, `n_t x n`.
+    unsafe fn jacobian(&mut self, q: *const f64, j: *mut f64) -> Result<(), Fault>;
+    /// `Jdot(q, qd) qd` into `a`, `n_t`.
+    unsafe fn jacobian_dot_qd(&mut self, q: *const f64, qd: *const f64, a: *mut f64) -> Result<(), Fault>;
+    /// `qdd` into `qdd`, `n`, on the fixed mount; `f_base` (`n_b`) NULL is zero.
+    unsafe fn forward_dynamics(&mut self, q: *const f64, qd: *const f64, tau: *const f64, f_base: *const f64, qdd: *mut f64) -> Result<(), Fault>;
+    /// `E_b` on the fixed mount into `energy`.
+    unsafe fn base_energy(&mut self, q: *const f64, qd: *const f64, energy: *mut f64) -> Result<(), Fault>;
+}
+
+/// Reads `NB + NM` finite numbers, base first.
+///
+/// # Safety
+/// `ptr`, if not null and aligned, must point to `NB + NM` readable doubles.
+unsafe fn read_coordinates<const NB: usize, const NM: usize>(ptr: *const f64, name: &'static str) -> Result<Coordinates<NB, NM>, Fault> {
+    Ok(Coordinates::from_slice(ffi_guard::finite_slice(ptr, NB + NM, name)?))
+}
+
+/// Writes an output of `len` doubles with `fill`, once `finite` says every value it will
+/// write is finite (else nothing is written: a NaN never reaches the caller behind an OK).
+/// The inputs have been read by then.
+///
+/// # Safety
+/// `ptr` must have passed [`check_ptr`] and point to `len` writable doubles.
+unsafe fn put(ptr: *mut f64, len: usize, name: &'static str, finite: bool, fill: impl FnOnce(&mut [f64])) -> Result<(), Fault> {
+    if !finite {
+        return Err(Refusal::NonFiniteOutput(name).into());
+    }
+    fill(ffi_guard::slice_mut(ptr, len, name, usize::MAX)?);
+    Ok(())
+}
+
+fn all_finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> bool {
+    values.into_iter().all(|v| v.is_finite())
 }
 
 impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ModelTerms for ModelWork<M, NB, NT, NM> {
@@ -97,52 +118,71 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         damping.copy_from_slice(self.model.damping_matrix().as_slice());
     }
 
-    fn mass_matrix(&mut self, q: &[f64], h: &mut [f64]) {
-        self.model.compute_kinematics(&mut self.data, &Coordinates::from_slice(q));
+    unsafe fn mass_matrix(&mut self, q: *const f64, h: *mut f64) -> Result<(), Fault> {
+        check_ptr(h, "H")?;
+        let q = read_coordinates::<NB, NM>(q, "q")?;
+        self.model.compute_kinematics(&mut self.data, &q);
         self.model.compute_mass_matrix(&mut self.data);
-        self.data.write_mass_matrix(h);
+        let data = &self.data;
+        put(h, (NB + NM) * (NB + NM), "H", data.mass_matrix_is_finite(), |out| data.write_mass_matrix(out))
     }
 
-    fn bias_forces(&mut self, q: &[f64], qd: &[f64], c: &mut [f64]) {
-        let (q, qd) = (Coordinates::from_slice(q), Coordinates::from_slice(qd));
+    unsafe fn bias_forces(&mut self, q: *const f64, qd: *const f64, c: *mut f64) -> Result<(), Fault> {
+        check_ptr(c, "c")?;
+        let q = read_coordinates::<NB, NM>(q, "q")?;
+        let qd = read_coordinates::<NB, NM>(qd, "qd")?;
         self.model.compute_kinematics(&mut self.data, &q);
         self.model.compute_velocity_terms(&mut self.data, &qd);
-        c[..NB].copy_from_slice(self.data.c_b.as_slice());
-        c[NB..].copy_from_slice(self.data.c_m.as_slice());
+        let data = &self.data;
+        put(c, NB + NM, "c", all_finite(data.c_b.iter().chain(data.c_m.iter())), |out| {
+            out[..NB].copy_from_slice(data.c_b.as_slice());
+            out[NB..].copy_from_slice(data.c_m.as_slice());
+        })
     }
 
-    fn end_effector(&mut self, q: &[f64], x: &mut [f64]) {
-        self.model.compute_kinematics(&mut self.data, &Coordinates::from_slice(q));
-        x.copy_from_slice(self.data.tip.as_slice());
+    unsafe fn end_effector(&mut self, q: *const f64, x: *mut f64) -> Result<(), Fault> {
+        check_ptr(x, "x")?;
+        let q = read_coordinates::<NB, NM>(q, "q")?;
+        self.model.compute_kinematics(&mut self.data, &q);
+        let tip = &self.data.tip;
+        put(x, NT, "x", all_finite(tip.iter()), |out| out.copy_from_slice(tip.as_slice()))
     }
 
-    fn jacobian(&mut self, q: &[f64], j: &mut [f64]) {
-        self.model.compute_kinematics(&mut self.data, &Coordinates::from_slice(q));
+    unsafe fn jacobian(&mut self, q: *const f64, j: *mut f64) -> Result<(), Fault> {
+        check_ptr(j, "J")?;
+        let q = read_coordinates::<NB, NM>(q, "q")?;
+        self.model.compute_kinematics(&mut self.data, &q);
         self.model.compute_task_terms(&mut self.data, &Coordinates::zeros());
-        self.data.write_jacobian(j);
+        let data = &self.data;
+        put(j, NT * (NB + NM), "J", all_finite(data.j_b.iter().chain(data.j_m.iter())), |out| data.write_jacobian(out))
     }
 
-    fn jacobian_dot_qd(&mut self, q: &[f64], qd: &[f64], a: &mut [f64]) {
-        let (q, qd) = (Coordinates::from_slice(q), Coordinates::from_slice(qd));
+    unsafe fn jacobian_dot_qd(&mut self, q: *const f64, qd: *const f64, a: *mut f64) -> Result<(), Fault> {
+        check_ptr(a, "a")?;
+        let q = read_coordinates::<NB, NM>(q, "q")?;
+        let qd = read_coordinates::<NB, NM>(qd, "qd")?;
         self.model.compute_kinematics(&mut self.data, &q);
         self.model.compute_task_terms(&mut self.data, &qd);
-        a.copy_from_slice(self.data.jdot_qd.as_slice());
+        let jdot_qd = &self.data.jdot_qd;
+        put(a, NT, "a", all_finite(jdot_qd.iter()), |out| out.copy_from_slice(jdot_qd.as_slice()))
     }
 
-    fn forward_dynamics(&mut self, q: &[f64], qd: &[f64], tau: &[f64], f_base: Option<&[f64]>, qdd: &mut [f64]) -> Result<(), Error> {
-        let state = State { q: Coordinates::from_slice(q), qd: Coordinates::from_slice(qd) };
-        let tau = nalgebra::SVector::<f64, NM>::from_column_slice(tau);
-        let f_base = f_base.map_or_else(nalgebra::SVector::<f64, NB>::zeros, nalgebra::SVector::from_column_slice);
+    unsafe fn forward_dynamics(&mut self, q: *const f64, qd: *const f64, tau: *const f64, f_base: *const f64, qdd: *mut f64) -> Result<(), Fault> {
+        check_ptr(qdd, "qdd")?;
+        let state = State { q: read_coordinates::<NB, NM>(q, "q")?, qd: read_coordinates::<NB, NM>(qd, "qd")? };
+        let tau = read_vector::<NM>(tau, "tau")?;
+        let f_base = if f_base.is_null() { SVector::zeros() } else { read_vector::<NB>(f_base, "f_base")? };
         let acc = multibody::forward_dynamics(&self.model, &mut self.data, &state, &tau, &f_base, &M::Mount::FIXED)?;
-        acc.write_to(qdd);
-        Ok(())
+        put(qdd, NB + NM, "qdd", acc.is_finite(), |out| acc.write_to(out))
     }
 
-    fn base_energy(&mut self, q: &[f64], qd: &[f64]) -> f64 {
-        let state = State { q: Coordinates::from_slice(q), qd: Coordinates::from_slice(qd) };
+    unsafe fn base_energy(&mut self, q: *const f64, qd: *const f64, energy: *mut f64) -> Result<(), Fault> {
+        check_ptr(energy, "energy")?;
+        let state = State { q: read_coordinates::<NB, NM>(q, "q")?, qd: read_coordinates::<NB, NM>(qd, "qd")? };
         self.model.compute_kinematics(&mut self.data, &state.q);
         self.model.compute_mass_matrix(&mut self.data);
-        multibody::base_energy(&self.model, &self.data, &state, &M::Mount::FIXED)
+        let value = multibody::base_energy(&self.model, &self.data, &state, &M::Mount::FIXED);
+        Ok(ffi_guard::write_finite(energy, "energy", &[value])?)
     }
 }
 
@@ -505,14 +545,6 @@ pub unsafe extern "C" fn fbrms_model_base_spring_matrices(model: *const FbrmsMod
     })
 }
 
-/// Reads the `n` coordinates at `ptr`, finite.
-///
-/// # Safety
-/// As [`ffi_guard::finite_slice`].
-unsafe fn coordinates<'a>(ptr: *const f64, sizes: Sizes, name: &'static str) -> Result<&'a [f64], Fault> {
-    Ok(ffi_guard::finite_slice(ptr, sizes.n(), name)?)
-}
-
 /// Mass matrix `H(q)`, symmetric positive definite, `n x n` column-major, `n = n_b + n_m`:
 /// `H = [[H_b, H_bm], [H_bm^T, H_m]]`.
 ///
@@ -527,14 +559,7 @@ unsafe fn coordinates<'a>(ptr: *const f64, sizes: Sizes, name: &'static str) -> 
 /// `model` a live handle or NULL; `q` NULL or `n` readable doubles; `H` NULL or `n*n` writable ones.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_mass_matrix(model: *mut FbrmsModel, q: *const f64, h: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(h, "H")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        emit(h, sizes.n() * sizes.n(), "H", |out| terms.mass_matrix(q, out))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().mass_matrix(q, h))
 }
 
 /// Velocity terms `C(q, qd)` of `H qdd + C + [K_b q_b + D_b qd_b; 0] = [f_base; tau]`:
@@ -551,15 +576,7 @@ pub unsafe extern "C" fn fbrms_model_mass_matrix(model: *mut FbrmsModel, q: *con
 /// `model` a live handle or NULL; arrays NULL or of `n` doubles.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_bias_forces(model: *mut FbrmsModel, q: *const f64, qd: *const f64, c: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(c, "c")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        let qd = coordinates(qd, sizes, "qd")?;
-        emit(c, sizes.n(), "c", |out| terms.bias_forces(q, qd, out))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().bias_forces(q, qd, c))
 }
 
 /// End-effector position `x`, m, world frame: `n_t` doubles.
@@ -574,14 +591,7 @@ pub unsafe extern "C" fn fbrms_model_bias_forces(model: *mut FbrmsModel, q: *con
 /// `model` a live handle or NULL; `q` NULL or `n` doubles; `x` NULL or `n_t` writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_end_effector(model: *mut FbrmsModel, q: *const f64, x: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(x, "x")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        emit(x, sizes.task, "x", |out| terms.end_effector(q, out))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().end_effector(q, x))
 }
 
 /// Task Jacobian `J = dx/dq = [J_b J_m]`, `n_t x n` column-major (column `k` is the tip
@@ -597,14 +607,7 @@ pub unsafe extern "C" fn fbrms_model_end_effector(model: *mut FbrmsModel, q: *co
 /// `model` a live handle or NULL; `q` NULL or `n` doubles; `J` NULL or `n_t * n` writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_jacobian(model: *mut FbrmsModel, q: *const f64, j: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(j, "J")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        emit(j, sizes.task * sizes.n(), "J", |out| terms.jacobian(q, out))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().jacobian(q, j))
 }
 
 /// `Jdot(q, qd) qd`, the tip acceleration at zero `qdd`, m/s^2: `n_t` doubles (2 for a
@@ -616,15 +619,7 @@ pub unsafe extern "C" fn fbrms_model_jacobian(model: *mut FbrmsModel, q: *const 
 /// `model` a live handle or NULL; `q`, `qd` NULL or `n` doubles; `a` NULL or `n_t` writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_jacobian_dot_qd(model: *mut FbrmsModel, q: *const f64, qd: *const f64, a: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(a, "a")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        let qd = coordinates(qd, sizes, "qd")?;
-        emit(a, sizes.task, "a", |out| terms.jacobian_dot_qd(q, qd, out))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().jacobian_dot_qd(q, qd, a))
 }
 
 /// Forward dynamics: `qdd` solving `H qdd = [f_base - K_b q_b - D_b qd_b; tau] - C(q, qd)`,
@@ -650,19 +645,7 @@ pub unsafe extern "C" fn fbrms_model_forward_dynamics(
     f_base: *const f64,
     qdd: *mut f64,
 ) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(qdd, "qdd")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        let qd = coordinates(qd, sizes, "qd")?;
-        let tau = ffi_guard::finite_slice(tau, sizes.joints, "tau")?;
-        let f_base = if f_base.is_null() { None } else { Some(ffi_guard::finite_slice(f_base, sizes.base, "f_base")?) };
-        let mut acc = [0.0; MAX_COORDINATES];
-        terms.forward_dynamics(q, qd, tau, f_base, &mut acc[..sizes.n()])?;
-        emit(qdd, sizes.n(), "qdd", |out| out.copy_from_slice(&acc[..sizes.n()]))
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().forward_dynamics(q, qd, tau, f_base, qdd))
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b(q) qd_b + 1/2 q_b^T K_b q_b`, J (paper eq 25), over the
@@ -674,14 +657,5 @@ pub unsafe extern "C" fn fbrms_model_forward_dynamics(
 /// `model` a live handle or NULL; `q`, `qd` NULL or `n` doubles; `energy` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_model_base_energy(model: *mut FbrmsModel, q: *const f64, qd: *const f64, energy: *mut f64) -> FbrmsStatus {
-    guard(|| {
-        let mut m = handle_mut(model, "model")?;
-        let terms = m.terms_mut();
-        check_ptr(energy, "energy")?;
-        let sizes = terms.sizes();
-        let q = coordinates(q, sizes, "q")?;
-        let qd = coordinates(qd, sizes, "qd")?;
-        let value = terms.base_energy(q, qd);
-        Ok(ffi_guard::write_finite(energy, "energy", &[value])?)
-    })
+    guard(|| handle_mut(model, "model")?.terms_mut().base_energy(q, qd, energy))
 }

@@ -243,20 +243,9 @@ pub(crate) unsafe fn read_vector<const N: usize>(ptr: *const f64, name: &'static
     Ok(SVector::from_column_slice(ffi_guard::finite_slice(ptr, N, name)?))
 }
 
-/// Most generalized coordinates a model has: the larger of the largest planar arm on its
-/// 3-DoF base and the largest spatial arm on its 6-DoF base.
-pub(crate) const MAX_COORDINATES: usize = {
-    let planar = N_B + crate::MAX_ARM_LINKS;
-    let spatial = crate::multibody::spatial::N_B + crate::MAX_SPATIAL_JOINTS;
-    if planar > spatial {
-        planar
-    } else {
-        spatial
-    }
-};
-
-/// Most doubles one output array holds: the mass matrix of the largest model.
-pub(crate) const MAX_OUTPUT: usize = MAX_COORDINATES * MAX_COORDINATES;
+/// Most doubles one output array of a controller or a simulation holds (the size of the
+/// largest planar mass matrix; the model functions write theirs straight from the workspace).
+pub(crate) const MAX_OUTPUT: usize = (N_B + crate::MAX_ARM_LINKS) * (N_B + crate::MAX_ARM_LINKS);
 
 /// Computes an output of `len` doubles with `fill` into a stack buffer and copies it to
 /// `ptr` only when every entry is finite: a NaN never reaches the caller behind an OK.
