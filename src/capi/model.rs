@@ -62,6 +62,10 @@ pub(crate) struct Sizes {
 /// model's constants (`n` coordinates, `n_t` task rows, `n_m` torques, `n_b` base forces),
 /// so each implementation checks and copies fixed-size arrays; every output is checked
 /// finite before anything is written, and written straight from the workspace.
+///
+/// # Safety
+/// Each pointer must be NULL or point to the number of doubles its C function documents
+/// (the pointers are checked for NULL, alignment and finiteness, not for their extent).
 pub(crate) trait ModelTerms: Send + Sync {
     fn sizes(&self) -> Sizes;
     /// `K_b` and `D_b`, `n_b x n_b` each, column-major.
