@@ -27,7 +27,8 @@ pub enum FbrmsStatus {
     /// An input number is NaN or infinite, or a result would be (the inputs are too extreme
     /// for the model); nothing is written then.
     NonFinite = 3,
-    /// A parameter is out of its valid range.
+    /// A parameter is out of its valid range, or a handle is of a kind the function does not
+    /// serve (a spatial model given to a controller or a simulation).
     InvalidParameter = 4,
     /// An array has the wrong number of entries (e.g. gains for another arm size).
     WrongSize = 5,
@@ -242,7 +243,8 @@ pub(crate) unsafe fn read_vector<const N: usize>(ptr: *const f64, name: &'static
     Ok(SVector::from_column_slice(ffi_guard::finite_slice(ptr, N, name)?))
 }
 
-/// Most doubles one output array holds: the mass matrix of the largest arm.
+/// Most doubles one output array of a controller or a simulation holds (the size of the
+/// largest planar mass matrix; the model functions write theirs straight from the workspace).
 pub(crate) const MAX_OUTPUT: usize = (N_B + crate::MAX_ARM_LINKS) * (N_B + crate::MAX_ARM_LINKS);
 
 /// Computes an output of `len` doubles with `fill` into a stack buffer and copies it to
