@@ -6,8 +6,12 @@ mod common;
 
 use common::Rng;
 use fbrms::control::BaseRegulator6;
-use fbrms::linalg::care::{BaseCare6, Care, CareTracker};
-use fbrms::linalg::lyapunov::{SchurLyapunov, SecondOrderLyapunov6};
+use fbrms::linalg::care::{BaseCare6, Care, CareTracker, RiccatiStats};
+use fbrms::linalg::lyapunov::{self, LyapunovOperator, PreparedSchurLyapunov, SchurLyapunov, SecondOrderLyapunov6, SecondOrderOperator};
+use fbrms::multibody::spatial;
+use fbrms::params::spatial::spatial7_run;
+use fbrms::sim::scenario;
+use fbrms::Law;
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3, Vector6};
 
 type Matrix6 = nalgebra::Matrix6<f64>;
@@ -198,6 +202,80 @@ fn spatial_regulator_is_within_its_proven_bound_along_smooth_paths() {
         assert!(s.predictions as f64 >= 0.99 * STEPS as f64, "{path:?}: {s:?}");
         assert!(s.predictions > 50 * (s.warm_iterations + s.cold_solves), "{path:?}: {s:?}");
         assert_eq!(s.cold_solves, 1, "{path:?}: only the first solve is cold: {s:?}");
+    }
+}
+
+/// On the real spatial7 closed loop (not a synthetic path): at sampled steps of its first
+/// 3 s, and at every step where the regulator refreshed its anchor or took a Newton step,
+/// the regulator's P is within its proven bound of an independent cold solve at the `H_b`
+/// of that step, and the bound is within the tolerance.
+#[test]
+fn spatial7_closed_loop_regulator_is_within_its_proven_bound() {
+    let params = spatial7_run();
+    let mut sim = scenario::tracking::<spatial::Model<3, 7>, _, _, _>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    let (mut checked, mut worst, mut tightest): (usize, f64, f64) = (0, 0.0, f64::INFINITY);
+    let mut last = None;
+    for step in 1..=3000 {
+        sim.step().unwrap();
+        let reg = sim.controller().spatial_riccati_regulator().expect("the LQR law holds a spatial regulator");
+        let stats = reg.stats;
+        let eventful = last.is_some_and(|l: RiccatiStats| (l.cold_solves, l.warm_iterations, l.operator_refreshes, l.residual_references) != (stats.cold_solves, stats.warm_iterations, stats.operator_refreshes, stats.residual_references));
+        last = Some(stats);
+        if step % 10 != 0 && !eventful {
+            continue;
+        }
+        let (h_b, k, d, w) = reg.problem();
+        let care = BaseCare6::base(h_b, k, d, w).unwrap();
+        let truth = care.solve_from_gain::<SchurLyapunov<12>>(&care.base_damping_gain()).unwrap().0;
+        let err = (reg.solution() - truth).norm() / truth.norm();
+        let bound = reg.error_bound();
+        assert!(bound <= TOLERANCE, "step {step}: bound {bound:e}");
+        // The independent solve's own error (and its problem's rounding, H_b^-1 by another
+        // factorization) is ~1e-14, far below.
+        assert!(err <= bound + 1e-12, "step {step}: error {err:e} above the proven bound {bound:e}");
+        checked += 1;
+        worst = worst.max(err);
+        if err > 1e-9 {
+            tightest = tightest.min(bound / err);
+        }
+    }
+    let stats = last.unwrap();
+    println!("spatial7 closed loop: {checked} updates checked, largest true error {worst:.3e}, bound / true error >= {tightest:.2}; stats {stats:?}");
+    assert!(checked >= 300 && stats.warm_iterations + stats.operator_refreshes > 0, "the run exercised too little: {checked} checks, {stats:?}");
+}
+
+/// The prepared Bartels-Stewart solver of the spatial anchors against the general one, for
+/// the equation and its adjoint, on closed loops with real and complex eigenvalues; refactored
+/// in place it gives the bits of a fresh factorization, as does the 57-unknown solver.
+#[test]
+fn prepared_schur_solver_matches_bartels_stewart_and_its_adjoint() {
+    let mut rng = Rng::new(11);
+    let mut reused = PreparedSchurLyapunov::<12>::unfactored();
+    let mut reused57 = <SecondOrderLyapunov6 as SecondOrderOperator<6, 12>>::unfactored();
+    for case in 0..12 {
+        // Damped second-order loops; the first few overdamped (real eigenvalues).
+        let stiff = Matrix6::from_fn(|r, c| if r == c { -(2.0 + 3.0 * rng.unit()) } else { 0.4 * rng.range(-1.0, 1.0) });
+        let damp = 1.0 + if case < 4 { 6.0 } else { 0.5 * case as f64 };
+        let y = Matrix6::from_fn(|r, c| if r == c { -damp } else { 0.2 * rng.range(-1.0, 1.0) });
+        let mut ac = Matrix12::zeros();
+        ac.fixed_view_mut::<6, 6>(0, 6).copy_from(&Matrix6::identity());
+        ac.fixed_view_mut::<6, 6>(6, 0).copy_from(&stiff);
+        ac.fixed_view_mut::<6, 6>(6, 6).copy_from(&y);
+        let half = Matrix12::from_fn(|_, _| rng.range(-1.0, 1.0));
+        let m = half * half.transpose() + Matrix12::identity();
+        let op = <PreparedSchurLyapunov<12> as LyapunovOperator<12>>::factor(&ac).unwrap();
+        let x = op.solve(&m).unwrap();
+        let general = lyapunov::solve(&ac, &m).unwrap();
+        assert!((x - general).norm() <= 1e-11 * general.norm(), "case {case}: {:e}", (x - general).norm() / general.norm());
+        assert!((ac.transpose() * x + x * ac + m).norm() <= 1e-11 * m.norm() * ac.norm(), "case {case}: residual");
+        let adjoint = op.solve_adjoint(&m).unwrap();
+        let general_adjoint = lyapunov::solve(&ac.transpose(), &m).unwrap();
+        assert!((adjoint - general_adjoint).norm() <= 1e-11 * general_adjoint.norm(), "case {case}: adjoint {:e}", (adjoint - general_adjoint).norm() / general_adjoint.norm());
+        assert!(x.transpose() == x && adjoint.transpose() == adjoint, "case {case}: not exactly symmetric");
+        assert!(SecondOrderOperator::<6, 12>::refactor(&mut reused, &stiff, &y));
+        assert_eq!(reused.solve(&m).unwrap().as_slice(), x.as_slice(), "case {case}: refactored in place");
+        assert!(SecondOrderOperator::<6, 12>::refactor(&mut reused57, &stiff, &y));
+        assert_eq!(reused57.solve(&m).unwrap().as_slice(), SecondOrderLyapunov6::new(&stiff, &y).unwrap().solve(&m).unwrap().as_slice(), "case {case}: 57 unknowns refactored in place");
     }
 }
 

@@ -11,6 +11,14 @@
 //!   which every right-hand side costs a back-substitution. For these sizes that beats
 //!   Bartels-Stewart, which needs a Schur form first, and the LQR regulator solves many
 //!   right-hand sides per factorization.
+//! - [`PreparedSchurLyapunov`], Bartels-Stewart with each block pair's small system inverted
+//!   once per Schur form, for many right-hand sides, and the adjoint equation
+//!   `Ac X + X Ac^T + M = 0` on the same form. The spatial base's anchors: at 12 states a
+//!   Schur form costs half the 57-unknown elimination, and the regulator's sharp drift needs
+//!   the adjoint.
+//!
+//! [`SecondOrderOperator`] is what the LQR regulator asks of its solver: the base's loops
+//! factored again in place as they move.
 //!
 //! Everything is fixed-size on the stack: the solvers run inside control steps, where
 //! nothing may allocate.
@@ -161,6 +169,368 @@ impl<const N: usize> LyapunovOperator<N> for SchurLyapunov<N> {
     }
 }
 
+/// A Lyapunov operator of the base's closed loops `Ac = [[0, I], [X, Y]]` (`M x M` blocks,
+/// `N = 2 M` states), kept in one place and factored again there as the loop moves, for many
+/// right-hand sides per factorization (the LQR regulator's anchors and Newton steps).
+pub trait SecondOrderOperator<const M: usize, const N: usize>: LyapunovOperator<N> + Clone {
+    /// Storage for [`Self::refactor`], not factored yet.
+    fn unfactored() -> Self;
+
+    /// Factors the operator of `[[0, I], [x, y]]` in place; `false` when this solver cannot
+    /// (the factors are then unusable until the next success).
+    fn refactor(&mut self, x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> bool;
+
+    /// Overwrites each of the `K` right-hand sides `m` with its `X` (`Ac^T X + X Ac + m = 0`);
+    /// `false` if any is not finite.
+    fn solve_many_in_place<const K: usize>(&self, ms: &mut [SMatrix<f64, N, N>; K]) -> bool;
+
+    /// The symmetric `X` with `Ac X + X Ac^T + m = 0`, the adjoint equation; `None` when this
+    /// solver has none or `X` is not finite.
+    fn solve_adjoint(&self, _m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        None
+    }
+}
+
+impl<const M: usize, const N: usize, const L: usize> SecondOrderOperator<M, N> for SecondOrderLyapunov<M, N, L> {
+    fn unfactored() -> Self {
+        SecondOrderLyapunov::unfactored()
+    }
+
+    fn refactor(&mut self, x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> bool {
+        SecondOrderLyapunov::refactor(self, x, y)
+    }
+
+    fn solve_many_in_place<const K: usize>(&self, ms: &mut [SMatrix<f64, N, N>; K]) -> bool {
+        match self.solve_many(ms) {
+            Some(xs) => {
+                *ms = xs;
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+/// Bartels-Stewart prepared for many right-hand sides on one closed loop `Ac = U T U^T`:
+/// the inverse of each block pair's small Sylvester operator `Y -> T_II^T Y + Y T_JJ` (at
+/// most 4 x 4) is computed with the Schur form, so that a solve costs the congruences with
+/// `U` and one substitution sweep. It also solves the adjoint equation
+/// `Ac X + X Ac^T + M = 0` on the same form (`T Y + Y T^T`, whose block operators are the
+/// transposes of those), and refactors in place.
+///
+/// On the spatial base's 12-state loops a factorization costs about half the 57-unknown
+/// elimination of [`SecondOrderLyapunov6`], a solve about as much as its back-substitution.
+#[derive(Debug, Clone)]
+pub struct PreparedSchurLyapunov<const N: usize> {
+    /// `U`, `U^T` and `T`, by columns (`u[c][r]` is `U[(r, c)]`).
+    u: [[f64; N]; N],
+    ut: [[f64; N]; N],
+    t: [[f64; N]; N],
+    /// The diagonal blocks of `T`, `(first index, size)`, `count` of them.
+    blocks: [(usize, usize); N],
+    count: usize,
+    /// For blocks `I <= J`, `[I][J]`: the inverse of `Y -> T_II^T Y + Y T_JJ` on `Y`'s
+    /// entries `(a, b)` in the slots `2 a + b` (row-major 4 x 4; the slots of a 1 x 1 block's
+    /// missing row or column hold zeros).
+    pair_inverse: [[[[f64; 4]; 4]; N]; N],
+}
+
+/// The inverse of the Kronecker form of `Y -> A Y + Y B` for `A` of `p x p`, `B` of `q x q`
+/// (`p, q <= 2`) on `Y`'s entries `(a, b)` in the slots `2 a + b`, by Gauss-Jordan
+/// elimination with partial pivoting; the unused slots' rows and columns are zero. `None`
+/// when singular.
+fn small_sylvester_inverse(a: &[[f64; 2]; 2], p: usize, b: &[[f64; 2]; 2], q: usize) -> Option<[[f64; 4]; 4]> {
+    // The unused slots carry the identity through the elimination.
+    let mut k = [[0.0; 4]; 4];
+    let mut used = [false; 4];
+    for i in 0..p {
+        for j in 0..q {
+            let row = 2 * i + j;
+            used[row] = true;
+            for c in 0..p {
+                k[row][2 * c + j] += a[i][c];
+            }
+            for d in 0..q {
+                k[row][2 * i + d] += b[d][j];
+            }
+        }
+    }
+    let mut inv = [[0.0; 4]; 4];
+    for i in 0..4 {
+        inv[i][i] = 1.0;
+        if !used[i] {
+            k[i][i] = 1.0;
+        }
+    }
+    for col in 0..4 {
+        let mut pivot = col;
+        for r in col + 1..4 {
+            if k[r][col].abs() > k[pivot][col].abs() {
+                pivot = r;
+            }
+        }
+        let largest = k[pivot][col].abs();
+        if largest.is_nan() || largest == 0.0 {
+            return None;
+        }
+        k.swap(col, pivot);
+        inv.swap(col, pivot);
+        let scale = 1.0 / k[col][col];
+        for c in 0..4 {
+            k[col][c] *= scale;
+            inv[col][c] *= scale;
+        }
+        for r in 0..4 {
+            if r != col {
+                let f = k[r][col];
+                for c in 0..4 {
+                    k[r][c] -= f * k[col][c];
+                    inv[r][c] -= f * inv[col][c];
+                }
+            }
+        }
+    }
+    for i in 0..4 {
+        if !used[i] {
+            inv[i] = [0.0; 4];
+            for row in inv.iter_mut() {
+                row[i] = 0.0;
+            }
+        }
+    }
+    inv.iter().flatten().all(|v| v.is_finite()).then_some(inv)
+}
+
+impl<const N: usize> PreparedSchurLyapunov<N> {
+    /// Storage for [`Self::refactor_closed_loop`], not factored yet.
+    pub fn unfactored() -> Self {
+        PreparedSchurLyapunov { u: [[0.0; N]; N], ut: [[0.0; N]; N], t: [[0.0; N]; N], blocks: [(0, 0); N], count: 0, pair_inverse: [[[[0.0; 4]; 4]; N]; N] }
+    }
+
+    /// Prepares the operator of `ac` in place; `false` when its Schur form does not converge
+    /// or the operator is singular (two eigenvalues with `a + b = 0`).
+    pub fn refactor_closed_loop(&mut self, ac: &SMatrix<f64, N, N>) -> bool {
+        let Some(schur) = RealSchur::new(ac) else { return false };
+        self.u = schur.u.data.0;
+        self.ut = schur.u.transpose().data.0;
+        self.t = schur.t.data.0;
+        self.count = 0;
+        for block in schur.blocks() {
+            self.blocks[self.count] = block;
+            self.count += 1;
+        }
+        for bi in 0..self.count {
+            let a = self.diagonal_block(bi, true);
+            let p = self.blocks[bi].1;
+            for bj in bi..self.count {
+                let b = self.diagonal_block(bj, false);
+                match small_sylvester_inverse(&a, p, &b, self.blocks[bj].1) {
+                    Some(inverse) => self.pair_inverse[bi][bj] = inverse,
+                    None => return false,
+                }
+            }
+        }
+        true
+    }
+
+    /// The diagonal block `T_II` of block `i` (transposed if `transpose`) in a 2 x 2 array.
+    fn diagonal_block(&self, i: usize, transpose: bool) -> [[f64; 2]; 2] {
+        let (start, size) = self.blocks[i];
+        let mut out = [[0.0; 2]; 2];
+        for (r, row) in out.iter_mut().enumerate().take(size) {
+            for (c, entry) in row.iter_mut().enumerate().take(size) {
+                // t[c][r] is T[(r, c)].
+                *entry = if transpose { self.t[start + r][start + c] } else { self.t[start + c][start + r] };
+            }
+        }
+        out
+    }
+
+    /// `a b` for matrices by columns.
+    #[inline(always)]
+    fn product(a: &[[f64; N]; N], b: &[[f64; N]; N]) -> [[f64; N]; N] {
+        let mut out = [[0.0; N]; N];
+        for (oj, bj) in out.iter_mut().zip(b) {
+            for (ak, &bkj) in a.iter().zip(bj) {
+                for (o, v) in oj.iter_mut().zip(ak) {
+                    *o += v * bkj;
+                }
+            }
+        }
+        out
+    }
+
+    /// `U^T m U` (symmetric `m`), by columns, exactly symmetric.
+    fn to_schur_basis(&self, m: &[[f64; N]; N]) -> [[f64; N]; N] {
+        let mut c = Self::product(&self.ut, &Self::product(m, &self.u));
+        mirror_upper(&mut c);
+        c
+    }
+
+    /// `U y U^T` (symmetric `y`), exactly symmetric.
+    fn from_schur_basis(&self, y: &[[f64; N]; N]) -> SMatrix<f64, N, N> {
+        let mut x = Self::product(&Self::product(&self.u, y), &self.ut);
+        mirror_upper(&mut x);
+        SMatrix::from_data(nalgebra::ArrayStorage(x))
+    }
+
+    /// `T^T Y + Y T + c = 0` (`T^T Y + Y T^T + c` if `adjoint`... see [`Self::solve_triangular_adjoint`]) for symmetric `c` (by columns) with the prepared block inverses.
+    fn solve_triangular(&self, c: &[[f64; N]; N]) -> [[f64; N]; N] {
+        let t = &self.t;
+        let mut y = [[0.0; N]; N];
+        for bi in 0..self.count {
+            let (is, isz) = self.blocks[bi];
+            let (i0, i1) = (is, is + isz - 1);
+            for bj in bi..self.count {
+                let (js, jsz) = self.blocks[bj];
+                let (j0, j1) = (js, js + jsz - 1);
+                // -C_ij - sum_{r < is} T[r, i] Y[r, j] - sum_{r < js} Y[r, i] T[r, j] (Y
+                // symmetric) for the block's (up to) four entries at once.
+                let mut s = [0.0; 4];
+                for r in 0..is {
+                    let (ta, tb) = (t[i0][r], t[i1][r]);
+                    let (ya, yb) = (y[j0][r], y[j1][r]);
+                    s[0] += ta * ya;
+                    s[1] += ta * yb;
+                    s[2] += tb * ya;
+                    s[3] += tb * yb;
+                }
+                for r in 0..js {
+                    let (ya, yb) = (y[i0][r], y[i1][r]);
+                    let (ta, tb) = (t[j0][r], t[j1][r]);
+                    s[0] += ya * ta;
+                    s[1] += ya * tb;
+                    s[2] += yb * ta;
+                    s[3] += yb * tb;
+                }
+                let rhs = [-c[j0][i0] - s[0], -c[j1][i0] - s[1], -c[j0][i1] - s[2], -c[j1][i1] - s[3]];
+                let inverse = &self.pair_inverse[bi][bj];
+                let mut v = [0.0; 4];
+                for (vk, row) in v.iter_mut().zip(inverse) {
+                    *vk = row[0] * rhs[0] + row[1] * rhs[1] + row[2] * rhs[2] + row[3] * rhs[3];
+                }
+                // Slot 2 a + b is entry (i0 + a, j0 + b); a 1 x 1 block writes its one entry last.
+                for (slot, &(a, b)) in [(0usize, 0usize), (0, 1), (1, 0), (1, 1)].iter().enumerate().rev() {
+                    if a < isz && b < jsz {
+                        let (i, j) = (is + a, js + b);
+                        y[j][i] = v[slot];
+                        y[i][j] = v[slot];
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// `T Y + Y T^T + c = 0` for symmetric `c` (by columns), from the last block up; the
+    /// block operators `Y -> T_II Y + Y T_JJ^T` are the transposes of the prepared ones.
+    fn solve_triangular_adjoint(&self, c: &[[f64; N]; N]) -> [[f64; N]; N] {
+        let t = &self.t;
+        let mut y = [[0.0; N]; N];
+        for bi in (0..self.count).rev() {
+            let (is, isz) = self.blocks[bi];
+            for bj in (bi..self.count).rev() {
+                let (js, jsz) = self.blocks[bj];
+                // -C_ij - sum_{r >= is + isz} T[i, r] Y[r, j] - sum_{r >= js + jsz} Y[i, r] T[j, r].
+                let mut rhs = [0.0; 4];
+                for a in 0..isz {
+                    for b in 0..jsz {
+                        let (i, j) = (is + a, js + b);
+                        let mut v = -c[j][i];
+                        for r in is + isz..N {
+                            v -= t[r][i] * y[j][r];
+                        }
+                        for r in js + jsz..N {
+                            v -= y[r][i] * t[r][j];
+                        }
+                        rhs[2 * a + b] = v;
+                    }
+                }
+                let inverse = &self.pair_inverse[bi][bj];
+                for a in 0..isz {
+                    for b in 0..jsz {
+                        let slot = 2 * a + b;
+                        let v = inverse[0][slot] * rhs[0] + inverse[1][slot] * rhs[1] + inverse[2][slot] * rhs[2] + inverse[3][slot] * rhs[3];
+                        let (i, j) = (is + a, js + b);
+                        y[j][i] = v;
+                        y[i][j] = v;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// The symmetric `X` with `Ac^T X + X Ac + m = 0`; `None` if it is not finite.
+    pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let c = self.to_schur_basis(&m.data.0);
+        let x = self.from_schur_basis(&self.solve_triangular(&c));
+        x.iter().all(|v| v.is_finite()).then_some(x)
+    }
+
+    /// The symmetric `X` with `Ac X + X Ac^T + m = 0`; `None` if it is not finite.
+    pub fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let c = self.to_schur_basis(&m.data.0);
+        let x = self.from_schur_basis(&self.solve_triangular_adjoint(&c));
+        x.iter().all(|v| v.is_finite()).then_some(x)
+    }
+}
+
+/// Copies the upper triangle of a matrix by columns (`m[j][i]`, `i <= j`) onto the lower.
+#[inline(always)]
+fn mirror_upper<const N: usize>(m: &mut [[f64; N]; N]) {
+    for j in 0..N {
+        for i in 0..j {
+            m[i][j] = m[j][i];
+        }
+    }
+}
+
+impl<const N: usize> LyapunovOperator<N> for PreparedSchurLyapunov<N> {
+    /// `None` unless the Schur form converges and the operator is regular. It does not prove
+    /// the loop stable (a caller that needs it proves it, as the regulator does through the
+    /// positive definite `L^-1(I)`).
+    fn factor(closed_loop: &SMatrix<f64, N, N>) -> Option<Self> {
+        let mut op = Self::unfactored();
+        op.refactor_closed_loop(closed_loop).then_some(op)
+    }
+
+    fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        PreparedSchurLyapunov::solve(self, m)
+    }
+}
+
+impl<const M: usize, const N: usize> SecondOrderOperator<M, N> for PreparedSchurLyapunov<N> {
+    fn unfactored() -> Self {
+        PreparedSchurLyapunov::unfactored()
+    }
+
+    fn refactor(&mut self, x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> bool {
+        const { assert!(N == 2 * M, "a second-order loop of M x M blocks has N = 2 M states") };
+        let mut ac = SMatrix::<f64, N, N>::zeros();
+        for i in 0..M {
+            ac[(i, M + i)] = 1.0;
+        }
+        ac.fixed_view_mut::<M, M>(M, 0).copy_from(x);
+        ac.fixed_view_mut::<M, M>(M, M).copy_from(y);
+        self.refactor_closed_loop(&ac)
+    }
+
+    fn solve_many_in_place<const K: usize>(&self, ms: &mut [SMatrix<f64, N, N>; K]) -> bool {
+        for m in ms.iter_mut() {
+            match self.solve(m) {
+                Some(x) => *m = x,
+                None => return false,
+            }
+        }
+        true
+    }
+
+    fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        PreparedSchurLyapunov::solve_adjoint(self, m)
+    }
+}
+
 /// The packed index of `(a, b)` over the pairs `a <= b` of an `M x M` symmetric matrix in
 /// row-major order (`(0, 0), (0, 1), .., (0, M-1), (1, 1), ..`), the same for `(b, a)`.
 pub const fn upper_packing<const M: usize>() -> [[usize; M]; M] {
@@ -222,9 +592,25 @@ impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L
 
     /// Factors the operator of `[[0, I], [x, y]]`; `None` when it is singular.
     pub fn new(x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> Option<Self> {
+        let mut op = Self::unfactored();
+        op.refactor(x, y).then_some(op)
+    }
+
+    /// Storage for [`Self::refactor`] (its operator is not factored).
+    pub fn unfactored() -> Self {
+        let () = Self::SIZES;
+        SecondOrderLyapunov { lu: LuFactors { lu: [[0.0; L]; L], pivots: [0; L] }, x: SMatrix::zeros(), y: SMatrix::zeros() }
+    }
+
+    /// Factors the operator of `[[0, I], [x, y]]` in place (the arithmetic of [`Self::new`],
+    /// without moving the factors); `false` when it is singular, the factors then unusable.
+    pub fn refactor(&mut self, x: &SMatrix<f64, M, M>, y: &SMatrix<f64, M, M>) -> bool {
         let () = Self::SIZES;
         let (p12, p22) = (Self::p12, Self::p22);
-        let mut op = [[0.0; L]; L];
+        let op = &mut self.lu.lu;
+        for row in op.iter_mut() {
+            *row = [0.0; L];
+        }
         let mut row = 0;
         for a in 0..M {
             for b in a..M {
@@ -257,7 +643,9 @@ impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L
                 r3 += 1;
             }
         }
-        Some(SecondOrderLyapunov { lu: LuFactors::new(op)?, x: *x, y: *y })
+        self.x = *x;
+        self.y = *y;
+        self.lu.factor()
     }
 
     /// The operator of `closed_loop` if its top block row is exactly `[0, I]`, else `None`
@@ -370,8 +758,14 @@ pub struct LuFactors<const N: usize> {
 
 impl<const N: usize> LuFactors<N> {
     /// `None` when a pivot vanishes (or is NaN).
-    pub fn new(mut a: [[f64; N]; N]) -> Option<Self> {
-        let mut pivots = [0; N];
+    pub fn new(a: [[f64; N]; N]) -> Option<Self> {
+        let mut factors = LuFactors { lu: a, pivots: [0; N] };
+        factors.factor().then_some(factors)
+    }
+
+    /// Factors the matrix held in `lu` in place; `false` when a pivot vanishes (or is NaN).
+    fn factor(&mut self) -> bool {
+        let (a, pivots) = (&mut self.lu, &mut self.pivots);
         for k in 0..N {
             let mut pivot_row = k;
             let mut largest = a[k][k].abs();
@@ -382,7 +776,7 @@ impl<const N: usize> LuFactors<N> {
                 }
             }
             if largest.is_nan() || largest == 0.0 {
-                return None;
+                return false;
             }
             pivots[k] = pivot_row;
             a.swap(k, pivot_row);
@@ -398,7 +792,7 @@ impl<const N: usize> LuFactors<N> {
                 }
             }
         }
-        Some(LuFactors { lu: a, pivots })
+        true
     }
 
     /// Overwrites the `K` right-hand sides `b[.][r]` with `A^-1 b[.][r]`, each by the same

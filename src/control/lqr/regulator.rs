@@ -17,19 +17,25 @@
 //! `Ac~ = A - G P~`, the error `E = P~ - P` obeys `R = L~(E) + E G E`, `L~(X) = Ac~^T X + X Ac~`.
 //! The regulator holds the factored operator `L0` of some nearby stable closed loop `Ac0`
 //! (the *anchor*), with `L~ = L0 + D` and `D(X) = dA^T X + X dA`, `dA = Ac~ - Ac0`, so that
-//! `E = L0^-1(R) - L0^-1(D(E) + E G E)`. Norms are spectral (on symmetric arguments). Let
-//! `s0 >= ||L0^-1||`, `d = 2 s0 ||dA||_F >= ||L0^-1|| ||D||` (the *drift*), `g >= ||G||` and
+//! `E = L0^-1(R) - L0^-1(D(E) + E G E)`. In one norm on symmetric matrices (below) let
+//! `s0 >= ||L0^-1||`, `d >= ||L0^-1 D||` (the *drift*), `g >= ||G||_2` and
 //! `b >= ||L0^-1(R)||`. If `d < 1` and `(1 - d)^2 > 4 s0 g b`, the map
 //! `X -> L0^-1(R - D(X) - X G X)` takes the ball of radius
 //! `rho = 2 b / (1 - d + sqrt((1 - d)^2 - 4 s0 g b))` into itself and contracts it (ratio
-//! `d + 2 s0 g rho < 1`); its fixed point `E^` solves the CARE at `P~ - E^`, whose closed loop
-//! `Ac0 + dA + G E^` joins `Ac0` by a path along which `||L0^-1|| ||L - L0|| < 1`, so no
-//! eigenvalue crosses the imaginary axis: it is the stabilizing solution, `E = E^`,
-//! `||E||_2 <= rho` and `||E||_F <= sqrt(N) rho`.
+//! `d + 2 s0 g rho < 1`, as `||X G Y|| <= g ||X||_2 ||Y||` and `||X||_2 <= ||X||`); its fixed
+//! point `E^` solves the CARE at `P~ - E^`, whose closed loop `Ac0 + dA + G E^` joins `Ac0`
+//! by a path along which `||L0^-1 (L - L0)|| < 1`, so no eigenvalue crosses the imaginary
+//! axis: it is the stabilizing solution, `E = E^` and `||E|| <= rho`.
 //!
-//! `s0`: `L0^-1(M) = int e^{Ac0^T t} M e^{Ac0 t} dt` is monotone in `M`, so
-//! `||L0^-1|| = ||L0^-1(I)||_2` exactly, and `L0^-1(I)` is one more back-substitution (its
-//! positive definiteness also proves `Ac0` stable).
+//! The norm. `L0^-1` is `Phi(Z) = int e^{Ac0^T t} Z e^{Ac0 t} dt`, monotone in `Z`, so in
+//! the spectral norm `||Phi|| = ||Phi(I)||_2` exactly, and `Phi(I)` is one more
+//! back-substitution (its positive definiteness also proves `Ac0` stable). The planar
+//! regulator works in the spectral norm with the crude drift `d = 2 s0 ||dA||_F` and
+//! `||E||_F <= sqrt(N) rho`; its recorded runs pin that. Other sizes work in the Frobenius
+//! norm, where `s0 = sqrt(||Phi(I)|| ||Phi*(I)||)` and a sharp drift from the adjoint's
+//! `Phi*(I)` hold (see [`Operator`]) and `rho` bounds `||E||_F` itself: on spatial7 the
+//! errors are nearly of rank one, so `sqrt(N)` was pure loss, and the sharp drift is a
+//! twentieth of the crude one, so that an anchor lasts twenty times longer.
 //!
 //! `b`: `s0 ||R||` always holds but is loose by a factor of hundreds, for the residuals of
 //! predictions lie far from `L0^-1`'s worst direction. Tighter, from a *residual reference*:
@@ -38,10 +44,11 @@
 //! for any `c`, `||L0^-1(R)|| <= |c| ||L0^-1(R_ref)|| + s0 ||R - c R_ref||`; with `c` the
 //! projection of `R` on `R_ref`, the second term stays small while the predictions' error
 //! keeps its shape, and `b` follows `||L0^-1(R)||` (the error's first-order part) within a
-//! few percent: the bound is then about `sqrt(N) / (1 - d)` times the true error, against
-//! hundreds of times with `s0 ||R||`. A reference is taken when the bound fails, and dropped
-//! with its anchor. The computed residual's rounding
-//! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`.
+//! few percent: the bound is then about `1 / (1 - d)` times the true error (`sqrt(N)` times
+//! that in the spectral norm), against hundreds of times with `s0 ||R||`. A reference is
+//! taken when the bound fails, and dropped with its anchor. The computed residual's rounding
+//! (`ROUNDING_ALLOWANCE` per unit of its terms' sizes) adds `s0` times its size to `b`; the
+//! computed closed loop's rounding enters the sharp drift likewise.
 //!
 //! The anchor: factored at a Newton step's closed loop, or anew when the drift reaches
 //! `MAX_OPERATOR_DRIFT`, then ahead of the candidate along the closed loop's path
@@ -50,22 +57,24 @@
 //!
 //! Sizes: stable Rust cannot compute `2 M` or `M (M + 1) / 2` in types, so the regulator
 //! takes them as const parameters (`N = 2 M`, `D = M (M + 1) / 2` directions of `H_b`,
-//! `S = N (N + 1) / 2` packed entries of `P`, `L = M^2 + D` unknowns of the Lyapunov
-//! operator), checked at compile time; the aliases name the two sizes. The index tables
-//! (packing, directions, packed index) are computed by const fns for any `M`.
+//! `S = N (N + 1) / 2` packed entries of `P`), checked at compile time, and its Lyapunov
+//! solver as a type ([`SecondOrderOperator`]); the aliases name the two sizes. The index
+//! tables (packing, directions, packed index) are computed by const fns for any `M`.
 //!
 //! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
-//! Other sizes differ in three places, each for speed at `M = 6` and none in what is proven:
-//! the prediction's curvature is kept along the path in one column instead of one per
-//! direction ([`Expansion`]), sums run in interleaved partial sums ([`sequential_sums`]),
-//! and a proof that fails only for the anchor's drift takes an operator refresh before a
-//! Newton step ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
+//! Other sizes differ in five places, each for speed at `M = 6` and none weakening what is
+//! proven: the Frobenius proof with the sharp drift (above), Bartels-Stewart on the closed
+//! loop's Schur form for the operator ([`BaseRegulator6`]), the prediction's curvature kept
+//! along the path in one column instead of one per direction ([`Expansion`]), sums in
+//! interleaved partial sums ([`sequential_sums`]), and a proof that fails only for the
+//! anchor's drift taking an operator refresh before a Newton step
+//! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
 use crate::error::{Error, Result};
 use crate::linalg::care::{Care, RiccatiStats};
-use crate::linalg::lyapunov::SecondOrderLyapunov;
+use crate::linalg::lyapunov::{PreparedSchurLyapunov, SecondOrderLyapunov3, SecondOrderOperator};
 
 type Square<const K: usize> = SMatrix<f64, K, K>;
 
@@ -434,34 +443,107 @@ fn lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M
     [a11 + a11.transpose() + m.fixed_view::<M, M>(0, 0), a12 + a21.transpose() + m.fixed_view::<M, M>(0, M), a22 + a22.transpose() + m.fixed_view::<M, M>(M, M)]
 }
 
-/// The factored Lyapunov operator of one closed loop `Ac0 = [[0, I], [X0, Y0]]` and a proven
-/// bound on the norm of its inverse.
-#[derive(Debug, Clone, Copy)]
-struct Operator<const M: usize, const N: usize, const L: usize> {
-    closed_loop: (Square<M>, Square<M>),
-    lyapunov: SecondOrderLyapunov<M, N, L>,
-    /// `s0 >= ||L0^-1||`.
-    inverse_norm: f64,
+/// `Ac X + X Ac^T + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric
+/// `X`, `M` (the adjoint equation's residual).
+fn adjoint_lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M>, xi: &Square<N>, m: &Square<N>) -> [Square<M>; 3] {
+    // Ac X = [[X21, X22], [x X11 + y X21, x X12 + y X22]], X Ac^T its transpose.
+    let (x11, x12, x22) = (xi.fixed_view::<M, M>(0, 0), xi.fixed_view::<M, M>(0, M), xi.fixed_view::<M, M>(M, M));
+    let z = x * x12 + y * x22;
+    [x12 + x12.transpose() + m.fixed_view::<M, M>(0, 0), x22 + x11 * x.transpose() + x12 * y.transpose() + m.fixed_view::<M, M>(0, M), z + z.transpose() + m.fixed_view::<M, M>(M, M)]
 }
 
-impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
-    /// `None` unless `Ac0` is proven stable.
-    fn new(x: &Square<M>, y: &Square<M>) -> Option<Self> {
-        let lyapunov = SecondOrderLyapunov::new(x, y)?;
+/// The factored Lyapunov operator of one closed loop `Ac0 = [[0, I], [X0, Y0]]` and proven
+/// bounds on its inverse, factored in place (see [`BaseRegulator`]'s slots).
+///
+/// `L0^-1` is `Phi(Z) = int e^{Ac0^T t} Z e^{Ac0 t} dt`; `Pi = Phi(I)` gives `s0 >= ||Phi||`
+/// (spectral norm). Off the planar base the proof works in the Frobenius norm, with the
+/// adjoint's `Gamma = Phi*(I) = int e^{Ac0 t} e^{Ac0^T t} dt` too (one solve of the adjoint
+/// equation): writing `Phi(Z) = int K^T Z K`, `K = e^{Ac0 t}`, Cauchy-Schwarz on
+/// `<W, Phi(Z)> = int <K W, Z K>` gives `||Phi||_F <= sqrt(||Pi|| ||Gamma||)`, and on the
+/// two halves of `D(X) = dA^T X + X dA`
+/// `||Phi D||_F <= sqrt(||Phi(dA^T dA)|| ||Gamma||) + sqrt(||Pi|| ||dA Gamma dA^T||)
+///            <= sqrt(t) (sqrt(||Gamma||) + sqrt(||Pi||))`,
+/// `t = tr(dA Gamma dA^T)` (both norms are of positive semidefinite matrices of trace `t`).
+/// For the closed loops here `t` is far below `||Gamma|| ||dA||_F^2`, the crude drift's: the
+/// closed loop moves in the directions the slow modes barely see (on spatial7 the drift is
+/// a twentieth of `2 s0 ||dA||_F`, so that an anchor lasts twenty times longer).
+#[derive(Debug, Clone)]
+struct Operator<const M: usize, const N: usize, Op> {
+    closed_loop: (Square<M>, Square<M>),
+    lyapunov: Op,
+    /// `s0 >= ||L0^-1||` (spectral norm).
+    inverse_norm: f64,
+    /// The bound on `||L0^-1||` in the norm of the proof: `s0` (spectral, the planar base),
+    /// else `sqrt(s0 g0) >= ||L0^-1||_F`.
+    scale: f64,
+    /// Off the planar base: `g0 >= ||Gamma||_2` of the exact `Gamma`, and a factor `C` (lower
+    /// triangular, by columns) with `Gamma <= C C^T + cover I`, `||C||_F^2`.
+    adjoint_norm: f64,
+    adjoint_factor: [[f64; N]; N],
+    adjoint_cover: f64,
+    adjoint_factor_sq: f64,
+}
+
+impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, N, Op> {
+    /// Whether the proof works in the Frobenius norm with the sharp drift (every size but the
+    /// planar base's, whose recorded runs pin the spectral proof and the crude drift).
+    const FROBENIUS: bool = M != 3;
+
+    /// Storage for [`Self::refactor`], not factored yet.
+    fn unfactored() -> Self {
+        Operator { closed_loop: (Square::<M>::zeros(), Square::<M>::zeros()), lyapunov: Op::unfactored(), inverse_norm: f64::INFINITY, scale: f64::INFINITY, adjoint_norm: f64::INFINITY, adjoint_factor: [[0.0; N]; N], adjoint_cover: f64::INFINITY, adjoint_factor_sq: f64::INFINITY }
+    }
+
+    /// Factors the operator of `[[0, I], [x, y]]` in place; `false` (the slot then unusable)
+    /// unless `Ac0` is proven stable.
+    fn refactor(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
+        if !self.lyapunov.refactor(x, y) {
+            return false;
+        }
+        self.closed_loop = (*x, *y);
         // ||L0^-1|| = ||X||_2 for L0(X) + I = 0, bounded above through the computed X's
         // residual rho: ||X_true|| <= ||X|| + ||L0^-1|| rho. X positive definite (with
         // rho < 1/2) proves Ac0 stable.
-        let xi = lyapunov.solve(&Square::<N>::identity())?;
-        xi.cholesky()?;
+        let Some(xi) = self.lyapunov.solve(&Square::<N>::identity()) else { return false };
+        if xi.cholesky().is_none() {
+            return false;
+        }
         let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
         let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Square::<N>::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + (N as f64).sqrt());
         // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
         let xi_norm = (xi * xi).norm().sqrt();
-        (rho < 0.5).then(|| Operator { closed_loop: (*x, *y), lyapunov, inverse_norm: xi_norm / (1.0 - rho) })
+        if !(rho < 0.5) {
+            return false;
+        }
+        self.inverse_norm = xi_norm / (1.0 - rho);
+        self.scale = self.inverse_norm;
+        if Self::FROBENIUS {
+            // Gamma likewise: Gamma_true - Gamma = Phi*(residual), and ||Phi*|| = ||Gamma_true||.
+            let Some(gamma) = self.lyapunov.solve_adjoint(&Square::<N>::identity()) else { return false };
+            let gamma_fro = gamma.norm();
+            let rho = blocks_norm(&adjoint_lyapunov_residual(x, y, &gamma, &Square::<N>::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * gamma_fro + (N as f64).sqrt());
+            if !(rho < 0.5) {
+                return false;
+            }
+            self.adjoint_norm = (gamma * gamma).norm().sqrt() / (1.0 - rho);
+            // Its Cholesky factor C: Gamma_true <= C C^T + cover I with cover the computed
+            // Gamma's error, C C^T's distance from it and that product's rounding.
+            let Some(cholesky) = gamma.cholesky() else { return false };
+            let c = cholesky.l();
+            let c_sq = c.norm_squared();
+            self.adjoint_cover = self.adjoint_norm * rho + (gamma - c * c.transpose()).norm() + ROUNDING_ALLOWANCE * (gamma_fro + 2.0 * c_sq);
+            self.adjoint_factor = c.data.0;
+            self.adjoint_factor_sq = c_sq;
+            self.scale = (self.inverse_norm * self.adjoint_norm).sqrt() * (1.0 + ROUNDING_ALLOWANCE);
+            if !self.scale.is_finite() {
+                return false;
+            }
+        }
+        true
     }
 
     /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
-    /// bound on its norm.
+    /// bound on its norm (the proof's).
     fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M>> {
         let mut minus_r = Square::<N>::zeros();
         minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
@@ -469,22 +551,23 @@ impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
         minus_r.fixed_view_mut::<M, M>(M, 0).copy_from(&-r[1].transpose());
         minus_r.fixed_view_mut::<M, M>(M, M).copy_from(&-r[2]);
         // solve(m) is the X of L0(X) + m = 0, so image = L0^-1(R) up to the solve's error,
-        // which is L0^-1 of its residual: at most s0 rho.
+        // which is L0^-1 of its residual: at most scale rho (either norm).
         let image = self.lyapunov.solve(&minus_r)?;
         let (x, y) = &self.closed_loop;
         let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
         let image_fro = image.norm();
         let r_norm = blocks_norm(r);
         let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
-        let image_norm = (image_fro + self.inverse_norm * rho) * (1.0 + ROUNDING_ALLOWANCE);
+        let image_norm = (image_fro + self.scale * rho) * (1.0 + ROUNDING_ALLOWANCE);
         let norm_sq = r_norm * r_norm;
         (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm })
     }
 
-    /// A proven bound on `||L0^-1(R)||_2` for the (symmetric, computed) residual blocks `r`
-    /// of norm `r_norm`: `s0 ||R||`, or through `reference` when that is tighter.
+    /// A proven bound on `||L0^-1(R)||` (the proof's norm) for the (symmetric, computed)
+    /// residual blocks `r` of Frobenius norm `r_norm`: `scale ||R||`, or through `reference`
+    /// when that is tighter.
     fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M>>) -> f64 {
-        let plain = self.inverse_norm * r_norm;
+        let plain = self.scale * r_norm;
         let Some(reference) = reference else { return plain };
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
         let c = blocks_dot(r, &reference.residual) / reference.norm_sq;
@@ -497,7 +580,7 @@ impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
             out
         });
         let rest_norm = blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt());
-        let through_reference = c.abs() * reference.image_norm + self.inverse_norm * rest_norm;
+        let through_reference = c.abs() * reference.image_norm + self.scale * rest_norm;
         // NaN falls back to the plain bound.
         if through_reference < plain {
             through_reference
@@ -506,9 +589,45 @@ impl<const M: usize, const N: usize, const L: usize> Operator<M, N, L> {
         }
     }
 
-    /// `2 s0 ||Ac - Ac0||_F`, the relative size of the operator's change (its Neumann series' ratio).
-    fn drift(&self, x: &Square<M>, y: &Square<M>) -> f64 {
-        2.0 * self.inverse_norm * (distance_squared(x, &self.closed_loop.0) + distance_squared(y, &self.closed_loop.1)).sqrt()
+    /// A bound on `||L0^-1 D||` in the proof's norm, `D(X) = dA^T X + X dA` for the closed
+    /// loop `(x, y)` (computed within `closed_loop_rounding` of the exact one, Frobenius):
+    /// the planar base's `2 s0 ||Ac - Ac0||_F`, else the sharp drift of [`Operator`]'s header.
+    fn drift(&self, x: &Square<M>, y: &Square<M>, closed_loop_rounding: f64) -> f64 {
+        if !Self::FROBENIUS {
+            return 2.0 * self.inverse_norm * (distance_squared(x, &self.closed_loop.0) + distance_squared(y, &self.closed_loop.1)).sqrt();
+        }
+        // dA = [0; V], V = [x - x0, y - y0]: t = tr(V Gamma V^T) <= ||V C||_F^2 + cover ||V||_F^2.
+        // Column j of V C is sum_{k >= j} C_kj v_k over V's columns v_k (those of x - x0, then
+        // of y - y0).
+        let (x0, y0) = (&self.closed_loop.0.data.0, &self.closed_loop.1.data.0);
+        let mut v = [[0.0; M]; N];
+        for c in 0..M {
+            for r in 0..M {
+                v[c][r] = x.data.0[c][r] - x0[c][r];
+                v[M + c][r] = y.data.0[c][r] - y0[c][r];
+            }
+        }
+        let c = &self.adjoint_factor;
+        let mut vc_sq = [0.0; M];
+        for j in 0..N {
+            let mut column = [0.0; M];
+            for k in j..N {
+                let c_kj = c[j][k];
+                for i in 0..M {
+                    column[i] += v[k][i] * c_kj;
+                }
+            }
+            for i in 0..M {
+                vc_sq[i] += column[i] * column[i];
+            }
+        }
+        let vc_sq: f64 = vc_sq.iter().sum();
+        let v_sq = norm_squared::<M>(v.as_flattened());
+        // The sums' rounding; the exact V within closed_loop_rounding plus V's own rounding of
+        // the computed one moves ||V C||_F by at most that times ||C||_F.
+        let v_rounding = closed_loop_rounding + ROUNDING_ALLOWANCE * v_sq.sqrt();
+        let root_t = (vc_sq + ROUNDING_ALLOWANCE * v_sq * self.adjoint_factor_sq).sqrt() + v_rounding * self.adjoint_factor_sq.sqrt() + self.adjoint_cover.sqrt() * (v_sq.sqrt() + v_rounding);
+        (self.inverse_norm.sqrt() + self.adjoint_norm.sqrt()) * root_t * (1.0 + ROUNDING_ALLOWANCE)
     }
 }
 
@@ -567,9 +686,15 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         along
     }
 
-    /// At the solution `p` of `b`, with `op` the operator of (nearly) `p`'s closed loop.
-    fn new<const L: usize>(b: &BaseBlocks<M, N>, op: &Operator<M, N, L>, p: &Square<N>, previous: Option<&Self>) -> Option<Self> {
-        let mut terms = SMatrix::<f64, S, D>::zeros();
+    /// Storage for [`Self::renew`].
+    fn zeroed() -> Self {
+        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros() }
+    }
+
+    /// The expansion at the solution `p` of `b`, in place, with `op` the operator of (nearly)
+    /// `p`'s closed loop and `previous` the expansion before; `false` (the slot then
+    /// unusable) if a solve fails.
+    fn renew<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>) -> bool {
         // With W = P[:, M..] H^-1 dH, the residual's derivative along dH at fixed P is
         // dR = -(W Ac_low + Ac_low^T W^T) + blockdiag(0, dH), Ac_low = [F, Dm] - Hi2 P[M.., :]
         // the closed loop's lower block row (from dA = [0; -H^-1 dH [F, Dm]] and
@@ -595,26 +720,35 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
             lower_right += dh;
         }
         // Linearized CARE: L(dP) + dR = 0, for all directions at once.
-        let dps = op.lyapunov.solve_many(&derivatives)?;
-        for (d, dp) in dps.iter().enumerate() {
-            for (n, &(r, c)) in Self::PACKING.0.iter().enumerate() {
-                terms[(n, d)] = dp[(r, c)];
+        if !op.lyapunov.solve_many_in_place(&mut derivatives) {
+            return false;
+        }
+        for (column, dp) in self.terms.data.0.iter_mut().zip(&derivatives) {
+            for (entry, &(r, c)) in column.iter_mut().zip(&Self::PACKING.0) {
+                *entry = dp[(r, c)];
             }
         }
-        let mut delta = Square::<M>::zeros();
-        let mut curvature = SMatrix::<f64, S, D>::zeros();
-        if let Some(prev) = previous {
-            if prev.h_b == b.h_b {
-                // Another iteration at the same H_b keeps the curvature seen on the way there.
-                delta = prev.delta;
-                curvature = prev.curvature;
-            } else {
-                delta = b.h_b - prev.h_b;
-                curvature = terms - prev.terms;
+        match previous {
+            // Another iteration at the same H_b keeps the curvature seen on the way there.
+            Some(prev) if prev.h_b == b.h_b => {
+                self.delta = prev.delta;
+                self.curvature = prev.curvature;
+            }
+            Some(prev) => {
+                self.delta = b.h_b - prev.h_b;
+                for ((o, t), q) in self.curvature.as_mut_slice().iter_mut().zip(self.terms.as_slice()).zip(prev.terms.as_slice()) {
+                    *o = t - q;
+                }
+            }
+            None => {
+                self.delta = Square::<M>::zeros();
+                self.curvature.fill(0.0);
             }
         }
-        let along = Self::along_path(&curvature, &delta);
-        Some(Expansion { h_b: b.h_b, p: *p, terms, curvature, along, delta })
+        self.along = Self::along_path(&self.curvature, &self.delta);
+        self.h_b = b.h_b;
+        self.p = *p;
+        true
     }
 
     /// `P0 + P'[dH] + P''[dH, dH] / 2`, the second derivative taken along the path: with
@@ -689,14 +823,17 @@ fn accumulate_columns<const S: usize, const D: usize>(step: &mut [f64; S], colum
 /// The bound of the module's header on `||P~ - P||_F / ||P||_F` (`P` of `N x N`) from
 /// `s0 >= ||L0^-1||`, `drift >= s0 ||L~ - L0||`, `g >= ||G||`, `image >= ||L0^-1(R)||` and
 /// `p_norm = ||P~||_F`; infinite when the theorem does not apply.
-fn relative_error_bound<const N: usize>(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64) -> f64 {
+fn relative_error_bound<const N: usize>(s0: f64, drift: f64, g: f64, image: f64, p_norm: f64, frobenius: bool) -> f64 {
     let contraction = 1.0 - drift;
     let discriminant = contraction * contraction - 4.0 * s0 * g * image;
     // NaN fails too.
     if !(contraction > 0.0 && discriminant > 0.0) {
         return f64::INFINITY;
     }
-    let error = (N as f64).sqrt() * 2.0 * image / (contraction + discriminant.sqrt());
+    // The ball's radius in the proof's norm; a spectral radius bounds the Frobenius error
+    // times sqrt(N).
+    let radius = 2.0 * image / (contraction + discriminant.sqrt());
+    let error = if frobenius { radius } else { (N as f64).sqrt() * 2.0 * image / (contraction + discriminant.sqrt()) };
     if error.is_nan() || error >= p_norm {
         return f64::INFINITY;
     }
@@ -704,11 +841,17 @@ fn relative_error_bound<const N: usize>(s0: f64, drift: f64, g: f64, image: f64,
 }
 
 /// The LQR's Riccati solution tracked along a run: updated as `H_b` (`M x M`) changes, each
-/// update proven within `tolerance` (relative, Frobenius norm) of the exact solution. The
-/// derived sizes `N = 2 M`, `D = M (M + 1) / 2`, `S = N (N + 1) / 2` and `L = M^2 + D` are
-/// checked at compile time: use [`BaseRegulator3`] or [`BaseRegulator6`].
+/// update proven within `tolerance` (relative, Frobenius norm) of the exact solution, its
+/// Lyapunov operators solved by `Op`. The derived sizes `N = 2 M`, `D = M (M + 1) / 2` and
+/// `S = N (N + 1) / 2` are checked at compile time: use [`BaseRegulator3`] or
+/// [`BaseRegulator6`].
+///
+/// The operator and the expansion live in boxed slots, each with a spare: a refresh or a
+/// Newton step builds into the spare in place and swaps it in on success (the spatial base's
+/// operator and expansion are 20 KB and 26 KB, whose moves by value once cost a quarter of
+/// its update), and a failure leaves the current ones as they were.
 #[derive(Debug, Clone)]
-pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> {
+pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S: usize, Op> {
     stiffness: Square<M>,
     damping: Square<M>,
     w: f64,
@@ -718,17 +861,21 @@ pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S
     p: Square<N>,
     /// The proven bound on `P`'s relative error.
     error_bound: f64,
-    operator: Operator<M, N, L>,
+    operator: Box<Operator<M, N, Op>>,
+    spare_operator: Box<Operator<M, N, Op>>,
     /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
     reference: Option<ResidualReference<M>>,
-    expansion: Expansion<M, N, D, S>,
+    expansion: Box<Expansion<M, N, D, S>>,
+    spare_expansion: Box<Expansion<M, N, D, S>>,
     pub stats: RiccatiStats,
 }
 
-/// The planar base's regulator: `H_b` 3x3, `P` 6x6.
-pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, 15>;
-/// The spatial base's regulator: `H_b` 6x6, `P` 12x12.
-pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, 57>;
+/// The planar base's regulator: `H_b` 3x3, `P` 6x6, the 15-unknown second-order solver.
+pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, SecondOrderLyapunov3>;
+/// The spatial base's regulator: `H_b` 6x6, `P` 12x12, Bartels-Stewart on the closed loop's
+/// Schur form (a factorization costs half the 57-unknown elimination's, and it solves the
+/// adjoint equation that the sharp drift needs).
+pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, PreparedSchurLyapunov<12>>;
 
 /// The outcome of judging a candidate.
 enum Verdict {
@@ -739,60 +886,101 @@ enum Verdict {
     Unproven,
 }
 
-impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondOrderOperator<M, N>> BaseRegulator<M, N, D, S, Op> {
     /// Whether a candidate the drifted operator cannot prove, but a fresh one would within
     /// [`REFRESH_HOPE`] of the tolerance, takes an operator refresh (one factorization)
     /// before a Newton step (a factorization and `D + 2` solves, and a new expansion). The
     /// planar regulator refreshes only once the drift reaches [`MAX_OPERATOR_DRIFT`] (its
-    /// recorded runs pin those decisions); on the spatial base, whose closed loops drift
-    /// faster against the operator's inverse norm, half the failed proofs near that limit
-    /// were the drift's alone, and a refresh serves them at a third of a Newton step's cost.
+    /// recorded runs pin those decisions); on the spatial base a refresh serves most of the
+    /// failed proofs at a small part of a Newton step's cost.
     const REFRESH_BEFORE_NEWTON: bool = M != 3;
 
     /// Compile-time check of the derived sizes (evaluated where a regulator is made).
-    const SIZES: () = assert!(
-        M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2 && L == M * M + D,
-        "BaseRegulator<M, N, D, S, L> needs N = 2 M, D = M (M + 1) / 2, S = N (N + 1) / 2 and L = M^2 + D"
-    );
+    const SIZES: () = assert!(M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2, "BaseRegulator<M, N, D, S, _> needs N = 2 M, D = M (M + 1) / 2 and S = N (N + 1) / 2");
+
+    /// A regulator at `blocks` with empty slots (nothing factored, nothing proven).
+    fn unsolved(blocks: BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Self {
+        let () = Self::SIZES;
+        BaseRegulator {
+            stiffness: *stiffness,
+            damping: *damping,
+            w,
+            tolerance,
+            blocks,
+            p: Square::<N>::zeros(),
+            error_bound: f64::INFINITY,
+            operator: Box::new(Operator::unfactored()),
+            spare_operator: Box::new(Operator::unfactored()),
+            reference: None,
+            expansion: Box::new(Expansion::zeroed()),
+            spare_expansion: Box::new(Expansion::zeroed()),
+            stats: RiccatiStats::default(),
+        }
+    }
 
     /// Solves cold at `h_b`. `tolerance` is the relative accuracy of `P` kept at every update.
     pub fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
-        let () = Self::SIZES;
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
-        let (p, operator, expansion) = Self::cold(&blocks, stiffness, damping, w, None)?;
-        let mut reg = BaseRegulator { stiffness: *stiffness, damping: *damping, w, tolerance, blocks, p, error_bound: f64::INFINITY, operator, reference: None, expansion, stats: RiccatiStats::default() };
+        let mut reg = Self::unsolved(blocks, stiffness, damping, w, tolerance);
+        reg.cold(false)?;
+        reg.p = reg.expansion.p;
         reg.stats.cold_solves += 1;
         reg.accept_expansion()?;
         Ok(reg)
     }
 
-    /// A Newton-Kleinman step from `from` at `b`: the factored operator of `from`'s closed
-    /// loop and the expansion at the step's result. `None` when `from` is not provably stabilizing.
-    fn newton_step(b: &BaseBlocks<M, N>, stiffness: &Square<M>, from: &Square<N>, previous: Option<&Expansion<M, N, D, S>>) -> Option<(Operator<M, N, L>, Expansion<M, N, D, S>)> {
+    /// Makes the spare operator that of `[[0, I], [x, y]]` and swaps it in; `false` (nothing
+    /// changed) unless it proves stable.
+    fn refactor_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
+        if !self.spare_operator.refactor(x, y) {
+            return false;
+        }
+        std::mem::swap(&mut self.operator, &mut self.spare_operator);
+        self.reference = None;
+        true
+    }
+
+    /// A Newton-Kleinman step from `from` at the current blocks: the factored operator of
+    /// `from`'s closed loop and the expansion at the step's result (after the current one if
+    /// `chained`), swapped in. `false` (nothing changed) when `from` is not provably
+    /// stabilizing or a solve fails.
+    fn newton_step(&mut self, from: &Square<N>, chained: bool) -> bool {
+        let b = &self.blocks;
         let (x, y) = b.closed_loop(from);
-        let operator = Operator::new(&x, &y)?;
+        if !self.spare_operator.refactor(&x, &y) {
+            return false;
+        }
         // Ac^T P + P Ac + Q + K^T W K = 0, with K^T W K = P G P.
         let p12_g = from.fixed_view::<M, M>(0, M) * b.hi2;
         let p22 = from.fixed_view::<M, M>(M, M);
         let mut m = Square::<N>::zeros();
-        m.fixed_view_mut::<M, M>(0, 0).copy_from(&(stiffness + p12_g * from.fixed_view::<M, M>(M, 0)));
+        m.fixed_view_mut::<M, M>(0, 0).copy_from(&(self.stiffness + p12_g * from.fixed_view::<M, M>(M, 0)));
         let m12 = p12_g * p22;
         m.fixed_view_mut::<M, M>(0, M).copy_from(&m12);
         m.fixed_view_mut::<M, M>(M, 0).copy_from(&m12.transpose());
         m.fixed_view_mut::<M, M>(M, M).copy_from(&(b.h_b + p22 * b.hi2 * p22));
-        let p = operator.lyapunov.solve(&m)?;
-        let expansion = Expansion::new(b, &operator, &p, previous)?;
-        Some((operator, expansion))
+        let Some(p) = self.spare_operator.lyapunov.solve(&m) else { return false };
+        let previous = if chained { Some(&*self.expansion) } else { None };
+        if !self.spare_expansion.renew(b, &self.spare_operator, &p, previous) {
+            return false;
+        }
+        std::mem::swap(&mut self.operator, &mut self.spare_operator);
+        std::mem::swap(&mut self.expansion, &mut self.spare_expansion);
+        self.reference = None;
+        true
     }
 
-    /// A cold solve at `b` (Newton-Kleinman from the damping gain, [`Care::solve_from_gain`]
-    /// over the structured Lyapunov solver) and one more Newton step from it, for the
-    /// operator and expansion.
-    fn cold(b: &BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, previous: Option<&Expansion<M, N, D, S>>) -> Result<(Square<N>, Operator<M, N, L>, Expansion<M, N, D, S>)> {
-        let care = Care::<N, M>::base(&b.h_b, stiffness, damping, w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
-        let (p, _) = care.solve_from_gain::<SecondOrderLyapunov<M, N, L>>(&care.base_damping_gain())?;
-        let (operator, expansion) = Self::newton_step(b, stiffness, &p, previous).ok_or_else(|| Error::Riccati { reason: "the converged closed loop is not provably stable".into() })?;
-        Ok((expansion.p, operator, expansion))
+    /// A cold solve at the current blocks (Newton-Kleinman from the damping gain,
+    /// [`Care::solve_from_gain`] over `Op`) and one more Newton step from it, for the
+    /// operator and expansion (after the current one if `chained`).
+    fn cold(&mut self, chained: bool) -> Result<()> {
+        let b = &self.blocks;
+        let care = Care::<N, M>::base(&b.h_b, &self.stiffness, &self.damping, self.w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
+        let (p, _) = care.solve_from_gain::<Op>(&care.base_damping_gain())?;
+        if !self.newton_step(&p, chained) {
+            return Err(Error::Riccati { reason: "the converged closed loop is not provably stable".into() });
+        }
+        Ok(())
     }
 
     /// Judges candidate `p` at the current `H_b` against the current operator.
@@ -803,27 +991,31 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
 
     /// [`Self::judge`] given `p`'s residual blocks and closed loop.
     fn judge_residual(&self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
+        let frobenius = Operator::<M, N, Op>::FROBENIUS;
         let b = &self.blocks;
         let residual = blocks_norm(blocks);
         let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
         let p_norm = norm_squared::<M>(p.as_slice()).sqrt();
         // The computed residual is within `rounding` of the exact one, whose image is then
-        // within s0 rounding of the computed one's.
+        // within scale rounding of the computed one's.
         let rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm * p_norm + g * p_norm * p_norm + q_norm);
-        let s0 = self.operator.inverse_norm;
-        let drift = self.operator.drift(x, y);
+        // The computed closed loop x = F - Hi2 P21, y = Dm - Hi2 P22 is within this of the
+        // exact one (Frobenius; ||x|| + ||y|| <= 2 ||A|| + 2 ||G|| ||P||).
+        let closed_loop_rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm + 4.0 * g * p_norm);
+        let s0 = self.operator.scale;
+        let drift = self.operator.drift(x, y, closed_loop_rounding);
         let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
         if drift.is_nan() || drift >= MAX_OPERATOR_DRIFT {
             // Worth a new factorization only if the candidate would prove with it (the inverse
             // and the image change little between nearby closed loops; half the tolerance
             // allows for that).
-            let hopeful = relative_error_bound::<N>(s0, 0.0, g, image, p_norm);
+            let hopeful = relative_error_bound::<N>(s0, 0.0, g, image, p_norm, frobenius);
             return if hopeful <= 0.5 * self.tolerance { Verdict::Drifted } else { Verdict::Unproven };
         }
-        let bound = relative_error_bound::<N>(s0, drift, g, image, p_norm);
+        let bound = relative_error_bound::<N>(s0, drift, g, image, p_norm, frobenius);
         if bound <= self.tolerance {
             Verdict::Proven(bound)
-        } else if Self::REFRESH_BEFORE_NEWTON && relative_error_bound::<N>(s0, 0.0, g, image, p_norm) <= REFRESH_HOPE * self.tolerance {
+        } else if Self::REFRESH_BEFORE_NEWTON && relative_error_bound::<N>(s0, 0.0, g, image, p_norm, frobenius) <= REFRESH_HOPE * self.tolerance {
             Verdict::Drifted
         } else {
             Verdict::Unproven
@@ -836,10 +1028,14 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
     /// stable or starts too far. `false` when neither proves stable.
     fn refresh_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
         let (x0, y0) = &self.operator.closed_loop;
-        let ahead = Operator::new(&(x + (x - x0) * ANCHOR_LEAD), &(y + (y - y0) * ANCHOR_LEAD)).filter(|op| op.drift(x, y) < MAX_LEAD_DRIFT);
-        let Some(operator) = ahead.or_else(|| Operator::new(x, y)) else { return false };
-        self.operator = operator;
-        self.reference = None;
+        let (xa, ya) = (x + (x - x0) * ANCHOR_LEAD, y + (y - y0) * ANCHOR_LEAD);
+        let ahead = self.spare_operator.refactor(&xa, &ya) && self.spare_operator.drift(x, y, 0.0) < MAX_LEAD_DRIFT;
+        if ahead {
+            std::mem::swap(&mut self.operator, &mut self.spare_operator);
+            self.reference = None;
+        } else if !self.refactor_operator(x, y) {
+            return false;
+        }
         self.stats.operator_refreshes += 1;
         true
     }
@@ -851,8 +1047,9 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
             Verdict::Unproven => None,
             Verdict::Drifted => {
                 let (x, y) = self.blocks.closed_loop(p);
-                self.operator = Operator::new(&x, &y)?;
-                self.reference = None;
+                if !self.refactor_operator(&x, &y) {
+                    return None;
+                }
                 self.stats.operator_refreshes += 1;
                 match self.judge(p) {
                     Verdict::Proven(bound) => Some(bound),
@@ -877,28 +1074,41 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
 
     /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
     /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
+    #[inline(never)]
     pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
         self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
-        let operator_ready = match self.judge_residual(&predicted, &r, &x, &y) {
+        match self.judge_residual(&predicted, &r, &x, &y) {
             Verdict::Proven(bound) => {
                 self.p = predicted;
                 self.error_bound = bound;
                 self.stats.predictions += 1;
-                return Ok(());
+                Ok(())
             }
-            Verdict::Drifted => self.refresh_operator(&x, &y),
-            Verdict::Unproven => true,
+            verdict => self.update_unproven(verdict, &predicted, &r, &x, &y),
+        }
+    }
+
+    /// [`Self::update`] once the prediction `predicted` (residual blocks `r`, closed loop
+    /// `(x, y)`) did not prove with the current operator and reference: a fresh reference,
+    /// after an operator refresh if the verdict is `Drifted`, else Newton steps. Out of line,
+    /// so that the proven path stays small.
+    #[cold]
+    #[inline(never)]
+    fn update_unproven(&mut self, verdict: Verdict, predicted: &Square<N>, r: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Result<()> {
+        let operator_ready = match verdict {
+            Verdict::Drifted => self.refresh_operator(x, y),
+            _ => true,
         };
         // The residual's image through the factored operator: a new reference for the bound,
         // with which the prediction itself may prove.
         if operator_ready {
-            if let Some(reference) = self.operator.reference(&r) {
+            if let Some(reference) = self.operator.reference(r) {
                 self.reference = Some(reference);
                 self.stats.residual_references += 1;
-                if let Verdict::Proven(bound) = self.judge_residual(&predicted, &r, &x, &y) {
-                    self.p = predicted;
+                if let Verdict::Proven(bound) = self.judge_residual(predicted, r, x, y) {
+                    self.p = *predicted;
                     self.error_bound = bound;
                     self.stats.predictions += 1;
                     return Ok(());
@@ -906,22 +1116,18 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
             }
         }
         // Newton-Kleinman steps from the prediction, each renewing the expansion.
-        let mut from = predicted;
+        let mut from = *predicted;
         for _ in 0..MAX_WARM_ITERATIONS {
-            let Some((operator, expansion)) = Self::newton_step(&self.blocks, &self.stiffness, &from, Some(&self.expansion)) else { break };
+            if !self.newton_step(&from, true) {
+                break;
+            }
             self.stats.warm_iterations += 1;
-            from = expansion.p;
-            self.operator = operator;
-            self.reference = None;
-            self.expansion = expansion;
+            from = self.expansion.p;
             if self.accept_expansion().is_ok() {
                 return Ok(());
             }
         }
-        let (_, operator, expansion) = Self::cold(&self.blocks, &self.stiffness, &self.damping, self.w, Some(&self.expansion))?;
-        self.operator = operator;
-        self.reference = None;
-        self.expansion = expansion;
+        self.cold(true)?;
         self.stats.cold_solves += 1;
         self.accept_expansion()
     }
@@ -934,6 +1140,12 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
     /// The proven bound on the current `P`'s error relative to the exact solution (Frobenius).
     pub fn error_bound(&self) -> f64 {
         self.error_bound
+    }
+
+    /// The problem the current `P` solves: `H_b` as last updated (its symmetric part), the
+    /// stiffness, the damping and `w` (for independent checks).
+    pub fn problem(&self) -> (&Square<M>, &Square<M>, &Square<M>, f64) {
+        (&self.blocks.h_b, &self.stiffness, &self.damping, self.w)
     }
 
     /// The bound the regulator proves for a candidate `p` at the current `H_b` with its
@@ -955,7 +1167,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
 
 /// Plain-number export/import of the regulator, for saved simulation states. The operator is
 /// saved as its closed loop and factored again on import, bitwise the same.
-impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: usize> BaseRegulator<M, N, D, S, L> {
+impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondOrderOperator<M, N>> BaseRegulator<M, N, D, S, Op> {
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         out.put_all(self.stiffness.as_slice());
         out.put_all(self.damping.as_slice());
@@ -1001,7 +1213,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
         let (mut x, mut y) = (Square::<M>::zeros(), Square::<M>::zeros());
         input.take_into(x.as_mut_slice())?;
         input.take_into(y.as_mut_slice())?;
-        let mut e = Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros() };
+        let mut e = Box::new(Expansion::<M, N, D, S>::zeroed());
         input.take_into(e.h_b.as_mut_slice())?;
         input.take_into(e.p.as_mut_slice())?;
         input.take_into(e.terms.as_mut_slice())?;
@@ -1025,8 +1237,16 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, const L: us
             None
         };
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
-        let operator = Operator::new(&x, &y).ok_or_else(|| Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() })?;
-        Ok(BaseRegulator { stiffness, damping, w, tolerance, blocks, p, error_bound, operator, reference, expansion: e, stats })
+        let mut reg = Self::unsolved(blocks, &stiffness, &damping, w, tolerance);
+        if !reg.operator.refactor(&x, &y) {
+            return Err(Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() });
+        }
+        reg.p = p;
+        reg.error_bound = error_bound;
+        reg.reference = reference;
+        reg.expansion = e;
+        reg.stats = stats;
+        Ok(reg)
     }
 }
 
