@@ -36,21 +36,20 @@ fn figures<const NM: usize>(m: &RunMetrics<NM>, checkpoints: &[f64]) -> Vec<(Str
 /// The figures agree to `tolerance` relative.
 fn assert_same(what: &str, planar: &[(String, f64)], spatial: &[(String, f64)], tolerance: f64) {
     assert_eq!(planar.len(), spatial.len(), "{what}");
+    let mut worst = 0.0_f64;
     for ((name, p), (_, s)) in planar.iter().zip(spatial) {
         let relative = (p - s).abs() / p.abs().max(f64::MIN_POSITIVE);
         assert!(relative <= tolerance, "{what}: {name} is {s:e} on planar6, {p:e} on the planar model ({relative:e} relative)");
+        worst = worst.max(relative);
     }
+    eprintln!("{what}: planar6 within {worst:.1e} of the planar figures");
 }
 
-/// How closely planar6 reproduces a law's planar figures: to rounding for the laws whose
-/// step is a closed form, and for the LQR to what the two regulators' Riccati tolerance
-/// leaves (each proves its own `P` within 1e-6, the 6-DoF one relative to its whole `P`).
-fn agreement(law: Law) -> f64 {
-    if law == Law::Lqr {
-        1e-6
-    } else {
-        1e-9
-    }
+/// How closely planar6 reproduces a law's planar figures: the 1e-9 for every paper
+/// law (the LQR's because planar6's base stays plane-decoupled, so its Riccati equation is
+/// solved as two planar ones, the in-plane one on the planar base's arithmetic).
+fn agreement(_law: Law) -> f64 {
+    1e-9
 }
 
 #[test]
@@ -70,6 +69,9 @@ fn planar6_reproduces_the_planar_scenario_and_never_leaves_the_plane() {
         })
         .unwrap();
         assert_eq!(out_of_plane, 0.0, "{law}: z, rx, ry left zero");
+        if law == Law::Lqr {
+            assert!(s.controller().split_riccati_regulators().is_some() && s.controller().spatial_riccati_regulator().is_none(), "planar6's LQR left its split regulators");
+        }
         assert_same(&format!("{law} tracking"), &figures(&p.metrics(), &[40.0, 100.0]), &figures(&s.metrics(), &[40.0, 100.0]), agreement(law));
 
         // Free vibration, 60 s.
@@ -252,4 +254,31 @@ fn a_spatial_parameter_file_takes_the_missing_fields_from_its_scenario() {
     assert_eq!(RunParams::<SpatialSystemParams>::from_json_over(&text, &planar6_run()).unwrap(), spatial7_run());
     let _ = DMatrix::<f64>::zeros(1, 1);
     let _ = DVector::<f64>::zeros(1);
+}
+
+/// A saved spatial run continues bit for bit in a fresh simulation: the LQR's 12-state
+/// regulator (spatial7), its split pair (planar6) and COUPLED's memory round-trip through
+/// the plain-number state.
+#[test]
+fn a_saved_spatial_run_continues_bit_for_bit() {
+    macro_rules! round_trip {
+        ($model:ty, $nm:literal, $params:expr, $law:expr) => {{
+            let (params, law) = ($params, $law);
+            let build = || scenario::tracking::<$model, _, _, _>(&params, law, scenario::sim_config(&params)).unwrap();
+            let mut original = build();
+            original.run_until(2.0, |_| {}).unwrap();
+            let mut saved = Vec::new();
+            original.export_plain(&mut saved);
+            let mut restored = build();
+            restored.import_plain(&mut fbrms::state_io::PlainSource::new(&saved)).unwrap();
+            original.run_until(3.0, |_| {}).unwrap();
+            restored.run_until(3.0, |_| {}).unwrap();
+            let bits = |s: &State<6, $nm>| s.q.base.iter().chain(s.q.arm.iter()).chain(s.qd.base.iter()).chain(s.qd.arm.iter()).map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(original.state()), bits(restored.state()), "{law}: the restored run left the original");
+            assert_eq!(format!("{:?}", original.metrics()), format!("{:?}", restored.metrics()), "{law}");
+        }};
+    }
+    round_trip!(spatial::Model<3, 7>, 7, spatial7_run(), Law::Lqr);
+    round_trip!(spatial::Model<3, 7>, 7, spatial7_run(), Law::Coupled);
+    round_trip!(spatial::Model<2, 3>, 3, planar6_run(), Law::Lqr);
 }

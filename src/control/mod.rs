@@ -283,6 +283,14 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         }
     }
 
+    /// The LQR's two regulators on a spatial base kept in its plane (in-plane, out-of-plane).
+    pub fn split_riccati_regulators(&self) -> Option<&[BaseRegulator3; 2]> {
+        match &self.state {
+            LawState::Lqr(law) => law.split_regulators(),
+            _ => None,
+        }
+    }
+
     /// The coupled law's state (linearisation, Riccati solution, null-space basis).
     pub fn coupled(&self) -> Option<&Coupled<NB, NT, NM>> {
         match &self.state {

@@ -2,7 +2,10 @@
 //! `u* = -W^-1 B^T P x_b`, `P` the Riccati solution for the current `H_b`, kept up to date
 //! along the run by [`BaseRegulator`] (proven predictions, warm-started Newton-Kleinman), at
 //! the base's size: [`BaseRegulator3`] for the planar base (6 states), [`BaseRegulator6`]
-//! for the spatial one (12 states).
+//! for the spatial one (12 states), and two [`BaseRegulator3`] for a spatial base whose
+//! `H_b`, `K_b` and `D_b` couple no in-plane coordinate `(x, y, rz)` to an out-of-plane one
+//! `(z, rx, ry)` (an arm that moves in its base's plane): the 12-state Riccati equation is
+//! then exactly two 6-state ones, solved as the planar base's is.
 
 mod regulator;
 pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6};
@@ -35,6 +38,58 @@ pub const INFO: LawInfo = LawInfo {
 enum SizedRegulator {
     Base3(BaseRegulator3),
     Base6(Box<BaseRegulator6>),
+    /// A spatial base split into its in-plane ([`IN_PLANE`]) and out-of-plane
+    /// ([`OUT_OF_PLANE`]) halves, while `H_b` keeps them decoupled.
+    Split(Box<[BaseRegulator3; 2]>),
+}
+
+/// A spatial base's in-plane coordinates `(x, y, rz)`, in the planar base's order `(x, y, theta)`.
+const IN_PLANE: [usize; 3] = [0, 1, 5];
+/// A spatial base's out-of-plane coordinates `(z, rx, ry)`.
+const OUT_OF_PLANE: [usize; 3] = [2, 3, 4];
+const HALVES: [[usize; 3]; 2] = [IN_PLANE, OUT_OF_PLANE];
+
+/// Whether `m` (a spatial base's `6 x 6`) couples no in-plane coordinate to an out-of-plane
+/// one: exactly zero, so that the split regulators solve exactly the 12-state equation.
+fn plane_decoupled<const NB: usize>(m: &SMatrix<f64, NB, NB>) -> bool {
+    NB == 6 && IN_PLANE.iter().all(|&i| OUT_OF_PLANE.iter().all(|&j| m[(i, j)] == 0.0 && m[(j, i)] == 0.0))
+}
+
+/// The `3 x 3` block of a spatial base's `m` on the coordinates `half`.
+fn half_block<const NB: usize>(m: &SMatrix<f64, NB, NB>, half: &[usize; 3]) -> nalgebra::Matrix3<f64> {
+    nalgebra::Matrix3::from_fn(|r, c| m[(half[r], half[c])])
+}
+
+/// The entries `half` of a spatial base's vector `v`.
+fn half_vector<const NB: usize>(v: &SVector<f64, NB>, half: &[usize; 3]) -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::from_fn(|r, _| v[half[r]])
+}
+
+fn split_regulators(h_b: &nalgebra::Matrix6<f64>, stiffness: &nalgebra::Matrix6<f64>, damping: &nalgebra::Matrix6<f64>, w: f64, tolerance: f64) -> Result<Box<[BaseRegulator3; 2]>> {
+    let [a, b] = HALVES.map(|half| BaseRegulator3::new(&half_block(h_b, &half), &half_block(stiffness, &half), &half_block(damping, &half), w, tolerance));
+    Ok(Box::new([a?, b?]))
+}
+
+/// The split regulators' reaction, assembled on the spatial base.
+fn split_reaction<const NB: usize>(regs: &[BaseRegulator3; 2], deflection: &SVector<f64, NB>, deflection_rate: &SVector<f64, NB>) -> SVector<f64, NB> {
+    let mut reaction = SVector::<f64, NB>::zeros();
+    for (reg, half) in regs.iter().zip(&HALVES) {
+        let part = reg.desired_reaction(&half_vector(deflection, half), &half_vector(deflection_rate, half));
+        for (r, &i) in half.iter().enumerate() {
+            reaction[i] = part[r];
+        }
+    }
+    reaction
+}
+
+fn sum_stats(a: RiccatiStats, b: RiccatiStats) -> RiccatiStats {
+    RiccatiStats {
+        cold_solves: a.cold_solves + b.cold_solves,
+        warm_iterations: a.warm_iterations + b.warm_iterations,
+        operator_refreshes: a.operator_refreshes + b.operator_refreshes,
+        predictions: a.predictions + b.predictions,
+        residual_references: a.residual_references + b.residual_references,
+    }
 }
 
 /// `m` as the same matrix at sizes the compiler cannot see are equal (`R x C` to `R2 x C2`,
@@ -80,11 +135,21 @@ impl<const NB: usize> Lqr<NB> {
         }
     }
 
-    /// The regulator's bookkeeping.
+    /// The split regulators of a spatial base kept in its plane (in-plane, out-of-plane).
+    pub fn split_regulators(&self) -> Option<&[BaseRegulator3; 2]> {
+        match &self.regulator {
+            Some(SizedRegulator::Split(r)) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// The regulator's bookkeeping (a split base's two regulators' summed, with any cold
+    /// solve of the 12-state one that took over).
     pub fn stats(&self) -> Option<RiccatiStats> {
         self.regulator.as_ref().map(|r| match r {
             SizedRegulator::Base3(r) => r.stats,
             SizedRegulator::Base6(r) => r.stats,
+            SizedRegulator::Split(r) => sum_stats(r[0].stats, r[1].stats),
         })
     }
 
@@ -100,6 +165,29 @@ impl<const NB: usize> Lqr<NB> {
             Some(SizedRegulator::Base6(reg)) => {
                 reg.update(&resize(h_b))?;
                 resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)))
+            }
+            Some(SizedRegulator::Split(regs)) if plane_decoupled(h_b) => {
+                for (reg, half) in regs.iter_mut().zip(&HALVES) {
+                    reg.update(&half_block(h_b, half))?;
+                }
+                split_reaction(regs, deflection, deflection_rate)
+            }
+            slot @ Some(SizedRegulator::Split(_)) => {
+                // The arm has left the base's plane: the 12-state regulator from here on, its
+                // first solve cold (once), the halves' counts kept.
+                let Some(SizedRegulator::Split(regs)) = slot.as_ref() else { unreachable!() };
+                let before = sum_stats(regs[0].stats, regs[1].stats);
+                let mut reg = BaseRegulator6::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                reg.stats = sum_stats(reg.stats, before);
+                let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
+                *slot = Some(SizedRegulator::Base6(Box::new(reg)));
+                reaction
+            }
+            slot @ None if plane_decoupled(h_b) && plane_decoupled(stiffness) && plane_decoupled(damping) => {
+                let regs = split_regulators(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                let reaction = split_reaction(&regs, deflection, deflection_rate);
+                *slot = Some(SizedRegulator::Split(regs));
+                reaction
             }
             slot @ None => match NB {
                 3 => {
@@ -121,9 +209,18 @@ impl<const NB: usize> Lqr<NB> {
 
     pub fn export_plain(&self, out: &mut impl crate::state_io::PlainSink) {
         out.put_bool(self.regulator.is_some());
+        // A spatial base's form: split (both halves follow) or not.
         match &self.regulator {
             Some(SizedRegulator::Base3(reg)) => reg.export_plain(out),
-            Some(SizedRegulator::Base6(reg)) => reg.export_plain(out),
+            Some(SizedRegulator::Base6(reg)) => {
+                out.put_bool(false);
+                reg.export_plain(out)
+            }
+            Some(SizedRegulator::Split(regs)) => {
+                out.put_bool(true);
+                regs[0].export_plain(out);
+                regs[1].export_plain(out);
+            }
             None => {}
         }
     }
@@ -133,6 +230,10 @@ impl<const NB: usize> Lqr<NB> {
         self.regulator = if input.take_bool()? {
             Some(match NB {
                 3 => SizedRegulator::Base3(BaseRegulator3::import_plain(input)?),
+                _ if input.take_bool()? => {
+                    let in_plane = BaseRegulator3::import_plain(input)?;
+                    SizedRegulator::Split(Box::new([in_plane, BaseRegulator3::import_plain(input)?]))
+                }
                 _ => SizedRegulator::Base6(Box::new(BaseRegulator6::import_plain(input)?)),
             })
         } else {
