@@ -5,77 +5,110 @@
 //! ```text
 //! cargo build --release --example step_cost
 //! valgrind --tool=callgrind --callgrind-out-file=cg.out target/release/examples/step_cost 20000 none lqr
-//! callgrind_annotate --inclusive=yes cg.out | grep measured_steps
+//! valgrind --tool=callgrind --callgrind-out-file=cg7.out target/release/examples/step_cost --scenario spatial7 5000 none lqr coupled
+//! callgrind_annotate --inclusive=yes cg.out | grep measured_
 //! ```
 //!
-//! Each law's steps run inside its own `measured_steps_<law>` function (the stretch from 5 s
-//! on, the bench's), so that the annotation names each law's inclusive instruction count;
+//! Each law's steps run inside its own `measured_<scenario>_<law>` function (the stretch from
+//! 5 s on, the bench's), so that the annotation names each law's inclusive instruction count;
 //! the set-up (a run to 5 s) lies outside them. Without valgrind it prints wall times.
 
 use std::hint::black_box;
 use std::time::Instant;
 
-use fbrms::sim::trajectory::FigureEight;
-use fbrms::multibody::planar;
+use fbrms::multibody::{planar, spatial, Multibody};
+use fbrms::params::spatial::spatial7_run;
 use fbrms::sim::scenario;
-use fbrms::{Law, RunParams, PlanarSimulation};
+use fbrms::sim::trajectory::Trajectory;
+use fbrms::{Law, RunParams, Simulation};
 
 /// Where the measured stretch starts, s (the bench's tracking phase).
 const START: f64 = 5.0;
 
-#[inline(never)]
-fn steps(sim: &mut PlanarSimulation<3, FigureEight>, count: usize) {
+#[inline(always)]
+fn steps<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(sim: &mut Simulation<M, T, NB, NT, NM>, count: usize) {
     for _ in 0..count {
         sim.step().expect("scenario step");
     }
     black_box(sim.state());
 }
 
-// Each body differs (its tag), so that the linker cannot fold the five into one symbol.
+// Each body differs (its tag), so that the linker cannot fold them into one symbol.
 macro_rules! measured {
     ($($name:ident = $tag:literal),*) => {
         $(#[inline(never)]
-        fn $name(sim: &mut PlanarSimulation<3, FigureEight>, count: usize) {
+        fn $name<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(sim: &mut Simulation<M, T, NB, NT, NM>, count: usize) {
             black_box($tag);
             steps(sim, count)
         })*
     };
 }
-measured!(measured_steps_none = 0, measured_steps_mbdf = 1, measured_steps_bedp = 2, measured_steps_lqr = 3, measured_steps_coupled = 4);
+measured!(
+    measured_planar_none = 0, measured_planar_mbdf = 1, measured_planar_bedp = 2, measured_planar_lqr = 3, measured_planar_coupled = 4,
+    measured_spatial7_none = 10, measured_spatial7_mbdf = 11, measured_spatial7_bedp = 12, measured_spatial7_lqr = 13, measured_spatial7_coupled = 14
+);
+
+/// Runs `law`'s stretch with `run` and prints its wall time and Riccati bookkeeping.
+fn measure<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(mut sim: Simulation<M, T, NB, NT, NM>, law: Law, count: usize, run: fn(&mut Simulation<M, T, NB, NT, NM>, usize)) {
+    sim.run_until(START, |_| {}).expect("run to the measured stretch");
+    let before = sim.controller().riccati_stats();
+    let t = Instant::now();
+    run(&mut sim, count);
+    let ns = t.elapsed().as_nanos() as f64 / count as f64;
+    // The Riccati updates of the measured stretch alone.
+    let stats = match (before, sim.controller().riccati_stats()) {
+        (Some(b), Some(a)) => format!(
+            ", Riccati over the stretch: {} cold, {} warm, {} operator refreshes, {} predictions, {} residual references",
+            a.cold_solves - b.cold_solves,
+            a.warm_iterations - b.warm_iterations,
+            a.operator_refreshes - b.operator_refreshes,
+            a.predictions - b.predictions,
+            a.residual_references - b.residual_references
+        ),
+        _ => String::new(),
+    };
+    println!("{}: {count} steps from {START} s, {ns:.0} ns/step{stats}", law.name());
+}
 
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let usage = "usage: step_cost STEPS LAW [LAW...]";
+    let mut args = std::env::args().skip(1).peekable();
+    let usage = "usage: step_cost [--scenario planar|spatial7] STEPS LAW [LAW...]";
+    let scenario_name = if args.peek().map(String::as_str) == Some("--scenario") {
+        args.next();
+        args.next().expect(usage)
+    } else {
+        "planar".to_string()
+    };
     let count: usize = args.next().and_then(|s| s.parse().ok()).expect(usage);
     let laws: Vec<Law> = args.map(|name| Law::from_name(&name).unwrap_or_else(|| panic!("unknown law {name}; {usage}"))).collect();
     assert!(!laws.is_empty(), "{usage}");
-    let params = RunParams::default();
     for law in laws {
-        let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).expect("scenario");
-        sim.run_until(START, |_| {}).expect("run to the measured stretch");
-        let run = match law {
-            Law::None => measured_steps_none,
-            Law::Mbdf => measured_steps_mbdf,
-            Law::Bedp => measured_steps_bedp,
-            Law::Lqr => measured_steps_lqr,
-            Law::Coupled => measured_steps_coupled,
-        };
-        let before = sim.controller().riccati_stats();
-        let t = Instant::now();
-        run(&mut sim, count);
-        let ns = t.elapsed().as_nanos() as f64 / count as f64;
-        // The Riccati updates of the measured stretch alone.
-        let stats = match (before, sim.controller().riccati_stats()) {
-            (Some(b), Some(a)) => format!(
-                ", Riccati over the stretch: {} cold, {} warm, {} operator refreshes, {} predictions, {} residual references",
-                a.cold_solves - b.cold_solves,
-                a.warm_iterations - b.warm_iterations,
-                a.operator_refreshes - b.operator_refreshes,
-                a.predictions - b.predictions,
-                a.residual_references - b.residual_references
-            ),
-            _ => String::new(),
-        };
-        println!("{}: {count} steps from {START} s, {ns:.0} ns/step{stats}", law.name());
+        match scenario_name.as_str() {
+            "planar" => {
+                let params = RunParams::default();
+                let sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, law, scenario::sim_config(&params)).expect("scenario");
+                let run = match law {
+                    Law::None => measured_planar_none,
+                    Law::Mbdf => measured_planar_mbdf,
+                    Law::Bedp => measured_planar_bedp,
+                    Law::Lqr => measured_planar_lqr,
+                    Law::Coupled => measured_planar_coupled,
+                };
+                measure(sim, law, count, run);
+            }
+            "spatial7" => {
+                let params = spatial7_run();
+                let sim = scenario::tracking::<spatial::Model<3, 7>, 6, 3, 7>(&params, law, scenario::sim_config(&params)).expect("scenario");
+                let run = match law {
+                    Law::None => measured_spatial7_none,
+                    Law::Mbdf => measured_spatial7_mbdf,
+                    Law::Bedp => measured_spatial7_bedp,
+                    Law::Lqr => measured_spatial7_lqr,
+                    Law::Coupled => measured_spatial7_coupled,
+                };
+                measure(sim, law, count, run);
+            }
+            other => panic!("unknown scenario {other}; {usage}"),
+        }
     }
 }
