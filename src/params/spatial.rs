@@ -380,10 +380,15 @@ pub fn spatial7_run() -> RunParams<SpatialSystemParams> {
     // four null-space directions left loose put more energy into the base during the
     // figure-eight than NONE does (4.45 against 4.18 J s over 0-40 s); anchored at 1000 the
     // law stays below NONE through the task and takes the residual vibration out after it.
+    // Its linearisation is refreshed every 50 ms, not the planar 20 ms: the 26-state Riccati
+    // update is most of the step's cost, and the slow spatial modes (0.8-17 rad/s) leave the
+    // figures within 0.1 % of the 20 ms ones (0-40 s integral 4.1695 against 4.1667 J s,
+    // NONE's 4.1821; E_b(100 s) 5.2e-14 against 5.0e-14 J).
     let gains = GainParams {
         joint_damping: vec![195.0, 195.0, 130.0, 130.0, 130.0, 104.0, 104.0],
         energy_gain: SPATIAL_ENERGY_GAIN.to_vec(),
         coupled_posture_weight: 1000.0,
+        coupled_refresh_period: 0.05,
         ..GainParams::default()
     };
     let trajectory = FigureEightParams { amplitude_x: 0.15, amplitude_y: 0.4, period: 40.0, tilt: 30f64.to_radians() };
