@@ -9,6 +9,7 @@
 pub mod planar;
 pub mod spatial;
 pub mod station;
+pub mod urdf;
 
 pub use planar::{BodyParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
 pub use spatial::SpatialSystemParams;
