@@ -530,9 +530,13 @@ FbrmsStatus fbrms_model_new_default(FbrmsModel **model);
  * `base_stiffness_matrix` / `base_damping_matrix` (full symmetric positive semi-definite
  * 6x6, as rows, overriding the diagonals). A task of 2 rows takes 2 to
  * `FBRMS_MAX_SPATIAL_JOINTS` joints, one of 3 rows 3 to `FBRMS_MAX_SPATIAL_JOINTS`.
- * Missing fields take the 7-joint scenario system's (`spatial7`) values.
+ * Missing fields take the 7-joint scenario system's (`spatial7`) values. Instead of `joints`
+ * and `tip_offset`, `arm` may take the arm from a URDF file: `{"urdf": PATH, "root": LINK,
+ * "tip": LINK, "tip_offset": [x, y, z], "locked": {JOINT: position}, "mount_on_base":
+ * {"xyz": [..], "rpy": [..]}}` (PATH relative to the working directory; the root link's mass
+ * joins `base`, fixed joints merge, joints off the chain lock at zero or their position).
  *
- * Which one: a text with `joints` is spatial, one with `links` (or neither) planar; a
+ * Which one: a text with `joints` or `arm` is spatial, one with `links` (or neither) planar; a
  * `"model": "planar"` or `"model": "spatial"` key, if present, says so explicitly. A text
  * with both `links` and `joints`, a `model` that contradicts them or names another model is
  * refused (`FBRMS_STATUS_JSON`, the fields named). Unknown fields (at any depth), duplicated

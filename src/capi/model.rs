@@ -337,7 +337,8 @@ fn parse_system(text: &str) -> Result<SystemText, Fault> {
         Some(Value::String(name)) if name == ModelKind::Spatial.name() => Some(ModelKind::Spatial),
         Some(other) => return Err(json_fault(format!("`model` must be \"planar\" or \"spatial\", got {other}"))),
     };
-    let (links, joints) = (fields.contains_key("links"), fields.contains_key("joints"));
+    // An arm from a URDF (relative to the working directory) is a spatial arm.
+    let (links, joints) = (fields.contains_key("links"), fields.contains_key("joints") || fields.contains_key("arm"));
     let kind = match (declared, links, joints) {
         (_, true, true) => return Err(json_fault("the system has both `links` (a planar arm) and `joints` (a spatial arm): give one".into())),
         (Some(ModelKind::Planar), _, true) => return Err(json_fault("`joints` describes a spatial arm but `model` is \"planar\" (a planar arm has `links`)".into())),
@@ -350,7 +351,16 @@ fn parse_system(text: &str) -> Result<SystemText, Fault> {
     // round-trip numbers, read back as the same doubles; duplicated keys refused first, as
     // re-serializing would drop them).
     let stripped;
-    let text = if declared.is_some() {
+    let text = if fields.contains_key("arm") {
+        serde_json::from_str::<NoDuplicateKeys>(text).map_err(Error::from)?;
+        let mut value = value;
+        if let Value::Object(fields) = &mut value {
+            fields.remove("model");
+            crate::params::urdf::expand_arm(fields, "", std::path::Path::new("."))?;
+        }
+        stripped = value.to_string();
+        stripped.as_str()
+    } else if declared.is_some() {
         serde_json::from_str::<NoDuplicateKeys>(text).map_err(Error::from)?;
         let mut value = value;
         if let Value::Object(fields) = &mut value {
@@ -407,9 +417,13 @@ pub unsafe extern "C" fn fbrms_model_new_default(model: *mut *mut FbrmsModel) ->
 /// `base_stiffness_matrix` / `base_damping_matrix` (full symmetric positive semi-definite
 /// 6x6, as rows, overriding the diagonals). A task of 2 rows takes 2 to
 /// `FBRMS_MAX_SPATIAL_JOINTS` joints, one of 3 rows 3 to `FBRMS_MAX_SPATIAL_JOINTS`.
-/// Missing fields take the 7-joint scenario system's (`spatial7`) values.
+/// Missing fields take the 7-joint scenario system's (`spatial7`) values. Instead of `joints`
+/// and `tip_offset`, `arm` may take the arm from a URDF file: `{"urdf": PATH, "root": LINK,
+/// "tip": LINK, "tip_offset": [x, y, z], "locked": {JOINT: position}, "mount_on_base":
+/// {"xyz": [..], "rpy": [..]}}` (PATH relative to the working directory; the root link's mass
+/// joins `base`, fixed joints merge, joints off the chain lock at zero or their position).
 ///
-/// Which one: a text with `joints` is spatial, one with `links` (or neither) planar; a
+/// Which one: a text with `joints` or `arm` is spatial, one with `links` (or neither) planar; a
 /// `"model": "planar"` or `"model": "spatial"` key, if present, says so explicitly. A text
 /// with both `links` and `joints`, a `model` that contradicts them or names another model is
 /// refused (`FBRMS_STATUS_JSON`, the fields named). Unknown fields (at any depth), duplicated

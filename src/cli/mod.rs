@@ -295,7 +295,13 @@ fn load_params(path: Option<&Path>, scenario: Option<Scenario>) -> Result<AnyRun
             return Err(CliError(format!("parameter file {} describes a {} model{how}, but --scenario {s} is a {} one", path.display(), model.name(), s.model().name())));
         }
     }
-    AnyRunParams::load(Some(&text), scenario).map(|(_, params)| params).context(|| format!("parameter file {}", path.display()))
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let (_, params, report) = AnyRunParams::load_in(Some(&text), scenario, folder).context(|| format!("parameter file {}", path.display()))?;
+    // What the URDF arm's loading locked and merged, one line each.
+    for line in report {
+        eprintln!("{line}");
+    }
+    Ok(params)
 }
 
 /// The planar parameters of the FMUs, which have no spatial form yet.

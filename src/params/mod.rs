@@ -655,6 +655,22 @@ impl AnyRunParams {
     /// `model` key is planar; with a `scenario` the file's model must be the scenario's,
     /// without one the file's model picks it ([`Scenario::default_for`]). Validated.
     pub fn load(text: Option<&str>, scenario: Option<Scenario>) -> Result<(Scenario, AnyRunParams)> {
+        Self::load_in(text, scenario, std::path::Path::new(".")).map(|(scenario, params, _)| (scenario, params))
+    }
+
+    /// [`AnyRunParams::load`] for a file in `folder`, where its `system.arm` URDF (if it has
+    /// one) is found; with the URDF's report (one line per locked or merged joint).
+    pub fn load_in(text: Option<&str>, scenario: Option<Scenario>, folder: &std::path::Path) -> Result<(Scenario, AnyRunParams, Vec<String>)> {
+        let Some(text) = text else {
+            let scenario = scenario.unwrap_or(Scenario::Planar);
+            return Ok((scenario, scenario.defaults(), Vec::new()));
+        };
+        let (text, report) = urdf_arm_expanded(text, folder)?;
+        let (scenario, params) = Self::load_expanded(Some(&text), scenario)?;
+        Ok((scenario, params, report))
+    }
+
+    fn load_expanded(text: Option<&str>, scenario: Option<Scenario>) -> Result<(Scenario, AnyRunParams)> {
         let Some(text) = text else {
             let scenario = scenario.unwrap_or(Scenario::Planar);
             return Ok((scenario, scenario.defaults()));
@@ -732,4 +748,24 @@ impl AnyRunParams {
     pub fn trajectory(&self) -> &FigureEightParams {
         either!(self, p => &p.trajectory)
     }
+}
+
+/// A spatial run file's `system.arm` URDF made into the arm it describes
+/// ([`urdf::expand_arm`]). Other files unchanged.
+fn urdf_arm_expanded(text: &str, folder: &std::path::Path) -> Result<(String, Vec<String>)> {
+    let mut given: Value = serde_json::from_str(text)?;
+    let has_arm = given.get("system").and_then(|s| s.get("arm")).is_some();
+    if !has_arm {
+        return Ok((text.to_string(), Vec::new()));
+    }
+    if model_key(&given) != Some(ModelKind::Spatial) {
+        return Err(Error::InvalidParameter { name: "system.arm".into(), reason: "an arm from a URDF needs a spatial file (\"model\": \"spatial\")".into() });
+    }
+    let system = given["system"].as_object_mut().ok_or_else(|| Error::Json("`system` must be an object".into()))?;
+    let report = urdf::expand_arm(system, "system.", folder)?;
+    Ok((given.to_string(), report))
+}
+
+fn model_key(v: &Value) -> Option<ModelKind> {
+    serde_json::from_value(v.get("model")?.clone()).ok()
 }

@@ -715,6 +715,110 @@ pub fn arm_to_urdf(name: &str, joints: &[JointParams], tip_offset: [f64; 3], mou
     out
 }
 
+/// Where a parameter file's arm comes from when it is a URDF: `system.arm` =
+/// `{"urdf": PATH, "root": LINK, "tip": LINK, "tip_offset": [x, y, z], "locked": {JOINT:
+/// position}, "mount_on_base": {"xyz": [..], "rpy": [..]}}`, all but `urdf` optional.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfArmSource {
+    /// The URDF file, relative to the parameter file's folder.
+    pub urdf: String,
+    #[serde(default)]
+    pub root: Option<String>,
+    #[serde(default)]
+    pub tip: Option<String>,
+    #[serde(default)]
+    pub tip_offset: [f64; 3],
+    #[serde(default)]
+    pub locked: BTreeMap<String, f64>,
+    /// The root link's frame on the base body; by default the base's tip end, where
+    /// `spatial7`'s first joint sits (1.006 m along its x axis).
+    #[serde(default = "default_mount_on_base")]
+    pub mount_on_base: PoseJson,
+}
+
+/// A pose in a parameter file.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseJson {
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// The base's tip end on `spatial7`'s base body.
+pub const DEFAULT_MOUNT_ON_BASE: [f64; 3] = [1.006, 0.0, 0.0];
+
+fn default_mount_on_base() -> PoseJson {
+    PoseJson { xyz: DEFAULT_MOUNT_ON_BASE, rpy: [0.0; 3] }
+}
+
+/// Reads a URDF file, refusing one above [`MAX_URDF_BYTES`] before reading it.
+pub fn read_urdf_file(path: &std::path::Path) -> Result<UrdfRobot> {
+    let size = std::fs::metadata(path).map_err(|e| Error::Io(format!("cannot read URDF {}: {e}", path.display())))?.len();
+    if size > MAX_URDF_BYTES as u64 {
+        return Err(Error::LimitExceeded { what: format!("URDF {} size, bytes", path.display()), value: size as f64, limit: MAX_URDF_BYTES as f64 });
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io(format!("cannot read URDF {}: {e}", path.display())))?;
+    parse_urdf(&text)
+}
+
+/// The arm `source` names, its URDF read relative to `folder`.
+pub fn load_arm(source: &UrdfArmSource, folder: &std::path::Path) -> Result<UrdfArm> {
+    for (name, v) in source.tip_offset.iter().chain(source.mount_on_base.xyz.iter()).chain(source.mount_on_base.rpy.iter()).zip(["tip_offset"; 3].into_iter().chain(["mount_on_base.xyz"; 3]).chain(["mount_on_base.rpy"; 3])).map(|(v, n)| (n, v)) {
+        if !v.is_finite() {
+            return Err(Error::NonFinite { name: format!("system.arm.{name}") });
+        }
+    }
+    if let Some((name, _)) = source.locked.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::NonFinite { name: format!("system.arm.locked.{name}") });
+    }
+    let robot = read_urdf_file(&folder.join(&source.urdf))?;
+    let selection = ArmSelection {
+        root: source.root.clone(),
+        tip: source.tip.clone(),
+        tip_offset: source.tip_offset,
+        locked: source.locked.clone(),
+        mount_on_base: Pose { xyz: source.mount_on_base.xyz, rpy: source.mount_on_base.rpy },
+    };
+    arm_from_urdf(&robot, &selection)
+}
+
+/// `a` and `b` (both in the same frame) as one body.
+pub fn merged_body(a: &SpatialBodyParams, b: &SpatialBodyParams) -> SpatialBodyParams {
+    Body::from_params(a).plus(&Body::from_params(b)).params()
+}
+
+/// A spatial system's JSON object whose `arm` names a URDF, made into the `joints`,
+/// `tip_offset` and `base` that arm describes, `arm` removed: the root link's mass joins the
+/// base body (the object's, or spatial7's when it gives none), so that the rest of loading
+/// sees a hand-written arm. `prefix` is the object's path in the file (for messages). The
+/// report: one line per joint locked or merged.
+pub fn expand_arm(system: &mut serde_json::Map<String, serde_json::Value>, prefix: &str, folder: &std::path::Path) -> Result<Vec<String>> {
+    let Some(arm) = system.remove("arm") else { return Ok(Vec::new()) };
+    for key in ["joints", "tip_offset"] {
+        if system.contains_key(key) {
+            return Err(Error::InvalidParameter { name: format!("{prefix}{key}"), reason: format!("the arm comes from {prefix}arm's URDF: give one or the other") });
+        }
+    }
+    let source: UrdfArmSource = serde_json::from_value(arm).map_err(|e| Error::Json(format!("{prefix}arm: {e}")))?;
+    let loaded = load_arm(&source, folder)?;
+    let base = match system.get("base") {
+        Some(b) => serde_json::from_value::<SpatialBodyParams>(b.clone()).map_err(|e| Error::Json(format!("{prefix}base: {e}")))?,
+        None => super::spatial::spatial7().base,
+    };
+    let base = match &loaded.on_base {
+        Some(root) => merged_body(&base, root),
+        None => base,
+    };
+    let json = |v: serde_json::Result<serde_json::Value>| v.expect("plain data always serializes");
+    system.insert("base".into(), json(serde_json::to_value(base)));
+    system.insert("joints".into(), json(serde_json::to_value(&loaded.joints)));
+    system.insert("tip_offset".into(), json(serde_json::to_value(loaded.tip_offset)));
+    Ok(loaded.merged)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

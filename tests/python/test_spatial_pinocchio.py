@@ -318,3 +318,76 @@ def test_start_configuration_of_spatial7():
     assert np.allclose(data.oMf[frame].translation, [4.995258808, 0.126214047, 0.479126548], atol=1e-9)
     j_m = pin.computeFrameJacobian(model, data, q, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3, 6:]
     assert np.allclose(np.linalg.svd(j_m, compute_uv=False), [4.662, 4.340, 0.933], atol=5e-4)
+
+
+# ------------------------------------------------------------------ arms from URDF files
+
+# Public arms of four makers, shipped by PyPI's example-robot-data: (file under its robots/
+# folder, tip link). Franka's hand fingers are prismatic joints off the chain (locked), UR's
+# and Kinova's tool frames hang on fixed joints (merged), xArm's root sits on a fixed joint.
+URDF_ARMS = {
+    "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef"),
+}
+
+
+def urdf_path(relative):
+    """A file of example-robot-data's robots/ folder (the package ships it as data under its
+    cmeel prefix; its Python loaders are another package)."""
+    from importlib import metadata
+
+    try:
+        robots = pathlib.Path(metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data/robots"))
+    except metadata.PackageNotFoundError:
+        pytest.skip("example-robot-data is not installed")
+    return robots / relative
+
+
+def pinocchio_urdf_model(path, tip, base):
+    """Pinocchio's own URDF parser on the file, the flexible base in front as the root joint
+    (PX PY PZ RX RY RZ composed, the base body on it, the root link at its frame), every joint
+    off the chain from the root to `tip` locked at zero (buildReducedModel, which merges
+    their bodies): (model, tip frame id, nq of each arm joint)."""
+    root = pin.JointModelComposite()
+    for j in [pin.JointModelPX(), pin.JointModelPY(), pin.JointModelPZ(), pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ()]:
+        root.addJoint(j)
+    model = pin.buildModelFromUrdf(str(path), root)
+    model.appendBodyToJoint(1, pin_inertia(base), pin.SE3.Identity())
+    chain = set(model.supports[model.frames[model.getFrameId(tip)].parentJoint])
+    off_chain = [j for j in range(2, model.njoints) if j not in chain]
+    if off_chain:
+        model = pin.buildReducedModel(model, off_chain, pin.neutral(model))
+    model.gravity = pin.Motion.Zero()
+    return model, model.getFrameId(tip), [model.joints[j].nq for j in range(2, model.njoints)]
+
+
+def pinocchio_q(q, arm_nq):
+    """fbrms's angles as Pinocchio's configuration (a continuous joint is (cos, sin))."""
+    out = list(q[:6])
+    for angle, nq in zip(q[6:], arm_nq):
+        out += [np.cos(angle), np.sin(angle)] if nq == 2 else [angle]
+    return np.array(out)
+
+
+@pytest.mark.parametrize("arm", list(URDF_ARMS))
+def test_urdf_arms_match_pinocchios_parser(lib, arm):
+    file, tip = URDF_ARMS[arm]
+    path = urdf_path(file)
+    base = SPATIAL7["base"]
+    system = {"model": "spatial", "base": base, "arm": {"urdf": str(path), "tip": tip, "mount_on_base": {"xyz": [0.0, 0.0, 0.0]}}, "task": "xyz"}
+    model, frame, arm_nq = pinocchio_urdf_model(path, tip, base)
+    assert model.nv == 6 + len(arm_nq)
+    states = random_states(len(arm_nq), seed=300 + list(URDF_ARMS).index(arm))
+    ours = fbrms_terms(lib, system, states)
+    plain = dict(SPATIAL7, task="xyz")
+    worst = dict.fromkeys(TERMS, 0.0)
+    for state, mine in zip(states, ours):
+        theirs = pinocchio_terms(plain, model, frame, dict(state, q=pinocchio_q(state["q"], arm_nq)))
+        for term in TERMS:
+            assert mine[term].shape == theirs[term].shape, term
+            worst[term] = max(worst[term], relative(mine[term], theirs[term]))
+    print(f"\n{arm} ({len(arm_nq)} joints): largest relative errors against Pinocchio's URDF parser " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
+    for term, error in worst.items():
+        assert error < TOLERANCE, f"{arm}: {term} differs from Pinocchio by {error:.2e} relative"

@@ -231,7 +231,7 @@ impl Plan {
             Some(file) => {
                 let path = if file.is_absolute() { file.clone() } else { spec_dir.join(file) };
                 let text = std::fs::read_to_string(&path).map_err(|e| format!("SPEC: cannot read parameter file {}: {e}", path.display()))?;
-                AnyRunParams::load(Some(&text), scenario).map_err(|e| format!("SPEC: parameter file {}: {e}", path.display()))?
+                AnyRunParams::load_in(Some(&text), scenario, path.parent().unwrap_or(std::path::Path::new("."))).map(|(s, p, _)| (s, p)).map_err(|e| format!("SPEC: parameter file {}: {e}", path.display()))?
             }
         };
         let base = base_params.to_value();
