@@ -3,7 +3,8 @@
 //! fail with a status and a clear message (one line, compact numbers, short); never panic
 //! (a caught panic is `FBRMS_STATUS_PANIC` / `fmi2Fatal`, a failure here), abort or hang.
 //!
-//! Case counts: 3000 parameter files, 5000 C ABI argument sets, 2000 FMU value sets (fixed
+//! Case counts: 3000 parameter files, 5000 C ABI argument sets, 2000 FMU value sets, 2000
+//! edited URDF files (fixed
 //! seeds, so a run is reproducible; `PROPTEST_CASES` scales all three). The generators leave
 //! out requests that are legal but merely long (a communication step of 1 s to 1e6 s, an
 //! FMU step `dt` below 1e-4 s): those are bounded by `limits::MAX_STEPS`, not by this
@@ -587,4 +588,75 @@ fn fmu_calls_succeed_with_finite_outputs_or_fail_with_a_logged_reason() {
         .unwrap();
     println!("FMU: {} value sets, {} initialized, {} communication steps done", count.get(), started.get(), steps.get());
     assert!(started.get() > 100 && steps.get() > 300, "the generator must reach the steps too");
+}
+
+// ------------------------------------------------------------------ URDF files
+
+/// An edit of a URDF's text: cut a span, or put a hostile token at a position.
+#[derive(Debug, Clone)]
+enum TextEdit {
+    Cut(usize, usize),
+    Insert(usize, &'static str),
+}
+
+const URDF_TOKENS: &[&str] = &["<", ">", "\"", "/>", "nan", "-1", "1e400", "0", "-0", "inf", "</link>", "</joint>", "<link name=\"link2\"/>", "<joint name=\"j\" type=\"floating\"><parent link=\"link1\"/><child link=\"link1\"/></joint>", "<inertial>", "&amp;", "&bogus;", "\u{0}", "é", " 1 2 3 4 "];
+
+fn text_edits() -> impl Strategy<Value = Vec<TextEdit>> {
+    let edit = prop_oneof![(any::<usize>(), 0usize..40).prop_map(|(at, len)| TextEdit::Cut(at, len)), (any::<usize>(), prop::sample::select(URDF_TOKENS)).prop_map(|(at, t)| TextEdit::Insert(at, t)),];
+    prop::collection::vec(edit, 1..4)
+}
+
+/// `text` with `edits`, each position taken modulo the text's length at a char boundary.
+fn edited_text(text: &str, edits: &[TextEdit]) -> String {
+    let mut out = text.to_string();
+    let boundary = |s: &str, at: usize| {
+        let mut at = at % (s.len() + 1);
+        while !s.is_char_boundary(at) {
+            at -= 1;
+        }
+        at
+    };
+    for e in edits {
+        match e {
+            TextEdit::Cut(at, len) => {
+                let start = boundary(&out, *at);
+                let end = boundary(&out, (start + len).min(out.len()));
+                out.replace_range(start..end.max(start), "");
+            }
+            TextEdit::Insert(at, token) => {
+                let at = boundary(&out, *at);
+                out.insert_str(at, token);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn urdf_files_load_as_valid_arms_or_are_refused_clearly() {
+    use fbrms::params::spatial::spatial7;
+    use fbrms::params::urdf::{arm_from_urdf, arm_to_urdf, parse_urdf, ArmSelection, Pose};
+    let system = spatial7();
+    let text = arm_to_urdf("spatial7", &system.joints, system.tip_offset, &Pose::default());
+    let selection = ArmSelection { root: None, tip: None, tip_offset: [0.0; 3], locked: Default::default(), mount_on_base: Pose::default() };
+    let loaded = std::cell::Cell::new(0u32);
+    runner(cases(2000), 4)
+        .run(&text_edits(), |edits| {
+            let edited = edited_text(&text, &edits);
+            match parse_urdf(&edited).and_then(|robot| arm_from_urdf(&robot, &selection)) {
+                Err(e) => check_message(&e.to_string())?,
+                Ok(arm) => {
+                    loaded.set(loaded.get() + 1);
+                    // What loads is a spatial system the model's own checks judge.
+                    let params = fbrms::params::spatial::SpatialSystemParams { joints: arm.joints, tip_offset: arm.tip_offset, ..spatial7() };
+                    if let Err(e) = params.validate() {
+                        check_message(&e.to_string())?;
+                    }
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    println!("URDF files: {} of {} loaded", loaded.get(), cases(2000));
+    assert!(loaded.get() > 50, "only {} edited files loaded", loaded.get());
 }
