@@ -4,8 +4,7 @@
 //! (a caught panic is `FBRMS_STATUS_PANIC` / `fmi2Fatal`, a failure here), abort or hang.
 //!
 //! Case counts: 3000 parameter files, 5000 C ABI argument sets, 2000 FMU value sets, 2000
-//! edited URDF files (fixed
-//! seeds, so a run is reproducible; `PROPTEST_CASES` scales all three). The generators leave
+//! edited URDF files (fixed seeds, so a run is reproducible; `PROPTEST_CASES` scales all four). The generators leave
 //! out requests that are legal but merely long (a communication step of 1 s to 1e6 s, an
 //! FMU step `dt` below 1e-4 s): those are bounded by `limits::MAX_STEPS`, not by this
 //! test's patience. Everything else, absurd, out of range or malformed, is in.
