@@ -24,11 +24,30 @@ use crate::multibody::{base_energy, DataOf, MountFrame, Multibody, TaskFrame, St
 use crate::params::GainParams;
 use crate::linalg::redundancy::{reaction_rank, ArmPseudoInverse, ReactionPseudoInverse};
 use crate::linalg::care::RiccatiStats;
-use crate::sim::trajectory::TaskPoint;
 
 pub use coupled::{Coupled, CoupledGains, CoupledSystem};
 pub use lqr::{BaseRegulator, BaseRegulator3, BaseRegulator6};
 pub use registry::{Law, LawInfo, PlotStyle};
+
+/// Desired tip position, velocity and acceleration at one time (m, m/s, m/s^2): what the
+/// controller tracks (a [`crate::sim::trajectory::Trajectory`] makes them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskPoint<const NT: usize = 2> {
+    pub position: SVector<f64, NT>,
+    pub velocity: SVector<f64, NT>,
+    pub acceleration: SVector<f64, NT>,
+}
+
+impl<const NT: usize> TaskPoint<NT> {
+    /// A point held still.
+    pub fn at_rest(position: SVector<f64, NT>) -> Self {
+        TaskPoint { position, velocity: SVector::zeros(), acceleration: SVector::zeros() }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.position.iter().chain(self.velocity.iter()).chain(self.acceleration.iter()).all(|v| v.is_finite())
+    }
+}
 
 /// The task-space gains every law uses, in fixed-size form, checked against the arm size.
 /// Each law's own gains live with the law.

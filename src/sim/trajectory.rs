@@ -7,24 +7,8 @@ use nalgebra::SVector;
 use crate::error::{check_all_finite, Error, Result};
 use crate::params::FigureEightParams;
 
-/// Desired tip position, velocity and acceleration at one time (m, m/s, m/s^2).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskPoint<const NT: usize = 2> {
-    pub position: SVector<f64, NT>,
-    pub velocity: SVector<f64, NT>,
-    pub acceleration: SVector<f64, NT>,
-}
-
-impl<const NT: usize> TaskPoint<NT> {
-    /// A point held still.
-    pub fn at_rest(position: SVector<f64, NT>) -> Self {
-        TaskPoint { position, velocity: SVector::zeros(), acceleration: SVector::zeros() }
-    }
-
-    pub fn is_finite(&self) -> bool {
-        self.position.iter().chain(self.velocity.iter()).chain(self.acceleration.iter()).all(|v| v.is_finite())
-    }
-}
+// The point the controller tracks is the controller's type; a trajectory makes them.
+pub use crate::control::TaskPoint;
 
 /// A task-space reference. Implementations must be cheap and must not allocate in `sample`.
 ///

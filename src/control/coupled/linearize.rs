@@ -21,7 +21,7 @@ use crate::control::{task_step, ControllerConfig, Evaluation, Gains};
 use crate::error::{Error, Result};
 use crate::multibody::{Coordinates, DataOf, MassMatrixSolver, MountFrame, Multibody, State, TermsTangent};
 use crate::params::GainParams;
-use crate::sim::trajectory::TaskPoint;
+use crate::control::TaskPoint;
 
 /// A `(NB + NM)`-square matrix as its base/arm blocks (`NB + NM` has no type of its own).
 #[derive(Debug, Clone, Copy, PartialEq)]
