@@ -189,6 +189,22 @@ pub trait SecondOrderOperator<const M: usize, const N: usize>: LyapunovOperator<
     fn solve_adjoint(&self, _m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
         None
     }
+
+    /// Whether the solver works in an orthogonal basis `U` of its own ([`Self::basis_vector`],
+    /// [`Self::solve_in_basis`]): a right-hand side of low rank then enters it for a few
+    /// vector products instead of the congruence `U^T M U`.
+    const HAS_BASIS: bool = false;
+
+    /// `U^T v` (only where [`Self::HAS_BASIS`]).
+    fn basis_vector(&self, _v: &[f64; N]) -> [f64; N] {
+        unreachable!("the solver has no basis of its own")
+    }
+
+    /// The `X` of `Ac^T X + X Ac + M = 0` given `c = U^T M U` by columns (symmetric; only
+    /// where [`Self::HAS_BASIS`]); `None` if it is not finite.
+    fn solve_in_basis(&self, _c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> {
+        unreachable!("the solver has no basis of its own")
+    }
 }
 
 impl<const M: usize, const N: usize, const L: usize> SecondOrderOperator<M, N> for SecondOrderLyapunov<M, N, L> {
@@ -360,16 +376,41 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
         out
     }
 
-    /// `U^T m U` (symmetric `m`), by columns, exactly symmetric.
+    /// `a b` on and above the diagonal, each entry summed as in [`Self::product`]: column
+    /// `j` in rows `0..=j` rounded up to whole blocks of four (fixed lengths keep the sums
+    /// in vector registers; a row range of varying length cost more than the whole product).
+    #[inline(always)]
+    fn product_upper(a: &[[f64; N]; N], b: &[[f64; N]; N]) -> [[f64; N]; N] {
+        const BLOCK: usize = 4;
+        if N % BLOCK != 0 {
+            return Self::product(a, b);
+        }
+        let mut out = [[0.0; N]; N];
+        for (j, (oj, bj)) in out.iter_mut().zip(b).enumerate() {
+            for start in (0..=j / BLOCK).map(|c| c * BLOCK) {
+                let mut block = [0.0; BLOCK];
+                for (ak, &bkj) in a.iter().zip(bj) {
+                    for i in 0..BLOCK {
+                        block[i] += ak[start + i] * bkj;
+                    }
+                }
+                oj[start..start + BLOCK].copy_from_slice(&block);
+            }
+        }
+        out
+    }
+
+    /// `U^T m U` (symmetric `m`), by columns, exactly symmetric (the upper triangle mirrored,
+    /// so that the lower one is not computed).
     fn to_schur_basis(&self, m: &[[f64; N]; N]) -> [[f64; N]; N] {
-        let mut c = Self::product(&self.ut, &Self::product(m, &self.u));
+        let mut c = Self::product_upper(&self.ut, &Self::product(m, &self.u));
         mirror_upper(&mut c);
         c
     }
 
-    /// `U y U^T` (symmetric `y`), exactly symmetric.
+    /// `U y U^T` (symmetric `y`), exactly symmetric (likewise).
     fn from_schur_basis(&self, y: &[[f64; N]; N]) -> SMatrix<f64, N, N> {
-        let mut x = Self::product(&Self::product(&self.u, y), &self.ut);
+        let mut x = Self::product_upper(&Self::product(&self.u, y), &self.ut);
         mirror_upper(&mut x);
         SMatrix::from_data(nalgebra::ArrayStorage(x))
     }
@@ -387,22 +428,8 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
                 // -C_ij - sum_{r < is} T[r, i] Y[r, j] - sum_{r < js} Y[r, i] T[r, j] (Y
                 // symmetric) for the block's (up to) four entries at once.
                 let mut s = [0.0; 4];
-                for r in 0..is {
-                    let (ta, tb) = (t[i0][r], t[i1][r]);
-                    let (ya, yb) = (y[j0][r], y[j1][r]);
-                    s[0] += ta * ya;
-                    s[1] += ta * yb;
-                    s[2] += tb * ya;
-                    s[3] += tb * yb;
-                }
-                for r in 0..js {
-                    let (ya, yb) = (y[i0][r], y[i1][r]);
-                    let (ta, tb) = (t[j0][r], t[j1][r]);
-                    s[0] += ya * ta;
-                    s[1] += ya * tb;
-                    s[2] += yb * ta;
-                    s[3] += yb * tb;
-                }
+                block_dots(&mut s, (&t[i0], &t[i1]), (&y[j0], &y[j1]), is);
+                block_dots(&mut s, (&y[i0], &y[i1]), (&t[j0], &t[j1]), js);
                 let rhs = [-c[j0][i0] - s[0], -c[j1][i0] - s[1], -c[j0][i1] - s[2], -c[j1][i1] - s[3]];
                 let inverse = &self.pair_inverse[bi][bj];
                 let mut v = [0.0; 4];
@@ -461,18 +488,57 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
         y
     }
 
+    /// `U^T m U` as [`Self::to_schur_basis`] gives it, for `m = I` without its first product
+    /// (`I U` is `U`).
+    fn in_schur_basis(&self, m: &SMatrix<f64, N, N>) -> [[f64; N]; N] {
+        if *m == SMatrix::<f64, N, N>::identity() {
+            let mut c = Self::product_upper(&self.ut, &self.u);
+            mirror_upper(&mut c);
+            return c;
+        }
+        self.to_schur_basis(&m.data.0)
+    }
+
     /// The symmetric `X` with `Ac^T X + X Ac + m = 0`; `None` if it is not finite.
     pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-        let c = self.to_schur_basis(&m.data.0);
+        let c = self.in_schur_basis(m);
         let x = self.from_schur_basis(&self.solve_triangular(&c));
         x.iter().all(|v| v.is_finite()).then_some(x)
     }
 
     /// The symmetric `X` with `Ac X + X Ac^T + m = 0`; `None` if it is not finite.
     pub fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-        let c = self.to_schur_basis(&m.data.0);
+        let c = self.in_schur_basis(m);
         let x = self.from_schur_basis(&self.solve_triangular_adjoint(&c));
         x.iter().all(|v| v.is_finite()).then_some(x)
+    }
+}
+
+/// `s[2 a + b] += sum_{r < n} p_a[r] q_b[r]` for the pairs of columns `p`, `q`, in two
+/// interleaved partial sums (paired lanes).
+#[inline(always)]
+fn block_dots<const N: usize>(s: &mut [f64; 4], p: (&[f64; N], &[f64; N]), q: (&[f64; N], &[f64; N]), n: usize) {
+    let mut lanes = [[0.0; 2]; 4];
+    let mut r = 0;
+    while r + 2 <= n {
+        for l in 0..2 {
+            let (pa, pb, qa, qb) = (p.0[r + l], p.1[r + l], q.0[r + l], q.1[r + l]);
+            lanes[0][l] += pa * qa;
+            lanes[1][l] += pa * qb;
+            lanes[2][l] += pb * qa;
+            lanes[3][l] += pb * qb;
+        }
+        r += 2;
+    }
+    for (o, lane) in s.iter_mut().zip(&lanes) {
+        *o += lane[0] + lane[1];
+    }
+    if r < n {
+        let (pa, pb, qa, qb) = (p.0[r], p.1[r], q.0[r], q.1[r]);
+        s[0] += pa * qa;
+        s[1] += pa * qb;
+        s[2] += pb * qa;
+        s[3] += pb * qb;
     }
 }
 
@@ -528,6 +594,24 @@ impl<const M: usize, const N: usize> SecondOrderOperator<M, N> for PreparedSchur
 
     fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
         PreparedSchurLyapunov::solve_adjoint(self, m)
+    }
+
+    const HAS_BASIS: bool = true;
+
+    fn basis_vector(&self, v: &[f64; N]) -> [f64; N] {
+        // U^T v = sum_k v_k U^T[:, k].
+        let mut out = [0.0; N];
+        for (column, &vk) in self.ut.iter().zip(v) {
+            for (o, c) in out.iter_mut().zip(column) {
+                *o += c * vk;
+            }
+        }
+        out
+    }
+
+    fn solve_in_basis(&self, c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> {
+        let x = self.from_schur_basis(&self.solve_triangular(c));
+        x.iter().all(|v| v.is_finite()).then_some(x)
     }
 }
 

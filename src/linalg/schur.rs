@@ -52,17 +52,27 @@ impl<const N: usize> RealSchur<N> {
                 v[i] = t[(i, k)];
             }
             let scale = 2.0 / (v[k + 1] * v[k + 1] + tail);
-            for c in k..N {
-                let f = scale * (k + 1..N).map(|i| v[i] * t[(i, c)]).sum::<f64>();
-                for i in k + 1..N {
-                    t[(i, c)] -= f * v[i];
+            for column in t.data.0[k..].iter_mut() {
+                let f = scale * v[k + 1..].iter().zip(&column[k + 1..]).map(|(vi, ti)| vi * ti).sum::<f64>();
+                for (ti, vi) in column[k + 1..].iter_mut().zip(&v[k + 1..]) {
+                    *ti -= f * vi;
                 }
             }
             for m in [&mut *t, &mut self.u] {
-                for r in 0..N {
-                    let f = scale * (k + 1..N).map(|i| m[(r, i)] * v[i]).sum::<f64>();
-                    for i in k + 1..N {
-                        m[(r, i)] -= f * v[i];
+                // Row r's sum over i in order, for all rows at once (columns are contiguous).
+                let columns = &mut m.data.0;
+                let mut f = [-0.0; N];
+                for (column, &vi) in columns[k + 1..].iter().zip(&v[k + 1..]) {
+                    for (fr, &m_ri) in f.iter_mut().zip(column.iter()) {
+                        *fr += m_ri * vi;
+                    }
+                }
+                for fr in f.iter_mut() {
+                    *fr *= scale;
+                }
+                for (column, &vi) in columns[k + 1..].iter_mut().zip(&v[k + 1..]) {
+                    for (m_ri, &fr) in column.iter_mut().zip(&f) {
+                        *m_ri -= fr * vi;
                     }
                 }
             }
@@ -132,19 +142,20 @@ impl<const N: usize> RealSchur<N> {
         for k in l..=hi - 2 {
             if let Some((v1, v2, tau)) = householder3(x, y, z) {
                 let first_column = if k > l { k - 1 } else { l };
-                for c in first_column..N {
-                    let s = tau * (t[(k, c)] + v1 * t[(k + 1, c)] + v2 * t[(k + 2, c)]);
-                    t[(k, c)] -= s;
-                    t[(k + 1, c)] -= s * v1;
-                    t[(k + 2, c)] -= s * v2;
+                for column in t.data.0[first_column..].iter_mut() {
+                    let s = tau * (column[k] + v1 * column[k + 1] + v2 * column[k + 2]);
+                    column[k] -= s;
+                    column[k + 1] -= s * v1;
+                    column[k + 2] -= s * v2;
                 }
                 let last_row = (k + 3).min(hi);
                 for (m, rows) in [(&mut *t, last_row + 1), (&mut self.u, N)] {
-                    for r in 0..rows {
-                        let s = tau * (m[(r, k)] + v1 * m[(r, k + 1)] + v2 * m[(r, k + 2)]);
-                        m[(r, k)] -= s;
-                        m[(r, k + 1)] -= s * v1;
-                        m[(r, k + 2)] -= s * v2;
+                    let (a, b, c) = three_columns(&mut m.data.0, k);
+                    for ((ar, br), cr) in a[..rows].iter_mut().zip(&mut b[..rows]).zip(&mut c[..rows]) {
+                        let s = tau * (*ar + v1 * *br + v2 * *cr);
+                        *ar -= s;
+                        *br -= s * v1;
+                        *cr -= s * v2;
                     }
                 }
                 if k > l {
@@ -246,20 +257,28 @@ fn householder3(x: f64, y: f64, z: f64) -> Option<(f64, f64, f64)> {
 
 /// Rows `i`, `j` of `m` <- `[c s; -s c]` times them, from column `from` on.
 fn rotate_rows<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, c: f64, s: f64, from: usize) {
-    for col in from..N {
-        let (a, b) = (m[(i, col)], m[(j, col)]);
-        m[(i, col)] = c * a + s * b;
-        m[(j, col)] = c * b - s * a;
+    for column in m.data.0[from..].iter_mut() {
+        let (a, b) = (column[i], column[j]);
+        column[i] = c * a + s * b;
+        column[j] = c * b - s * a;
     }
 }
 
-/// Columns `i`, `j` of `m` <- them times `[c -s; s c]`, rows `0..rows`.
+/// Columns `i`, `j` (`i < j`) of `m` <- them times `[c -s; s c]`, rows `0..rows`.
 fn rotate_columns<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, c: f64, s: f64, rows: usize) {
-    for row in 0..rows {
-        let (a, b) = (m[(row, i)], m[(row, j)]);
-        m[(row, i)] = c * a + s * b;
-        m[(row, j)] = c * b - s * a;
+    let (left, right) = m.data.0.split_at_mut(j);
+    for (a, b) in left[i][..rows].iter_mut().zip(&mut right[0][..rows]) {
+        let (x, y) = (*a, *b);
+        *a = c * x + s * y;
+        *b = c * y - s * x;
     }
+}
+
+/// Columns `k`, `k + 1` and `k + 2` of a matrix by columns, mutably.
+fn three_columns<const N: usize>(columns: &mut [[f64; N]; N], k: usize) -> (&mut [f64; N], &mut [f64; N], &mut [f64; N]) {
+    let (a, rest) = columns[k..].split_first_mut().expect("column k");
+    let (b, rest) = rest.split_first_mut().expect("column k + 1");
+    (a, b, &mut rest[0])
 }
 
 #[cfg(test)]

@@ -154,8 +154,16 @@ fn spd_inverse<const M: usize>(h: &Square<M>) -> Option<Square<M>> {
             li[i][j] = s * li[i][i];
         }
     }
-    // (L^-T L^-1)_ij = sum_{k >= max(i, j)} li_ki li_kj, the same sum for (j, i).
-    let inv = Square::<M>::from_fn(|i, j| (i.max(j)..M).map(|k| li[k][i] * li[k][j]).sum());
+    // (L^-T L^-1)_ij = sum_{k >= max(i, j)} li_ki li_kj, the same sum for (j, i): the upper
+    // triangle, mirrored.
+    let mut inv = Square::<M>::zeros();
+    for j in 0..M {
+        for i in 0..=j {
+            let v: f64 = (j..M).map(|k| li[k][i] * li[k][j]).sum();
+            inv[(i, j)] = v;
+            inv[(j, i)] = v;
+        }
+    }
     inv.as_slice().iter().all(|v| v.is_finite()).then_some(inv)
 }
 
@@ -216,6 +224,8 @@ struct BaseBlocks<const M: usize, const N: usize> {
     dm: Square<M>,
     /// `D != 0`: without damping the terms of `Dm` are skipped.
     damped: bool,
+    /// Stiffness and damping diagonal (and the base not planar): `F` and `Dm` scale columns.
+    diagonal: bool,
     /// `H_b^-1 H_b^-1 / w`.
     hi2: Square<M>,
     /// `||A||_F`, `||Q||_F` and `g = ||G||_F`, the sizes behind the residual's rounding.
@@ -231,7 +241,11 @@ impl<const M: usize, const N: usize> BaseBlocks<M, N> {
         let zero = Square::<M>::zeros();
         let damped = damping.as_slice().iter().any(|v| *v != 0.0);
         let stiffness_norm_sq = norm_squared::<M>(stiffness.as_slice());
-        let mut blocks = BaseBlocks { h_b: zero, h_inv: zero, f: zero, dm: zero, damped, hi2: zero, a_norm: 0.0, q_norm: 0.0, g: 0.0, stiffness_norm_sq };
+        // Off the planar base (whose runs pin nalgebra's product order), diagonal stiffness and
+        // damping scale H_b^-1's columns instead of multiplying it.
+        let off_diagonal = |m: &Square<M>| (0..M).any(|c| (0..M).any(|r| r != c && m[(r, c)] != 0.0));
+        let diagonal = M != 3 && !off_diagonal(stiffness) && !off_diagonal(damping);
+        let mut blocks = BaseBlocks { h_b: zero, h_inv: zero, f: zero, dm: zero, damped, diagonal, hi2: zero, a_norm: 0.0, q_norm: 0.0, g: 0.0, stiffness_norm_sq };
         blocks.renew(h_b, stiffness, damping, w)?;
         Ok(blocks)
     }
@@ -245,9 +259,9 @@ impl<const M: usize, const N: usize> BaseBlocks<M, N> {
         let minus_h_inv = neg(&h_inv);
         // -h_inv * damping, -h_inv * stiffness, h_inv * h_inv / w.
         if self.damped {
-            self.dm = mul(&minus_h_inv, damping);
+            self.dm = if self.diagonal { scale_columns(&minus_h_inv, damping) } else { mul(&minus_h_inv, damping) };
         }
-        self.f = mul(&minus_h_inv, stiffness);
+        self.f = if self.diagonal { scale_columns(&minus_h_inv, stiffness) } else { mul(&minus_h_inv, stiffness) };
         self.hi2 = mul(&h_inv, &h_inv);
         if sequential_sums(M) {
             for v in self.hi2.as_mut_slice() {
@@ -372,6 +386,60 @@ fn mul<const R: usize, const K: usize, const C: usize>(a: &SMatrix<f64, R, K>, b
     SMatrix::from_data(nalgebra::ArrayStorage(out))
 }
 
+/// `a * diag(d)` for diagonal `d`: column `j` of `a` times `d_jj`.
+#[inline(always)]
+fn scale_columns<const M: usize>(a: &Square<M>, d: &Square<M>) -> Square<M> {
+    let mut out = *a;
+    for (j, column) in out.data.0.iter_mut().enumerate() {
+        let djj = d.data.0[j][j];
+        for v in column.iter_mut() {
+            *v *= djj;
+        }
+    }
+    out
+}
+
+/// `||V C||_F^2` for `V` of `M x N` by columns and `C` lower triangular `N x N` by columns:
+/// column `j` of `V C` is `sum_{k >= j} C_kj v_k`, accumulated in pairs of rows (two lanes
+/// each, so that the sums run in vector registers).
+#[inline(always)]
+fn lower_product_norm_squared<const M: usize, const N: usize>(v: &[[f64; M]; N], c: &[[f64; N]; N]) -> f64 {
+    if M % 2 != 0 {
+        let mut sum = 0.0;
+        for j in 0..N {
+            let mut column = [0.0; M];
+            for k in j..N {
+                for i in 0..M {
+                    column[i] += v[k][i] * c[j][k];
+                }
+            }
+            sum += column.iter().map(|x| x * x).sum::<f64>();
+        }
+        return sum;
+    }
+    const P: usize = 8;
+    assert!(M <= 2 * P);
+    let pairs = M / 2;
+    let mut squares = [[0.0; 2]; P];
+    for j in 0..N {
+        let mut column = [[0.0; 2]; P];
+        for k in j..N {
+            let c_kj = c[j][k];
+            for q in 0..pairs {
+                for l in 0..2 {
+                    column[q][l] += v[k][2 * q + l] * c_kj;
+                }
+            }
+        }
+        for q in 0..pairs {
+            for l in 0..2 {
+                squares[q][l] += column[q][l] * column[q][l];
+            }
+        }
+    }
+    squares[..pairs].iter().map(|s| s[0] + s[1]).sum()
+}
+
 /// `a.transpose()`.
 #[inline(always)]
 fn transposed<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> SMatrix<f64, C, R> {
@@ -434,6 +502,16 @@ fn distance_squared<const M: usize>(a: &Square<M>, b: &Square<M>) -> f64 {
 /// `Ac^T X + X Ac + M` in blocks `(11, 12, 22)` for `Ac = [[0, I], [x, y]]` and symmetric `X`, `M`.
 fn lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M>, xi: &Square<N>, m: &Square<N>) -> [Square<M>; 3] {
     // Ac^T X = [[x^T X21, x^T X22], [X11 + y^T X21, X12 + y^T X22]].
+    if M != 3 {
+        // The same sums on the kernels (nalgebra's products of views took most of the check
+        // of a residual reference); the planar base keeps its pinned nalgebra expression.
+        let (x11, x12, x21, x22) = (block::<M, N>(xi, 0, 0), block::<M, N>(xi, 0, M), block::<M, N>(xi, M, 0), block::<M, N>(xi, M, M));
+        let (xt, yt) = (transposed(x), transposed(y));
+        let (a11, a12) = (mul(&xt, &x21), mul(&xt, &x22));
+        let (a21, a22) = (add(&x11, &mul(&yt, &x21)), add(&x12, &mul(&yt, &x22)));
+        let (m11, m12, m22) = (block::<M, N>(m, 0, 0), block::<M, N>(m, 0, M), block::<M, N>(m, M, M));
+        return [add(&add(&a11, &transposed(&a11)), &m11), add(&add(&a12, &transposed(&a21)), &m12), add(&add(&a22, &transposed(&a22)), &m22)];
+    }
     let (x11, x12) = (xi.fixed_view::<M, M>(0, 0), xi.fixed_view::<M, M>(0, M));
     let (x21, x22) = (xi.fixed_view::<M, M>(M, 0), xi.fixed_view::<M, M>(M, M));
     let a11 = x.transpose() * x21;
@@ -447,6 +525,15 @@ fn lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M
 /// `X`, `M` (the adjoint equation's residual).
 fn adjoint_lyapunov_residual<const M: usize, const N: usize>(x: &Square<M>, y: &Square<M>, xi: &Square<N>, m: &Square<N>) -> [Square<M>; 3] {
     // Ac X = [[X21, X22], [x X11 + y X21, x X12 + y X22]], X Ac^T its transpose.
+    if M != 3 {
+        // On the kernels, as in lyapunov_residual.
+        let (x11, x12, x22) = (block::<M, N>(xi, 0, 0), block::<M, N>(xi, 0, M), block::<M, N>(xi, M, M));
+        let (xt, yt) = (transposed(x), transposed(y));
+        let z = add(&mul(x, &x12), &mul(y, &x22));
+        let (m11, m12, m22) = (block::<M, N>(m, 0, 0), block::<M, N>(m, 0, M), block::<M, N>(m, M, M));
+        let r12 = add(&add(&add(&x22, &mul(&x11, &xt)), &mul(&x12, &yt)), &m12);
+        return [add(&add(&x12, &transposed(&x12)), &m11), r12, add(&add(&z, &transposed(&z)), &m22)];
+    }
     let (x11, x12, x22) = (xi.fixed_view::<M, M>(0, 0), xi.fixed_view::<M, M>(0, M), xi.fixed_view::<M, M>(M, M));
     let z = x * x12 + y * x22;
     [x12 + x12.transpose() + m.fixed_view::<M, M>(0, 0), x22 + x11 * x.transpose() + x12 * y.transpose() + m.fixed_view::<M, M>(0, M), z + z.transpose() + m.fixed_view::<M, M>(M, M)]
@@ -482,6 +569,28 @@ struct Operator<const M: usize, const N: usize, Op> {
     adjoint_factor: [[f64; N]; N],
     adjoint_cover: f64,
     adjoint_factor_sq: f64,
+    /// Off the planar base: where the sharp drift was last evaluated, from which the next
+    /// candidate's drift is first bounded more cheaply (see [`Operator::drift_near`]). The
+    /// anchor itself to begin with.
+    drift_point: DriftPoint<M, N>,
+}
+
+/// A closed loop at which the sharp drift was evaluated: its offset `V1` from the anchor (as
+/// computed), `||V1||_F^2`, `||V1||_F` and the sharp root there, a bound on `F(V1)` (see
+/// [`Operator::drift_near`]).
+#[derive(Debug, Clone, Copy)]
+struct DriftPoint<const M: usize, const N: usize> {
+    offset: [[f64; M]; N],
+    norm_sq: f64,
+    norm: f64,
+    root: f64,
+}
+
+impl<const M: usize, const N: usize> DriftPoint<M, N> {
+    /// The anchor: offset zero, `f = 0` exactly.
+    fn anchor() -> Self {
+        DriftPoint { offset: [[0.0; M]; N], norm_sq: 0.0, norm: 0.0, root: 0.0 }
+    }
 }
 
 impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, N, Op> {
@@ -491,7 +600,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
 
     /// Storage for [`Self::refactor`], not factored yet.
     fn unfactored() -> Self {
-        Operator { closed_loop: (Square::<M>::zeros(), Square::<M>::zeros()), lyapunov: Op::unfactored(), inverse_norm: f64::INFINITY, scale: f64::INFINITY, adjoint_norm: f64::INFINITY, adjoint_factor: [[0.0; N]; N], adjoint_cover: f64::INFINITY, adjoint_factor_sq: f64::INFINITY }
+        Operator { closed_loop: (Square::<M>::zeros(), Square::<M>::zeros()), lyapunov: Op::unfactored(), inverse_norm: f64::INFINITY, scale: f64::INFINITY, adjoint_norm: f64::INFINITY, adjoint_factor: [[0.0; N]; N], adjoint_cover: f64::INFINITY, adjoint_factor_sq: f64::INFINITY, drift_point: DriftPoint::anchor() }
     }
 
     /// Factors the operator of `[[0, I], [x, y]]` in place; `false` (the slot then unusable)
@@ -501,6 +610,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
             return false;
         }
         self.closed_loop = (*x, *y);
+        self.drift_point = DriftPoint::anchor();
         // ||L0^-1|| = ||X||_2 for L0(X) + I = 0, bounded above through the computed X's
         // residual rho: ||X_true|| <= ||X|| + ||L0^-1|| rho. X positive definite (with
         // rho < 1/2) proves Ac0 stable.
@@ -511,7 +621,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         let ac_norm = (M as f64 + x.norm_squared() + y.norm_squared()).sqrt();
         let rho = blocks_norm(&lyapunov_residual(x, y, &xi, &Square::<N>::identity())) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * xi.norm() + (N as f64).sqrt());
         // For symmetric X, ||X||_2^2 = ||X^2||_2 <= ||X^2||_F.
-        let xi_norm = (xi * xi).norm().sqrt();
+        let xi_norm = if Self::FROBENIUS { mul(&xi, &xi).norm().sqrt() } else { (xi * xi).norm().sqrt() };
         if !(rho < 0.5) {
             return false;
         }
@@ -525,13 +635,14 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
             if !(rho < 0.5) {
                 return false;
             }
-            self.adjoint_norm = (gamma * gamma).norm().sqrt() / (1.0 - rho);
+            // On the kernel (the same sums as nalgebra's product, cheaper), as C C^T below.
+            self.adjoint_norm = mul(&gamma, &gamma).norm().sqrt() / (1.0 - rho);
             // Its Cholesky factor C: Gamma_true <= C C^T + cover I with cover the computed
             // Gamma's error, C C^T's distance from it and that product's rounding.
             let Some(cholesky) = gamma.cholesky() else { return false };
             let c = cholesky.l();
             let c_sq = c.norm_squared();
-            self.adjoint_cover = self.adjoint_norm * rho + (gamma - c * c.transpose()).norm() + ROUNDING_ALLOWANCE * (gamma_fro + 2.0 * c_sq);
+            self.adjoint_cover = self.adjoint_norm * rho + (gamma - mul(&c, &transposed(&c))).norm() + ROUNDING_ALLOWANCE * (gamma_fro + 2.0 * c_sq);
             self.adjoint_factor = c.data.0;
             self.adjoint_factor_sq = c_sq;
             self.scale = (self.inverse_norm * self.adjoint_norm).sqrt() * (1.0 + ROUNDING_ALLOWANCE);
@@ -570,16 +681,26 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         let plain = self.scale * r_norm;
         let Some(reference) = reference else { return plain };
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
-        let c = blocks_dot(r, &reference.residual) / reference.norm_sq;
-        // r - reference * c, blockwise.
-        let rest: [Square<M>; 3] = std::array::from_fn(|b| {
-            let mut out = r[b];
-            for (o, v) in out.as_mut_slice().iter_mut().zip(reference.residual[b].as_slice()) {
-                *o -= v * c;
-            }
-            out
-        });
-        let rest_norm = blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt());
+        let dot = blocks_dot(r, &reference.residual);
+        let c = dot / reference.norm_sq;
+        let rest_norm = if Self::FROBENIUS {
+            // ||R - c R_ref||^2 = ||R||^2 - 2 c <R, R_ref> + c^2 ||R_ref||^2 from the sums at
+            // hand, each sum's rounding within the allowance of its terms' sizes (the
+            // cancellation is what the rest is; its error is the allowance's).
+            let rest_sq = r_norm * r_norm - 2.0 * c * dot + c * c * reference.norm_sq;
+            let r_ref = r_norm * reference.norm_sq.sqrt();
+            (rest_sq.max(0.0) + ROUNDING_ALLOWANCE * (r_norm * r_norm + 2.0 * c.abs() * r_ref + c * c * reference.norm_sq)).sqrt()
+        } else {
+            // r - reference * c, blockwise.
+            let rest: [Square<M>; 3] = std::array::from_fn(|b| {
+                let mut out = r[b];
+                for (o, v) in out.as_mut_slice().iter_mut().zip(reference.residual[b].as_slice()) {
+                    *o -= v * c;
+                }
+                out
+            });
+            blocks_norm(&rest) + ROUNDING_ALLOWANCE * (r_norm + c.abs() * reference.norm_sq.sqrt())
+        };
         let through_reference = c.abs() * reference.image_norm + self.scale * rest_norm;
         // NaN falls back to the plain bound.
         if through_reference < plain {
@@ -596,9 +717,13 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         if !Self::FROBENIUS {
             return 2.0 * self.inverse_norm * (distance_squared(x, &self.closed_loop.0) + distance_squared(y, &self.closed_loop.1)).sqrt();
         }
-        // dA = [0; V], V = [x - x0, y - y0]: t = tr(V Gamma V^T) <= ||V C||_F^2 + cover ||V||_F^2.
-        // Column j of V C is sum_{k >= j} C_kj v_k over V's columns v_k (those of x - x0, then
-        // of y - y0).
+        self.drift_of_root(self.sharp_root(x, y, closed_loop_rounding))
+    }
+
+    /// `V = [x - x0, y - y0]` by columns (those of `x - x0`, then of `y - y0`): the closed
+    /// loop's offset from the anchor, `dA = [0; V]`.
+    #[inline(always)]
+    fn offset(&self, x: &Square<M>, y: &Square<M>) -> [[f64; M]; N] {
         let (x0, y0) = (&self.closed_loop.0.data.0, &self.closed_loop.1.data.0);
         let mut v = [[0.0; M]; N];
         for c in 0..M {
@@ -607,27 +732,73 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
                 v[M + c][r] = y.data.0[c][r] - y0[c][r];
             }
         }
-        let c = &self.adjoint_factor;
-        let mut vc_sq = [0.0; M];
-        for j in 0..N {
-            let mut column = [0.0; M];
-            for k in j..N {
-                let c_kj = c[j][k];
-                for i in 0..M {
-                    column[i] += v[k][i] * c_kj;
-                }
-            }
-            for i in 0..M {
-                vc_sq[i] += column[i] * column[i];
-            }
-        }
-        let vc_sq: f64 = vc_sq.iter().sum();
-        let v_sq = norm_squared::<M>(v.as_flattened());
+        v
+    }
+
+    /// A bound on `sqrt(t)` for the closed loop `(x, y)` (the sharp drift's).
+    fn sharp_root(&self, x: &Square<M>, y: &Square<M>, closed_loop_rounding: f64) -> f64 {
+        let v = self.offset(x, y);
+        self.sharp_root_of(&v, norm_squared::<M>(v.as_flattened()), closed_loop_rounding)
+    }
+
+    /// [`Self::sharp_root`] from the computed offset `v` and its `||v||_F^2`, `v_sq`.
+    fn sharp_root_of(&self, v: &[[f64; M]; N], v_sq: f64, closed_loop_rounding: f64) -> f64 {
+        // t = tr(V Gamma V^T) <= ||V C||_F^2 + cover ||V||_F^2. Column j of V C is
+        // sum_{k >= j} C_kj v_k over V's columns v_k.
+        let vc_sq = lower_product_norm_squared(v, &self.adjoint_factor);
         // The sums' rounding; the exact V within closed_loop_rounding plus V's own rounding of
         // the computed one moves ||V C||_F by at most that times ||C||_F.
         let v_rounding = closed_loop_rounding + ROUNDING_ALLOWANCE * v_sq.sqrt();
-        let root_t = (vc_sq + ROUNDING_ALLOWANCE * v_sq * self.adjoint_factor_sq).sqrt() + v_rounding * self.adjoint_factor_sq.sqrt() + self.adjoint_cover.sqrt() * (v_sq.sqrt() + v_rounding);
-        (self.inverse_norm.sqrt() + self.adjoint_norm.sqrt()) * root_t * (1.0 + ROUNDING_ALLOWANCE)
+        (vc_sq + ROUNDING_ALLOWANCE * v_sq * self.adjoint_factor_sq).sqrt() + v_rounding * self.adjoint_factor_sq.sqrt() + self.adjoint_cover.sqrt() * (v_sq.sqrt() + v_rounding)
+    }
+
+    /// The sharp drift from a bound `root` on `sqrt(t)`.
+    fn drift_of_root(&self, root: f64) -> f64 {
+        (self.inverse_norm.sqrt() + self.adjoint_norm.sqrt()) * root * (1.0 + ROUNDING_ALLOWANCE)
+    }
+
+    /// Off the planar base, a cheaper bound on the sharp drift of the closed loop `(x, y)`
+    /// (computed within `closed_loop_rounding`), from the drift point.
+    ///
+    /// The sharp root is `F(V)` plus the closed loop's rounding times `||C||_F + sqrt(cover)`,
+    /// `F(V) = sqrt(||V C||_F^2 + a ||V||_F^2 ||C||_F^2) + a ||V||_F ||C||_F + (1 + a) sqrt(cover) ||V||_F`
+    /// (`a` the allowance) `>= sqrt(t)`: a norm of `V`, with `F(W) <= k ||W||_F` for
+    /// `k = sqrt(g0 + cover + a ||C||_F^2) + a ||C||_F + (1 + a) sqrt(cover)` (as
+    /// `||C||_2^2 <= g0 + cover`: `C C^T <= Gamma + cover I`, `||Gamma||_2 <= g0`). For any
+    /// `beta`, `F(V) <= |beta| F(V1) + k ||V - beta V1||_F`, and the drift point's root bounds
+    /// `F(V1)`; the rounding is added as the sharp root adds it, so that this bound is never
+    /// below the sharp one (a prediction it proves the sharp drift proves too: which of the
+    /// two proved it changes the reported bound only, never the run).
+    /// With `beta` the projection of `V` on `V1` the rest is what the closed loop moved off
+    /// the line through the anchor and `V1`, small while it moves along that line, as it does
+    /// between nearby drift points: far tighter than `beta = 1` (the closed loop's whole step
+    /// times `k`, some twenty times the sharp drift's measure of that step).
+    fn drift_near(&self, x: &Square<M>, y: &Square<M>, closed_loop_rounding: f64) -> f64 {
+        let point = &self.drift_point;
+        let v = self.offset(x, y);
+        let beta = if point.norm_sq > 0.0 { dot::<M>(v.as_flattened(), point.offset.as_flattened()) / point.norm_sq } else { 0.0 };
+        let mut rest = v;
+        for (r, v1) in rest.as_flattened_mut().iter_mut().zip(point.offset.as_flattened()) {
+            *r -= beta * v1;
+        }
+        let rest_norm = norm_squared::<M>(rest.as_flattened()).sqrt();
+        // The computed rest is within two roundings of v - beta v1 (entrywise, and
+        // ||v|| <= ||rest|| + |beta| ||v1||), its norm within the allowance.
+        let rest_bound = rest_norm * (1.0 + ROUNDING_ALLOWANCE) + ROUNDING_ALLOWANCE * (rest_norm + 2.0 * beta.abs() * point.norm);
+        let (c_sq, cover) = (self.adjoint_factor_sq, self.adjoint_cover);
+        let k = (self.adjoint_norm + cover + ROUNDING_ALLOWANCE * c_sq).sqrt() + ROUNDING_ALLOWANCE * c_sq.sqrt() + (1.0 + ROUNDING_ALLOWANCE) * cover.sqrt();
+        // The exact closed loop within closed_loop_rounding, as the sharp root takes it.
+        let rounding = closed_loop_rounding * (self.adjoint_factor_sq.sqrt() + self.adjoint_cover.sqrt());
+        self.drift_of_root(beta.abs() * point.root + rest_bound * k + rounding)
+    }
+
+    /// [`Self::drift`] off the planar base, making `(x, y)` the drift point.
+    fn drift_and_mark(&mut self, x: &Square<M>, y: &Square<M>, closed_loop_rounding: f64) -> f64 {
+        let offset = self.offset(x, y);
+        let norm_sq = norm_squared::<M>(offset.as_flattened());
+        let root = self.sharp_root_of(&offset, norm_sq, closed_loop_rounding);
+        self.drift_point = DriftPoint { offset, norm_sq, norm: norm_sq.sqrt(), root };
+        self.drift_of_root(root)
     }
 }
 
@@ -723,7 +894,48 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         if !op.lyapunov.solve_many_in_place(&mut derivatives) {
             return false;
         }
-        for (column, dp) in self.terms.data.0.iter_mut().zip(&derivatives) {
+        self.finish(b, p, previous, &derivatives)
+    }
+
+    /// [`Self::renew`] for a solver with a basis of its own (`U`, [`SecondOrderOperator::HAS_BASIS`]):
+    /// each direction's `dR` is a sum of symmetrized outer products, which enter the basis
+    /// through `U^T` of their few vectors instead of a congruence with `U` each.
+    fn renew_in_basis<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>) -> bool {
+        let solver = &op.lyapunov;
+        let (x, y) = b.closed_loop(p);
+        // The closed loop's lower block rows r_i = [x_i., y_i.] and V = P[:, M..] H^-1's
+        // columns, in the basis; e_{M+i} in the basis is row M + i of U, U^T's column.
+        let rows: [[f64; N]; M] = std::array::from_fn(|i| solver.basis_vector(&std::array::from_fn(|c| if c < M { x[(i, c)] } else { y[(i, c - M)] })));
+        let v = p.fixed_view::<N, M>(0, M) * b.h_inv;
+        let vs: [[f64; N]; M] = std::array::from_fn(|j| solver.basis_vector(&std::array::from_fn(|r| v[(r, j)])));
+        let units: [[f64; N]; M] = std::array::from_fn(|i| solver.basis_vector(&std::array::from_fn(|r| if r == M + i { 1.0 } else { 0.0 })));
+        let mut derivatives = [Square::<N>::zeros(); D];
+        for (derivative, &(i, j)) in derivatives.iter_mut().zip(&Self::DIRECTIONS) {
+            // dR = -(v_j r_i^T + r_i v_j^T) [- (v_i r_j^T + r_j v_i^T)] + (e_i e_j^T + e_j e_i^T) / (1 + [i = j]).
+            let mut c = [[0.0; N]; N];
+            let unit_scale = if i == j { 0.5 } else { 1.0 };
+            for col in 0..N {
+                let (vj, ri, ui, uj) = (vs[j][col], rows[i][col], units[i][col] * unit_scale, units[j][col]);
+                let (vi, rj) = (vs[i][col], rows[j][col]);
+                for r in 0..N {
+                    let mut e = -(vs[j][r] * ri + rows[i][r] * vj) + (units[i][r] * unit_scale * uj + units[j][r] * ui);
+                    if i != j {
+                        e -= vs[i][r] * rj + rows[j][r] * vi;
+                    }
+                    c[col][r] = e;
+                }
+            }
+            match solver.solve_in_basis(&c) {
+                Some(dp) => *derivative = dp,
+                None => return false,
+            }
+        }
+        self.finish(b, p, previous, &derivatives)
+    }
+
+    /// The rest of [`Self::renew`] from the derivatives `dP` along the directions.
+    fn finish(&mut self, b: &BaseBlocks<M, N>, p: &Square<N>, previous: Option<&Self>, derivatives: &[Square<N>; D]) -> bool {
+        for (column, dp) in self.terms.data.0.iter_mut().zip(derivatives) {
             for (entry, &(r, c)) in column.iter_mut().zip(&Self::PACKING.0) {
                 *entry = dp[(r, c)];
             }
@@ -777,9 +989,28 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
             }
         }
         let mut p = self.p;
-        for (column, indices) in p.data.0.iter_mut().zip(&Self::PACKING.1) {
-            for (entry, &index) in column.iter_mut().zip(indices) {
-                *entry += step[index];
+        if M == 3 {
+            for (column, indices) in p.data.0.iter_mut().zip(&Self::PACKING.1) {
+                for (entry, &index) in column.iter_mut().zip(indices) {
+                    *entry += step[index];
+                }
+            }
+        } else {
+            // The packed row i (entries (i, i..N)) is column i's lower part; P0 is exactly
+            // symmetric, so the upper part is its mirror (the same sums).
+            let columns = &mut p.data.0;
+            let mut start = 0;
+            for i in 0..N {
+                let row = &step[start..start + N - i];
+                for (entry, s) in columns[i][i..].iter_mut().zip(row) {
+                    *entry += s;
+                }
+                start += N - i;
+            }
+            for j in 0..N {
+                for i in 0..j {
+                    columns[j][i] = columns[i][j];
+                }
             }
         }
         p
@@ -877,6 +1108,17 @@ pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, SecondOrderLyapunov3>;
 /// adjoint equation that the sharp drift needs).
 pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, PreparedSchurLyapunov<12>>;
 
+/// What the bound takes from a candidate but the drift: `s0`, `g`, the bound on the image of
+/// its residual, `||P~||_F` and the bound on its closed loop's rounding.
+#[derive(Clone, Copy)]
+struct Evidence {
+    s0: f64,
+    g: f64,
+    image: f64,
+    p_norm: f64,
+    closed_loop_rounding: f64,
+}
+
 /// The outcome of judging a candidate.
 enum Verdict {
     Proven(f64),
@@ -961,7 +1203,8 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         m.fixed_view_mut::<M, M>(M, M).copy_from(&(b.h_b + p22 * b.hi2 * p22));
         let Some(p) = self.spare_operator.lyapunov.solve(&m) else { return false };
         let previous = if chained { Some(&*self.expansion) } else { None };
-        if !self.spare_expansion.renew(b, &self.spare_operator, &p, previous) {
+        let renewed = if Op::HAS_BASIS { self.spare_expansion.renew_in_basis(b, &self.spare_operator, &p, previous) } else { self.spare_expansion.renew(b, &self.spare_operator, &p, previous) };
+        if !renewed {
             return false;
         }
         std::mem::swap(&mut self.operator, &mut self.spare_operator);
@@ -991,7 +1234,29 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
 
     /// [`Self::judge`] given `p`'s residual blocks and closed loop.
     fn judge_residual(&self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
-        let frobenius = Operator::<M, N, Op>::FROBENIUS;
+        let evidence = self.evidence(p, blocks);
+        self.verdict(&evidence, self.operator.drift(x, y, evidence.closed_loop_rounding))
+    }
+
+    /// [`Self::judge_residual`] for the update's prediction: off the planar base the drift
+    /// is first bounded from the drift point ([`Operator::drift_near`]), and evaluated (the
+    /// candidate then the new drift point) only when that bound does not prove the candidate.
+    fn judge_prediction(&mut self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
+        let evidence = self.evidence(p, blocks);
+        if !Operator::<M, N, Op>::FROBENIUS {
+            return self.verdict(&evidence, self.operator.drift(x, y, evidence.closed_loop_rounding));
+        }
+        let near = self.verdict(&evidence, self.operator.drift_near(x, y, evidence.closed_loop_rounding));
+        if let Verdict::Proven(_) = near {
+            return near;
+        }
+        let drift = self.operator.drift_and_mark(x, y, evidence.closed_loop_rounding);
+        self.verdict(&evidence, drift)
+    }
+
+    /// What the bound takes from candidate `p` with residual blocks `blocks`, but the drift.
+    #[inline(always)]
+    fn evidence(&self, p: &Square<N>, blocks: &[Square<M>; 3]) -> Evidence {
         let b = &self.blocks;
         let residual = blocks_norm(blocks);
         let (a_norm, q_norm, g) = (b.a_norm, b.q_norm, b.g);
@@ -1003,8 +1268,15 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         // exact one (Frobenius; ||x|| + ||y|| <= 2 ||A|| + 2 ||G|| ||P||).
         let closed_loop_rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm + 4.0 * g * p_norm);
         let s0 = self.operator.scale;
-        let drift = self.operator.drift(x, y, closed_loop_rounding);
         let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
+        Evidence { s0, g, image, p_norm, closed_loop_rounding }
+    }
+
+    /// The verdict on the evidence with the operator's drift `drift`.
+    #[inline(always)]
+    fn verdict(&self, e: &Evidence, drift: f64) -> Verdict {
+        let frobenius = Operator::<M, N, Op>::FROBENIUS;
+        let Evidence { s0, g, image, p_norm, .. } = *e;
         if drift.is_nan() || drift >= MAX_OPERATOR_DRIFT {
             // Worth a new factorization only if the candidate would prove with it (the inverse
             // and the image change little between nearby closed loops; half the tolerance
@@ -1079,7 +1351,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
-        match self.judge_residual(&predicted, &r, &x, &y) {
+        match self.judge_prediction(&predicted, &r, &x, &y) {
             Verdict::Proven(bound) => {
                 self.p = predicted;
                 self.error_bound = bound;
@@ -1265,5 +1537,94 @@ mod tests {
         assert_eq!((index[5][5], index[3][1], index[1][3]), (20, 8, 8));
         let (pairs, index) = packing::<12, 78>();
         assert_eq!((pairs[77], index[11][11], index[0][11], index[11][0]), ((11, 11), 77, 11, 11));
+    }
+
+    /// A stable spatial closed loop `[[0, I], [x, y]]` moved along a curved path by `t`.
+    fn spatial_closed_loop(t: f64) -> (Square<6>, Square<6>) {
+        let (mut x, mut y) = (Square::<6>::zeros(), Square::<6>::zeros());
+        for i in 0..6 {
+            x[(i, i)] = -(1.0 + i as f64);
+            y[(i, i)] = -(0.6 + 0.1 * i as f64);
+            for j in 0..6 {
+                let a = ((i * 7 + j * 3) % 5) as f64 - 2.0;
+                let b = ((i * 2 + j * 5) % 7) as f64 - 3.0;
+                x[(i, j)] += 0.05 * a * t + 0.4 * b * t * t;
+                y[(i, j)] += 0.03 * b * t - 0.2 * a * t * t;
+            }
+        }
+        (x, y)
+    }
+
+    /// The bound from the drift point is a bound on the same quantity as the sharp drift:
+    /// never below it (nor below the drift of the computed `Gamma` itself), and close to it
+    /// while the closed loop moves along a line through the anchor.
+    #[test]
+    fn drift_near_never_below_the_sharp_drift() {
+        let (x0, y0) = spatial_closed_loop(0.0);
+        let mut op = Operator::<6, 12, PreparedSchurLyapunov<12>>::unfactored();
+        assert!(op.refactor(&x0, &y0));
+        let gamma = op.lyapunov.solve_adjoint(&Square::<12>::identity()).expect("the adjoint solve");
+        let mut worst_after_mark: f64 = 0.0;
+        for step in 1..=400 {
+            let (x, y) = spatial_closed_loop(step as f64 * 2e-3);
+            for rounding in [0.0, 1e-13, 1e-9] {
+                let sharp = op.drift(&x, &y, rounding);
+                let near = op.drift_near(&x, &y, rounding);
+                // t = tr(V Gamma V^T) directly.
+                let v = op.offset(&x, &y);
+                let mut v_full = SMatrix::<f64, 6, 12>::zeros();
+                for (c, column) in v.iter().enumerate() {
+                    for (r, value) in column.iter().enumerate() {
+                        v_full[(r, c)] = *value;
+                    }
+                }
+                let t = (v_full * gamma * v_full.transpose()).trace();
+                let direct = (op.inverse_norm.sqrt() + op.adjoint_norm.sqrt()) * t.max(0.0).sqrt();
+                assert!(near >= sharp, "step {step}: near {near:e} below the sharp drift {sharp:e}");
+                assert!(sharp >= direct, "step {step}: sharp {sharp:e} below the direct drift {direct:e}");
+                if rounding == 0.0 && step % 10 == 1 && step > 100 {
+                    worst_after_mark = worst_after_mark.max(near / sharp);
+                }
+            }
+            if step % 10 == 0 {
+                let sharp = op.drift(&x, &y, 0.0);
+                assert_eq!(op.drift_and_mark(&x, &y, 0.0), sharp);
+                // At the drift point itself the bound is the sharp one, up to its rounding.
+                let near = op.drift_near(&x, &y, 0.0);
+                assert!(near >= sharp && near <= sharp * (1.0 + 1e-9), "{near:e} vs {sharp:e}");
+            }
+        }
+        // One step past a drift point on the curved path, within a few percent of the sharp
+        // drift (0.73 % when written).
+        println!("near / sharp one step past a drift point: up to {worst_after_mark}");
+        assert!(worst_after_mark < 1.05, "near / sharp up to {worst_after_mark}");
+    }
+
+    /// The expansion built in the solver's own basis (outer products entering through `U^T`
+    /// of their vectors) has the derivatives of the one built by congruences, up to rounding,
+    /// damped or not.
+    #[test]
+    fn expansion_in_the_solver_basis_matches_the_congruences() {
+        let mut h_b = Square::<6>::identity() * 3.0;
+        for i in 0..6 {
+            for j in 0..6 {
+                h_b[(i, j)] += 0.05 * (((i + 2 * j) % 5) as f64 - 2.0) + 0.05 * (((j + 2 * i) % 5) as f64 - 2.0);
+            }
+        }
+        let k = Square::<6>::from_fn(|i, j| if i == j { 100.0 + 10.0 * i as f64 } else { 0.0 });
+        for d in [Square::<6>::zeros(), k * 0.01] {
+            let b = BaseBlocks::<6, 12>::new(&h_b, &k, &d, 0.5).unwrap();
+            let care = Care::<12, 6>::base(&h_b, &k, &d, 0.5).unwrap();
+            let (p, _) = care.solve_from_gain::<PreparedSchurLyapunov<12>>(&care.base_damping_gain()).unwrap();
+            let (x, y) = b.closed_loop(&p);
+            let mut op = Operator::<6, 12, PreparedSchurLyapunov<12>>::unfactored();
+            assert!(op.refactor(&x, &y));
+            let (mut by_congruence, mut in_basis) = (Expansion::<6, 12, 21, 78>::zeroed(), Expansion::<6, 12, 21, 78>::zeroed());
+            assert!(by_congruence.renew(&b, &op, &p, None));
+            assert!(in_basis.renew_in_basis(&b, &op, &p, None));
+            let difference = (by_congruence.terms - in_basis.terms).norm() / by_congruence.terms.norm();
+            assert!(difference < 1e-12, "damping {}: the derivatives differ by {difference:e}", d[(0, 0)]);
+            assert_eq!(by_congruence.p, in_basis.p);
+        }
     }
 }
