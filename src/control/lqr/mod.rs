@@ -8,7 +8,7 @@
 //! then exactly two 6-state ones, solved as the planar base's is.
 
 mod regulator;
-pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6};
+pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6, RegulatorSlots3};
 
 use nalgebra::{SMatrix, SVector};
 
@@ -108,6 +108,9 @@ pub struct Lqr<const NB: usize> {
     weight: f64,
     tolerance: f64,
     regulator: Option<SizedRegulator>,
+    /// The planar regulator's slots, allocated with the law so that its first (cold) solve,
+    /// inside a step, allocates nothing; taken by that solve.
+    planar_slots: Option<RegulatorSlots3>,
 }
 
 impl<const NB: usize> Lqr<NB> {
@@ -116,7 +119,8 @@ impl<const NB: usize> Lqr<NB> {
         if NB != 3 && NB != 6 {
             return Err(Error::InvalidParameter { name: "law".into(), reason: format!("the LQR law's regulator runs bases of 3 or 6 coordinates, not {NB}") });
         }
-        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None })
+        let planar_slots = (NB == 3).then(RegulatorSlots3::new);
+        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None, planar_slots })
     }
 
     /// The planar base's regulator (None before the first evaluation or for a spatial base).
@@ -157,6 +161,7 @@ impl<const NB: usize> Lqr<NB> {
     /// its rate and the result all in the mount's axes (the inertial ones on the fixed mount).
     pub fn target(&mut self, h_b: &SMatrix<f64, NB, NB>, deflection: &SVector<f64, NB>, deflection_rate: &SVector<f64, NB>) -> Result<SVector<f64, NB>> {
         let (stiffness, damping, w, tolerance) = (&self.stiffness, &self.damping, self.weight, self.tolerance);
+        let planar_slots = &mut self.planar_slots;
         let reaction = match &mut self.regulator {
             Some(SizedRegulator::Base3(reg)) => {
                 reg.update(&resize(h_b))?;
@@ -191,7 +196,8 @@ impl<const NB: usize> Lqr<NB> {
             }
             slot @ None => match NB {
                 3 => {
-                    let reg = BaseRegulator3::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                    let slots = planar_slots.take().unwrap_or_default();
+                    let reg = BaseRegulator3::new_in(slots, &resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
                     let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
                     *slot = Some(SizedRegulator::Base3(reg));
                     reaction

@@ -1101,8 +1101,33 @@ pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S
     pub stats: RiccatiStats,
 }
 
+/// The boxed slots a regulator keeps its operators and expansions in, allocated apart from
+/// the regulator ([`RegulatorSlots::new`]) so that an owner can allocate them when it is
+/// made and solve its first Riccati equation, inside a step, without allocating.
+#[derive(Debug, Clone)]
+pub struct RegulatorSlots<const M: usize, const N: usize, const D: usize, const S: usize, Op> {
+    operator: Box<Operator<M, N, Op>>,
+    spare_operator: Box<Operator<M, N, Op>>,
+    expansion: Box<Expansion<M, N, D, S>>,
+    spare_expansion: Box<Expansion<M, N, D, S>>,
+}
+
+impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondOrderOperator<M, N>> RegulatorSlots<M, N, D, S, Op> {
+    pub fn new() -> Self {
+        RegulatorSlots { operator: Box::new(Operator::unfactored()), spare_operator: Box::new(Operator::unfactored()), expansion: Box::new(Expansion::zeroed()), spare_expansion: Box::new(Expansion::zeroed()) }
+    }
+}
+
+impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondOrderOperator<M, N>> Default for RegulatorSlots<M, N, D, S, Op> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// The planar base's regulator: `H_b` 3x3, `P` 6x6, the 15-unknown second-order solver.
 pub type BaseRegulator3 = BaseRegulator<3, 6, 6, 21, SecondOrderLyapunov3>;
+/// [`BaseRegulator3`]'s slots.
+pub type RegulatorSlots3 = RegulatorSlots<3, 6, 6, 21, SecondOrderLyapunov3>;
 /// The spatial base's regulator: `H_b` 6x6, `P` 12x12, Bartels-Stewart on the closed loop's
 /// Schur form (a factorization costs half the 57-unknown elimination's, and it solves the
 /// adjoint equation that the sharp drift needs).
@@ -1140,9 +1165,10 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     /// Compile-time check of the derived sizes (evaluated where a regulator is made).
     const SIZES: () = assert!(M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2, "BaseRegulator<M, N, D, S, _> needs N = 2 M, D = M (M + 1) / 2 and S = N (N + 1) / 2");
 
-    /// A regulator at `blocks` with empty slots (nothing factored, nothing proven).
-    fn unsolved(blocks: BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Self {
+    /// A regulator at `blocks` in `slots` (nothing factored, nothing proven).
+    fn unsolved(slots: RegulatorSlots<M, N, D, S, Op>, blocks: BaseBlocks<M, N>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Self {
         let () = Self::SIZES;
+        let RegulatorSlots { operator, spare_operator, expansion, spare_expansion } = slots;
         BaseRegulator {
             stiffness: *stiffness,
             damping: *damping,
@@ -1151,19 +1177,24 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             blocks,
             p: Square::<N>::zeros(),
             error_bound: f64::INFINITY,
-            operator: Box::new(Operator::unfactored()),
-            spare_operator: Box::new(Operator::unfactored()),
+            operator,
+            spare_operator,
             reference: None,
-            expansion: Box::new(Expansion::zeroed()),
-            spare_expansion: Box::new(Expansion::zeroed()),
+            expansion,
+            spare_expansion,
             stats: RiccatiStats::default(),
         }
     }
 
     /// Solves cold at `h_b`. `tolerance` is the relative accuracy of `P` kept at every update.
     pub fn new(h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
+        Self::new_in(RegulatorSlots::new(), h_b, stiffness, damping, w, tolerance)
+    }
+
+    /// [`BaseRegulator::new`] in slots allocated before: allocates nothing.
+    pub fn new_in(slots: RegulatorSlots<M, N, D, S, Op>, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
-        let mut reg = Self::unsolved(blocks, stiffness, damping, w, tolerance);
+        let mut reg = Self::unsolved(slots, blocks, stiffness, damping, w, tolerance);
         reg.cold(false)?;
         reg.p = reg.expansion.p;
         reg.stats.cold_solves += 1;
@@ -1509,7 +1540,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             None
         };
         let blocks = BaseBlocks::new(&h_b, &stiffness, &damping, w)?;
-        let mut reg = Self::unsolved(blocks, &stiffness, &damping, w, tolerance);
+        let mut reg = Self::unsolved(RegulatorSlots::new(), blocks, &stiffness, &damping, w, tolerance);
         if !reg.operator.refactor(&x, &y) {
             return Err(Error::InvalidParameter { name: "saved state".into(), reason: "the LQR regulator's closed loop is not stable".into() });
         }
