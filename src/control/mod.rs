@@ -333,7 +333,13 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         // The laws that shape the reaction invert H_bm S; the others only report its health.
         let h_bm_s = data.h_bm * s;
         let (rank, cutoff) = (reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
-        let reaction = if self.state.acts_through_reaction() { ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff) } else { ReactionPseudoInverse::health_only(&h_bm_s, rank, cutoff) };
+        let reaction = if self.state.acts_through_reaction() {
+            ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff)
+        } else if M::COMPACT_HEALTH_EIGENVALUES {
+            ReactionPseudoInverse::health_only_compact(&h_bm_s, rank, cutoff)
+        } else {
+            ReactionPseudoInverse::health_only(&h_bm_s, rank, cutoff)
+        };
         let h_bm_norm = data.h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
         let unshaped = data.h_bm * a + data.c_b;

@@ -11,7 +11,7 @@
 
 use nalgebra::{Matrix2, SMatrix};
 
-use super::eigen::{symmetric_eigen, symmetric_eigenvalues};
+use super::eigen::{symmetric_eigen, symmetric_eigenvalues, symmetric_eigenvalues_ql};
 
 /// Pseudo-inverse of the `NT x NM` arm Jacobian, exact (`J_m J_m^T` inverted in closed
 /// form for a 2-D task, by its Cholesky factor otherwise), and the smallest singular value
@@ -52,10 +52,12 @@ impl<const NT: usize, const NM: usize> ArmPseudoInverse<NT, NM> {
         Some((sigma_min, SMatrix::from_column_slice(inv.as_slice())))
     }
 
-    /// A larger Gram matrix: its smallest eigenvalue from the symmetric eigen-decomposition
-    /// (the floor judges it before the inverse is used), the inverse by Cholesky.
+    /// A larger Gram matrix (a spatial task's): its smallest eigenvalue by the crate's
+    /// compact eigenvalue routine (the floor judges it before the inverse is used, and it is
+    /// reported; nothing else depends on it, so its rounding reaches no trajectory), the
+    /// inverse by Cholesky.
     fn gram_inverse(gram: &SMatrix<f64, NT, NT>) -> Option<(f64, SMatrix<f64, NT, NT>)> {
-        let lambda_min = symmetric_eigenvalues(gram).iter().fold(f64::INFINITY, |a, v| a.min(*v));
+        let lambda_min = symmetric_eigenvalues_ql(gram).iter().fold(f64::INFINITY, |a, v| a.min(*v));
         let sigma_min = if lambda_min.is_nan() { f64::NAN } else { lambda_min.max(0.0).sqrt() };
         let inv = gram.cholesky().map_or_else(|| SMatrix::from_element(f64::NAN), |c| c.inverse());
         Some((sigma_min, inv))
@@ -125,6 +127,25 @@ impl<const NB: usize, const NM: usize> ReactionPseudoInverse<NB, NM> {
         }
         let gram: SMatrix<f64, NB, NB> = a * a.transpose();
         let kept = Kept::new(&symmetric_eigenvalues(&gram), rank, relative_cutoff);
+        ReactionPseudoInverse { pinv: SMatrix::zeros(), health: kept.health, largest: kept.largest, kept: kept.count }
+    }
+
+    /// As [`ReactionPseudoInverse::health_only`], with the eigenvalues from the crate's
+    /// compact routine ([`symmetric_eigenvalues_ql`]): the same figures to rounding (not
+    /// bit for bit), at about half the cost, for a model whose runs are not pinned to
+    /// nalgebra's bits (see [`crate::multibody::Multibody::COMPACT_HEALTH_EIGENVALUES`]).
+    pub fn health_only_compact(a: &SMatrix<f64, NB, NM>, rank: usize, relative_cutoff: f64) -> Self {
+        if rank == 0 {
+            return ReactionPseudoInverse { pinv: SMatrix::zeros(), health: 0.0, largest: 0.0, kept: 0 };
+        }
+        // `A A^T`'s lower triangle, all the routine reads.
+        let mut gram = SMatrix::<f64, NB, NB>::zeros();
+        for c in 0..NB {
+            for r in c..NB {
+                gram[(r, c)] = a.row(r).dot(&a.row(c));
+            }
+        }
+        let kept = Kept::new(&symmetric_eigenvalues_ql(&gram), rank, relative_cutoff);
         ReactionPseudoInverse { pinv: SMatrix::zeros(), health: kept.health, largest: kept.largest, kept: kept.count }
     }
 }

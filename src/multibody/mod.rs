@@ -318,6 +318,11 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     type TangentCache;
     /// How the model factors its mass matrix for solves.
     type MassFactor: MassMatrixSolver<NB, NM>;
+    /// Whether the laws that only report the health of `H_bm S` take its eigenvalues from
+    /// the crate's compact routine ([`crate::linalg::eigen::symmetric_eigenvalues_ql`], the
+    /// same figures to rounding, at about half the cost) rather than nalgebra's, whose bits
+    /// the planar model's published runs are pinned to.
+    const COMPACT_HEALTH_EIGENVALUES: bool = false;
 
     /// Validates `params` and builds the model (an arm of `NM` joints, `NT` task rows).
     fn from_params(params: &Self::Params) -> Result<Self>;

@@ -256,7 +256,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() > 1e5 {
         return x.sin_cos();
     }
-    let n = (x * std::f64::consts::FRAC_2_PI).round();
+    // The nearest quadrant count as fdlibm takes it, by truncating `x 2/pi +- 1/2` (one
+    // conversion instruction; `f64::round` is a library call on the baseline target).
+    let n = (x * std::f64::consts::FRAC_2_PI + 0.5_f64.copysign(x)) as i64 as f64;
     let r = (x - n * PIO2_1) - n * PIO2_1T;
     let z = r * r;
     let w = z * z;

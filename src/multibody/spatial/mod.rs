@@ -696,6 +696,7 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
     type Params = SpatialSystemParams;
     type TangentCache = tangent::TangentCache<NM>;
     type MassFactor = MassMatrixFactor<NM>;
+    const COMPACT_HEALTH_EIGENVALUES: bool = true;
 
     fn from_params(params: &SpatialSystemParams) -> Result<Self> {
         Model::new(params)
