@@ -353,7 +353,8 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         let h_bm_s = data.h_bm * s;
         let (rank, cutoff) = (reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
         let reaction = if self.state.acts_through_reaction() {
-            ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff)
+            let basis = if M::COMPACT_HEALTH_EIGENVALUES { ReactionPseudoInverse::through_null_basis(&data.h_bm, &data.j_m, s, rank, cutoff) } else { None };
+            basis.unwrap_or_else(|| ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff))
         } else if M::COMPACT_HEALTH_EIGENVALUES {
             ReactionPseudoInverse::health_only_compact(&h_bm_s, rank, cutoff)
         } else {

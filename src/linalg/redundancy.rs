@@ -150,6 +150,116 @@ impl<const NB: usize, const NM: usize> ReactionPseudoInverse<NB, NM> {
     }
 }
 
+impl<const NB: usize, const NM: usize> ReactionPseudoInverse<NB, NM> {
+    /// [`ReactionPseudoInverse::truncated`] for `A = H_bm S` through a basis of the arm's null
+    /// space instead of `A A^T`'s eigenvectors: with `N` (`NM x r`, orthonormal, from a
+    /// Householder QR of `J_m^T`) `S = N N^T`, so `A = B N^T` with `B = H_bm N` of full column
+    /// rank and `A^+ = N (B^T B)^-1 B^T` (a Cholesky factor of an `r x r` matrix). The health
+    /// figures are `A A^T`'s eigenvalues as [`ReactionPseudoInverse::health_only_compact`]
+    /// takes them. `None` when the cut-off drops a direction or `B^T B` is not positive
+    /// definite: the caller takes the eigen-decomposition then. Equal to `truncated` to
+    /// rounding, not bit for bit.
+    pub fn through_null_basis<const NT: usize>(h_bm: &SMatrix<f64, NB, NM>, j_m: &SMatrix<f64, NT, NM>, s: &SMatrix<f64, NM, NM>, rank: usize, relative_cutoff: f64) -> Option<Self> {
+        let r = NM.checked_sub(NT)?;
+        if r == 0 || r != rank || r > NB {
+            return None;
+        }
+        let health = Self::health_only_compact(&(h_bm * s), rank, relative_cutoff);
+        if health.kept != rank {
+            return None;
+        }
+        // Householder QR of J_m^T (NM x NT): reflectors v_k (from row k on) with beta_k.
+        let mut w = [[0.0_f64; NM]; NT];
+        for k in 0..NT {
+            for i in 0..NM {
+                w[k][i] = j_m[(k, i)];
+            }
+        }
+        let mut v = [[0.0_f64; NM]; NT];
+        let mut beta = [0.0_f64; NT];
+        for k in 0..NT {
+            let norm = (k..NM).map(|i| w[k][i] * w[k][i]).sum::<f64>().sqrt();
+            if !(norm > 0.0) {
+                return None;
+            }
+            let alpha = if w[k][k] > 0.0 { -norm } else { norm };
+            for i in k..NM {
+                v[k][i] = w[k][i];
+            }
+            v[k][k] -= alpha;
+            let vv: f64 = (k..NM).map(|i| v[k][i] * v[k][i]).sum();
+            beta[k] = 2.0 / vv;
+            // Apply to the later columns of J_m^T.
+            for c in k + 1..NT {
+                let dot: f64 = (k..NM).map(|i| v[k][i] * w[c][i]).sum();
+                for i in k..NM {
+                    w[c][i] -= beta[k] * dot * v[k][i];
+                }
+            }
+        }
+        // N's columns: Q e_j for j = NT..NM, Q = H_0 H_1 ... H_(NT-1).
+        let mut n = [[0.0_f64; NM]; NM];
+        for c in 0..r {
+            let col = &mut n[c];
+            col[NT + c] = 1.0;
+            for k in (0..NT).rev() {
+                let dot: f64 = (k..NM).map(|i| v[k][i] * col[i]).sum();
+                for i in k..NM {
+                    col[i] -= beta[k] * dot * v[k][i];
+                }
+            }
+        }
+        // B = H_bm N (NB x r, by columns) and G = B^T B's Cholesky factor L (lower).
+        let mut b = [[0.0_f64; NB]; NM];
+        for c in 0..r {
+            for row in 0..NB {
+                b[c][row] = (0..NM).map(|i| h_bm[(row, i)] * n[c][i]).sum();
+            }
+        }
+        let mut l = [[0.0_f64; NM]; NM];
+        for i in 0..r {
+            for j in 0..=i {
+                let mut sum: f64 = (0..NB).map(|row| b[i][row] * b[j][row]).sum();
+                for k in 0..j {
+                    sum -= l[i][k] * l[j][k];
+                }
+                if i == j {
+                    if !(sum > 0.0) {
+                        return None;
+                    }
+                    l[i][i] = sum.sqrt();
+                } else {
+                    l[i][j] = sum / l[j][j];
+                }
+            }
+        }
+        // X = G^-1 B^T (r x NB) by the two triangular solves, column by column of B^T; then
+        // A^+ = N X.
+        let mut pinv = SMatrix::<f64, NM, NB>::zeros();
+        for col in 0..NB {
+            let mut y = [0.0_f64; NM];
+            for i in 0..r {
+                let mut sum = b[i][col];
+                for k in 0..i {
+                    sum -= l[i][k] * y[k];
+                }
+                y[i] = sum / l[i][i];
+            }
+            for i in (0..r).rev() {
+                let mut sum = y[i];
+                for k in i + 1..r {
+                    sum -= l[k][i] * y[k];
+                }
+                y[i] = sum / l[i][i];
+            }
+            for row in 0..NM {
+                pinv[(row, col)] = (0..r).map(|c| n[c][row] * y[c]).sum();
+            }
+        }
+        Some(ReactionPseudoInverse { pinv, ..health })
+    }
+}
+
 /// Which eigenvalues of `A A^T` the truncation keeps: the `rank` largest, less those below
 /// `cutoff^2` of the largest (but the largest itself).
 struct Kept<const NB: usize> {
@@ -174,5 +284,41 @@ impl<const NB: usize> Kept<NB> {
             count += 1;
         }
         Kept { order, count, health: eigenvalues[order[count - 1]].max(0.0).sqrt(), largest: largest_eigenvalue.max(0.0).sqrt() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The null-space basis path gives the eigen-decomposition's pseudo-inverse and health
+    /// figures to rounding, for random 6 x 7 `H_bm` and 3 x 7 `J_m` (spatial7's sizes), and
+    /// satisfies the Moore-Penrose conditions `A A^+ A = A`, `A^+ A A^+ = A^+`.
+    #[test]
+    fn the_null_basis_pseudo_inverse_is_the_truncated_one() {
+        let mut seed = 12345u64;
+        let mut uniform = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200 {
+            let h_bm = SMatrix::<f64, 6, 7>::from_fn(|_, _| 100.0 * uniform());
+            let j_m = SMatrix::<f64, 3, 7>::from_fn(|_, _| uniform());
+            let arm = ArmPseudoInverse::new(&j_m, 1e-6).unwrap();
+            let a = h_bm * arm.projector;
+            let truth = ReactionPseudoInverse::truncated(&a, 4, 0.0);
+            let basis = ReactionPseudoInverse::through_null_basis(&h_bm, &j_m, &arm.projector, 4, 0.0).unwrap();
+            let scale = truth.pinv.norm();
+            assert!((basis.pinv - truth.pinv).norm() <= 1e-9 * scale, "{:e}", (basis.pinv - truth.pinv).norm() / scale);
+            assert!((basis.health - truth.health).abs() <= 1e-12 * truth.largest && (basis.largest - truth.largest).abs() <= 1e-12 * truth.largest);
+            assert_eq!(basis.kept, 4);
+            assert!((a * basis.pinv * a - a).norm() <= 1e-10 * a.norm());
+            assert!((basis.pinv * a * basis.pinv - basis.pinv).norm() <= 1e-9 * scale);
+        }
+        // A cut-off that drops a direction leaves the decision to the eigen path.
+        let h_bm = SMatrix::<f64, 6, 7>::from_fn(|r, c| if r == c { [1.0, 1.0, 1.0, 1e-3, 1.0, 1.0][r] } else { 0.0 });
+        let j_m = SMatrix::<f64, 3, 7>::from_fn(|r, c| if c == r + 4 { 1.0 } else { 0.0 });
+        let s = ArmPseudoInverse::new(&j_m, 1e-6).unwrap().projector;
+        assert!(ReactionPseudoInverse::through_null_basis(&h_bm, &j_m, &s, 4, 0.1).is_none());
     }
 }
