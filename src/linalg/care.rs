@@ -38,6 +38,20 @@ pub struct RiccatiStats {
     pub residual_references: u64,
 }
 
+/// Two trackers' counts together (a split base's two halves, or a regulator that took over).
+impl std::ops::Add for RiccatiStats {
+    type Output = RiccatiStats;
+    fn add(self, other: RiccatiStats) -> RiccatiStats {
+        RiccatiStats {
+            cold_solves: self.cold_solves + other.cold_solves,
+            warm_iterations: self.warm_iterations + other.warm_iterations,
+            operator_refreshes: self.operator_refreshes + other.operator_refreshes,
+            predictions: self.predictions + other.predictions,
+            residual_references: self.residual_references + other.residual_references,
+        }
+    }
+}
+
 /// The inverse of `m` and `ln |det m|`, by Gauss-Jordan elimination with partial pivoting;
 /// `None` when a pivot vanishes. (nalgebra's LU needs typenum dimensions for a generic size.)
 fn invert<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<(SMatrix<f64, M, M>, f64)> {

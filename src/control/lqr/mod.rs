@@ -82,16 +82,6 @@ fn split_reaction<const NB: usize>(regs: &[BaseRegulator3; 2], deflection: &SVec
     reaction
 }
 
-fn sum_stats(a: RiccatiStats, b: RiccatiStats) -> RiccatiStats {
-    RiccatiStats {
-        cold_solves: a.cold_solves + b.cold_solves,
-        warm_iterations: a.warm_iterations + b.warm_iterations,
-        operator_refreshes: a.operator_refreshes + b.operator_refreshes,
-        predictions: a.predictions + b.predictions,
-        residual_references: a.residual_references + b.residual_references,
-    }
-}
-
 /// `m` as the same matrix at sizes the compiler cannot see are equal (`R x C` to `R2 x C2`,
 /// with `R C = R2 C2`; the callers' branches on the sizes make them so).
 fn resize<const R: usize, const C: usize, const R2: usize, const C2: usize>(m: &SMatrix<f64, R, C>) -> SMatrix<f64, R2, C2> {
@@ -153,7 +143,7 @@ impl<const NB: usize> Lqr<NB> {
         self.regulator.as_ref().map(|r| match r {
             SizedRegulator::Base3(r) => r.stats,
             SizedRegulator::Base6(r) => r.stats,
-            SizedRegulator::Split(r) => sum_stats(r[0].stats, r[1].stats),
+            SizedRegulator::Split(r) => r[0].stats + r[1].stats,
         })
     }
 
@@ -177,15 +167,14 @@ impl<const NB: usize> Lqr<NB> {
                 }
                 split_reaction(regs, deflection, deflection_rate)
             }
-            slot @ Some(SizedRegulator::Split(_)) => {
+            Some(SizedRegulator::Split(regs)) => {
                 // The arm has left the base's plane: the 12-state regulator from here on, its
                 // first solve cold (once), the halves' counts kept.
-                let Some(SizedRegulator::Split(regs)) = slot.as_ref() else { unreachable!() };
-                let before = sum_stats(regs[0].stats, regs[1].stats);
+                let before = regs[0].stats + regs[1].stats;
                 let mut reg = BaseRegulator6::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
-                reg.stats = sum_stats(reg.stats, before);
+                reg.stats = reg.stats + before;
                 let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
-                *slot = Some(SizedRegulator::Base6(Box::new(reg)));
+                self.regulator = Some(SizedRegulator::Base6(Box::new(reg)));
                 reaction
             }
             slot @ None if plane_decoupled(h_b) && plane_decoupled(stiffness) && plane_decoupled(damping) => {
