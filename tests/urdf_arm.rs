@@ -82,3 +82,23 @@ fn bad_urdf_sources_are_refused_by_name() {
         assert!(!err.contains('\n'), "{err}");
     }
 }
+
+/// The committed example `examples/params/spatial7_arm.urdf` is spatial7's arm as
+/// [`arm_to_urdf`] writes it (regenerate with `FBRMS_BLESS=1 cargo test --release --test
+/// urdf_arm`), and `examples/params/spatial7_urdf.json`, which names it, loads to exactly the
+/// hand-written spatial7 parameters: the file the step-cost comparison measures.
+#[test]
+fn the_committed_spatial7_urdf_example_is_spatial7() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/params");
+    let urdf = root.join("spatial7_arm.urdf");
+    let expected = spatial7_urdf();
+    if std::env::var_os("FBRMS_BLESS").is_some() {
+        std::fs::write(&urdf, &expected).unwrap();
+    }
+    let committed = std::fs::read_to_string(&urdf).unwrap();
+    assert!(committed == expected, "examples/params/spatial7_arm.urdf is stale: regenerate it with `FBRMS_BLESS=1 cargo test --release --test urdf_arm`");
+    let text = std::fs::read_to_string(root.join("spatial7_urdf.json")).unwrap();
+    let (scenario, params, _) = AnyRunParams::load_in(Some(&text), None, &root).unwrap();
+    assert_eq!(scenario, Scenario::Spatial7);
+    assert_eq!(params, Scenario::Spatial7.defaults());
+}
