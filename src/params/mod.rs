@@ -666,15 +666,12 @@ impl AnyRunParams {
             return Ok((scenario, scenario.defaults(), Vec::new()));
         };
         let (text, report) = urdf_arm_expanded(text, folder)?;
-        let (scenario, params) = Self::load_expanded(Some(&text), scenario)?;
+        let (scenario, params) = Self::load_expanded(&text, scenario)?;
         Ok((scenario, params, report))
     }
 
-    fn load_expanded(text: Option<&str>, scenario: Option<Scenario>) -> Result<(Scenario, AnyRunParams)> {
-        let Some(text) = text else {
-            let scenario = scenario.unwrap_or(Scenario::Planar);
-            return Ok((scenario, scenario.defaults()));
-        };
+    /// [`AnyRunParams::load`] of a file's text whose URDF arm (if any) is already expanded.
+    fn load_expanded(text: &str, scenario: Option<Scenario>) -> Result<(Scenario, AnyRunParams)> {
         let model = Self::model_of(text)?;
         let scenario = match scenario {
             Some(s) if s.model() != model => {
