@@ -834,6 +834,8 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
     along: [f64; S],
     /// `H_b0` less the previous expansion's.
     delta: Square<M>,
+    /// `||delta||_F^2` (derived, not saved): each prediction's projection on `delta` needs it.
+    delta_sq: f64,
 }
 
 impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M, N, D, S> {
@@ -859,7 +861,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
 
     /// Storage for [`Self::renew`].
     fn zeroed() -> Self {
-        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros() }
+        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros(), delta_sq: 0.0 }
     }
 
     /// The expansion at the solution `p` of `b`, in place, with `op` the operator of (nearly)
@@ -958,6 +960,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
             }
         }
         self.along = Self::along_path(&self.curvature, &self.delta);
+        self.delta_sq = norm_squared::<M>(self.delta.as_slice());
         self.h_b = b.h_b;
         self.p = *p;
         true
@@ -968,7 +971,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
     #[inline(always)]
     fn predict(&self, h_b: &Square<M>) -> Square<N> {
         let dh = sub(h_b, &self.h_b);
-        let delta_sq = norm_squared::<M>(self.delta.as_slice());
+        let delta_sq = self.delta_sq;
         let half_a = if delta_sq > 0.0 { 0.5 * dot::<M>(dh.as_slice(), self.delta.as_slice()) / delta_sq } else { 0.0 };
         let c: [f64; D] = std::array::from_fn(|k| dh[Self::DIRECTIONS[k]]);
         // The packed step over the terms' contiguous columns, with fixed bounds throughout
@@ -1523,6 +1526,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         input.take_into(e.curvature.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
         e.along = Expansion::<M, N, D, S>::along_path(&e.curvature, &e.delta);
+        e.delta_sq = norm_squared::<M>(e.delta.as_slice());
         let stats = RiccatiStats {
             cold_solves: input.take_u64()?,
             warm_iterations: input.take_u64()?,
