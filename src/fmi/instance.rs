@@ -221,6 +221,9 @@ impl Instance {
             self.require(allowed::EXIT_INITIALIZATION)?;
             // Always built afresh, so the run does not depend on what was read during initialization.
             let running = self.build().map_err(|e| format!("cannot start the simulation: {e}"))?;
+            if let Some(note) = running.initialisation_note() {
+                self.log.log(Status::Warning, Category::Warning, &format!("fmi2ExitInitializationMode: the measured state at t = {} cannot be judged ({note}): the outputs are zero until the first fmi2DoStep samples the inputs set by then", self.state.start_time));
+            }
             self.state.running = Some(running);
             self.state.phase = Phase::StepComplete;
             Ok(Status::Ok)

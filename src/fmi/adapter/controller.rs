@@ -15,7 +15,7 @@ use crate::state_io::{PlainSink, PlainSource};
 use crate::sim::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::Signals;
-use super::{figure_eight, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, is_run_failure, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<const NM: usize> {
@@ -34,11 +34,11 @@ pub struct ControllerRun<const NM: usize> {
     time: f64,
     /// When the held output was computed.
     sample_time: f64,
-    /// The inputs changed since the held output was computed.
-    stale: bool,
     output: ControlOutput<3, 2, NM>,
     /// The reference of the held output as the trajectory gives it (mount frame).
     sampled_reference: TaskPoint,
+    /// Why the inputs at initialisation could not be judged, when they could not.
+    unjudged_at_start: Option<String>,
 }
 
 impl<const NM: usize> ControllerRun<NM> {
@@ -72,12 +72,40 @@ impl<const NM: usize> ControllerRun<NM> {
             mount_time: start_time,
             time: start_time,
             sample_time: start_time,
-            stale: true,
             output: ControlOutput::zeros(),
-            sampled_reference: signals.reference,
+            sampled_reference: reference.sample(start_time),
+            unjudged_at_start: None,
         };
-        run.sample(start_time)?;
+        run.preview(start_time)?;
         Ok(run)
+    }
+
+    /// The outputs initialisation shows: the sample at the start time of the inputs as they
+    /// stand (their start values unless the master set them), computed on a copy of the
+    /// controller and taken again by the first step on the inputs set by then, so that the
+    /// law's memory (the LQR's warm start, COUPLED's linearisation) holds that step's sample
+    /// alone, whatever was set before. A master may initialise the controller before anything has reached
+    /// its inputs (a sequential container initialising in list order leaves them at zero,
+    /// a straight arm): a state the controller cannot judge (singular, out of reach) gives
+    /// zero torque, tracking error and health here, and the first step judges the state
+    /// the master has set by then (`fmi2Discard` with the reason if it is still such a
+    /// state). Only what does not depend on the inputs is refused here: the parameters and
+    /// the internal reference's reach (checked in `start`).
+    fn preview(&mut self, t: f64) -> Result<()> {
+        let reference = self.reference.sample(t);
+        let mount = self.mount.moved(t - self.mount_time);
+        let mut controller = self.controller.clone();
+        match controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t) {
+            Ok(output) => self.output = *output,
+            Err(e) if is_run_failure(&e) => {
+                self.output = ControlOutput::zeros();
+                self.unjudged_at_start = Some(e.to_string());
+            }
+            Err(e) => return Err(e),
+        }
+        self.sampled_reference = reference;
+        self.sample_time = t;
+        Ok(())
     }
 
     /// Computes the torque from the current inputs at `t`.
@@ -87,7 +115,6 @@ impl<const NM: usize> ControllerRun<NM> {
         self.output = *self.controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t)?;
         self.sampled_reference = reference;
         self.sample_time = t;
-        self.stale = false;
         Ok(())
     }
 }
@@ -98,14 +125,13 @@ impl<const NM: usize> Running for ControllerRun<NM> {
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        self.stale |= self.reference.take_input(&signals.reference);
+        self.reference.take_input(&signals.reference);
         let measured = signals.state.to_state::<NM>();
         if measured != self.measured {
             if !measured.is_finite() {
                 return Err(Error::NonFinite { name: "measured state".into() });
             }
             self.measured = measured;
-            self.stale = true;
         }
         if signals.mount != self.mount {
             if !signals.mount.is_finite() {
@@ -113,7 +139,6 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             }
             self.mount = signals.mount;
             self.mount_time = self.time;
-            self.stale = true;
         }
         Ok(())
     }
@@ -128,11 +153,9 @@ impl<const NM: usize> Running for ControllerRun<NM> {
     }
 
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
-        // The output computed at initialization is reused for the first step when nothing
-        // changed since, so the controller evaluates each sample once (as the closed loop).
-        if self.stale || self.sample_time != t {
-            self.sample(t)?;
-        }
+        // Every step samples at its start, the first one too (initialisation's output is a
+        // preview, see `preview`); a failed sample leaves the held output and the time as they were.
+        self.sample(t)?;
         self.time = t + h;
         Ok(())
     }
@@ -150,7 +173,6 @@ impl<const NM: usize> Running for ControllerRun<NM> {
         }
         out.put(self.time);
         out.put(self.sample_time);
-        out.put_bool(self.stale);
         self.output.export_plain(out);
         self.controller.export_plain(out);
     }
@@ -168,13 +190,16 @@ impl<const NM: usize> Running for ControllerRun<NM> {
         }
         self.time = input.take()?;
         self.sample_time = input.take()?;
-        self.stale = input.take_bool()?;
         self.output.import_plain(input)?;
         self.controller.import_plain(input)?;
         if !self.measured.is_finite() || !self.sampled_reference.is_finite() || !self.mount_time.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
             return Err(Error::NonFinite { name: "saved controller state".into() });
         }
         Ok(())
+    }
+
+    fn initialisation_note(&self) -> Option<&str> {
+        self.unjudged_at_start.as_deref()
     }
 
     fn clone_box(&self) -> Box<dyn Running> {

@@ -215,6 +215,11 @@ pub trait Running: Send {
     fn export_plain(&self, out: &mut Vec<f64>);
     /// Restores what `export_plain` wrote into a model built from the same parameters and inputs.
     fn import_plain(&mut self, input: &mut PlainSource) -> Result<()>;
+    /// Why the outputs at the end of initialisation are not those of the inputs as they
+    /// stood (a measured state the controller could not judge yet), for the log.
+    fn initialisation_note(&self) -> Option<&str> {
+        None
+    }
     fn clone_box(&self) -> Box<dyn Running>;
 }
 
