@@ -119,3 +119,38 @@ def test_the_four_link_controller_and_plant_reproduce_their_closed_loop():
     split, split_final = cosim.run_split(FMU4_DIR, "lqr", cosim.GAUSS_SEIDEL, 100.0, record=RECORD_4)
     assert cosim.largest_relative_difference(split, closed) <= 1e-12
     assert math.isclose(split_final["q_b[1]"], closed_final["q_b[1]"], rel_tol=1e-12)
+
+
+def controller_inputs_at_zero():
+    from fmpy import read_model_description
+    md = read_model_description(str(FMU_DIR / "FBRMS_Controller.fmu"))
+    return {v.name: 0.0 for v in md.modelVariables if v.causality == "input"}
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_controller_initialised_before_the_plant_with_its_inputs_at_zero_runs_the_same(law):
+    """A sequential master initialising in list order: the controller before any plant
+    output has reached it, every input zero (a straight arm, a kinematic singularity). It
+    exits initialisation, and the Gauss-Seidel run is the one of a controller initialised
+    on the plant's state (its start values), bit for bit."""
+    record = RECORD_3 + ("x_ref", "y_ref", "redundancy_health", "q_b[1]")
+    connected, connected_final = cosim.run_split(FMU_DIR, law, cosim.GAUSS_SEIDEL, 5.0, record=record)
+    zeroed, zeroed_final = cosim.run_split(FMU_DIR, law, cosim.GAUSS_SEIDEL, 5.0, record=record, controller_reals=controller_inputs_at_zero())
+    for name in record:
+        assert np.array_equal(zeroed[name], connected[name]), name
+    assert zeroed_final == connected_final
+    assert np.ptp(connected["tau[1]"]) > 0.0, "the torque moves"
+
+
+def test_a_controller_never_connected_shows_zero_torque_and_discards_its_first_step():
+    from fmpy.fmi1 import FMICallException
+    controller = cosim.Slave(str(FMU_DIR / "FBRMS_Controller.fmu"), "unconnected", 1.0, reals=controller_inputs_at_zero(), ints={"controller": LAW_CODE["lqr"]})
+    outputs = controller.names("output")
+    values = controller.get(controller.refs(outputs))
+    assert [v for n, v in zip(outputs, values) if n.startswith("tau[")] == [0.0, 0.0, 0.0]
+    assert dict(zip(outputs, values))["redundancy_health"] == 0.0
+    with pytest.raises(FMICallException) as raised:
+        controller.step(0, 1e-3)
+    assert raised.value.status == 2, "fmi2Discard: a singular measured state"
+    assert all(math.isfinite(v) for v in controller.get(controller.refs(outputs)))
+    controller.close()
