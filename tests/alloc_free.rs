@@ -70,6 +70,29 @@ fn spatial_simulation_steps_allocate_nothing() {
     }
 }
 
+/// An arm that states limits is watched against them at every state, without allocating.
+#[test]
+fn spatial_steps_watching_joint_limits_allocate_nothing() {
+    let mut params = fbrms::params::spatial::spatial7_run();
+    for j in &mut params.system.joints {
+        j.limits = Some(fbrms::params::spatial::JointLimits { lower: Some(-0.5), upper: Some(0.5), effort: Some(10.0), velocity: Some(0.1) });
+    }
+    let mut sim = scenario::tracking::<fbrms::multibody::spatial::Model<3, 7>, _, _, _>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
+    for _ in 0..50 {
+        sim.step().unwrap();
+    }
+    let (n, result) = allocations_in(|| {
+        for _ in 0..500 {
+            sim.step()?;
+        }
+        Ok::<_, fbrms::Error>(sim.joint_limits())
+    });
+    let figures = result.unwrap().expect("the arm states limits");
+    assert_eq!(n, 0, "{n} allocations in 500 spatial steps with joint limits");
+    // Joint 3 starts at 60 deg, above its 0.5 rad limit: the monitor did watch.
+    assert_eq!(figures[2].first_crossing, Some(0.0));
+}
+
 #[test]
 fn control_and_plant_evaluations_allocate_nothing() {
     let model = Model::<3>::new(&SystemParams::default()).unwrap();

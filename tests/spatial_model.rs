@@ -60,6 +60,7 @@ fn random_system(nm: usize, task: &str, seed: u64) -> SpatialSystemParams {
             rpy: rng.vector3(1.5),
             axis: rng.vector3(1.0),
             body: if i == 1 { None } else { Some(random_body(&mut rng)) },
+            limits: None,
         })
         .collect();
     let spd = |rng: &mut Rng, scale: f64| {

@@ -5,6 +5,7 @@
 use serde_json::{Map, Value};
 
 use super::run::Summary;
+use fbrms::sim::joint_limits::JointLimitFigures;
 use fbrms::sim::scenario::Case;
 
 const MM_PER_M: f64 = 1e3;
@@ -73,16 +74,81 @@ impl Metric {
     }
 }
 
-/// The metrics object of one run: tracking keys or free-vibration keys by its case.
+/// Key of the joint-limit report in a run's metrics (only for an arm that states limits).
+pub const JOINT_LIMITS_KEY: &str = "joint_limits";
+
+/// The metrics object of one run: tracking keys or free-vibration keys by its case, and
+/// `joint_limits` for an arm that states limits.
 pub fn summary_json(s: &Summary) -> Value {
-    let object: Map<String, Value> = metrics(s)
+    let mut object: Map<String, Value> = metrics(s)
         .into_iter()
         .map(|m| {
             let value = if m.listed { Value::Array(m.values.iter().map(|(si, _, _)| number(si * m.scale)).collect()) } else { number(m.values[0].0 * m.scale) };
             (m.key, value)
         })
         .collect();
+    if let Some(joints) = &s.joint_limits {
+        object.insert(JOINT_LIMITS_KEY.into(), Value::Array(joints.iter().enumerate().map(|(i, j)| joint_limit_json(i, j)).collect()));
+    }
     Value::Object(object)
+}
+
+/// One joint's entry of `joint_limits`: SI units, `null` where the joint states no such
+/// limit (and for `first_crossing_s` when the angle never left its range).
+fn joint_limit_json(index: usize, j: &JointLimitFigures) -> Value {
+    let optional = |v: Option<f64>| v.map_or(Value::Null, number);
+    let entries = [
+        ("joint", Value::from(index + 1)),
+        ("peak_torque_Nm", number(j.peak_torque)),
+        ("effort_limit_Nm", optional(j.limits.effort)),
+        ("effort_ratio", optional(j.effort_ratio())),
+        ("effort_crossed", Value::Bool(j.effort_crossed())),
+        ("lower_limit_rad", optional(j.limits.lower)),
+        ("upper_limit_rad", optional(j.limits.upper)),
+        ("position_crossed", Value::Bool(j.position_crossed())),
+        ("first_crossing_s", optional(j.first_crossing)),
+        ("worst_excess_rad", number(j.worst_excess)),
+        ("peak_velocity_rad_s", number(j.peak_velocity)),
+        ("velocity_limit_rad_s", optional(j.limits.velocity)),
+        ("velocity_ratio", optional(j.velocity_ratio())),
+        ("velocity_crossed", Value::Bool(j.velocity_crossed())),
+    ];
+    Value::Object(entries.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+}
+
+/// The printed block of the joint-limit report: one row per joint, `-` where the joint
+/// states no such limit; nothing for an arm without limits.
+pub fn joint_limits_table(s: &Summary) -> Option<String> {
+    let joints = s.joint_limits.as_ref()?;
+    let header: Vec<String> = ["joint", "peak |tau| N m", "effort N m", "|tau|/effort", "range rad", "outside the range", "peak |qd| rad/s", "limit rad/s", "|qd|/limit"].map(String::from).to_vec();
+    let or_dash = |v: Option<f64>| v.map_or("-".to_string(), significant);
+    let ratio = |r: Option<f64>, crossed: bool| r.map_or("-".to_string(), |r| if crossed { format!("{} over", significant(r)) } else { significant(r) });
+    let rows: Vec<Vec<String>> = joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let range = match (j.limits.lower, j.limits.upper) {
+                (None, None) => "-".to_string(),
+                (lower, upper) => format!("{} .. {}", lower.map_or("-inf".into(), significant), upper.map_or("inf".into(), significant)),
+            };
+            let outside = match j.first_crossing {
+                None => if range == "-" { "-".to_string() } else { "no".to_string() },
+                Some(t) => format!("from {} s, worst {} rad", significant(t), significant(j.worst_excess)),
+            };
+            vec![
+                format!("{}", i + 1),
+                format!("{:.1}", j.peak_torque),
+                or_dash(j.limits.effort),
+                ratio(j.effort_ratio(), j.effort_crossed()),
+                range,
+                outside,
+                significant(j.peak_velocity),
+                or_dash(j.limits.velocity),
+                ratio(j.velocity_ratio(), j.velocity_crossed()),
+            ]
+        })
+        .collect();
+    Some(format!("Joint limits (reported, not enforced):\n{}", table(&header, &rows)))
 }
 
 /// The metrics of one run as flat `(column, value)` pairs: the metrics.json keys in their
@@ -222,6 +288,7 @@ mod tests {
             base_energy_at: checkpoints.to_vec(),
             base_energy_integral: 12.5,
             peak_torque: vec![100.0, 50.0, 25.0],
+            joint_limits: None,
         }
     }
 
@@ -266,6 +333,33 @@ mod tests {
         let v = summary_json(&summary(Case::FreeVibration, &[(0.0, 2.0), (2.5, 1.0)]));
         let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
         assert_eq!(keys, ["base_energy_0s_J", "base_energy_2.5s_J", "base_energy_integral_Js"]);
+    }
+
+    #[test]
+    fn joint_limits_are_listed_per_joint_with_null_for_no_limit() {
+        use fbrms::params::spatial::JointLimits;
+        let mut s = summary(Case::Tracking, &[(40.0, 1.0), (100.0, 0.5)]);
+        assert!(joint_limits_table(&s).is_none());
+        let limited = JointLimits { lower: Some(-1.0), upper: Some(1.0), effort: Some(80.0), velocity: Some(2.0) };
+        s.joint_limits = Some(vec![
+            JointLimitFigures { limits: limited, peak_torque: 100.0, peak_velocity: 1.0, first_crossing: Some(2.5), worst_excess: 0.25 },
+            JointLimitFigures { limits: JointLimits::default(), peak_torque: 50.0, peak_velocity: 3.0, first_crossing: None, worst_excess: 0.0 },
+        ]);
+        let v = summary_json(&s);
+        let joints = v[JOINT_LIMITS_KEY].as_array().unwrap();
+        assert_eq!(joints[0]["joint"], 1);
+        assert_eq!(joints[0]["effort_ratio"].as_f64(), Some(1.25));
+        assert_eq!(joints[0]["effort_crossed"], true);
+        assert_eq!(joints[0]["first_crossing_s"].as_f64(), Some(2.5));
+        assert_eq!(joints[0]["velocity_crossed"], false);
+        assert!(joints[1]["effort_limit_Nm"].is_null() && joints[1]["effort_ratio"].is_null() && joints[1]["first_crossing_s"].is_null());
+        assert_eq!(joints[1]["position_crossed"], false);
+        let table = joint_limits_table(&s).unwrap();
+        assert!(table.contains("1.250 over") && table.contains("from 2.500 s, worst 0.2500 rad"), "{table}");
+        // The other keys are those of a run without limits.
+        let mut plain = summary_json(&summary(Case::Tracking, &[(40.0, 1.0), (100.0, 0.5)]));
+        plain.as_object_mut().unwrap().insert(JOINT_LIMITS_KEY.into(), v[JOINT_LIMITS_KEY].clone());
+        assert_eq!(plain, v);
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+use fbrms::sim::joint_limits::JointLimitFigures;
 use fbrms::sim::recorder::Recorder;
 use fbrms::sim::scenario::{self, Case};
 use fbrms::params::AnyRunParams;
@@ -62,6 +63,9 @@ pub struct Summary {
     pub base_energy_integral: f64,
     /// Peak `|tau_i|` per joint, N m.
     pub peak_torque: Vec<f64>,
+    /// Per joint, the run against the arm's stated limits; `None` for an arm without limits
+    /// (the planar arms, spatial files that state none).
+    pub joint_limits: Option<Vec<JointLimitFigures>>,
 }
 
 impl Summary {
@@ -77,6 +81,7 @@ impl Summary {
             base_energy_at: spec.energy_checkpoints(params.trajectory().period).into_iter().map(|t| (t, 0.0)).collect(),
             base_energy_integral: 0.0,
             peak_torque: vec![0.0; params.arm_joints()],
+            joint_limits: None,
         }
     }
 }
@@ -144,7 +149,7 @@ where
 fn simulate_and_record<M: Multibody<NB, NT, NM>, S: SystemDescription, T: Trajectory<NT>, const NB: usize, const NT: usize, const NM: usize>(mut sim: Simulation<M, T, NB, NT, NM>, params: &RunParams<S>, spec: RunSpec, csv_path: Option<&Path>, mut progress: impl FnMut(f64)) -> Result<RunOutput, CliError> {
     let Some(csv_path) = csv_path else {
         sim.run_until(spec.duration, |s| progress(s.time() / spec.duration))?;
-        return Ok(RunOutput { summary: summarize(&sim.metrics(), params, spec)?, trace: Trace::default() });
+        return Ok(RunOutput { summary: summarize(&sim.metrics(), sim.joint_limits(), params, spec)?, trace: Trace::default() });
     };
     let mut recorder = Recorder::new(sim.model(), 0.0, spec.duration, spec.output_interval)?;
     recorder.observe(&sim);
@@ -157,11 +162,11 @@ fn simulate_and_record<M: Multibody<NB, NT, NM>, S: SystemDescription, T: Trajec
     }
     let file = File::create(csv_path).context(|| format!("cannot create {}", csv_path.display()))?;
     recorder.write_csv(BufWriter::new(file)).context(|| format!("cannot write {}", csv_path.display()))?;
-    let summary = summarize(&sim.metrics(), params, spec)?;
+    let summary = summarize(&sim.metrics(), sim.joint_limits(), params, spec)?;
     Ok(RunOutput { summary, trace: trace::<M, NB, NT, NM>(sim.model(), &recorder) })
 }
 
-fn summarize<S: SystemDescription, const NM: usize>(m: &RunMetrics<NM>, params: &RunParams<S>, spec: RunSpec) -> Result<Summary, CliError> {
+fn summarize<S: SystemDescription, const NM: usize>(m: &RunMetrics<NM>, joint_limits: Option<[JointLimitFigures; NM]>, params: &RunParams<S>, spec: RunSpec) -> Result<Summary, CliError> {
     let mut base_energy_at = Vec::new();
     for t in spec.energy_checkpoints(params.trajectory.period) {
         let at_end = (t - m.end_time).abs() < 1e-9;
@@ -180,12 +185,14 @@ fn summarize<S: SystemDescription, const NM: usize>(m: &RunMetrics<NM>, params: 
         base_energy_at,
         base_energy_integral: m.base_energy_integral,
         peak_torque: m.peak_torque.iter().copied().collect(),
+        joint_limits: joint_limits.map(|figures| figures.to_vec()),
     };
     // A run that ends cleanly but reports non-finite figures must not pass for a result.
     let finite = [summary.rms_error, summary.max_error, summary.peak_base_translation, summary.peak_base_rotation, summary.base_energy_integral]
         .iter()
         .chain(summary.base_energy_at.iter().map(|(_, e)| e))
         .chain(summary.peak_torque.iter())
+        .chain(summary.joint_limits.iter().flatten().flat_map(|j| [&j.peak_velocity, &j.worst_excess]))
         .all(|v| v.is_finite());
     if !finite {
         return Err(CliError("metrics are not finite".into()));

@@ -77,6 +77,9 @@ impl TypedJob for Simulate<'_> {
                 print!("{}", report::free_vibration_table(&summaries));
             }
         }
+        if let Some(block) = report::joint_limits_table(&output.summary) {
+            print!("{block}");
+        }
         let metrics_path = out.join("metrics.json");
         let json = serde_json::to_string_pretty(&serde_json::Value::Object(report::laws_json(&summaries))).expect("JSON values always serialize");
         std::fs::write(&metrics_path, json + "\n").context(|| format!("cannot write {}", metrics_path.display()))?;

@@ -330,6 +330,12 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// The parameters this model was built from.
     fn params(&self) -> Self::Params;
 
+    /// The arm joints' stated limits (a missing one: none of that kind), when the arm states
+    /// any; the run reports against them and never enforces them. The planar arm has none.
+    fn joint_limits(&self) -> Option<[crate::params::spatial::JointLimits; NM]> {
+        None
+    }
+
     /// The base coordinates as the front ends name them.
     fn base_axes() -> [BaseAxis; NB];
 

@@ -230,6 +230,9 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
     /// The free-vibration case's start by default: 10 mm along every translation of the
     /// base, 1 mrad about every rotation.
     fn free_vibration_deflection() -> Vec<f64>;
+    /// Fills the optional parts that a file's shape is checked against but that this system
+    /// leaves out of its JSON (a spatial joint's `limits`), so that their keys are known.
+    fn fill_shape_template(&mut self) {}
 }
 
 /// Everything one closed-loop run needs; `fbrms simulate --params FILE` reads this.
@@ -391,6 +394,10 @@ impl<S: SystemDescription> RunParams<S> {
         // The shape with every optional part present, so that those are checked too.
         let mut template = defaults.clone();
         template.controller_system.get_or_insert_with(|| defaults.system.clone());
+        template.system.fill_shape_template();
+        if let Some(system) = template.controller_system.as_mut() {
+            system.fill_shape_template();
+        }
         if S::MODEL == ModelKind::Planar {
             template.station.get_or_insert_with(StationParams::default);
         }

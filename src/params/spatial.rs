@@ -79,6 +79,64 @@ pub struct JointParams {
     /// The body after the joint, in the joint's frame after its rotation; `null` for none.
     #[serde(default)]
     pub body: Option<SpatialBodyParams>,
+    /// The joint's ratings, reported against after a run and never enforced; `None` (left
+    /// out of the file) for none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<JointLimits>,
+}
+
+/// A joint's limits as URDF's `<limit lower upper effort velocity>` states them; a missing
+/// value is no limit of that kind (a continuous joint has no position limits).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimits {
+    /// Lowest angle, rad.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower: Option<f64>,
+    /// Highest angle, rad.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upper: Option<f64>,
+    /// Largest `|tau|`, N m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort: Option<f64>,
+    /// Largest `|qd|`, rad/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<f64>,
+}
+
+impl JointLimits {
+    /// Whether any limit is stated.
+    pub fn any(&self) -> bool {
+        self.lower.is_some() || self.upper.is_some() || self.effort.is_some() || self.velocity.is_some()
+    }
+
+    /// Checks each stated value: finite, angles within [`limits::ANGLE`], `lower <= upper`,
+    /// effort and velocity positive. `name` is the limits' path (`joints[2].limits`).
+    pub fn validate(&self, name: &str) -> Result<()> {
+        for (key, value) in [("lower", self.lower), ("upper", self.upper), ("effort", self.effort), ("velocity", self.velocity)] {
+            if let Some(v) = value {
+                check_finite_all(&format!("{name}.{key}"), &[v])?;
+            }
+        }
+        for (key, value) in [("lower", self.lower), ("upper", self.upper)] {
+            if let Some(v) = value {
+                limits::ANGLE.check(format_args!("{name}.{key}"), v)?;
+            }
+        }
+        if let (Some(lower), Some(upper)) = (self.lower, self.upper) {
+            if lower > upper {
+                return Err(Error::InvalidParameter { name: format!("{name}.lower"), reason: format!("must not be above upper: lower {} > upper {} rad", g(lower), g(upper)) });
+            }
+        }
+        for (key, value, unit) in [("effort", self.effort, "N m"), ("velocity", self.velocity, "rad/s")] {
+            if let Some(v) = value {
+                if v <= 0.0 {
+                    return Err(Error::InvalidParameter { name: format!("{name}.{key}"), reason: format!("must be positive, got {} {unit} (leave it out for no limit)", g(v)) });
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The spatial system: a rigid base on six springs (PX PY PZ RX RY RZ from the world
@@ -132,7 +190,7 @@ fn base_body() -> SpatialBodyParams {
 }
 
 fn joint(d: f64, axis: [f64; 3], body: Option<SpatialBodyParams>) -> JointParams {
-    JointParams { xyz: [d, 0.0, 0.0], rpy: [0.0; 3], axis, body }
+    JointParams { xyz: [d, 0.0, 0.0], rpy: [0.0; 3], axis, body, limits: None }
 }
 
 const Y: [f64; 3] = [0.0, 1.0, 0.0];
@@ -290,6 +348,9 @@ impl SpatialSystemParams {
             if let Some(body) = &j.body {
                 body.validate(&name("body"))?;
             }
+            if let Some(l) = &j.limits {
+                l.validate(&name("limits"))?;
+            }
         }
         check_finite_all("tip_offset", &self.tip_offset)?;
         check_magnitudes("tip_offset", &self.tip_offset, limits::LENGTH)?;
@@ -302,6 +363,13 @@ impl SpatialSystemParams {
             check_psd_matrix("base_damping_matrix", m)?;
         }
         Ok(())
+    }
+
+    /// Each joint's limits (none stated: all `None`), when any joint states one; `None`
+    /// for an arm without limits.
+    pub fn joint_limits(&self) -> Option<Vec<JointLimits>> {
+        let any = self.joints.iter().any(|j| j.limits.is_some_and(|l| l.any()));
+        any.then(|| self.joints.iter().map(|j| j.limits.unwrap_or_default()).collect())
     }
 
     /// Number of arm joints `N_m`.
@@ -328,6 +396,7 @@ impl SpatialSystemParams {
     /// missing ones spatial7's) and validates it.
     pub fn from_json(text: &str) -> Result<Self> {
         let mut template = SpatialSystemParams::default();
+        template.fill_shape_template();
         template.base_stiffness_matrix = Some([[0.0; 6]; 6]);
         template.base_damping_matrix = Some([[0.0; 6]; 6]);
         let params: SpatialSystemParams = super::parse_json_over(text, &template, &SpatialSystemParams::default())?;
@@ -369,6 +438,12 @@ impl SystemDescription for SpatialSystemParams {
 
     fn scenario() -> RunParams<SpatialSystemParams> {
         spatial7_run()
+    }
+
+    fn fill_shape_template(&mut self) {
+        if let Some(first) = self.joints.first_mut() {
+            first.limits = Some(JointLimits { lower: Some(0.0), upper: Some(0.0), effort: Some(0.0), velocity: Some(0.0) });
+        }
     }
 }
 

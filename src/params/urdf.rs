@@ -25,7 +25,7 @@ use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::Reader;
 
-use super::spatial::{JointParams, SpatialBodyParams};
+use super::spatial::{JointLimits, JointParams, SpatialBodyParams};
 use crate::error::{g, Error, Result};
 
 /// The largest URDF accepted, bytes: the largest public arm descriptions are a few hundred
@@ -139,6 +139,14 @@ pub struct UrdfLimits {
     pub effort: f64,
     /// rad/s.
     pub velocity: f64,
+}
+
+impl UrdfLimits {
+    /// The limits as a spatial joint states them: an infinite one is none.
+    pub fn joint_limits(&self) -> JointLimits {
+        let finite = |v: f64| v.is_finite().then_some(v);
+        JointLimits { lower: finite(self.lower), upper: finite(self.upper), effort: finite(self.effort), velocity: finite(self.velocity) }
+    }
 }
 
 impl Default for UrdfLimits {
@@ -645,9 +653,13 @@ pub fn arm_from_urdf(robot: &UrdfRobot, selection: &ArmSelection) -> Result<Urdf
                     return Err(urdf_error(element, "its axis is zero"));
                 }
                 let p = origin.pose();
-                joints.push(JointParams { xyz: p.xyz, rpy: p.rpy, axis: joint.axis, body: None });
+                let stated = if joint.kind == UrdfJointType::Continuous { UrdfLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, ..joint.limits } } else { joint.limits };
+                let joint_limits = stated.joint_limits();
+                // Named as the reader's errors are: `urdf <joint name="q"> <limit>.lower`.
+                joint_limits.validate(&format!("urdf {element} <limit>"))?;
+                joints.push(JointParams { xyz: p.xyz, rpy: p.rpy, axis: joint.axis, body: None, limits: joint_limits.any().then_some(joint_limits) });
                 joint_names.push(joint.name.clone());
-                limits.push(if joint.kind == UrdfJointType::Continuous { UrdfLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, ..joint.limits } } else { joint.limits });
+                limits.push(stated);
                 bodies.push(here);
                 offset = Transform::IDENTITY;
             }
@@ -686,8 +698,9 @@ pub fn arm_from_urdf(robot: &UrdfRobot, selection: &ArmSelection) -> Result<Urdf
 
 /// A spatial arm written as URDF: a root link `base_mount` (massless) placed on the base at
 /// `mount_on_base`, then one revolute joint `joint<i>` and link `link<i>` per joint, and a
-/// `tip` link fixed at `tip_offset` to the last. Numbers are written in Rust's shortest
-/// round-trip form, so reading the file back gives the same bits.
+/// `tip` link fixed at `tip_offset` to the last; a joint's `limits` become its `<limit>`
+/// (revolute with a position limit, else continuous). Numbers are written in Rust's
+/// shortest round-trip form, so reading the file back gives the same bits.
 pub fn arm_to_urdf(name: &str, joints: &[JointParams], tip_offset: [f64; 3], mount_on_base: &Pose) -> String {
     let v = |a: &[f64; 3]| format!("{} {} {}", a[0], a[1], a[2]);
     let mut out = format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"base_mount\"/>\n");
@@ -703,7 +716,17 @@ pub fn arm_to_urdf(name: &str, joints: &[JointParams], tip_offset: [f64; 3], mou
         } else {
             Pose { xyz: joint.xyz, rpy: joint.rpy }
         };
-        out += &format!("  <joint name=\"joint{i}\" type=\"continuous\">\n    <origin xyz=\"{}\" rpy=\"{}\"/>\n    <parent link=\"{parent}\"/>\n    <child link=\"link{i}\"/>\n    <axis xyz=\"{}\"/>\n  </joint>\n", v(&origin.xyz), v(&origin.rpy), v(&joint.axis));
+        let limits = joint.limits.unwrap_or_default();
+        // A joint with a position limit is revolute; without one continuous (no position
+        // limit, whatever the file's <limit> says).
+        let kind = if limits.lower.is_some() || limits.upper.is_some() { "revolute" } else { "continuous" };
+        let limit_element = if limits.any() {
+            let attributes: String = [("lower", limits.lower), ("upper", limits.upper), ("effort", limits.effort), ("velocity", limits.velocity)].iter().filter_map(|(key, value)| value.map(|v| format!(" {key}=\"{v}\""))).collect();
+            format!("    <limit{attributes}/>\n")
+        } else {
+            String::new()
+        };
+        out += &format!("  <joint name=\"joint{i}\" type=\"{kind}\">\n    <origin xyz=\"{}\" rpy=\"{}\"/>\n    <parent link=\"{parent}\"/>\n    <child link=\"link{i}\"/>\n    <axis xyz=\"{}\"/>\n{limit_element}  </joint>\n", v(&origin.xyz), v(&origin.rpy), v(&joint.axis));
         out += &format!("  <link name=\"link{i}\">\n");
         if let Some(b) = &joint.body {
             let [xx, xy, xz, yy, yz, zz] = b.inertia;

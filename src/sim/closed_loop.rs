@@ -14,6 +14,7 @@ use crate::control::{ControlOutput, Controller, ControllerConfig, Law};
 use crate::error::{check_all_finite, g, Error, Result};
 use crate::multibody::{Coordinates, DataOf, MountFrame, Multibody, State};
 use crate::params::GainParams;
+use crate::sim::joint_limits::{JointLimitFigures, JointLimitMonitor};
 use crate::sim::metrics::{MetricsAccumulator, RunMetrics, Sample};
 use crate::sim::plant::Plant;
 pub use crate::sim::reach::check_reach;
@@ -80,6 +81,8 @@ pub struct Simulation<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usi
     /// Inputs changed since the current state was evaluated.
     stale: bool,
     metrics: MetricsAccumulator<NM>,
+    /// The plant's arm against its stated limits, when it states any.
+    joint_limits: Option<JointLimitMonitor<NM>>,
 }
 
 /// The planar system's closed loop (arm of `NM` links) following `T`.
@@ -122,6 +125,7 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
             return Err(Error::InvalidParameter { name: "dt".into(), reason: format!("must be positive and finite, got {}", g(config.dt)) });
         }
         let controller = Controller::new(controller_model.as_ref().unwrap_or(&plant_model), law, gains, config.controller)?;
+        let joint_limits = plant_model.joint_limits().map(JointLimitMonitor::new);
         let mut plant = Plant::new(plant_model, initial, start_time, config.limits)?;
         plant.set_mount(mount)?;
         let mut sim = Simulation {
@@ -136,9 +140,11 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
             reference: TaskPoint::at_rest(SVector::zeros()),
             stale: true,
             metrics: MetricsAccumulator::new(energy_checkpoints, config.dt),
+            joint_limits,
         };
         sim.evaluate_and_commit(initial, start_time)?;
         sim.metrics.record(sim.sample());
+        sim.observe_joint_limits();
         Ok(sim)
     }
 
@@ -187,6 +193,14 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         }
     }
 
+    /// The new state's angles and rates against the arm's limits (the torque is the metrics').
+    fn observe_joint_limits(&mut self) {
+        if let Some(monitor) = self.joint_limits.as_mut() {
+            let state = self.plant.state();
+            monitor.observe(self.plant.time(), &state.q.arm, &state.qd.arm);
+        }
+    }
+
     /// Re-evaluates the current state after an input changed (reference, base force or mount).
     pub fn refresh(&mut self) -> Result<()> {
         if self.stale {
@@ -208,6 +222,7 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         self.evaluate_and_commit(next, t_next)?;
         self.steps += 1;
         self.metrics.record(self.sample());
+        self.observe_joint_limits();
         Ok(())
     }
 
@@ -348,6 +363,13 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         self.metrics.metrics()
     }
 
+    /// Per joint, what the run reached against the arm's stated limits (peak torque, angles,
+    /// peak rate) over every state so far, the current one included; `None` for an arm that
+    /// states no limits.
+    pub fn joint_limits(&self) -> Option<[JointLimitFigures; NM]> {
+        self.joint_limits.as_ref().map(|monitor| monitor.figures(&self.metrics.metrics().peak_torque))
+    }
+
     /// Running `integral E_b dt` up to the current time, J s.
     pub fn base_energy_integral(&self) -> f64 {
         self.metrics.metrics().base_energy_integral
@@ -386,6 +408,10 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         out.put_bool(self.stale);
         self.controller.export_plain(out);
         self.metrics.export_plain(out);
+        // Only an arm with limits has these numbers: the planar arm's saved states keep their layout.
+        if let Some(monitor) = &self.joint_limits {
+            monitor.export_plain(out);
+        }
     }
 
     pub fn import_plain(&mut self, input: &mut crate::state_io::PlainSource) -> Result<()> {
@@ -398,6 +424,10 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         }
         self.stale = input.take_bool()?;
         self.controller.import_plain(input)?;
-        self.metrics.import_plain(input)
+        self.metrics.import_plain(input)?;
+        if let Some(monitor) = self.joint_limits.as_mut() {
+            monitor.import_plain(input)?;
+        }
+        Ok(())
     }
 }

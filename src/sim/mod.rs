@@ -1,8 +1,9 @@
 //! Simulation: the plant on its own, the closed loop, the references it tracks, the
-//! workspace check, the metrics and recordings, the station module, and the one builder of
-//! runs from parameters ([`scenario`]).
+//! workspace check, the metrics, the joint-limit report and recordings, the station module,
+//! and the one builder of runs from parameters ([`scenario`]).
 
 pub mod closed_loop;
+pub mod joint_limits;
 pub mod metrics;
 pub mod plant;
 pub mod reach;

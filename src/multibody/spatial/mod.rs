@@ -26,7 +26,7 @@ use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
 
 pub use algebra::{SpatialInertia, SpatialVector};
 use crate::params::spatial as params;
-pub use crate::params::spatial::{planar6, planar6_initial_arm_angles, spatial7, spatial7_initial_arm_angles, JointParams, SpatialBodyParams, SpatialSystemParams, PLANAR6_INITIAL_ARM_DEG, SPATIAL7_INITIAL_ARM_DEG};
+pub use crate::params::spatial::{planar6, planar6_initial_arm_angles, spatial7, spatial7_initial_arm_angles, JointLimits, JointParams, SpatialBodyParams, SpatialSystemParams, PLANAR6_INITIAL_ARM_DEG, SPATIAL7_INITIAL_ARM_DEG};
 
 use super::{BaseAxis, MassMatrixSolver, Multibody, TermsTangent, Workspace};
 use crate::error::{Error, Result};
@@ -230,6 +230,9 @@ pub struct Model<const NT: usize, const NM: usize> {
     pub damping: Matrix6<f64>,
     /// The diagonals of `K_b` and `D_b` when both are diagonal (the springs' fast path).
     diagonal_springs: Option<(Vector6<f64>, Vector6<f64>)>,
+    /// Each joint's stated limits, as the parameters give them (reported on, never enforced;
+    /// no term of the dynamics reads them).
+    pub limits: [Option<params::JointLimits>; NM],
 }
 
 impl<const NT: usize, const NM: usize> Model<NT, NM> {
@@ -256,6 +259,7 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
             stiffness: params.stiffness_matrix(),
             damping: params.damping_matrix(),
             diagonal_springs: (params.base_stiffness_matrix.is_none() && params.base_damping_matrix.is_none()).then(|| (params.base_stiffness.into(), params.base_damping.into())),
+            limits: std::array::from_fn(|i| params.joints[i].limits),
         };
         model.check_usable()?;
         Ok(model)
@@ -302,7 +306,7 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
         let (base_damping, base_damping_matrix) = matrix(&self.damping);
         SpatialSystemParams {
             base: self.base.params(),
-            joints: self.joints.iter().map(|j| JointParams { xyz: j.xyz.into(), rpy: j.rpy.into(), axis: j.axis.into(), body: j.body.as_ref().map(Body::params) }).collect(),
+            joints: self.joints.iter().zip(&self.limits).map(|(j, limits)| JointParams { xyz: j.xyz.into(), rpy: j.rpy.into(), axis: j.axis.into(), body: j.body.as_ref().map(Body::params), limits: *limits }).collect(),
             tip_offset: self.tip_offset.into(),
             task: self.task_rows.iter().map(|r| ['x', 'y', 'z'][*r]).collect(),
             base_stiffness,
@@ -704,6 +708,10 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
 
     fn params(&self) -> SpatialSystemParams {
         Model::params(self)
+    }
+
+    fn joint_limits(&self) -> Option<[params::JointLimits; NM]> {
+        self.limits.iter().any(|l| l.is_some_and(|l| l.any())).then(|| self.limits.map(|l| l.unwrap_or_default()))
     }
 
     fn base_axes() -> [BaseAxis; N_B] {
