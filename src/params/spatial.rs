@@ -365,13 +365,6 @@ impl SpatialSystemParams {
         Ok(())
     }
 
-    /// Each joint's limits (none stated: all `None`), when any joint states one; `None`
-    /// for an arm without limits.
-    pub fn joint_limits(&self) -> Option<Vec<JointLimits>> {
-        let any = self.joints.iter().any(|j| j.limits.is_some_and(|l| l.any()));
-        any.then(|| self.joints.iter().map(|j| j.limits.unwrap_or_default()).collect())
-    }
-
     /// Number of arm joints `N_m`.
     pub fn arm_joints(&self) -> usize {
         self.joints.len()
