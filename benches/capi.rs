@@ -119,7 +119,7 @@ fn abi_overhead(c: &mut Criterion) {
             black_box(&out);
         })
     });
-    let mut gains = std::mem::MaybeUninit::uninit();
+    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(gains.as_mut_ptr()) }, FbrmsStatus::Ok);
     let gains = unsafe { gains.assume_init() };
     let mut ctrl = std::ptr::null_mut();
@@ -168,7 +168,7 @@ fn interleaved_overhead() {
     let mut data = Data::<3>::new();
     let mut handle = std::ptr::null_mut();
     assert_eq!(unsafe { fbrms_model_new_default(&mut handle) }, FbrmsStatus::Ok);
-    let mut gains = std::mem::MaybeUninit::uninit();
+    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(gains.as_mut_ptr()) }, FbrmsStatus::Ok);
     let gains = unsafe { gains.assume_init() };
     let mut ctrl = std::ptr::null_mut();

@@ -63,7 +63,7 @@ fn fmu_init(c: &mut Criterion) {
     unsafe { fmi2FreeInstance(fmu) };
 
     let mut model: *mut FbrmsModel = null_mut();
-    let mut gains = std::mem::MaybeUninit::<FbrmsGains>::uninit();
+    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
     unsafe {
         assert_eq!(fbrms_model_new_default(&mut model), FbrmsStatus::Ok);
         assert_eq!(fbrms_gains_default(gains.as_mut_ptr()), FbrmsStatus::Ok);

@@ -27,8 +27,20 @@
  * 1e-12..1e12; the mass matrix at q = 0 must be positive definite and not numerically
  * singular.
  *
+ * ABI: the library's SONAME is libfbrms.so.N with N = FBRMS_ABI_VERSION (fbrms_abi_version()
+ * in the library loaded), raised with every change a program built against the previous
+ * header could not survive (a struct changed, a function removed or its parameters
+ * changed); adding functions, status codes or law codes keeps N (treat an unknown status as
+ * a failure). A program records libfbrms.so.N and the loader will not give it a library of
+ * another ABI. The structs the caller allocates (FbrmsGains, FbrmsDiagnostics, FbrmsMetrics)
+ * start with struct_size, which the caller sets to sizeof (FBRMS_SIZED) and every function
+ * checks before it reads or writes anything else of the struct: any other size (a program
+ * built against another header that reached this library anyway) is
+ * FBRMS_STATUS_ABI_MISMATCH with nothing read or written. Handles are opaque.
+ *
  * Install: `cargo build --release && target/release/fbrms install --prefix DIR` puts
- * lib/libfbrms.so, lib/libfbrms.a, include/fbrms.h and lib/pkgconfig/fbrms.pc under DIR;
+ * lib/libfbrms.so.N (and the link lib/libfbrms.so -> libfbrms.so.N), lib/libfbrms.a,
+ * include/fbrms.h and lib/pkgconfig/fbrms.pc under DIR;
  * then PKG_CONFIG_PATH=DIR/lib/pkgconfig cc app.c $(pkg-config --cflags --libs fbrms).
  */
 
@@ -42,6 +54,17 @@
 
 /** Version of the library this header belongs to, as text (see fbrms_version()). */
 #define FBRMS_VERSION_STRING "0.1.0"
+
+/**
+ * A caller-sized struct (FbrmsGains, FbrmsDiagnostics, FbrmsMetrics), zeroed, with its
+ * struct_size set to this header's sizeof: `FbrmsGains gains = FBRMS_SIZED(FbrmsGains);`.
+ * C99 and C++11.
+ */
+#ifdef __cplusplus
+#define FBRMS_SIZED(T) ([] { T fbrms_sized_{}; fbrms_sized_.struct_size = sizeof(T); return fbrms_sized_; }())
+#else
+#define FBRMS_SIZED(T) ((T){ .struct_size = sizeof(T) })
+#endif
 
 /**
  * Largest number of arm links a planar model may have; sizes the per-joint arrays of the
@@ -69,6 +92,16 @@
  * Patch version of the library this header belongs to.
  */
 #define FBRMS_VERSION_PATCH 0
+
+/**
+ * Version of the C ABI this header describes; the library's SONAME is
+ * `libfbrms.so.FBRMS_ABI_VERSION`. Raised with every change that a program built against
+ * the previous header could not survive (a struct changed, a function removed or its
+ * parameters changed), and only then: see the ABI policy in the header's introduction.
+ * `build.rs` reads it from here for the SONAME, and `tests/abi/check.sh` holds the
+ * exported ABI to the baseline of this version.
+ */
+#define FBRMS_ABI_VERSION 1
 
 /**
  * Law code: no null-space action (`xi = 0`), the baseline.
@@ -195,6 +228,12 @@ typedef enum {
    * (e.g. more than 1e9 steps in one call); nothing was done.
    */
   FBRMS_STATUS_LIMIT_EXCEEDED = 19,
+  /**
+   * A struct's `struct_size` is not the size this library gives that struct: the program
+   * was built against another version's `fbrms.h` (or did not set `struct_size`; see
+   * `FBRMS_SIZED`). Nothing was read or written: rebuild against this library's header.
+   */
+  FBRMS_STATUS_ABI_MISMATCH = 20,
 } FbrmsStatus;
 
 /**
@@ -225,9 +264,16 @@ typedef struct FbrmsModel FbrmsModel;
 typedef struct FbrmsSim FbrmsSim;
 
 /**
- * Controller gains, a plain struct. Fill it with `fbrms_gains_default` and change fields.
+ * Controller gains, a plain struct the caller sizes: set `struct_size` to
+ * `sizeof(FbrmsGains)` (`FbrmsGains gains = FBRMS_SIZED(FbrmsGains);`), fill it with
+ * `fbrms_gains_default` and change fields.
  */
 typedef struct {
+  /**
+   * `sizeof(FbrmsGains)` in the caller's header, checked by every function taking the
+   * struct (`FBRMS_STATUS_ABI_MISMATCH` otherwise, nothing read or written).
+   */
+  size_t struct_size;
   /**
    * Task position gain, `K_p = kp I`, 1/s^2 (> 0).
    */
@@ -277,9 +323,14 @@ typedef struct {
 } FbrmsGains;
 
 /**
- * What one control evaluation computed. Arrays hold `n_m` used entries.
+ * What one control evaluation computed. Arrays hold `n_m` used entries. Sized by the
+ * caller: `FbrmsDiagnostics d = FBRMS_SIZED(FbrmsDiagnostics);` before asking for it.
  */
 typedef struct {
+  /**
+   * `sizeof(FbrmsDiagnostics)` in the caller's header, checked before anything is written.
+   */
+  size_t struct_size;
   /**
    * Number of arm joints `n_m`: entries used in the per-joint arrays.
    */
@@ -335,9 +386,14 @@ typedef struct {
 } FbrmsDiagnostics;
 
 /**
- * The scenario's figures of merit over every state reached so far (t = 0 included), SI units.
+ * The scenario's figures of merit over every state reached so far (t = 0 included), SI
+ * units. Sized by the caller: `FbrmsMetrics m = FBRMS_SIZED(FbrmsMetrics);` before asking.
  */
 typedef struct {
+  /**
+   * `sizeof(FbrmsMetrics)` in the caller's header, checked before anything is written.
+   */
+  size_t struct_size;
   /**
    * Number of states sampled (steps + 1).
    */
@@ -409,6 +465,14 @@ extern "C" {
 const char *fbrms_version(void);
 
 /**
+ * `FBRMS_ABI_VERSION` of the library actually loaded: a program may check at start-up that
+ * it equals the `FBRMS_ABI_VERSION` of the header it was built with (the loader already
+ * refuses a library of another ABI through the SONAME, unless the program loads it by
+ * another path). Thread-safe.
+ */
+uint32_t fbrms_abi_version(void);
+
+/**
  * The reason of the last failed call on the calling thread, NUL-terminated UTF-8; `""`
  * before any failure. Successful calls leave it unchanged. Owned by the library: valid
  * until the next failing call on this thread; copy it to keep it. Thread-safe (one message
@@ -427,11 +491,13 @@ const char *fbrms_status_name(int32_t status);
  * Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
  * `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`), `G = diag(1500, 1000, 500)`,
  * `W = 1e-3`, and COUPLED's defaults (see `GainParams`). For another arm size set
- * `joint_damping_count` and the damping values.
+ * `joint_damping_count` and the damping values. `gains->struct_size` must be
+ * `sizeof(FbrmsGains)` (`FBRMS_SIZED`); any other value is `FBRMS_STATUS_ABI_MISMATCH` with
+ * nothing written (a program built against another version's header).
  * Thread-safe.
  *
  * # Safety
- * `gains` must be NULL or point to a writable `FbrmsGains`.
+ * `gains` must be NULL or point to a writable `FbrmsGains` (its `struct_size` readable).
  */
 FbrmsStatus fbrms_gains_default(FbrmsGains *gains);
 

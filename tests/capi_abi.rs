@@ -22,7 +22,7 @@ fn default_model() -> *mut FbrmsModel {
 }
 
 fn default_gains() -> FbrmsGains {
-    let mut g = std::mem::MaybeUninit::<FbrmsGains>::uninit();
+    let mut g = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(g.as_mut_ptr()) }, FbrmsStatus::Ok);
     unsafe { g.assume_init() }
 }
@@ -140,7 +140,7 @@ fn error_paths_return_their_status_and_message() {
     assert!(ctrl.is_null());
 
     assert_eq!(unsafe { fbrms_controller_new(m, FBRMS_LAW_MBDF, &gains, &mut ctrl) }, FbrmsStatus::Ok);
-    let mut d = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+    let mut d = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
     assert_eq!(unsafe { fbrms_controller_diagnostics(ctrl, d.as_mut_ptr()) }, FbrmsStatus::NotReady);
     unsafe { fbrms_controller_free(ctrl) };
 
@@ -177,7 +177,7 @@ fn controller_torque_is_the_core_controller() {
             assert_eq!(status, FbrmsStatus::Ok, "{law}: {}", last_message());
             let out = core.compute(&model, &mut data, &s, &reference, 0.0).unwrap();
             assert_eq!(tau.as_slice(), out.tau.as_slice(), "{law}");
-            let mut d = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+            let mut d = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
             assert_eq!(unsafe { fbrms_controller_diagnostics(ctrl, d.as_mut_ptr()) }, FbrmsStatus::Ok);
             let d = unsafe { d.assume_init() };
             assert_eq!(d.n_m, 3);
@@ -200,7 +200,7 @@ fn abi_run(law: Law, steps: u64) -> FbrmsMetrics {
     let mut t = 0.0;
     assert_eq!(unsafe { fbrms_sim_time(sim, &mut t) }, FbrmsStatus::Ok);
     assert_eq!(t, steps as f64 * 1e-3);
-    let mut metrics = std::mem::MaybeUninit::<FbrmsMetrics>::uninit();
+    let mut metrics = std::mem::MaybeUninit::new(FbrmsMetrics::sized());
     assert_eq!(unsafe { fbrms_sim_metrics(sim, metrics.as_mut_ptr()) }, FbrmsStatus::Ok);
     unsafe { fbrms_sim_free(sim) };
     unsafe { metrics.assume_init() }
@@ -261,7 +261,7 @@ fn other_arm_sizes_work_through_json() {
     assert_eq!(unsafe { fbrms_sim_step(sim, 200) }, FbrmsStatus::Ok, "{}", last_message());
     let (mut q, mut qd) = ([0.0; 7], [0.0; 7]);
     assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
-    let mut metrics = std::mem::MaybeUninit::<FbrmsMetrics>::uninit();
+    let mut metrics = std::mem::MaybeUninit::new(FbrmsMetrics::sized());
     assert_eq!(unsafe { fbrms_sim_metrics(sim, metrics.as_mut_ptr()) }, FbrmsStatus::Ok);
     let metrics = unsafe { metrics.assume_init() };
     assert_eq!(metrics.n_m, 4);
@@ -293,7 +293,7 @@ fn simulation_reports_its_reference_state_and_diagnostics() {
     assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
     assert_eq!(q, flat(&rust.state().q));
     assert_eq!(qd, flat(&rust.state().qd));
-    let mut d = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+    let mut d = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
     assert_eq!(unsafe { fbrms_sim_diagnostics(sim, d.as_mut_ptr()) }, FbrmsStatus::Ok);
     let d = unsafe { d.assume_init() };
     let control = rust.snapshot().control;
@@ -332,7 +332,7 @@ fn a_failed_step_keeps_the_last_good_state() {
     let (mut q, mut qd) = ([0.0; 7], [0.0; 7]);
     assert_eq!(unsafe { fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()) }, FbrmsStatus::Ok);
     assert!(q.iter().chain(&qd).all(|v| v.is_finite()));
-    let mut metrics = std::mem::MaybeUninit::<FbrmsMetrics>::uninit();
+    let mut metrics = std::mem::MaybeUninit::new(FbrmsMetrics::sized());
     assert_eq!(unsafe { fbrms_sim_metrics(sim, metrics.as_mut_ptr()) }, FbrmsStatus::Ok);
     let metrics = unsafe { metrics.assume_init() };
     assert_eq!(metrics.end_time, t);

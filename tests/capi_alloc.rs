@@ -14,7 +14,7 @@ use counting_allocator::allocations_in;
 fn per_call_paths_do_not_allocate() {
     let mut m = ptr::null_mut();
     assert_eq!(unsafe { fbrms_model_new_default(&mut m) }, FbrmsStatus::Ok);
-    let mut gains = std::mem::MaybeUninit::uninit();
+    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(gains.as_mut_ptr()) }, FbrmsStatus::Ok);
     let gains = unsafe { gains.assume_init() };
     let q = [0.01, -0.01, 0.001, -0.344, 0.785, -1.049];
@@ -39,7 +39,7 @@ fn per_call_paths_do_not_allocate() {
         assert_eq!(unsafe { fbrms_controller_new(m, law, &gains, &mut ctrl) }, FbrmsStatus::Ok);
         let (x_d, v, acc) = (x, [0.01, 0.0], [0.0, 0.02]);
         let mut out = [0.0; 3];
-        let mut diag = std::mem::MaybeUninit::uninit();
+        let mut diag = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
         // The first LQR or COUPLED call solves its Riccati equation from scratch; count the updates after it.
         assert_eq!(unsafe { fbrms_controller_torque(ctrl, q.as_ptr(), qd.as_ptr(), x_d.as_ptr(), v.as_ptr(), acc.as_ptr(), out.as_mut_ptr()) }, FbrmsStatus::Ok);
         let (n, ()) = allocations_in(|| unsafe {
@@ -56,7 +56,7 @@ fn per_call_paths_do_not_allocate() {
 
     let mut sim = ptr::null_mut();
     assert_eq!(unsafe { fbrms_sim_new(m, FBRMS_LAW_LQR, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
-    let mut metrics = std::mem::MaybeUninit::uninit();
+    let mut metrics = std::mem::MaybeUninit::new(FbrmsMetrics::sized());
     let mut t = 0.0;
     let (n, ()) = allocations_in(|| unsafe {
         assert_eq!(fbrms_sim_step(sim, 2000), FbrmsStatus::Ok);

@@ -4,7 +4,8 @@
 use std::fs;
 use std::path::PathBuf;
 
-use fbrms::capi::install::{install_from, pkg_config_file};
+use fbrms::capi::install::{install_from, pkg_config_file, soname};
+use fbrms::capi::FBRMS_ABI_VERSION;
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("fbrms-capi-install-{}-{name}", std::process::id()));
@@ -22,7 +23,12 @@ fn installs_libraries_header_and_pkg_config_file() {
     let prefix = scratch("prefix").join("nested/usr");
     install_from(&build, &prefix).unwrap();
 
-    assert_eq!(fs::read(prefix.join("lib/libfbrms.so")).unwrap(), b"shared object bytes");
+    // The library under its SONAME, and the unversioned name `-lfbrms` finds a relative link to it.
+    assert_eq!(soname(), format!("libfbrms.so.{FBRMS_ABI_VERSION}"));
+    let lib = prefix.join("lib");
+    assert!(fs::symlink_metadata(lib.join(soname())).unwrap().file_type().is_file());
+    assert_eq!(fs::read(lib.join(soname())).unwrap(), b"shared object bytes");
+    assert_eq!(fs::read_link(lib.join("libfbrms.so")).unwrap(), PathBuf::from(soname()));
     assert_eq!(fs::read(prefix.join("lib/libfbrms.a")).unwrap(), b"archive bytes");
     let header = fs::read_to_string(prefix.join("include/fbrms.h")).unwrap();
     let committed = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/include/fbrms.h")).unwrap();
@@ -36,10 +42,28 @@ fn installs_libraries_header_and_pkg_config_file() {
     assert!(pc.contains("Libs: -L${libdir} -Wl,-rpath,${libdir} -lfbrms\n"));
     assert!(pc.contains("Libs.private: ") && pc.contains("-lpthread"));
 
-    // Installing again over an existing prefix replaces the files.
+    // Installing again over an existing prefix replaces the files and the link, and leaves a
+    // library of another ABI to the programs built against it.
     fs::write(build.join("libfbrms.so"), b"newer").unwrap();
+    let other_abi = lib.join(format!("libfbrms.so.{}", FBRMS_ABI_VERSION + 1));
+    fs::write(&other_abi, b"another ABI").unwrap();
     install_from(&build, &prefix).unwrap();
-    assert_eq!(fs::read(prefix.join("lib/libfbrms.so")).unwrap(), b"newer");
+    assert_eq!(fs::read(lib.join(soname())).unwrap(), b"newer");
+    assert_eq!(fs::read(lib.join("libfbrms.so")).unwrap(), b"newer");
+    assert_eq!(fs::read(&other_abi).unwrap(), b"another ABI");
+}
+
+#[test]
+fn replaces_an_unversioned_library_of_an_older_install_by_the_link() {
+    let build = scratch("build-old");
+    fs::write(build.join("libfbrms.so"), b"versioned").unwrap();
+    fs::write(build.join("libfbrms.a"), b"archive").unwrap();
+    let prefix = scratch("prefix-old");
+    fs::create_dir_all(prefix.join("lib")).unwrap();
+    fs::write(prefix.join("lib/libfbrms.so"), b"unversioned, before the SONAME had a number").unwrap();
+    install_from(&build, &prefix).unwrap();
+    assert_eq!(fs::read_link(prefix.join("lib/libfbrms.so")).unwrap(), PathBuf::from(soname()));
+    assert_eq!(fs::read(prefix.join("lib/libfbrms.so")).unwrap(), b"versioned");
 }
 
 #[test]

@@ -295,7 +295,7 @@ fn springs_diagonal_or_whole() {
 #[test]
 fn controllers_and_simulations_refuse_spatial_models_cleanly() {
     let m = model(&json_of(&spatial7()));
-    let mut gains = std::mem::MaybeUninit::<FbrmsGains>::uninit();
+    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(gains.as_mut_ptr()) }, FbrmsStatus::Ok);
     let gains = unsafe { gains.assume_init() };
     let expected = "spatial controllers and simulations are not available through the C library yet";

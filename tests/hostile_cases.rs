@@ -151,7 +151,7 @@ fn c_abi_results_that_overflow_are_a_status_never_ok_with_nan() {
         println!("model with a base of 1e308 kg:");
         assert_clear(&last_message());
         // More steps in one call than the limit: refused before the first step.
-        let mut gains = std::mem::MaybeUninit::uninit();
+        let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
         assert_eq!(fbrms_gains_default(gains.as_mut_ptr()), FbrmsStatus::Ok);
         let mut sim = null_mut();
         assert_eq!(fbrms_sim_new(model, FBRMS_LAW_NONE, gains.as_ptr(), 1e-3, &mut sim), FbrmsStatus::Ok);

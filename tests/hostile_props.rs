@@ -375,7 +375,7 @@ fn run_abi_case(case: &AbiCase, ok_sims: &std::cell::Cell<u32>) -> Result<(), Te
         check_call("fbrms_model_base_energy", status, &e.values(1))?;
 
         // Gains from the generated numbers, the law code as given.
-        let mut gains = std::mem::MaybeUninit::uninit();
+        let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
         prop_assert_eq!(fbrms_gains_default(gains.as_mut_ptr()), FbrmsStatus::Ok);
         let mut gains: FbrmsGains = gains.assume_init();
         let g = &case.gains;
@@ -401,7 +401,7 @@ fn run_abi_case(case: &AbiCase, ok_sims: &std::cell::Cell<u32>) -> Result<(), Te
             let (mut v0, mut a0, mut torque) = (Buffer::new(&[0.0, 0.0], Pass::Valid), Buffer::new(&[0.0, 0.0], Pass::Valid), pass.output(n_m));
             let status = fbrms_controller_torque(controller, q.ptr(), qd.ptr(), x_d.ptr(), v0.ptr(), a0.ptr(), torque.ptr());
             check_call("fbrms_controller_torque", status, &torque.values(n_m))?;
-            let mut diagnostics = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+            let mut diagnostics = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
             let status = fbrms_controller_diagnostics(controller, diagnostics.as_mut_ptr());
             check_call("fbrms_controller_diagnostics", status, &[])?;
             fbrms_controller_free(controller);
@@ -433,14 +433,14 @@ fn run_abi_case(case: &AbiCase, ok_sims: &std::cell::Cell<u32>) -> Result<(), Te
             let (mut r0, mut r1, mut r2) = (Buffer::out(2, Pass::Valid), Buffer::out(2, Pass::Valid), Buffer::out(2, Pass::Valid));
             let status = fbrms_sim_reference(sim, r0.ptr(), r1.ptr(), r2.ptr());
             check_call("fbrms_sim_reference", status, &[r0.values(2), r1.values(2), r2.values(2)].concat())?;
-            let mut metrics = std::mem::MaybeUninit::<FbrmsMetrics>::uninit();
+            let mut metrics = std::mem::MaybeUninit::new(FbrmsMetrics::sized());
             let status = fbrms_sim_metrics(sim, metrics.as_mut_ptr());
             check_call("fbrms_sim_metrics", status, &[])?;
             if status == FbrmsStatus::Ok {
                 let m = metrics.assume_init();
                 check_call("fbrms_sim_metrics", status, &[m.rms_error, m.max_error, m.base_energy_integral, m.final_base_energy, m.end_time])?;
             }
-            let mut diagnostics = std::mem::MaybeUninit::<FbrmsDiagnostics>::uninit();
+            let mut diagnostics = std::mem::MaybeUninit::new(FbrmsDiagnostics::sized());
             let status = fbrms_sim_diagnostics(sim, diagnostics.as_mut_ptr());
             check_call("fbrms_sim_diagnostics", status, &[])?;
             // A simulation is not a model.

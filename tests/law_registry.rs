@@ -70,7 +70,7 @@ fn the_c_header_has_one_constant_per_law_and_the_bad_law_message_names_them() {
     }
     assert_eq!(header.matches("#define FBRMS_LAW_").count(), Law::ALL.len());
     let gains = unsafe {
-        let mut g = std::mem::MaybeUninit::uninit();
+        let mut g = std::mem::MaybeUninit::new(fbrms::capi::FbrmsGains::sized());
         fbrms::capi::fbrms_gains_default(g.as_mut_ptr());
         g.assume_init()
     };

@@ -36,7 +36,7 @@ unsafe impl<T> Send for Shared<T> {}
 unsafe impl<T> Sync for Shared<T> {}
 
 fn gains() -> FbrmsGains {
-    let mut g = std::mem::MaybeUninit::uninit();
+    let mut g = std::mem::MaybeUninit::new(FbrmsGains::sized());
     assert_eq!(unsafe { fbrms_gains_default(g.as_mut_ptr()) }, FbrmsStatus::Ok);
     unsafe { g.assume_init() }
 }

@@ -22,7 +22,7 @@ int main(int argc, char **argv) {
     const double seconds = argc > 1 ? atof(argv[1]) : 100.0;
     const char *names[] = {"NONE", "MBDF", "BEDP", "LQR", "COUPLED"};
     FbrmsModel *model = NULL;
-    FbrmsGains gains;
+    FbrmsGains gains = FBRMS_SIZED(FbrmsGains);
     int law, failures = 0;
 
     if (!(seconds > 0.0)) {
@@ -38,7 +38,7 @@ int main(int argc, char **argv) {
            "E_b(40) J", "E_b(end) J", "int E_b J s");
     for (law = FBRMS_LAW_NONE; law <= FBRMS_LAW_COUPLED; ++law) {
         FbrmsSim *sim = NULL;
-        FbrmsMetrics m;
+        FbrmsMetrics m = FBRMS_SIZED(FbrmsMetrics);
         if (report(fbrms_sim_new(model, law, &gains, dt, &sim), "fbrms_sim_new")) {
             failures++;
             continue;

@@ -36,7 +36,7 @@ int main(int argc, char** argv) try {
     size_t nb, nm, nt;
     ok(fbrms_model_dims(model.get(), &nb, &nm, &nt), "fbrms_model_dims");
     const Eigen::Index n = static_cast<Eigen::Index>(nb + nm);
-    FbrmsGains gains;
+    FbrmsGains gains = FBRMS_SIZED(FbrmsGains);
     ok(fbrms_gains_default(&gains), "fbrms_gains_default");
 
     std::printf("fbrms %s: scenario tracking over %.1f s through the C ABI\n", fbrms_version(), seconds);
@@ -46,7 +46,7 @@ int main(int argc, char** argv) try {
         ok(fbrms_sim_new(model.get(), law, &gains, dt, &raw_sim), "fbrms_sim_new");
         Sim sim(raw_sim, &fbrms_sim_free);
         ok(fbrms_sim_step(sim.get(), static_cast<uint64_t>(seconds / dt + 0.5)), "fbrms_sim_step");
-        FbrmsMetrics m;
+        FbrmsMetrics m = FBRMS_SIZED(FbrmsMetrics);
         ok(fbrms_sim_metrics(sim.get(), &m), "fbrms_sim_metrics");
 
         // The final state and the physics there, viewed in place as Eigen objects.

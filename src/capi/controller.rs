@@ -5,7 +5,7 @@ use nalgebra::Vector2;
 
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::model::{ArmModel, FbrmsModel};
-use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
+use super::status::{caller_sized, check_ptr, check_sized, emit, guard, read_sized, hand_out, handle, handle_mut, read_coordinates, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::ffi_guard::{self, Kind};
 use super::FBRMS_MAX_ARM_LINKS;
 use crate::control::{ControlOutput, ControllerConfig, Law, PlanarController};
@@ -40,10 +40,15 @@ pub(crate) fn law_from_code(code: i32) -> Result<Law, Fault> {
     Law::from_code(code).ok_or(Fault::BadLaw(code))
 }
 
-/// Controller gains, a plain struct. Fill it with `fbrms_gains_default` and change fields.
+/// Controller gains, a plain struct the caller sizes: set `struct_size` to
+/// `sizeof(FbrmsGains)` (`FbrmsGains gains = FBRMS_SIZED(FbrmsGains);`), fill it with
+/// `fbrms_gains_default` and change fields.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FbrmsGains {
+    /// `sizeof(FbrmsGains)` in the caller's header, checked by every function taking the
+    /// struct (`FBRMS_STATUS_ABI_MISMATCH` otherwise, nothing read or written).
+    pub struct_size: usize,
     /// Task position gain, `K_p = kp I`, 1/s^2 (> 0).
     pub kp: f64,
     /// Task velocity gain, `K_d = kd I`, 1/s (> 0).
@@ -80,6 +85,7 @@ impl FbrmsGains {
             *out = *g;
         }
         FbrmsGains {
+            struct_size: std::mem::size_of::<Self>(),
             kp: p.kp,
             kd: p.kd,
             joint_damping,
@@ -114,10 +120,13 @@ impl FbrmsGains {
     }
 }
 
-/// What one control evaluation computed. Arrays hold `n_m` used entries.
+/// What one control evaluation computed. Arrays hold `n_m` used entries. Sized by the
+/// caller: `FbrmsDiagnostics d = FBRMS_SIZED(FbrmsDiagnostics);` before asking for it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FbrmsDiagnostics {
+    /// `sizeof(FbrmsDiagnostics)` in the caller's header, checked before anything is written.
+    pub struct_size: usize,
     /// Number of arm joints `n_m`: entries used in the per-joint arrays.
     pub n_m: usize,
     /// Joint torques `tau`, N m.
@@ -155,6 +164,7 @@ impl FbrmsDiagnostics {
         };
         let pair = |v: &Vector2<f64>| [v.x, v.y];
         FbrmsDiagnostics {
+            struct_size: std::mem::size_of::<Self>(),
             n_m: NM,
             tau: per_joint(&o.tau),
             xi: per_joint(&o.xi),
@@ -182,18 +192,22 @@ impl FbrmsDiagnostics {
     }
 }
 
+caller_sized!(FbrmsGains, FbrmsDiagnostics);
+
 /// Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
 /// `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`), `G = diag(1500, 1000, 500)`,
 /// `W = 1e-3`, and COUPLED's defaults (see `GainParams`). For another arm size set
-/// `joint_damping_count` and the damping values.
+/// `joint_damping_count` and the damping values. `gains->struct_size` must be
+/// `sizeof(FbrmsGains)` (`FBRMS_SIZED`); any other value is `FBRMS_STATUS_ABI_MISMATCH` with
+/// nothing written (a program built against another version's header).
 /// Thread-safe.
 ///
 /// # Safety
-/// `gains` must be NULL or point to a writable `FbrmsGains`.
+/// `gains` must be NULL or point to a writable `FbrmsGains` (its `struct_size` readable).
 #[no_mangle]
 pub unsafe extern "C" fn fbrms_gains_default(gains: *mut FbrmsGains) -> FbrmsStatus {
     guard(|| {
-        check_ptr(gains, "gains")?;
+        check_sized(gains, "gains")?;
         store(gains, FbrmsGains::from_params(&GainParams::default()));
         Ok(())
     })
@@ -251,7 +265,7 @@ pub unsafe extern "C" fn fbrms_controller_new(model: *const FbrmsModel, law: i32
         store(controller, std::ptr::null_mut());
         let m = handle(model, "model")?;
         let planar = m.planar()?;
-        let gains = read_struct(gains, "gains")?.to_params()?;
+        let gains = read_sized(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
         let arm = arm_dispatch!(ArmModel, planar, w => new_work(&w.model, law, &gains).map(ArmController::from))?;
         hand_out(controller, FbrmsController { arm });
@@ -318,7 +332,7 @@ unsafe fn torque<const NM: usize>(
 pub unsafe extern "C" fn fbrms_controller_diagnostics(controller: *const FbrmsController, diagnostics: *mut FbrmsDiagnostics) -> FbrmsStatus {
     guard(|| {
         let c = handle(controller, "controller")?;
-        check_ptr(diagnostics, "diagnostics")?;
+        check_sized(diagnostics, "diagnostics")?;
         let d = arm_dispatch!(ArmController, &c.arm, w => {
             if !w.evaluated {
                 return Err(Fault::NotReady("no torque has been computed successfully on this controller yet"));

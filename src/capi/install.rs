@@ -1,6 +1,8 @@
-//! Installation of the C library into a prefix: `lib/libfbrms.so`, `lib/libfbrms.a`,
-//! `include/fbrms.h` and `lib/pkgconfig/fbrms.pc`, so that
+//! Installation of the C library into a prefix: `lib/libfbrms.so.N` (N = `FBRMS_ABI_VERSION`,
+//! the library's SONAME) with the link `lib/libfbrms.so -> libfbrms.so.N` that `-lfbrms`
+//! finds, `lib/libfbrms.a`, `include/fbrms.h` and `lib/pkgconfig/fbrms.pc`, so that
 //! `cc app.c $(pkg-config --cflags --libs fbrms)` works with `PKG_CONFIG_PATH=PREFIX/lib/pkgconfig`.
+//! A `libfbrms.so.M` of another ABI already there is left for the programs built against it.
 
 use std::fs;
 use std::path::Path;
@@ -19,6 +21,11 @@ pub fn install(prefix: &Path) -> Result<()> {
     let exe = std::env::current_exe()?;
     let dir = exe.parent().ok_or_else(|| Error::Io(format!("{} has no parent directory", exe.display())))?;
     install_from(dir, prefix)
+}
+
+/// The shared library's SONAME, `libfbrms.so.N`: the file programs load at run time.
+pub fn soname() -> String {
+    format!("libfbrms.so.{}", super::FBRMS_ABI_VERSION)
 }
 
 /// Installs the libraries found in `lib_dir` (built by `cargo build --release`) under `prefix`.
@@ -43,12 +50,18 @@ pub fn install_from(lib_dir: &Path, prefix: &Path) -> Result<()> {
     for dir in [&lib_out, &pkgconfig, &include] {
         fs::create_dir_all(dir).map_err(|e| Error::Io(format!("cannot create {}: {e}", dir.display())))?;
     }
-    for lib in libs {
-        let target = lib_out.join(lib);
+    let soname = soname();
+    for (lib, installed) in [("libfbrms.so", soname.as_str()), ("libfbrms.a", "libfbrms.a")] {
+        let target = lib_out.join(installed);
         // Replace rather than overwrite in place: a running program may have the old .so mapped.
         let _ = fs::remove_file(&target);
         fs::copy(lib_dir.join(lib), &target).map_err(|e| Error::Io(format!("cannot copy {lib} to {}: {e}", target.display())))?;
     }
+    // The link-time name: a relative link, so that the prefix can be moved. It replaces the
+    // unversioned library an installation before the versioned SONAME put there.
+    let link = lib_out.join("libfbrms.so");
+    let _ = fs::remove_file(&link);
+    std::os::unix::fs::symlink(&soname, &link).map_err(|e| Error::Io(format!("cannot link {} to {soname}: {e}", link.display())))?;
     fs::write(include.join("fbrms.h"), HEADER)?;
     let prefix = fs::canonicalize(prefix)?;
     let prefix = prefix.to_str().ok_or_else(|| Error::Io(format!("prefix {} is not UTF-8", prefix.display())))?;

@@ -46,6 +46,14 @@ pub const FBRMS_VERSION_PATCH: u32 = 0;
 /// constants: `cbindgen.toml` writes the macro, and `tests/capi_header.rs` checks it.
 pub const FBRMS_VERSION_STRING: &str = "0.1.0";
 
+/// Version of the C ABI this header describes; the library's SONAME is
+/// `libfbrms.so.FBRMS_ABI_VERSION`. Raised with every change that a program built against
+/// the previous header could not survive (a struct changed, a function removed or its
+/// parameters changed), and only then: see the ABI policy in the header's introduction.
+/// `build.rs` reads it from here for the SONAME, and `tests/abi/check.sh` holds the
+/// exported ABI to the baseline of this version.
+pub const FBRMS_ABI_VERSION: u32 = 1;
+
 const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
 
 /// Version of the library actually loaded, `"MAJOR.MINOR.PATCH"`: compare with
@@ -54,6 +62,15 @@ const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
 #[no_mangle]
 pub extern "C" fn fbrms_version() -> *const c_char {
     VERSION_NUL.as_ptr().cast()
+}
+
+/// `FBRMS_ABI_VERSION` of the library actually loaded: a program may check at start-up that
+/// it equals the `FBRMS_ABI_VERSION` of the header it was built with (the loader already
+/// refuses a library of another ABI through the SONAME, unless the program loads it by
+/// another path). Thread-safe.
+#[no_mangle]
+pub extern "C" fn fbrms_abi_version() -> u32 {
+    FBRMS_ABI_VERSION
 }
 
 /// The reason of the last failed call on the calling thread, NUL-terminated UTF-8; `""`

@@ -4,7 +4,7 @@
 use super::arm::{arm_dispatch, arm_sized_enum};
 use super::controller::{law_from_code, FbrmsDiagnostics, FbrmsGains};
 use super::model::{ArmModel, FbrmsModel};
-use super::status::{check_ptr, emit, guard, read_struct, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
+use super::status::{caller_sized, check_ptr, check_sized, emit, guard, read_sized, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::ffi_guard::{self, Kind};
 use crate::limits;
 use super::FBRMS_MAX_ARM_LINKS;
@@ -27,10 +27,13 @@ const _: () = assert!(FBRMS_MAX_STEPS == limits::MAX_STEPS);
 pub const FBRMS_MAX_CHECKPOINTS: usize = 4;
 const _: () = assert!(FBRMS_MAX_CHECKPOINTS == MAX_CHECKPOINTS);
 
-/// The scenario's figures of merit over every state reached so far (t = 0 included), SI units.
+/// The scenario's figures of merit over every state reached so far (t = 0 included), SI
+/// units. Sized by the caller: `FbrmsMetrics m = FBRMS_SIZED(FbrmsMetrics);` before asking.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FbrmsMetrics {
+    /// `sizeof(FbrmsMetrics)` in the caller's header, checked before anything is written.
+    pub struct_size: usize,
     /// Number of states sampled (steps + 1).
     pub samples: u64,
     /// Time of the first and the last sample, s.
@@ -65,6 +68,7 @@ pub struct FbrmsMetrics {
 impl FbrmsMetrics {
     pub(crate) fn from_run<const NM: usize>(m: &RunMetrics<NM>) -> Self {
         let mut out = FbrmsMetrics {
+            struct_size: std::mem::size_of::<Self>(),
             samples: m.samples,
             start_time: m.start_time,
             end_time: m.end_time,
@@ -102,6 +106,8 @@ impl FbrmsMetrics {
         Ok(())
     }
 }
+
+caller_sized!(FbrmsMetrics);
 
 type Tracking<const NM: usize> = PlanarSimulation<NM, FigureEight>;
 
@@ -158,7 +164,7 @@ pub unsafe extern "C" fn fbrms_sim_new(model: *const FbrmsModel, law: i32, gains
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
         let planar = m.planar()?;
-        let gains = read_struct(gains, "gains")?.to_params()?;
+        let gains = read_sized(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
         if planar.links() != 3 {
             return Err(Error::WrongSize { name: "model links (fbrms_sim_new has initial angles for 3; use fbrms_sim_new_with_angles)".into(), expected: 3, got: planar.links() }.into());
@@ -188,7 +194,7 @@ pub unsafe extern "C" fn fbrms_sim_new_with_angles(
         store(sim, std::ptr::null_mut());
         let m = handle(model, "model")?;
         let planar = m.planar()?;
-        let gains = read_struct(gains, "gains")?.to_params()?;
+        let gains = read_sized(gains, "gains")?.to_params()?;
         let law = law_from_code(law)?;
         let angles = ffi_guard::finite_slice(arm_angles, planar.links(), "arm_angles")?.to_vec();
         hand_out(sim, new_sim(planar, law, gains, dt, Some(angles))?);
@@ -345,7 +351,7 @@ pub unsafe extern "C" fn fbrms_sim_reference(sim: *const FbrmsSim, x_d: *mut f64
 pub unsafe extern "C" fn fbrms_sim_metrics(sim: *const FbrmsSim, metrics: *mut FbrmsMetrics) -> FbrmsStatus {
     guard(|| {
         let s = handle(sim, "sim")?;
-        check_ptr(metrics, "metrics")?;
+        check_sized(metrics, "metrics")?;
         let m = arm_dispatch!(ArmSim, &s.arm, run => FbrmsMetrics::from_run(&run.metrics()));
         m.check_finite()?;
         store(metrics, m);
@@ -361,7 +367,7 @@ pub unsafe extern "C" fn fbrms_sim_metrics(sim: *const FbrmsSim, metrics: *mut F
 pub unsafe extern "C" fn fbrms_sim_diagnostics(sim: *const FbrmsSim, diagnostics: *mut FbrmsDiagnostics) -> FbrmsStatus {
     guard(|| {
         let s = handle(sim, "sim")?;
-        check_ptr(diagnostics, "diagnostics")?;
+        check_sized(diagnostics, "diagnostics")?;
         let d = arm_dispatch!(ArmSim, &s.arm, run => FbrmsDiagnostics::from_output(run.snapshot().control));
         d.check_finite()?;
         store(diagnostics, d);

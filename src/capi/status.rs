@@ -63,11 +63,15 @@ pub enum FbrmsStatus {
     /// The request would take more work or memory than the library's documented limit
     /// (e.g. more than 1e9 steps in one call); nothing was done.
     LimitExceeded = 19,
+    /// A struct's `struct_size` is not the size this library gives that struct: the program
+    /// was built against another version's `fbrms.h` (or did not set `struct_size`; see
+    /// `FBRMS_SIZED`). Nothing was read or written: rebuild against this library's header.
+    AbiMismatch = 20,
 }
 
 impl FbrmsStatus {
     /// Every status, in code order.
-    pub const ALL: [FbrmsStatus; 20] = [
+    pub const ALL: [FbrmsStatus; 21] = [
         FbrmsStatus::Ok,
         FbrmsStatus::NullPointer,
         FbrmsStatus::MisalignedPointer,
@@ -88,6 +92,7 @@ impl FbrmsStatus {
         FbrmsStatus::InvalidHandle,
         FbrmsStatus::HandleBusy,
         FbrmsStatus::LimitExceeded,
+        FbrmsStatus::AbiMismatch,
     ];
 
     /// The header's name of the status, NUL-terminated.
@@ -113,6 +118,7 @@ impl FbrmsStatus {
             FbrmsStatus::InvalidHandle => "FBRMS_STATUS_INVALID_HANDLE\0",
             FbrmsStatus::HandleBusy => "FBRMS_STATUS_HANDLE_BUSY\0",
             FbrmsStatus::LimitExceeded => "FBRMS_STATUS_LIMIT_EXCEEDED\0",
+            FbrmsStatus::AbiMismatch => "FBRMS_STATUS_ABI_MISMATCH\0",
         }
     }
 }
@@ -124,6 +130,8 @@ pub(crate) enum Fault {
     BadLaw(i32),
     Json(String),
     NotReady(&'static str),
+    /// A caller-sized struct whose `struct_size` is not this library's size of it.
+    StructSize { argument: &'static str, type_name: &'static str, got: usize, expected: usize },
     Core(Error),
     Panic(String),
 }
@@ -154,6 +162,7 @@ impl Fault {
             Fault::BadLaw(_) => FbrmsStatus::BadLaw,
             Fault::Json(_) => FbrmsStatus::Json,
             Fault::NotReady(_) => FbrmsStatus::NotReady,
+            Fault::StructSize { .. } => FbrmsStatus::AbiMismatch,
             Fault::Panic(_) => FbrmsStatus::Panic,
             Fault::Core(e) => match e {
                 Error::InvalidParameter { .. } => FbrmsStatus::InvalidParameter,
@@ -182,6 +191,11 @@ impl Fault {
             }
             Fault::Json(msg) => format!("JSON error: {msg}"),
             Fault::NotReady(what) => what.to_string(),
+            Fault::StructSize { argument, type_name, got, expected } => format!(
+                "{argument}.struct_size is {got}, but {type_name} of this library (ABI {abi}) has {expected} bytes: \
+                 set it to sizeof({type_name}) (FBRMS_SIZED), or rebuild against this library's fbrms.h",
+                abi = super::FBRMS_ABI_VERSION
+            ),
             Fault::Core(e) => return e.to_string(),
             Fault::Panic(msg) => format!("internal error (panic): {msg}"),
         };
@@ -267,14 +281,68 @@ pub(crate) unsafe fn store<T>(ptr: *mut T, value: T) {
     ptr.write(value);
 }
 
-/// Copies a plain struct argument (such as `FbrmsGains`) out of a checked pointer.
+/// A struct the caller sizes (`FbrmsGains`, `FbrmsDiagnostics`, `FbrmsMetrics`): its first
+/// field, `struct_size`, holds the `sizeof` of the header the caller was compiled with. The
+/// library reads that field first and touches nothing else of the struct unless it is this
+/// library's size, so that a program built against another version's header (a struct
+/// grown or shrunk since, or from before `struct_size` existed) is refused instead of
+/// having its memory read or written past its struct.
 ///
 /// # Safety
-/// `ptr`, if not null and aligned, must point to a readable, initialized `T`.
-pub(crate) unsafe fn read_struct<T: Copy>(ptr: *const T, name: &'static str) -> Result<T, Fault> {
+/// Implementors are `#[repr(C)]`, start with `struct_size: usize`, and are at least 8 bytes
+/// in every version of the header (every earlier layout of them starts with an 8-byte field,
+/// so reading the leading `usize` stays inside the caller's struct whatever its version).
+pub(crate) unsafe trait CallerSized: Copy {
+    /// The C name, for messages.
+    const TYPE_NAME: &'static str;
+}
+
+/// Checks `ptr` (non-null, aligned) and that its `struct_size` is `size_of::<T>()`.
+///
+/// # Safety
+/// `ptr`, if not null and aligned, must point to at least one readable `usize`.
+pub(crate) unsafe fn check_sized<T: CallerSized>(ptr: *const T, name: &'static str) -> Result<(), Fault> {
     check_ptr(ptr, name)?;
+    // Only the leading field: the caller's struct may be shorter than this library's.
+    let got = ptr.cast::<usize>().read();
+    let expected = std::mem::size_of::<T>();
+    if got != expected {
+        return Err(Fault::StructSize { argument: name, type_name: T::TYPE_NAME, got, expected });
+    }
+    Ok(())
+}
+
+/// Copies a caller-sized struct argument (such as `FbrmsGains`) out of a checked pointer.
+///
+/// # Safety
+/// `ptr`, if not null and aligned, must point to a readable `usize`, and to a readable,
+/// initialized `T` when that `usize` is `size_of::<T>()`.
+pub(crate) unsafe fn read_sized<T: CallerSized>(ptr: *const T, name: &'static str) -> Result<T, Fault> {
+    check_sized(ptr, name)?;
     Ok(ptr.read())
 }
+
+/// Implements [`CallerSized`] and `sized()`, the zeroed value with `struct_size` set (what
+/// `FBRMS_SIZED(T)` gives a C caller), for `#[repr(C)]` structs whose first field is
+/// `struct_size` and which derive `Default`.
+macro_rules! caller_sized {
+    ($($t:ident),* $(,)?) => {$(
+        // SAFETY: `$t` is #[repr(C)] with `struct_size: usize` first (checked below), and it
+        // and its earlier layouts are larger than 8 bytes.
+        unsafe impl $crate::capi::status::CallerSized for $t {
+            const TYPE_NAME: &'static str = stringify!($t);
+        }
+        const _: () = assert!(std::mem::offset_of!($t, struct_size) == 0 && std::mem::size_of::<$t>() > 8);
+        impl $t {
+            /// Zeroed, with `struct_size = sizeof`: what the library's functions take (in C,
+            /// `FBRMS_SIZED(T)`).
+            pub fn sized() -> Self {
+                $t { struct_size: std::mem::size_of::<$t>(), ..Default::default() }
+            }
+        }
+    )*};
+}
+pub(crate) use caller_sized;
 
 /// A C ABI handle type, with its kind in the registry.
 pub(crate) trait Handle {

@@ -71,7 +71,7 @@ static void test_model(void) {
 static void test_errors(void) {
     FbrmsModel *model = NULL, *bad = NULL;
     FbrmsController *ctrl = NULL;
-    FbrmsGains gains;
+    FbrmsGains gains = FBRMS_SIZED(FbrmsGains);
     double q[6] = {0};
     double h[36];
 
@@ -90,6 +90,16 @@ static void test_errors(void) {
     CHECK(strstr(fbrms_last_error_message(), "JSON") != NULL);
     CHECK(strcmp(fbrms_version(), FBRMS_VERSION_STRING) == 0);
     CHECK(FBRMS_VERSION_MAJOR == 0 && FBRMS_MAX_ARM_LINKS == 6);
+    /* The ABI: the loaded library's version is the header's; a struct of another size (a
+     * program built against another header) is refused with nothing written. */
+    CHECK(fbrms_abi_version() == FBRMS_ABI_VERSION);
+    CHECK(gains.struct_size == sizeof gains);
+    gains.struct_size = sizeof gains - sizeof(double);
+    gains.kp = -1.0;
+    CHECK(fbrms_gains_default(&gains) == FBRMS_STATUS_ABI_MISMATCH);
+    CHECK(gains.kp == -1.0 && gains.struct_size == sizeof gains - sizeof(double));
+    CHECK(strstr(fbrms_last_error_message(), "gains.struct_size") != NULL);
+    CHECK(fbrms_controller_new(model, FBRMS_LAW_NONE, &gains, &ctrl) == FBRMS_STATUS_ABI_MISMATCH && ctrl == NULL);
     fbrms_model_free(model);
 }
 
@@ -97,9 +107,9 @@ static void test_control_and_sim(void) {
     FbrmsModel *model = NULL;
     FbrmsController *ctrl = NULL;
     FbrmsSim *sim = NULL;
-    FbrmsGains gains;
-    FbrmsDiagnostics diag;
-    FbrmsMetrics metrics;
+    FbrmsGains gains = FBRMS_SIZED(FbrmsGains);
+    FbrmsDiagnostics diag = FBRMS_SIZED(FbrmsDiagnostics);
+    FbrmsMetrics metrics = FBRMS_SIZED(FbrmsMetrics);
     double q[6] = {0.0, 0.0, 0.0, -19.71 * DEG, 45.0 * DEG, -60.08 * DEG}, qd[6] = {0}, x[2], zero[2] = {0.0, 0.0};
     double tau[3], t = 0.0, sq[6], sqd[6];
     int law;
@@ -133,7 +143,7 @@ static void test_control_and_sim(void) {
 
 static void test_cycles(void) {
     int i;
-    FbrmsGains gains;
+    FbrmsGains gains = FBRMS_SIZED(FbrmsGains);
     fbrms_gains_default(&gains);
     for (i = 0; i < 10000; ++i) {
         FbrmsModel *model = NULL;

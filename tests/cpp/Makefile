@@ -13,14 +13,22 @@ C99FLAGS := -std=c99 -Wall -Wextra -Werror -pedantic -O2 -g
 # GCC 12 reports a false maybe-uninitialized inside Eigen's triangular products.
 CXXFLAGS := -std=c++17 -Wall -Wextra -Wno-maybe-uninitialized -O2 -g
 INCLUDES := -I$(ROOT)/include
-LINK := -L$(FBRMS_LIB_DIR) -Wl,-rpath,$(FBRMS_LIB_DIR) -lfbrms -lm -pthread
+# Programs record the library's SONAME, libfbrms.so.N, which cargo does not write: the
+# loader finds it as a link in $(RUNTIME) to the built libfbrms.so.
+SONAME := $(shell readelf -d $(FBRMS_LIB_DIR)/libfbrms.so 2>/dev/null | sed -n 's/.*Library soname: \[\(.*\)\]/\1/p')
+RUNTIME := $(BUILD)/lib
+LINK := -L$(FBRMS_LIB_DIR) -Wl,-rpath,$(RUNTIME) -lfbrms -lm -pthread
 
 PROGRAMS := $(BUILD)/test_capi $(BUILD)/test_c $(BUILD)/example_c $(BUILD)/example_cpp $(BUILD)/bench_capi $(BUILD)/fmu_dlopen
 
-all: $(PROGRAMS)
+all: $(PROGRAMS) $(RUNTIME)/$(SONAME)
 
 $(BUILD):
 	mkdir -p $@
+
+$(RUNTIME)/$(SONAME): $(FBRMS_LIB_DIR)/libfbrms.so
+	@test -n "$(SONAME)" || { echo "$< has no SONAME"; exit 1; }
+	mkdir -p $(RUNTIME) && ln -sf $< $@
 
 $(BUILD)/test_capi: $(HERE)/test_capi.cpp $(HERE)/check.hpp $(ROOT)/include/fbrms.h | $(BUILD)
 	$(CXX) $(CXXFLAGS) $(INCLUDES) $(EIGEN_CFLAGS) $< -o $@ $(LINK)

@@ -21,7 +21,7 @@ struct Recorded {
 std::vector<Recorded> record() {
     FbrmsModel* m = nullptr;
     fbrms_model_new_default(&m);
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     fbrms_gains_default(&g);
     FbrmsSim* sim = nullptr;
     if (fbrms_sim_new(m, FBRMS_LAW_LQR, &g, 1e-3, &sim) != FBRMS_STATUS_OK || fbrms_sim_step(sim, 10000) != FBRMS_STATUS_OK) {
@@ -68,7 +68,7 @@ int main() {
     const size_t len = states.size();
     FbrmsModel* m = nullptr;
     fbrms_model_new_default(&m);
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     fbrms_gains_default(&g);
     FbrmsController* lqr = nullptr;
     fbrms_controller_new(m, FBRMS_LAW_LQR, &g, &lqr);

@@ -45,6 +45,7 @@ command -v make >/dev/null || missing+=(make)
 command -v g++ >/dev/null || missing+=(g++)
 command -v pkg-config >/dev/null || missing+=(pkg-config)
 command -v valgrind >/dev/null || missing+=(valgrind)
+command -v readelf >/dev/null || missing+=(binutils)
 command -v unzip >/dev/null || missing+=(unzip)
 [ -f /usr/include/eigen3/Eigen/Dense ] || missing+=(libeigen3-dev)
 if [ "${#missing[@]}" -gt 0 ]; then
@@ -71,6 +72,19 @@ step "Rust reference metrics (pure Rust core, 100 s and 0.5 s)" \
 
 step "build C/C++ tests, examples, bench (make)" make -s -C "$HERE" FBRMS_LIB_DIR="$LIB_DIR" BUILD="$BUILD" all || finish
 
+# The tests record the versioned SONAME and load it through the Makefile's link to the build.
+soname_test() {
+    local soname
+    soname=$(readelf -d "$LIB_DIR/libfbrms.so" | sed -n 's/.*Library soname: \[\(.*\)\]/\1/p')
+    [ "$soname" = "libfbrms.so.$(sed -n 's/^#define FBRMS_ABI_VERSION \([0-9]*\)$/\1/p' "$ROOT/include/fbrms.h")" ] || { echo "SONAME $soname"; return 1; }
+    for program in test_c test_capi example_c; do
+        grep -q "(NEEDED).*\[$soname\]" <<<"$(readelf -d "$BUILD/$program")" || { echo "$program does not record $soname"; return 1; }
+        grep -q "$soname => $BUILD/lib/$soname" <<<"$(ldd "$BUILD/$program")" || { ldd "$BUILD/$program"; return 1; }
+    done
+    echo "the tests record $soname"
+}
+step "C/C++ tests linked against the SONAME libfbrms.so.FBRMS_ABI_VERSION" soname_test
+
 VALGRIND=(valgrind -q --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect)
 step "C++ tests (Eigen), closed loop vs Rust over 100 s" "$BUILD/test_capi" "$REF_FULL"
 step "C99 test" "$BUILD/test_c"
@@ -91,16 +105,19 @@ step "C++ example: scenario with Eigen::Map (10 s)" check_example_output "$BUILD
 install_test() {
     local prefix="$WORK/prefix"
     "$TARGET_DIR/release/fbrms" install --prefix "$prefix" || return 1
-    for f in lib/libfbrms.so lib/libfbrms.a include/fbrms.h lib/pkgconfig/fbrms.pc; do
+    local soname
+    soname=$(readelf -d "$LIB_DIR/libfbrms.so" | sed -n 's/.*Library soname: \[\(.*\)\]/\1/p')
+    for f in "lib/$soname" lib/libfbrms.so lib/libfbrms.a include/fbrms.h lib/pkgconfig/fbrms.pc; do
         [ -f "$prefix/$f" ] || { echo "missing $f"; return 1; }
     done
+    [ "$(readlink "$prefix/lib/libfbrms.so")" = "$soname" ] || { echo "lib/libfbrms.so is not a link to $soname"; return 1; }
     cmp -s "$prefix/include/fbrms.h" "$ROOT/include/fbrms.h" || { echo "installed header differs"; return 1; }
     export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
     [ "$(pkg-config --modversion fbrms)" = "$(sed -n 's/^version = "\(.*\)"/\1/p' "$ROOT/Cargo.toml" | head -1)" ] || { echo "pkg-config version"; return 1; }
     # Shared: found at run time through the rpath, from the prefix (not the build tree).
     cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags --libs fbrms) -o "$WORK/app_shared" || return 1
     # (grep on a here-string: `ldd | grep -q` fails under pipefail when grep exits first)
-    grep -q "$prefix/lib/libfbrms.so" <<<"$(ldd "$WORK/app_shared")" || { ldd "$WORK/app_shared"; echo "not linked to the installed .so"; return 1; }
+    grep -q "$soname => $prefix/lib/$soname" <<<"$(ldd "$WORK/app_shared")" || { ldd "$WORK/app_shared"; echo "not linked to the installed $soname"; return 1; }
     "$WORK/app_shared" 1 || return 1
     # Static: the archive and the system libraries it needs.
     cc "$ROOT/examples/c/scenario.c" $(pkg-config --cflags fbrms) "$prefix/lib/libfbrms.a" $(pkg-config --static --libs-only-other --libs-only-l fbrms | sed 's/-lfbrms//') -o "$WORK/app_static" || return 1

@@ -103,7 +103,7 @@ std::vector<std::pair<VectorXd, VectorXd>> sample_states(size_t nm, int count) {
 // `every` steps of an MBDF run from rest at `angles`, the base moving.
 std::vector<std::pair<VectorXd, VectorXd>> visited_states(FbrmsModel* model, size_t nm, const double* angles, int count, uint64_t every) {
     std::vector<std::pair<VectorXd, VectorXd>> out;
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     fbrms_gains_default(&g);
     g.joint_damping_count = nm;
     for (size_t i = 3; i < nm; ++i) g.joint_damping[i] = 80.0;
@@ -213,7 +213,7 @@ MatrixXd pinv(const MatrixXd& a) {
 // The controller's redundancy resolution and torque, recomputed from the model's terms.
 void check_controller(const char* json, int law, bool zero_joint_damping) {
     Model m(json);
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     g.joint_damping_count = m.nm;
     for (size_t i = 0; i < m.nm; ++i) g.joint_damping[i] = zero_joint_damping ? 0.0 : 100.0 + 30.0 * i;
@@ -230,7 +230,7 @@ void check_controller(const char* json, int law, bool zero_joint_damping) {
         Eigen::Vector2d x = m.tip(q);
         Eigen::Vector2d xd_ref = x + Eigen::Vector2d(0.01, -0.02), vd(0.05, 0.1), ad(-0.3, 0.2);
         VectorXd tau(nm);
-        FbrmsDiagnostics diag;
+        FbrmsDiagnostics diag = FBRMS_SIZED(FbrmsDiagnostics);
         if (fbrms_controller_torque(ctrl, q.data(), qd.data(), xd_ref.data(), vd.data(), ad.data(), tau.data()) != FBRMS_STATUS_OK ||
             fbrms_controller_diagnostics(ctrl, &diag) != FBRMS_STATUS_OK) {
             check::fail(__FILE__, __LINE__, std::string("controller failed: ") + fbrms_last_error_message());
@@ -309,14 +309,14 @@ void closed_loop_equals_the_rust_run() {
     const uint64_t steps = static_cast<uint64_t>(std::llround(seconds / 1e-3));
     const char* names[] = {"none", "mbdf", "bedp", "lqr"};
     Model m;
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     for (int law = 0; law < 4; ++law) {
         FbrmsSim* sim = nullptr;
         CHECK_OK(fbrms_sim_new(m.ptr, law, &g, 1e-3, &sim));
         if (!sim) continue;
         CHECK_OK(fbrms_sim_step(sim, steps));
-        FbrmsMetrics mt;
+        FbrmsMetrics mt = FBRMS_SIZED(FbrmsMetrics);
         CHECK_OK(fbrms_sim_metrics(sim, &mt));
         double t = 0;
         CHECK_OK(fbrms_sim_time(sim, &t));
@@ -373,7 +373,7 @@ void error_paths_return_status_and_message() {
     alignas(double) unsigned char raw[8 * 7];
     CHECK(fbrms_model_mass_matrix(m.ptr, reinterpret_cast<const double*>(raw + 1), h.data()) == FBRMS_STATUS_MISALIGNED_POINTER);
 
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     FbrmsController* ctrl = reinterpret_cast<FbrmsController*>(&g);  // must be overwritten with NULL
     CHECK(fbrms_controller_new(m.ptr, FBRMS_LAW_COUPLED + 1, &g, &ctrl) == FBRMS_STATUS_BAD_LAW);
@@ -415,7 +415,7 @@ void error_paths_return_status_and_message() {
 
     // A singular arm: fully stretched, J_m loses rank.
     CHECK_OK(fbrms_controller_new(m.ptr, FBRMS_LAW_MBDF, &g, &ctrl));
-    FbrmsDiagnostics diag;
+    FbrmsDiagnostics diag = FBRMS_SIZED(FbrmsDiagnostics);
     CHECK(fbrms_controller_diagnostics(ctrl, &diag) == FBRMS_STATUS_NOT_READY);
     VectorXd stretched = VectorXd::Zero(6);
     const double x_d[2] = {6.0, 0.0}, zero[2] = {0.0, 0.0};
@@ -454,7 +454,7 @@ void error_messages_are_per_thread() {
 }
 
 void create_free_cycles() {
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     for (int i = 0; i < 10000; ++i) {
         FbrmsModel* m = nullptr;
@@ -481,12 +481,12 @@ void handles_run_on_threads_at_once() {
     auto run = [](double* rms) {
         FbrmsModel* m = nullptr;
         fbrms_model_new_default(&m);
-        FbrmsGains g;
+        FbrmsGains g = FBRMS_SIZED(FbrmsGains);
         fbrms_gains_default(&g);
         FbrmsSim* s = nullptr;
         fbrms_sim_new(m, FBRMS_LAW_LQR, &g, 1e-3, &s);
         fbrms_model_free(m);
-        FbrmsMetrics mt;
+        FbrmsMetrics mt = FBRMS_SIZED(FbrmsMetrics);
         *rms = (s && fbrms_sim_step(s, 300) == FBRMS_STATUS_OK && fbrms_sim_metrics(s, &mt) == FBRMS_STATUS_OK) ? mt.rms_error : -1.0;
         fbrms_sim_free(s);
     };
@@ -505,7 +505,7 @@ void handles_run_on_threads_at_once() {
 // spring on the angle difference, and the twist -(k_x - k_y) d_x d_y of off-axis deflection.
 void mount_force_is_the_turned_spring_law() {
     Model m;
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     FbrmsSim* sim = nullptr;
     CHECK_OK(fbrms_sim_new(m.ptr, FBRMS_LAW_BEDP, &g, 1e-3, &sim));
@@ -684,7 +684,7 @@ void spatial_forward_dynamics_solves_the_equations_of_motion() {
 
 void spatial_models_are_refused_by_controllers_and_simulations() {
     Model m(spatial7_json);
-    FbrmsGains g;
+    FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     auto message_has = [](const char* needle) { return std::strstr(fbrms_last_error_message(), needle) != nullptr; };
     const char* expected = "spatial controllers and simulations are not available through the C library yet";
