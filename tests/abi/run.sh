@@ -123,8 +123,12 @@ grown_library_test() {
     [ "$(grep -c grown_by_the_abi_check "$file")" -eq 2 ] || { echo "could not grow FbrmsGains in the copy of $file"; return 1; }
     (cd "$copy" && CARGO_TARGET_DIR="$TARGET_DIR" cargo build --profile abi --lib -q) || return 1
     cp "$TARGET_DIR/abi/libfbrms.so" "$WORK/libfbrms_grown.so"
-    # The real library again in its place (the copy shares the file name in target/abi).
-    (cd "$ROOT" && touch src/capi/mod.rs && cargo build --profile abi --lib -q) || return 1
+    # A cdylib's file name has no hash: the copy wrote target/abi/deps/libfbrms.so, which
+    # cargo would take for the real build's fresh output. Removed, it is linked again from
+    # the real sources (seconds, incremental; the release build is not touched).
+    rm -f "$TARGET_DIR/abi/deps/libfbrms.so" "$TARGET_DIR/abi/libfbrms.so"
+    (cd "$ROOT" && cargo build --profile abi --lib -q) || return 1
+    bash "$HERE/check.sh" "$ABI_LIB" "$BASELINE" "$SUPP" >/dev/null || { echo "the real library is not back in target/abi"; return 1; }
     local out
     out=$(bash "$HERE/check.sh" "$WORK/libfbrms_grown.so" "$BASELINE" "$SUPP")
     local status=$?
