@@ -468,6 +468,7 @@ mod tests {
                 Fault::Json("x".into()),
                 Fault::NotReady("x"),
                 Fault::Panic("x".into()),
+                Fault::StructSize { argument: "gains", type_name: "FbrmsGains", got: 104, expected: 152 },
             ]
             .iter()
             .map(Fault::status),
