@@ -60,6 +60,8 @@ enum Command {
         params: Option<PathBuf>,
         #[command(flatten)]
         scenario: ScenarioOption,
+        #[command(flatten)]
+        urdf: UrdfOption,
     },
     /// One run of one law; writes DIR/<law>.csv, DIR/metrics.json and the case's SVG
     /// figures (as `paper` does, for this law alone) and prints the metrics.
@@ -87,6 +89,8 @@ enum Command {
         params: Option<PathBuf>,
         #[command(flatten)]
         scenario: ScenarioOption,
+        #[command(flatten)]
+        urdf: UrdfOption,
         /// Simulated time, s [default: the file's `duration` (100) for tracking, 60 for
         /// the free vibration].
         #[arg(long, value_name = "S")]
@@ -140,9 +144,18 @@ enum Command {
     },
     /// Print the default run parameters as JSON (a starting point for --params): every
     /// parameter of the scenario, its `model` key included.
+    ///
+    /// With --urdf: the complete spatial run file of that arm on spatial7's base (the arm as
+    /// `system.arm`, `urdf` printed as given: save the file in the current folder, or give the
+    /// path relative to where the file will be), with a start posture away from singularities
+    /// and joint limits, `D_mc` for the arm's inertia and a figure-eight sized to stay inside
+    /// the workspace (checked by the reach proof); the URDF's merged and locked joints and the
+    /// choice's figures on stderr.
     Defaults {
         #[command(flatten)]
         scenario: ScenarioOption,
+        #[command(flatten)]
+        urdf: UrdfOption,
     },
     /// Build the FMI 2.0 co-simulation FMUs into DIR and print their paths: FBRMS.fmu (the
     /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
@@ -245,6 +258,26 @@ impl ValueEnum for ScenarioArg {
     }
 }
 
+/// `--urdf` and its arm: the short form of a spatial run file whose `system.arm` is that URDF.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+struct UrdfOption {
+    /// An arm from a URDF file (relative to the current folder), on spatial7's base: the run
+    /// `fbrms defaults --urdf PATH` prints (its start posture, `D_mc` and figure-eight chosen
+    /// for the arm, spatial7's values for everything else). With --params, the file's fields
+    /// (which must not name an arm) lay over that run.
+    #[arg(long, value_name = "PATH")]
+    urdf: Option<PathBuf>,
+    /// The URDF link mounted on the base [default: the URDF's root link].
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    root: Option<String>,
+    /// The URDF link carrying the tip [default: the only leaf below the root].
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+    /// The tip in the tip link's frame, m [default: 0,0,0].
+    #[arg(long, value_name = "X,Y,Z", requires = "urdf", value_delimiter = ',', allow_hyphen_values = true)]
+    tip_offset: Option<Vec<f64>>,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum CaseArg {
     /// The figure-eight (40 s), then holding the point.
@@ -304,6 +337,57 @@ fn load_params(path: Option<&Path>, scenario: Option<Scenario>) -> Result<AnyRun
     Ok(params)
 }
 
+/// The run of `--urdf` (see [`UrdfOption`]) over a parameter file that names no arm, with
+/// its complete file; the URDF's report and the proposal's figures on stderr.
+fn load_urdf_run(urdf: &UrdfOption, path: &Path, params: Option<&Path>, scenario: Option<Scenario>) -> Result<fbrms::sim::arm_task::UrdfRun, CliError> {
+    if let Some(s) = scenario.filter(|s| *s != Scenario::Spatial7) {
+        let what = if s.model() == ModelKind::Planar { "the planar model has no URDF arms" } else { "it has its own arm" };
+        return Err(CliError(format!("--urdf puts the arm on spatial7's base: it cannot go with --scenario {s} ({what})")));
+    }
+    let overrides = match params {
+        None => None,
+        Some(file) => {
+            let text = std::fs::read_to_string(file).context(|| format!("cannot read parameter file {}", file.display()))?;
+            let model = AnyRunParams::model_of(&text).context(|| format!("parameter file {}", file.display()))?;
+            if model != ModelKind::Spatial {
+                return Err(CliError(format!("parameter file {} describes a {} model, but --urdf gives a spatial arm (give the file \"model\": \"spatial\")", file.display(), model.name())));
+            }
+            let value: serde_json::Value = serde_json::from_str(&text).context(|| format!("parameter file {}", file.display()))?;
+            if let Some(key) = ["arm", "joints", "tip_offset"].into_iter().find(|k| value.get("system").and_then(|s| s.get(k)).is_some()) {
+                return Err(CliError(format!("parameter file {} already names an arm (system.{key}): give --urdf or the file's arm, not both", file.display())));
+            }
+            Some(value)
+        }
+    };
+    let tip_offset = match urdf.tip_offset.as_deref() {
+        None => [0.0; 3],
+        Some(&[x, y, z]) => [x, y, z],
+        Some(v) => return Err(CliError(format!("--tip-offset needs 3 numbers x,y,z, got {}", v.len()))),
+    };
+    let mut source = serde_json::json!({"urdf": path.to_string_lossy(), "tip_offset": tip_offset});
+    if let Some(root) = &urdf.root {
+        source["root"] = root.as_str().into();
+    }
+    if let Some(tip) = &urdf.tip {
+        source["tip"] = tip.as_str().into();
+    }
+    let source: fbrms::params::urdf::UrdfArmSource = serde_json::from_value(source).context(|| format!("--urdf {}", path.display()))?;
+    let run = fbrms::sim::arm_task::urdf_run(&source, Path::new("."), overrides.as_ref()).context(|| format!("--urdf {}", path.display()))?;
+    for line in &run.report {
+        eprintln!("{line}");
+    }
+    eprintln!("{}", run.task.summary());
+    Ok(run)
+}
+
+/// The run's parameters from `--params`, `--scenario` and `--urdf`.
+fn load_run(params: Option<&Path>, scenario: Option<Scenario>, urdf: &UrdfOption) -> Result<AnyRunParams, CliError> {
+    match &urdf.urdf {
+        None => load_params(params, scenario),
+        Some(path) => Ok(load_urdf_run(urdf, path, params, scenario)?.params),
+    }
+}
+
 /// The planar parameters of the FMUs, which have no spatial form yet.
 fn planar_fmu_params(params: AnyRunParams, path: Option<&Path>) -> Result<RunParams, CliError> {
     match params {
@@ -321,9 +405,9 @@ fn create_dir(dir: &Path) -> Result<(), CliError> {
 
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        Command::Paper { out, params, scenario } => paper::run(&load_params(params.as_deref(), scenario.get())?, &out),
-        Command::Simulate { law, case, params, scenario, duration, dt, output_interval, out } => {
-            let mut params = load_params(params.as_deref(), scenario.get())?;
+        Command::Paper { out, params, scenario, urdf } => paper::run(&load_run(params.as_deref(), scenario.get(), &urdf)?, &out),
+        Command::Simulate { law, case, params, scenario, urdf, duration, dt, output_interval, out } => {
+            let mut params = load_run(params.as_deref(), scenario.get(), &urdf)?;
             if let Some(dt) = dt {
                 params.set_dt(dt);
             }
@@ -335,8 +419,11 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             simulate::run(params, request, &out)
         }
         Command::Sweep { spec, out, jobs, fmu_plan } => sweep::run(sweep::Request { spec, out, jobs, fmu_plan }),
-        Command::Defaults { scenario } => {
-            println!("{}", scenario.get().unwrap_or(Scenario::Planar).defaults().to_json());
+        Command::Defaults { scenario, urdf } => {
+            match &urdf.urdf {
+                None => println!("{}", scenario.get().unwrap_or(Scenario::Planar).defaults().to_json()),
+                Some(path) => println!("{}", serde_json::to_string_pretty(&load_urdf_run(&urdf, path, None, scenario.get())?.file).expect("JSON values always serialize")),
+            }
             Ok(())
         }
         Command::Fmu { params, scenario, law, out } => {

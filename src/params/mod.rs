@@ -486,7 +486,8 @@ pub fn parse_json_over<T: Serialize + DeserializeOwned>(text: &str, template: &T
     Ok(serde_json::from_value(merged)?)
 }
 
-fn lay_over(base: &mut Value, given: Value) {
+/// `given`'s fields over `base`'s, objects merged field by field, anything else replaced.
+pub(crate) fn lay_over(base: &mut Value, given: Value) {
     match (base, given) {
         (Value::Object(fields), Value::Object(entries)) => {
             for (key, value) in entries {

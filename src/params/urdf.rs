@@ -718,14 +718,14 @@ pub fn arm_to_urdf(name: &str, joints: &[JointParams], tip_offset: [f64; 3], mou
 /// Where a parameter file's arm comes from when it is a URDF: `system.arm` =
 /// `{"urdf": PATH, "root": LINK, "tip": LINK, "tip_offset": [x, y, z], "locked": {JOINT:
 /// position}, "mount_on_base": {"xyz": [..], "rpy": [..]}}`, all but `urdf` optional.
-#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UrdfArmSource {
     /// The URDF file, relative to the parameter file's folder.
     pub urdf: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub root: Option<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tip: Option<String>,
     #[serde(default)]
     pub tip_offset: [f64; 3],
@@ -738,7 +738,7 @@ pub struct UrdfArmSource {
 }
 
 /// A pose in a parameter file.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PoseJson {
     #[serde(default)]

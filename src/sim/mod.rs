@@ -2,6 +2,7 @@
 //! workspace check, the metrics and recordings, the station module, and the one builder of
 //! runs from parameters ([`scenario`]).
 
+pub mod arm_task;
 pub mod closed_loop;
 pub mod metrics;
 pub mod plant;
