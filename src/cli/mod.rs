@@ -361,7 +361,8 @@ fn load_urdf_run(urdf: &UrdfOption, path: &Path, params: Option<&Path>, scenario
     };
     let tip_offset = match urdf.tip_offset.as_deref() {
         None => [0.0; 3],
-        Some(&[x, y, z]) => [x, y, z],
+        Some(&[x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => [x, y, z],
+        Some(&[_, _, _]) => return Err(CliError("--tip-offset must be finite".into())),
         Some(v) => return Err(CliError(format!("--tip-offset needs 3 numbers x,y,z, got {}", v.len()))),
     };
     let mut source = serde_json::json!({"urdf": path.to_string_lossy(), "tip_offset": tip_offset});

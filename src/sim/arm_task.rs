@@ -27,7 +27,14 @@
 //! **The joint damping** `D_mc` is spatial7's rate per unit of a joint's own inertia: each
 //! joint's `H_m` diagonal at the start posture times the median of spatial7's `D_mc,i /
 //! H_m,ii` (spatial7's 195 N m s/rad on a 1 kg arm would be a time constant far below the
-//! 1 ms step). Every other gain, the base, the guards and the durations are spatial7's.
+//! 1 ms step). BEDP's `G` is spatial7's times the ratio of the arm's moving mass to
+//! spatial7's (a 20 kg arm asked for the damping reaction of a 600 kg one drives its light
+//! wrist without bound: UR5's BEDP reached 15 mm of tracking error and 19 kN m with
+//! spatial7's `G`), and `relative_rank_cutoff` is [`URDF_RANK_CUTOFF`]: a wrist joint whose
+//! axis carries the tip is a null-space direction that barely reaches the base, and the
+//! exact laws spin it (UR5's LQR diverged at 97 s with the cut-off 0, panda's stopped at
+//! `H_bm S`'s health floor at 5.4 s). The base, the task gains, the LQR's `W`, COUPLED's
+//! weights, the guards and the durations are spatial7's.
 
 use std::path::Path;
 
@@ -44,6 +51,9 @@ use crate::sim::reach::check_reach;
 use crate::sim::scenario::start_tip;
 use crate::sim::trajectory::{FigureEight, Trajectory};
 use crate::sim::SimConfig;
+
+/// The reaction laws drop directions of `H_bm S` below this fraction of the strongest.
+pub const URDF_RANK_CUTOFF: f64 = 0.05;
 
 /// Halton points tried in the joints' boxes (besides the boxes' centre).
 pub const POSTURE_CANDIDATES: usize = 4096;
@@ -115,6 +125,11 @@ impl ArmTask {
             g(self.trajectory.period)
         )
     }
+}
+
+/// `v` to four significant digits.
+fn significant(v: f64) -> f64 {
+    format!("{v:.3e}").parse().unwrap_or(v)
 }
 
 /// `v` to the decimal digits of `step` (a power of ten), as the shortest decimal prints it.
@@ -412,20 +427,28 @@ pub fn urdf_run(source: &UrdfArmSource, folder: &Path, overrides: Option<&Value>
     let (AnyRunParams::Spatial(sized_params), _) = loaded(&sized)? else { unreachable!("a spatial7 file loads as spatial") };
     let task = crate::with_spatial_model!(sized_params.system.task_len(), n, M => propose_task::<M, 6, _, _>(&sized_params, &arm.limits, &arm.joint_names))?;
     let given = |key: &str| overrides.is_some_and(|o| o.get(key).is_some());
-    let given_gain = overrides.is_some_and(|o| o.get("gains").and_then(|g| g.get("joint_damping")).is_some());
     if !given("initial_arm_angles") {
         file["initial_arm_angles"] = serde_json::to_value(&task.initial_arm_angles).expect("numbers serialize");
     }
-    if !given_gain {
+    if overrides.is_none_or(|o| o.get("gains").and_then(|g| g.get("joint_damping")).is_none()) {
         file["gains"]["joint_damping"] = serde_json::to_value(&task.joint_damping).expect("numbers serialize");
     }
-    if !given("trajectory") {
-        file["trajectory"] = serde_json::to_value(task.trajectory).expect("numbers serialize");
-    } else {
-        let mut trajectory = serde_json::to_value(task.trajectory).expect("numbers serialize");
-        crate::params::lay_over(&mut trajectory, overrides.expect("given")["trajectory"].clone());
-        file["trajectory"] = trajectory;
+    // BEDP's G for the arm's mass, and the weak directions of H_bm S dropped (see the
+    // module's text).
+    let moved = |system: &SpatialSystemParams| system.joints.iter().filter_map(|j| j.body.map(|b| b.mass)).sum::<f64>();
+    let mass_ratio = moved(&sized_params.system) / moved(&spatial7_run().system);
+    let given_gain = |key: &str| overrides.is_some_and(|o| o.get("gains").and_then(|g| g.get(key)).is_some());
+    if !given_gain("energy_gain") {
+        file["gains"]["energy_gain"] = serde_json::to_value(sized_params.gains.energy_gain.iter().map(|v| significant(v * mass_ratio)).collect::<Vec<_>>()).expect("numbers serialize");
     }
+    if !given("relative_rank_cutoff") {
+        file["relative_rank_cutoff"] = URDF_RANK_CUTOFF.into();
+    }
+    let mut trajectory = serde_json::to_value(task.trajectory).expect("numbers serialize");
+    if let Some(given) = overrides.and_then(|o| o.get("trajectory")) {
+        crate::params::lay_over(&mut trajectory, given.clone());
+    }
+    file["trajectory"] = trajectory;
     let (params, report) = loaded(&file)?;
     if let AnyRunParams::Spatial(p) = &params {
         crate::with_spatial_model!(p.system.task_len(), n, M => check_file_reach::<M, 6, _, _>(p))?;
