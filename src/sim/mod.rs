@@ -2,6 +2,7 @@
 //! workspace check, the metrics, the joint-limit report and recordings, the station module,
 //! and the one builder of runs from parameters ([`scenario`]).
 
+pub mod arm_task;
 pub mod closed_loop;
 pub mod joint_limits;
 pub mod metrics;
