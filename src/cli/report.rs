@@ -137,7 +137,8 @@ pub fn joint_limits_table(s: &Summary) -> Option<String> {
             };
             vec![
                 format!("{}", i + 1),
-                format!("{:.1}", j.peak_torque),
+                // Significant digits: a light arm's torques are far below 0.1 N m.
+                significant(j.peak_torque),
                 or_dash(j.limits.effort),
                 ratio(j.effort_ratio(), j.effort_crossed()),
                 range,
