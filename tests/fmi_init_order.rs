@@ -14,6 +14,7 @@ use fbrms::{Law, RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;
+use fmu::{state_names, torque_names};
 use fmu::{resources, Fmu, DISCARD, OK};
 
 const WARNING: i32 = fbrms::fmi::ffi::Status::Warning as i32;
@@ -51,18 +52,6 @@ fn terminated(fmu: &Fmu) -> bool {
     let mut value = 0;
     assert_eq!(unsafe { fmi2GetBooleanStatus(fmu.c, 3, &mut value) }, OK, "{}", fmu.last_message());
     value != 0
-}
-
-fn state_names(links: usize) -> Vec<String> {
-    let mut names = Vec::new();
-    for (q, n) in [("q_b", 3), ("q_m", links), ("qd_b", 3), ("qd_m", links)] {
-        names.extend((1..=n).map(|i| format!("{q}[{i}]")));
-    }
-    names
-}
-
-fn torque_names(links: usize) -> Vec<String> {
-    (1..=links).map(|i| format!("tau[{i}]")).collect()
 }
 
 const CONTROLLER_DIAGNOSTICS: [&str; 4] = ["tracking_error", "x_ref", "y_ref", "redundancy_health"];

@@ -19,6 +19,7 @@ use fbrms::{Law, RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;
+use fmu::state_names;
 use fmu::{resources, Fmu, ERROR, OK};
 
 const FOUR_LINKS: &str = include_str!("../examples/params/four_links.json");
@@ -280,15 +281,6 @@ fn saved_states_continue_bitwise_and_stay_with_their_kind() {
             assert_eq!(fmi2FreeFMUstate(f.c, &mut saved), OK);
         }
     }
-}
-
-/// The state outputs of the closed loop, which are the controller's inputs.
-fn state_names(links: usize) -> Vec<String> {
-    let mut names = Vec::new();
-    for (q, n) in [("q_b", 3), ("q_m", links), ("qd_b", 3), ("qd_m", links)] {
-        names.extend((1..=n).map(|i| format!("{q}[{i}]")));
-    }
-    names
 }
 
 /// Runs the closed loop and, beside it, the controller fed the closed loop's state at each

@@ -9,6 +9,7 @@ use fbrms::{Law, RunParams};
 
 #[path = "common/fmu.rs"]
 mod fmu;
+use fmu::{state_names, torque_names};
 use fmu::{resources, Fmu, OK};
 
 fn four_links() -> RunParams {
@@ -18,18 +19,6 @@ fn four_links() -> RunParams {
 fn instance(kind: Kind, params: &RunParams, label: &str) -> Fmu {
     let interface = Interface::new(kind, params).unwrap();
     Fmu::instantiate(&interface, &resources(&format!("split-{label}-{}", kind.name()), kind, params), false)
-}
-
-fn state_names(links: usize) -> Vec<String> {
-    let mut names = Vec::new();
-    for (q, n) in [("q_b", 3), ("q_m", links), ("qd_b", 3), ("qd_m", links)] {
-        names.extend((1..=n).map(|i| format!("{q}[{i}]")));
-    }
-    names
-}
-
-fn torque_names(links: usize) -> Vec<String> {
-    (1..=links).map(|i| format!("tau[{i}]")).collect()
 }
 
 fn connect(from: &Fmu, to: &Fmu, names: &[String]) {

@@ -182,3 +182,18 @@ impl Drop for Fmu {
         unsafe { fmi2FreeInstance(self.c) };
     }
 }
+
+/// The planar FMUs' state variables `q_b[1..3]`, `q_m[1..links]`, `qd_b[1..3]`,
+/// `qd_m[1..links]`: the plant's and the closed loop's outputs, the controller's inputs.
+pub fn state_names(links: usize) -> Vec<String> {
+    let mut names = Vec::new();
+    for (q, n) in [("q_b", 3), ("q_m", links), ("qd_b", 3), ("qd_m", links)] {
+        names.extend((1..=n).map(|i| format!("{q}[{i}]")));
+    }
+    names
+}
+
+/// The torque variables `tau[1..links]`.
+pub fn torque_names(links: usize) -> Vec<String> {
+    (1..=links).map(|i| format!("tau[{i}]")).collect()
+}

@@ -20,24 +20,8 @@ trap 'rm -rf "$WORK"' EXIT
 
 passed=0
 failed=0
-step() { # step NAME COMMAND...: runs one check, counts it
-    local name="$1"
-    shift
-    echo "=== $name"
-    if "$@"; then
-        passed=$((passed + 1))
-        echo "--- ok: $name"
-    else
-        failed=$((failed + 1))
-        echo "--- FAILED: $name"
-        return 1
-    fi
-}
-finish() {
-    echo "$passed passed, $failed failed"
-    [ "$failed" -eq 0 ]
-    exit $?
-}
+# shellcheck source=../checks.sh
+. "$HERE/../checks.sh"
 
 # --- tools
 missing=()
@@ -48,15 +32,7 @@ command -v valgrind >/dev/null || missing+=(valgrind)
 command -v readelf >/dev/null || missing+=(binutils)
 command -v unzip >/dev/null || missing+=(unzip)
 [ -f /usr/include/eigen3/Eigen/Dense ] || missing+=(libeigen3-dev)
-if [ "${#missing[@]}" -gt 0 ]; then
-    echo "installing: ${missing[*]}"
-    export DEBIAN_FRONTEND=noninteractive
-    if ! { apt-get update -qq && apt-get install -y -qq "${missing[@]}" >/dev/null; }; then
-        echo "cannot install ${missing[*]}"
-        failed=$((failed + 1))
-        finish
-    fi
-fi
+install_missing "${missing[@]}"
 
 # --- the library, the CLI (for install and fmu) and the Rust reference run
 cd "$ROOT" || exit 1
