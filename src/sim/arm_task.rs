@@ -190,16 +190,22 @@ struct Figures {
 
 impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Scorer<'_, M, NB, NT, NM> {
     fn figures(&mut self, arm: &SVector<f64, NM>) -> Figures {
+        self.figures_and_inverse(arm).0
+    }
+
+    /// [`Self::figures`] with `J_m`'s pseudo-inverse it was computed from (`None` where `J_m`
+    /// has none).
+    fn figures_and_inverse(&mut self, arm: &SVector<f64, NM>) -> (Figures, Option<ArmPseudoInverse<NT, NM>>) {
         let q = Coordinates { base: self.base, arm: *arm };
         self.model.compute_kinematics(&mut self.data, &q);
         self.model.compute_mass_matrix(&mut self.data);
         self.model.compute_task_terms(&mut self.data, &Coordinates::zeros());
-        let Some(pinv) = ArmPseudoInverse::new(&self.data.j_m, 0.0) else { return Figures { sigma_min: 0.0, relative_health: 0.0 } };
+        let Some(pinv) = ArmPseudoInverse::new(&self.data.j_m, 0.0) else { return (Figures { sigma_min: 0.0, relative_health: 0.0 }, None) };
         let h_bm_s = self.data.h_bm * pinv.projector;
         let reaction = ReactionPseudoInverse::health_only(&h_bm_s, reaction_rank(NB, NT, NM), 0.0);
         let norm = self.data.h_bm.norm();
         let relative_health = if norm > 0.0 { reaction.health / norm } else { 0.0 };
-        Figures { sigma_min: pinv.sigma_min, relative_health }
+        (Figures { sigma_min: pinv.sigma_min, relative_health }, Some(pinv))
     }
 
     /// The search's score: the smaller of `J_m`'s smallest singular value over the reach and
@@ -232,7 +238,8 @@ where
     let boxes = joint_boxes(limits, names)?;
     let base = M::Mount::FIXED.base_pose(&SVector::zeros());
     let reach = model.workspace().reach;
-    let mut scorer = Scorer { model: &model, data: DataOf::<M, NB, NT, NM>::new(), base, health_floor: run.relative_health_floor, reach, reference: spatial7_figures()? };
+    let spatial7 = Spatial7Reference::new()?;
+    let mut scorer = Scorer { model: &model, data: DataOf::<M, NB, NT, NM>::new(), base, health_floor: run.relative_health_floor, reach, reference: spatial7.figures };
     let at = |u: &dyn Fn(usize) -> f64| SVector::<f64, NM>::from_fn(|i, _| boxes[i].0 + u(i) * (boxes[i].1 - boxes[i].0));
 
     // Candidates: the centre, then Halton points (index from 1: 0 is the box's corner).
@@ -279,19 +286,17 @@ where
         return Err(Error::InvalidParameter { name: "urdf arm".into(), reason: format!("its best start posture is kinematically singular: smallest singular value of J_m {} m", g(start.sigma_min)) });
     }
     // `figures` left the start posture's H_m in the scorer's data.
-    let rate = spatial7_damping_rate()?;
-    let joint_damping: Vec<f64> = (0..NM).map(|i| round_to(rate * scorer.data.h_m[(i, i)], 1e-6)).collect();
+    let joint_damping: Vec<f64> = (0..NM).map(|i| round_to(spatial7.damping_rate * scorer.data.h_m[(i, i)], 1e-6)).collect();
 
     let mut probe = run.clone();
     probe.initial_arm_angles = q.iter().copied().collect();
     probe.gains.joint_damping = joint_damping.clone();
     let centre = start_tip(&probe, &model)?;
-    let (spatial7_figure, spatial7_reach) = spatial7_figure()?;
     let config = SimConfig { dt: run.dt, ..SimConfig::default() };
     let mut scale = 1.0;
     while scale >= MIN_FIGURE_SCALE {
-        let ratio = scale * reach / spatial7_reach;
-        let trajectory = FigureEightParams { amplitude_x: round_to(spatial7_figure.amplitude_x * ratio, 1e-4), amplitude_y: round_to(spatial7_figure.amplitude_y * ratio, 1e-4), ..spatial7_figure };
+        let ratio = scale * reach / spatial7.reach;
+        let trajectory = FigureEightParams { amplitude_x: round_to(spatial7.figure.amplitude_x * ratio, 1e-4), amplitude_y: round_to(spatial7.figure.amplitude_y * ratio, 1e-4), ..spatial7.figure };
         let figure = FigureEight::new(centre, trajectory)?;
         if trajectory.amplitude_x > 0.0 && follows(&mut scorer, &boxes_of_limits(limits), &figure, q, start.sigma_min, reach) && check_reach(&model, &figure, 0.0, run.duration, config.dt, config.reach_margin).is_ok() {
             return Ok(ArmTask { initial_arm_angles: probe.initial_arm_angles, trajectory, joint_damping, sigma_min: start.sigma_min, relative_health: start.relative_health, score, reach, figure_scale: scale, postures_scored });
@@ -340,11 +345,11 @@ fn follows<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM:
     for k in 1..=steps {
         let target = figure.sample(period * k as f64 / steps as f64).position;
         for _ in 0..FOLLOW_NEWTON_STEPS {
-            let f = scorer.figures(&q);
+            let (f, pinv) = scorer.figures_and_inverse(&q);
             if !(f.sigma_min > FOLLOW_SIGMA_FRACTION * start_sigma && f.relative_health > FOLLOW_HEALTH_MARGIN * scorer.health_floor) {
                 return false;
             }
-            let Some(pinv) = ArmPseudoInverse::new(&scorer.data.j_m, 0.0) else { return false };
+            let Some(pinv) = pinv else { return false };
             q += pinv.pinv * (target - scorer.data.tip);
         }
         let q_full = Coordinates { base: scorer.base, arm: q };
@@ -357,34 +362,30 @@ fn follows<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM:
     true
 }
 
-/// spatial7's figures at its start posture (`sigma_min` over its reach).
-fn spatial7_figures() -> Result<Figures> {
-    let run = spatial7_run();
-    let model = crate::multibody::spatial::Model::<3, 7>::from_params(&run.system)?;
-    let reach = model.workspace().reach;
-    let mut scorer = Scorer { model: &model, data: DataOf::<crate::multibody::spatial::Model<3, 7>, 6, 3, 7>::new(), base: SVector::zeros(), health_floor: run.relative_health_floor, reach, reference: Figures { sigma_min: 1.0, relative_health: 1.0 } };
-    let f = scorer.figures(&SVector::from_column_slice(&run.initial_arm_angles));
-    Ok(Figures { sigma_min: f.sigma_min / reach, relative_health: f.relative_health })
+/// What an arm's task is scaled against: spatial7 at its start posture, its model built once.
+struct Spatial7Reference {
+    /// Its figures, `sigma_min` over its reach.
+    figures: Figures,
+    /// `D_mc,i / H_m,ii`, the median over its joints, 1/s.
+    damping_rate: f64,
+    /// Its figure-eight.
+    figure: FigureEightParams,
+    /// Its arm's reach, m.
+    reach: f64,
 }
 
-/// spatial7's `D_mc,i / H_m,ii` at its start posture, the median over its joints, 1/s.
-fn spatial7_damping_rate() -> Result<f64> {
-    let run = spatial7_run();
-    let model = crate::multibody::spatial::Model::<3, 7>::from_params(&run.system)?;
-    let mut data = DataOf::<crate::multibody::spatial::Model<3, 7>, 6, 3, 7>::new();
-    let q = Coordinates { base: SVector::zeros(), arm: SVector::from_column_slice(&run.initial_arm_angles) };
-    model.compute_kinematics(&mut data, &q);
-    model.compute_mass_matrix(&mut data);
-    let mut rates: Vec<f64> = (0..7).map(|i| run.gains.joint_damping[i] / data.h_m[(i, i)]).collect();
-    rates.sort_by(f64::total_cmp);
-    Ok(rates[rates.len() / 2])
-}
-
-/// spatial7's figure-eight and its arm's reach, m.
-fn spatial7_figure() -> Result<(FigureEightParams, f64)> {
-    let run = spatial7_run();
-    let model = crate::multibody::spatial::Model::<3, 7>::from_params(&run.system)?;
-    Ok((run.trajectory, model.workspace().reach))
+impl Spatial7Reference {
+    fn new() -> Result<Self> {
+        let run = spatial7_run();
+        let model = crate::multibody::spatial::Model::<3, 7>::from_params(&run.system)?;
+        let reach = model.workspace().reach;
+        let mut scorer = Scorer { model: &model, data: DataOf::<crate::multibody::spatial::Model<3, 7>, 6, 3, 7>::new(), base: SVector::zeros(), health_floor: run.relative_health_floor, reach, reference: Figures { sigma_min: 1.0, relative_health: 1.0 } };
+        let f = scorer.figures(&SVector::from_column_slice(&run.initial_arm_angles));
+        // `figures` left the start posture's H_m in the scorer's data.
+        let mut rates: Vec<f64> = (0..7).map(|i| run.gains.joint_damping[i] / scorer.data.h_m[(i, i)]).collect();
+        rates.sort_by(f64::total_cmp);
+        Ok(Spatial7Reference { figures: Figures { sigma_min: f.sigma_min / reach, relative_health: f.relative_health }, damping_rate: rates[rates.len() / 2], figure: run.trajectory, reach })
+    }
 }
 
 /// A run for an arm read from a URDF: the complete parameter file (the arm kept as its
