@@ -275,7 +275,7 @@ fn per_step(c: &mut Criterion) {
     // Alternating blocks from the same state, best of many: robust to a loaded machine.
     // The adapter's own simulation type, stepped natively, separates the cost of the
     // reference enum from the cost of the FMI layer.
-    let mut adapted = ClosedLoopRun::<3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0, None).unwrap().sim;
+    let mut adapted = ClosedLoopRun::<fbrms::multibody::planar::Model<3>, 3, 2, 3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0, None).unwrap().sim;
     adapted.run_until(START, |_| {}).unwrap();
     let (mut native_ns, mut adapted_ns, mut fmu_ns) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
     for _ in 0..200 {
@@ -382,7 +382,7 @@ fn one_run(kind: &str) {
             black_box(sim.metrics());
         }
         "adapted" => {
-            let mut sim = ClosedLoopRun::<3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0, None).unwrap().sim;
+            let mut sim = ClosedLoopRun::<fbrms::multibody::planar::Model<3>, 3, 2, 3>::start(&FmuParams::default(), &Interface::default_of(Kind::ClosedLoop).signals, 0.0, None).unwrap().sim;
             sim.run_until(100.0, |_| {}).unwrap();
             black_box(sim.metrics());
         }

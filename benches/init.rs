@@ -24,15 +24,30 @@ use fbrms::fmi::kind::Kind;
 use fbrms::Law;
 
 fn instantiate() -> Fmi2Component {
+    instantiate_at(Interface::default_of(Kind::ClosedLoop).guid(), "file:///tmp")
+}
+
+fn instantiate_at(guid: &str, location: &str) -> Fmi2Component {
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
-    let g = CString::new(Interface::default_of(Kind::ClosedLoop).guid()).unwrap();
-    let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
+    let g = CString::new(guid).unwrap();
+    let l = CString::new(location).unwrap();
+    let c = unsafe { fmi2Instantiate(c"bench".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), l.as_ptr(), &callbacks, 0, 0) };
     assert!(!c.is_null());
     c
 }
 
+/// The spatial7 closed-loop FMU: its resources written to a scratch folder.
+fn instantiate_spatial7() -> Fmi2Component {
+    let run = fbrms::params::spatial::spatial7_run();
+    let dir = std::env::temp_dir().join("fbrms-bench-init-spatial7").join("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(fbrms::fmi::resources::RESOURCE_FILE), fbrms::fmi::resources::ResourceFile::new(Kind::ClosedLoop, run.clone()).to_json()).unwrap();
+    instantiate_at(Interface::new(Kind::ClosedLoop, &run).unwrap().guid(), &format!("file://{}", dir.display()))
+}
+
 /// Resets `c` and brings it into initialization mode with law `law` (untimed).
 fn prepare(c: Fmi2Component, law: Law) {
+    // The law's value reference is the same in every closed-loop table (the first row).
     let vr = Interface::default_of(Kind::ClosedLoop).by_name("controller").unwrap().value_reference;
     unsafe {
         assert_eq!(fmi2Reset(c), 0);
@@ -47,6 +62,24 @@ fn fmu_init(c: &mut Criterion) {
     let mut group = c.benchmark_group("init");
     for law in [Law::None, Law::Lqr] {
         group.bench_function(format!("fmi2ExitInitializationMode/{}", law.name()), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    prepare(fmu, law);
+                    let t = Instant::now();
+                    let status = fmi2ExitInitializationMode(fmu);
+                    total += t.elapsed();
+                    assert_eq!(status, 0);
+                }
+                total
+            })
+        });
+    }
+    unsafe { fmi2FreeInstance(fmu) };
+    // The spatial arm's (issue target: an LQR instance in under 100 us).
+    let fmu = instantiate_spatial7();
+    for law in [Law::None, Law::Lqr] {
+        group.bench_function(format!("fmi2ExitInitializationMode/spatial7/{}", law.name()), |b| {
             b.iter_custom(|iters| {
                 let mut total = Duration::ZERO;
                 for _ in 0..iters {

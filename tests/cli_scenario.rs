@@ -300,18 +300,21 @@ fn a_spatial_sweep_runs_over_spatial_paths() {
 }
 
 #[test]
-fn the_fmus_refuse_a_spatial_scenario_or_file_before_building_anything() {
+fn the_fmus_of_a_spatial_scenario_or_file_are_built_but_the_planar_station() {
     let dir = scratch("cli_scenario", "fmu");
     let spatial = write(&dir, "spatial.json", r#"{"model": "spatial"}"#);
-    for args in [vec!["--scenario", "spatial7"], vec!["--scenario", "planar6"], vec!["--params", spatial.as_str()]] {
-        let out = dir.join("out");
+    for (i, args) in [vec!["--scenario", "spatial7"], vec!["--scenario", "planar6"], vec!["--params", spatial.as_str()]].into_iter().enumerate() {
+        let out = dir.join(format!("out{i}"));
         let mut all = vec!["fmu", "--out", out.to_str().unwrap()];
         all.extend(args.iter().copied());
         let o = fbrms(&all);
-        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        for id in ["FBRMS", "FBRMS_Controller", "FBRMS_Plant"] {
+            assert!(out.join(format!("{id}.fmu")).is_file(), "{args:?}: {id}.fmu");
+        }
+        // The station module is planar: it cannot carry a 6-DoF mount, and says so.
         let err = stderr(&o);
-        assert_eq!(err.lines().count(), 1, "{err}");
-        assert!(err.contains("planar model only") && err.contains("future work"), "{err}");
-        assert!(!out.exists(), "{args:?}: nothing is built");
+        assert!(!out.join("FBRMS_Station.fmu").exists(), "{args:?}");
+        assert!(err.contains("FBRMS_Station.fmu not built") && err.contains("6-DoF mount"), "{err}");
     }
 }

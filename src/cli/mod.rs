@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use clap::builder::PossibleValue;
 use clap::{Parser, Subcommand, ValueEnum};
 use fbrms::params::{AnyRunParams, ModelKind, Scenario};
-use fbrms::{Law, RunParams};
+use fbrms::Law;
 
 /// Flexible-base redundant manipulator: simulation and null-space reaction control.
 ///
@@ -389,17 +389,6 @@ fn load_run(params: Option<&Path>, scenario: Option<Scenario>, urdf: &UrdfOption
     }
 }
 
-/// The planar parameters of the FMUs, which have no spatial form yet.
-fn planar_fmu_params(params: AnyRunParams, path: Option<&Path>) -> Result<RunParams, CliError> {
-    match params {
-        AnyRunParams::Planar(p) => Ok(p),
-        AnyRunParams::Spatial(_) => Err(CliError(format!(
-            "parameter file {} describes a spatial model: the FMUs are built for the planar model only (spatial FMUs are future work)",
-            path.map(|p| p.display().to_string()).unwrap_or_default()
-        ))),
-    }
-}
-
 fn create_dir(dir: &Path) -> Result<(), CliError> {
     std::fs::create_dir_all(dir).context(|| format!("cannot create output directory {}", dir.display()))
 }
@@ -428,10 +417,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             Ok(())
         }
         Command::Fmu { params, scenario, law, out } => {
-            if let Some(s) = scenario.get().filter(|s| s.model() != ModelKind::Planar) {
-                return Err(CliError(format!("--scenario {s}: the FMUs are built for the planar model only (spatial FMUs are future work)")));
-            }
-            let params = planar_fmu_params(load_params(params.as_deref(), scenario.get())?, params.as_deref())?;
+            let params = load_params(params.as_deref(), scenario.get())?;
             create_dir(&out)?;
             let built = fbrms::fmi::package::build_fmus(&out, &params, law.map(|l| l.0))?;
             for path in &built.paths {

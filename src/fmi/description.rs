@@ -361,12 +361,12 @@ fn enum_types(variables: &[Variable]) -> Option<TypeDefinitions> {
     (!types.is_empty()).then(|| TypeDefinitions { types: types.into_iter().map(enum_type).collect() })
 }
 
-fn description_with_guid(kind: Kind, links: usize, variables: &[Variable], guid: String) -> ModelDescription {
+fn description_with_guid(kind: Kind, arm: &str, variables: &[Variable], guid: String) -> ModelDescription {
     ModelDescription {
         fmi_version: "2.0",
         model_name: kind.model_identifier(),
         guid,
-        description: kind.summary(links),
+        description: kind.summary(arm),
         version: env!("CARGO_PKG_VERSION"),
         generation_tool: format!("fbrms {}", env!("CARGO_PKG_VERSION")),
         naming: "structured",
@@ -405,8 +405,8 @@ pub fn guid_of(text: &str) -> String {
 }
 
 /// The GUID and the `modelDescription.xml` text of a kind's table.
-pub fn generate(kind: Kind, links: usize, variables: &[Variable]) -> (String, String) {
-    let guid = guid_of(&render(&description_with_guid(kind, links, variables, String::new())));
-    let xml = render(&description_with_guid(kind, links, variables, guid.clone()));
+pub fn generate(kind: Kind, arm: &str, variables: &[Variable]) -> (String, String) {
+    let guid = guid_of(&render(&description_with_guid(kind, arm, variables, String::new())));
+    let xml = render(&description_with_guid(kind, arm, variables, guid.clone()));
     (guid, xml)
 }

@@ -444,7 +444,7 @@ pub extern "C" fn fmi2DoStep(c: Fmi2Component, current_communication_point: f64,
     with_instance(c, "fmi2DoStep", |inst| {
         inst.trace(|| format!("fmi2DoStep(t = {current_communication_point}, h = {communication_step_size})"));
         if communication_step_size.is_finite() && communication_step_size > 0.0 {
-            if let Err(e) = limits::check_steps("communication step", communication_step_size, inst.state.params.run.dt) {
+            if let Err(e) = limits::check_steps("communication step", communication_step_size, inst.state.params.run.dt()) {
                 return inst.refuse("fmi2DoStep", &e.to_string());
             }
         }

@@ -7,12 +7,12 @@ use std::sync::{Arc, LazyLock, Mutex};
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::params::RunParams;
-use crate::MAX_ARM_LINKS;
+use crate::params::{AnyRunParams, ModelKind, RunParams};
+use crate::{MAX_ARM_LINKS, MAX_SPATIAL_JOINTS};
 
 use super::adapter::{start_signals, FmuParams};
 use super::description;
-use super::kind::Kind;
+use super::kind::{arm_phrase, Kind};
 use super::resources::{directory_of, ResourceFile, RESOURCE_FILE};
 use super::signals::Signals;
 use super::tables::table;
@@ -30,7 +30,7 @@ pub struct Interface {
 
 impl std::fmt::Debug for Interface {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Interface({}, {} links, {})", self.kind.name(), self.links(), self.guid)
+        write!(f, "Interface({}, {} {} joints, {})", self.kind.name(), self.params.model().name(), self.links(), self.guid)
     }
 }
 
@@ -38,10 +38,10 @@ impl std::fmt::Debug for Interface {
 /// (`controller_system`) for the controller, the truth (`system`) for the plant. The closed
 /// loop declares one set of system parameters, so it refuses a separate controller model
 /// rather than hide it behind them.
-fn one_model(kind: Kind, run: &RunParams) -> Result<RunParams> {
+fn one_model(kind: Kind, run: &AnyRunParams) -> Result<AnyRunParams> {
     let mut run = run.clone();
-    match (kind, run.controller_system.take()) {
-        (Kind::Controller, Some(own)) => run.system = own,
+    crate::params::either!(&mut run, r => match (kind, r.controller_system.take()) {
+        (Kind::Controller, Some(own)) => r.system = own,
         (Kind::ClosedLoop, Some(_)) => {
             return Err(Error::InvalidParameter {
                 name: "controller_system".into(),
@@ -49,7 +49,7 @@ fn one_model(kind: Kind, run: &RunParams) -> Result<RunParams> {
             })
         }
         _ => {}
-    }
+    });
     Ok(run)
 }
 
@@ -70,28 +70,40 @@ fn read_bounded(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
 impl Interface {
     /// The interface of `kind` for the arm and start values of `run`, the law's start value
     /// the default one (see [`FmuParams::from_run`]).
-    pub fn new(kind: Kind, run: &RunParams) -> Result<Interface> {
+    pub fn new<R: Clone + Into<AnyRunParams>>(kind: Kind, run: &R) -> Result<Interface> {
         Interface::with_law(kind, run, None)
     }
 
     /// The interface of `kind` for the arm and start values of `run`, with `law` (when given)
     /// as the start value of the law parameter `controller` of the kinds that have it:
     /// masters that cannot set an FMI enumeration (libcosim ignores them) choose it here.
-    pub fn with_law(kind: Kind, run: &RunParams, law: Option<Law>) -> Result<Interface> {
-        let links = run.system.arm_links();
-        if !(2..=MAX_ARM_LINKS).contains(&links) {
-            return Err(Error::InvalidParameter { name: "links".into(), reason: format!("arms of {links} links are not supported (2..={MAX_ARM_LINKS})") });
+    pub fn with_law<R: Clone + Into<AnyRunParams>>(kind: Kind, run: &R, law: Option<Law>) -> Result<Interface> {
+        let run: AnyRunParams = run.clone().into();
+        let (model, joints, rows) = (run.model(), run.arm_joints(), run.task_rows());
+        let (smallest, largest) = match model {
+            ModelKind::Planar => (2, MAX_ARM_LINKS),
+            ModelKind::Spatial => (rows.max(2), MAX_SPATIAL_JOINTS),
+        };
+        if !(smallest..=largest).contains(&joints) {
+            let what = if model == ModelKind::Planar { "links" } else { "joints" };
+            return Err(Error::InvalidParameter { name: what.into(), reason: format!("{} arms of {joints} {what} are not supported ({smallest}..={largest})", model.name()) });
         }
-        let mut params = FmuParams::from_run(one_model(kind, run)?);
+        if kind == Kind::Station && model == ModelKind::Spatial {
+            return Err(Error::InvalidParameter {
+                name: "model".into(),
+                reason: "FBRMS_Station.fmu is the planar station module (x, y, rotation): it cannot carry a spatial arm's 6-DoF mount".into(),
+            });
+        }
+        let mut params = FmuParams::from_run(one_model(kind, &run)?);
         if let Some(law) = law {
-            if law != Law::None && links == 2 && matches!(kind, Kind::ClosedLoop | Kind::Controller) {
-                return Err(Error::InvalidParameter { name: "law".into(), reason: format!("{law} needs a redundant arm (more than 2 links), this one has 2") });
+            if law != Law::None && joints <= rows && matches!(kind, Kind::ClosedLoop | Kind::Controller) {
+                return Err(Error::InvalidParameter { name: "law".into(), reason: format!("{law} needs a redundant arm (more joints than task rows), this one has {joints} for {rows}") });
             }
             params.law = law;
         }
         let signals = start_signals(&params)?;
         let variables = table(kind, &params, &signals);
-        let (guid, xml) = description::generate(kind, params.links(), &variables);
+        let (guid, xml) = description::generate(kind, &arm_phrase(model, joints), &variables);
         Ok(Interface { kind, params, signals, variables, guid, xml })
     }
 
@@ -108,9 +120,10 @@ impl Interface {
 
     /// What the FMU is, for messages: its model identifier and, for the kinds with an arm, its size.
     pub fn label(&self) -> String {
-        match self.kind.has_arm() {
-            true => format!("{} FMU ({} links)", self.kind.model_identifier(), self.links()),
-            false => format!("{} FMU", self.kind.model_identifier()),
+        match (self.kind.has_arm(), self.params.model()) {
+            (true, ModelKind::Planar) => format!("{} FMU ({} links)", self.kind.model_identifier(), self.links()),
+            (true, ModelKind::Spatial) => format!("{} FMU ({}-joint spatial arm)", self.kind.model_identifier(), self.links()),
+            (false, _) => format!("{} FMU", self.kind.model_identifier()),
         }
     }
 

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::Law;
+use crate::params::ModelKind;
 
 /// Which FMU an instance is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -48,13 +49,22 @@ impl Kind {
         self != Kind::Station
     }
 
-    /// One sentence for `modelDescription.xml`, for an arm of `links` links.
-    pub fn summary(self, links: usize) -> String {
+    /// One sentence for `modelDescription.xml`, for the arm `arm` ([`arm_phrase`]).
+    pub fn summary(self, arm: &str) -> String {
         match self {
-            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({links}-link planar arm on a 3-DoF spring base) under null-space reaction control ({})", Law::labels_text()),
-            Kind::Controller => format!("Null-space reaction controller ({}) of a {links}-link planar arm on a 3-DoF spring base: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
-            Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {links}-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step"),
+            Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({arm}) under null-space reaction control ({})", Law::labels_text()),
+            Kind::Controller => format!("Null-space reaction controller ({}) of a {arm}: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
+            Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {arm} whose far end is a mount port; joint torques, base force and mount held over each step"),
             Kind::Station => "Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step".to_string(),
         }
+    }
+}
+
+/// The arm and base an FMU is built for, in words: `3-link planar arm on a 3-DoF spring
+/// base`, `7-joint spatial arm on a 6-DoF spring base`.
+pub fn arm_phrase(model: ModelKind, joints: usize) -> String {
+    match model {
+        ModelKind::Planar => format!("{joints}-link planar arm on a 3-DoF spring base"),
+        ModelKind::Spatial => format!("{joints}-joint spatial arm on a 6-DoF spring base"),
     }
 }

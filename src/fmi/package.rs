@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::params::RunParams;
+use crate::params::{AnyRunParams, ModelKind};
 
 use super::interface::Interface;
 use super::kind::Kind;
@@ -80,7 +80,9 @@ pub struct Built {
 /// (see [`find_library`]), with `law` (when given) as the start law of the closed loop and
 /// the controller. Parameters no kind accepts are an error; a kind that refuses them alone
 /// (the closed loop, for a controller with its own model) is skipped.
-pub fn build_fmus(out_dir: &Path, params: &RunParams, law: Option<Law>) -> Result<Built> {
+pub fn build_fmus<R: Clone + Into<AnyRunParams>>(out_dir: &Path, params: &R, law: Option<Law>) -> Result<Built> {
+    let params: AnyRunParams = params.clone().into();
+    let params = &params;
     let library = find_library()?;
     let mut built = Built { paths: Vec::new(), skipped: Vec::new() };
     for kind in Kind::ALL {
@@ -126,10 +128,15 @@ fn escape(text: &str) -> String {
 }
 
 /// What the kind is and how it steps, for its documentation page (HTML).
-fn kind_text(kind: Kind, links: usize, inputs: &str) -> String {
+fn kind_text(kind: Kind, model: ModelKind, joints: usize, inputs: &str) -> String {
+    let arm = super::kind::arm_phrase(model, joints);
+    let (axes, mount_text) = match model {
+        ModelKind::Planar => ("x, y, rotation", MOUNT_TEXT),
+        ModelKind::Spatial => ("x, y, z, rx, ry, rz: a PX PY PZ RX RY RZ chain", SPATIAL_MOUNT_TEXT),
+    };
     match kind {
         Kind::ClosedLoop => format!(
-            r#"<p>A {links}-link planar arm on a 3-DoF spring base (x, y, rotation). The controller tracks an
+            r#"<p>A {arm} ({axes}). The controller tracks an
 end-effector reference by resolved acceleration and uses the arm's redundant degrees of
 freedom to shape the reaction on the base: not at all (<code>none</code>), to zero
 (<code>mbdf</code>), to a damping force (<code>bedp</code>) or to an LQR optimum on the
@@ -144,10 +151,10 @@ the current state, so the torque and the reaction outputs see it at once. A dive
 or a singular configuration makes <code>fmi2DoStep</code> return <code>fmi2Discard</code>
 with <code>fmi2Terminated</code> true and a logged reason. FMU states can be saved,
 restored and serialized; a restored run continues bitwise.</p>
-{MOUNT_TEXT}"#
+{mount_text}"#
         ),
         Kind::Controller => format!(
-            r#"<p>The null-space reaction controller of a {links}-link planar arm on a 3-DoF spring base,
+            r#"<p>The null-space reaction controller of a {arm},
 alone: it measures the state (inputs <code>q_b</code>, <code>q_m</code>, <code>qd_b</code>,
 <code>qd_m</code>, the plant FMU's output names) and commands the joint torques
 <code>tau</code>. Its parameters are the law, the gains and its own model of the system,
@@ -165,8 +172,7 @@ far end is: the reference is in the mount's frame, and BEDP and LQR act on the b
 deflection from it.</p>"#
         ),
         Kind::Plant => format!(
-            r#"<p>The plant of the flexible-base redundant manipulator, alone: a {links}-link planar arm on a
-3-DoF spring base. It knows no controller: its inputs are the joint torques
+            r#"<p>The plant of the flexible-base redundant manipulator, alone: a {arm}. It knows no controller: its inputs are the joint torques
 <code>tau</code>, an external force on the base and the mount port; its outputs the state
 (<code>q_b</code>, <code>q_m</code>, <code>qd_b</code>, <code>qd_m</code>, the controller
 FMU's input names), the tip, the base energy, the arm's reaction on the base and what the
@@ -181,7 +187,7 @@ reproduce the closed loop exactly. An input set at a communication point re-eval
 outputs there: the reaction and the mount force feel it at once, the state does not. A
 diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
 <code>fmi2Terminated</code> true.</p>
-{MOUNT_TEXT}"#
+{mount_text}"#
         ),
         Kind::Station => format!(
             r#"<p>A station module for the flexible-base redundant manipulator: one rigid body (x, y,
@@ -220,6 +226,14 @@ structure that integrates its own motion and takes this force has no algebraic l
 mount); the springs act along the mount's axes on the deflection; the tip reference is in the
 mount's frame (a worksite on the station); <code>base_energy</code> is the energy of the
 deflection and of the rate relative to the mount. All mount inputs zero is the fixed ground.</p>"#;
+
+/// The spatial mount port.
+const SPATIAL_MOUNT_TEXT: &str = r#"<h2>The mount port</h2>
+<p>The spatial base's springs stand on the fixed ground in this version: the mount inputs
+must stay zero (a non-zero one is refused); <code>q_b</code> are the coordinates of the
+PX PY PZ RX RY RZ chain from the world origin, the springs act on them
+(<code>1/2 q_b^T K_b q_b</code>), and <code>mount_force_*</code>, <code>mount_moment_*</code>
+are what the springs and dampers put on the ground.</p>"#;
 
 /// `documentation/index.html`: what the FMU is, how it steps, and every variable with its
 /// unit, start value and meaning.
@@ -269,6 +283,6 @@ result = simulate_fmu('{identifier}.fmu', stop_time=100.0, step_size=1e-3, outpu
 {rows}</table>
 </body></html>
 "#,
-        text = kind_text(interface.kind, interface.links(), &inputs.join(", ")),
+        text = kind_text(interface.kind, interface.params.model(), interface.links(), &inputs.join(", ")),
     )
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::params::RunParams;
+use crate::params::AnyRunParams;
 
 use super::kind::Kind;
 
@@ -22,7 +22,8 @@ pub const RESOURCE_FORMAT: u32 = 1;
 pub struct ResourceFile {
     pub format: u32,
     pub kind: Kind,
-    pub params: RunParams,
+    /// The run's parameters, planar or spatial (the `model` key says which).
+    pub params: AnyRunParams,
     /// The start value of the law parameter `controller`, when not the default one (see
     /// [`super::interface::Interface::with_law`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -30,11 +31,11 @@ pub struct ResourceFile {
 }
 
 impl ResourceFile {
-    pub fn new(kind: Kind, params: RunParams) -> Self {
-        ResourceFile { format: RESOURCE_FORMAT, kind, params, law: None }
+    pub fn new(kind: Kind, params: impl Into<AnyRunParams>) -> Self {
+        ResourceFile { format: RESOURCE_FORMAT, kind, params: params.into(), law: None }
     }
 
-    pub fn with_law(kind: Kind, params: RunParams, law: Option<Law>) -> Self {
+    pub fn with_law(kind: Kind, params: impl Into<AnyRunParams>, law: Option<Law>) -> Self {
         ResourceFile { law, ..ResourceFile::new(kind, params) }
     }
 

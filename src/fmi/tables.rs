@@ -2,89 +2,89 @@
 
 use super::adapter::FmuParams;
 use super::kind::Kind;
-use super::rows;
+use super::rows::{self, Layout};
 use super::signals::Signals;
 use super::variables::{Causality, Group, TableBuilder, Variable};
 
 /// What a controller is set up with: its law, where its reference comes from, its gains
 /// and its model of the system.
-fn controller_parameters(b: &mut TableBuilder, links: usize) {
+fn controller_parameters(b: &mut TableBuilder, l: &Layout) {
     rows::law(b);
-    rows::reference_source(b);
-    rows::gains(b, links);
-    rows::system(b, links);
+    rows::reference_source(b, l);
+    rows::gains(b, l);
+    rows::system(b, l);
 }
 
 /// The table of `kind` for an arm of `params`' size (the station's has no arm), start values
 /// from `params` and `signals`.
 pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable> {
-    let n = params.links();
+    let l = &Layout::of(params);
     let mut b = TableBuilder::new(params, signals);
     match kind {
         Kind::ClosedLoop => {
-            controller_parameters(&mut b, n);
-            rows::initial_arm(&mut b, n);
-            rows::initial_base(&mut b);
-            rows::figure_eight(&mut b);
+            controller_parameters(&mut b, l);
+            rows::initial_arm(&mut b, l);
+            rows::initial_base(&mut b, l);
+            rows::figure_eight(&mut b, l);
             rows::step_size(&mut b);
-            rows::reference_inputs(&mut b);
-            rows::base_force_inputs(&mut b);
-            rows::mount(&mut b, Causality::Input);
+            rows::reference_inputs(&mut b, l);
+            rows::base_force_inputs(&mut b, l);
+            rows::mount(&mut b, l, Causality::Input);
             // The closed loop re-evaluates its current state when an input changes: the
             // reference (in the mount's frame) and the measured mount feed through to the
             // torque, everything to the reaction, the mount to what is relative to it.
-            rows::state(&mut b, n, Causality::Output);
-            rows::tip(&mut b);
-            rows::tracking(&mut b, &[Group::Reference, Group::Mount]);
-            rows::reaction(&mut b, &[Group::Reference, Group::BaseForce, Group::Mount]);
+            rows::state(&mut b, l, Causality::Output);
+            rows::tip(&mut b, l);
+            rows::tracking(&mut b, l, &[Group::Reference, Group::Mount]);
+            rows::reaction(&mut b, l, &[Group::Reference, Group::BaseForce, Group::Mount]);
             rows::base_energy(&mut b, &[Group::Mount]);
             rows::base_energy_integral(&mut b, &[Group::Mount]);
-            rows::torque(&mut b, n, Causality::Output, &[Group::Reference, Group::Mount]);
+            rows::torque(&mut b, l, Causality::Output, &[Group::Reference, Group::Mount]);
             rows::redundancy_health(&mut b);
-            rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
-            rows::run_metrics(&mut b, n, &[Group::Reference, Group::Mount], &[Group::Mount]);
+            rows::mount_force(&mut b, l, Causality::Output, &[Group::Mount]);
+            rows::run_metrics(&mut b, l, &[Group::Reference, Group::Mount], &[Group::Mount]);
             rows::floors(&mut b);
             rows::divergence_bounds(&mut b);
         }
         Kind::Controller => {
             // Its own model of the system goes by the closed loop's names.
-            controller_parameters(&mut b, n);
-            rows::initial_arm(&mut b, n);
-            rows::figure_eight(&mut b);
-            rows::state(&mut b, n, Causality::Input);
-            rows::reference_inputs(&mut b);
-            rows::mount(&mut b, Causality::Input);
+            controller_parameters(&mut b, l);
+            rows::initial_arm(&mut b, l);
+            rows::figure_eight(&mut b, l);
+            rows::state(&mut b, l, Causality::Input);
+            rows::reference_inputs(&mut b, l);
+            rows::mount(&mut b, l, Causality::Input);
             // Sampled-data: every output is held over the step that computed it, so no
             // input set at a communication point reaches an output before the next step.
-            rows::torque(&mut b, n, Causality::Output, &[]);
-            rows::tracking(&mut b, &[]);
+            rows::torque(&mut b, l, Causality::Output, &[]);
+            rows::tracking(&mut b, l, &[]);
             rows::redundancy_health(&mut b);
             rows::floors(&mut b);
         }
         Kind::Plant => {
-            rows::system(&mut b, n);
-            rows::initial_arm(&mut b, n);
-            rows::initial_base(&mut b);
+            rows::system(&mut b, l);
+            rows::initial_arm(&mut b, l);
+            rows::initial_base(&mut b, l);
             rows::step_size(&mut b);
-            rows::torque(&mut b, n, Causality::Input, &[]);
-            rows::base_force_inputs(&mut b);
-            rows::mount(&mut b, Causality::Input);
+            rows::torque(&mut b, l, Causality::Input, &[]);
+            rows::base_force_inputs(&mut b, l);
+            rows::mount(&mut b, l, Causality::Input);
             // The outputs are re-evaluated when an input changes: the state has no direct
             // feedthrough, the reaction feels every input, what is relative to the mount the mount.
-            rows::state(&mut b, n, Causality::Output);
-            rows::tip(&mut b);
-            rows::reaction(&mut b, &[Group::Torque, Group::BaseForce, Group::Mount]);
+            rows::state(&mut b, l, Causality::Output);
+            rows::tip(&mut b, l);
+            rows::reaction(&mut b, l, &[Group::Torque, Group::BaseForce, Group::Mount]);
             rows::base_energy(&mut b, &[Group::Mount]);
-            rows::mount_force(&mut b, Causality::Output, &[Group::Mount]);
+            rows::mount_force(&mut b, l, Causality::Output, &[Group::Mount]);
             rows::mechanical_energy(&mut b, &[Group::Mount]);
             rows::divergence_bounds(&mut b);
         }
         Kind::Station => {
             rows::station(&mut b);
             rows::step_size(&mut b);
-            rows::mount_force(&mut b, Causality::Input, &[]);
+            rows::mount_force(&mut b, l, Causality::Input, &[]);
             // Its outputs are its state and its energy: nothing feeds through.
-            rows::mount(&mut b, Causality::Output);
+            rows::mount(&mut b, l, Causality::Output);
             rows::station_energy(&mut b);
         }
     }

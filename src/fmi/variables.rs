@@ -218,6 +218,12 @@ impl<'a> TableBuilder<'a> {
         TableBuilder { rows: Vec::new(), start_params, start_signals }
     }
 
+    /// The parameters the table's start values come from (some row groups are shaped by
+    /// them: a spatial file's full matrices, a joint without a body).
+    pub fn start_params(&self) -> &'a FmuParams {
+        self.start_params
+    }
+
     pub fn finish(self) -> Vec<Variable> {
         self.rows
     }

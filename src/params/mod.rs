@@ -641,10 +641,43 @@ pub enum AnyRunParams {
 macro_rules! either {
     ($any:expr, $p:ident => $body:expr) => {
         match $any {
-            AnyRunParams::Planar($p) => $body,
-            AnyRunParams::Spatial($p) => $body,
+            $crate::params::AnyRunParams::Planar($p) => $body,
+            $crate::params::AnyRunParams::Spatial($p) => $body,
         }
     };
+}
+pub(crate) use either;
+
+impl From<RunParams<SystemParams>> for AnyRunParams {
+    fn from(run: RunParams<SystemParams>) -> Self {
+        AnyRunParams::Planar(run)
+    }
+}
+
+impl From<RunParams<SpatialSystemParams>> for AnyRunParams {
+    fn from(run: RunParams<SpatialSystemParams>) -> Self {
+        AnyRunParams::Spatial(run)
+    }
+}
+
+/// As the run's own JSON (which names its model).
+impl Serialize for AnyRunParams {
+    fn serialize<Se: serde::Serializer>(&self, serializer: Se) -> std::result::Result<Se::Ok, Se::Error> {
+        either!(self, p => p.serialize(serializer))
+    }
+}
+
+/// By its `model` key (`planar` when it has none), every field present or defaulted by the
+/// model's type (`RunParams`' own rules).
+impl<'de> Deserialize<'de> for AnyRunParams {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let value = Value::deserialize(deserializer)?;
+        let model = match value.get("model") {
+            None | Some(Value::Null) => ModelKind::Planar,
+            Some(model) => serde_json::from_value(model.clone()).map_err(serde::de::Error::custom)?,
+        };
+        AnyRunParams::from_value(model, value).map_err(serde::de::Error::custom)
+    }
 }
 
 impl AnyRunParams {
@@ -740,6 +773,11 @@ impl AnyRunParams {
 
     pub fn set_duration(&mut self, duration: f64) {
         either!(self, p => p.duration = duration)
+    }
+
+    /// The `station` section, taken out (the station FMU's parameters, not the run's).
+    pub fn take_station(&mut self) -> Option<StationParams> {
+        either!(self, p => p.station.take())
     }
 
     pub fn dt(&self) -> f64 {

@@ -14,7 +14,7 @@ use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, Logger, St
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::resources::{ResourceFile, RESOURCE_FILE};
-use fbrms::RunParams;
+use fbrms::params::AnyRunParams;
 
 pub const OK: c_int = Status::Ok as c_int;
 pub const ERROR: c_int = Status::Error as c_int;
@@ -47,7 +47,7 @@ pub fn callbacks(sink: &Sink) -> CallbackFunctions {
 
 /// Writes the resources of `kind` for `params` into a fresh `<tmp>/<name>/resources` and
 /// returns the location a master would pass (a `file://` URI without trailing slash).
-pub fn resources(name: &str, kind: Kind, params: &RunParams) -> String {
+pub fn resources<R: Clone + Into<AnyRunParams>>(name: &str, kind: Kind, params: &R) -> String {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fmu-resources").join(name).join("resources");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -186,8 +186,13 @@ impl Drop for Fmu {
 /// The planar FMUs' state variables `q_b[1..3]`, `q_m[1..links]`, `qd_b[1..3]`,
 /// `qd_m[1..links]`: the plant's and the closed loop's outputs, the controller's inputs.
 pub fn state_names(links: usize) -> Vec<String> {
+    state_names_of(3, links)
+}
+
+/// The state variables of a model of `base` base coordinates and `joints` joints.
+pub fn state_names_of(base: usize, joints: usize) -> Vec<String> {
     let mut names = Vec::new();
-    for (q, n) in [("q_b", 3), ("q_m", links), ("qd_b", 3), ("qd_m", links)] {
+    for (q, n) in [("q_b", base), ("q_m", joints), ("qd_b", base), ("qd_m", joints)] {
         names.extend((1..=n).map(|i| format!("{q}[{i}]")));
     }
     names

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the FMUs (the default arm; the 4-link arm of examples/params/four_links.json; the
-# default arm with the law none) and runs the fmpy and libcosim tests in a virtual
+# spatial7 arm; the default arm with the law none) and runs the fmpy and libcosim tests in a virtual
 # environment at the repo root.
 # Honours CARGO_TARGET_DIR. Extra arguments go to pytest.
 set -euo pipefail
@@ -21,6 +21,8 @@ fi
 cargo build --release --lib --quiet
 cargo run --release --quiet -- fmu --out out/fmu
 cargo run --release --quiet -- fmu --params examples/params/four_links.json --out out/fmu4
+# The spatial arm's FMUs (the planar station is not built for it, which the CLI says on stderr).
+cargo run --release --quiet -- fmu --scenario spatial7 --out out/fmu-spatial7 2>/dev/null
 # The station example's NONE run: libcosim cannot set the law's enumeration, so it is built in.
 cargo run --release --quiet -- fmu --law none --out out/fmu-none
 # Native metrics are computed fresh for every test run, so they always match this build.

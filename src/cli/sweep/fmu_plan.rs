@@ -59,10 +59,11 @@ fn first_difference(a: &Value, b: &Value, at: &str) -> Option<String> {
 
 /// What the closed-loop FMU cannot hold of a run: the run's length (the master's stop time)
 /// and the station (another FMU).
-fn fmu_view(run: &RunParams) -> Value {
-    let mut run = RunParams { duration: 0.0, ..run.clone() };
-    run.station = None;
-    serde_json::to_value(run).expect("parameters serialize")
+fn fmu_view(run: &AnyRunParams) -> Value {
+    let mut run = run.clone();
+    run.set_duration(0.0);
+    run.take_station();
+    run.to_value()
 }
 
 /// The FMU values of point `params` after checking that they express it completely; `fmu`
@@ -80,7 +81,7 @@ fn point_parameters(fmu: &Interface, params: &RunParams) -> Result<BTreeMap<Stri
             v.set(&mut rebuilt, &mut scratch, *x);
         }
     }
-    match first_difference(&fmu_view(&rebuilt.run), &fmu_view(params), "") {
+    match first_difference(&fmu_view(&rebuilt.run), &fmu_view(&params.clone().into()), "") {
         None => Ok(values),
         Some(path) => Err(format!("`{path}` is not a parameter of the closed-loop FMU: the FMU cannot run this point (use `fbrms sweep`)")),
     }

@@ -1,67 +1,69 @@
-//! The closed loop: `PlanarSimulation<NM, Reference>` from the one builder `scenario::closed_loop`,
+//! The closed loop: `Simulation<M, Reference<NT>, ..>` from the one builder `scenario::closed_loop`,
 //! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
 //! check, same configuration), so an FMU run and a native run take the same steps.
 
 use crate::error::{Error, Result};
-use crate::multibody::planar::{Model, Mount};
 use crate::multibody::MountFrame;
 use crate::sim::scenario::{self, LoopStart};
-use crate::sim::PlanarSimulation;
+use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
-use super::super::signals::{FlatState, RunMetricSignals, Signals};
-use super::{figure_eight, reach_check_end, split_step, FmuParams, Reference, ReferenceSource, Running};
+use super::super::signals::{flat, head, FlatState, RunMetricSignals, Signals};
+use super::{figure_eight, reach_check_end, split_step, FmuModel, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
-pub struct ClosedLoopRun<const NM: usize> {
-    pub sim: PlanarSimulation<NM, Reference>,
+pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
+    pub sim: Simulation<M, Reference<NT>, NB, NT, NM>,
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
-    applied_mount: Mount,
+    applied_mount: M::Mount,
 }
 
-impl<const NM: usize> ClosedLoopRun<NM> {
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ClosedLoopRun<M, NB, NT, NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Self> {
-        let run = params.validated_run()?;
+        let run = params.validated_run_of::<M, NB, NT, NM>()?;
         let config = scenario::sim_config(&run);
         let (reference, check_reach_until) = match params.reference_source {
             ReferenceSource::FigureEight => {
-                let model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
+                let model = M::from_params(run.controller_system.as_ref().unwrap_or(&run.system))?;
                 (figure_eight(&run, &model)?, Some(reach_check_end(&run, start_time, stop_time, run.dt)))
             }
             ReferenceSource::External => {
                 if !signals.reference.is_finite() {
                     return Err(Error::NonFinite { name: "external reference".into() });
                 }
-                (Reference::External(signals.reference), None)
+                (Reference::External(signals.reference.to_point()), None)
             }
         };
-        let start = LoopStart { start_time, base_deflection: &run.initial_base_deflection, mount: signals.mount, check_reach_until, energy_checkpoints: &[] };
-        let mut sim = scenario::closed_loop::<Model<NM>, _, 3, 2, NM>(&run, params.law, config, reference, start)?;
+        let mount = M::mount_from(&signals.mount)?;
+        let start = LoopStart { start_time, base_deflection: &run.initial_base_deflection, mount, check_reach_until, energy_checkpoints: &[] };
+        let mut sim = scenario::closed_loop::<M, _, NB, NT, NM>(&run, params.law, config, reference, start)?;
         // Only a non-zero force re-evaluates the initial state, so a run without one is
         // bitwise the native run.
-        if signals.base_force != nalgebra::Vector3::zeros() {
-            sim.set_base_force(signals.base_force)?;
+        let base_force = head::<NB>(&signals.base_force);
+        if base_force != nalgebra::SVector::<f64, NB>::zeros() {
+            sim.set_base_force(base_force)?;
             sim.refresh()?;
         }
-        Ok(ClosedLoopRun { sim, applied_mount: signals.mount })
+        Ok(ClosedLoopRun { sim, applied_mount: mount })
     }
 }
 
-impl<const NM: usize> Running for ClosedLoopRun<NM> {
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Running for ClosedLoopRun<M, NB, NT, NM> {
     fn time(&self) -> f64 {
         self.sim.time()
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
         let mut reference = *self.sim.trajectory();
-        if reference.take_input(&signals.reference) {
+        if reference.take_input(&signals.reference.to_point()) {
             *self.sim.trajectory_mut() = reference;
         }
-        self.sim.set_base_force(signals.base_force)?;
-        if signals.mount != self.applied_mount {
-            self.sim.set_mount(signals.mount)?;
-            self.applied_mount = signals.mount;
+        self.sim.set_base_force(head(&signals.base_force))?;
+        if signals.mount != M::mount_to(&self.applied_mount) {
+            let mount = M::mount_from(&signals.mount)?;
+            self.sim.set_mount(mount)?;
+            self.applied_mount = mount;
         }
         Ok(())
     }
@@ -71,16 +73,16 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         let metrics = self.sim.metrics();
         let snap = self.sim.snapshot();
         signals.state = FlatState::from_state(snap.state);
-        signals.tip = snap.control.tip;
-        signals.reference_position = snap.reference.position;
+        signals.tip = flat(&snap.control.tip);
+        signals.reference_position = flat(&snap.reference.position);
         signals.tracking_error = snap.control.tracking_error();
-        signals.reaction = snap.reaction;
+        signals.reaction = flat(&snap.reaction);
         signals.base_energy = snap.base_energy;
         signals.base_energy_integral = metrics.base_energy_integral;
         signals.run_metrics = RunMetricSignals::from_metrics(&metrics);
         signals.set_torque(&snap.control.tau);
         signals.redundancy_health = snap.control.relative_health;
-        signals.mount_force = self.sim.mount_force();
+        signals.mount_force = flat(&self.sim.mount_force());
         Ok(())
     }
 
@@ -101,7 +103,7 @@ impl<const NM: usize> Running for ClosedLoopRun<NM> {
         let mut reference = *self.sim.trajectory();
         reference.import_plain(input)?;
         *self.sim.trajectory_mut() = reference;
-        self.applied_mount = Mount::import_plain(input)?;
+        self.applied_mount = M::Mount::import_plain(input)?;
         self.sim.import_plain(input)?;
         if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
             return Err(Error::NonFinite { name: "saved simulation state".into() });

@@ -5,46 +5,45 @@
 //! a Gauss-Seidel master that steps the controller before the plant reproduces the closed
 //! loop exactly, whose torque is also computed at `t` and held over `[t, t + h]`.
 
-use crate::control::{ControlOutput, PlanarController};
+use crate::control::{ControlOutput, Controller};
 use crate::error::{Error, Result};
-use crate::multibody::planar::{Data, Model, Mount, State};
-use crate::multibody::MountFrame;
+use crate::multibody::{DataOf, MountFrame, State};
 use crate::sim::scenario::sim_config;
 use crate::sim::{check_reach, SimConfig};
 use crate::state_io::{PlainSink, PlainSource};
 use crate::sim::trajectory::{TaskPoint, Trajectory};
 
-use super::super::signals::Signals;
-use super::{figure_eight, is_run_failure, reach_check_end, FmuParams, Reference, ReferenceSource, Running};
+use super::super::signals::{flat, Signals};
+use super::{figure_eight, is_run_failure, reach_check_end, FmuModel, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
-pub struct ControllerRun<const NM: usize> {
+pub struct ControllerRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
     /// The controller's own model of the system (may differ from the plant's).
-    model: Model<NM>,
-    data: Data<NM>,
-    controller: PlanarController<NM>,
-    reference: Reference,
+    model: M,
+    data: DataOf<M, NB, NT, NM>,
+    controller: Controller<NB, NT, NM>,
+    reference: Reference<NT>,
     /// The measured state, as last set.
-    measured: State<NM>,
+    measured: State<NB, NM>,
     /// The measured mount as last set, at `mount_time`: its pose moves on with its velocity
     /// (as the plant moves it), so a mount set once and gliding is measured where it is.
-    mount: Mount,
+    mount: M::Mount,
     mount_time: f64,
     /// The FMU's time: the end of the last step (the start time before the first).
     time: f64,
     /// When the held output was computed.
     sample_time: f64,
-    output: ControlOutput<3, 2, NM>,
+    output: ControlOutput<NB, NT, NM>,
     /// The reference of the held output as the trajectory gives it (mount frame).
-    sampled_reference: TaskPoint,
+    sampled_reference: TaskPoint<NT>,
     /// Why the inputs at initialisation could not be judged, when they could not.
     unjudged_at_start: Option<String>,
 }
 
-impl<const NM: usize> ControllerRun<NM> {
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ControllerRun<M, NB, NT, NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Self> {
-        let run = params.validated_run()?;
-        let model = Model::<NM>::new(&run.system)?;
+        let run = params.validated_run_of::<M, NB, NT, NM>()?;
+        let model = M::from_params(&run.system)?;
         let config = sim_config(&run);
         let reference = match params.reference_source {
             ReferenceSource::FigureEight => {
@@ -58,17 +57,17 @@ impl<const NM: usize> ControllerRun<NM> {
                 if !signals.reference.is_finite() {
                     return Err(Error::NonFinite { name: "external reference".into() });
                 }
-                Reference::External(signals.reference)
+                Reference::External(signals.reference.to_point())
             }
         };
-        let controller = PlanarController::new(&model, params.law, &run.gains, config.controller)?;
+        let controller = Controller::new(&model, params.law, &run.gains, config.controller)?;
         let mut run = ControllerRun {
             model,
-            data: Data::new(),
+            data: DataOf::<M, NB, NT, NM>::new(),
             controller,
             reference,
             measured: signals.state.to_state(),
-            mount: signals.mount,
+            mount: M::mount_from(&signals.mount)?,
             mount_time: start_time,
             time: start_time,
             sample_time: start_time,
@@ -92,52 +91,67 @@ impl<const NM: usize> ControllerRun<NM> {
     /// state). Only what does not depend on the inputs is refused here: the parameters and
     /// the internal reference's reach (checked in `start`).
     fn preview(&mut self, t: f64) -> Result<()> {
-        let reference = self.reference.sample(t);
-        let mount = self.mount.moved(t - self.mount_time);
-        let mut controller = self.controller.clone();
-        match controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t) {
-            Ok(output) => self.output = *output,
+        match self.sample_by(By::CopyOfLaw, t) {
             Err(e) if is_run_failure(&e) => {
                 self.output = ControlOutput::zeros();
+                self.sampled_reference = self.reference.sample(t);
+                self.sample_time = t;
                 self.unjudged_at_start = Some(e.to_string());
+                Ok(())
             }
-            Err(e) => return Err(e),
+            other => other,
         }
-        self.sampled_reference = reference;
-        self.sample_time = t;
-        Ok(())
     }
 
     /// Computes the torque from the current inputs at `t`.
     fn sample(&mut self, t: f64) -> Result<()> {
+        self.sample_by(By::OwnLaw, t)
+    }
+
+    /// The sample at `t` of the inputs as they stand, by the run's own law or by a copy of
+    /// it (a preview leaves the law's memory as it was); the held output and its time
+    /// change only when it succeeds.
+    fn sample_by(&mut self, by: By, t: f64) -> Result<()> {
         let reference = self.reference.sample(t);
         let mount = self.mount.moved(t - self.mount_time);
-        self.output = *self.controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t)?;
+        let mut copy;
+        let controller = match by {
+            By::OwnLaw => &mut self.controller,
+            By::CopyOfLaw => {
+                copy = self.controller.clone();
+                &mut copy
+            }
+        };
+        self.output = *controller.compute_on(&self.model, &mut self.data, &self.measured, &mount, &reference, t)?;
         self.sampled_reference = reference;
         self.sample_time = t;
         Ok(())
     }
 }
 
-impl<const NM: usize> Running for ControllerRun<NM> {
+/// Which law a sample runs: the run's own, or a copy of it.
+#[derive(Clone, Copy)]
+enum By {
+    OwnLaw,
+    CopyOfLaw,
+}
+
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Running for ControllerRun<M, NB, NT, NM> {
     fn time(&self) -> f64 {
         self.time
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        self.reference.take_input(&signals.reference);
-        let measured = signals.state.to_state::<NM>();
+        self.reference.take_input(&signals.reference.to_point());
+        let measured = signals.state.to_state::<NB, NM>();
         if measured != self.measured {
             if !measured.is_finite() {
                 return Err(Error::NonFinite { name: "measured state".into() });
             }
             self.measured = measured;
         }
-        if signals.mount != self.mount {
-            if !signals.mount.is_finite() {
-                return Err(Error::NonFinite { name: "mount".into() });
-            }
-            self.mount = signals.mount;
+        if signals.mount != M::mount_to(&self.mount) {
+            self.mount = M::mount_from(&signals.mount)?;
             self.mount_time = self.time;
         }
         Ok(())
@@ -146,7 +160,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
     /// The held output: no input set after the step reaches it before the next step.
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
         signals.set_torque(&self.output.tau);
-        signals.reference_position = self.sampled_reference.position;
+        signals.reference_position = flat(&self.sampled_reference.position);
         signals.tracking_error = self.output.tracking_error();
         signals.redundancy_health = self.output.relative_health;
         Ok(())
@@ -183,7 +197,7 @@ impl<const NM: usize> Running for ControllerRun<NM> {
             input.take_into(c.base.as_mut_slice())?;
             input.take_into(c.arm.as_mut_slice())?;
         }
-        self.mount = Mount::import_plain(input)?;
+        self.mount = M::Mount::import_plain(input)?;
         self.mount_time = input.take()?;
         for v in [&mut self.sampled_reference.position, &mut self.sampled_reference.velocity, &mut self.sampled_reference.acceleration] {
             input.take_into(v.as_mut_slice())?;

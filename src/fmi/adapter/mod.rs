@@ -9,30 +9,33 @@
 
 pub mod closed_loop;
 pub mod controller;
+pub mod model;
 pub mod plant;
 pub mod station;
 
-use nalgebra::Vector2;
+use nalgebra::SVector;
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::multibody::planar::{Model, Mount};
-use crate::params::{RunParams, StationParams};
-use crate::sim::scenario::{initial_state, start_tip};
+use crate::params::{AnyRunParams, ModelKind, RunParams, StationParams};
 use crate::sim::next_grid_point;
+use crate::sim::scenario::start_tip;
 use crate::state_io::{PlainSink, PlainSource};
 use crate::sim::trajectory::{FigureEight, TaskPoint, Trajectory};
-use crate::with_arm_links;
+use crate::{with_arm_links, with_spatial_model};
 
 use super::kind::Kind;
-use super::signals::{FlatState, Signals};
+use super::signals::Signals;
+
+pub use model::FmuModel;
 
 /// Where the task reference comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReferenceSource {
     /// The scenario's figure-eight, centred on the initial tip position.
     FigureEight = 0,
-    /// The inputs `x_d, y_d, vx_d, vy_d, ax_d, ay_d`, held over each communication step.
+    /// The inputs `x_d, y_d, vx_d, vy_d, ax_d, ay_d` (and `z_d .. az_d` for a 3-row task),
+    /// held over each communication step.
     External = 1,
 }
 
@@ -46,16 +49,16 @@ impl ReferenceSource {
     }
 }
 
-/// The reference a closed loop or a controller follows.
+/// The reference a closed loop or a controller follows, over `NT` task rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Reference {
-    FigureEight(FigureEight),
-    External(TaskPoint),
+pub enum Reference<const NT: usize> {
+    FigureEight(FigureEight<NT>),
+    External(TaskPoint<NT>),
 }
 
-impl Trajectory for Reference {
+impl<const NT: usize> Trajectory<NT> for Reference<NT> {
     #[inline]
-    fn sample(&self, t: f64) -> TaskPoint {
+    fn sample(&self, t: f64) -> TaskPoint<NT> {
         match self {
             Reference::FigureEight(f) => f.sample(t),
             Reference::External(p) => *p,
@@ -77,9 +80,9 @@ impl Trajectory for Reference {
     }
 }
 
-impl Reference {
+impl<const NT: usize> Reference<NT> {
     /// Takes a changed external reference; true when it changed.
-    pub fn take_input(&mut self, input: &TaskPoint) -> bool {
+    pub fn take_input(&mut self, input: &TaskPoint<NT>) -> bool {
         match self {
             Reference::External(point) if point != input => {
                 *point = *input;
@@ -105,19 +108,28 @@ impl Reference {
         }
     }
 
-    /// Restores what [`Reference::export_plain`] wrote over a reference of the same source.
+    /// Restores what [`Reference::export_plain`] wrote over a reference of the same source
+    /// (the figure's tilt, a parameter, is the current one's).
     pub fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
         let corrupt = |reason: &str| Error::InvalidParameter { name: "saved reference".into(), reason: reason.into() };
         let tag = input.take()?;
         let restored = if tag == 0.0 {
-            let mut n = [0.0; 5];
+            let mut center = [0.0; NT];
+            input.take_into(&mut center)?;
+            let mut n = [0.0; 3];
             input.take_into(&mut n)?;
-            let params = crate::params::FigureEightParams { amplitude_x: n[2], amplitude_y: n[3], period: n[4], tilt: 0.0 };
-            Reference::FigureEight(FigureEight::new(Vector2::new(n[0], n[1]), params)?)
+            let tilt = match self {
+                Reference::FigureEight(f) => f.params.tilt,
+                Reference::External(_) => 0.0,
+            };
+            let params = crate::params::FigureEightParams { amplitude_x: n[0], amplitude_y: n[1], period: n[2], tilt };
+            Reference::FigureEight(FigureEight::new(SVector::from(center), params)?)
         } else if tag == 1.0 {
-            let mut n = [0.0; 6];
-            input.take_into(&mut n)?;
-            let point = TaskPoint { position: Vector2::new(n[0], n[1]), velocity: Vector2::new(n[2], n[3]), acceleration: Vector2::new(n[4], n[5]) };
+            let mut n = [[0.0; NT]; 3];
+            for v in n.iter_mut() {
+                input.take_into(v)?;
+            }
+            let point = TaskPoint { position: SVector::from(n[0]), velocity: SVector::from(n[1]), acceleration: SVector::from(n[2]) };
             if !point.is_finite() {
                 return Err(corrupt("the external reference is not finite"));
             }
@@ -134,11 +146,11 @@ impl Reference {
 }
 
 
-/// Every parameter of every kind. `run.duration` is unused (the master sets the time span).
+/// Every parameter of every kind. The run's `duration` is unused (the master sets the time span).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FmuParams {
-    /// The run's parameters, without its `station` section (taken into `station`).
-    pub run: RunParams,
+    /// The run's parameters (planar or spatial), without its `station` section (taken into `station`).
+    pub run: AnyRunParams,
     pub law: Law,
     pub reference_source: ReferenceSource,
     /// The station module (the station kind's parameters).
@@ -146,26 +158,38 @@ pub struct FmuParams {
 }
 
 impl FmuParams {
-    /// The FMU's parameters for a run's: LQR (NONE for a 2-link arm, which has no
-    /// redundancy), the internal figure-eight, the run's station or the default module.
-    pub fn from_run(mut run: RunParams) -> Self {
-        let law = if run.system.arm_links() > 2 { Law::Lqr } else { Law::None };
-        let station = run.station.take().unwrap_or_default();
+    /// The FMU's parameters for a run's: LQR (NONE for an arm without redundancy), the
+    /// internal figure-eight, the run's station or the default module.
+    pub fn from_run(run: impl Into<AnyRunParams>) -> Self {
+        let mut run = run.into();
+        let law = if run.arm_joints() > run.task_rows() { Law::Lqr } else { Law::None };
+        let station = run.take_station().unwrap_or_default();
         FmuParams { run, law, reference_source: ReferenceSource::FigureEight, station }
     }
 
+    /// The arm's joints (links of a planar arm).
     pub fn links(&self) -> usize {
-        self.run.system.arm_links()
+        self.run.arm_joints()
+    }
+
+    pub fn model(&self) -> ModelKind {
+        self.run.model()
     }
 
     /// The run parameters a model is built from: validated with the station's, with a
     /// duration RunParams accepts (the FMU's span is the master's business).
-    pub fn validated_run(&self) -> Result<RunParams> {
+    pub fn validated_run(&self) -> Result<AnyRunParams> {
         let mut run = self.run.clone();
-        run.duration = run.dt.max(run.trajectory.period);
+        let (dt, period) = (run.dt(), run.trajectory().period);
+        run.set_duration(dt.max(period));
         run.validate()?;
         self.station.validate()?;
         Ok(run)
+    }
+
+    /// [`FmuParams::validated_run`] as the run parameters of model type `M`.
+    pub fn validated_run_of<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(&self) -> Result<RunParams<M::Params>> {
+        M::run_params(self.validated_run()?)
     }
 }
 
@@ -175,29 +199,57 @@ impl Default for FmuParams {
     }
 }
 
+/// `$body` with the type `$model` and the consts `$nb`, `$nt`, `$nm` set to the model the
+/// FMU's parameters describe: the one place where an FMU's model and sizes become types.
+macro_rules! with_fmu_model {
+    ($params:expr, $model:ident, $nb:ident, $nt:ident, $nm:ident => $body:expr) => {
+        match &$params.run {
+            AnyRunParams::Planar(run) => with_arm_links!(run.system.arm_links(), NM_ => {
+                #[allow(dead_code)]
+                type $model = crate::multibody::planar::Model<NM_>;
+                const $nb: usize = 3;
+                const $nt: usize = 2;
+                const $nm: usize = NM_;
+                $body
+            }),
+            AnyRunParams::Spatial(run) => with_spatial_model!(crate::params::SystemDescription::task_rows(&run.system), run.system.joints.len(), Model_ => {
+                #[allow(dead_code)]
+                type $model = Model_;
+                const $nb: usize = 6;
+                const $nt: usize = <Model_ as model::SpatialSizes>::NT;
+                const $nm: usize = <Model_ as model::SpatialSizes>::NM;
+                $body
+            }),
+        }
+    };
+}
+
+
 /// The start values of the signals for these parameters (see [`Signals::start`]): the
 /// measured state at the initial state on the fixed mount, the reference held at the
 /// figure-eight's centre (the controller's idea of the tip there).
 pub fn start_signals(params: &FmuParams) -> Result<Signals> {
-    let run = params.validated_run()?;
-    with_arm_links!(run.system.arm_links(), NM => {
-        let controller_model = Model::<NM>::new(run.controller_system.as_ref().unwrap_or(&run.system))?;
-        let initial = initial_state::<_, Mount, 3, NM>(&run, &run.initial_base_deflection, &Mount::FIXED)?;
-        Ok(Signals::start(FlatState::from_state(&initial), start_tip(&run, &controller_model)?))
-    })
+    with_fmu_model!(params, M, NB, NT, NM => start_signals_of::<M, NB, NT, NM>(params))
+}
+
+fn start_signals_of<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &FmuParams) -> Result<Signals> {
+    let run = params.validated_run_of::<M, NB, NT, NM>()?;
+    let controller_model = M::from_params(run.controller_system.as_ref().unwrap_or(&run.system))?;
+    let initial = crate::sim::scenario::initial_state::<_, M::Mount, NB, NM>(&run, &run.initial_base_deflection, &<M::Mount as crate::multibody::MountFrame<NB>>::FIXED)?;
+    Ok(Signals::start(super::signals::FlatState::from_state(&initial), start_tip(&run, &controller_model)?))
 }
 
 /// The end of the span over which the internal figure-eight must be reachable: its period
 /// (it holds still afterwards, so that covers any run), or the stop time when earlier (the
 /// FMU refuses to step past it), at least one step.
-pub fn reach_check_end(run: &RunParams, start_time: f64, stop_time: Option<f64>, dt: f64) -> f64 {
+pub fn reach_check_end<S: crate::params::SystemDescription>(run: &RunParams<S>, start_time: f64, stop_time: Option<f64>, dt: f64) -> f64 {
     let end = stop_time.map_or(run.trajectory.period, |stop| stop.min(run.trajectory.period));
     end.max(start_time + dt)
 }
 
 /// The internal figure-eight: centred on the tip at the initial arm angles as `model` (the
 /// controller's) sees it, in the mount's frame.
-pub fn figure_eight<const NM: usize>(run: &RunParams, model: &Model<NM>) -> Result<Reference> {
+pub fn figure_eight<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(run: &RunParams<M::Params>, model: &M) -> Result<Reference<NT>> {
     Ok(Reference::FigureEight(FigureEight::new(start_tip(run, model)?, run.trajectory)?))
 }
 
@@ -236,10 +288,10 @@ pub fn start(kind: Kind, params: &FmuParams, signals: &Signals, start_time: f64,
     if !start_time.is_finite() {
         return Err(Error::NonFinite { name: "start time".into() });
     }
-    with_arm_links!(params.links(), NM => match kind {
-        Kind::ClosedLoop => closed_loop::ClosedLoopRun::<NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
-        Kind::Controller => controller::ControllerRun::<NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
-        Kind::Plant => plant::PlantRun::<NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
+    with_fmu_model!(params, M, NB, NT, NM => match kind {
+        Kind::ClosedLoop => closed_loop::ClosedLoopRun::<M, NB, NT, NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::Controller => controller::ControllerRun::<M, NB, NT, NM>::start(params, signals, start_time, stop_time).map(|r| Box::new(r) as Box<dyn Running>),
+        Kind::Plant => plant::PlantRun::<M, NB, NT, NM>::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
         // Knows no arm: the same model for every arm size.
         Kind::Station => station::StationRun::start(params, signals, start_time).map(|r| Box::new(r) as Box<dyn Running>),
     })

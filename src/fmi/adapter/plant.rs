@@ -1,59 +1,61 @@
-//! The plant alone: `Plant<NM>` from the one builder `scenario::plant`. Its inputs (joint
+//! The plant alone: `Plant<M, ..>` from the one builder `scenario::plant`. Its inputs (joint
 //! torques, base force, the mount's velocity) are held over each communication step, which
 //! is split into RK4 steps of at most `dt`, and the mount's pose moves on with its velocity
 //! (first-order hold); an input set at a communication point re-evaluates the outputs there
 //! (the reaction and the mount force feel it at once, the state does not).
 
 use crate::error::{Error, Result};
-use crate::multibody::planar::{Model, Mount};
 use crate::multibody::MountFrame;
-use crate::sim::plant::{PlanarPlant, PlantInputs};
+use crate::sim::plant::{Plant, PlantInputs};
 use crate::sim::scenario;
 use crate::state_io::PlainSource;
 
-use super::super::signals::{FlatState, Signals};
-use super::{split_step, FmuParams, Running};
+use super::super::signals::{flat, head, FlatState, Signals};
+use super::{split_step, FmuModel, FmuParams, Running};
 
 #[derive(Debug, Clone)]
-pub struct PlantRun<const NM: usize> {
-    plant: PlanarPlant<NM>,
+pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
+    plant: Plant<M, NB, NT, NM>,
     dt: f64,
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
-    applied_mount: Mount,
+    applied_mount: M::Mount,
 }
 
-impl<const NM: usize> PlantRun<NM> {
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> PlantRun<M, NB, NT, NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
-        let run = params.validated_run()?;
+        let run = params.validated_run_of::<M, NB, NT, NM>()?;
         let config = scenario::sim_config(&run);
-        let mut plant = scenario::plant::<Model<NM>, 3, 2, NM>(&run, start_time, &signals.mount, &config)?;
-        plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount: signals.mount })?;
+        let mount = M::mount_from(&signals.mount)?;
+        let mut plant = scenario::plant::<M, NB, NT, NM>(&run, start_time, &mount, &config)?;
+        plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
         plant.outputs()?;
-        Ok(PlantRun { plant, dt: run.dt, applied_mount: signals.mount })
+        Ok(PlantRun { plant, dt: run.dt, applied_mount: mount })
     }
 }
 
-impl<const NM: usize> Running for PlantRun<NM> {
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Running for PlantRun<M, NB, NT, NM> {
     fn time(&self) -> f64 {
         self.plant.time()
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        let mount = if signals.mount != self.applied_mount { signals.mount } else { self.plant.inputs().mount };
-        self.plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: signals.base_force, mount })?;
-        self.applied_mount = signals.mount;
+        let changed = signals.mount != M::mount_to(&self.applied_mount);
+        let applied = if changed { M::mount_from(&signals.mount)? } else { self.applied_mount };
+        let mount = if changed { applied } else { self.plant.inputs().mount };
+        self.plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
+        self.applied_mount = applied;
         Ok(())
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
         let outputs = *self.plant.outputs()?;
         signals.state = FlatState::from_state(self.plant.state());
-        signals.tip = outputs.tip;
+        signals.tip = flat(&outputs.tip);
         signals.base_energy = outputs.base_energy;
         signals.mechanical_energy = outputs.mechanical_energy;
-        signals.reaction = outputs.reaction;
-        signals.mount_force = self.plant.mount_force();
+        signals.reaction = flat(&outputs.reaction);
+        signals.mount_force = flat(&self.plant.mount_force());
         Ok(())
     }
 
@@ -68,7 +70,7 @@ impl<const NM: usize> Running for PlantRun<NM> {
     }
 
     fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
-        self.applied_mount = Mount::import_plain(input)?;
+        self.applied_mount = M::Mount::import_plain(input)?;
         self.plant.import_plain(input)?;
         if !self.plant.state().is_finite() || !self.plant.time().is_finite() {
             return Err(Error::NonFinite { name: "saved plant state".into() });

@@ -9,7 +9,8 @@ use crate::error::Result;
 use crate::state_io::PlainSource;
 use crate::sim::station::Station;
 
-use super::super::signals::Signals;
+use super::super::signals::{head, Signals};
+use super::model::planar_mount_flat;
 use super::{split_step, FmuParams, Running};
 
 #[derive(Debug, Clone)]
@@ -22,8 +23,8 @@ impl StationRun {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64) -> Result<Self> {
         let run = params.validated_run()?;
         let mut station = Station::new(params.station, start_time)?;
-        station.set_force(signals.mount_force)?;
-        Ok(StationRun { station, dt: run.dt })
+        station.set_force(head(&signals.mount_force))?;
+        Ok(StationRun { station, dt: run.dt() })
     }
 }
 
@@ -33,11 +34,11 @@ impl Running for StationRun {
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        self.station.set_force(signals.mount_force)
+        self.station.set_force(head(&signals.mount_force))
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
-        signals.mount = self.station.mount();
+        signals.mount = planar_mount_flat(&self.station.mount());
         signals.station_energy = self.station.energy();
         Ok(())
     }

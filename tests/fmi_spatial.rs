@@ -1,0 +1,237 @@
+//! The FMUs of spatial arms, through their C signatures: every parameter of the spatial file
+//! is a variable, the closed-loop FMU is the native `fbrms simulate` run bit for bit, a
+//! Gauss-Seidel controller + plant pair reproduces the closed loop bit for bit for every
+//! law over spatial7's 100 s, and saved states continue bitwise.
+
+use std::collections::BTreeMap;
+
+use fbrms::fmi::adapter::FmuParams;
+use fbrms::fmi::interface::Interface;
+use fbrms::fmi::kind::Kind;
+use fbrms::fmi::variables::Causality;
+use fbrms::multibody::spatial;
+use fbrms::params::spatial::{planar6_run, spatial7_run};
+use fbrms::params::{AnyRunParams, RunParams, SpatialSystemParams};
+use fbrms::sim::scenario;
+use fbrms::Law;
+use serde_json::Value;
+
+#[path = "common/fmu.rs"]
+mod fmu;
+use fmu::{resources, state_names_of, torque_names, Fmu, ERROR, OK};
+
+fn instance(kind: Kind, params: &RunParams<SpatialSystemParams>, label: &str) -> Fmu {
+    let interface = Interface::new(kind, params).unwrap();
+    Fmu::instantiate(&interface, &resources(&format!("spatial-{label}-{}", kind.name()), kind, params), false)
+}
+
+/// Every number below `value`, by its JSON path.
+fn leaves(value: &Value, at: &str, out: &mut BTreeMap<String, f64>) {
+    match value {
+        Value::Number(n) => {
+            out.insert(at.to_string(), n.as_f64().unwrap());
+        }
+        Value::Array(items) => items.iter().enumerate().for_each(|(i, v)| leaves(v, &format!("{at}[{i}]"), out)),
+        Value::Object(map) => map.iter().for_each(|(k, v)| leaves(v, &format!("{at}.{k}"), out)),
+        _ => {}
+    }
+}
+
+/// The JSON paths whose numbers differ between two runs' parameters.
+fn changed_paths(a: &FmuParams, b: &FmuParams) -> Vec<String> {
+    let (mut x, mut y) = (BTreeMap::new(), BTreeMap::new());
+    leaves(&a.run.to_value(), "", &mut x);
+    leaves(&b.run.to_value(), "", &mut y);
+    x.keys().filter(|k| x[*k].to_bits() != y.get(*k).map_or(u64::MAX, |v| v.to_bits())).cloned().collect()
+}
+
+#[test]
+fn every_number_of_the_spatial_system_is_one_parameter_of_the_fmu() {
+    // spatial7 gives diagonal springs; a file with full matrices gets their 36 entries each.
+    let mut full = spatial7_run();
+    let k = full.system.base_stiffness;
+    full.system.base_stiffness_matrix = Some(std::array::from_fn(|i| std::array::from_fn(|j| if i == j { k[i] } else { 0.0 })));
+    for (label, run) in [("spatial7", spatial7_run()), ("planar6", planar6_run()), ("full K_b", full)] {
+        let interface = Interface::new(Kind::Plant, &run).unwrap();
+        let mut reached = BTreeMap::new();
+        for v in interface.variables.iter().filter(|v| v.causality == Causality::Parameter) {
+            let mut params = interface.params.clone();
+            let mut signals = interface.signals;
+            let start = v.get(&params, &signals);
+            assert!(start.is_finite(), "{label}: {} starts at {start}", v.name);
+            v.set(&mut params, &mut signals, start + 0.125);
+            let changed = changed_paths(&interface.params, &params);
+            assert_eq!(changed.len(), 1, "{label}: {} must set exactly one number of the run, set {changed:?}", v.name);
+            assert_eq!(v.get(&params, &signals), start + 0.125, "{label}: {} reads back what it set", v.name);
+            assert!(reached.insert(changed[0].clone(), v.name.clone()).is_none(), "{label}: two variables set {}", changed[0]);
+        }
+        // Every number of the system section is reached (the task string is the FMU's shape).
+        let mut system = BTreeMap::new();
+        leaves(&interface.params.run.to_value()["system"], ".system", &mut system);
+        // (A full matrix overrides its diagonal form, which the model then never reads.)
+        let overridden = |k: &str| label == "full K_b" && k.starts_with(".system.base_stiffness[");
+        let missing: Vec<_> = system.keys().filter(|k| !reached.contains_key(*k) && !overridden(k)).collect();
+        assert!(missing.is_empty(), "{label}: numbers of the system with no FMU parameter: {missing:?}");
+        println!("{label}: {} parameters, {} numbers of the system", reached.len(), system.len());
+    }
+}
+
+#[test]
+fn the_spatial_tables_are_sized_by_the_model() {
+    let interface = Interface::new(Kind::ClosedLoop, &spatial7_run()).unwrap();
+    let names: Vec<&str> = interface.variables.iter().map(|v| v.name.as_str()).collect();
+    for name in state_names_of(6, 7).iter().chain(&torque_names(7)) {
+        assert!(names.contains(&name.as_str()), "{name}");
+    }
+    for name in ["x_E", "y_E", "z_E", "x_ref", "y_ref", "z_ref", "x_d", "z_d", "vz_d", "az_d", "F_base_z", "M_base_x", "M_base_y", "M_base_z", "G[6]", "peak_tau[7]", "tilt", "joint[7].axis[3]", "base.inertia[6]", "tip_offset[3]"] {
+        assert!(names.contains(&name), "{name}");
+    }
+    for absent in ["q_b[7]", "tau[8]", "q_m[8]", "I_link[1]", "mount_theta"] {
+        assert!(!names.contains(&absent), "{absent}");
+    }
+    // planar6 tracks (x, y): no z rows.
+    let planar6 = Interface::new(Kind::Controller, &planar6_run()).unwrap();
+    assert!(planar6.by_name("y_ref").is_some() && planar6.by_name("z_ref").is_none() && planar6.by_name("z_d").is_none());
+    assert!(planar6.model_description_xml().contains("3-joint spatial arm on a 6-DoF spring base"));
+    // The planar station cannot carry a 6-DoF mount.
+    let err = Interface::new(Kind::Station, &spatial7_run()).unwrap_err().to_string();
+    assert!(err.contains("6-DoF mount"), "{err}");
+    // Each interface has its own GUID: another arm, another kind.
+    let plant = Interface::new(Kind::Plant, &spatial7_run()).unwrap();
+    let plant6 = Interface::new(Kind::Plant, &planar6_run()).unwrap();
+    assert_ne!(plant.guid(), plant6.guid());
+    assert_ne!(plant.guid(), interface.guid());
+}
+
+/// The closed-loop FMU's run against the native one (`fbrms simulate`'s), step by step.
+fn closed_loop_is_native(law: Law, seconds: f64) {
+    let run = RunParams { duration: seconds, ..spatial7_run() };
+    let f = instance(Kind::ClosedLoop, &run, &format!("native-{}", law.name())).start(&[], &[("controller", law.code())], seconds);
+    let mut sim = scenario::tracking::<spatial::Model<3, 7>, 6, 3, 7>(&run, law, scenario::sim_config(&run)).unwrap();
+    let h = run.dt;
+    for k in 0..(seconds / h).round() as u64 {
+        let t = k as f64 * h;
+        assert_eq!(f.step(t, (k + 1) as f64 * h - t), OK, "{law} at {t}: {}", f.last_message());
+        sim.step().unwrap();
+        let snap = sim.snapshot();
+        let native = [snap.control.tracking_error(), snap.state.q.base[0], snap.state.q.base[5], snap.state.q.arm[6], snap.control.tau[0], snap.base_energy];
+        let from_fmu = [f.real("tracking_error"), f.real("q_b[1]"), f.real("q_b[6]"), f.real("q_m[7]"), f.real("tau[1]"), f.real("base_energy")];
+        for (a, b) in native.iter().zip(&from_fmu) {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1e-3), "{law} at step {k}: native {native:?}, FMU {from_fmu:?}");
+        }
+    }
+    let m = sim.metrics();
+    let figures = [(m.rms_error, "rms_tracking_error"), (m.max_error, "max_tracking_error"), (m.peak_base_translation, "peak_base_translation"), (m.peak_base_rotation, "peak_base_rotation"), (m.base_energy_integral, "base_energy_integral"), (m.peak_torque[6], "peak_tau[7]")];
+    for (native, name) in figures {
+        assert_eq!(native.to_bits(), f.real(name).to_bits(), "{law}: {name} native {native}, FMU {}", f.real(name));
+    }
+    println!("{law}: {seconds} s, RMS error {:.4e} m, E_b integral {:.4e} J s: the FMU's equal to the bit", m.rms_error, m.base_energy_integral);
+}
+
+#[test]
+fn the_spatial_closed_loop_fmu_is_the_native_run() {
+    for law in Law::ALL {
+        closed_loop_is_native(law, 10.0);
+    }
+}
+
+/// The Gauss-Seidel pair (controller stepped first, the plant with the torque just read)
+/// against the closed-loop FMU for `seconds`, every output compared bitwise at every point.
+fn gauss_seidel_is_the_closed_loop(run: &RunParams<SpatialSystemParams>, law: Law, label: &str, seconds: f64) {
+    let (base, joints) = (6, run.system.joints.len());
+    let closed = instance(Kind::ClosedLoop, run, label).start(&[], &[("controller", law.code())], seconds);
+    let controller = instance(Kind::Controller, run, label).start(&[], &[("controller", law.code())], seconds);
+    let plant = instance(Kind::Plant, run, label).start(&[], &[], seconds);
+    let states = state_names_of(base, joints);
+    let torques = torque_names(joints);
+    let task: Vec<&str> = if run.system.task == "xyz" { vec!["x", "y", "z"] } else { vec!["x", "y"] };
+    let mut plant_outputs: Vec<String> = states.clone();
+    plant_outputs.extend(task.iter().map(|a| format!("{a}_E")));
+    plant_outputs.extend((1..=base).map(|i| format!("F_ext[{i}]")));
+    plant_outputs.extend(["base_energy", "mount_force_x", "mount_force_z", "mount_moment_x", "mount_moment_z"].map(String::from));
+    let mut controller_outputs: Vec<String> = torques.clone();
+    controller_outputs.extend(task.iter().map(|a| format!("{a}_ref")));
+    controller_outputs.extend(["tracking_error", "redundancy_health"].map(String::from));
+    let h = run.dt;
+    for k in 0..(seconds / h).round() as u64 {
+        let (t, next) = (k as f64 * h, (k + 1) as f64 * h);
+        for name in &states {
+            assert_eq!(controller.try_set_real(name, plant.real(name)), OK);
+        }
+        assert_eq!(controller.step(t, next - t), OK, "{label} {law} at {t}: {}", controller.last_message());
+        for name in &torques {
+            assert_eq!(plant.try_set_real(name, controller.real(name)), OK);
+        }
+        for (fmu, names) in [(&plant, &plant_outputs), (&controller, &controller_outputs)] {
+            for name in names {
+                assert_eq!(fmu.real(name).to_bits(), closed.real(name).to_bits(), "{label} {law} step {k}: {name} {} against the closed loop's {}", fmu.real(name), closed.real(name));
+            }
+        }
+        assert_eq!(plant.step(t, next - t), OK, "{}", plant.last_message());
+        assert_eq!(closed.step(t, next - t), OK, "{}", closed.last_message());
+    }
+}
+
+#[test]
+fn a_gauss_seidel_pair_reproduces_the_spatial_closed_loop_bitwise_over_100_s() {
+    for law in Law::ALL {
+        gauss_seidel_is_the_closed_loop(&spatial7_run(), law, &format!("gs7-{}", law.name()), 100.0);
+    }
+    gauss_seidel_is_the_closed_loop(&planar6_run(), Law::Lqr, "gs6-lqr", 5.0);
+}
+
+#[test]
+fn spatial_saved_states_continue_bitwise() {
+    let run = spatial7_run();
+    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Plant] {
+        let f = instance(kind, &run, "saved").start(&[], &[("controller", Law::Coupled.code())].into_iter().filter(|_| kind != Kind::Plant).collect::<Vec<_>>(), 5.0);
+        let outputs: Vec<String> = f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.name.clone()).collect();
+        let names: Vec<&str> = outputs.iter().map(String::as_str).collect();
+        if kind == Kind::Plant {
+            f.set_reals(&[("tau[2]", 3.0), ("F_base_z", 20.0), ("M_base_x", -5.0)]);
+        } else {
+            f.set_reals(&[("q_m[3]", 1.0)].into_iter().filter(|_| kind == Kind::Controller).collect::<Vec<_>>());
+        }
+        f.run(0.0, 0.2, 1e-3);
+        let saved = f.get_state();
+        f.run(0.2, 0.3, 1e-3);
+        let first = f.bits(&names);
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2SetFMUstate(f.c, saved) }, OK, "{}", f.last_message());
+        f.run(0.2, 0.3, 1e-3);
+        assert_eq!(f.bits(&names), first, "{kind:?}: the continuation after a restore is bitwise the same");
+        // Serialized into a fresh instance of the same FMU.
+        let blob = f.serialize(saved);
+        let g = instance(kind, &run, "saved").start(&[], &[], 5.0);
+        let mut restored = std::ptr::null_mut();
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2DeSerializeFMUstate(g.c, blob.as_ptr(), blob.len(), &mut restored) }, OK, "{}", g.last_message());
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2SetFMUstate(g.c, restored) }, OK);
+        g.run(0.2, 0.3, 1e-3);
+        assert_eq!(g.bits(&names), first, "{kind:?}: another instance continues bitwise the same");
+        // The planar FMU of the same kind refuses the spatial blob.
+        let planar = Fmu::default_of(kind, false).start(&[], &[], 5.0);
+        let mut foreign = std::ptr::null_mut();
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2DeSerializeFMUstate(planar.c, blob.as_ptr(), blob.len(), &mut foreign) }, ERROR);
+    }
+}
+
+#[test]
+fn bad_inputs_to_the_spatial_fmus_are_refused_with_the_reason() {
+    let run = spatial7_run();
+    let plant = instance(Kind::Plant, &run, "bad").start(&[], &[], 1.0);
+    assert_eq!(plant.try_set_real("tau[7]", f64::NAN), ERROR);
+    assert!(plant.last_message().contains("finite"), "{}", plant.last_message());
+    // The spatial base stands on the ground in this version: a mount input is refused when
+    // it is set, nothing moved.
+    let before = plant.real("q_b[1]");
+    assert_eq!(plant.try_set_real("mount_x", 0.1), ERROR);
+    assert!(plant.last_message().contains("mount"), "{}", plant.last_message());
+    assert_eq!(plant.step(0.0, 1e-3), OK, "{}", plant.last_message());
+    assert_eq!(plant.real("q_b[1]"), before, "at rest on the ground");
+    // A spatial file of an unsupported size is refused when the interface is built.
+    let mut eight = spatial7_run();
+    eight.system.joints.push(eight.system.joints[6].clone());
+    eight.initial_arm_angles.push(0.0);
+    eight.gains.joint_damping.push(0.0);
+    let err = Interface::new(Kind::Plant, &AnyRunParams::Spatial(eight)).unwrap_err().to_string();
+    assert!(err.contains("8 joints"), "{err}");
+}
