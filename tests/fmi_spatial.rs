@@ -235,3 +235,124 @@ fn bad_inputs_to_the_spatial_fmus_are_refused_with_the_reason() {
     let err = Interface::new(Kind::Plant, &AnyRunParams::Spatial(eight)).unwrap_err().to_string();
     assert!(err.contains("8 joints"), "{err}");
 }
+
+#[path = "common/counting_allocator.rs"]
+mod counting_allocator;
+
+/// All inputs but the mount's (the spatial base stands on the ground in this version).
+fn varying_inputs(f: &Fmu) -> Vec<u32> {
+    f.interface.variables.iter().filter(|v| v.causality == Causality::Input && !v.name.starts_with("mount_")).map(|v| v.value_reference).collect()
+}
+
+#[test]
+fn spatial_per_step_calls_allocate_nothing() {
+    let run = spatial7_run();
+    for (kind, law) in [(Kind::ClosedLoop, Law::Lqr), (Kind::ClosedLoop, Law::Coupled), (Kind::Controller, Law::Lqr), (Kind::Plant, Law::None)] {
+        let ints: Vec<(&str, i32)> = if kind == Kind::Plant { vec![] } else { vec![("controller", law.code())] };
+        let f = instance(kind, &run, "alloc").start(&[], &ints, 10.0);
+        let inputs = varying_inputs(&f);
+        let outputs: Vec<u32> = f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.value_reference).collect();
+        let mut start = vec![0.0; inputs.len()];
+        unsafe { fbrms::fmi::exports::fmi2GetReal(f.c, inputs.as_ptr(), inputs.len(), start.as_mut_ptr()) };
+        let mut values = start.clone();
+        let mut output_values = vec![0.0; outputs.len()];
+        let mut status = 0;
+        let (count, ()) = counting_allocator::allocations_in(|| {
+            for k in 0..200u32 {
+                let t = f64::from(k) * 1e-3;
+                for (v, s) in values.iter_mut().zip(&start) {
+                    *v = s + 1e-6 * f64::from(k % 7);
+                }
+                status |= unsafe { fbrms::fmi::exports::fmi2SetReal(f.c, inputs.as_ptr(), inputs.len(), values.as_ptr()) };
+                status |= f.step(t, f64::from(k + 1) * 1e-3 - t);
+                status |= unsafe { fbrms::fmi::exports::fmi2GetReal(f.c, outputs.as_ptr(), outputs.len(), output_values.as_mut_ptr()) };
+            }
+        });
+        assert_eq!(status, OK, "{kind:?} {law}: {}", f.last_message());
+        assert_eq!(count, 0, "{kind:?} {law}: {count} allocations in 200 steps");
+    }
+}
+
+/// The outputs of a spatial7 closed-loop instance of `law` after 200 steps, its resources at `location`.
+fn spatial_run_bits(interface: &Interface, location: &str, law: Law) -> Vec<u64> {
+    let f = Fmu::instantiate(interface, location, false).start(&[], &[("controller", law.code())], 1.0);
+    f.run(0.0, 0.2, 1e-3);
+    f.bits(&["q_b[1]", "q_b[6]", "q_m[7]", "tau[1]", "tau[7]", "base_energy", "z_E"])
+}
+
+#[test]
+fn spatial_instances_in_eight_threads_match_the_lone_run_bitwise() {
+    let run = spatial7_run();
+    let interface = Interface::new(Kind::ClosedLoop, &run).unwrap();
+    let location = resources("spatial-threads", Kind::ClosedLoop, &run);
+    let reference: Vec<Vec<u64>> = Law::ALL.iter().map(|l| spatial_run_bits(&interface, &location, *l)).collect();
+    std::thread::scope(|scope| {
+        for t in 0..8 {
+            let (reference, interface, location) = (&reference, &interface, &location);
+            scope.spawn(move || {
+                for i in 0..3 {
+                    let k = (t + i) % Law::ALL.len();
+                    assert_eq!(spatial_run_bits(interface, location, Law::ALL[k]), reference[k], "thread {t}, law {}", Law::ALL[k]);
+                }
+            });
+        }
+    });
+}
+
+/// Resident memory, bytes (Linux).
+fn resident_bytes() -> u64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap();
+    statm.split_whitespace().nth(1).unwrap().parse::<u64>().unwrap() * 4096
+}
+
+#[test]
+fn a_hundred_thousand_spatial_instantiations_keep_memory_flat() {
+    let run = spatial7_run();
+    let interface = Interface::new(Kind::ClosedLoop, &run).unwrap();
+    let location = resources("spatial-many", Kind::ClosedLoop, &run);
+    let cycle = || {
+        let f = Fmu::instantiate(&interface, &location, false);
+        drop(f);
+    };
+    for _ in 0..2_000 {
+        cycle();
+    }
+    let before = resident_bytes();
+    for _ in 0..100_000 {
+        cycle();
+    }
+    let growth = resident_bytes() as i64 - before as i64;
+    println!("100 000 instantiations of the spatial7 closed loop: resident memory {:+} KiB", growth / 1024);
+    assert!(growth < 1 << 20, "resident memory grew by {growth} bytes");
+}
+
+#[test]
+fn calls_out_of_order_are_refused_by_the_spatial_fmus_too() {
+    use fbrms::fmi::exports::*;
+    let run = spatial7_run();
+    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Plant] {
+        let f = Fmu::instantiate(&Interface::new(kind, &run).unwrap(), &resources(&format!("spatial-order-{}", kind.name()), kind, &run), true);
+        let c = f.c;
+        let vr = f.vr("q_m[7]");
+        let mut v = 0.0;
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), ERROR);
+        assert_eq!(unsafe { fmi2GetReal(c, &vr, 1, &mut v) }, ERROR);
+        assert_eq!(unsafe { fmi2GetReal(c, &vr, 1, std::ptr::null_mut()) }, ERROR);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 1.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(c), OK);
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), ERROR);
+        assert_eq!(f.try_set_real("q_m_start[4]", f64::INFINITY), ERROR);
+        assert_eq!(f.try_set_real("tau[1]", f64::NAN).min(f.try_set_real("q_m[1]", f64::NAN)), ERROR);
+        assert_eq!(fmi2ExitInitializationMode(c), OK, "{}", f.last_message());
+        assert_eq!(f.try_set_real("q_m_start[1]", 0.1), ERROR, "fixed parameters are frozen");
+        assert_eq!(fmi2DoStep(c, 0.5, 1e-3, 1), ERROR, "wrong communication point");
+        assert_eq!(fmi2DoStep(c, 0.0, 2.0, 1), ERROR, "past the stop time");
+        assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), OK, "the refusals left the instance usable: {}", f.last_message());
+        assert!(f.real("q_m[7]").is_finite());
+        assert_eq!(fmi2Terminate(c), OK);
+        assert_eq!(fmi2DoStep(c, 1e-3, 1e-3, 1), ERROR);
+        assert_eq!(fmi2Reset(c), OK);
+        assert_eq!(fmi2EnterInitializationMode(c), OK);
+        assert_eq!(fmi2ExitInitializationMode(c), OK);
+    }
+}

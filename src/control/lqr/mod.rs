@@ -8,7 +8,7 @@
 //! then exactly two 6-state ones, solved as the planar base's is.
 
 mod regulator;
-pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6, RegulatorSlots3};
+pub use regulator::{BaseRegulator, BaseRegulator3, BaseRegulator6, RegulatorSlots3, RegulatorSlots6};
 
 use nalgebra::{SMatrix, SVector};
 
@@ -65,9 +65,58 @@ fn half_vector<const NB: usize>(v: &SVector<f64, NB>, half: &[usize; 3]) -> nalg
     nalgebra::Vector3::from_fn(|r, _| v[half[r]])
 }
 
-fn split_regulators(h_b: &nalgebra::Matrix6<f64>, stiffness: &nalgebra::Matrix6<f64>, damping: &nalgebra::Matrix6<f64>, w: f64, tolerance: f64) -> Result<Box<[BaseRegulator3; 2]>> {
-    let [a, b] = HALVES.map(|half| BaseRegulator3::new(&half_block(h_b, &half), &half_block(stiffness, &half), &half_block(damping, &half), w, tolerance));
-    Ok(Box::new([a?, b?]))
+fn split_regulators(memory: SplitMemory, h_b: &nalgebra::Matrix6<f64>, stiffness: &nalgebra::Matrix6<f64>, damping: &nalgebra::Matrix6<f64>, w: f64, tolerance: f64) -> Result<Box<[BaseRegulator3; 2]>> {
+    let SplitMemory { slots: [first, second], pair } = memory;
+    let a = BaseRegulator3::new_in(first, &half_block(h_b, &HALVES[0]), &half_block(stiffness, &HALVES[0]), &half_block(damping, &HALVES[0]), w, tolerance)?;
+    let b = BaseRegulator3::new_in(second, &half_block(h_b, &HALVES[1]), &half_block(stiffness, &HALVES[1]), &half_block(damping, &HALVES[1]), w, tolerance)?;
+    Ok(Box::write(pair, [a, b]))
+}
+
+/// What a spatial base's regulators are made in, allocated with the law so that their first
+/// (cold) solves, inside a step, allocate nothing: the 12-state regulator's slots and its
+/// box, and the split pair's.
+#[derive(Debug)]
+struct SpatialMemory {
+    full: Option<(RegulatorSlots6, Box<std::mem::MaybeUninit<BaseRegulator6>>)>,
+    split: Option<SplitMemory>,
+}
+
+#[derive(Debug)]
+struct SplitMemory {
+    slots: [RegulatorSlots3; 2],
+    pair: Box<std::mem::MaybeUninit<[BaseRegulator3; 2]>>,
+}
+
+impl SpatialMemory {
+    fn new() -> Self {
+        SpatialMemory {
+            full: Some((RegulatorSlots6::new(), Box::new_uninit())),
+            split: Some(SplitMemory { slots: [RegulatorSlots3::new(), RegulatorSlots3::new()], pair: Box::new_uninit() }),
+        }
+    }
+
+    /// The 12-state regulator at these blocks, in the memory kept for it (fresh memory if
+    /// it was used: a copy of a law made after its first evaluation has none).
+    fn full(&mut self, h_b: &nalgebra::Matrix6<f64>, stiffness: &nalgebra::Matrix6<f64>, damping: &nalgebra::Matrix6<f64>, w: f64, tolerance: f64) -> Result<Box<BaseRegulator6>> {
+        let (slots, place) = self.full.take().unwrap_or_else(|| (RegulatorSlots6::new(), Box::new_uninit()));
+        // The 12-state regulator never hands back to the split pair.
+        self.split = None;
+        Ok(Box::write(place, BaseRegulator6::new_in(slots, h_b, stiffness, damping, w, tolerance)?))
+    }
+
+    fn split(&mut self) -> SplitMemory {
+        self.split.take().unwrap_or_else(|| SplitMemory { slots: [RegulatorSlots3::new(), RegulatorSlots3::new()], pair: Box::new_uninit() })
+    }
+}
+
+/// A copy of a law gets memory of its own where the original still has some unused.
+impl Clone for SpatialMemory {
+    fn clone(&self) -> Self {
+        SpatialMemory {
+            full: self.full.as_ref().map(|_| (RegulatorSlots6::new(), Box::new_uninit())),
+            split: self.split.as_ref().map(|_| SplitMemory { slots: [RegulatorSlots3::new(), RegulatorSlots3::new()], pair: Box::new_uninit() }),
+        }
+    }
 }
 
 /// The split regulators' reaction, assembled on the spatial base.
@@ -101,6 +150,8 @@ pub struct Lqr<const NB: usize> {
     /// The planar regulator's slots, allocated with the law so that its first (cold) solve,
     /// inside a step, allocates nothing; taken by that solve.
     planar_slots: Option<RegulatorSlots3>,
+    /// The spatial base's, likewise.
+    spatial_memory: Option<SpatialMemory>,
 }
 
 impl<const NB: usize> Lqr<NB> {
@@ -110,7 +161,8 @@ impl<const NB: usize> Lqr<NB> {
             return Err(Error::InvalidParameter { name: "law".into(), reason: format!("the LQR law's regulator runs bases of 3 or 6 coordinates, not {NB}") });
         }
         let planar_slots = (NB == 3).then(RegulatorSlots3::new);
-        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None, planar_slots })
+        let spatial_memory = (NB == 6).then(SpatialMemory::new);
+        Ok(Lqr { stiffness: model.stiffness_matrix(), damping: model.damping_matrix(), weight: gains.lqr_weight, tolerance: config.riccati_tolerance, regulator: None, planar_slots, spatial_memory })
     }
 
     /// The planar base's regulator (None before the first evaluation or for a spatial base).
@@ -152,6 +204,8 @@ impl<const NB: usize> Lqr<NB> {
     pub fn target(&mut self, h_b: &SMatrix<f64, NB, NB>, deflection: &SVector<f64, NB>, deflection_rate: &SVector<f64, NB>) -> Result<SVector<f64, NB>> {
         let (stiffness, damping, w, tolerance) = (&self.stiffness, &self.damping, self.weight, self.tolerance);
         let planar_slots = &mut self.planar_slots;
+        // Reached by the spatial base's branches only (a planar law has none and needs none).
+        let memory = &mut self.spatial_memory;
         let reaction = match &mut self.regulator {
             Some(SizedRegulator::Base3(reg)) => {
                 reg.update(&resize(h_b))?;
@@ -171,14 +225,14 @@ impl<const NB: usize> Lqr<NB> {
                 // The arm has left the base's plane: the 12-state regulator from here on, its
                 // first solve cold (once), the halves' counts kept.
                 let before = regs[0].stats + regs[1].stats;
-                let mut reg = BaseRegulator6::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                let mut reg = memory.get_or_insert_with(SpatialMemory::new).full(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
                 reg.stats = reg.stats + before;
                 let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
-                self.regulator = Some(SizedRegulator::Base6(Box::new(reg)));
+                self.regulator = Some(SizedRegulator::Base6(reg));
                 reaction
             }
             slot @ None if plane_decoupled(h_b) && plane_decoupled(stiffness) && plane_decoupled(damping) => {
-                let regs = split_regulators(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                let regs = split_regulators(memory.get_or_insert_with(SpatialMemory::new).split(), &resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
                 let reaction = split_reaction(&regs, deflection, deflection_rate);
                 *slot = Some(SizedRegulator::Split(regs));
                 reaction
@@ -192,9 +246,9 @@ impl<const NB: usize> Lqr<NB> {
                     reaction
                 }
                 _ => {
-                    let reg = BaseRegulator6::new(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
+                    let reg = memory.get_or_insert_with(SpatialMemory::new).full(&resize(h_b), &resize(stiffness), &resize(damping), w, tolerance)?;
                     let reaction = resize(&reg.desired_reaction(&resize(deflection), &resize(deflection_rate)));
-                    *slot = Some(SizedRegulator::Base6(Box::new(reg)));
+                    *slot = Some(SizedRegulator::Base6(reg));
                     reaction
                 }
             },

@@ -1135,6 +1135,8 @@ pub type RegulatorSlots3 = RegulatorSlots<3, 6, 6, 21, SecondOrderLyapunov3>;
 /// Schur form (a factorization costs half the 57-unknown elimination's, and it solves the
 /// adjoint equation that the sharp drift needs).
 pub type BaseRegulator6 = BaseRegulator<6, 12, 21, 78, PreparedSchurLyapunov<12>>;
+/// [`BaseRegulator6`]'s slots.
+pub type RegulatorSlots6 = RegulatorSlots<6, 12, 21, 78, PreparedSchurLyapunov<12>>;
 
 /// What the bound takes from a candidate but the drift: `s0`, `g`, the bound on the image of
 /// its residual, `||P~||_F` and the bound on its closed loop's rounding.
