@@ -39,15 +39,17 @@ impl SpatialBodyParams {
         Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
     }
 
-    pub fn validate(&self, name: &str) -> Result<()> {
-        check_finite_all(&format!("{name}.mass"), &[self.mass])?;
-        check_finite_all(&format!("{name}.com"), &self.com)?;
-        check_finite_all(&format!("{name}.inertia"), &self.inertia)?;
+    /// Checks every number; `name` is the body's path (`base`, `joints[2].body`), formatted
+    /// only into an error (validation runs at every FMU initialisation).
+    pub fn validate(&self, name: impl std::fmt::Display + Copy) -> Result<()> {
+        check_finite_all(format_args!("{name}.mass"), &[self.mass])?;
+        check_finite_all(format_args!("{name}.com"), &self.com)?;
+        check_finite_all(format_args!("{name}.inertia"), &self.inertia)?;
         if self.mass <= 0.0 {
             return Err(Error::InvalidParameter { name: format!("{name}.mass"), reason: format!("must be positive, got {}", g(self.mass)) });
         }
         limits::MASS.check(format_args!("{name}.mass"), self.mass)?;
-        check_magnitudes(&format!("{name}.com"), &self.com, limits::LENGTH)?;
+        check_magnitudes(format_args!("{name}.com"), &self.com, limits::LENGTH)?;
         // Symmetric by construction; positive definite and in range by its eigenvalues.
         let eigen = self.inertia_matrix().symmetric_eigenvalues();
         let (min, max) = (eigen.min(), eigen.max());
@@ -112,10 +114,10 @@ impl JointLimits {
 
     /// Checks each stated value: finite, angles within [`limits::ANGLE`], `lower <= upper`,
     /// effort and velocity positive. `name` is the limits' path (`joints[2].limits`).
-    pub fn validate(&self, name: &str) -> Result<()> {
+    pub fn validate(&self, name: impl std::fmt::Display + Copy) -> Result<()> {
         for (key, value) in [("lower", self.lower), ("upper", self.upper), ("effort", self.effort), ("velocity", self.velocity)] {
             if let Some(v) = value {
-                check_finite_all(&format!("{name}.{key}"), &[v])?;
+                check_finite_all(format_args!("{name}.{key}"), &[v])?;
             }
         }
         for (key, value) in [("lower", self.lower), ("upper", self.upper)] {
@@ -262,16 +264,16 @@ pub fn task_rows(task: &str) -> Result<Vec<usize>> {
     Ok(rows)
 }
 
-fn check_finite_all(name: &str, values: &[f64]) -> Result<()> {
+fn check_finite_all(name: impl std::fmt::Display, values: &[f64]) -> Result<()> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(Error::NonFinite { name: name.into() })
+        Err(Error::NonFinite { name: name.to_string() })
     }
 }
 
 /// Refuses an entry whose magnitude exceeds `range.max`.
-fn check_magnitudes(name: &str, values: &[f64], range: Range) -> Result<()> {
+fn check_magnitudes(name: impl std::fmt::Display, values: &[f64], range: Range) -> Result<()> {
     for (i, v) in values.iter().enumerate() {
         if v.abs() > range.max {
             return Err(Error::InvalidParameter { name: format!("{name}[{i}]"), reason: format!("magnitude {} exceeds {} {}", g(v.abs()), g(range.max), range.unit) });
@@ -281,7 +283,7 @@ fn check_magnitudes(name: &str, values: &[f64], range: Range) -> Result<()> {
 }
 
 /// The unit vector along `axis`, or an error naming `name` for a zero or non-finite one.
-pub(crate) fn unit_axis(name: &str, axis: &[f64; 3]) -> Result<Vector3<f64>> {
+pub(crate) fn unit_axis(name: impl std::fmt::Display + Copy, axis: &[f64; 3]) -> Result<Vector3<f64>> {
     check_finite_all(name, axis)?;
     let v = Vector3::from(*axis);
     // Scaled by the largest entry first, so neither tiny nor huge entries under- or overflow.
@@ -289,13 +291,13 @@ pub(crate) fn unit_axis(name: &str, axis: &[f64; 3]) -> Result<Vector3<f64>> {
     let u = if scale > 0.0 { v / scale } else { v };
     let norm = u.norm();
     if !(norm > 0.0 && norm.is_finite()) {
-        return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be a non-zero direction, got ({}, {}, {})", g(axis[0]), g(axis[1]), g(axis[2])) });
+        return Err(Error::InvalidParameter { name: name.to_string(), reason: format!("must be a non-zero direction, got ({}, {}, {})", g(axis[0]), g(axis[1]), g(axis[2])) });
     }
     Ok(u / norm)
 }
 
 /// A checked symmetric positive semi-definite 6x6 matrix from its rows.
-fn check_psd_matrix(name: &str, rows: &[[f64; 6]; 6]) -> Result<Matrix6<f64>> {
+fn check_psd_matrix(name: impl std::fmt::Display + Copy, rows: &[[f64; 6]; 6]) -> Result<Matrix6<f64>> {
     check_finite_all(name, rows.as_flattened())?;
     for (r, row) in rows.iter().enumerate() {
         for (c, &v) in row.iter().enumerate() {
@@ -303,7 +305,7 @@ fn check_psd_matrix(name: &str, rows: &[[f64; 6]; 6]) -> Result<Matrix6<f64>> {
                 return Err(Error::InvalidParameter { name: format!("{name}[{r}][{c}]"), reason: format!("magnitude {} exceeds {} {}", g(v.abs()), g(limits::COEFFICIENT.max), limits::COEFFICIENT.unit) });
             }
             if c > r && v != rows[c][r] {
-                return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be symmetric: [{r}][{c}] = {} but [{c}][{r}] = {}", g(v), g(rows[c][r])) });
+                return Err(Error::InvalidParameter { name: name.to_string(), reason: format!("must be symmetric: [{r}][{c}] = {} but [{c}][{r}] = {}", g(v), g(rows[c][r])) });
             }
         }
     }
@@ -311,12 +313,12 @@ fn check_psd_matrix(name: &str, rows: &[[f64; 6]; 6]) -> Result<Matrix6<f64>> {
     let eigen = m.symmetric_eigenvalues();
     let scale = eigen.amax();
     if eigen.min() < -1e-12 * scale {
-        return Err(Error::InvalidParameter { name: name.into(), reason: format!("must be positive semi-definite, smallest eigenvalue {}", g(eigen.min())) });
+        return Err(Error::InvalidParameter { name: name.to_string(), reason: format!("must be positive semi-definite, smallest eigenvalue {}", g(eigen.min())) });
     }
     Ok(m)
 }
 
-fn check_diagonal(name: &str, values: &[f64; 6]) -> Result<()> {
+fn check_diagonal(name: impl std::fmt::Display + Copy, values: &[f64; 6]) -> Result<()> {
     check_finite_all(name, values)?;
     for (i, v) in values.iter().enumerate() {
         if *v < 0.0 {
@@ -339,17 +341,17 @@ impl SpatialSystemParams {
             });
         }
         for (i, j) in self.joints.iter().enumerate() {
-            let name = |field: &str| format!("joints[{i}].{field}");
-            check_finite_all(&name("xyz"), &j.xyz)?;
-            check_magnitudes(&name("xyz"), &j.xyz, limits::LENGTH)?;
-            check_finite_all(&name("rpy"), &j.rpy)?;
-            check_magnitudes(&name("rpy"), &j.rpy, limits::ANGLE)?;
-            unit_axis(&name("axis"), &j.axis)?;
+            // The paths are formatted only into an error.
+            check_finite_all(format_args!("joints[{i}].xyz"), &j.xyz)?;
+            check_magnitudes(format_args!("joints[{i}].xyz"), &j.xyz, limits::LENGTH)?;
+            check_finite_all(format_args!("joints[{i}].rpy"), &j.rpy)?;
+            check_magnitudes(format_args!("joints[{i}].rpy"), &j.rpy, limits::ANGLE)?;
+            unit_axis(format_args!("joints[{i}].axis"), &j.axis)?;
             if let Some(body) = &j.body {
-                body.validate(&name("body"))?;
+                body.validate(format_args!("joints[{i}].body"))?;
             }
             if let Some(l) = &j.limits {
-                l.validate(&name("limits"))?;
+                l.validate(format_args!("joints[{i}].limits"))?;
             }
         }
         check_finite_all("tip_offset", &self.tip_offset)?;
