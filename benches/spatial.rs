@@ -19,7 +19,7 @@ use fbrms::params::spatial::spatial7_run;
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams};
 use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache};
-use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Ground, Model, State, N_B};
+use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Mount, Model, State, N_B};
 use nalgebra::{SVector, Vector6};
 
 /// A moving, deflected state near the start configuration.
@@ -52,7 +52,7 @@ fn spatial7(c: &mut Criterion) {
     group.bench_function("forward_dynamics_stage", |b| {
         b.iter(|| {
             compute_dynamics_terms(&model, &mut data, black_box(&s));
-            black_box(accelerations_from_terms(&model, &data, black_box(&s), &tau, &f_base, &Ground).unwrap())
+            black_box(accelerations_from_terms(&model, &data, black_box(&s), &tau, &f_base, &Mount::FIXED).unwrap())
         })
     });
     compute_all_terms(&model, &mut data, &s);

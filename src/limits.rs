@@ -44,6 +44,10 @@ pub const LQR_WEIGHT: Range = Range { min: 1e-12, max: 1e12, unit: "1/(N^2 s)" }
 pub const ANGLE: Range = Range { min: -1e6, max: 1e6, unit: "rad" };
 /// Magnitude of an initial base deflection entry, m or rad.
 pub const DEFLECTION: Range = Range { min: -1e6, max: 1e6, unit: "m or rad" };
+/// The tilt `ry` of a spatial mount, rad: the base's `Rx Ry Rz` chain is singular at
+/// `ry = +-pi/2` (its RX and RZ axes align), so a mount tilted that far would carry the base
+/// into it; 1.4 rad (80 degrees) leaves the base's own rotation room to swing.
+pub const MOUNT_TILT: Range = Range { min: -1.4, max: 1.4, unit: "rad" };
 /// Durations, periods and steps, s.
 pub const TIME: Range = Range { min: 1e-9, max: 1e9, unit: "s" };
 

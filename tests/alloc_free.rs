@@ -70,6 +70,49 @@ fn spatial_simulation_steps_allocate_nothing() {
     }
 }
 
+/// On a moving 6-DoF mount (turned about all three axes, gliding and turning), the steps
+/// allocate nothing either: spatial7 (three task rows) and planar6 (rows x, y, whose mount
+/// check runs at every evaluation), every law, the mount changed between steps as an FMU
+/// master would.
+#[test]
+fn spatial_steps_on_a_moving_mount_allocate_nothing() {
+    use fbrms::multibody::spatial::{Model, Mount};
+    use fbrms::sim::scenario::LoopStart;
+    use fbrms::sim::trajectory::FigureEight;
+    use nalgebra::Vector6;
+    fn check<const NT: usize, const NM: usize>(params: &RunParams<fbrms::params::spatial::SpatialSystemParams>, mount: Mount, law: Law) {
+        let model = Model::<NT, NM>::new(&params.system).unwrap();
+        let trajectory = FigureEight::new(scenario::start_tip(params, &model).unwrap(), params.trajectory).unwrap();
+        let start = LoopStart { start_time: 0.0, base_deflection: &[0.0; 6], mount, check_reach_until: None, energy_checkpoints: &[] };
+        let mut sim: fbrms::Simulation<Model<NT, NM>, FigureEight<NT>, 6, NT, NM> = scenario::closed_loop(params, law, scenario::sim_config(params), trajectory, start).unwrap();
+        for _ in 0..50 {
+            sim.step().unwrap();
+        }
+        let (n, result) = allocations_in(|| {
+            for k in 0..300 {
+                if k % 100 == 50 {
+                    let mut next = *sim.mount();
+                    next.velocity[0] += 1e-3;
+                    sim.set_mount(next)?;
+                    sim.refresh()?;
+                }
+                sim.step()?;
+            }
+            Ok::<_, fbrms::Error>((sim.metrics().rms_error, sim.mount_force()))
+        });
+        result.unwrap();
+        assert_eq!(n, 0, "{law}, {NT} task rows: {n} allocations in 300 steps on a moving mount");
+    }
+    let spatial7 = fbrms::params::spatial::spatial7_run();
+    let planar6 = fbrms::params::spatial::planar6_run();
+    for law in Law::ALL {
+        check::<3, 7>(&spatial7, Mount::new(Vector6::new(0.7, -0.4, 0.3, 0.2, -0.3, 0.5), Vector6::new(0.05, -0.03, 0.02, 0.01, -0.02, 0.03)), law);
+        if law != Law::Coupled {
+            check::<2, 3>(&planar6, Mount::new(Vector6::new(0.7, -0.4, 0.3, 0.0, 0.0, 0.5), Vector6::new(0.05, -0.03, 0.0, 0.0, 0.0, 0.03)), law);
+        }
+    }
+}
+
 /// An arm that states limits is watched against them at every state, without allocating.
 #[test]
 fn spatial_steps_watching_joint_limits_allocate_nothing() {

@@ -8,7 +8,7 @@ use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms
 use fbrms::multibody::spatial::{
     self, arm_reach, base_energy, compute_all_terms, compute_dynamics_terms, compute_kinematics, compute_mass_matrix, compute_task_terms, compute_velocity_terms, forward_dynamics,
     kinetic_energy, shoulder, total_energy, Coordinates, Data, JointParams, Model,
-    Ground, SpatialBodyParams, SpatialSystemParams, State, N_B,
+    Mount, SpatialBodyParams, SpatialSystemParams, State, N_B,
 };
 use nalgebra::{DMatrix, DVector, Matrix3, SVector, Vector3, Vector6};
 
@@ -251,10 +251,10 @@ fn separate_and_fused_algorithms_agree() {
             let springs = 0.5 * s.q.base.dot(&(model.stiffness * s.q.base));
             let qdb = DVector::from_column_slice(s.qd.base.as_slice());
             let eb = 0.5 * qdb.dot(&(h.view((0, 0), (6, 6)) * &qdb)) + springs;
-            assert!((base_energy(model, &all, &s, &Ground) - eb).abs() <= 1e-13 * eb);
+            assert!((base_energy(model, &all, &s, &Mount::FIXED) - eb).abs() <= 1e-13 * eb);
             let t = 0.5 * qd.dot(&(&h * &qd));
             assert!((kinetic_energy(&all, &s.qd) - t).abs() <= 1e-13 * t);
-            assert!((total_energy(model, &all, &s, &Ground) - t - springs).abs() <= 1e-13 * (t + springs));
+            assert!((total_energy(model, &all, &s, &Mount::FIXED) - t - springs).abs() <= 1e-13 * (t + springs));
             let mut written = vec![0.0; n * n];
             all.write_mass_matrix(&mut written);
             assert_eq!(DMatrix::from_column_slice(n, n, &written), h);
@@ -374,7 +374,7 @@ fn forward_dynamics_solves_the_equations_of_motion() {
             let tau = SVector::<f64, NM>::from_fn(|_, _| rng.uniform(-100.0, 100.0));
             let f_base = Vector6::from_fn(|_, _| rng.uniform(-100.0, 100.0));
             let mut data = Data::new();
-            let qdd = forward_dynamics(model, &mut data, &s, &tau, &f_base, &Ground).unwrap();
+            let qdd = forward_dynamics(model, &mut data, &s, &tau, &f_base, &Mount::FIXED).unwrap();
             let springs = model.stiffness * s.q.base + model.damping * s.qd.base;
             let rhs = to_dvector(&Coordinates { base: f_base - springs, arm: tau }) - full_c(&data);
             let expected = full_h(&data).lu().solve(&rhs).unwrap();
@@ -483,7 +483,7 @@ fn tangents_match_central_differences_of_the_terms() {
 fn rk4_step<const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &mut Data<NT, NM>, s: &State<NM>, dt: f64) -> State<NM> {
     let tau = SVector::<f64, NM>::zeros();
     let f = Vector6::zeros();
-    let mut deriv = |x: &State<NM>| (x.qd, forward_dynamics(model, data, x, &tau, &f, &Ground).unwrap());
+    let mut deriv = |x: &State<NM>| (x.qd, forward_dynamics(model, data, x, &tau, &f, &Mount::FIXED).unwrap());
     let (k1q, k1v) = deriv(s);
     let s2 = State { q: s.q.add_scaled(0.5 * dt, &k1q), qd: s.qd.add_scaled(0.5 * dt, &k1v) };
     let (k2q, k2v) = deriv(&s2);
@@ -505,7 +505,7 @@ fn passive_plant_keeps_its_energy() {
     s.qd.arm = SVector::from([0.2, -0.1, 0.15, 0.1, -0.2, 0.1, 0.05]);
     let energy = |data: &mut Data<3, 7>, s: &State<7>| {
         compute_dynamics_terms(&model, data, s);
-        total_energy(&model, data, s, &Ground)
+        total_energy(&model, data, s, &Mount::FIXED)
     };
     let e0 = energy(&mut data, &s);
     let mut drift: f64 = 0.0;
@@ -626,7 +626,7 @@ fn planar6_reproduces_the_planar_model() {
             f_base[i] = rng.uniform(-100.0, 100.0);
         }
         let mut data = Data::new();
-        let qdd = forward_dynamics(&model, &mut data, &s, &tau, &f_base, &Ground).unwrap();
+        let qdd = forward_dynamics(&model, &mut data, &s, &tau, &f_base, &Mount::FIXED).unwrap();
         for o in out_of_plane {
             assert_eq!(qdd.base[o], 0.0, "out-of-plane acceleration {o}: {}", qdd.base[o]);
         }
@@ -758,6 +758,6 @@ fn bad_parameters_are_refused_naming_the_field() {
     let model = spatial7();
     let mut s = State::at_rest(Vector6::zeros(), spatial::spatial7_initial_arm_angles());
     s.qd.arm[2] = f64::NAN;
-    let e = forward_dynamics(&model, &mut Data::new(), &s, &SVector::zeros(), &Vector6::zeros(), &Ground).unwrap_err();
+    let e = forward_dynamics(&model, &mut Data::new(), &s, &SVector::zeros(), &Vector6::zeros(), &Mount::FIXED).unwrap_err();
     assert!(e.to_string().contains("NaN"), "{e}");
 }

@@ -176,7 +176,9 @@ pub(crate) fn task_step<K, const NB: usize, const NT: usize, const NM: usize>(da
 pub(crate) enum Action<const NB: usize, const NM: usize> {
     /// Leave it alone: `xi = 0`.
     Nothing,
-    /// Make the base reaction `H_bm ydd + C_b` this one (least squares, through `[H_bm S]^+`).
+    /// Make the base reaction `H_bm ydd + C_b` this one, given in the mount's axes (a
+    /// generalized force on the deflection; least squares there, through `[H_bm S]^+` in
+    /// those axes, so that the solution does not depend on where the mount stands).
     Reaction(SVector<f64, NB>),
     /// This null-space acceleration `xi` (already in the null space of `J_m`).
     NullSpace(SVector<f64, NM>),
@@ -214,8 +216,11 @@ impl<const NB: usize, const NT: usize, const NM: usize> LawState<NB, NT, NM> {
         Ok(match self {
             LawState::None => Action::Nothing,
             LawState::Mbdf => Action::Reaction(mbdf::target()),
-            LawState::Bedp(law) => Action::Reaction(e.mount.to_inertial(&law.target(&e.deflection_rate))),
-            LawState::Lqr(law) => Action::Reaction(e.mount.to_inertial(&law.target(&e.mount.matrix_to_mount_axes(&e.data.h_b), &e.deflection, &e.deflection_rate)?)),
+            LawState::Bedp(law) => Action::Reaction(law.target(&e.deflection_rate)),
+            LawState::Lqr(law) => {
+                let h_b = e.mount.matrix_to_mount_axes(&e.state.q.base, &e.data.h_b);
+                Action::Reaction(law.target(&h_b, &e.deflection, &e.deflection_rate)?)
+            }
             LawState::Coupled(law) => Action::NullSpace(law.xi(e)?),
         })
     }
@@ -340,7 +345,8 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         if !mount.is_finite() {
             return Err(Error::NonFinite { name: format!("mount at t = {time}") });
         }
-        let (position, velocity, acceleration) = mount.point_to_inertial(&reference.position, &reference.velocity, &reference.acceleration);
+        model.check_mount(mount)?;
+        let (position, velocity, acceleration) = mount.point_to_inertial(&model.task_rows(), &reference.position, &reference.velocity, &reference.acceleration);
         let reference = &TaskPoint { position, velocity, acceleration };
         // The base's deflection from the mount and its rate, in the mount's axes: the frame
         // of the springs, where BEDP's G and the LQR's base model are diagonal.
@@ -349,20 +355,22 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         let g = &self.gains;
         let (xdd_r, arm, a) = task_step(data, reference, g, self.config.kinematic_floor, time)?;
         let s = &arm.projector;
-        // The laws that shape the reaction invert H_bm S; the others only report its health.
-        let h_bm_s = data.h_bm * s;
+        // The laws that shape the reaction invert H_bm S, posed in the mount's axes (on the
+        // deflection: `J_d^-T H_bm`, the identity on the fixed mount); the others only report
+        // its health.
+        let h_bm = mount.rows_to_mount_axes(&state.q.base, &data.h_bm);
+        let h_bm_s = h_bm * s;
         let (rank, cutoff) = (reaction_rank(NB, NT, NM), self.config.relative_rank_cutoff);
         let reaction = if self.state.acts_through_reaction() {
-            let basis = if M::COMPACT_HEALTH_EIGENVALUES { ReactionPseudoInverse::through_null_basis(&data.h_bm, &data.j_m, s, rank, cutoff) } else { None };
+            let basis = if M::COMPACT_HEALTH_EIGENVALUES { ReactionPseudoInverse::through_null_basis(&h_bm, &data.j_m, s, rank, cutoff) } else { None };
             basis.unwrap_or_else(|| ReactionPseudoInverse::truncated(&h_bm_s, rank, cutoff))
         } else if M::COMPACT_HEALTH_EIGENVALUES {
             ReactionPseudoInverse::health_only_compact(&h_bm_s, rank, cutoff)
         } else {
             ReactionPseudoInverse::health_only(&h_bm_s, rank, cutoff)
         };
-        let h_bm_norm = data.h_bm.norm();
+        let h_bm_norm = h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
-        let unshaped = data.h_bm * a + data.c_b;
 
         let evaluation = Evaluation { model, data, state, mount, deflection, deflection_rate, reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
         let (xi, target) = match self.state.act(&evaluation)? {
@@ -371,7 +379,8 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
                 if relative_health.is_nan() || relative_health < self.config.relative_health_floor {
                     return Err(Error::RedundancySingular { time, health: reaction.health, floor: self.config.relative_health_floor * h_bm_norm });
                 }
-                (reaction.pinv * (target - unshaped), Some(target))
+                let unshaped = mount.rows_to_mount_axes(&state.q.base, &(data.h_bm * a + data.c_b));
+                (reaction.pinv * (target - unshaped), Some(mount.to_inertial(&state.q.base, &target)))
             }
             Action::NullSpace(xi) => (xi, None),
         };

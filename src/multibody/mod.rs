@@ -267,21 +267,32 @@ pub trait MountFrame<const NB: usize>: Copy + Debug + PartialEq + Default + Send
     /// The mount `dt` later, moving on with its velocity (how a plant holds it over a step).
     fn moved(&self, dt: f64) -> Self;
 
-    /// The base coordinates' rates of a base moving with the mount (at rest relative to it).
-    fn velocity(&self) -> SVector<f64, NB>;
+    /// The base coordinates' rates of a base at pose `base` (its `q_b`) moving with the mount
+    /// (at rest relative to it, as the dampers see it). For a rotating 6-DoF mount they
+    /// depend on the base's orientation; the planar mount's do not.
+    fn velocity(&self, base: &SVector<f64, NB>) -> SVector<f64, NB>;
 
     /// Deflection of the base from the mount and its rate, both in the mount's axes: the
     /// springs' frame, where BEDP's `G` and the LQR's base model act.
     fn deflection<const NM: usize>(&self, state: &State<NB, NM>) -> (SVector<f64, NB>, SVector<f64, NB>);
 
-    /// Deflection of the base from the mount and its rate, in the inertial axes.
+    /// Deflection of the base from the mount and its rate as base coordinates (inertial
+    /// axes): `q_b - pose` in the plane; for the 6-DoF mount `J_d^-1` of the deflection and
+    /// of its rate, which equal `q_b`'s displacement and `qd_b - velocity` to first order.
     fn inertial_deflection<const NM: usize>(&self, state: &State<NB, NM>) -> (SVector<f64, NB>, SVector<f64, NB>);
 
-    /// A generalized force on the base given in the mount's axes, in the inertial ones.
-    fn to_inertial(&self, v: &SVector<f64, NB>) -> SVector<f64, NB>;
+    /// A generalized force on the deflection (given in the mount's axes) as one on the base
+    /// coordinates at pose `base`: `J_d^T v`, `J_d = d(deflection)/d(q_b)` (the plane's
+    /// rotation; the identity on the fixed mount).
+    fn to_inertial(&self, base: &SVector<f64, NB>, v: &SVector<f64, NB>) -> SVector<f64, NB>;
 
-    /// A matrix over the base coordinates (such as `H_b`) from the inertial axes to the mount's.
-    fn matrix_to_mount_axes(&self, m: &SMatrix<f64, NB, NB>) -> SMatrix<f64, NB, NB>;
+    /// Generalized forces on the base coordinates at pose `base` (the columns of `m`, such as
+    /// `H_bm`'s) as forces on the deflection (the mount's axes): `J_d^-T m`.
+    fn rows_to_mount_axes<const C: usize>(&self, base: &SVector<f64, NB>, m: &SMatrix<f64, NB, C>) -> SMatrix<f64, NB, C>;
+
+    /// A matrix over the base coordinates (such as `H_b`) at pose `base` as one over the
+    /// deflection (the mount's axes): `J_d^-T M J_d^-1`.
+    fn matrix_to_mount_axes(&self, base: &SVector<f64, NB>, m: &SMatrix<f64, NB, NB>) -> SMatrix<f64, NB, NB>;
 
     /// A base pose given relative to the mount (a deflection in its axes) in the inertial frame.
     fn base_pose(&self, deflection: &SVector<f64, NB>) -> SVector<f64, NB>;
@@ -294,15 +305,16 @@ pub trait MountFrame<const NB: usize>: Copy + Debug + PartialEq + Default + Send
 }
 
 /// How the mount carries task points: a reference given in the mount's frame (a worksite
-/// that moves with the station) and its inertial counterpart.
+/// that moves with the station) and its inertial counterpart. `rows` are the task's rows of
+/// the tip's position (0 = x, 1 = y, 2 = z; [`Multibody::task_rows`]).
 pub trait TaskFrame<const NT: usize> {
     /// A task point, velocity and acceleration given in the mount frame in the inertial
     /// frame. The mount's own acceleration is not an input, so the acceleration holds the
     /// moving frame's terms only.
-    fn point_to_inertial(&self, p: &SVector<f64, NT>, v: &SVector<f64, NT>, a: &SVector<f64, NT>) -> (SVector<f64, NT>, SVector<f64, NT>, SVector<f64, NT>);
+    fn point_to_inertial(&self, rows: &[usize; NT], p: &SVector<f64, NT>, v: &SVector<f64, NT>, a: &SVector<f64, NT>) -> (SVector<f64, NT>, SVector<f64, NT>, SVector<f64, NT>);
 
     /// The opposite of [`TaskFrame::point_to_inertial`] for a position.
-    fn point_to_mount(&self, p: &SVector<f64, NT>) -> SVector<f64, NT>;
+    fn point_to_mount(&self, rows: &[usize; NT], p: &SVector<f64, NT>) -> SVector<f64, NT>;
 }
 
 /// One model of the flexible-base system: its constants and the algorithms over them. See
@@ -341,6 +353,17 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
 
     /// The task rows' names (`x`, `y`, `z`).
     fn task_axes(&self) -> [&'static str; NT];
+
+    /// The task rows as indices of the tip's position (0 = x, 1 = y, 2 = z).
+    fn task_rows(&self) -> [usize; NT];
+
+    /// Refuses a mount this model cannot stand on or carry its task with (the mount's
+    /// numbers' finiteness is checked before). The planar mount takes any finite pose; the
+    /// 6-DoF mount refuses a tilt near its chain's singularity and, for a task of fewer than
+    /// three rows, a mount turned or turning out of the tracked rows' span.
+    fn check_mount(&self, _mount: &Self::Mount) -> Result<()> {
+        Ok(())
+    }
 
     /// Positions, frames and the tip at configuration `q`.
     fn compute_kinematics(&self, data: &mut Data<Self::Kinematics, NB, NT, NM>, q: &Coordinates<NB, NM>);
@@ -396,8 +419,11 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// Whether `K_b` is positive definite (the Riccati laws weigh the base's deflection with it).
     fn stiffness_is_positive_definite(&self) -> bool;
 
-    /// `K_b` and `D_b` as the base's inertial coordinates feel them on `mount`.
-    fn springs_in_inertial_axes(&self, mount: &Self::Mount) -> (SMatrix<f64, NB, NB>, SMatrix<f64, NB, NB>);
+    /// `K_b` and `D_b` as the base's coordinates feel them at `state` on `mount`:
+    /// `J_d^T K_b J_d` and `J_d^T D_b J_d` (exact in the plane, where the deflection is affine
+    /// in `q_b`; for the 6-DoF mount the curvature of the deflection's angles, the load times
+    /// `d J_d / d q_b`, first order in the deflection, is neglected).
+    fn springs_in_inertial_axes(&self, state: &State<NB, NM>, mount: &Self::Mount) -> (SMatrix<f64, NB, NB>, SMatrix<f64, NB, NB>);
 
     /// The load `K_b d + D_b d'` of the springs and dampers on the deflection `d` from the
     /// mount, in the inertial frame: the generalized force they exert on the base is its negative.
@@ -406,7 +432,8 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// Spring energy `1/2 d^T K_b d` of the deflection `d` from the mount.
     fn spring_energy(&self, state: &State<NB, NM>, mount: &Self::Mount) -> f64;
 
-    /// What the springs and dampers put on the mount, in the inertial frame.
+    /// What the springs and dampers put on the mount, in the inertial frame: planar
+    /// `(F_x, F_y, M_z)`, spatial `(F, M)` with the moment about the mount's origin.
     fn mount_reaction(&self, state: &State<NB, NM>, mount: &Self::Mount) -> SVector<f64, NB>;
 
     /// The size of a deflection (in the mount's axes): its translation (m) and its rotation
@@ -493,7 +520,7 @@ pub fn accelerations_from_terms<M: Multibody<NB, NT, NM>, const NB: usize, const
 /// vibration relative to the mount: `qd_b` is the rate relative to the mount and `q_b` the
 /// deflection from it (for the fixed mount, the paper's `E_b` exactly).
 pub fn base_energy<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, data: &DataOf<M, NB, NT, NM>, state: &State<NB, NM>, mount: &M::Mount) -> f64 {
-    let rate = state.qd.base - mount.velocity();
+    let rate = state.qd.base - mount.velocity(&state.q.base);
     0.5 * rate.dot(&(data.h_b * rate)) + model.spring_energy(state, mount)
 }
 

@@ -139,6 +139,9 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
     /// Holds new inputs from the current time on (all checked before any is taken).
     pub fn set_inputs(&mut self, inputs: InputsOf<M, NB, NT, NM>) -> Result<()> {
         inputs.check_finite()?;
+        if inputs.mount != self.inputs.mount {
+            self.model.check_mount(&inputs.mount)?;
+        }
         if inputs != self.inputs {
             self.inputs = inputs;
             self.stale = true;
@@ -288,6 +291,10 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         if !s.is_finite() {
             return Err(Error::Diverged { time, cause: "non-finite state".into() });
         }
+        // A mount turning on with its held velocity may leave the range it was accepted in.
+        if mount != &self.inputs.mount {
+            self.model.check_mount(mount).map_err(|e| Error::Diverged { time, cause: format!("the moving mount: {e}") })?;
+        }
         let (deflection, _) = mount.deflection(s);
         let (translation, rotation) = M::deflection_size(&deflection);
         if translation > self.limits.max_base_translation {
@@ -328,6 +335,7 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         input.take_into(self.inputs.tau.as_mut_slice())?;
         input.take_into(self.inputs.base_force.as_mut_slice())?;
         self.inputs.mount = M::Mount::import_plain(input)?;
+        self.model.check_mount(&self.inputs.mount)?;
         input.take_into(self.outputs.tip.as_mut_slice())?;
         self.outputs.base_energy = input.take()?;
         self.outputs.mechanical_energy = input.take()?;

@@ -70,7 +70,7 @@ pub fn initial_state<S: SystemDescription, Mt: MountFrame<NB>, const NB: usize, 
         return Err(Error::WrongSize { name: "initial_arm_angles".into(), expected: NM, got: params.initial_arm_angles.len() });
     }
     let mut state = State::at_rest(mount.base_pose(&SVector::from_column_slice(base_deflection)), SVector::from_column_slice(&params.initial_arm_angles));
-    state.qd.base = mount.velocity();
+    state.qd.base = mount.velocity(&state.q.base);
     Ok(state)
 }
 
@@ -138,6 +138,7 @@ where
         // The controller aims the arm; its own idea of the arm's reach is the one that matters.
         check_reach(controller_model.as_ref().unwrap_or(&plant_model), &reference, start.start_time, until, config.dt, config.reach_margin)?;
     }
+    plant_model.check_mount(&start.mount)?;
     let initial = initial_state::<M::Params, M::Mount, NB, NM>(params, start.base_deflection, &start.mount)?;
     Simulation::build(LoopParts {
         plant_model,
@@ -160,6 +161,10 @@ where
 {
     params.validate()?;
     let model = M::from_params(&params.system)?;
+    if !mount.is_finite() {
+        return Err(Error::NonFinite { name: "mount pose or velocity".into() });
+    }
+    model.check_mount(mount)?;
     let initial = initial_state::<M::Params, M::Mount, NB, NM>(params, &params.initial_base_deflection, mount)?;
     let mut plant = Plant::new(model, initial, start_time, config.limits)?;
     plant.set_mount(*mount)?;

@@ -10,9 +10,11 @@
 //! `B_q = [-H_c^-1 H_bm N; N + Gamma H_c^-1 H_bm N]`. Its derivative along each coordinate
 //! direction comes from the product rule over the tangents of `H`, `C`, `J`, `Jdot qd` and
 //! the tip (the model's [`Multibody::terms_tangent`](crate::multibody::Multibody::terms_tangent)) and `d J^+ = dJ^T G^-1 - J^+ dG G^-1`, `G = J_m J_m^T`.
-//! No finite differences. On a moving mount the springs act on the deflection `q_b - pose`
-//! in the mount's axes, so their stiffness and damping enter turned into the inertial axes
-//! (`R K_b R^T`), and the mount itself, held over a step, is a constant of the linearisation.
+//! No finite differences. On a moving mount the springs act on the deflection from it in the
+//! mount's axes, so their stiffness and damping enter as the base coordinates feel them
+//! (`J_d^T K_b J_d`, [`Multibody::springs_in_inertial_axes`](crate::multibody::Multibody::springs_in_inertial_axes):
+//! `R K_b R^T` in the plane), and the mount itself, held over a step, is a constant of the
+//! linearisation.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -95,7 +97,7 @@ pub(crate) fn joint_linearization<M: Multibody<NB, NT, NM>, const NB: usize, con
     let gamma = jp * data.j_b;
     let hc_inv = (data.h_b - data.h_bm * gamma).try_inverse().ok_or_else(singular)?;
     let f_b = model.base_spring_force(state, e.mount) + data.c_b;
-    let (stiffness, damping_b) = model.springs_in_inertial_axes(e.mount);
+    let (stiffness, damping_b) = model.springs_in_inertial_axes(state, e.mount);
     let h = hc_inv * (data.h_bm * a + f_b);
     let mass = M::MassFactor::factor(data)?;
     let damping = |qd_arm: &SVector<f64, NM>| -e.gains.joint_damping.component_mul(qd_arm);
@@ -211,7 +213,7 @@ pub(crate) fn coupled_system<M: Multibody<NB, NT, NM>, const NB: usize, const NT
             sys.b[(nq + NB + r, k)] = b_arm[(r, k)];
         }
     }
-    let (stiffness, _) = e.model.springs_in_inertial_axes(e.mount);
+    let (stiffness, _) = e.model.springs_in_inertial_axes(e.state, e.mount);
     for i in 0..NB {
         for j in 0..NB {
             sys.q[(i, j)] = stiffness[(i, j)];

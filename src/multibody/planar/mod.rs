@@ -185,6 +185,10 @@ impl<const NM: usize> Multibody<N_B, N_T, NM> for Model<NM> {
         ["x", "y"]
     }
 
+    fn task_rows(&self) -> [usize; N_T] {
+        [0, 1]
+    }
+
     #[inline]
     fn compute_kinematics(&self, data: &mut Data<NM>, q: &Coordinates<NM>) {
         compute_kinematics(self, data, q)
@@ -225,7 +229,7 @@ impl<const NM: usize> Multibody<N_B, N_T, NM> for Model<NM> {
         self.stiffness.iter().all(|k| *k > 0.0)
     }
 
-    fn springs_in_inertial_axes(&self, mount: &Mount) -> (Matrix3<f64>, Matrix3<f64>) {
+    fn springs_in_inertial_axes(&self, _state: &State<NM>, mount: &Mount) -> (Matrix3<f64>, Matrix3<f64>) {
         (inertial_axes(mount, &self.stiffness), inertial_axes(mount, &self.damping))
     }
 

@@ -1,7 +1,7 @@
 //! The planar mount: the springs' far end as a pose `(x, y, theta)` and a velocity
 //! `(vx, vy, omega)` in the inertial frame.
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector2, Vector3};
 
 use super::{State, N_B, N_T};
 use crate::error::{Error, Result};
@@ -134,7 +134,7 @@ impl MountFrame<N_B> for Mount {
     }
 
     #[inline]
-    fn velocity(&self) -> Vector3<f64> {
+    fn velocity(&self, _base: &Vector3<f64>) -> Vector3<f64> {
         self.velocity
     }
 
@@ -149,11 +149,18 @@ impl MountFrame<N_B> for Mount {
     }
 
     #[inline]
-    fn to_inertial(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    fn to_inertial(&self, _base: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
         Mount::to_inertial(self, v)
     }
 
-    fn matrix_to_mount_axes(&self, m: &Matrix3<f64>) -> Matrix3<f64> {
+    fn rows_to_mount_axes<const C: usize>(&self, _base: &Vector3<f64>, m: &SMatrix<f64, 3, C>) -> SMatrix<f64, 3, C> {
+        match self.rotation() {
+            None => *m,
+            Some(_) => SMatrix::from_fn(|r, c| self.to_mount_axes(&m.column(c).into_owned())[r]),
+        }
+    }
+
+    fn matrix_to_mount_axes(&self, _base: &Vector3<f64>, m: &Matrix3<f64>) -> Matrix3<f64> {
         Mount::matrix_to_mount_axes(self, m)
     }
 
@@ -178,11 +185,11 @@ impl MountFrame<N_B> for Mount {
 }
 
 impl TaskFrame<N_T> for Mount {
-    fn point_to_inertial(&self, p: &Vector2<f64>, v: &Vector2<f64>, a: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+    fn point_to_inertial(&self, _rows: &[usize; N_T], p: &Vector2<f64>, v: &Vector2<f64>, a: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>) {
         Mount::point_to_inertial(self, p, v, a)
     }
 
-    fn point_to_mount(&self, p: &Vector2<f64>) -> Vector2<f64> {
+    fn point_to_mount(&self, _rows: &[usize; N_T], p: &Vector2<f64>) -> Vector2<f64> {
         Mount::point_to_mount(self, p)
     }
 }

@@ -31,7 +31,7 @@ pub use crate::params::spatial::{planar6, planar6_initial_arm_angles, spatial7, 
 use super::{BaseAxis, MassMatrixSolver, Multibody, TermsTangent, Workspace};
 use crate::error::{Error, Result};
 
-pub use mount::Ground;
+pub use mount::Mount;
 // The generic algorithms, for the spatial model's users in one place.
 pub use super::{accelerations_from_terms, base_energy, forward_dynamics, kinetic_energy, solve_mass_matrix, total_energy};
 
@@ -316,20 +316,40 @@ impl<const NT: usize, const NM: usize> Model<NT, NM> {
         }
     }
 
-    /// `K_b q_b + D_b qd_b`: the generalized force the springs and dampers exert on the
-    /// base is its negative.
+    /// `K_b d + D_b d'` on the deflection `d` from `mount` and its rate (the mount's axes).
     #[inline]
-    pub fn base_spring_force(&self, state: &State<NM>) -> Vector6<f64> {
+    fn spring_load(&self, d: &Vector6<f64>, rate: &Vector6<f64>) -> Vector6<f64> {
         match &self.diagonal_springs {
-            Some((k, d)) => k.component_mul(&state.q.base) + d.component_mul(&state.qd.base),
-            None => self.stiffness * state.q.base + self.damping * state.qd.base,
+            Some((k, c)) => k.component_mul(d) + c.component_mul(rate),
+            None => self.stiffness * d + self.damping * rate,
         }
     }
 
-    /// Spring energy `1/2 q_b^T K_b q_b`.
+    /// `J_d^T (K_b d + D_b d')`, `d` the deflection from `mount` and `J_d` its Jacobian in
+    /// `q_b`: the generalized force the springs and dampers exert on the base is its negative.
+    /// On the fixed mount `K_b q_b + D_b qd_b`.
     #[inline]
-    pub fn spring_energy(&self, q_base: &Vector6<f64>) -> f64 {
-        0.5 * q_base.dot(&(self.stiffness * q_base))
+    pub fn base_spring_force(&self, state: &State<NM>, mount: &Mount) -> Vector6<f64> {
+        let (d, rate) = mount.deflection(state);
+        mount.to_inertial(&state.q.base, &self.spring_load(&d, &rate))
+    }
+
+    /// Spring energy `1/2 d^T K_b d` of the deflection `d` from `mount`.
+    #[inline]
+    pub fn spring_energy(&self, state: &State<NM>, mount: &Mount) -> f64 {
+        let (d, _) = mount.deflection(state);
+        0.5 * d.dot(&(self.stiffness * d))
+    }
+
+    /// What the springs and dampers put on the mount: `(F, M)`, the force and the moment
+    /// about the mount's origin, both in inertial axes (see [`Mount`]'s header: the force
+    /// `R_m (K d + D d')_p`; the moment the rotational load turned into the mount's angular
+    /// coordinates, `R_m E(d_r)^-T (K d + D d')_r`, and the translational springs' twist
+    /// `R_m (d_p x (K d)_p)`, together `-dV/d(mount pose)` for the springs).
+    pub fn mount_reaction(&self, state: &State<NM>, mount: &Mount) -> Vector6<f64> {
+        let (d, rate) = mount.deflection(state);
+        let springs = self.stiffness * d;
+        mount.wrench(&state.q.base, &d, &springs, &self.spring_load(&d, &rate))
     }
 }
 
@@ -426,7 +446,7 @@ impl<const NM: usize> Default for Kinematics<NM> {
 
 /// `R = Rx(rx) Ry(ry) Rz(rz)` and the world axes of the RX, RY, RZ joints (columns).
 #[inline(always)]
-fn base_frame(rx: f64, ry: f64, rz: f64) -> (Matrix3<f64>, Matrix3<f64>) {
+pub(crate) fn base_frame(rx: f64, ry: f64, rz: f64) -> (Matrix3<f64>, Matrix3<f64>) {
     let (sx, cx) = algebra::sin_cos(rx);
     let (sy, cy) = algebra::sin_cos(ry);
     let (sz, cz) = algebra::sin_cos(rz);
@@ -696,7 +716,7 @@ pub fn compute_all_terms<const NT: usize, const NM: usize>(model: &Model<NT, NM>
 
 impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> {
     type Kinematics = Kinematics<NM>;
-    type Mount = Ground;
+    type Mount = Mount;
     type Params = SpatialSystemParams;
     type TangentCache = tangent::TangentCache<NM>;
     type MassFactor = MassMatrixFactor<NM>;
@@ -729,6 +749,17 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
 
     fn task_axes(&self) -> [&'static str; NT] {
         self.task_rows.map(|r| ["x", "y", "z"][r])
+    }
+
+    fn task_rows(&self) -> [usize; NT] {
+        self.task_rows
+    }
+
+    fn check_mount(&self, mount: &Mount) -> Result<()> {
+        if *mount == Mount::FIXED {
+            return Ok(());
+        }
+        mount.check(&self.task_rows)
     }
 
     #[inline]
@@ -789,22 +820,31 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
         self.stiffness.cholesky().is_some()
     }
 
-    fn springs_in_inertial_axes(&self, _mount: &Ground) -> (Matrix6<f64>, Matrix6<f64>) {
-        (self.stiffness, self.damping)
+    fn springs_in_inertial_axes(&self, state: &State<NM>, mount: &Mount) -> (Matrix6<f64>, Matrix6<f64>) {
+        match mount.deflection_jacobian(&state.q.base) {
+            None => (self.stiffness, self.damping),
+            Some(j) => {
+                let congruent = |m: &Matrix6<f64>| {
+                    let out = j.transpose() * m * j;
+                    (out + out.transpose()) * 0.5
+                };
+                (congruent(&self.stiffness), congruent(&self.damping))
+            }
+        }
     }
 
     #[inline]
-    fn base_spring_force(&self, state: &State<NM>, _mount: &Ground) -> Vector6<f64> {
-        Model::base_spring_force(self, state)
+    fn base_spring_force(&self, state: &State<NM>, mount: &Mount) -> Vector6<f64> {
+        Model::base_spring_force(self, state, mount)
     }
 
     #[inline]
-    fn spring_energy(&self, state: &State<NM>, _mount: &Ground) -> f64 {
-        Model::spring_energy(self, &state.q.base)
+    fn spring_energy(&self, state: &State<NM>, mount: &Mount) -> f64 {
+        Model::spring_energy(self, state, mount)
     }
 
-    fn mount_reaction(&self, state: &State<NM>, _mount: &Ground) -> Vector6<f64> {
-        Model::base_spring_force(self, state)
+    fn mount_reaction(&self, state: &State<NM>, mount: &Mount) -> Vector6<f64> {
+        Model::mount_reaction(self, state, mount)
     }
 
     #[inline]
