@@ -80,30 +80,24 @@ fn worst_differences(mount: Mount, law: Law, params: &RunParams<SpatialSystemPar
 const TURNED: [f64; 6] = [0.7, -0.4, 0.3, 0.2, -0.3, 0.5];
 
 #[test]
-fn a_constant_turned_mount_with_everything_relative_to_it_changes_the_runs_only_by_the_chart() {
+fn a_constant_turned_mount_with_everything_relative_to_it_changes_nothing_but_coupleds_linearisation() {
     // No gravity: the system turned and shifted as a whole moves the same way relative to
     // its mount. NONE's torque is the physical one (it eliminates the base's acceleration
-    // from the equations of motion, whatever the coordinates), so its run is the same to
-    // rounding and RK4's chart. The reaction laws pose their least squares on the deflection
-    // (`J_d^-T [H_bm S]`), but the velocity terms they see are those of the absolute angles
-    // `q_b`, whose relation to the relative ones is curved (`J_d` depends on `q_b` once the
-    // mount is turned): the reaction in the deflection's coordinates differs from
-    // `J_d^-T (H_bm ydd + C_b)` by `J_d^-T H_b d(J_d^-1)/dt d'`, quadratic in the base's small
-    // rates, which moves their null-space choice a little. (A mount only shifted has a
-    // constant `J_d`: see the gliding mount, invariant to rounding.)
+    // from the equations of motion, whatever the coordinates). The reaction laws pose their
+    // least squares on the deflection, with the reaction as the deflection's coordinates
+    // have it: `J_d^-T` of the base's, less the chart's curvature term (`J_d` depends on `q_b`
+    // once the mount is turned; without that term MBDF's tracking error moved by 2.8e-7 m).
+    // All four are the same to rounding and RK4 in another chart. COUPLED's linearisation
+    // takes the springs as `J_d^T K_b J_d`, leaving out the load's geometric term
+    // `(dJ_d/dq_b)^T K_b d` (zero on the ground, of the order of `|d|` relative once `J_d`
+    // depends on `q_b`), and linearises the base's velocity terms in the absolute angles:
+    // its gain differs at that order.
     let params = RunParams { duration: 5.0, ..spatial7_run() };
     let mount = Mount::new(Vector6::from(TURNED), Vector6::zeros());
     for law in Law::ALL {
         let worst = worst_differences(mount, law, &params);
         println!("turned mount, {law}: |d tracking error| {:.1e} m, |d deflection| {:.1e}, relative d E_b {:.1e}", worst[0], worst[1], worst[2]);
-        // COUPLED's linearisation moreover takes the springs as `J_d^T K_b J_d`, leaving out
-        // the load's geometric term `(dJ_d/dq_b)^T K_b d`, zero on the ground but of the order
-        // of `|d|` relative once `J_d` depends on `q_b`: its base energy moves the most.
-        let bounds = match law {
-            Law::None => [1e-11, 1e-9, 1e-9],
-            Law::Coupled => [1e-6, 2e-3, 5e-2],
-            _ => [1e-6, 2e-3, 5e-3],
-        };
+        let bounds = if law == Law::Coupled { [1e-6, 2e-3, 5e-2] } else { [1e-12, 1e-9, 1e-9] };
         assert!(worst[0] < bounds[0], "{law}: tracking error differs by {:e} m", worst[0]);
         assert!(worst[1] < bounds[1], "{law}: deflection, rate or arm angles differ by {:e}", worst[1]);
         assert!(worst[2] < bounds[2], "{law}: base energy differs by {:e} relative", worst[2]);
@@ -120,14 +114,11 @@ fn a_mount_gliding_at_constant_velocity_changes_nothing() {
         println!("gliding mount, {law}: differences {:.1e} {:.1e} {:.1e}", worst[0], worst[1], worst[2]);
         assert!(worst[0] < 1e-11 && worst[1] < 1e-9 && worst[2] < 1e-8, "{law}: differences {worst:?}");
     }
-    // The turned mount gliding too: the same figures as the turned one at rest.
+    // The turned mount gliding too.
     let turned_gliding = Mount::new(Vector6::from(TURNED), Vector6::new(0.05, -0.03, 0.02, 0.0, 0.0, 0.0));
     let worst = worst_differences(turned_gliding, Law::Bedp, &params);
     println!("turned gliding mount, BEDP: differences {:.1e} {:.1e} {:.1e}", worst[0], worst[1], worst[2]);
-    let turned = worst_differences(Mount::new(Vector6::from(TURNED), Vector6::zeros()), Law::Bedp, &params);
-    for k in 0..3 {
-        assert!((worst[k] - turned[k]).abs() <= 1e-6 * turned[k], "gliding changes the turned mount's figures: {worst:?} against {turned:?}");
-    }
+    assert!(worst[0] < 1e-12 && worst[1] < 1e-9 && worst[2] < 1e-9, "differences {worst:?}");
 }
 
 #[test]
@@ -286,6 +277,12 @@ fn dampers_act_on_the_exact_deflection_rate_of_a_resting_mount_and_only_dissipat
         };
         let numeric = (along(h) - along(-h)) / (2.0 * h);
         assert!((numeric - rate).norm() < 1e-7 * (1.0 + rate.norm()), "rate {rate} against d(deflection)/dt {numeric}");
+        // The chart's curvature: the deflection's acceleration at a constant base rate.
+        let h2 = 1e-4;
+        let second = (along(h2) - along(0.0) * 2.0 + along(-h2)) / (h2 * h2);
+        let j = mount.deflection_jacobian(&state.q.base).unwrap();
+        let curvature = j * mount.chart_curvature(&state.q.base, &state.qd.base).unwrap();
+        assert!((second - curvature).norm() < 1e-5 * (1.0 + curvature.norm()), "curvature {curvature} against d''(t) {second}");
         let damping = model.base_spring_force(&state, &mount) - undamped.base_spring_force(&state, &mount);
         let power = -damping.dot(&state.qd.base);
         assert!(power < 0.0, "the dampers put {power} W in");

@@ -379,7 +379,15 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
                 if relative_health.is_nan() || relative_health < self.config.relative_health_floor {
                     return Err(Error::RedundancySingular { time, health: reaction.health, floor: self.config.relative_health_floor * h_bm_norm });
                 }
-                let unshaped = mount.rows_to_mount_axes(&state.q.base, &(data.h_bm * a + data.c_b));
+                // The reaction `H_bm ydd + C_b` as the deflection's coordinates have it,
+                // `J_d^-T (F - (H_b - H_bm Gamma) g)`, `g = J_d^-1 Jdot_d qd_b` (their velocity
+                // terms gain `H_b g`, their `Jdot qd` `J_b g`, so `ydd` loses `Gamma g`), so that
+                // a mount turned and held still changes nothing.
+                let mut load = data.h_bm * a + data.c_b;
+                if let Some(g) = mount.chart_curvature(&state.q.base, &state.qd.base) {
+                    load -= (data.h_b - data.h_bm * (arm.pinv * data.j_b)) * g;
+                }
+                let unshaped = mount.rows_to_mount_axes(&state.q.base, &load);
                 (reaction.pinv * (target - unshaped), Some(mount.to_inertial(&state.q.base, &target)))
             }
             Action::NullSpace(xi) => (xi, None),

@@ -286,6 +286,13 @@ pub trait MountFrame<const NB: usize>: Copy + Debug + PartialEq + Default + Send
     /// rotation; the identity on the fixed mount).
     fn to_inertial(&self, base: &SVector<f64, NB>, v: &SVector<f64, NB>) -> SVector<f64, NB>;
 
+    /// `J_d^-1 (Jdot_d qd_b)` at pose `base` and rate `rate` with the mount held still: how
+    /// the base coordinates' acceleration differs from the deflection's turned back
+    /// (`qdd_b = J_d^-1 d'' - ` this); `None` where the deflection is affine in `q_b` (the
+    /// plane, a 6-DoF mount with zero angles). The reaction laws use it to pose the base's
+    /// reaction in the deflection's own coordinates.
+    fn chart_curvature(&self, base: &SVector<f64, NB>, rate: &SVector<f64, NB>) -> Option<SVector<f64, NB>>;
+
     /// Generalized forces on the base coordinates at pose `base` (the columns of `m`, such as
     /// `H_bm`'s) as forces on the deflection (the mount's axes): `J_d^-T m`.
     fn rows_to_mount_axes<const C: usize>(&self, base: &SVector<f64, NB>, m: &SMatrix<f64, NB, C>) -> SMatrix<f64, NB, C>;

@@ -153,6 +153,11 @@ impl MountFrame<N_B> for Mount {
         Mount::to_inertial(self, v)
     }
 
+    /// The planar deflection is affine in `q_b`: no curvature.
+    fn chart_curvature(&self, _base: &Vector3<f64>, _rate: &Vector3<f64>) -> Option<Vector3<f64>> {
+        None
+    }
+
     fn rows_to_mount_axes<const C: usize>(&self, _base: &Vector3<f64>, m: &SMatrix<f64, 3, C>) -> SMatrix<f64, 3, C> {
         match self.rotation() {
             None => *m,

@@ -65,6 +65,15 @@ fn rate_axes(r: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, sy, 0.0, cx, -sx * cy, 0.0, sx, cx * cy)
 }
 
+/// `dE(r)/dt` along the angle rates `rdot`.
+#[inline]
+fn rate_axes_rate(r: &Vector3<f64>, rdot: &Vector3<f64>) -> Matrix3<f64> {
+    let (sx, cx) = r.x.sin_cos();
+    let (sy, cy) = r.y.sin_cos();
+    let (xd, yd) = (rdot.x, rdot.y);
+    Matrix3::new(0.0, 0.0, cy * yd, 0.0, -sx * xd, -cx * cy * xd + sx * sy * yd, 0.0, cx * xd, -sx * cy * xd - cx * sy * yd)
+}
+
 /// The `Rx Ry Rz` angles of a rotation matrix, by atan2 forms (robust away from
 /// `ry = +-pi/2`; `ry` in `[-pi/2, pi/2]`, `rx`, `rz` in `(-pi, pi]`).
 pub fn chain_angles(r: &Matrix3<f64>) -> Vector3<f64> {
@@ -277,6 +286,22 @@ impl Mount {
         Some(j)
     }
 
+    /// The curvature of the deflection's chart along the base's rate, `J_d^-1 (Jdot_d qd_b)`
+    /// with the mount held still (`Jdot_d qd_b` is the deflection's acceleration when `q_b`
+    /// moves at a constant rate), or `None` where `J_d` is constant (a mount with zero
+    /// angles: the deflection is then `q_b` shifted). A base acceleration `qdd_b` is the
+    /// deflection's `J_d^-1 d'' - ` this.
+    pub fn chart_curvature(&self, q_b: &Vector6<f64>, qd_b: &Vector6<f64>) -> Option<Vector6<f64>> {
+        let r_m = self.rotation()?;
+        let turn = self.turn(r_m, q_b);
+        let (r_b, rd_b) = (tail(q_b), tail(qd_b));
+        let d_rate = turn.e_d_inv * r_m.tr_mul(&(turn.e_b * rd_b));
+        // d/dt (E(d)^-1 R_m^T E(r_b) rd_b) at constant rd_b, through d(E^-1) = -E^-1 dE E^-1.
+        let curvature = turn.e_d_inv * (r_m.tr_mul(&(rate_axes_rate(&r_b, &rd_b) * rd_b)) - rate_axes_rate(&turn.d_r, &d_rate) * d_rate);
+        let back = rate_axes_inverse(&r_b) * r_m * rate_axes(&turn.d_r) * curvature;
+        Some(join(&Vector3::zeros(), &back))
+    }
+
     /// A generalized force given on the deflection (the mount's axes) as one on `q_b`: `J_d^T v`.
     #[inline]
     pub fn to_inertial(&self, q_b: &Vector6<f64>, v: &Vector6<f64>) -> Vector6<f64> {
@@ -446,6 +471,11 @@ impl MountFrame<N_B> for Mount {
 
     fn rows_to_mount_axes<const C: usize>(&self, base: &Vector6<f64>, m: &SMatrix<f64, 6, C>) -> SMatrix<f64, 6, C> {
         Mount::rows_to_mount_axes(self, base, m)
+    }
+
+    #[inline]
+    fn chart_curvature(&self, base: &Vector6<f64>, rate: &Vector6<f64>) -> Option<Vector6<f64>> {
+        Mount::chart_curvature(self, base, rate)
     }
 
     fn matrix_to_mount_axes(&self, base: &Vector6<f64>, m: &Matrix6<f64>) -> Matrix6<f64> {
