@@ -337,7 +337,8 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         &self.plant.inputs().mount
     }
 
-    /// What the springs and dampers put on the mount at the current state (planar: `(F_x, F_y, M_z)`).
+    /// What the springs and dampers put on the mount at the current state (planar: `(F_x, F_y, M_z)`;
+    /// spatial: force and moment about the mount's origin, both in inertial axes).
     pub fn mount_force(&self) -> SVector<f64, NB> {
         self.plant.mount_force()
     }
