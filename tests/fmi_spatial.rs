@@ -220,13 +220,18 @@ fn bad_inputs_to_the_spatial_fmus_are_refused_with_the_reason() {
     let plant = instance(Kind::Plant, &run, "bad").start(&[], &[], 1.0);
     assert_eq!(plant.try_set_real("tau[7]", f64::NAN), ERROR);
     assert!(plant.last_message().contains("finite"), "{}", plant.last_message());
-    // The spatial base stands on the ground in this version: a mount input is refused when
-    // it is set, nothing moved.
+    // A mount tilted onto the chain's singularity is refused when it is set, nothing moved.
     let before = plant.real("q_b[1]");
-    assert_eq!(plant.try_set_real("mount_x", 0.1), ERROR);
+    assert_eq!(plant.try_set_real("mount_ry", 1.55), ERROR);
     assert!(plant.last_message().contains("mount"), "{}", plant.last_message());
+    assert_eq!(plant.try_set_real("mount_vz", f64::NAN), ERROR);
     assert_eq!(plant.step(0.0, 1e-3), OK, "{}", plant.last_message());
-    assert_eq!(plant.real("q_b[1]"), before, "at rest on the ground");
+    assert_eq!(plant.real("q_b[1]"), before, "at rest on the fixed mount");
+    // planar6 tracks (x, y): a mount turned out of that plane cannot carry its reference.
+    let planar6 = instance(Kind::Plant, &planar6_run(), "bad6").start(&[], &[], 1.0);
+    assert_eq!(planar6.try_set_real("mount_rz", 0.3), OK, "a turn about z keeps the plane");
+    assert_eq!(planar6.try_set_real("mount_rx", 0.3), ERROR);
+    assert!(planar6.last_message().contains("span"), "{}", planar6.last_message());
     // A spatial file of an unsupported size is refused when the interface is built.
     let mut eight = spatial7_run();
     eight.system.joints.push(eight.system.joints[6].clone());
@@ -239,9 +244,9 @@ fn bad_inputs_to_the_spatial_fmus_are_refused_with_the_reason() {
 #[path = "common/counting_allocator.rs"]
 mod counting_allocator;
 
-/// All inputs but the mount's (the spatial base stands on the ground in this version).
+/// Every input, the mount's included.
 fn varying_inputs(f: &Fmu) -> Vec<u32> {
-    f.interface.variables.iter().filter(|v| v.causality == Causality::Input && !v.name.starts_with("mount_")).map(|v| v.value_reference).collect()
+    f.interface.variables.iter().filter(|v| v.causality == Causality::Input).map(|v| v.value_reference).collect()
 }
 
 #[test]

@@ -229,11 +229,22 @@ deflection and of the rate relative to the mount. All mount inputs zero is the f
 
 /// The spatial mount port.
 const SPATIAL_MOUNT_TEXT: &str = r#"<h2>The mount port</h2>
-<p>The spatial base's springs stand on the fixed ground in this version: the mount inputs
-must stay zero (a non-zero one is refused); <code>q_b</code> are the coordinates of the
-PX PY PZ RX RY RZ chain from the world origin, the springs act on them
-(<code>1/2 q_b^T K_b q_b</code>), and <code>mount_force_*</code>, <code>mount_moment_*</code>
-are what the springs and dampers put on the ground.</p>"#;
+<p>The base springs' far end is a frame of the station: its pose <code>mount_x</code>,
+<code>mount_y</code>, <code>mount_z</code> (m) and <code>mount_rx</code>, <code>mount_ry</code>,
+<code>mount_rz</code> (rad: <code>Rx(rx) Ry(ry) Rz(rz)</code>, the convention of
+<code>q_b</code>), inertial frame, with the velocity of its origin <code>mount_vx</code>..
+<code>mount_vz</code> (m/s) and its angular velocity <code>mount_wx</code>..<code>mount_wz</code>
+(rad/s), both in inertial axes. The velocity is held over a step and the pose moves on with it
+(the rotation integrated exactly for the constant angular velocity), so a mount set once moves
+on and one set at every communication point is followed. The springs act on the deflection,
+the chain coordinates of the base's pose relative to the mount's (<code>1/2 d^T K_b d</code>);
+<code>mount_force_x/y/z</code> (N, inertial axes) and <code>mount_moment_x/y/z</code> (N m,
+about the mount's origin, inertial axes) are what the springs and dampers put on the mount.
+They depend on the state and the mount only. The tip reference is in the mount's frame;
+<code>base_energy</code> is the energy of the deflection and of the rate relative to the
+mount. A mount tilted past |ry| = 1.4 rad is refused (the chain's angles are singular at
+pi/2), and a task of fewer than three rows refuses a mount turned out of its rows' plane.
+All mount inputs zero is the fixed ground.</p>"#;
 
 /// `documentation/index.html`: what the FMU is, how it steps, and every variable with its
 /// unit, start value and meaning.

@@ -5,7 +5,7 @@
 use nalgebra::{Vector3, Vector6};
 
 use crate::error::{Error, Result};
-use crate::multibody::{planar, spatial, MountFrame, Multibody};
+use crate::multibody::{planar, spatial, Multibody};
 use crate::params::{AnyRunParams, RunParams};
 
 use super::super::signals::{flat, FlatMount};
@@ -59,19 +59,18 @@ impl<const NT: usize, const NM: usize> FmuModel<6, NT, NM> for spatial::Model<NT
         }
     }
 
-    fn mount_from(flat: &FlatMount) -> Result<spatial::Ground> {
-        let (pose, velocity) = (Vector6::from_column_slice(&flat.pose), Vector6::from_column_slice(&flat.velocity));
-        if !pose.iter().chain(velocity.iter()).all(|v| v.is_finite()) {
+    fn mount_from(flat: &FlatMount) -> Result<spatial::Mount> {
+        let mount = spatial::Mount { pose: Vector6::from_column_slice(&flat.pose), velocity: Vector6::from_column_slice(&flat.velocity) };
+        if !mount.is_finite() {
             return Err(Error::NonFinite { name: "mount".into() });
         }
-        if pose != Vector6::zeros() || velocity != Vector6::zeros() {
-            return Err(Error::InvalidParameter { name: "mount".into(), reason: "the spatial model stands on the fixed ground: the mount inputs must be zero".into() });
-        }
-        Ok(spatial::Ground::FIXED)
+        // The rest (the chain's tilt limit, a task's plane) is the model's check where the
+        // mount is taken (`Multibody::check_mount`).
+        Ok(mount)
     }
 
-    fn mount_to(_mount: &spatial::Ground) -> FlatMount {
-        FlatMount::default()
+    fn mount_to(mount: &spatial::Mount) -> FlatMount {
+        FlatMount { pose: flat(&mount.pose), velocity: flat(&mount.velocity) }
     }
 }
 
