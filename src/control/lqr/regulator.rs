@@ -834,6 +834,11 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
     along: [f64; S],
     /// `H_b0` less the previous expansion's.
     delta: Square<M>,
+    /// Whether each direction's derivative was solved: off the planar base, a Newton step
+    /// skips the directions along which `H_b` did not move since the previous expansion
+    /// (a spatial base's translational block, its total mass, never moves: 6 of the 21
+    /// solves), their columns zero; a prediction that would need one takes a Newton step.
+    solved: [bool; D],
     /// `||delta||_F^2` (derived, not saved): each prediction's projection on `delta` needs it.
     delta_sq: f64,
 }
@@ -861,7 +866,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
 
     /// Storage for [`Self::renew`].
     fn zeroed() -> Self {
-        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros(), delta_sq: 0.0 }
+        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros(), solved: [true; D], delta_sq: 0.0 }
     }
 
     /// The expansion at the solution `p` of `b`, in place, with `op` the operator of (nearly)
@@ -896,6 +901,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         if !op.lyapunov.solve_many_in_place(&mut derivatives) {
             return false;
         }
+        self.solved = [true; D];
         self.finish(b, p, previous, &derivatives)
     }
 
@@ -912,7 +918,8 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         let vs: [[f64; N]; M] = std::array::from_fn(|j| solver.basis_vector(&std::array::from_fn(|r| v[(r, j)])));
         let units: [[f64; N]; M] = std::array::from_fn(|i| solver.basis_vector(&std::array::from_fn(|r| if r == M + i { 1.0 } else { 0.0 })));
         let mut derivatives = [Square::<N>::zeros(); D];
-        for (derivative, &(i, j)) in derivatives.iter_mut().zip(&Self::DIRECTIONS) {
+        let solved = Self::directions_to_solve(&b.h_b, previous);
+        for ((derivative, &(i, j)), _) in derivatives.iter_mut().zip(&Self::DIRECTIONS).zip(&solved).filter(|(_, &solve)| solve) {
             // dR = -(v_j r_i^T + r_i v_j^T) [- (v_i r_j^T + r_j v_i^T)] + (e_i e_j^T + e_j e_i^T) / (1 + [i = j]).
             let mut c = [[0.0; N]; N];
             let unit_scale = if i == j { 0.5 } else { 1.0 };
@@ -932,7 +939,32 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
                 None => return false,
             }
         }
+        self.solved = solved;
         self.finish(b, p, previous, &derivatives)
+    }
+
+    /// The directions whose derivative an expansion at `h_b` after `previous` solves: all on
+    /// the planar base (its recorded runs pin the arithmetic) and without a previous
+    /// expansion; else those along which `h_b` moved since the previous expansion (those the
+    /// previous one solved when it is at the same `h_b`, another iteration there).
+    fn directions_to_solve(h_b: &Square<M>, previous: Option<&Self>) -> [bool; D] {
+        match previous {
+            Some(prev) if M != 3 => {
+                if prev.h_b == *h_b {
+                    prev.solved
+                } else {
+                    std::array::from_fn(|k| h_b[Self::DIRECTIONS[k]] != prev.h_b[Self::DIRECTIONS[k]])
+                }
+            }
+            _ => [true; D],
+        }
+    }
+
+    /// Whether the expansion's prediction at `h_b` has every derivative it needs: `h_b`
+    /// equals `H_b0` along each direction not solved.
+    #[inline(always)]
+    fn covers(&self, h_b: &Square<M>) -> bool {
+        M == 3 || self.solved.iter().zip(&Self::DIRECTIONS).all(|(&solved, &ij)| solved || h_b[ij] == self.h_b[ij])
     }
 
     /// The rest of [`Self::renew`] from the derivatives `dP` along the directions.
@@ -1384,6 +1416,9 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
         self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
+        if !self.expansion.covers(h_b) {
+            return self.newton_from(&predicted);
+        }
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
         match self.judge_prediction(&predicted, &r, &x, &y) {
             Verdict::Proven(bound) => {
@@ -1421,7 +1456,14 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
                 }
             }
         }
-        // Newton-Kleinman steps from the prediction, each renewing the expansion.
+        self.newton_from(predicted)
+    }
+
+    /// Newton-Kleinman steps from `predicted` at the current blocks, each renewing the
+    /// expansion, until one is proven; a cold solve if none is.
+    #[cold]
+    #[inline(never)]
+    fn newton_from(&mut self, predicted: &Square<N>) -> Result<()> {
         let mut from = *predicted;
         for _ in 0..MAX_WARM_ITERATIONS {
             if !self.newton_step(&from, true) {
@@ -1489,6 +1531,12 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.curvature.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
+        // Off the planar base (whose saved states keep their layout), the directions solved.
+        if M != 3 {
+            for &solved in &e.solved {
+                out.put_bool(solved);
+            }
+        }
         for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.residual_references] {
             out.put_u64(n);
         }
@@ -1525,6 +1573,11 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         input.take_into(e.terms.as_mut_slice())?;
         input.take_into(e.curvature.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
+        if M != 3 {
+            for solved in &mut e.solved {
+                *solved = input.take_bool()?;
+            }
+        }
         e.along = Expansion::<M, N, D, S>::along_path(&e.curvature, &e.delta);
         e.delta_sq = norm_squared::<M>(e.delta.as_slice());
         let stats = RiccatiStats {
