@@ -655,7 +655,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
 
     /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
     /// bound on its norm (the proof's).
-    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M>> {
+    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M, N>> {
         let mut minus_r = Square::<N>::zeros();
         minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
         minus_r.fixed_view_mut::<M, M>(0, M).copy_from(&-r[1]);
@@ -669,17 +669,23 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         let image_fro = image.norm();
         let r_norm = blocks_norm(r);
         let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
-        let image_norm = (image_fro + self.scale * rho) * (1.0 + ROUNDING_ALLOWANCE);
+        let image_error = self.scale * rho;
+        let image_norm = (image_fro + image_error) * (1.0 + ROUNDING_ALLOWANCE);
         let norm_sq = r_norm * r_norm;
-        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm })
+        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm, image, image_sq: image_fro * image_fro, image_error })
     }
 
     /// A proven bound on `||L0^-1(R)||` (the proof's norm) for the (symmetric, computed)
     /// residual blocks `r` of Frobenius norm `r_norm`: `scale ||R||`, or through `reference`
     /// when that is tighter.
-    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M>>) -> f64 {
+    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M, N>>, pair: Option<&ReferencePair<M, N>>) -> f64 {
         let plain = self.scale * r_norm;
         let Some(reference) = reference else { return plain };
+        if let (true, Some(pair)) = (Self::FROBENIUS, pair) {
+            let through_pair = self.image_bound_through_pair(r, r_norm, reference, pair);
+            // NaN falls back to the plain bound.
+            return if through_pair < plain { through_pair } else { plain };
+        }
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
         let dot = blocks_dot(r, &reference.residual);
         let c = dot / reference.norm_sq;
@@ -708,6 +714,28 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         } else {
             plain
         }
+    }
+
+    /// [`Self::image_bound`] through a pair of references (Frobenius): for any `c1`, `c2`,
+    /// `L0^-1(R) = c1 L0^-1(R_old) + c2 L0^-1(R_new) + L0^-1(R - c1 R_old - c2 R_new)`, so
+    /// `||L0^-1(R)|| <= ||c1 I^_old + c2 I^_new|| + |c1| e_old + |c2| e_new + s0 ||R - c1 R_old - c2 R_new||`,
+    /// the first norm and the rest's from their Gram entries (each sum's rounding within the
+    /// allowance of its terms' sizes, as for one reference), `c` the least-squares projection
+    /// of `R` on the pair's span (the newer reference alone when the two are nearly parallel).
+    fn image_bound_through_pair(&self, r: &[Square<M>; 3], r_norm: f64, newer: &ResidualReference<M, N>, pair: &ReferencePair<M, N>) -> f64 {
+        let older = &pair.older;
+        let (d_old, d_new) = (blocks_dot(r, &older.residual), blocks_dot(r, &newer.residual));
+        let (a, b, c) = (older.norm_sq, pair.residual_dot, newer.norm_sq);
+        let det = a * c - b * b;
+        let (c_old, c_new) = if det > 1e-9 * a * c { ((c * d_old - b * d_new) / det, (a * d_new - b * d_old) / det) } else { (0.0, d_new / c) };
+        let (n_old, n_new) = (a.sqrt(), c.sqrt());
+        let rest_sq = r_norm * r_norm - 2.0 * (c_old * d_old + c_new * d_new) + (c_old * c_old * a + 2.0 * c_old * c_new * b + c_new * c_new * c);
+        let spanned = c_old.abs() * n_old + c_new.abs() * n_new;
+        let rest_norm = (rest_sq.max(0.0) + ROUNDING_ALLOWANCE * (r_norm * r_norm + 2.0 * r_norm * spanned + spanned * spanned)).sqrt();
+        let image_sq = c_old * c_old * older.image_sq + 2.0 * c_old * c_new * pair.image_dot + c_new * c_new * newer.image_sq;
+        let image_size = c_old.abs() * older.image_sq.sqrt() + c_new.abs() * newer.image_sq.sqrt();
+        let image = (image_sq.max(0.0) + ROUNDING_ALLOWANCE * image_size * image_size).sqrt() + c_old.abs() * older.image_error + c_new.abs() * newer.image_error;
+        image * (1.0 + ROUNDING_ALLOWANCE) + self.scale * rest_norm
     }
 
     /// A bound on `||L0^-1 D||` in the proof's norm, `D(X) = dA^T X + X dA` for the closed
@@ -807,11 +835,28 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
 /// predictions are mostly a multiple of it, so the bound on their image follows that of
 /// `R_ref` instead of the operator's worst direction (see the module's header).
 #[derive(Debug, Clone, Copy)]
-struct ResidualReference<const M: usize> {
+struct ResidualReference<const M: usize, const N: usize> {
     residual: [Square<M>; 3],
     /// `||R_ref||_F^2`.
     norm_sq: f64,
     image_norm: f64,
+    /// Off the planar base, for a pair of references ([`ReferencePair`]): the computed image
+    /// `I^ ~ L0^-1(R_ref)`, `||I^||_F^2` and the bound `e >= ||L0^-1(R_ref) - I^||_F`.
+    image: Square<N>,
+    image_sq: f64,
+    image_error: f64,
+}
+
+/// Off the planar base, the reference before the current one (same operator), with the
+/// Gram entries between the two: `<R_old, R_new>` and `<I^_old, I^_new>`. A residual is
+/// bounded through both (its projection on their span, see [`Operator::image_bound`]):
+/// the predictions' residuals turn slowly in a plane more than they keep one direction,
+/// so that a pair serves several times as long as the newer reference alone.
+#[derive(Debug, Clone, Copy)]
+struct ReferencePair<const M: usize, const N: usize> {
+    older: ResidualReference<M, N>,
+    residual_dot: f64,
+    image_dot: f64,
 }
 
 /// `P` about `H_b0` to second order along the path. The coefficients are columns of packed
@@ -1130,7 +1175,9 @@ pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S
     operator: Box<Operator<M, N, Op>>,
     spare_operator: Box<Operator<M, N, Op>>,
     /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
-    reference: Option<ResidualReference<M>>,
+    reference: Option<ResidualReference<M, N>>,
+    /// Off the planar base, the reference before `reference` and its Gram entries with it.
+    pair: Option<ReferencePair<M, N>>,
     expansion: Box<Expansion<M, N, D, S>>,
     spare_expansion: Box<Expansion<M, N, D, S>>,
     pub stats: RiccatiStats,
@@ -1215,6 +1262,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             operator,
             spare_operator,
             reference: None,
+            pair: None,
             expansion,
             spare_expansion,
             stats: RiccatiStats::default(),
@@ -1237,6 +1285,22 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         Ok(reg)
     }
 
+    /// Drops the references (of an operator replaced).
+    fn drop_references(&mut self) {
+        self.reference = None;
+        self.pair = None;
+    }
+
+    /// Makes `reference` the current one; off the planar base the one it replaces becomes
+    /// the pair's older one.
+    fn take_reference(&mut self, reference: ResidualReference<M, N>) {
+        self.pair = match (Operator::<M, N, Op>::FROBENIUS, self.reference.take()) {
+            (true, Some(older)) => Some(ReferencePair { residual_dot: blocks_dot(&older.residual, &reference.residual), image_dot: dot::<M>(older.image.as_slice(), reference.image.as_slice()), older }),
+            _ => None,
+        };
+        self.reference = Some(reference);
+    }
+
     /// Makes the spare operator that of `[[0, I], [x, y]]` and swaps it in; `false` (nothing
     /// changed) unless it proves stable.
     fn refactor_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
@@ -1244,7 +1308,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             return false;
         }
         std::mem::swap(&mut self.operator, &mut self.spare_operator);
-        self.reference = None;
+        self.drop_references();
         true
     }
 
@@ -1275,7 +1339,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         }
         std::mem::swap(&mut self.operator, &mut self.spare_operator);
         std::mem::swap(&mut self.expansion, &mut self.spare_expansion);
-        self.reference = None;
+        self.drop_references();
         true
     }
 
@@ -1334,7 +1398,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         // exact one (Frobenius; ||x|| + ||y|| <= 2 ||A|| + 2 ||G|| ||P||).
         let closed_loop_rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm + 4.0 * g * p_norm);
         let s0 = self.operator.scale;
-        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
+        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref(), self.pair.as_ref()) + s0 * rounding;
         Evidence { s0, g, image, p_norm, closed_loop_rounding }
     }
 
@@ -1370,7 +1434,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         let ahead = self.spare_operator.refactor(&xa, &ya) && self.spare_operator.drift(x, y, 0.0) < MAX_LEAD_DRIFT;
         if ahead {
             std::mem::swap(&mut self.operator, &mut self.spare_operator);
-            self.reference = None;
+            self.drop_references();
         } else if !self.refactor_operator(x, y) {
             return false;
         }
@@ -1446,7 +1510,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         // with which the prediction itself may prove.
         if operator_ready {
             if let Some(reference) = self.operator.reference(r) {
-                self.reference = Some(reference);
+                self.take_reference(reference);
                 self.stats.residual_references += 1;
                 if let Verdict::Proven(bound) = self.judge_residual(predicted, r, x, y) {
                     self.p = *predicted;
@@ -1542,12 +1606,45 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         }
         out.put_bool(self.reference.is_some());
         if let Some(reference) = &self.reference {
-            for block in &reference.residual {
-                out.put_all(block.as_slice());
-            }
-            out.put(reference.norm_sq);
-            out.put(reference.image_norm);
+            Self::export_reference(reference, out);
         }
+        // Off the planar base (whose saved states keep their layout), the pair's older reference.
+        if M != 3 {
+            out.put_bool(self.pair.is_some());
+            if let Some(pair) = &self.pair {
+                Self::export_reference(&pair.older, out);
+                out.put(pair.residual_dot);
+                out.put(pair.image_dot);
+            }
+        }
+    }
+
+    fn export_reference(reference: &ResidualReference<M, N>, out: &mut impl crate::state_io::PlainSink) {
+        for block in &reference.residual {
+            out.put_all(block.as_slice());
+        }
+        out.put(reference.norm_sq);
+        out.put(reference.image_norm);
+        if M != 3 {
+            out.put_all(reference.image.as_slice());
+            out.put(reference.image_sq);
+            out.put(reference.image_error);
+        }
+    }
+
+    fn import_reference(input: &mut crate::state_io::PlainSource) -> Result<ResidualReference<M, N>> {
+        let mut residual = [Square::<M>::zeros(); 3];
+        for block in &mut residual {
+            input.take_into(block.as_mut_slice())?;
+        }
+        let (norm_sq, image_norm) = (input.take()?, input.take()?);
+        let mut reference = ResidualReference { residual, norm_sq, image_norm, image: Square::<N>::zeros(), image_sq: 0.0, image_error: 0.0 };
+        if M != 3 {
+            input.take_into(reference.image.as_mut_slice())?;
+            reference.image_sq = input.take()?;
+            reference.image_error = input.take()?;
+        }
+        Ok(reference)
     }
 
     /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
@@ -1587,12 +1684,10 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             predictions: input.take_u64()?,
             residual_references: input.take_u64()?,
         };
-        let reference = if input.take_bool()? {
-            let mut residual = [Square::<M>::zeros(); 3];
-            for block in &mut residual {
-                input.take_into(block.as_mut_slice())?;
-            }
-            Some(ResidualReference { residual, norm_sq: input.take()?, image_norm: input.take()? })
+        let reference = if input.take_bool()? { Some(Self::import_reference(input)?) } else { None };
+        let pair = if M != 3 && input.take_bool()? {
+            let older = Self::import_reference(input)?;
+            Some(ReferencePair { older, residual_dot: input.take()?, image_dot: input.take()? })
         } else {
             None
         };
@@ -1604,6 +1699,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         reg.p = p;
         reg.error_bound = error_bound;
         reg.reference = reference;
+        reg.pair = pair;
         reg.expansion = e;
         reg.stats = stats;
         Ok(reg)
