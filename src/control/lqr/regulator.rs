@@ -62,13 +62,16 @@
 //! tables (packing, directions, packed index) are computed by const fns for any `M`.
 //!
 //! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
-//! Other sizes differ in five places, each for speed at `M = 6` and none weakening what is
+//! Other sizes differ in seven places, each for speed at `M = 6` and none weakening what is
 //! proven: the Frobenius proof with the sharp drift (above), Bartels-Stewart on the closed
 //! loop's Schur form for the operator ([`BaseRegulator6`]), the prediction's curvature kept
 //! along the path in one column instead of one per direction ([`Expansion`]), sums in
-//! interleaved partial sums ([`sequential_sums`]), and a proof that fails only for the
+//! interleaved partial sums ([`sequential_sums`]), a proof that fails only for the
 //! anchor's drift taking an operator refresh before a Newton step
-//! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
+//! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]), a pair of residual references (the bound
+//! through the residual's projection on both, [`ReferencePair`]), and a Newton step that
+//! skips the derivatives along directions in which `H_b` did not move ([`Expansion`]'s
+//! `solved`).
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
