@@ -306,6 +306,22 @@ impl<const M: usize, const N: usize> BaseBlocks<M, N> {
     fn residual_and_closed_loop(&self, stiffness: &Square<M>, p: &Square<N>) -> ([Square<M>; 3], Square<M>, Square<M>) {
         let (p11, p12, p21, p22) = (block(p, 0, 0), block(p, 0, M), block(p, M, 0), block(p, M, M));
         let (x, y) = self.closed_loop_of(&p21, &p22);
+        if M != 3 {
+            // The diagonal blocks are kept by their symmetric parts, and sym(B^T) = sym(B):
+            // sym(x^T P21 + P12 F) = sym((x + F)^T P21), sym(y^T P22 + P22 Dm) =
+            // sym((y + Dm)^T P22), one product each instead of two (the planar base keeps its
+            // pinned sums).
+            let r11 = symmetric_part(&add(&mul(&transposed(&add(&x, &self.f)), &p21), stiffness));
+            let mut r12 = add(&mul(&transposed(&x), &p22), &p11);
+            let y_dm = if self.damped {
+                r12 = add(&r12, &mul(&p12, &self.dm));
+                add(&y, &self.dm)
+            } else {
+                y
+            };
+            let r22 = symmetric_part(&add(&add(&mul(&transposed(&y_dm), &p22), &add(&p12, &p21)), &self.h_b));
+            return ([r11, r12, r22], x, y);
+        }
         let (xt, yt) = (transposed(&x), transposed(&y));
         // x^T P21 + P12 F + K, x^T P22 + P11, y^T P22 + P12 + P21 + H_b.
         let r11 = add(&add(&mul(&xt, &p21), &mul(&p12, &self.f)), stiffness);
