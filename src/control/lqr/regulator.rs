@@ -1803,6 +1803,41 @@ mod tests {
         assert!(worst_after_mark < 1.05, "near / sharp up to {worst_after_mark}");
     }
 
+    /// The bound through a pair of references is a bound: never below `||L0^-1(R)||_F` of
+    /// the residual solved directly, for residuals on and off the pair's span, and, for
+    /// residuals that turn in that span, far tighter than the newer reference alone.
+    #[test]
+    fn a_pair_of_references_bounds_the_image() {
+        let (x0, y0) = spatial_closed_loop(0.0);
+        let mut op = Operator::<6, 12, PreparedSchurLyapunov<12>>::unfactored();
+        assert!(op.refactor(&x0, &y0));
+        let symmetric = |seed: usize| Square::<6>::from_fn(|i, j| (((i + j) * 7 + seed * 3 + i * j) % 11) as f64 - 5.0);
+        let any = |seed: usize| Square::<6>::from_fn(|i, j| ((i * 5 + j * 3 + seed) % 7) as f64 - 3.0);
+        // R(t) = A + t B + t^2 C / 100: on the pair's span up to the small C. (Written, the pair
+        // bounded within 5 % of the image, the newer reference alone within 2-4.3 times.)
+        let residual = |t: f64| -> [Square<6>; 3] { [symmetric(1) + symmetric(2) * t + symmetric(3) * (0.01 * t * t), any(1) + any(2) * t + any(3) * (0.01 * t * t), symmetric(4) + symmetric(5) * t + symmetric(6) * (0.01 * t * t)] };
+        let (older, newer) = (op.reference(&residual(0.0)).unwrap(), op.reference(&residual(1.0)).unwrap());
+        let pair = ReferencePair { residual_dot: blocks_dot(&older.residual, &newer.residual), image_dot: dot::<6>(older.image.as_slice(), newer.image.as_slice()), older };
+        for t in [-1.0, 0.0, 0.5, 1.0, 2.0, 4.0] {
+            let r = residual(t);
+            let r_norm = blocks_norm(&r);
+            let mut minus_r = Square::<12>::zeros();
+            minus_r.fixed_view_mut::<6, 6>(0, 0).copy_from(&-r[0]);
+            minus_r.fixed_view_mut::<6, 6>(0, 6).copy_from(&-r[1]);
+            minus_r.fixed_view_mut::<6, 6>(6, 0).copy_from(&-r[1].transpose());
+            minus_r.fixed_view_mut::<6, 6>(6, 6).copy_from(&-r[2]);
+            let image = op.lyapunov.solve(&minus_r).unwrap().norm();
+            let through_pair = op.image_bound(&r, r_norm, Some(&newer), Some(&pair));
+            let through_newer = op.image_bound(&r, r_norm, Some(&newer), None);
+            println!("t {t}: image {image:e}, pair {through_pair:e}, newer {through_newer:e}, plain {:e}", op.scale * r_norm);
+            assert!(through_pair >= image, "t {t}: the pair's bound {through_pair:e} below the image {image:e}");
+            assert!(through_pair <= 1.2 * image, "t {t}: the pair's bound {through_pair:e} loose against the image {image:e}");
+            if t != 1.0 {
+                assert!(through_pair < 0.6 * through_newer, "t {t}: the pair {through_pair:e} against the newer reference alone {through_newer:e}");
+            }
+        }
+    }
+
     /// The expansion built in the solver's own basis (outer products entering through `U^T`
     /// of their vectors) has the derivatives of the one built by congruences, up to rounding,
     /// damped or not.
