@@ -62,13 +62,16 @@
 //! tables (packing, directions, packed index) are computed by const fns for any `M`.
 //!
 //! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
-//! Other sizes differ in five places, each for speed at `M = 6` and none weakening what is
+//! Other sizes differ in seven places, each for speed at `M = 6` and none weakening what is
 //! proven: the Frobenius proof with the sharp drift (above), Bartels-Stewart on the closed
 //! loop's Schur form for the operator ([`BaseRegulator6`]), the prediction's curvature kept
 //! along the path in one column instead of one per direction ([`Expansion`]), sums in
-//! interleaved partial sums ([`sequential_sums`]), and a proof that fails only for the
+//! interleaved partial sums ([`sequential_sums`]), a proof that fails only for the
 //! anchor's drift taking an operator refresh before a Newton step
-//! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]).
+//! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]), a pair of residual references (the bound
+//! through the residual's projection on both, [`ReferencePair`]), and a Newton step that
+//! skips the derivatives along directions in which `H_b` did not move ([`Expansion`]'s
+//! `solved`).
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
@@ -303,6 +306,22 @@ impl<const M: usize, const N: usize> BaseBlocks<M, N> {
     fn residual_and_closed_loop(&self, stiffness: &Square<M>, p: &Square<N>) -> ([Square<M>; 3], Square<M>, Square<M>) {
         let (p11, p12, p21, p22) = (block(p, 0, 0), block(p, 0, M), block(p, M, 0), block(p, M, M));
         let (x, y) = self.closed_loop_of(&p21, &p22);
+        if M != 3 {
+            // The diagonal blocks are kept by their symmetric parts, and sym(B^T) = sym(B):
+            // sym(x^T P21 + P12 F) = sym((x + F)^T P21), sym(y^T P22 + P22 Dm) =
+            // sym((y + Dm)^T P22), one product each instead of two (the planar base keeps its
+            // pinned sums).
+            let r11 = symmetric_part(&add(&mul(&transposed(&add(&x, &self.f)), &p21), stiffness));
+            let mut r12 = add(&mul(&transposed(&x), &p22), &p11);
+            let y_dm = if self.damped {
+                r12 = add(&r12, &mul(&p12, &self.dm));
+                add(&y, &self.dm)
+            } else {
+                y
+            };
+            let r22 = symmetric_part(&add(&add(&mul(&transposed(&y_dm), &p22), &add(&p12, &p21)), &self.h_b));
+            return ([r11, r12, r22], x, y);
+        }
         let (xt, yt) = (transposed(&x), transposed(&y));
         // x^T P21 + P12 F + K, x^T P22 + P11, y^T P22 + P12 + P21 + H_b.
         let r11 = add(&add(&mul(&xt, &p21), &mul(&p12, &self.f)), stiffness);
@@ -655,7 +674,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
 
     /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
     /// bound on its norm (the proof's).
-    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M>> {
+    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M, N>> {
         let mut minus_r = Square::<N>::zeros();
         minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
         minus_r.fixed_view_mut::<M, M>(0, M).copy_from(&-r[1]);
@@ -669,17 +688,23 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         let image_fro = image.norm();
         let r_norm = blocks_norm(r);
         let rho = blocks_norm(&lyapunov_residual(x, y, &image, &minus_r)) + ROUNDING_ALLOWANCE * (2.0 * ac_norm * image_fro + r_norm);
-        let image_norm = (image_fro + self.scale * rho) * (1.0 + ROUNDING_ALLOWANCE);
+        let image_error = self.scale * rho;
+        let image_norm = (image_fro + image_error) * (1.0 + ROUNDING_ALLOWANCE);
         let norm_sq = r_norm * r_norm;
-        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm })
+        (image_norm.is_finite() && norm_sq > 0.0 && norm_sq.is_finite()).then_some(ResidualReference { residual: *r, norm_sq, image_norm, image, image_sq: image_fro * image_fro, image_error })
     }
 
     /// A proven bound on `||L0^-1(R)||` (the proof's norm) for the (symmetric, computed)
     /// residual blocks `r` of Frobenius norm `r_norm`: `scale ||R||`, or through `reference`
     /// when that is tighter.
-    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M>>) -> f64 {
+    fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M, N>>, pair: Option<&ReferencePair<M, N>>) -> f64 {
         let plain = self.scale * r_norm;
         let Some(reference) = reference else { return plain };
+        if let (true, Some(pair)) = (Self::FROBENIUS, pair) {
+            let through_pair = self.image_bound_through_pair(r, r_norm, reference, pair);
+            // NaN falls back to the plain bound.
+            return if through_pair < plain { through_pair } else { plain };
+        }
         // L0^-1(R) = c L0^-1(R_ref) + L0^-1(R - c R_ref) for any c; the projection's makes the rest small.
         let dot = blocks_dot(r, &reference.residual);
         let c = dot / reference.norm_sq;
@@ -708,6 +733,28 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         } else {
             plain
         }
+    }
+
+    /// [`Self::image_bound`] through a pair of references (Frobenius): for any `c1`, `c2`,
+    /// `L0^-1(R) = c1 L0^-1(R_old) + c2 L0^-1(R_new) + L0^-1(R - c1 R_old - c2 R_new)`, so
+    /// `||L0^-1(R)|| <= ||c1 I^_old + c2 I^_new|| + |c1| e_old + |c2| e_new + s0 ||R - c1 R_old - c2 R_new||`,
+    /// the first norm and the rest's from their Gram entries (each sum's rounding within the
+    /// allowance of its terms' sizes, as for one reference), `c` the least-squares projection
+    /// of `R` on the pair's span (the newer reference alone when the two are nearly parallel).
+    fn image_bound_through_pair(&self, r: &[Square<M>; 3], r_norm: f64, newer: &ResidualReference<M, N>, pair: &ReferencePair<M, N>) -> f64 {
+        let older = &pair.older;
+        let (d_old, d_new) = (blocks_dot(r, &older.residual), blocks_dot(r, &newer.residual));
+        let (a, b, c) = (older.norm_sq, pair.residual_dot, newer.norm_sq);
+        let det = a * c - b * b;
+        let (c_old, c_new) = if det > 1e-9 * a * c { ((c * d_old - b * d_new) / det, (a * d_new - b * d_old) / det) } else { (0.0, d_new / c) };
+        let (n_old, n_new) = (a.sqrt(), c.sqrt());
+        let rest_sq = r_norm * r_norm - 2.0 * (c_old * d_old + c_new * d_new) + (c_old * c_old * a + 2.0 * c_old * c_new * b + c_new * c_new * c);
+        let spanned = c_old.abs() * n_old + c_new.abs() * n_new;
+        let rest_norm = (rest_sq.max(0.0) + ROUNDING_ALLOWANCE * (r_norm * r_norm + 2.0 * r_norm * spanned + spanned * spanned)).sqrt();
+        let image_sq = c_old * c_old * older.image_sq + 2.0 * c_old * c_new * pair.image_dot + c_new * c_new * newer.image_sq;
+        let image_size = c_old.abs() * older.image_sq.sqrt() + c_new.abs() * newer.image_sq.sqrt();
+        let image = (image_sq.max(0.0) + ROUNDING_ALLOWANCE * image_size * image_size).sqrt() + c_old.abs() * older.image_error + c_new.abs() * newer.image_error;
+        image * (1.0 + ROUNDING_ALLOWANCE) + self.scale * rest_norm
     }
 
     /// A bound on `||L0^-1 D||` in the proof's norm, `D(X) = dA^T X + X dA` for the closed
@@ -807,11 +854,28 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
 /// predictions are mostly a multiple of it, so the bound on their image follows that of
 /// `R_ref` instead of the operator's worst direction (see the module's header).
 #[derive(Debug, Clone, Copy)]
-struct ResidualReference<const M: usize> {
+struct ResidualReference<const M: usize, const N: usize> {
     residual: [Square<M>; 3],
     /// `||R_ref||_F^2`.
     norm_sq: f64,
     image_norm: f64,
+    /// Off the planar base, for a pair of references ([`ReferencePair`]): the computed image
+    /// `I^ ~ L0^-1(R_ref)`, `||I^||_F^2` and the bound `e >= ||L0^-1(R_ref) - I^||_F`.
+    image: Square<N>,
+    image_sq: f64,
+    image_error: f64,
+}
+
+/// Off the planar base, the reference before the current one (same operator), with the
+/// Gram entries between the two: `<R_old, R_new>` and `<I^_old, I^_new>`. A residual is
+/// bounded through both (its projection on their span, see [`Operator::image_bound`]):
+/// the predictions' residuals turn slowly in a plane more than they keep one direction,
+/// so that a pair serves several times as long as the newer reference alone.
+#[derive(Debug, Clone, Copy)]
+struct ReferencePair<const M: usize, const N: usize> {
+    older: ResidualReference<M, N>,
+    residual_dot: f64,
+    image_dot: f64,
 }
 
 /// `P` about `H_b0` to second order along the path. The coefficients are columns of packed
@@ -834,6 +898,11 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
     along: [f64; S],
     /// `H_b0` less the previous expansion's.
     delta: Square<M>,
+    /// Whether each direction's derivative was solved: off the planar base, a Newton step
+    /// skips the directions along which `H_b` did not move since the previous expansion
+    /// (a spatial base's translational block, its total mass, never moves: 6 of the 21
+    /// solves), their columns zero; a prediction that would need one takes a Newton step.
+    solved: [bool; D],
     /// `||delta||_F^2` (derived, not saved): each prediction's projection on `delta` needs it.
     delta_sq: f64,
 }
@@ -861,7 +930,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
 
     /// Storage for [`Self::renew`].
     fn zeroed() -> Self {
-        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros(), delta_sq: 0.0 }
+        Expansion { h_b: Square::<M>::zeros(), p: Square::<N>::zeros(), terms: SMatrix::<f64, S, D>::zeros(), curvature: SMatrix::<f64, S, D>::zeros(), along: [0.0; S], delta: Square::<M>::zeros(), solved: [true; D], delta_sq: 0.0 }
     }
 
     /// The expansion at the solution `p` of `b`, in place, with `op` the operator of (nearly)
@@ -896,6 +965,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         if !op.lyapunov.solve_many_in_place(&mut derivatives) {
             return false;
         }
+        self.solved = [true; D];
         self.finish(b, p, previous, &derivatives)
     }
 
@@ -912,7 +982,8 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         let vs: [[f64; N]; M] = std::array::from_fn(|j| solver.basis_vector(&std::array::from_fn(|r| v[(r, j)])));
         let units: [[f64; N]; M] = std::array::from_fn(|i| solver.basis_vector(&std::array::from_fn(|r| if r == M + i { 1.0 } else { 0.0 })));
         let mut derivatives = [Square::<N>::zeros(); D];
-        for (derivative, &(i, j)) in derivatives.iter_mut().zip(&Self::DIRECTIONS) {
+        let solved = Self::directions_to_solve(&b.h_b, previous);
+        for ((derivative, &(i, j)), _) in derivatives.iter_mut().zip(&Self::DIRECTIONS).zip(&solved).filter(|(_, &solve)| solve) {
             // dR = -(v_j r_i^T + r_i v_j^T) [- (v_i r_j^T + r_j v_i^T)] + (e_i e_j^T + e_j e_i^T) / (1 + [i = j]).
             let mut c = [[0.0; N]; N];
             let unit_scale = if i == j { 0.5 } else { 1.0 };
@@ -932,7 +1003,32 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
                 None => return false,
             }
         }
+        self.solved = solved;
         self.finish(b, p, previous, &derivatives)
+    }
+
+    /// The directions whose derivative an expansion at `h_b` after `previous` solves: all on
+    /// the planar base (its recorded runs pin the arithmetic) and without a previous
+    /// expansion; else those along which `h_b` moved since the previous expansion (those the
+    /// previous one solved when it is at the same `h_b`, another iteration there).
+    fn directions_to_solve(h_b: &Square<M>, previous: Option<&Self>) -> [bool; D] {
+        match previous {
+            Some(prev) if M != 3 => {
+                if prev.h_b == *h_b {
+                    prev.solved
+                } else {
+                    std::array::from_fn(|k| h_b[Self::DIRECTIONS[k]] != prev.h_b[Self::DIRECTIONS[k]])
+                }
+            }
+            _ => [true; D],
+        }
+    }
+
+    /// Whether the expansion's prediction at `h_b` has every derivative it needs: `h_b`
+    /// equals `H_b0` along each direction not solved.
+    #[inline(always)]
+    fn covers(&self, h_b: &Square<M>) -> bool {
+        M == 3 || self.solved.iter().zip(&Self::DIRECTIONS).all(|(&solved, &ij)| solved || h_b[ij] == self.h_b[ij])
     }
 
     /// The rest of [`Self::renew`] from the derivatives `dP` along the directions.
@@ -1098,7 +1194,9 @@ pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S
     operator: Box<Operator<M, N, Op>>,
     spare_operator: Box<Operator<M, N, Op>>,
     /// The residual whose image under `operator`'s inverse is known (dropped with the operator).
-    reference: Option<ResidualReference<M>>,
+    reference: Option<ResidualReference<M, N>>,
+    /// Off the planar base, the reference before `reference` and its Gram entries with it.
+    pair: Option<ReferencePair<M, N>>,
     expansion: Box<Expansion<M, N, D, S>>,
     spare_expansion: Box<Expansion<M, N, D, S>>,
     pub stats: RiccatiStats,
@@ -1185,6 +1283,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             operator,
             spare_operator,
             reference: None,
+            pair: None,
             expansion,
             spare_expansion,
             stats: RiccatiStats::default(),
@@ -1207,6 +1306,22 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         Ok(reg)
     }
 
+    /// Drops the references (of an operator replaced).
+    fn drop_references(&mut self) {
+        self.reference = None;
+        self.pair = None;
+    }
+
+    /// Makes `reference` the current one; off the planar base the one it replaces becomes
+    /// the pair's older one.
+    fn take_reference(&mut self, reference: ResidualReference<M, N>) {
+        self.pair = match (Operator::<M, N, Op>::FROBENIUS, self.reference.take()) {
+            (true, Some(older)) => Some(ReferencePair { residual_dot: blocks_dot(&older.residual, &reference.residual), image_dot: dot::<M>(older.image.as_slice(), reference.image.as_slice()), older }),
+            _ => None,
+        };
+        self.reference = Some(reference);
+    }
+
     /// Makes the spare operator that of `[[0, I], [x, y]]` and swaps it in; `false` (nothing
     /// changed) unless it proves stable.
     fn refactor_operator(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
@@ -1214,7 +1329,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             return false;
         }
         std::mem::swap(&mut self.operator, &mut self.spare_operator);
-        self.reference = None;
+        self.drop_references();
         true
     }
 
@@ -1245,7 +1360,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         }
         std::mem::swap(&mut self.operator, &mut self.spare_operator);
         std::mem::swap(&mut self.expansion, &mut self.spare_expansion);
-        self.reference = None;
+        self.drop_references();
         true
     }
 
@@ -1304,7 +1419,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         // exact one (Frobenius; ||x|| + ||y|| <= 2 ||A|| + 2 ||G|| ||P||).
         let closed_loop_rounding = ROUNDING_ALLOWANCE * (2.0 * a_norm + 4.0 * g * p_norm);
         let s0 = self.operator.scale;
-        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref()) + s0 * rounding;
+        let image = self.operator.image_bound(blocks, residual, self.reference.as_ref(), self.pair.as_ref()) + s0 * rounding;
         Evidence { s0, g, image, p_norm, closed_loop_rounding }
     }
 
@@ -1340,7 +1455,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         let ahead = self.spare_operator.refactor(&xa, &ya) && self.spare_operator.drift(x, y, 0.0) < MAX_LEAD_DRIFT;
         if ahead {
             std::mem::swap(&mut self.operator, &mut self.spare_operator);
-            self.reference = None;
+            self.drop_references();
         } else if !self.refactor_operator(x, y) {
             return false;
         }
@@ -1386,6 +1501,9 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
         self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
+        if !self.expansion.covers(h_b) {
+            return self.newton_from(&predicted);
+        }
         let (r, x, y) = self.blocks.residual_and_closed_loop(&self.stiffness, &predicted);
         match self.judge_prediction(&predicted, &r, &x, &y) {
             Verdict::Proven(bound) => {
@@ -1413,7 +1531,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         // with which the prediction itself may prove.
         if operator_ready {
             if let Some(reference) = self.operator.reference(r) {
-                self.reference = Some(reference);
+                self.take_reference(reference);
                 self.stats.residual_references += 1;
                 if let Verdict::Proven(bound) = self.judge_residual(predicted, r, x, y) {
                     self.p = *predicted;
@@ -1423,7 +1541,14 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
                 }
             }
         }
-        // Newton-Kleinman steps from the prediction, each renewing the expansion.
+        self.newton_from(predicted)
+    }
+
+    /// Newton-Kleinman steps from `predicted` at the current blocks, each renewing the
+    /// expansion, until one is proven; a cold solve if none is.
+    #[cold]
+    #[inline(never)]
+    fn newton_from(&mut self, predicted: &Square<N>) -> Result<()> {
         let mut from = *predicted;
         for _ in 0..MAX_WARM_ITERATIONS {
             if !self.newton_step(&from, true) {
@@ -1491,17 +1616,56 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         for m in [e.h_b.as_slice(), e.p.as_slice(), e.terms.as_slice(), e.curvature.as_slice(), e.delta.as_slice()] {
             out.put_all(m);
         }
+        // Off the planar base (whose saved states keep their layout), the directions solved.
+        if M != 3 {
+            for &solved in &e.solved {
+                out.put_bool(solved);
+            }
+        }
         for n in [self.stats.cold_solves, self.stats.warm_iterations, self.stats.operator_refreshes, self.stats.predictions, self.stats.residual_references] {
             out.put_u64(n);
         }
         out.put_bool(self.reference.is_some());
         if let Some(reference) = &self.reference {
-            for block in &reference.residual {
-                out.put_all(block.as_slice());
-            }
-            out.put(reference.norm_sq);
-            out.put(reference.image_norm);
+            Self::export_reference(reference, out);
         }
+        // Off the planar base (whose saved states keep their layout), the pair's older reference.
+        if M != 3 {
+            out.put_bool(self.pair.is_some());
+            if let Some(pair) = &self.pair {
+                Self::export_reference(&pair.older, out);
+                out.put(pair.residual_dot);
+                out.put(pair.image_dot);
+            }
+        }
+    }
+
+    fn export_reference(reference: &ResidualReference<M, N>, out: &mut impl crate::state_io::PlainSink) {
+        for block in &reference.residual {
+            out.put_all(block.as_slice());
+        }
+        out.put(reference.norm_sq);
+        out.put(reference.image_norm);
+        if M != 3 {
+            out.put_all(reference.image.as_slice());
+            out.put(reference.image_sq);
+            out.put(reference.image_error);
+        }
+    }
+
+    fn import_reference(input: &mut crate::state_io::PlainSource) -> Result<ResidualReference<M, N>> {
+        let mut residual = [Square::<M>::zeros(); 3];
+        for block in &mut residual {
+            input.take_into(block.as_mut_slice())?;
+        }
+        let (norm_sq, image_norm) = (input.take()?, input.take()?);
+        let mut reference = ResidualReference { residual, norm_sq, image_norm, image: Square::<N>::zeros(), image_sq: 0.0, image_error: 0.0 };
+        if M != 3 {
+            input.take_into(reference.image.as_mut_slice())?;
+            reference.image_sq = input.take()?;
+            reference.image_error = input.take()?;
+        }
+        Ok(reference)
     }
 
     /// Rebuilds a regulator from [`BaseRegulator::export_plain`]'s numbers.
@@ -1527,6 +1691,11 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         input.take_into(e.terms.as_mut_slice())?;
         input.take_into(e.curvature.as_mut_slice())?;
         input.take_into(e.delta.as_mut_slice())?;
+        if M != 3 {
+            for solved in &mut e.solved {
+                *solved = input.take_bool()?;
+            }
+        }
         e.along = Expansion::<M, N, D, S>::along_path(&e.curvature, &e.delta);
         e.delta_sq = norm_squared::<M>(e.delta.as_slice());
         let stats = RiccatiStats {
@@ -1536,12 +1705,10 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             predictions: input.take_u64()?,
             residual_references: input.take_u64()?,
         };
-        let reference = if input.take_bool()? {
-            let mut residual = [Square::<M>::zeros(); 3];
-            for block in &mut residual {
-                input.take_into(block.as_mut_slice())?;
-            }
-            Some(ResidualReference { residual, norm_sq: input.take()?, image_norm: input.take()? })
+        let reference = if input.take_bool()? { Some(Self::import_reference(input)?) } else { None };
+        let pair = if M != 3 && input.take_bool()? {
+            let older = Self::import_reference(input)?;
+            Some(ReferencePair { older, residual_dot: input.take()?, image_dot: input.take()? })
         } else {
             None
         };
@@ -1553,6 +1720,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         reg.p = p;
         reg.error_bound = error_bound;
         reg.reference = reference;
+        reg.pair = pair;
         reg.expansion = e;
         reg.stats = stats;
         Ok(reg)
@@ -1635,6 +1803,41 @@ mod tests {
         // drift (0.73 % when written).
         println!("near / sharp one step past a drift point: up to {worst_after_mark}");
         assert!(worst_after_mark < 1.05, "near / sharp up to {worst_after_mark}");
+    }
+
+    /// The bound through a pair of references is a bound: never below `||L0^-1(R)||_F` of
+    /// the residual solved directly, for residuals on and off the pair's span, and, for
+    /// residuals that turn in that span, far tighter than the newer reference alone.
+    #[test]
+    fn a_pair_of_references_bounds_the_image() {
+        let (x0, y0) = spatial_closed_loop(0.0);
+        let mut op = Operator::<6, 12, PreparedSchurLyapunov<12>>::unfactored();
+        assert!(op.refactor(&x0, &y0));
+        let symmetric = |seed: usize| Square::<6>::from_fn(|i, j| (((i + j) * 7 + seed * 3 + i * j) % 11) as f64 - 5.0);
+        let any = |seed: usize| Square::<6>::from_fn(|i, j| ((i * 5 + j * 3 + seed) % 7) as f64 - 3.0);
+        // R(t) = A + t B + t^2 C / 100: on the pair's span up to the small C. (Written, the pair
+        // bounded within 5 % of the image, the newer reference alone within 2-4.3 times.)
+        let residual = |t: f64| -> [Square<6>; 3] { [symmetric(1) + symmetric(2) * t + symmetric(3) * (0.01 * t * t), any(1) + any(2) * t + any(3) * (0.01 * t * t), symmetric(4) + symmetric(5) * t + symmetric(6) * (0.01 * t * t)] };
+        let (older, newer) = (op.reference(&residual(0.0)).unwrap(), op.reference(&residual(1.0)).unwrap());
+        let pair = ReferencePair { residual_dot: blocks_dot(&older.residual, &newer.residual), image_dot: dot::<6>(older.image.as_slice(), newer.image.as_slice()), older };
+        for t in [-1.0, 0.0, 0.5, 1.0, 2.0, 4.0] {
+            let r = residual(t);
+            let r_norm = blocks_norm(&r);
+            let mut minus_r = Square::<12>::zeros();
+            minus_r.fixed_view_mut::<6, 6>(0, 0).copy_from(&-r[0]);
+            minus_r.fixed_view_mut::<6, 6>(0, 6).copy_from(&-r[1]);
+            minus_r.fixed_view_mut::<6, 6>(6, 0).copy_from(&-r[1].transpose());
+            minus_r.fixed_view_mut::<6, 6>(6, 6).copy_from(&-r[2]);
+            let image = op.lyapunov.solve(&minus_r).unwrap().norm();
+            let through_pair = op.image_bound(&r, r_norm, Some(&newer), Some(&pair));
+            let through_newer = op.image_bound(&r, r_norm, Some(&newer), None);
+            println!("t {t}: image {image:e}, pair {through_pair:e}, newer {through_newer:e}, plain {:e}", op.scale * r_norm);
+            assert!(through_pair >= image, "t {t}: the pair's bound {through_pair:e} below the image {image:e}");
+            assert!(through_pair <= 1.2 * image, "t {t}: the pair's bound {through_pair:e} loose against the image {image:e}");
+            if t != 1.0 {
+                assert!(through_pair < 0.6 * through_newer, "t {t}: the pair {through_pair:e} against the newer reference alone {through_newer:e}");
+            }
+        }
     }
 
     /// The expansion built in the solver's own basis (outer products entering through `U^T`
