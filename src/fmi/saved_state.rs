@@ -25,7 +25,7 @@ const MAGIC: &[u8; 8] = b"FBRMSFMU";
 /// 2: the LQR regulator saves its expansion and operator (proven predictions) instead of a
 /// measured sensitivity; 3: and its residual reference (the tighter proof), without the chord
 /// counter; 4: the controller FMU saves no staleness flag (every step samples its inputs).
-const VERSION: u32 = 4;
+const VERSION: u32 = 5;
 const CHECKSUM_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 
 fn payload(state: &ModelState) -> Vec<f64> {

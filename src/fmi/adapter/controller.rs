@@ -25,10 +25,13 @@ pub struct ControllerRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
     reference: Reference<NT>,
     /// The measured state, as last set.
     measured: State<NB, NM>,
-    /// The measured mount as last set, at `mount_time`: its pose moves on with its velocity
-    /// (as the plant moves it), so a mount set once and gliding is measured where it is.
+    /// The measured mount at the FMU's time: set from the inputs when they change, and moved
+    /// on with its velocity at each step as the plant moves its own (one `moved` per step:
+    /// the plant's own steps at `h = dt`), so a mount set once and moving is measured where
+    /// the plant has it, to the bit.
     mount: M::Mount,
-    mount_time: f64,
+    /// The mount inputs as last taken (an unchanged input must not pull the mount back).
+    applied_mount: M::Mount,
     /// The FMU's time: the end of the last step (the start time before the first).
     time: f64,
     /// When the held output was computed.
@@ -68,7 +71,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             reference,
             measured: signals.state.to_state(),
             mount: M::mount_from(&signals.mount)?,
-            mount_time: start_time,
+            applied_mount: M::mount_from(&signals.mount)?,
             time: start_time,
             sample_time: start_time,
             output: ControlOutput::zeros(),
@@ -113,7 +116,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     /// change only when it succeeds.
     fn sample_by(&mut self, by: By, t: f64) -> Result<()> {
         let reference = self.reference.sample(t);
-        let mount = self.mount.moved(t - self.mount_time);
+        let mount = self.mount;
         let mut copy;
         let controller = match by {
             By::OwnLaw => &mut self.controller,
@@ -150,9 +153,10 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             }
             self.measured = measured;
         }
-        if signals.mount != M::mount_to(&self.mount) {
-            self.mount = M::mount_from(&signals.mount)?;
-            self.mount_time = self.time;
+        if signals.mount != M::mount_to(&self.applied_mount) {
+            let mount = M::mount_from(&signals.mount)?;
+            self.mount = mount;
+            self.applied_mount = mount;
         }
         Ok(())
     }
@@ -170,6 +174,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         // Every step samples at its start, the first one too (initialisation's output is a
         // preview, see `preview`); a failed sample leaves the held output and the time as they were.
         self.sample(t)?;
+        self.mount = self.mount.moved(h);
         self.time = t + h;
         Ok(())
     }
@@ -181,7 +186,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             out.put_all(c.arm.as_slice());
         }
         self.mount.export_plain(out);
-        out.put(self.mount_time);
+        self.applied_mount.export_plain(out);
         for v in [&self.sampled_reference.position, &self.sampled_reference.velocity, &self.sampled_reference.acceleration] {
             out.put_all(v.as_slice());
         }
@@ -198,7 +203,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             input.take_into(c.arm.as_mut_slice())?;
         }
         self.mount = M::Mount::import_plain(input)?;
-        self.mount_time = input.take()?;
+        self.applied_mount = M::Mount::import_plain(input)?;
         for v in [&mut self.sampled_reference.position, &mut self.sampled_reference.velocity, &mut self.sampled_reference.acceleration] {
             input.take_into(v.as_mut_slice())?;
         }
@@ -206,7 +211,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         self.sample_time = input.take()?;
         self.output.import_plain(input)?;
         self.controller.import_plain(input)?;
-        if !self.measured.is_finite() || !self.sampled_reference.is_finite() || !self.mount_time.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
+        if !self.measured.is_finite() || !self.sampled_reference.is_finite() || !self.time.is_finite() || !self.sample_time.is_finite() {
             return Err(Error::NonFinite { name: "saved controller state".into() });
         }
         Ok(())
