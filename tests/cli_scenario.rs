@@ -300,7 +300,7 @@ fn a_spatial_sweep_runs_over_spatial_paths() {
 }
 
 #[test]
-fn the_fmus_of_a_spatial_scenario_or_file_are_built_but_the_planar_station() {
+fn the_four_fmus_of_a_spatial_scenario_or_file_are_built() {
     let dir = scratch("cli_scenario", "fmu");
     let spatial = write(&dir, "spatial.json", r#"{"model": "spatial"}"#);
     for (i, args) in [vec!["--scenario", "spatial7"], vec!["--scenario", "planar6"], vec!["--params", spatial.as_str()]].into_iter().enumerate() {
@@ -309,12 +309,10 @@ fn the_fmus_of_a_spatial_scenario_or_file_are_built_but_the_planar_station() {
         all.extend(args.iter().copied());
         let o = fbrms(&all);
         assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
-        for id in ["FBRMS", "FBRMS_Controller", "FBRMS_Plant"] {
+        // The station module follows the system: the 6-DoF one for a spatial arm.
+        for id in ["FBRMS", "FBRMS_Controller", "FBRMS_Plant", "FBRMS_Station"] {
             assert!(out.join(format!("{id}.fmu")).is_file(), "{args:?}: {id}.fmu");
         }
-        // The station module is planar: it cannot carry a 6-DoF mount, and says so.
-        let err = stderr(&o);
-        assert!(!out.join("FBRMS_Station.fmu").exists(), "{args:?}");
-        assert!(err.contains("FBRMS_Station.fmu not built") && err.contains("6-DoF mount"), "{err}");
+        assert!(!stderr(&o).contains("not built"), "{}", stderr(&o));
     }
 }

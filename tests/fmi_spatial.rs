@@ -93,9 +93,10 @@ fn the_spatial_tables_are_sized_by_the_model() {
     let planar6 = Interface::new(Kind::Controller, &planar6_run()).unwrap();
     assert!(planar6.by_name("y_ref").is_some() && planar6.by_name("z_ref").is_none() && planar6.by_name("z_d").is_none());
     assert!(planar6.model_description_xml().contains("3-joint spatial arm on a 6-DoF spring base"));
-    // The planar station cannot carry a 6-DoF mount.
-    let err = Interface::new(Kind::Station, &spatial7_run()).unwrap_err().to_string();
-    assert!(err.contains("6-DoF mount"), "{err}");
+    // The station follows the system: the 6-DoF module, its own GUID.
+    let station = Interface::new(Kind::Station, &spatial7_run()).unwrap();
+    assert!(station.by_name("mount_rz").is_some() && station.by_name("mount_moment_x").is_some() && station.by_name("mount_theta").is_none() && station.by_name("M_station[1]").is_none());
+    assert_ne!(station.guid(), Interface::default_of(Kind::Station).guid());
     // Each interface has its own GUID: another arm, another kind.
     let plant = Interface::new(Kind::Plant, &spatial7_run()).unwrap();
     let plant6 = Interface::new(Kind::Plant, &planar6_run()).unwrap();
@@ -183,12 +184,15 @@ fn a_gauss_seidel_pair_reproduces_the_spatial_closed_loop_bitwise_over_100_s() {
 #[test]
 fn spatial_saved_states_continue_bitwise() {
     let run = spatial7_run();
-    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Plant] {
-        let f = instance(kind, &run, "saved").start(&[], &[("controller", Law::Coupled.code())].into_iter().filter(|_| kind != Kind::Plant).collect::<Vec<_>>(), 5.0);
+    for kind in Kind::ALL {
+        let f = instance(kind, &run, "saved").start(&[], &[("controller", Law::Coupled.code())].into_iter().filter(|_| kind.has_arm() && kind != Kind::Plant).collect::<Vec<_>>(), 5.0);
         let outputs: Vec<String> = f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.name.clone()).collect();
         let names: Vec<&str> = outputs.iter().map(String::as_str).collect();
         if kind == Kind::Plant {
             f.set_reals(&[("tau[2]", 3.0), ("F_base_z", 20.0), ("M_base_x", -5.0)]);
+        } else if kind == Kind::Station {
+            // A wrench on every axis, so that all six coordinates move.
+            f.set_reals(&[("mount_force_x", 2.0e3), ("mount_force_y", -1.0e3), ("mount_force_z", 3.0e3), ("mount_moment_x", 4.0e3), ("mount_moment_y", -2.0e3), ("mount_moment_z", 5.0e3)]);
         } else {
             f.set_reals(&[("q_m[3]", 1.0)].into_iter().filter(|_| kind == Kind::Controller).collect::<Vec<_>>());
         }

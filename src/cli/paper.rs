@@ -202,7 +202,7 @@ where
 
 /// The arm as the headings name it: `3 links` for the planar arm, `7 joints on a 6-DoF base,
 /// task (x, y, z)` for a spatial one.
-pub fn arm_phrase<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>) -> Result<String, CliError> {
+pub fn arm_phrase<M: Multibody<NB, NT, NM, Params: SystemDescription>, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>) -> Result<String, CliError> {
     if NB == 3 {
         return Ok(format!("{NM} links"));
     }

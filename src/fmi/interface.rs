@@ -12,7 +12,7 @@ use crate::{MAX_ARM_LINKS, MAX_SPATIAL_JOINTS};
 
 use super::adapter::{start_signals, FmuParams};
 use super::description;
-use super::kind::{arm_phrase, Kind};
+use super::kind::{arm_phrase, station_phrase, Kind};
 use super::resources::{directory_of, ResourceFile, RESOURCE_FILE};
 use super::signals::Signals;
 use super::tables::table;
@@ -88,12 +88,6 @@ impl Interface {
             let what = if model == ModelKind::Planar { "links" } else { "joints" };
             return Err(Error::InvalidParameter { name: what.into(), reason: format!("{} arms of {joints} {what} are not supported ({smallest}..={largest})", model.name()) });
         }
-        if kind == Kind::Station && model == ModelKind::Spatial {
-            return Err(Error::InvalidParameter {
-                name: "model".into(),
-                reason: "FBRMS_Station.fmu is the planar station module (x, y, rotation): it cannot carry a spatial arm's 6-DoF mount".into(),
-            });
-        }
         let mut params = FmuParams::from_run(one_model(kind, &run)?);
         if let Some(law) = law {
             if law != Law::None && joints <= rows && matches!(kind, Kind::ClosedLoop | Kind::Controller) {
@@ -103,7 +97,9 @@ impl Interface {
         }
         let signals = start_signals(&params)?;
         let variables = table(kind, &params, &signals);
-        let (guid, xml) = description::generate(kind, &arm_phrase(model, joints), &variables);
+        // The station knows no arm, only the mount's coordinates.
+        let phrase = if kind == Kind::Station { station_phrase(model).to_string() } else { arm_phrase(model, joints) };
+        let (guid, xml) = description::generate(kind, &phrase, &variables);
         Ok(Interface { kind, params, signals, variables, guid, xml })
     }
 

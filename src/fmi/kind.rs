@@ -49,13 +49,14 @@ impl Kind {
         self != Kind::Station
     }
 
-    /// One sentence for `modelDescription.xml`, for the arm `arm` ([`arm_phrase`]).
+    /// One sentence for `modelDescription.xml`, for the arm `arm` ([`arm_phrase`]; the
+    /// station's the mount's coordinates, [`station_phrase`]).
     pub fn summary(self, arm: &str) -> String {
         match self {
             Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({arm}) under null-space reaction control ({})", Law::labels_text()),
             Kind::Controller => format!("Null-space reaction controller ({}) of a {arm}: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
             Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {arm} whose far end is a mount port; joint torques, base force and mount held over each step"),
-            Kind::Station => "Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step".to_string(),
+            Kind::Station => format!("Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame ({arm}) carrying the arm's mount; the mount force held over each step"),
         }
     }
 }
@@ -66,5 +67,14 @@ pub fn arm_phrase(model: ModelKind, joints: usize) -> String {
     match model {
         ModelKind::Planar => format!("{joints}-link planar arm on a 3-DoF spring base"),
         ModelKind::Spatial => format!("{joints}-joint spatial arm on a 6-DoF spring base"),
+    }
+}
+
+/// The station module's coordinates, in words: `x, y, rotation` (planar), `x, y, z, rx, ry,
+/// rz` (the 6-DoF module).
+pub fn station_phrase(model: ModelKind) -> &'static str {
+    match model {
+        ModelKind::Planar => "x, y, rotation",
+        ModelKind::Spatial => "x, y, z, rx, ry, rz",
     }
 }

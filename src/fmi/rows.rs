@@ -3,7 +3,7 @@
 //! output of another (the state, the torque) takes the causality as an argument.
 
 use crate::control::Law;
-use crate::params::{AnyRunParams, ModelKind};
+use crate::params::{AnyRunParams, AnyStationParams, ModelKind};
 
 use super::adapter::{FmuParams, ReferenceSource};
 use super::variables::{Causality, Group, InitialDependencies, Row, TableBuilder, LAW_TYPE, REFERENCE_SOURCE_TYPE};
@@ -560,26 +560,96 @@ pub fn mount_force(b: &mut TableBuilder, l: &Layout, causality: Causality, depen
     }
 }
 
-/// The station module: inertia, springs and dampers to the inertial frame, initial pose.
-pub fn station(b: &mut TableBuilder) {
+/// A planar station's parameter (a planar station's rows are only ever built over one).
+fn planar_station_get(p: &FmuParams, get: impl Fn(&crate::params::StationParams) -> f64) -> f64 {
+    match &p.station {
+        AnyStationParams::Planar(s) => get(s),
+        AnyStationParams::Spatial(_) => f64::NAN,
+    }
+}
+
+fn planar_station_set(p: &mut FmuParams, set: impl FnOnce(&mut crate::params::StationParams)) {
+    if let AnyStationParams::Planar(s) = &mut p.station {
+        set(s)
+    }
+}
+
+fn spatial_station_get(p: &FmuParams, get: impl Fn(&crate::params::SpatialStationParams) -> f64) -> f64 {
+    match &p.station {
+        AnyStationParams::Spatial(s) => get(s),
+        AnyStationParams::Planar(_) => f64::NAN,
+    }
+}
+
+fn spatial_station_set(p: &mut FmuParams, set: impl FnOnce(&mut crate::params::SpatialStationParams)) {
+    if let AnyStationParams::Spatial(s) = &mut p.station {
+        set(s)
+    }
+}
+
+/// The station module: inertia, springs and dampers to the inertial frame, initial pose
+/// (and for the spatial module, where on it the mount is).
+pub fn station(b: &mut TableBuilder, l: &Layout) {
+    match l.planar() {
+        true => planar_station(b),
+        false => spatial_station(b),
+    }
+}
+
+fn planar_station(b: &mut TableBuilder) {
     const INERTIA_UNITS: [&str; 3] = ["kg", "kg", "kg.m2"];
     const INERTIA_WHAT: [&str; 3] = ["its mass", "its mass", "its moment of inertia about z"];
     let base = &PLANAR_BASE;
     for i in 0..3 {
         let row = Row::new(indexed("M_station", i), INERTIA_UNITS[i], format!("Station module's inertia on the {} axis: {}", base.axes[i], INERTIA_WHAT[i]));
-        b.parameter(row, NON_NEGATIVE, move |p| p.station.inertia[i], move |p, v| p.station.inertia[i] = v);
+        b.parameter(row, NON_NEGATIVE, move |p| planar_station_get(p, |s| s.inertia[i]), move |p, v| planar_station_set(p, |s| s.inertia[i] = v));
     }
     for i in 0..3 {
         let row = Row::new(indexed("K_station", i), base.stiffness_units[i], format!("Stiffness of the station module's springs to the inertial frame, {} axis", base.axes[i]));
-        b.parameter(row, NON_NEGATIVE, move |p| p.station.stiffness[i], move |p, v| p.station.stiffness[i] = v);
+        b.parameter(row, NON_NEGATIVE, move |p| planar_station_get(p, |s| s.stiffness[i]), move |p, v| planar_station_set(p, |s| s.stiffness[i] = v));
     }
     for i in 0..3 {
         let row = Row::new(indexed("D_station", i), base.damping_units[i], format!("Viscous damping of the station module to the inertial frame, {} axis", base.axes[i]));
-        b.parameter(row, NON_NEGATIVE, move |p| p.station.damping[i], move |p, v| p.station.damping[i] = v);
+        b.parameter(row, NON_NEGATIVE, move |p| planar_station_get(p, |s| s.damping[i]), move |p, v| planar_station_set(p, |s| s.damping[i] = v));
     }
     for i in 0..3 {
         let row = Row::new(indexed(Q_STATION_START, i), base.position_units[i], format!("Initial pose of the station module (the mount), {} axis, inertial frame; it starts at rest", base.axes[i]));
-        b.parameter(row, ANY, move |p| p.station.initial_pose[i], move |p, v| p.station.initial_pose[i] = v);
+        b.parameter(row, ANY, move |p| planar_station_get(p, |s| s.initial_pose[i]), move |p, v| planar_station_set(p, |s| s.initial_pose[i] = v));
+    }
+}
+
+/// The 6-DoF module: a rigid body on springs on its chain coordinates `s = (x, y, z, rx, ry, rz)`.
+fn spatial_station(b: &mut TableBuilder) {
+    let base = &SPATIAL_BASE;
+    b.parameter(Row::new("station.mass", "kg", "Mass of the station module"), NON_NEGATIVE, |p| spatial_station_get(p, |s| s.mass), |p, v| spatial_station_set(p, |s| s.mass = v));
+    for k in 0..3 {
+        let row = Row::new(format!("station.com[{}]", k + 1), "m", format!("Centre of mass of the station module, {} in its body frame", XYZ[k]));
+        b.parameter(row, ANY, move |p| spatial_station_get(p, |s| s.com[k]), move |p, v| spatial_station_set(p, |s| s.com[k] = v));
+    }
+    for k in 0..6 {
+        let range = if matches!(k, 0 | 3 | 5) { NON_NEGATIVE } else { ANY };
+        let row = Row::new(format!("station.inertia[{}]", k + 1), "kg.m2", format!("Inertia of the station module about its centre of mass, {} (body axes)", INERTIA_ENTRIES[k]));
+        b.parameter(row, range, move |p| spatial_station_get(p, |s| s.inertia[k]), move |p, v| spatial_station_set(p, |s| s.inertia[k] = v));
+    }
+    for i in 0..6 {
+        let row = Row::new(indexed("K_station", i), base.stiffness_units[i], format!("Stiffness of the station module's springs to the inertial frame on its chain coordinate {} (Trans(x, y, z) Rx Ry Rz)", base.axes[i]));
+        b.parameter(row, NON_NEGATIVE, move |p| spatial_station_get(p, |s| s.stiffness[i]), move |p, v| spatial_station_set(p, |s| s.stiffness[i] = v));
+    }
+    for i in 0..6 {
+        let row = Row::new(indexed("D_station", i), base.damping_units[i], format!("Viscous damping of the station module to the inertial frame on the rate of its chain coordinate {}", base.axes[i]));
+        b.parameter(row, NON_NEGATIVE, move |p| spatial_station_get(p, |s| s.damping[i]), move |p, v| spatial_station_set(p, |s| s.damping[i] = v));
+    }
+    for k in 0..3 {
+        let row = Row::new(format!("station.mount_at.xyz[{}]", k + 1), "m", format!("The mount frame's origin in the station module's body frame, {}", XYZ[k]));
+        b.parameter(row, ANY, move |p| spatial_station_get(p, |s| s.mount_at.xyz[k]), move |p, v| spatial_station_set(p, |s| s.mount_at.xyz[k] = v));
+    }
+    for k in 0..3 {
+        let row = Row::new(format!("station.mount_at.rpy[{}]", k + 1), "rad", format!("The mount frame's rotation from the station module's body frame, {} (URDF origin rpy)", ["roll", "pitch", "yaw"][k]));
+        b.parameter(row, ANY, move |p| spatial_station_get(p, |s| s.mount_at.rpy[k]), move |p, v| spatial_station_set(p, |s| s.mount_at.rpy[k] = v));
+    }
+    for i in 0..6 {
+        let row = Row::new(indexed(Q_STATION_START, i), base.position_units[i], format!("Initial chain coordinate {} of the station module, inertial frame; it starts at rest", base.axes[i]));
+        b.parameter(row, ANY, move |p| spatial_station_get(p, |s| s.initial_pose[i]), move |p, v| spatial_station_set(p, |s| s.initial_pose[i] = v));
     }
 }
 

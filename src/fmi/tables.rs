@@ -80,7 +80,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::divergence_bounds(&mut b);
         }
         Kind::Station => {
-            rows::station(&mut b);
+            rows::station(&mut b, l);
             rows::step_size(&mut b);
             rows::mount_force(&mut b, l, Causality::Input, &[]);
             // Its outputs are its state and its energy: nothing feeds through.

@@ -13,7 +13,7 @@ pub mod urdf;
 
 pub use planar::{BodyParams, SystemParams, INITIAL_ARM_ANGLES_DEG};
 pub use spatial::SpatialSystemParams;
-pub use station::StationParams;
+pub use station::{AnyStationParams, MountAt, SpatialStationParams, StationDescription, StationParams};
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -225,6 +225,9 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
     fn task_rows(&self) -> usize;
     /// The key under which the system lists its joints, for messages (`links`, `joints`).
     fn joints_key() -> &'static str;
+    /// The station module such a system's mount stands on (a run's `station` section):
+    /// [`StationParams`] for the planar mount, [`SpatialStationParams`] for the 6-DoF one.
+    type Station: StationDescription;
     /// The reference scenario's run around such a system (the type's default run).
     fn scenario() -> RunParams<Self>;
     /// The free-vibration case's start by default: 10 mm along every translation of the
@@ -239,8 +242,8 @@ pub trait SystemDescription: Clone + std::fmt::Debug + PartialEq + Serialize + D
 /// `S` is the system's parameters (the planar [`SystemParams`] unless said). Missing
 /// fields of a file take the scenario's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default = "SystemDescription::scenario", bound(serialize = "S: Serialize", deserialize = "S: SystemDescription"))]
-pub struct RunParams<S = SystemParams> {
+#[serde(deny_unknown_fields, default = "SystemDescription::scenario", bound(serialize = "S: SystemDescription", deserialize = "S: SystemDescription"))]
+pub struct RunParams<S: SystemDescription = SystemParams> {
     /// The model the file describes (`planar`, `spatial`): must be `S`'s.
     pub model: ModelKind,
     pub system: S,
@@ -282,11 +285,12 @@ pub struct RunParams<S = SystemParams> {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controller_system: Option<S>,
     /// The station module the arm is mounted on, for the station FMU (`FBRMS_Station.fmu`)
-    /// that `fbrms fmu` builds from the same file: its start values. Absent or `null`: the
-    /// default 4 t module. Closed-loop runs (`fbrms simulate`, the C library) stand on the
+    /// that `fbrms fmu` builds from the same file: its start values, in the system's own form
+    /// (`S::Station`: the planar module's per-axis numbers, or the spatial module's rigid body
+    /// and mount frame). Absent or `null`: the default 4 t module. Closed-loop runs (`fbrms simulate`, the C library) stand on the
     /// fixed ground and do not read it; a master couples the station through the mount port.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub station: Option<StationParams>,
+    pub station: Option<S::Station>,
 }
 
 /// The planar scenario (each system's `Default` run is its scenario, [`SystemDescription::scenario`]).
@@ -343,9 +347,6 @@ impl<S: SystemDescription> RunParams<S> {
             }
         }
         if let Some(station) = &self.station {
-            if S::MODEL != ModelKind::Planar {
-                return Err(Error::InvalidParameter { name: "station".into(), reason: "the station module carries a planar mount (x, y, theta); a spatial file has none".into() });
-            }
             station.validate()?;
         }
         self.gains.validate(n, S::BASE_COORDINATES)?;
@@ -398,9 +399,7 @@ impl<S: SystemDescription> RunParams<S> {
         if let Some(system) = template.controller_system.as_mut() {
             system.fill_shape_template();
         }
-        if S::MODEL == ModelKind::Planar {
-            template.station.get_or_insert_with(StationParams::default);
-        }
+        template.station.get_or_insert_with(S::Station::default);
         let params: Self = parse_json_over(text, &template, defaults)?;
         params.validate()?;
         Ok(params)
@@ -776,8 +775,8 @@ impl AnyRunParams {
     }
 
     /// The `station` section, taken out (the station FMU's parameters, not the run's).
-    pub fn take_station(&mut self) -> Option<StationParams> {
-        either!(self, p => p.station.take())
+    pub fn take_station(&mut self) -> Option<AnyStationParams> {
+        either!(self, p => p.station.take().map(StationDescription::into_any))
     }
 
     pub fn dt(&self) -> f64 {

@@ -113,6 +113,7 @@ impl SystemParams {
 
 
 impl SystemDescription for SystemParams {
+    type Station = crate::params::StationParams;
     const MODEL: ModelKind = ModelKind::Planar;
     const BASE_COORDINATES: usize = 3;
 

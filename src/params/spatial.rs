@@ -408,6 +408,7 @@ fn full_or_diagonal(full: &Option<[[f64; 6]; 6]>, diagonal: &[f64; 6]) -> Matrix
 }
 
 impl SystemDescription for SpatialSystemParams {
+    type Station = crate::params::SpatialStationParams;
     const MODEL: ModelKind = ModelKind::Spatial;
     const BASE_COORDINATES: usize = 6;
 

@@ -11,6 +11,7 @@ pub mod reach;
 pub mod recorder;
 pub mod scenario;
 pub mod station;
+pub mod station6;
 pub mod trajectory;
 
 pub use closed_loop::*;

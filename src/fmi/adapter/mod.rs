@@ -17,7 +17,7 @@ use nalgebra::SVector;
 
 use crate::control::Law;
 use crate::error::{Error, Result};
-use crate::params::{AnyRunParams, ModelKind, RunParams, StationParams};
+use crate::params::{AnyRunParams, AnyStationParams, ModelKind, RunParams, SpatialStationParams, StationParams};
 use crate::sim::next_grid_point;
 use crate::sim::scenario::start_tip;
 use crate::state_io::{PlainSink, PlainSource};
@@ -153,8 +153,8 @@ pub struct FmuParams {
     pub run: AnyRunParams,
     pub law: Law,
     pub reference_source: ReferenceSource,
-    /// The station module (the station kind's parameters).
-    pub station: StationParams,
+    /// The station module (the station kind's parameters), of the run's dimension.
+    pub station: AnyStationParams,
 }
 
 impl FmuParams {
@@ -163,7 +163,10 @@ impl FmuParams {
     pub fn from_run(run: impl Into<AnyRunParams>) -> Self {
         let mut run = run.into();
         let law = if run.arm_joints() > run.task_rows() { Law::Lqr } else { Law::None };
-        let station = run.take_station().unwrap_or_default();
+        let station = run.take_station().unwrap_or(match run.model() {
+            ModelKind::Planar => AnyStationParams::Planar(StationParams::default()),
+            ModelKind::Spatial => AnyStationParams::Spatial(SpatialStationParams::default()),
+        });
         FmuParams { run, law, reference_source: ReferenceSource::FigureEight, station }
     }
 
