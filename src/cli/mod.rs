@@ -161,15 +161,16 @@ enum Command {
     /// closed loop), FBRMS_Controller.fmu (the sampled-data controller alone: measured state
     /// in, torque out), FBRMS_Plant.fmu (the arm on its base alone: torque in, state out)
     /// and FBRMS_Station.fmu (a station module carrying the mount: mount force in, mount
-    /// pose and velocity out).
+    /// pose and velocity out; the planar module for a planar arm, the 6-DoF rigid body for
+    /// a spatial one).
     ///
     /// All are built for the arm of the parameter file (2..=6 links; variables such as
     /// tau[1..N] sized by it) with the file's values as start values; each FMU's GUID
     /// changes whenever its interface does. A file with a `controller_system` (the
     /// controller's own model) gives the controller FMU that model and the plant FMU
     /// `system`; the closed loop, which has one model, is then not built (said on stderr).
-    /// Its `station` section gives the station FMU its start values. The FMUs are built
-    /// for the planar model only: a spatial file or scenario is refused.
+    /// Its `station` section (in the system's own form) gives the station FMU its start
+    /// values. A spatial file or scenario (2..=7 joints) gives the spatial arm's FMUs.
     Fmu {
         /// Run parameters (JSON, `RunParams`; missing fields take the scenario's values).
         #[arg(long, value_name = "FILE")]

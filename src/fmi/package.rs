@@ -189,6 +189,30 @@ diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
 <code>fmi2Terminated</code> true.</p>
 {mount_text}"#
         ),
+        Kind::Station if model == ModelKind::Spatial => format!(
+            r#"<p>A 6-DoF station module for the flexible-base redundant manipulator: one rigid body
+(mass, centre of mass, 3x3 inertia about it) on springs and dampers to the inertial frame
+acting on its chain coordinates <code>s = (x, y, z, rx, ry, rz)</code> (the frame
+Trans(x, y, z) Rx(rx) Ry(ry) Rz(rz), q_b's convention; potential <code>1/2 s^T K s</code>,
+damping <code>D sdot</code>, both diagonal), carrying the mount frame at
+<code>station.mount_at</code> of it. It is the other half of the spatial plant's mount port:
+its input is the wrench the mount puts on it (<code>mount_force_x/y/z</code> in inertial
+axes, <code>mount_moment_x/y/z</code> in inertial axes about the mount origin, the plant
+FMU's output names), its outputs the mount frame's origin and Rx Ry Rz angles
+(<code>mount_x</code> .. <code>mount_rz</code>), the origin's velocity and the angular
+velocity in inertial axes (<code>mount_vx</code> .. <code>mount_wz</code>, the plant's and
+the controller's input names) and its energy <code>station_energy</code>. The dynamics are
+the rigid body's exact ones (Newton-Euler about the body origin mapped to the chain
+coordinates); no gravity. A pose within 0.08 degrees of the chain's singularity
+<code>ry = +-pi/2</code> stops the run.</p>
+<h2>Stepping</h2>
+<p>Each communication step is integrated by fixed RK4 steps of at most <code>dt</code>
+(default 1 ms), the last one landing on <code>t + h</code>, with the inputs ({inputs}) held
+over the whole communication step. The outputs are the module's state: no input reaches
+them before the next step, so plant and station coupled either way have no algebraic loop.
+A diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
+<code>fmi2Terminated</code> true. FMU states can be saved, restored and serialized.</p>"#
+        ),
         Kind::Station => format!(
             r#"<p>A station module for the flexible-base redundant manipulator: one rigid body (x, y,
 rotation) on its own springs and dampers to the inertial frame, carrying the point where

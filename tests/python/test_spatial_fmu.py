@@ -29,8 +29,34 @@ def test_every_spatial_fmu_validates(kind):
     assert "7-joint spatial arm on a 6-DoF spring base" in md.description
 
 
-def test_the_planar_station_is_not_built_for_a_spatial_arm():
-    assert not (FMU7_DIR / "FBRMS_Station.fmu").exists()
+POSE = ["mount_x", "mount_y", "mount_z", "mount_rx", "mount_ry", "mount_rz"]
+RATE = ["mount_vx", "mount_vy", "mount_vz", "mount_wx", "mount_wy", "mount_wz"]
+WRENCH = ["mount_force_x", "mount_force_y", "mount_force_z", "mount_moment_x", "mount_moment_y", "mount_moment_z"]
+
+
+def test_the_6_dof_station_validates_and_speaks_the_plants_port():
+    path = FMU7_DIR / "FBRMS_Station.fmu"
+    assert path.is_file(), f"{path} missing: run tests/python/run.sh"
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    by = {v.name: v for v in md.modelVariables}
+    assert "(x, y, z, rx, ry, rz)" in md.description
+    assert [n for n, v in by.items() if v.causality == "input"] == WRENCH
+    assert {n for n, v in by.items() if v.causality == "output"} == set(POSE + RATE + ["station_energy"])
+    assert {"station.mass", "station.inertia[6]", "station.mount_at.rpy[3]", "K_station[6]", "q_station_start[6]"} <= set(by)
+    plant = {v.name: v.causality for v in read_model_description(str(FMU7_DIR / "FBRMS_Plant.fmu")).modelVariables}
+    assert all(plant[n] == "input" for n in POSE + RATE) and all(plant[n] == "output" for n in WRENCH)
+
+
+def test_fmpy_runs_the_6_dof_station_under_a_held_wrench():
+    # A constant wrench on a damped module: it settles where its springs balance the
+    # wrench's generalized force; a pure force along x alone moves x alone, to F / K.
+    path = str(FMU7_DIR / "FBRMS_Station.fmu")
+    damping = {f"D_station[{i + 1}]": d for i, d in enumerate([3e4, 3e4, 3e4, 2e5, 2e5, 2e5])}
+    result = simulate_fmu(path, stop_time=30.0, step_size=1e-2, start_values={"mount_force_x": 2000.0, **damping}, output=POSE + ["station_energy"], timeout=TIMEOUT_S)
+    assert result["mount_x"][-1] == pytest.approx(2000.0 / 8.0e4, rel=1e-9)
+    assert max(abs(result[n][-1]) for n in POSE[1:]) < 1e-12
+    assert result["station_energy"][-1] == pytest.approx(0.5 * 2000.0**2 / 8.0e4, rel=1e-8)
 
 
 def native_metrics(law, out):
