@@ -27,6 +27,8 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 STRUCTURE = ROOT / "examples" / "station" / "OspSystemStructure.xml"
+# The same system in 3-D: spatial7's controller and plant on the 6-DoF station module.
+STRUCTURE_SPATIAL7 = ROOT / "examples" / "station" / "OspSystemStructure_spatial7.xml"
 NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 NANOSECONDS = 1_000_000_000
 # What the example records: the station's pose (the mount) and energy, the plant's base and
@@ -34,6 +36,14 @@ NANOSECONDS = 1_000_000_000
 RECORD = {
     "station": ["mount_x", "mount_y", "mount_theta", "station_energy"],
     "plant": ["q_b[1]", "q_b[2]", "q_b[3]", "base_energy", "mechanical_energy"],
+    "controller": ["tracking_error"],
+}
+# The 3-D example's: the station's six coordinates (its mount frame, at the module's frame by
+# default) and energy.
+SIX = ["mount_x", "mount_y", "mount_z", "mount_rx", "mount_ry", "mount_rz"]
+RECORD_SPATIAL7 = {
+    "station": SIX + ["station_energy"],
+    "plant": ["base_energy", "mechanical_energy"],
     "controller": ["tracking_error"],
 }
 # The end of the figure-eight: the hold starts.
@@ -44,12 +54,14 @@ def _tag(name):
     return f"{{{NAMESPACE}}}{name}"
 
 
-def variant(path, fmu_dir=None, step=None, without=(), initial=None):
+def variant(path, fmu_dir=None, step=None, without=(), initial=None, structure=STRUCTURE):
     """Writes to `path` the example's system structure with the FMUs taken from `fmu_dir`
     (default: the committed file's sources, out/fmu), the base step `step` (s), the
     simulators `without` and their connections left out (their inputs keep their start
-    values), and `initial` = {simulator: {variable: real value}} added as initial values.
+    values), and `initial` = {simulator: {variable: real value}} added as initial values;
+    `structure` the committed file it starts from (STRUCTURE_SPATIAL7 for the 3-D one).
     Returns `path`."""
+    STRUCTURE = structure
     ET.register_namespace("", NAMESPACE)
     tree = ET.parse(STRUCTURE)
     root = tree.getroot()
@@ -330,6 +342,60 @@ def plot(png, runs):
     fig.savefig(png, dpi=110)
 
 
+def plot_spatial7(png, runs):
+    """The 6-DoF station's six coordinates over time for each law of `runs` = {law: series}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = ["x (mm)", "y (mm)", "z (mm)", "rx (mrad)", "ry (mrad)", "rz (mrad)"]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)
+    for law, series in runs.items():
+        for k, ax in enumerate(axes.T.flat):
+            ax.plot(series["time"], series[f"station.{SIX[k]}"] * 1e3, lw=0.9, label=law.upper())
+    for k, ax in enumerate(axes.T.flat):
+        ax.set_ylabel(labels[k])
+        ax.axvline(PATH_END_S, color="grey", lw=0.6)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc="upper right", title="null-space law")
+    fig.suptitle("The 7-joint spatial arm on a 4 t 6-DoF station module: the module's six coordinates while\nthe arm tracks the figure-eight (0-40 s) and holds (libcosim, Jacobi, h = 1 ms)")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.tight_layout()
+    png = pathlib.Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+
+
+def main_spatial7(args):
+    """The 3-D example: spatial7's controller and plant on the 6-DoF station, LQR and NONE."""
+    fmu_dirs = {"none": ROOT / "out" / "fmu-spatial7-none", "lqr": ROOT / "out" / "fmu-spatial7"}
+    for law, directory in fmu_dirs.items():
+        if not (directory / "FBRMS_Station.fmu").is_file():
+            option = "" if law == "lqr" else " --law none"
+            raise SystemExit(f"{directory}/FBRMS_Station.fmu is missing: run `target/release/fbrms fmu --scenario spatial7{option} --out {directory.relative_to(ROOT)}`")
+    runs = {}
+    for law, directory in fmu_dirs.items():
+        structure = variant(args.out / f"OspSystemStructure_spatial7_{law}.xml", fmu_dir=directory, step=args.step, structure=STRUCTURE_SPATIAL7)
+        try:
+            series = run(structure, args.seconds, RECORD_SPATIAL7)
+        except RuntimeError as e:
+            # NONE leaves the base to the springs: on the default station its rotation passes
+            # the plant's divergence bound (0.05 rad) at 6.6 s, which stops the run.
+            print(f"{law:4s} stopped: {e}")
+            continue
+        every = max(1, int(round(args.csv_interval / (series["time"][1] - series["time"][0]))))
+        write_csv(args.out / f"station_spatial7_{law}.csv", series, units_of(structure), every)
+        runs[law] = series
+        peak = ", ".join(f"|{n[6:]}| {float(np.max(np.abs(series[f'station.{n}']))) * 1e3:.3f}" for n in SIX)
+        print(f"{law:4s} peak station (mm, mrad) {peak}; station energy at the end {series['station.station_energy'][-1]:.3g} J; "
+              f"RMS tracking error {np.sqrt(np.mean(series['controller.tracking_error'] ** 2)) * 1e3:.4f} mm")
+    png = args.png or args.out / "station_spatial7_motion.png"
+    plot_spatial7(png, runs)
+    print(f"wrote {png} and the CSV files in {args.out}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=100.0, help="simulated time (s)")
@@ -338,7 +404,10 @@ def main():
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "out" / "station", help="directory of the CSV files, the structures run and the plot")
     parser.add_argument("--png", type=pathlib.Path, default=None, help="the plot (default OUT/station_motion.png)")
     parser.add_argument("--write-ssd", action="store_true", help=f"only (re)write {SSD.relative_to(ROOT)} from the OSP structure")
+    parser.add_argument("--scenario", choices=["planar", "spatial7"], default="planar", help="the planar example (OspSystemStructure.xml) or the 3-D one (OspSystemStructure_spatial7.xml)")
     args = parser.parse_args()
+    if args.scenario == "spatial7":
+        return main_spatial7(args)
     if args.write_ssd:
         SSD.write_text(ssd_text())
         print(f"wrote {SSD}")

@@ -21,8 +21,8 @@ fi
 cargo build --release --lib --quiet
 cargo run --release --quiet -- fmu --out out/fmu
 cargo run --release --quiet -- fmu --params examples/params/four_links.json --out out/fmu4
-# The spatial arm's FMUs (the planar station is not built for it, which the CLI says on stderr).
-cargo run --release --quiet -- fmu --scenario spatial7 --out out/fmu-spatial7 2>/dev/null
+# The spatial arm's FMUs, the 6-DoF station module among them.
+cargo run --release --quiet -- fmu --scenario spatial7 --out out/fmu-spatial7
 # The station example's NONE run: libcosim cannot set the law's enumeration, so it is built in.
 cargo run --release --quiet -- fmu --law none --out out/fmu-none
 # Native metrics are computed fresh for every test run, so they always match this build.

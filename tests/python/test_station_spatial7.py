@@ -1,0 +1,72 @@
+"""The 3-D station example: spatial7's controller and plant on the 6-DoF station module,
+coupled by examples/station/OspSystemStructure_spatial7.xml under libcosim's fixed-step
+master. It runs as written, every input has an output of its name, the station moves in all
+six coordinates while the arm tracks, the passive arm and the station keep their total
+energy to first order in the communication step, and libcosim's run is the Jacobi scheme written over
+fmpy (`station_osp.run_jacobi`), bit for bit."""
+
+import os
+import pathlib
+import xml.etree.ElementTree as ET
+
+import numpy as np
+from fmpy import read_model_description
+
+import station_osp
+from conftest import ROOT
+
+FMU7_DIR = pathlib.Path(os.environ.get("FBRMS_FMU7_DIR", ROOT / "out" / "fmu-spatial7"))
+SECONDS = 1.0
+
+
+def structure(tmp_path):
+    return station_osp.variant(tmp_path / "spatial7.xml", fmu_dir=FMU7_DIR, structure=station_osp.STRUCTURE_SPATIAL7)
+
+
+def test_every_input_of_the_3d_example_is_connected_to_the_output_of_its_name(tmp_path):
+    root = ET.parse(structure(tmp_path)).getroot()
+    tag = station_osp._tag
+    sources = {s.get("name"): s.get("source") for s in root.find(tag("Simulators"))}
+    variables = {name: {v.name: v.causality for v in read_model_description(src).modelVariables} for name, src in sources.items()}
+    connected = set()
+    for c in root.find(tag("Connections")):
+        (a, an), (b, bn) = [(v.get("simulator"), v.get("name")) for v in c]
+        assert an == bn and variables[a][an] == "output" and variables[b][bn] == "input", (a, an, b, bn)
+        connected.add((b, bn))
+    inputs = {(sim, n) for sim, vs in variables.items() for n, c in vs.items() if c == "input"}
+    # The controller's external reference and the plant's external base force stay at their starts.
+    unconnected = {(sim, n) for sim, n in inputs - connected if not (n.endswith("_d") or n.startswith(("F_base", "M_base")))}
+    assert unconnected == set()
+
+
+def test_the_3d_example_runs_under_libcosim_as_the_jacobi_scheme(tmp_path):
+    path = structure(tmp_path)
+    cosim = station_osp.run(path, SECONDS, station_osp.RECORD_SPATIAL7)
+    jacobi = station_osp.run_jacobi(path, SECONDS, station_osp.RECORD_SPATIAL7)
+    for name, values in jacobi.items():
+        assert np.array_equal(values, cosim[name]), name
+    # The arm's reaction moves the station in every coordinate; the tracking holds.
+    for n in station_osp.SIX:
+        assert np.max(np.abs(cosim[f"station.{n}"])) > 0.0, n
+    assert np.max(cosim["controller.tracking_error"][100:]) < 1e-3
+
+
+def test_the_passive_arm_on_the_6_dof_station_keeps_its_energy_to_first_order(tmp_path):
+    # Plant and station alone (no controller: no torque), no damping anywhere, both released
+    # from a deflection: the energy they exchange through the wrench and the mount is lost
+    # only to the Jacobi exchange's hold, first order in the step (with a wrong sign or
+    # point of the wrench it would not be conserved at all).
+    initial = {
+        "plant": {f"q_b_start[{i + 1}]": v for i, v in enumerate([0.01, 0.01, 0.01, 0.001, 0.001, 0.001])},
+        "station": {f"q_station_start[{i + 1}]": v for i, v in enumerate([0.004, -0.002, 0.003, 0.0008, -0.0005, 0.0008])},
+    }
+    record = {"plant": ["mechanical_energy"], "station": ["station_energy"]}
+    drifts = []
+    for h in [0.004, 0.002, 0.001]:
+        path = station_osp.variant(tmp_path / f"passive_{h}.xml", fmu_dir=FMU7_DIR, structure=station_osp.STRUCTURE_SPATIAL7, without=("controller",), step=h, initial=initial)
+        s = station_osp.run_jacobi(path, 2.0, record)
+        total = s["plant.mechanical_energy"] + s["station.station_energy"]
+        assert np.max(s["station.station_energy"]) > 0.5 * total[0], "the station takes a share of the energy"
+        drifts.append(np.max(np.abs(total - total[0])) / total[0])
+    orders = [np.log2(a / b) for a, b in zip(drifts, drifts[1:])]
+    assert drifts[-1] < 1e-3 and all(abs(o - 1.0) < 0.05 for o in orders), (drifts, orders)
