@@ -67,8 +67,7 @@
 #endif
 
 /**
- * Largest number of arm links a planar model may have; sizes the per-joint arrays of the
- * structs (the controllers and simulations serve planar models).
+ * Largest number of arm links a planar model may have.
  */
 #define FBRMS_MAX_ARM_LINKS 6
 
@@ -77,6 +76,24 @@
  * `6 + FBRMS_MAX_SPATIAL_JOINTS` coordinates.
  */
 #define FBRMS_MAX_SPATIAL_JOINTS 7
+
+/**
+ * Largest number of arm joints of any model, planar or spatial: sizes the per-joint arrays
+ * of the structs (`FbrmsGains`, `FbrmsDiagnostics`, `FbrmsMetrics`).
+ */
+#define FBRMS_MAX_JOINTS 7
+
+/**
+ * Largest number of base coordinates `n_b` (the spatial base's six; planar 3): sizes the
+ * structs' base arrays.
+ */
+#define FBRMS_MAX_BASE_COORDINATES 6
+
+/**
+ * Largest number of task rows `n_t` (a spatial tip's x, y, z; planar 2): sizes the
+ * structs' task arrays.
+ */
+#define FBRMS_MAX_TASK_ROWS 3
 
 /**
  * Major version of the library this header belongs to.
@@ -101,7 +118,7 @@
  * `build.rs` reads it from here for the SONAME, and `tests/abi/check.sh` holds the
  * exported ABI to the baseline of this version.
  */
-#define FBRMS_ABI_VERSION 1
+#define FBRMS_ABI_VERSION 2
 
 /**
  * Law code: no null-space action (`xi = 0`), the baseline.
@@ -238,8 +255,9 @@ typedef enum {
 
 /**
  * Opaque handle to a controller: one null-space law, its gains, the LQR's Riccati state and
- * a copy of the model it was made for. Create with `fbrms_controller_new`, free with
- * `fbrms_controller_free`. One thread per handle at a time; different handles are independent.
+ * a copy of the model it was made for (planar or spatial). Create with
+ * `fbrms_controller_new`, free with `fbrms_controller_free`. One thread per handle at a
+ * time; different handles are independent.
  */
 typedef struct FbrmsController FbrmsController;
 
@@ -251,22 +269,23 @@ typedef struct FbrmsController FbrmsController;
  * computing functions write into the workspace: a call on a model that another thread is
  * using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`. Functions that only read
  * it (`fbrms_model_dims`, `fbrms_model_base_spring`, `fbrms_model_base_spring_matrices`,
- * and making controllers and simulations from it) may share it between threads. Different
- * handles are independent.
+ * `fbrms_gains_for_model`, and making controllers and simulations from it) may share it
+ * between threads. Different handles are independent.
  */
 typedef struct FbrmsModel FbrmsModel;
 
 /**
- * Opaque handle to a closed-loop simulation. Create with `fbrms_sim_new` or
- * `fbrms_sim_new_with_angles`, free with `fbrms_sim_free`. One thread per handle at a time;
- * different handles are independent.
+ * Opaque handle to a closed-loop simulation of a planar or a spatial model. Create with
+ * `fbrms_sim_new` or `fbrms_sim_new_with_angles`, free with `fbrms_sim_free`. One thread
+ * per handle at a time; different handles are independent.
  */
 typedef struct FbrmsSim FbrmsSim;
 
 /**
  * Controller gains, a plain struct the caller sizes: set `struct_size` to
  * `sizeof(FbrmsGains)` (`FbrmsGains gains = FBRMS_SIZED(FbrmsGains);`), fill it with
- * `fbrms_gains_default` and change fields.
+ * `fbrms_gains_for_model` (the model's scenario gains, planar or spatial) or
+ * `fbrms_gains_default` (the planar 3-link scenario's) and change fields.
  */
 typedef struct {
   /**
@@ -286,15 +305,21 @@ typedef struct {
    * Joint damping of the self-motion, `D_mc = diag(...)`, N m s/rad (>= 0); the first
    * `joint_damping_count` entries are used.
    */
-  double joint_damping[FBRMS_MAX_ARM_LINKS];
+  double joint_damping[FBRMS_MAX_JOINTS];
   /**
    * Entries of `joint_damping` in use: must equal the model's `n_m`.
    */
   size_t joint_damping_count;
   /**
-   * BEDP's base damping gain `G = diag(...)`, N s/m, N s/m, N m s/rad (>= 0).
+   * BEDP's base damping gain `G = diag(...)` over the base coordinates (>= 0): planar
+   * N s/m, N s/m, N m s/rad; spatial N s/m along x, y, z, N m s/rad about rx, ry, rz. The
+   * first `energy_gain_count` entries are used.
    */
-  double energy_gain[3];
+  double energy_gain[FBRMS_MAX_BASE_COORDINATES];
+  /**
+   * Entries of `energy_gain` in use: must equal the model's `n_b` (3 planar, 6 spatial).
+   */
+  size_t energy_gain_count;
   /**
    * LQR's reaction weight `W = w I`, 1/(N^2 s) (> 0).
    */
@@ -323,8 +348,10 @@ typedef struct {
 } FbrmsGains;
 
 /**
- * What one control evaluation computed. Arrays hold `n_m` used entries. Sized by the
- * caller: `FbrmsDiagnostics d = FBRMS_SIZED(FbrmsDiagnostics);` before asking for it.
+ * What one control evaluation computed, for a planar or a spatial model: the per-joint
+ * arrays hold `n_m` used entries, the task arrays `n_t`, the base arrays `n_b` (the rest
+ * is zero). Sized by the caller: `FbrmsDiagnostics d = FBRMS_SIZED(FbrmsDiagnostics);`
+ * before asking for it.
  */
 typedef struct {
   /**
@@ -332,33 +359,43 @@ typedef struct {
    */
   size_t struct_size;
   /**
+   * Number of base coordinates `n_b`: entries used in `target_reaction`, `predicted_reaction`.
+   */
+  size_t n_b;
+  /**
    * Number of arm joints `n_m`: entries used in the per-joint arrays.
    */
   size_t n_m;
   /**
+   * Number of task rows `n_t`: entries used in `xdd_r`, `tip`, `reference`.
+   */
+  size_t n_t;
+  /**
    * Joint torques `tau`, N m.
    */
-  double tau[FBRMS_MAX_ARM_LINKS];
+  double tau[FBRMS_MAX_JOINTS];
   /**
    * The null-space free vector `xi`, rad/s^2 (zero for `FBRMS_LAW_NONE`).
    */
-  double xi[FBRMS_MAX_ARM_LINKS];
+  double xi[FBRMS_MAX_JOINTS];
   /**
    * Redefined output acceleration `ydd = J_m^+ (xdd_r - Jdot qd) + S xi`, rad/s^2.
    */
-  double ydd[FBRMS_MAX_ARM_LINKS];
+  double ydd[FBRMS_MAX_JOINTS];
   /**
    * Reference task acceleration `xdd_r = xdd_d + K_d (xd_d - xd) + K_p (x_d - x)`, m/s^2.
    */
-  double xdd_r[2];
+  double xdd_r[FBRMS_MAX_TASK_ROWS];
   /**
-   * Base reaction the law aims for `(F_x, F_y, M_z)`: N, N, N m.
+   * Base reaction the law aims for, a generalized force on the base coordinates: planar
+   * `(F_x, F_y, M_z)` N, N, N m; spatial `(F_x, F_y, F_z, M_rx, M_ry, M_rz)` (as the
+   * `f_base` of `fbrms_model_forward_dynamics`).
    */
-  double target_reaction[3];
+  double target_reaction[FBRMS_MAX_BASE_COORDINATES];
   /**
    * Base reaction `H_bm ydd + C_b` the null-space step achieves with this `xi`.
    */
-  double predicted_reaction[3];
+  double predicted_reaction[FBRMS_MAX_BASE_COORDINATES];
   /**
    * Smallest kept singular value of `H_bm S`, the health of the redundancy resolution.
    */
@@ -372,13 +409,13 @@ typedef struct {
    */
   double jm_sigma_min;
   /**
-   * Tip position `x`, m.
+   * Tip position `x` (the task rows), m.
    */
-  double tip[2];
+  double tip[FBRMS_MAX_TASK_ROWS];
   /**
    * Reference position `x_d`, m.
    */
-  double reference[2];
+  double reference[FBRMS_MAX_TASK_ROWS];
   /**
    * Base energy `E_b` at the evaluated state, J.
    */
@@ -412,11 +449,11 @@ typedef struct {
    */
   double max_error;
   /**
-   * Largest base translation `|(x_b, y_b)|`, m.
+   * Largest base translation from the mount, m: planar `|(x_b, y_b)|`, spatial `|(x, y, z)|`.
    */
   double peak_base_translation;
   /**
-   * Largest base rotation `|th_b|`, rad.
+   * Largest base rotation from the mount, rad: planar `|th_b|`, spatial `|(rx, ry, rz)|`.
    */
   double peak_base_rotation;
   /**
@@ -450,7 +487,7 @@ typedef struct {
   /**
    * Largest `|tau_i|` per joint, N m.
    */
-  double peak_torque[FBRMS_MAX_ARM_LINKS];
+  double peak_torque[FBRMS_MAX_JOINTS];
 } FbrmsMetrics;
 
 #ifdef __cplusplus
@@ -488,13 +525,13 @@ const char *fbrms_last_error_message(void);
 const char *fbrms_status_name(int32_t status);
 
 /**
- * Fills `gains` with the scenario's gains for the 3-link arm: `kp = 200`, `kd = 14.14`,
- * `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`), `G = diag(1500, 1000, 500)`,
- * `W = 1e-3`, and COUPLED's defaults (see `GainParams`). For another arm size set
- * `joint_damping_count` and the damping values. `gains->struct_size` must be
- * `sizeof(FbrmsGains)` (`FBRMS_SIZED`); any other value is `FBRMS_STATUS_ABI_MISMATCH` with
- * nothing written (a program built against another version's header).
- * Thread-safe.
+ * Fills `gains` with the planar scenario's gains for the 3-link arm: `kp = 200`,
+ * `kd = 14.14`, `D_mc = diag(195, 130, 104)` (`joint_damping_count = 3`),
+ * `G = diag(1500, 1000, 500)` (`energy_gain_count = 3`), `W = 1e-3`, and COUPLED's defaults
+ * (see `GainParams`). For another model use `fbrms_gains_for_model`, or set the counts and
+ * values. `gains->struct_size` must be `sizeof(FbrmsGains)` (`FBRMS_SIZED`); any other
+ * value is `FBRMS_STATUS_ABI_MISMATCH` with nothing written (a program built against
+ * another version's header). Thread-safe.
  *
  * # Safety
  * `gains` must be NULL or point to a writable `FbrmsGains` (its `struct_size` readable).
@@ -502,12 +539,28 @@ const char *fbrms_status_name(int32_t status);
 FbrmsStatus fbrms_gains_default(FbrmsGains *gains);
 
 /**
- * Creates a controller for `model` with null-space law `law` (`FBRMS_LAW_NONE`, `_MBDF`,
- * `_BEDP`, `_LQR` or `_COUPLED`) and `gains` (`joint_damping_count` must equal the model's
- * `n_m`). The other laws than NONE need `n_m >= 3`; LQR and COUPLED need every base
- * stiffness positive. COUPLED re-linearises at every call here (the handle has no clock).
- * A spatial model is refused with `FBRMS_STATUS_INVALID_PARAMETER`: spatial controllers are
- * not available through the C library yet.
+ * Fills `gains` with the gains of the scenario `fbrms_sim_new` runs for `model`: for a
+ * planar model those of `fbrms_gains_default` (`joint_damping_count = 3`: set it and the
+ * values for another arm size); for a spatial one its scenario's (`spatial7`'s, or
+ * `planar6`'s for planar6's system): `D_mc` for 7 or 3 joints, BEDP's 6-axis `G`
+ * (`energy_gain_count = 6`), and spatial7's firmer COUPLED posture weight (1000) and
+ * refresh period (0.05 s). Sized as for `fbrms_gains_default`. Thread-safe given no
+ * concurrent change of `model`.
+ *
+ * # Safety
+ * `model` a live handle or NULL; `gains` NULL or a writable `FbrmsGains`.
+ */
+FbrmsStatus fbrms_gains_for_model(const FbrmsModel *model, FbrmsGains *gains);
+
+/**
+ * Creates a controller for `model` (planar or spatial) with null-space law `law`
+ * (`FBRMS_LAW_NONE`, `_MBDF`, `_BEDP`, `_LQR` or `_COUPLED`) and `gains`
+ * (`joint_damping_count` must equal the model's `n_m`, `energy_gain_count` its `n_b`:
+ * `fbrms_gains_for_model` fills them). The other laws than NONE need a redundant arm,
+ * `n_m > n_t` (`FBRMS_STATUS_INVALID_PARAMETER` otherwise, naming the law); LQR and COUPLED
+ * need every base stiffness positive. COUPLED re-linearises at every call here (the handle
+ * has no clock). The controller's floors (kinematic, redundancy health) are those of the
+ * model's scenario, as in `fbrms_sim_new`.
  *
  * `controller` (out): a new handle for `fbrms_controller_free`, NULL on failure. The model
  * and gains are copied: they may be changed or freed afterwards. Thread-safe given
@@ -523,10 +576,11 @@ FbrmsStatus fbrms_controller_new(const FbrmsModel *model,
 
 /**
  * Joint torques `tau` (`n_m` doubles, N m) that make the tip track the reference
- * `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2) — 2 doubles each — from the measured state
- * `q`, `qd` (`n` doubles each; base deflection and rate included, base acceleration never
- * needed). The LQR law re-solves its Riccati equation as `H_b(q)` changes, warm-started from
- * the previous call. Read what else was computed with `fbrms_controller_diagnostics`.
+ * `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2) — `n_t` doubles each (2 planar; the task's
+ * rows spatial), world frame — from the measured state `q`, `qd` (`n = n_b + n_m` doubles
+ * each; base deflection and rate included, base acceleration never needed). The LQR law
+ * re-solves its Riccati equation as `H_b(q)` changes, warm-started from the previous call.
+ * Read what else was computed with `fbrms_controller_diagnostics`.
  *
  * Fails with `FBRMS_STATUS_KINEMATIC_SINGULARITY` or `FBRMS_STATUS_REDUNDANCY_SINGULAR` when
  * the state leaves the resolvable region; `tau` is then left unchanged.
@@ -801,15 +855,22 @@ FbrmsStatus fbrms_model_base_energy(FbrmsModel *model,
                                     double *energy);
 
 /**
- * Creates the scenario's tracking run for a 3-link model: at rest at the scenario's initial
- * angles `(-19.71, 45, -60.08)` deg with the base undeflected, tracking one figure-eight
- * (`A_x = 0.3 m`, `A_y = 0.8 m`, 40 s) centred on the initial tip, then holding it. The
- * reach is checked over the scenario's 100 s; base-energy checkpoints at 40 s and 100 s.
- * `law`: an `FBRMS_LAW_*` code; `gains` as for `fbrms_controller_new`; `dt`: the RK4 step, s
- * (the scenario uses 1e-3). For other arm sizes use `fbrms_sim_new_with_angles`
- * (`FBRMS_STATUS_WRONG_SIZE` here). A spatial model is refused with
- * `FBRMS_STATUS_INVALID_PARAMETER`: spatial simulations are not available through the C
- * library yet.
+ * Creates the scenario's tracking run for `model`: at rest at the scenario's initial
+ * angles with the base undeflected, tracking one figure-eight centred on the initial tip,
+ * then holding it, with the scenario's guards; the reach is checked over the scenario's
+ * 100 s; base-energy checkpoints at the end of the figure (40 s) and at 100 s. The same run
+ * as `fbrms simulate` of a parameter file holding this system and these gains and `dt`.
+ *
+ * - Planar: the paper's scenario, initial angles `(-19.71, 45, -60.08)` deg (3 links; other
+ *   arm sizes need `fbrms_sim_new_with_angles`: `FBRMS_STATUS_WRONG_SIZE` here), the
+ *   figure-eight `A_x = 0.3 m`, `A_y = 0.8 m`, 40 s in the x-y plane.
+ * - Spatial: `spatial7`'s run (7 joints at its start posture; the half-size figure-eight,
+ *   `A_x = 0.15 m`, `A_y = 0.4 m`, 40 s, in the plane turned 30 deg about x), or
+ *   `planar6`'s for planar6's system (the planar scenario's arm, angles and figure on the
+ *   6-DoF base); another joint count needs `fbrms_sim_new_with_angles`.
+ *
+ * `law`: an `FBRMS_LAW_*` code; `gains` as for `fbrms_controller_new` (the scenario's from
+ * `fbrms_gains_for_model`); `dt`: the RK4 step, s (the scenarios use 1e-3).
  *
  * `sim` (out): a new handle for `fbrms_sim_free`, NULL on failure. The model and gains are
  * copied. Thread-safe given distinct out-pointers and no concurrent use of `model`.
@@ -824,9 +885,9 @@ FbrmsStatus fbrms_sim_new(const FbrmsModel *model,
                           FbrmsSim **sim);
 
 /**
- * As `fbrms_sim_new`, for any planar arm size, starting at rest at `arm_angles` (`n_m`
- * joint angles, rad, relative, counter-clockwise positive) with the base undeflected. A
- * spatial model is refused as by `fbrms_sim_new`.
+ * As `fbrms_sim_new`, for any arm size, starting at rest at `arm_angles` (`n_m` joint
+ * angles, rad: planar relative, counter-clockwise positive; spatial the joints' angles
+ * about their axes) with the base undeflected.
  *
  * # Safety
  * As `fbrms_sim_new`; `arm_angles` NULL or `n_m` readable doubles.
@@ -842,7 +903,7 @@ FbrmsStatus fbrms_sim_new_with_angles(const FbrmsModel *model,
  * Advances the run by `steps` steps of `dt` (times are `k dt`, never accumulated), at most
  * `FBRMS_MAX_STEPS` (1e9) per call (`FBRMS_STATUS_LIMIT_EXCEEDED` past it, before any step).
  * Stops at the first failure (divergence, singularity...) and returns its status; the
- * simulation then stays at the last good state, with metrics up to it.
+ * simulation then stays at the last good state, with metrics up to it. Allocates nothing.
  * One thread per handle at a time.
  *
  * # Safety
@@ -851,42 +912,51 @@ FbrmsStatus fbrms_sim_new_with_angles(const FbrmsModel *model,
 FbrmsStatus fbrms_sim_step(FbrmsSim *sim, uint64_t steps);
 
 /**
- * Applies an external force/torque `f_base = (F_x N, F_y N, M_z N m)` (3 doubles, world
- * frame, at the base root where the springs attach) from the next step on, held until
- * changed: how a larger structural simulation couples its motion to this base. The
- * controller does not know it (it only sees its effect on the state). A non-finite entry
- * is refused with `FBRMS_STATUS_NON_FINITE` and the force in use is kept.
+ * Applies an external generalized force `f_base` on the base coordinates (`n_b` doubles)
+ * from the next step on, held until changed: how a larger structural simulation couples
+ * its motion to this base. Planar: `(F_x N, F_y N, M_z N m)`, world frame, at the base
+ * root where the springs attach. Spatial: `(F_x, F_y, F_z, M_rx, M_ry, M_rz)` as the
+ * `f_base` of `fbrms_model_forward_dynamics`. The controller does not know it (it only sees
+ * its effect on the state). A non-finite entry is refused with `FBRMS_STATUS_NON_FINITE`
+ * and the force in use is kept.
  *
  * # Safety
- * `sim` a live handle or NULL; `f_base` NULL or 3 readable doubles.
+ * `sim` a live handle or NULL; `f_base` NULL or `n_b` readable doubles.
  */
 FbrmsStatus fbrms_sim_set_base_force(FbrmsSim *sim, const double *f_base);
 
 /**
  * Moves the far end of the base springs (the point of a larger structure, a station, that
- * the base is mounted on) to `pose = (x m, y m, theta rad)` with velocity
- * `velocity = (vx m/s, vy m/s, omega rad/s)`, inertial frame, from the next step on until
- * changed: the velocity is held and the pose moves on with it (a master sets both at each
- * communication point; a mount gliding steadily needs setting once). The
- * springs act along the mount's own axes on the base's deflection from it; the controller
- * measures the mount, tracks its reference in the mount's frame (a worksite that moves with
- * the station) and damps the deflection; `q_b` in `fbrms_sim_state` stays the base root's
- * pose in the inertial frame. Both zero (the default) is the paper's fixed ground, bit for
- * bit. A non-finite entry is refused with `FBRMS_STATUS_NON_FINITE` and the mount in use is
- * kept.
+ * the base is mounted on) to `pose` with velocity `velocity`, `n_b` doubles each, inertial
+ * frame, from the next step on until changed: the velocity is held and the pose moves on
+ * with it (a master sets both at each communication point; a mount gliding steadily needs
+ * setting once). The springs act along the mount's own axes on the base's deflection from
+ * it; the controller measures the mount, tracks its reference in the mount's frame (a
+ * worksite that moves with the station) and damps the deflection; `q_b` in
+ * `fbrms_sim_state` stays the base root's pose in the inertial frame. Both zero (the
+ * default) is the paper's fixed ground, bit for bit. A non-finite entry is refused with
+ * `FBRMS_STATUS_NON_FINITE` and the mount in use is kept.
+ *
+ * - Planar: `pose = (x m, y m, theta rad)`, `velocity = (vx m/s, vy m/s, omega rad/s)`.
+ * - Spatial: `pose = (x, y, z m, rx, ry, rz rad)` in `q_b`'s convention, `velocity =
+ *   (vx, vy, vz m/s, wx, wy, wz rad/s)`, inertial axes. In this version the spatial base
+ *   stands on the fixed ground: only the all-zero mount is accepted, any other is refused
+ *   with `FBRMS_STATUS_INVALID_PARAMETER` and the ground kept.
  *
  * # Safety
- * `sim` a live handle or NULL; `pose` and `velocity` NULL or 3 readable doubles each.
+ * `sim` a live handle or NULL; `pose` and `velocity` NULL or `n_b` readable doubles each.
  */
 FbrmsStatus fbrms_sim_set_mount(FbrmsSim *sim, const double *pose, const double *velocity);
 
 /**
- * What the base springs and dampers put on the mount at the current state,
- * `(F_x N, F_y N, M_z N m)` in the inertial frame: the force to apply to the station's
- * structure. It depends on the state and the mount only (no algebraic loop).
+ * What the base springs and dampers put on the mount at the current state, `n_b` doubles:
+ * the force to apply to the station's structure. Planar: `(F_x N, F_y N, M_z N m)` in the
+ * inertial frame. Spatial: the springs' generalized force `K_b q_b + D_b qd_b` on the
+ * mount's six coordinates (N along x, y, z; N m about rx, ry, rz). It depends on the state
+ * and the mount only (no algebraic loop).
  *
  * # Safety
- * `sim` a live handle or NULL; `force` NULL or 3 writable doubles.
+ * `sim` a live handle or NULL; `force` NULL or `n_b` writable doubles.
  */
 FbrmsStatus fbrms_sim_mount_force(const FbrmsSim *sim, double *force);
 
@@ -907,12 +977,12 @@ FbrmsStatus fbrms_sim_time(const FbrmsSim *sim, double *time);
 FbrmsStatus fbrms_sim_state(const FbrmsSim *sim, double *q, double *qd);
 
 /**
- * The reference at the current time: `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2), 2 doubles
- * each (out) — what the simulation's controller tracks now, e.g. to drive a separate
- * `FbrmsController` alongside it.
+ * The reference at the current time: `x_d` (m), `xd_d` (m/s), `xdd_d` (m/s^2), `n_t`
+ * doubles each (out) — what the simulation's controller tracks now, e.g. to drive a
+ * separate `FbrmsController` alongside it.
  *
  * # Safety
- * `sim` a live handle or NULL; the arrays NULL or 2 writable doubles each.
+ * `sim` a live handle or NULL; the arrays NULL or `n_t` writable doubles each.
  */
 FbrmsStatus fbrms_sim_reference(const FbrmsSim *sim, double *x_d, double *xd_d, double *xdd_d);
 

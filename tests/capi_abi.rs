@@ -183,7 +183,7 @@ fn controller_torque_is_the_core_controller() {
             assert_eq!(d.n_m, 3);
             assert_eq!(&d.xi[..3], out.xi.as_slice());
             assert_eq!(d.health, out.health);
-            assert_eq!(d.predicted_reaction, <[f64; 3]>::from(out.predicted_reaction));
+            assert_eq!(d.predicted_reaction[..3], <[f64; 3]>::from(out.predicted_reaction));
         }
         unsafe { fbrms_controller_free(ctrl) };
     }
@@ -299,7 +299,7 @@ fn simulation_reports_its_reference_state_and_diagnostics() {
     let control = rust.snapshot().control;
     assert_eq!(&d.tau[..3], control.tau.as_slice());
     assert_eq!(d.health, control.health);
-    assert_eq!(d.reference, x);
+    assert_eq!(d.reference[..2], x);
     // A NULL output refuses the call without touching the others.
     assert_eq!(unsafe { fbrms_sim_reference(sim, x.as_mut_ptr(), ptr::null_mut(), a.as_mut_ptr()) }, FbrmsStatus::NullPointer);
     assert!(last_message().contains("xd_d"));

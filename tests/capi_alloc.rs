@@ -1,6 +1,6 @@
 //! The per-call paths of the C ABI allocate nothing on success: a counting global allocator
 //! watches `fbrms_model_*` (planar and spatial models), `fbrms_controller_torque` (every
-//! law) and `fbrms_sim_step`.
+//! law) and `fbrms_sim_step`, on planar and spatial models.
 
 use std::ptr;
 
@@ -97,5 +97,51 @@ fn spatial_model_calls_do_not_allocate() {
         }
     });
     assert_eq!(n, 0, "spatial model functions allocated {n} times");
+    unsafe { fbrms_model_free(m) };
+}
+
+#[test]
+fn spatial_simulation_steps_and_controller_calls_do_not_allocate() {
+    let json = std::ffi::CString::new(serde_json::to_string(&fbrms::multibody::spatial::spatial7()).unwrap()).unwrap();
+    let mut m = ptr::null_mut();
+    assert_eq!(unsafe { fbrms_model_new_from_json(json.as_ptr(), &mut m) }, FbrmsStatus::Ok);
+    let mut gains = FbrmsGains::sized();
+    assert_eq!(unsafe { fbrms_gains_for_model(m, &mut gains) }, FbrmsStatus::Ok);
+    for law in [FBRMS_LAW_NONE, FBRMS_LAW_MBDF, FBRMS_LAW_BEDP, FBRMS_LAW_LQR, FBRMS_LAW_COUPLED] {
+        let mut sim = ptr::null_mut();
+        assert_eq!(unsafe { fbrms_sim_new(m, law, &gains, 1e-3, &mut sim) }, FbrmsStatus::Ok);
+        let (mut q, mut qd, mut x, mut v, mut a, mut force) = ([0.0; 13], [0.0; 13], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 6]);
+        let (mut metrics, mut diag) = (FbrmsMetrics::sized(), FbrmsDiagnostics::sized());
+        let zero = [0.0; 6];
+        // The first step solves LQR's and COUPLED's Riccati equations from scratch; count after it.
+        assert_eq!(unsafe { fbrms_sim_step(sim, 1) }, FbrmsStatus::Ok);
+        let (n, ()) = allocations_in(|| unsafe {
+            // 200 ms: COUPLED re-linearises four times (every 50 ms).
+            assert_eq!(fbrms_sim_step(sim, 200), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_set_mount(sim, zero.as_ptr(), zero.as_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_set_base_force(sim, zero.as_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_mount_force(sim, force.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_state(sim, q.as_mut_ptr(), qd.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_reference(sim, x.as_mut_ptr(), v.as_mut_ptr(), a.as_mut_ptr()), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_metrics(sim, &mut metrics), FbrmsStatus::Ok);
+            assert_eq!(fbrms_sim_diagnostics(sim, &mut diag), FbrmsStatus::Ok);
+        });
+        assert_eq!(n, 0, "law {law}: the spatial simulation's calls allocated {n} times");
+        unsafe { fbrms_sim_free(sim) };
+
+        let mut ctrl = ptr::null_mut();
+        assert_eq!(unsafe { fbrms_controller_new(m, law, &gains, &mut ctrl) }, FbrmsStatus::Ok);
+        let mut tau = [0.0; 7];
+        assert_eq!(unsafe { fbrms_controller_torque(ctrl, q.as_ptr(), qd.as_ptr(), x.as_ptr(), v.as_ptr(), a.as_ptr(), tau.as_mut_ptr()) }, FbrmsStatus::Ok);
+        let (n, ()) = allocations_in(|| unsafe {
+            let mut qk = q;
+            for k in 0..50 {
+                qk[8] = q[8] + 1e-4 * k as f64;
+                assert_eq!(fbrms_controller_torque(ctrl, qk.as_ptr(), qd.as_ptr(), x.as_ptr(), v.as_ptr(), a.as_ptr(), tau.as_mut_ptr()), FbrmsStatus::Ok);
+            }
+        });
+        assert_eq!(n, 0, "law {law}: the spatial fbrms_controller_torque allocated {n} times");
+        unsafe { fbrms_controller_free(ctrl) };
+    }
     unsafe { fbrms_model_free(m) };
 }

@@ -1,7 +1,7 @@
 //! The C ABI's model functions on spatial models, called from Rust through their
 //! `extern "C"` functions: sizes, every term bit for bit against the Rust core at random
-//! states, the springs, which text makes which model, hostile input, and the clean refusal
-//! of controllers and simulations.
+//! states, the springs, which text makes which model, hostile input (controllers and
+//! simulations of spatial models: tests/capi_spatial_sim.rs).
 
 use std::ffi::{CStr, CString};
 use std::ptr;
@@ -289,38 +289,6 @@ fn springs_diagonal_or_whole() {
     assert_eq!(unsafe { fbrms_model_base_spring_matrices(m, kk3.as_mut_ptr(), dd3.as_mut_ptr()) }, FbrmsStatus::Ok);
     assert_eq!(kk3, [1748.0, 0.0, 0.0, 0.0, 751.0, 0.0, 0.0, 0.0, 39321.0]);
     assert_eq!(dd3, [0.0; 9]);
-    unsafe { fbrms_model_free(m) };
-}
-
-#[test]
-fn controllers_and_simulations_refuse_spatial_models_cleanly() {
-    let m = model(&json_of(&spatial7()));
-    let mut gains = std::mem::MaybeUninit::new(FbrmsGains::sized());
-    assert_eq!(unsafe { fbrms_gains_default(gains.as_mut_ptr()) }, FbrmsStatus::Ok);
-    let gains = unsafe { gains.assume_init() };
-    let expected = "spatial controllers and simulations are not available through the C library yet";
-    for law in [FBRMS_LAW_NONE, FBRMS_LAW_MBDF, FBRMS_LAW_BEDP, FBRMS_LAW_LQR, FBRMS_LAW_COUPLED, 99] {
-        let mut ctrl = 1usize as *mut FbrmsController;
-        assert_eq!(unsafe { fbrms_controller_new(m, law, &gains, &mut ctrl) }, FbrmsStatus::InvalidParameter);
-        assert!(ctrl.is_null());
-        assert!(last_message().contains(expected), "{}", last_message());
-        let mut sim = 1usize as *mut FbrmsSim;
-        assert_eq!(unsafe { fbrms_sim_new(m, law, &gains, 1e-3, &mut sim) }, FbrmsStatus::InvalidParameter);
-        assert!(sim.is_null());
-        assert!(last_message().contains(expected), "{}", last_message());
-        let angles = [0.1; 7];
-        let mut sim = 1usize as *mut FbrmsSim;
-        assert_eq!(unsafe { fbrms_sim_new_with_angles(m, law, &gains, 1e-3, angles.as_ptr(), &mut sim) }, FbrmsStatus::InvalidParameter);
-        assert!(sim.is_null());
-        assert!(last_message().contains(expected), "{}", last_message());
-    }
-    // Also with NULL gains and angles: the model is what is refused, never a crash.
-    let mut ctrl = ptr::null_mut();
-    assert_eq!(unsafe { fbrms_controller_new(m, FBRMS_LAW_LQR, ptr::null(), &mut ctrl) }, FbrmsStatus::InvalidParameter);
-    let mut sim = ptr::null_mut();
-    assert_eq!(unsafe { fbrms_sim_new_with_angles(m, FBRMS_LAW_LQR, ptr::null(), 1e-3, ptr::null(), &mut sim) }, FbrmsStatus::InvalidParameter);
-    // The model is still fine afterwards.
-    assert_eq!(dims(m), (6, 7, 3));
     unsafe { fbrms_model_free(m) };
 }
 

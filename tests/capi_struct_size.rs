@@ -72,8 +72,16 @@ fn sized_structs_start_with_their_size_and_are_filled_with_it() {
     ] {
         assert_eq!((offset, got), (0, size));
     }
-    // The header's layout: COUPLED's five weights and struct_size on top of the 104 bytes of c648b45.
-    assert_eq!(size_of::<FbrmsGains>(), 104 + 5 * 8 + 8);
+    // ABI 1's layout was COUPLED's five weights and struct_size on top of the 104 bytes of
+    // c648b45: 152 bytes. ABI 2 (spatial arms) adds a seventh joint damping, three base
+    // gains and energy_gain_count.
+    assert_eq!(size_of::<FbrmsGains>(), 104 + 5 * 8 + 8 + 8 + 3 * 8 + 8);
+    // Every caller-sized struct of ABI 1 (sizes as tests/abi/v1_header/fbrms.h laid them
+    // out) differs in size from ABI 2's, so a program of ABI 1 is refused at its first call
+    // with any of them.
+    for (v1, v2) in [(152, size_of::<FbrmsGains>()), (288, size_of::<FbrmsDiagnostics>()), (224, size_of::<FbrmsMetrics>())] {
+        assert_ne!(v1, v2);
+    }
     let g = gains();
     assert_eq!(g.struct_size, size_of::<FbrmsGains>());
     assert_eq!((g.kp, g.joint_damping_count, g.lqr_weight), (200.0, 3, 1e-3));
@@ -158,7 +166,7 @@ fn outputs_refuse_another_size_and_write_nothing() {
     assert!(tail.iter().all(|w| w.to_ne_bytes() == [PATTERN; 8]), "written past FbrmsMetrics");
     let mut d = FbrmsDiagnostics::sized();
     assert_eq!(unsafe { fbrms_controller_diagnostics(controller, &mut d) }, FbrmsStatus::Ok);
-    assert_eq!((d.struct_size, d.n_m, d.tau), (size_of::<FbrmsDiagnostics>(), 3, [tau[0], tau[1], tau[2], 0.0, 0.0, 0.0]));
+    assert_eq!((d.struct_size, d.n_m, d.tau), (size_of::<FbrmsDiagnostics>(), 3, [tau[0], tau[1], tau[2], 0.0, 0.0, 0.0, 0.0]));
     unsafe {
         fbrms_controller_free(controller);
         fbrms_sim_free(sim);

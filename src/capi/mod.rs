@@ -5,15 +5,15 @@
 //! reason of a failure in the thread-local `fbrms_last_error_message()`; pointers are
 //! checked, non-finite inputs refused, and no panic crosses the boundary. Arrays are
 //! `double`, matrices column-major, sized by `fbrms_model_dims`. A model is planar (3 base
-//! coordinates, 2 task rows) or spatial (6 base coordinates, 2 or 3 task rows): the model
-//! functions serve both over the dimension seam; controllers and simulations serve planar
-//! models only and refuse a spatial one. Handles are opaque and
+//! coordinates, 2 task rows) or spatial (6 base coordinates, 2 or 3 task rows): the model,
+//! controller and simulation functions serve both over the dimension seam, every array
+//! sized by the model. Handles are opaque and
 //! checked against the live-handle registry of [`crate::ffi_guard`] (shared with the FMU):
 //! different handles from any threads at once; one handle used by two threads at once is
 //! refused with `FBRMS_STATUS_HANDLE_BUSY`; outputs are checked finite before they are written.
 
-mod arm;
 pub mod controller;
+mod dimension;
 pub mod install;
 pub mod model;
 pub mod sim;
@@ -26,8 +26,7 @@ pub use model::*;
 pub use sim::*;
 pub use status::FbrmsStatus;
 
-/// Largest number of arm links a planar model may have; sizes the per-joint arrays of the
-/// structs (the controllers and simulations serve planar models).
+/// Largest number of arm links a planar model may have.
 pub const FBRMS_MAX_ARM_LINKS: usize = 6;
 const _: () = assert!(FBRMS_MAX_ARM_LINKS == crate::MAX_ARM_LINKS);
 
@@ -35,6 +34,20 @@ const _: () = assert!(FBRMS_MAX_ARM_LINKS == crate::MAX_ARM_LINKS);
 /// `6 + FBRMS_MAX_SPATIAL_JOINTS` coordinates.
 pub const FBRMS_MAX_SPATIAL_JOINTS: usize = 7;
 const _: () = assert!(FBRMS_MAX_SPATIAL_JOINTS == crate::MAX_SPATIAL_JOINTS);
+
+/// Largest number of arm joints of any model, planar or spatial: sizes the per-joint arrays
+/// of the structs (`FbrmsGains`, `FbrmsDiagnostics`, `FbrmsMetrics`).
+pub const FBRMS_MAX_JOINTS: usize = 7;
+const _: () = assert!(FBRMS_MAX_JOINTS >= FBRMS_MAX_ARM_LINKS && FBRMS_MAX_JOINTS >= FBRMS_MAX_SPATIAL_JOINTS);
+
+/// Largest number of base coordinates `n_b` (the spatial base's six; planar 3): sizes the
+/// structs' base arrays.
+pub const FBRMS_MAX_BASE_COORDINATES: usize = 6;
+const _: () = assert!(FBRMS_MAX_BASE_COORDINATES == crate::multibody::spatial::N_B);
+
+/// Largest number of task rows `n_t` (a spatial tip's x, y, z; planar 2): sizes the
+/// structs' task arrays.
+pub const FBRMS_MAX_TASK_ROWS: usize = 3;
 
 /// Major version of the library this header belongs to.
 pub const FBRMS_VERSION_MAJOR: u32 = 0;
@@ -52,7 +65,7 @@ pub const FBRMS_VERSION_STRING: &str = "0.1.0";
 /// parameters changed), and only then: see the ABI policy in the header's introduction.
 /// `build.rs` reads it from here for the SONAME, and `tests/abi/check.sh` holds the
 /// exported ABI to the baseline of this version.
-pub const FBRMS_ABI_VERSION: u32 = 1;
+pub const FBRMS_ABI_VERSION: u32 = 2;
 
 const VERSION_NUL: &str = concat!(env!("CARGO_PKG_VERSION"), "\0");
 

@@ -8,12 +8,15 @@ use nalgebra::SVector;
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
 
-use super::arm::{arm_dispatch, arm_sized_enum};
+use super::controller::{new_controller, ControllerRun};
+use super::dimension::CapiModel;
+use super::sim::{new_simulation, SimRun};
 use super::status::{check_ptr, guard, hand_out, handle, handle_mut, read_vector, release, store, Fault, FbrmsStatus, Handle};
 use crate::error::Error;
 use crate::ffi_guard::{self, Kind, Refusal};
 use crate::multibody::{self, planar, Coordinates, DataOf, MountFrame, Multibody, State};
-use crate::params::{ModelKind, SpatialSystemParams, SystemParams};
+use crate::control::Law;
+use crate::params::{GainParams, ModelKind, SpatialSystemParams, SystemParams};
 use crate::{with_arm_links, with_spatial_model};
 
 /// One model with the workspace its computations fill.
@@ -25,24 +28,6 @@ pub(crate) struct ModelWork<M: Multibody<NB, NT, NM>, const NB: usize, const NT:
 impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ModelWork<M, NB, NT, NM> {
     fn new(model: M) -> Self {
         ModelWork { model, data: multibody::Data::new() }
-    }
-}
-
-/// A planar model of `NM` links with its workspace (what the controllers and simulations copy).
-pub(crate) type PlanarWork<const NM: usize> = ModelWork<planar::Model<NM>, { planar::N_B }, { planar::N_T }, NM>;
-
-arm_sized_enum!(
-    /// A planar [`ModelWork`] of any supported arm size.
-    ArmModel of PlanarWork
-);
-
-impl ArmModel {
-    pub(crate) fn links(&self) -> usize {
-        arm_dispatch!(ArmModel, self, w => w.model.links.len())
-    }
-
-    pub(crate) fn params(&self) -> SystemParams {
-        arm_dispatch!(ArmModel, self, w => w.model.params())
     }
 }
 
@@ -84,13 +69,19 @@ pub(crate) trait ModelTerms: Send + Sync {
     unsafe fn forward_dynamics(&mut self, q: *const f64, qd: *const f64, tau: *const f64, f_base: *const f64, qdd: *mut f64) -> Result<(), Fault>;
     /// `E_b` on the fixed mount into `energy`.
     unsafe fn base_energy(&mut self, q: *const f64, qd: *const f64, energy: *mut f64) -> Result<(), Fault>;
+    /// The gains of the model's scenario run.
+    fn scenario_gains(&self) -> GainParams;
+    /// A controller for a copy of the model.
+    fn new_controller(&self, law: Law, gains: &GainParams) -> Result<Box<dyn ControllerRun>, Fault>;
+    /// The model's scenario tracking run (see `fbrms_sim_new`), at `arm_angles` (`n_m`) when given.
+    fn new_simulation(&self, law: Law, gains: GainParams, dt: f64, arm_angles: Option<&[f64]>) -> Result<Box<dyn SimRun>, Fault>;
 }
 
 /// Reads `NB + NM` finite numbers, base first.
 ///
 /// # Safety
 /// `ptr`, if not null and aligned, must point to `NB + NM` readable doubles.
-unsafe fn read_coordinates<const NB: usize, const NM: usize>(ptr: *const f64, name: &'static str) -> Result<Coordinates<NB, NM>, Fault> {
+pub(crate) unsafe fn read_coordinates<const NB: usize, const NM: usize>(ptr: *const f64, name: &'static str) -> Result<Coordinates<NB, NM>, Fault> {
     Ok(Coordinates::from_slice(ffi_guard::finite_slice(ptr, NB + NM, name)?))
 }
 
@@ -112,7 +103,7 @@ fn all_finite<'a>(values: impl IntoIterator<Item = &'a f64>) -> bool {
     values.into_iter().all(|v| v.is_finite())
 }
 
-impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ModelTerms for ModelWork<M, NB, NT, NM> {
+impl<M: CapiModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ModelTerms for ModelWork<M, NB, NT, NM> {
     fn sizes(&self) -> Sizes {
         Sizes { base: NB, joints: NM, task: NT }
     }
@@ -188,14 +179,18 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         let value = multibody::base_energy(&self.model, &self.data, &state, &M::Mount::FIXED);
         Ok(ffi_guard::write_finite(energy, "energy", &[value])?)
     }
-}
 
-/// The model a handle holds.
-pub(crate) enum System {
-    /// A planar arm on a 3-DoF base (the controllers and simulations serve it).
-    Planar(ArmModel),
-    /// A spatial arm on a 6-DoF base, of any supported size (the model functions only).
-    Spatial(Box<dyn ModelTerms>),
+    fn scenario_gains(&self) -> GainParams {
+        M::scenario_run(self.model.params()).gains
+    }
+
+    fn new_controller(&self, law: Law, gains: &GainParams) -> Result<Box<dyn ControllerRun>, Fault> {
+        new_controller(&self.model, law, gains)
+    }
+
+    fn new_simulation(&self, law: Law, gains: GainParams, dt: f64, arm_angles: Option<&[f64]>) -> Result<Box<dyn SimRun>, Fault> {
+        new_simulation(&self.model, law, gains, dt, arm_angles)
+    }
 }
 
 /// Opaque handle to a system model with a workspace: a planar arm on a 3-DoF base (the
@@ -205,10 +200,12 @@ pub(crate) enum System {
 /// computing functions write into the workspace: a call on a model that another thread is
 /// using at that moment is refused with `FBRMS_STATUS_HANDLE_BUSY`. Functions that only read
 /// it (`fbrms_model_dims`, `fbrms_model_base_spring`, `fbrms_model_base_spring_matrices`,
-/// and making controllers and simulations from it) may share it between threads. Different
-/// handles are independent.
+/// `fbrms_gains_for_model`, and making controllers and simulations from it) may share it
+/// between threads. Different handles are independent.
 pub struct FbrmsModel {
-    pub(crate) system: System,
+    /// The model, planar or spatial, of any supported size: every function goes through
+    /// its [`ModelTerms`], written once over the dimension seam.
+    terms: Box<dyn ModelTerms>,
 }
 
 impl Handle for FbrmsModel {
@@ -218,10 +215,10 @@ impl Handle for FbrmsModel {
 impl FbrmsModel {
     pub(crate) fn from_params(params: &SystemParams) -> Result<Self, Fault> {
         params.validate()?;
-        let arm = with_arm_links!(params.arm_links(), NM => {
-            planar::Model::<NM>::new(params).map(|model| ArmModel::from(PlanarWork::new(model)))
+        let terms = with_arm_links!(params.arm_links(), NM => {
+            planar::Model::<NM>::new(params).map(|model| Box::new(ModelWork::new(model)) as Box<dyn ModelTerms>)
         })?;
-        Ok(FbrmsModel { system: System::Planar(arm) })
+        Ok(FbrmsModel { terms })
     }
 
     fn from_spatial_params(params: &SpatialSystemParams) -> Result<Self, Fault> {
@@ -229,33 +226,15 @@ impl FbrmsModel {
         let terms = with_spatial_model!(params.task_len(), params.arm_joints(), M => {
             M::new(params).map(|model| Box::new(ModelWork::new(model)) as Box<dyn ModelTerms>)
         })?;
-        Ok(FbrmsModel { system: System::Spatial(terms) })
+        Ok(FbrmsModel { terms })
     }
 
-    /// The planar model, or the refusal of a spatial one where only planar models are served.
-    pub(crate) fn planar(&self) -> Result<&ArmModel, Fault> {
-        match &self.system {
-            System::Planar(arm) => Ok(arm),
-            System::Spatial(_) => Err(Error::InvalidParameter {
-                name: "model".into(),
-                reason: "it is a spatial model: spatial controllers and simulations are not available through the C library yet (the fbrms_model_* functions serve it)".into(),
-            }
-            .into()),
-        }
-    }
-
-    fn terms(&self) -> &dyn ModelTerms {
-        match &self.system {
-            System::Planar(arm) => arm_dispatch!(ArmModel, arm, w => w),
-            System::Spatial(terms) => terms.as_ref(),
-        }
+    pub(crate) fn terms(&self) -> &dyn ModelTerms {
+        self.terms.as_ref()
     }
 
     fn terms_mut(&mut self) -> &mut dyn ModelTerms {
-        match &mut self.system {
-            System::Planar(arm) => arm_dispatch!(ArmModel, arm, w => w),
-            System::Spatial(terms) => terms.as_mut(),
-        }
+        self.terms.as_mut()
     }
 }
 

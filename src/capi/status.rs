@@ -11,7 +11,6 @@ use nalgebra::SVector;
 
 use crate::error::Error;
 use crate::ffi_guard::{self, Access, Kind, Lease, Refusal};
-use crate::multibody::planar::{Coordinates, N_B};
 
 /// Outcome of a call: `FBRMS_STATUS_OK` (0) or the kind of failure. The reason, in words, is
 /// in `fbrms_last_error_message()` on the calling thread.
@@ -241,14 +240,6 @@ pub(crate) fn check_ptr<T>(ptr: *const T, name: &'static str) -> Result<(), Faul
     Ok(ffi_guard::check_ptr(ptr, name)?)
 }
 
-/// Reads `3 + NM` finite numbers, base first.
-///
-/// # Safety
-/// `ptr`, if not null and aligned, must point to `3 + NM` readable doubles.
-pub(crate) unsafe fn read_coordinates<const NM: usize>(ptr: *const f64, name: &'static str) -> Result<Coordinates<NM>, Fault> {
-    Ok(Coordinates::from_slice(ffi_guard::finite_slice(ptr, N_B + NM, name)?))
-}
-
 /// Reads `N` finite numbers.
 ///
 /// # Safety
@@ -257,9 +248,9 @@ pub(crate) unsafe fn read_vector<const N: usize>(ptr: *const f64, name: &'static
     Ok(SVector::from_column_slice(ffi_guard::finite_slice(ptr, N, name)?))
 }
 
-/// Most doubles one output array of a controller or a simulation holds (the size of the
-/// largest planar mass matrix; the model functions write theirs straight from the workspace).
-pub(crate) const MAX_OUTPUT: usize = (N_B + crate::MAX_ARM_LINKS) * (N_B + crate::MAX_ARM_LINKS);
+/// Most doubles one output array of a controller or a simulation holds (the coordinates of
+/// the largest model; the model functions write theirs straight from the workspace).
+pub(crate) const MAX_OUTPUT: usize = super::FBRMS_MAX_BASE_COORDINATES + super::FBRMS_MAX_JOINTS;
 
 /// Computes an output of `len` doubles with `fill` into a stack buffer and copies it to
 /// `ptr` only when every entry is finite: a NaN never reaches the caller behind an OK.
