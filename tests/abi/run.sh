@@ -2,10 +2,12 @@
 # The C ABI policy's checks (see "ABI policy" in the README's C section):
 #   1. the library's SONAME is libfbrms.so.N with N = FBRMS_ABI_VERSION of the header, and a
 #      program linked with -lfbrms records libfbrms.so.N;
-#   2. a program built against the header of main before FbrmsGains grew
-#      (tests/abi/old_header/fbrms.h) runs correctly or is refused cleanly at the call that
-#      takes an old struct: error status and message, nothing written into or past its
-#      struct (canaries, and valgrind on heap blocks of the old size);
+#   2. programs built against earlier headers run correctly or are refused cleanly at the
+#      call that takes an old struct: error status and message, nothing written into or
+#      past its struct (canaries, and valgrind on heap blocks of the old size): one built
+#      against the header of main before FbrmsGains grew (tests/abi/old_header/fbrms.h,
+#      before the policy), and one built against ABI 1's (tests/abi/v1_header/fbrms.h, the
+#      step to ABI 2, whose structs grew for spatial arms);
 #   3. the exported ABI equals the committed baseline tests/abi/libfbrms.abi (check.sh);
 #   4. check.sh fails on a deliberately grown struct: FbrmsGains grown by one field in a
 #      patched copy of the sources, and a small fixture library (grown, function removed:
@@ -85,6 +87,16 @@ old_program_test() {
 }
 step "a program built against the old header (c648b45) is refused cleanly, nothing written past its structs (canaries, valgrind)" old_program_test
 
+# ABI 1 -> 2: a program built against ABI 1's header reaching today's library by the
+# unversioned name (the loader would refuse it by libfbrms.so.1 before it ran).
+v1_program_test() {
+    cc -std=c99 -Wall -Wextra -Werror -g -I "$HERE/v1_header" "$HERE/v1_program.c" \
+        -L "$TARGET_DIR/release" -Wl,-rpath,"$RUNTIME" -lfbrms -o "$WORK/v1_program" || return 1
+    "$WORK/v1_program" || return 1
+    valgrind -q --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect --show-possibly-lost=no "$WORK/v1_program" >/dev/null
+}
+step "a program built against ABI 1's header (046b9b3) is refused cleanly at its first sized struct (canaries, valgrind)" v1_program_test
+
 step "exported ABI = baseline tests/abi/libfbrms.abi (abidiff)" bash "$HERE/check.sh" "$ABI_LIB" "$BASELINE" "$SUPP"
 
 # FbrmsGains grown by one field at its end, as COUPLED's five weights grew it, in a copy of
@@ -109,7 +121,7 @@ grown_library_test() {
     out=$(bash "$HERE/check.sh" "$WORK/libfbrms_grown.so" "$BASELINE" "$SUPP")
     local status=$?
     echo "$out" | grep -E "FbrmsGains|size changed|abi check" | head -8
-    [ "$status" -eq 1 ] && grep -q "type size changed from 1216 to 1280" <<<"$out" && grep -q "raise FBRMS_ABI_VERSION" <<<"$out"
+    [ "$status" -eq 1 ] && grep -q "type size changed from 1536 to 1600" <<<"$out" && grep -q "raise FBRMS_ABI_VERSION" <<<"$out"
 }
 step "check.sh fails on FbrmsGains grown by a field without the version bump (patched copy)" grown_library_test
 
