@@ -7,8 +7,8 @@
  * Arrays are double, SI units, matrices column-major; n_b base coordinates, n_m arm
  * joints, n = n_b + n_m generalized coordinates (base first), n_t task coordinates: read
  * them with fbrms_model_dims. A planar model has n_b = 3 and n_t = 2, a spatial one n_b = 6
- * and n_t = 2 or 3; the fbrms_model_* functions serve both, the controllers and simulations
- * planar models only. Inputs must be finite; an output that would not be
+ * and n_t = 2 or 3; the model, controller and simulation functions serve both, every array
+ * sized by the model. Inputs must be finite; an output that would not be
  * (inputs too extreme for the model) is FBRMS_STATUS_NON_FINITE with nothing written, never
  * OK. Messages are one line under 200 characters.
  *
@@ -17,7 +17,8 @@
  * each gives bitwise the result it gives alone. A handle serves one thread at a time: a call
  * on a handle that another thread is changing at that moment returns
  * FBRMS_STATUS_HANDLE_BUSY (nothing done), never a data race; calls that only read a model
- * (fbrms_model_dims, fbrms_model_base_spring*, fbrms_controller_new, fbrms_sim_new*) may
+ * (fbrms_model_dims, fbrms_model_base_spring*, fbrms_gains_for_model, fbrms_controller_new,
+ * fbrms_sim_new*) may
  * share it. A pointer that is not a live handle of the expected type (freed, foreign, of
  * another type) is FBRMS_STATUS_INVALID_HANDLE, not undefined behaviour.
  *

@@ -19,7 +19,7 @@ SONAME := $(shell readelf -d $(FBRMS_LIB_DIR)/libfbrms.so 2>/dev/null | sed -n '
 RUNTIME := $(BUILD)/lib
 LINK := -L$(FBRMS_LIB_DIR) -Wl,-rpath,$(RUNTIME) -lfbrms -lm -pthread
 
-PROGRAMS := $(BUILD)/test_capi $(BUILD)/test_c $(BUILD)/example_c $(BUILD)/example_cpp $(BUILD)/bench_capi $(BUILD)/fmu_dlopen
+PROGRAMS := $(BUILD)/test_capi $(BUILD)/test_spatial $(BUILD)/test_c $(BUILD)/example_c $(BUILD)/example_cpp $(BUILD)/bench_capi $(BUILD)/fmu_dlopen
 
 all: $(PROGRAMS) $(RUNTIME)/$(SONAME)
 
@@ -31,6 +31,9 @@ $(RUNTIME)/$(SONAME): $(FBRMS_LIB_DIR)/libfbrms.so
 	mkdir -p $(RUNTIME) && ln -sf $< $@
 
 $(BUILD)/test_capi: $(HERE)/test_capi.cpp $(HERE)/check.hpp $(ROOT)/include/fbrms.h | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(INCLUDES) $(EIGEN_CFLAGS) $< -o $@ $(LINK)
+
+$(BUILD)/test_spatial: $(HERE)/test_spatial.cpp $(HERE)/check.hpp $(ROOT)/include/fbrms.h | $(BUILD)
 	$(CXX) $(CXXFLAGS) $(INCLUDES) $(EIGEN_CFLAGS) $< -o $@ $(LINK)
 
 $(BUILD)/test_c: $(ROOT)/tests/c/test_capi.c $(ROOT)/include/fbrms.h | $(BUILD)

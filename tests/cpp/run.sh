@@ -2,6 +2,7 @@
 # The C ABI's C and C++ tests: builds the library (cargo build --release, honouring
 # CARGO_TARGET_DIR), builds the tests and examples with make, and runs
 #   - the C++17 tests against Debian's Eigen, with the Rust run's metrics as reference,
+#   - the spatial C++17 test: the 7-joint arm of `fbrms defaults --scenario spatial7`,
 #   - the C99 test, and both under valgrind (no error, no leak),
 #   - the C and C++ examples, the install into a temporary prefix with pkg-config,
 #   - the FMU dlopen example when `fbrms fmu` can build the FMU.
@@ -46,6 +47,16 @@ REF_SHORT="$WORK/reference_0.5s.txt"
 step "Rust reference metrics (pure Rust core, 100 s and 0.5 s)" \
     bash -c "'$TARGET_DIR/release/examples/capi_reference' 100 > '$REF_FULL' && '$TARGET_DIR/release/examples/capi_reference' 0.5 > '$REF_SHORT'"
 
+# The spatial test's model: the `system` of the spatial7 run file the CLI prints.
+SPATIAL_SYSTEM="$WORK/spatial7_system.json"
+SPATIAL_REF_FULL="$WORK/reference_spatial7_5s.txt"
+SPATIAL_REF_SHORT="$WORK/reference_spatial7_0.2s.txt"
+spatial_inputs() {
+    "$TARGET_DIR/release/fbrms" defaults --scenario spatial7 | python3 -c 'import json, sys; json.dump(json.load(sys.stdin)["system"], sys.stdout)' > "$SPATIAL_SYSTEM" || return 1
+    "$TARGET_DIR/release/examples/capi_reference" 5 spatial7 > "$SPATIAL_REF_FULL" && "$TARGET_DIR/release/examples/capi_reference" 0.2 spatial7 > "$SPATIAL_REF_SHORT"
+}
+step "spatial7's system (fbrms defaults --scenario spatial7) and its Rust reference metrics (5 s and 0.2 s)" spatial_inputs
+
 step "build C/C++ tests, examples, bench (make)" make -s -C "$HERE" FBRMS_LIB_DIR="$LIB_DIR" BUILD="$BUILD" all || finish
 
 # The tests record the versioned SONAME and load it through the Makefile's link to the build.
@@ -53,7 +64,7 @@ soname_test() {
     local soname
     soname=$(readelf -d "$LIB_DIR/libfbrms.so" | sed -n 's/.*Library soname: \[\(.*\)\]/\1/p')
     [ "$soname" = "libfbrms.so.$(sed -n 's/^#define FBRMS_ABI_VERSION \([0-9]*\)$/\1/p' "$ROOT/include/fbrms.h")" ] || { echo "SONAME $soname"; return 1; }
-    for program in test_c test_capi example_c; do
+    for program in test_c test_capi test_spatial example_c; do
         grep -q "(NEEDED).*\[$soname\]" <<<"$(readelf -d "$BUILD/$program")" || { echo "$program does not record $soname"; return 1; }
         grep -q "$soname => $BUILD/lib/$soname" <<<"$(ldd "$BUILD/$program")" || { ldd "$BUILD/$program"; return 1; }
     done
@@ -63,9 +74,11 @@ step "C/C++ tests linked against the SONAME libfbrms.so.FBRMS_ABI_VERSION" sonam
 
 VALGRIND=(valgrind -q --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite,indirect)
 step "C++ tests (Eigen), closed loop vs Rust over 100 s" "$BUILD/test_capi" "$REF_FULL"
+step "C++ spatial test (Eigen): spatial7 vs Rust over 5 s, error dynamics, mount" "$BUILD/test_spatial" "$SPATIAL_SYSTEM" "$SPATIAL_REF_FULL"
 step "C99 test" "$BUILD/test_c"
 step "C99 test under valgrind" "${VALGRIND[@]}" "$BUILD/test_c"
 step "C++ tests under valgrind (closed loop over 0.5 s)" "${VALGRIND[@]}" "$BUILD/test_capi" "$REF_SHORT"
+step "C++ spatial test under valgrind (closed loop over 0.2 s)" "${VALGRIND[@]}" "$BUILD/test_spatial" "$SPATIAL_SYSTEM" "$SPATIAL_REF_SHORT"
 
 check_example_output() { # the four laws' lines, with the scenario's RMS errors (mm)
     local out

@@ -682,21 +682,23 @@ void spatial_forward_dynamics_solves_the_equations_of_motion() {
     }
 }
 
-void spatial_models_are_refused_by_controllers_and_simulations() {
+void spatial_models_refuse_planar_gains_and_hostile_input() {
     Model m(spatial7_json);
     FbrmsGains g = FBRMS_SIZED(FbrmsGains);
     CHECK_OK(fbrms_gains_default(&g));
     auto message_has = [](const char* needle) { return std::strstr(fbrms_last_error_message(), needle) != nullptr; };
-    const char* expected = "spatial controllers and simulations are not available through the C library yet";
+    // Controllers and simulations serve it (tests/cpp/test_spatial.cpp); the planar 3-link
+    // gains do not fit its 7 joints and 6 base coordinates, and say so.
     FbrmsController* ctrl = reinterpret_cast<FbrmsController*>(&g);
-    CHECK(fbrms_controller_new(m.ptr, FBRMS_LAW_LQR, &g, &ctrl) == FBRMS_STATUS_INVALID_PARAMETER);
-    CHECK(ctrl == nullptr && message_has(expected));
+    CHECK(fbrms_controller_new(m.ptr, FBRMS_LAW_LQR, &g, &ctrl) == FBRMS_STATUS_WRONG_SIZE);
+    CHECK(ctrl == nullptr && message_has("joint_damping"));
     FbrmsSim* sim = reinterpret_cast<FbrmsSim*>(&g);
-    CHECK(fbrms_sim_new(m.ptr, FBRMS_LAW_BEDP, &g, 1e-3, &sim) == FBRMS_STATUS_INVALID_PARAMETER);
-    CHECK(sim == nullptr && message_has(expected));
+    CHECK(fbrms_sim_new(m.ptr, FBRMS_LAW_BEDP, &g, 1e-3, &sim) == FBRMS_STATUS_WRONG_SIZE);
+    CHECK(sim == nullptr && message_has("joint_damping"));
     const double angles[7] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
-    CHECK(fbrms_sim_new_with_angles(m.ptr, FBRMS_LAW_MBDF, &g, 1e-3, angles, &sim) == FBRMS_STATUS_INVALID_PARAMETER);
-    CHECK(sim == nullptr && message_has(expected));
+    g.joint_damping_count = 7;
+    CHECK(fbrms_sim_new_with_angles(m.ptr, FBRMS_LAW_MBDF, &g, 1e-3, angles, &sim) == FBRMS_STATUS_WRONG_SIZE);
+    CHECK(sim == nullptr && message_has("energy_gain"));
     // The text's kind is checked: both arms at once is no system.
     FbrmsModel* bad = nullptr;
     CHECK(fbrms_model_new_from_json("{\"links\": [], \"joints\": []}", &bad) == FBRMS_STATUS_JSON);
@@ -735,6 +737,6 @@ int main(int argc, char** argv) {
         {"spatial: sizes, H symmetric positive definite (Eigen::Map, LLT)", spatial_model_sizes_and_mass_matrix},
         {"spatial: Jacobian and Jdot qd match finite differences", spatial_jacobian_matches_finite_differences_of_the_tip},
         {"spatial: forward dynamics = H \\ (tau - C - K_b q_b - D_b qd_b), E_b", spatial_forward_dynamics_solves_the_equations_of_motion},
-        {"spatial: controllers and simulations refuse it, hostile input refused", spatial_models_are_refused_by_controllers_and_simulations},
+        {"spatial: planar gains refused by size, hostile input refused", spatial_models_refuse_planar_gains_and_hostile_input},
     });
 }
