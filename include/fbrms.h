@@ -939,10 +939,13 @@ FbrmsStatus fbrms_sim_set_base_force(FbrmsSim *sim, const double *f_base);
  * `FBRMS_STATUS_NON_FINITE` and the mount in use is kept.
  *
  * - Planar: `pose = (x m, y m, theta rad)`, `velocity = (vx m/s, vy m/s, omega rad/s)`.
- * - Spatial: `pose = (x, y, z m, rx, ry, rz rad)` in `q_b`'s convention, `velocity =
- *   (vx, vy, vz m/s, wx, wy, wz rad/s)`, inertial axes. In this version the spatial base
- *   stands on the fixed ground: only the all-zero mount is accepted, any other is refused
- *   with `FBRMS_STATUS_INVALID_PARAMETER` and the ground kept.
+ * - Spatial: `pose = (x, y, z m, rx, ry, rz rad)` placing the mount frame
+ *   `Trans(x, y, z) Rx(rx) Ry(ry) Rz(rz)` as `q_b` places the base's, `velocity = (vx, vy,
+ *   vz m/s, wx, wy, wz rad/s)`: the mount origin's velocity and the mount's angular
+ *   velocity, both in inertial axes (the rotation integrated exactly over a step). A mount
+ *   tilted past `|ry| = 1.4 rad` (the chain's singularity is at pi/2), or, for a task of 2
+ *   rows, turned or turning out of the tracked rows' plane, is refused with
+ *   `FBRMS_STATUS_INVALID_PARAMETER` and the mount in use kept.
  *
  * # Safety
  * `sim` a live handle or NULL; `pose` and `velocity` NULL or `n_b` readable doubles each.
@@ -952,9 +955,10 @@ FbrmsStatus fbrms_sim_set_mount(FbrmsSim *sim, const double *pose, const double 
 /**
  * What the base springs and dampers put on the mount at the current state, `n_b` doubles:
  * the force to apply to the station's structure. Planar: `(F_x N, F_y N, M_z N m)` in the
- * inertial frame. Spatial: the springs' generalized force `K_b q_b + D_b qd_b` on the
- * mount's six coordinates (N along x, y, z; N m about rx, ry, rz). It depends on the state
- * and the mount only (no algebraic loop).
+ * inertial frame. Spatial: the force `(F_x, F_y, F_z)` N and the moment `(M_x, M_y, M_z)`
+ * N m about the mount's origin, inertial axes (on the fixed ground, all zero, the springs'
+ * `K_b q_b + D_b qd_b` over the base coordinates). It depends on the state and the mount
+ * only (no algebraic loop).
  *
  * # Safety
  * `sim` a live handle or NULL; `force` NULL or `n_b` writable doubles.

@@ -1,9 +1,9 @@
 //! The C ABI's simulations and controllers on spatial models, called from Rust through their
 //! `extern "C"` functions: the simulation equals `scenario::tracking` of the same run built
 //! natively, bit for bit, for the five laws (state, metrics, diagnostics, reference); a
-//! controller handle fed the simulation's states gives the simulation's torques; the mount
-//! port and the mount force against the spring law written out; bad input refused with a
-//! clear status and message.
+//! controller handle fed the simulation's states gives the simulation's torques; the 6-DoF
+//! mount port against the native setter and the mount force against the spring law written
+//! out; bad input refused with a clear status and message.
 
 use std::ffi::{CStr, CString};
 use std::ptr;
@@ -196,11 +196,14 @@ fn controller_torque_equals_the_simulations() {
     unsafe { fbrms_model_free(m) };
 }
 
-/// The mount force is the spring law `K_b q_b + D_b qd_b` written out from the model's own
-/// spring matrices and the state; the ground (all zero) is accepted and changes nothing;
-/// any other mount is refused and the ground kept.
+/// The mount port: the zero mount is the ground, bit for bit; a turned, gliding mount set
+/// through the C function is the native `Simulation::set_mount` of the same
+/// `spatial::Mount`, bit for bit; a mount past the chain's tilt limit is refused, the mount
+/// in use kept. The mount force's translational rows are the spring law written out from
+/// the model's own spring matrices (`K_t (p_b - p_m) + D_t pdot_b` for an unturned mount at
+/// rest, diagonal springs).
 #[test]
-fn the_mount_port_on_the_fixed_ground() {
+fn the_mount_port() {
     let mut system = spatial7();
     system.base_damping = [40.0, 30.0, 20.0, 10.0, 5.0, 2.5];
     let m = model(&system);
@@ -212,39 +215,65 @@ fn the_mount_port_on_the_fixed_ground() {
     assert_eq!(unsafe { fbrms_sim_step(reference, 300) }, FbrmsStatus::Ok);
     assert_eq!(sim_state(sim, 13), sim_state(reference, 13), "the zero mount is the ground, bit for bit");
 
+    // An unturned mount at rest, moved by p: the springs' force on it, written out.
+    let p = [0.004, -0.003, 0.002];
+    let shifted = [p[0], p[1], p[2], 0.0, 0.0, 0.0];
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, shifted.as_ptr(), zero.as_ptr()) }, FbrmsStatus::Ok);
     let (mut k, mut d) = ([0.0; 36], [0.0; 36]);
     assert_eq!(unsafe { fbrms_model_base_spring_matrices(m, k.as_mut_ptr(), d.as_mut_ptr()) }, FbrmsStatus::Ok);
     let (q, qd) = sim_state(sim, 13);
-    let (k, d) = (nalgebra::Matrix6::from_column_slice(&k), nalgebra::Matrix6::from_column_slice(&d));
-    let expected = k * nalgebra::Vector6::from_column_slice(&q[..6]) + d * nalgebra::Vector6::from_column_slice(&qd[..6]);
     let mut force = [0.0; 6];
     assert_eq!(unsafe { fbrms_sim_mount_force(sim, force.as_mut_ptr()) }, FbrmsStatus::Ok);
-    for i in 0..6 {
-        assert!((force[i] - expected[i]).abs() <= 1e-12 * expected.norm(), "mount force {i}: {} against {}", force[i], expected[i]);
+    for i in 0..3 {
+        let expected = k[i * 6 + i] * (q[i] - p[i]) + d[i * 6 + i] * qd[i];
+        assert!((force[i] - expected).abs() <= 1e-12 * expected.abs().max(1.0), "mount force {i}: {} against {expected}", force[i]);
+        assert!(expected.abs() > 1.0, "the springs are stretched: {expected} N");
     }
-    assert!(expected.norm() > 1e-3, "the base is deflected: {expected}");
 
-    for (pose, velocity) in [([0.0, 0.0, 0.0, 0.0, 0.0, 0.1], zero), (zero, [0.0, 0.01, 0.0, 0.0, 0.0, 0.0])] {
-        assert_eq!(unsafe { fbrms_sim_set_mount(sim, pose.as_ptr(), velocity.as_ptr()) }, FbrmsStatus::InvalidParameter);
-        assert!(last_message().contains("fixed ground"), "{}", last_message());
+    // A turned, gliding mount: the C port and the native setter run the same loop.
+    let mut native = scenario::tracking::<spatial::Model<3, 7>, 6, 3, 7>(&RunParams { system: system.clone(), ..spatial7_run() }, Law::Lqr, scenario::sim_config(&RunParams { system, ..spatial7_run() })).unwrap();
+    let fresh = new_sim(m, FBRMS_LAW_LQR, &gains);
+    let pose = [0.001, -0.0005, 0.0015, 0.002, -0.003, 0.0025];
+    let velocity = [1e-4, 2e-4, -1e-4, 2e-4, -1e-4, 3e-4];
+    assert_eq!(unsafe { fbrms_sim_set_mount(fresh, pose.as_ptr(), velocity.as_ptr()) }, FbrmsStatus::Ok, "{}", last_message());
+    native.set_mount(spatial::Mount { pose: pose.into(), velocity: velocity.into() }).unwrap();
+    assert_eq!(unsafe { fbrms_sim_step(fresh, 300) }, FbrmsStatus::Ok, "{}", last_message());
+    for _ in 0..300 {
+        native.step().unwrap();
     }
+    let (mut nq, mut nqd) = (vec![0.0; 13], vec![0.0; 13]);
+    native.state().q.write_to(&mut nq);
+    native.state().qd.write_to(&mut nqd);
+    assert_eq!(sim_state(fresh, 13), (nq.clone(), nqd.clone()), "the turned gliding mount, bit for bit");
+    assert_eq!(unsafe { fbrms_sim_mount_force(fresh, force.as_mut_ptr()) }, FbrmsStatus::Ok);
+    assert_eq!(force, <[f64; 6]>::from(native.mount_force()));
+
+    // Refused, the mount in use kept: tilted past the chain's limit, NaN, NULL.
+    let tilted = [0.0, 0.0, 0.0, 0.0, 1.5, 0.0];
+    assert_eq!(unsafe { fbrms_sim_set_mount(fresh, tilted.as_ptr(), zero.as_ptr()) }, FbrmsStatus::InvalidParameter);
+    assert!(last_message().contains("ry"), "{}", last_message());
     let nan = [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0];
-    assert_eq!(unsafe { fbrms_sim_set_mount(sim, zero.as_ptr(), nan.as_ptr()) }, FbrmsStatus::NonFinite);
-    assert_eq!(unsafe { fbrms_sim_set_mount(sim, ptr::null(), zero.as_ptr()) }, FbrmsStatus::NullPointer);
-    assert_eq!(unsafe { fbrms_sim_mount_force(sim, ptr::null_mut()) }, FbrmsStatus::NullPointer);
-    // Refused inputs left the run as it was.
-    assert_eq!(unsafe { fbrms_sim_step(sim, 10) }, FbrmsStatus::Ok);
-    assert_eq!(unsafe { fbrms_sim_step(reference, 10) }, FbrmsStatus::Ok);
-    assert_eq!(sim_state(sim, 13), sim_state(reference, 13));
+    assert_eq!(unsafe { fbrms_sim_set_mount(fresh, zero.as_ptr(), nan.as_ptr()) }, FbrmsStatus::NonFinite);
+    assert_eq!(unsafe { fbrms_sim_set_mount(fresh, ptr::null(), zero.as_ptr()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_mount_force(fresh, ptr::null_mut()) }, FbrmsStatus::NullPointer);
+    assert_eq!(unsafe { fbrms_sim_step(fresh, 10) }, FbrmsStatus::Ok);
+    for _ in 0..10 {
+        native.step().unwrap();
+    }
+    native.state().q.write_to(&mut nq);
+    native.state().qd.write_to(&mut nqd);
+    assert_eq!(sim_state(fresh, 13), (nq, nqd), "refused mounts left the run as it was");
 
-    // A base force of six entries acts (the first four entries alone would not be the same run).
+    // A base force of six entries acts (M_rz turns the base about rz).
     let f = [0.0, 0.0, 0.0, 0.0, 0.0, 50.0];
+    assert_eq!(unsafe { fbrms_sim_set_mount(sim, zero.as_ptr(), zero.as_ptr()) }, FbrmsStatus::Ok);
     assert_eq!(unsafe { fbrms_sim_set_base_force(sim, f.as_ptr()) }, FbrmsStatus::Ok);
     assert_eq!(unsafe { fbrms_sim_step(sim, 10) }, FbrmsStatus::Ok);
     assert_eq!(unsafe { fbrms_sim_step(reference, 10) }, FbrmsStatus::Ok);
     assert_ne!(sim_state(sim, 13).1[5], sim_state(reference, 13).1[5], "M_rz turns the base about rz");
     unsafe {
         fbrms_sim_free(sim);
+        fbrms_sim_free(fresh);
         fbrms_sim_free(reference);
         fbrms_model_free(m);
     }

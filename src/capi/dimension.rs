@@ -6,7 +6,6 @@
 use nalgebra::SVector;
 
 use super::status::Fault;
-use crate::error::Error;
 use crate::multibody::{planar, spatial, Multibody};
 use crate::params::{RunParams, SpatialSystemParams, SystemDescription};
 
@@ -50,16 +49,9 @@ impl<const NT: usize, const NM: usize> CapiModel<6, NT, NM> for spatial::Model<N
         spatial_scenario_run(system)
     }
 
-    // The spatial model stands on the fixed ground until the 6-DoF mount lands: the ground
-    // is the all-zero mount, anything else is refused rather than ignored.
-    fn mount_from(pose: SVector<f64, 6>, velocity: SVector<f64, 6>) -> Result<spatial::Ground, Fault> {
-        if pose.iter().chain(velocity.iter()).any(|v| *v != 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "mount".into(),
-                reason: "a spatial model stands on the fixed ground in this version: its mount pose and velocity must be all zero".into(),
-            }
-            .into());
-        }
-        Ok(spatial::Ground)
+    // The model checks the rest where the mount is taken (`Multibody::check_mount`: the
+    // chain's tilt limit, a 2-row task's plane), refusing it with the mount in use kept.
+    fn mount_from(pose: SVector<f64, 6>, velocity: SVector<f64, 6>) -> Result<spatial::Mount, Fault> {
+        Ok(spatial::Mount { pose, velocity })
     }
 }

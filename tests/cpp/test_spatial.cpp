@@ -169,39 +169,44 @@ void closed_loop_error_dynamics_hold() {
 }
 
 // The mount port takes the mount as an Eigen::Isometry3d's pose: the identity (the ground)
-// is the run unchanged; any other pose is refused in this version (the base stands on the
-// fixed ground), the run left as it was. The mount force is the spring law written out.
+// is the run unchanged, bit for bit; a mount moved by p, unturned and at rest, pulls on the
+// springs with K_t (p_b - p) + D_t pdot_b (the translational rows, diagonal springs); a turned
+// mount is taken, one tilted past the chain's limit refused with the mount in use kept.
 void mount_port_and_force() {
     Model m(system_json);
     FbrmsGains g = gains_for(m);
     Sim sim(m, FBRMS_LAW_LQR, g), reference(m, FBRMS_LAW_LQR, g);
     const Eigen::Matrix<double, 6, 1> still = Eigen::Matrix<double, 6, 1>::Zero();
-    Eigen::Isometry3d ground = Eigen::Isometry3d::Identity();
-    Eigen::Matrix<double, 6, 1> pose = pose_of(ground);
+    Eigen::Matrix<double, 6, 1> pose = pose_of(Eigen::Isometry3d::Identity());
     CHECK(pose.norm() == 0.0);
     CHECK_OK(fbrms_sim_set_mount(sim.ptr, pose.data(), still.data()));
     CHECK_OK(fbrms_sim_step(sim.ptr, 200));
     CHECK_OK(fbrms_sim_step(reference.ptr, 200));
-
-    Eigen::Isometry3d turned = Eigen::Translation3d(0.0, 0.0, 0.01) * Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitZ());
-    Eigen::Matrix<double, 6, 1> turned_pose = pose_of(turned);
-    CHECK(fbrms_sim_set_mount(sim.ptr, turned_pose.data(), still.data()) == FBRMS_STATUS_INVALID_PARAMETER);
-    CHECK(std::strstr(fbrms_last_error_message(), "fixed ground") != nullptr);
-    CHECK_OK(fbrms_sim_step(sim.ptr, 100));
-    CHECK_OK(fbrms_sim_step(reference.ptr, 100));
-
     double q[13], qd[13], qr[13], qdr[13];
     CHECK_OK(fbrms_sim_state(sim.ptr, q, qd));
     CHECK_OK(fbrms_sim_state(reference.ptr, qr, qdr));
     CHECK(std::memcmp(q, qr, sizeof q) == 0 && std::memcmp(qd, qdr, sizeof qd) == 0);
 
+    const Eigen::Vector3d p(0.004, -0.003, 0.002);
+    Eigen::Matrix<double, 6, 1> moved = pose_of(Eigen::Isometry3d(Eigen::Translation3d(p)));
+    CHECK_OK(fbrms_sim_set_mount(sim.ptr, moved.data(), still.data()));
     MatrixXd k(6, 6), d(6, 6);
     CHECK_OK(fbrms_model_base_spring_matrices(m.ptr, k.data(), d.data()));
-    const VectorXd expected = k * Map<const VectorXd>(q, 6) + d * Map<const VectorXd>(qd, 6);
+    const Eigen::Vector3d expected = k.topLeftCorner(3, 3) * (Map<const Eigen::Vector3d>(q) - p) + d.topLeftCorner(3, 3) * Map<const Eigen::Vector3d>(qd);
     VectorXd force(6);
     CHECK_OK(fbrms_sim_mount_force(sim.ptr, force.data()));
-    CHECK((force - expected).norm() <= 1e-12 * expected.norm());
-    CHECK(expected.norm() > 0.0);
+    CHECK((force.head<3>() - expected).norm() <= 1e-12 * expected.norm());
+    CHECK(expected.norm() > 1.0);
+
+    Eigen::Isometry3d turned = Eigen::Translation3d(0.0, 0.0, 0.001) * Eigen::AngleAxisd(0.002, Eigen::Vector3d(1.0, 2.0, 3.0).normalized());
+    Eigen::Matrix<double, 6, 1> turned_pose = pose_of(turned);
+    CHECK_OK(fbrms_sim_set_mount(sim.ptr, turned_pose.data(), still.data()));
+    CHECK_OK(fbrms_sim_step(sim.ptr, 100));
+    Eigen::Isometry3d tilted(Eigen::AngleAxisd(1.5, Eigen::Vector3d::UnitY()));
+    Eigen::Matrix<double, 6, 1> tilted_pose = pose_of(tilted);
+    CHECK(fbrms_sim_set_mount(sim.ptr, tilted_pose.data(), still.data()) == FBRMS_STATUS_INVALID_PARAMETER);
+    CHECK(std::strstr(fbrms_last_error_message(), "ry") != nullptr);
+    CHECK_OK(fbrms_sim_step(sim.ptr, 10));
 }
 
 // A controller handle fed the simulation's state and reference returns its torque.
@@ -252,7 +257,7 @@ int main(int argc, char** argv) {
         {"sizes come from the model (6, 7, 3)", sizes_come_from_the_model},
         {"spatial7's metrics equal the Rust run's, five laws", metrics_equal_the_rust_run},
         {"closed-loop error dynamics e'' + Kd e' + Kp e = 0 hold at each sample (D_mc = 0)", closed_loop_error_dynamics_hold},
-        {"mount port (Eigen::Isometry3d) and mount force = K_b q_b + D_b qd_b", mount_port_and_force},
+        {"mount port (Eigen::Isometry3d): ground bitwise, spring law of a moved mount, tilt limit", mount_port_and_force},
         {"a controller handle follows the simulation's torques", controller_follows_the_simulation},
         {"errors are statuses with messages", errors_are_statuses},
     });
