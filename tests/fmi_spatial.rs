@@ -1,7 +1,10 @@
 //! The FMUs of spatial arms, through their C signatures: every parameter of the spatial file
 //! is a variable, the closed-loop FMU is the native `fbrms simulate` run bit for bit, a
 //! Gauss-Seidel controller + plant pair reproduces the closed loop bit for bit for every
-//! law over spatial7's 100 s, and saved states continue bitwise.
+//! law over spatial7's 100 s, saved states continue bitwise, and the checks the planar FMUs
+//! pass (wrong-state calls, NULLs, NaN, saved states, eight threads bitwise, 100 000
+//! instantiations with flat memory, no allocation per step) hold for the spatial kinds, the
+//! 6-DoF station module among them.
 
 use std::collections::BTreeMap;
 
@@ -23,6 +26,40 @@ use fmu::{resources, state_names_of, torque_names, Fmu, ERROR, OK};
 fn instance(kind: Kind, params: &RunParams<SpatialSystemParams>, label: &str) -> Fmu {
     let interface = Interface::new(kind, params).unwrap();
     Fmu::instantiate(&interface, &resources(&format!("spatial-{label}-{}", kind.name()), kind, params), false)
+}
+
+/// What the checks below drive each kind with, so that its outputs move from the first step:
+/// a torque and a base wrench for the plant, a measured joint for the controller, a wrench
+/// on every axis for the station (all six coordinates move); the closed loop drives itself.
+fn drive(kind: Kind) -> &'static [(&'static str, f64)] {
+    match kind {
+        Kind::ClosedLoop => &[],
+        Kind::Controller => &[("q_m[3]", 1.0)],
+        Kind::Plant => &[("tau[2]", 3.0), ("F_base_z", 20.0), ("M_base_x", -5.0)],
+        Kind::Station => &[("mount_force_x", 2.0e3), ("mount_force_y", -1.0e3), ("mount_force_z", 3.0e3), ("mount_moment_x", 4.0e3), ("mount_moment_y", -2.0e3), ("mount_moment_z", 5.0e3)],
+    }
+}
+
+/// Per kind, a fixed parameter (refused after initialization, `INFINITY` refused before) and
+/// an output (unreadable before initialization).
+fn parameter_and_output(kind: Kind) -> (&'static str, &'static str) {
+    match kind {
+        Kind::Station => ("q_station_start[4]", "mount_rz"),
+        _ => ("q_m_start[4]", "q_m[7]"),
+    }
+}
+
+/// The law of a kind's instance: the kinds with a controller take it, the others have none.
+fn law_setting(kind: Kind, law: Law) -> Vec<(&'static str, i32)> {
+    if matches!(kind, Kind::ClosedLoop | Kind::Controller) {
+        vec![("controller", law.code())]
+    } else {
+        vec![]
+    }
+}
+
+fn output_names(f: &Fmu) -> Vec<String> {
+    f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.name.clone()).collect()
 }
 
 /// Every number below `value`, by its JSON path.
@@ -185,17 +222,10 @@ fn a_gauss_seidel_pair_reproduces_the_spatial_closed_loop_bitwise_over_100_s() {
 fn spatial_saved_states_continue_bitwise() {
     let run = spatial7_run();
     for kind in Kind::ALL {
-        let f = instance(kind, &run, "saved").start(&[], &[("controller", Law::Coupled.code())].into_iter().filter(|_| kind.has_arm() && kind != Kind::Plant).collect::<Vec<_>>(), 5.0);
-        let outputs: Vec<String> = f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.name.clone()).collect();
+        let f = instance(kind, &run, "saved").start(&[], &law_setting(kind, Law::Coupled), 5.0);
+        let outputs = output_names(&f);
         let names: Vec<&str> = outputs.iter().map(String::as_str).collect();
-        if kind == Kind::Plant {
-            f.set_reals(&[("tau[2]", 3.0), ("F_base_z", 20.0), ("M_base_x", -5.0)]);
-        } else if kind == Kind::Station {
-            // A wrench on every axis, so that all six coordinates move.
-            f.set_reals(&[("mount_force_x", 2.0e3), ("mount_force_y", -1.0e3), ("mount_force_z", 3.0e3), ("mount_moment_x", 4.0e3), ("mount_moment_y", -2.0e3), ("mount_moment_z", 5.0e3)]);
-        } else {
-            f.set_reals(&[("q_m[3]", 1.0)].into_iter().filter(|_| kind == Kind::Controller).collect::<Vec<_>>());
-        }
+        f.set_reals(drive(kind));
         f.run(0.0, 0.2, 1e-3);
         let saved = f.get_state();
         f.run(0.2, 0.3, 1e-3);
@@ -215,6 +245,20 @@ fn spatial_saved_states_continue_bitwise() {
         let planar = Fmu::default_of(kind, false).start(&[], &[], 5.0);
         let mut foreign = std::ptr::null_mut();
         assert_eq!(unsafe { fbrms::fmi::exports::fmi2DeSerializeFMUstate(planar.c, blob.as_ptr(), blob.len(), &mut foreign) }, ERROR);
+        // Another spatial kind refuses both the blob and the live state; junk is no state.
+        let other = instance(Kind::ALL.into_iter().find(|k| *k != kind).unwrap(), &run, "saved").start(&[], &[], 5.0);
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2DeSerializeFMUstate(other.c, blob.as_ptr(), blob.len(), &mut foreign) }, ERROR);
+        assert!(other.last_message().contains("GUID"), "{}", other.last_message());
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2SetFMUstate(other.c, saved) }, ERROR);
+        assert!(other.last_message().contains("belongs to another FMU"), "{}", other.last_message());
+        let junk = vec![7 as std::ffi::c_char; blob.len()];
+        assert_eq!(unsafe { fbrms::fmi::exports::fmi2DeSerializeFMUstate(g.c, junk.as_ptr(), junk.len(), &mut foreign) }, ERROR);
+        assert!(foreign.is_null());
+        let (mut saved, mut restored) = (saved, restored);
+        unsafe {
+            assert_eq!(fbrms::fmi::exports::fmi2FreeFMUstate(g.c, &mut restored), OK);
+            assert_eq!(fbrms::fmi::exports::fmi2FreeFMUstate(f.c, &mut saved), OK);
+        }
     }
 }
 
@@ -243,6 +287,26 @@ fn bad_inputs_to_the_spatial_fmus_are_refused_with_the_reason() {
     eight.gains.joint_damping.push(0.0);
     let err = Interface::new(Kind::Plant, &AnyRunParams::Spatial(eight)).unwrap_err().to_string();
     assert!(err.contains("8 joints"), "{err}");
+    // The station: a non-finite wrench is refused and changes nothing, the mount is its output.
+    let station = instance(Kind::Station, &run, "bad").start(&[], &[], 1.0);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_eq!(station.try_set_real("mount_moment_y", bad), ERROR);
+        assert!(station.last_message().contains("finite"), "{}", station.last_message());
+    }
+    assert_eq!(station.real("mount_moment_y"), 0.0);
+    assert_eq!(station.try_set_real("mount_rz", 0.1), ERROR, "the mount is the station's output");
+    assert_eq!(station.step(0.0, 1e-3), OK, "{}", station.last_message());
+    for name in ["mount_x", "mount_z", "mount_rx", "mount_rz", "mount_wy", "station_energy"] {
+        assert_eq!(station.real(name), 0.0, "{name}: at rest, unloaded");
+    }
+    // A station started on its chain's singularity (ry = pi/2), or with a negative spring,
+    // is refused at initialization with the reason.
+    for (parameter, value, named) in [("q_station_start[5]", 1.5707, "singularity"), ("K_station[4]", -1.0, "minimum")] {
+        let s = instance(Kind::Station, &run, "bad");
+        assert_eq!(fbrms::fmi::exports::fmi2EnterInitializationMode(s.c), OK);
+        let refused = s.try_set_real(parameter, value) == ERROR || fbrms::fmi::exports::fmi2ExitInitializationMode(s.c) == ERROR;
+        assert!(refused && s.last_message().contains(named), "{parameter} = {value}: {}", s.last_message());
+    }
 }
 
 #[path = "common/counting_allocator.rs"]
@@ -256,9 +320,9 @@ fn varying_inputs(f: &Fmu) -> Vec<u32> {
 #[test]
 fn spatial_per_step_calls_allocate_nothing() {
     let run = spatial7_run();
-    for (kind, law) in [(Kind::ClosedLoop, Law::Lqr), (Kind::ClosedLoop, Law::Coupled), (Kind::Controller, Law::Lqr), (Kind::Plant, Law::None)] {
-        let ints: Vec<(&str, i32)> = if kind == Kind::Plant { vec![] } else { vec![("controller", law.code())] };
-        let f = instance(kind, &run, "alloc").start(&[], &ints, 10.0);
+    // (the plant and the station have no law: theirs is None's row)
+    for (kind, law) in [(Kind::ClosedLoop, Law::Lqr), (Kind::ClosedLoop, Law::Coupled), (Kind::Controller, Law::Lqr), (Kind::Plant, Law::None), (Kind::Station, Law::None)] {
+        let f = instance(kind, &run, "alloc").start(&[], &law_setting(kind, law), 10.0);
         let inputs = varying_inputs(&f);
         let outputs: Vec<u32> = f.interface.variables.iter().filter(|v| v.causality == Causality::Output).map(|v| v.value_reference).collect();
         let mut start = vec![0.0; inputs.len()];
@@ -282,26 +346,31 @@ fn spatial_per_step_calls_allocate_nothing() {
     }
 }
 
-/// The outputs of a spatial7 closed-loop instance of `law` after 200 steps, its resources at `location`.
-fn spatial_run_bits(interface: &Interface, location: &str, law: Law) -> Vec<u64> {
-    let f = Fmu::instantiate(interface, location, false).start(&[], &[("controller", law.code())], 1.0);
+/// Every output of a spatial7 instance after 200 steps of 1 ms, driven by `drive`, its
+/// resources at `location`.
+fn spatial_run_bits(interface: &Interface, location: &str, ints: &[(&str, i32)], kind: Kind) -> Vec<u64> {
+    let f = Fmu::instantiate(interface, location, false).start(drive(kind), ints, 1.0);
     f.run(0.0, 0.2, 1e-3);
-    f.bits(&["q_b[1]", "q_b[6]", "q_m[7]", "tau[1]", "tau[7]", "base_energy", "z_E"])
+    let names = output_names(&f);
+    f.bits(&names.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 #[test]
 fn spatial_instances_in_eight_threads_match_the_lone_run_bitwise() {
     let run = spatial7_run();
-    let interface = Interface::new(Kind::ClosedLoop, &run).unwrap();
-    let location = resources("spatial-threads", Kind::ClosedLoop, &run);
-    let reference: Vec<Vec<u64>> = Law::ALL.iter().map(|l| spatial_run_bits(&interface, &location, *l)).collect();
+    // The closed loop under every law, and the station module.
+    let mut cases: Vec<(Kind, Vec<(&str, i32)>)> = Law::ALL.iter().map(|l| (Kind::ClosedLoop, law_setting(Kind::ClosedLoop, *l))).collect();
+    cases.push((Kind::Station, vec![]));
+    let setups: Vec<(Interface, String)> = cases.iter().map(|(kind, _)| (Interface::new(*kind, &run).unwrap(), resources(&format!("spatial-threads-{}", kind.name()), *kind, &run))).collect();
+    let bits = |k: usize| spatial_run_bits(&setups[k].0, &setups[k].1, &cases[k].1, cases[k].0);
+    let reference: Vec<Vec<u64>> = (0..cases.len()).map(bits).collect();
     std::thread::scope(|scope| {
         for t in 0..8 {
-            let (reference, interface, location) = (&reference, &interface, &location);
+            let (reference, bits, cases) = (&reference, &bits, &cases);
             scope.spawn(move || {
                 for i in 0..3 {
-                    let k = (t + i) % Law::ALL.len();
-                    assert_eq!(spatial_run_bits(interface, location, Law::ALL[k]), reference[k], "thread {t}, law {}", Law::ALL[k]);
+                    let k = (t + i) % cases.len();
+                    assert_eq!(bits(k), reference[k], "thread {t}, {:?} {:?}", cases[k].0, cases[k].1);
                 }
             });
         }
@@ -317,47 +386,68 @@ fn resident_bytes() -> u64 {
 #[test]
 fn a_hundred_thousand_spatial_instantiations_keep_memory_flat() {
     let run = spatial7_run();
-    let interface = Interface::new(Kind::ClosedLoop, &run).unwrap();
-    let location = resources("spatial-many", Kind::ClosedLoop, &run);
-    let cycle = || {
-        let f = Fmu::instantiate(&interface, &location, false);
-        drop(f);
-    };
-    for _ in 0..2_000 {
-        cycle();
+    for kind in [Kind::ClosedLoop, Kind::Station] {
+        let interface = Interface::new(kind, &run).unwrap();
+        let location = resources(&format!("spatial-many-{}", kind.name()), kind, &run);
+        let cycle = || {
+            let f = Fmu::instantiate(&interface, &location, false);
+            drop(f);
+        };
+        for _ in 0..2_000 {
+            cycle();
+        }
+        let before = resident_bytes();
+        for _ in 0..100_000 {
+            cycle();
+        }
+        let growth = resident_bytes() as i64 - before as i64;
+        println!("100 000 instantiations of the spatial7 {}: resident memory {:+} KiB", kind.name(), growth / 1024);
+        assert!(growth < 1 << 20, "{kind:?}: resident memory grew by {growth} bytes");
     }
-    let before = resident_bytes();
-    for _ in 0..100_000 {
-        cycle();
-    }
-    let growth = resident_bytes() as i64 - before as i64;
-    println!("100 000 instantiations of the spatial7 closed loop: resident memory {:+} KiB", growth / 1024);
-    assert!(growth < 1 << 20, "resident memory grew by {growth} bytes");
 }
 
 #[test]
-fn calls_out_of_order_are_refused_by_the_spatial_fmus_too() {
+fn calls_out_of_order_null_pointers_and_nan_are_refused_by_the_spatial_fmus_too() {
     use fbrms::fmi::exports::*;
+    use std::ptr::{null, null_mut};
     let run = spatial7_run();
-    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Plant] {
+    for kind in Kind::ALL {
         let f = Fmu::instantiate(&Interface::new(kind, &run).unwrap(), &resources(&format!("spatial-order-{}", kind.name()), kind, &run), true);
         let c = f.c;
-        let vr = f.vr("q_m[7]");
+        let (parameter, output) = parameter_and_output(kind);
+        let input = f.interface.variables.iter().find(|v| v.causality == Causality::Input).unwrap().name.clone();
+        let vr = f.vr(output);
         let mut v = 0.0;
         assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), ERROR);
         assert_eq!(unsafe { fmi2GetReal(c, &vr, 1, &mut v) }, ERROR);
-        assert_eq!(unsafe { fmi2GetReal(c, &vr, 1, std::ptr::null_mut()) }, ERROR);
+        assert_eq!(unsafe { fmi2GetReal(c, &vr, 1, null_mut()) }, ERROR);
         assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 1.0), OK);
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), ERROR);
-        assert_eq!(f.try_set_real("q_m_start[4]", f64::INFINITY), ERROR);
-        assert_eq!(f.try_set_real("tau[1]", f64::NAN).min(f.try_set_real("q_m[1]", f64::NAN)), ERROR);
+        assert_eq!(f.try_set_real(parameter, f64::INFINITY), ERROR);
+        assert_eq!(f.try_set_real(&input, f64::NAN), ERROR, "{kind:?} {input}");
         assert_eq!(fmi2ExitInitializationMode(c), OK, "{}", f.last_message());
-        assert_eq!(f.try_set_real("q_m_start[1]", 0.1), ERROR, "fixed parameters are frozen");
+        assert_eq!(f.try_set_real(parameter, 0.1), ERROR, "fixed parameters are frozen");
         assert_eq!(fmi2DoStep(c, 0.5, 1e-3, 1), ERROR, "wrong communication point");
         assert_eq!(fmi2DoStep(c, 0.0, 2.0, 1), ERROR, "past the stop time");
+        // NULL pointers, foreign pointers and non-finite values: refused, nothing changed.
+        let before = f.real(&input);
+        let mut size = 0usize;
+        unsafe {
+            assert_eq!(fmi2GetReal(c, null(), 1, &mut v), ERROR);
+            assert_eq!(fmi2GetReal(c, null(), 0, null_mut()), OK, "nothing asked, nothing read");
+            assert_eq!(fmi2SetReal(c, &f.vr(&input), 1, null()), ERROR);
+            assert_eq!(fmi2GetFMUstate(c, null_mut()), ERROR);
+            assert_eq!(fmi2SetFMUstate(c, null_mut()), ERROR);
+            assert_eq!(fmi2SetFMUstate(c, &vr as *const u32 as *mut std::ffi::c_void), ERROR, "a foreign pointer is not a state");
+            assert_eq!(fmi2SerializedFMUstateSize(c, null_mut(), &mut size), ERROR);
+        }
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!(f.try_set_real(&input, bad), ERROR);
+        }
+        assert_eq!(f.real(&input).to_bits(), before.to_bits());
         assert_eq!(fmi2DoStep(c, 0.0, 1e-3, 1), OK, "the refusals left the instance usable: {}", f.last_message());
-        assert!(f.real("q_m[7]").is_finite());
+        assert!(f.real(output).is_finite());
         assert_eq!(fmi2Terminate(c), OK);
         assert_eq!(fmi2DoStep(c, 1e-3, 1e-3, 1), ERROR);
         assert_eq!(fmi2Reset(c), OK);
