@@ -227,6 +227,13 @@ def run_jacobi(structure, stop_time, record=None):
 
 
 SSD = STRUCTURE.parent / "SystemStructure.ssd"
+# The 3-D example's SSP file, generated from STRUCTURE_SPATIAL7 alike.
+SSD_SPATIAL7 = STRUCTURE.parent / "SystemStructure_spatial7.ssd"
+# What each committed structure's SSP file says its system is.
+SSD_DESCRIPTIONS = {
+    STRUCTURE: "The controller and plant of the arm on a station module carrying its mount",
+    STRUCTURE_SPATIAL7: "The controller and plant of the 7-joint spatial arm on the 6-DoF station module carrying its mount",
+}
 
 
 def ssd_text(structure=STRUCTURE):
@@ -235,7 +242,8 @@ def ssd_text(structure=STRUCTURE):
     connections, and libcosim's fixed-step algorithm at the same base step in the OSP
     annotation of the default experiment. examples/station/SystemStructure.ssd is this text
     for the committed structure (regenerate it with `station_osp.py --write-ssd`; a test
-    compares). Each connection of the OSP file names its output first."""
+    compares; SystemStructure_spatial7.ssd the 3-D one's, `--scenario spatial7 --write-ssd`).
+    Each connection of the OSP file names its output first."""
     root = ET.parse(structure).getroot()
     step = root.find(_tag("BaseStepSize")).text
     connections = [[(v.get("simulator"), v.get("name")) for v in c] for c in root.find(_tag("Connections"))]
@@ -250,7 +258,7 @@ def ssd_text(structure=STRUCTURE):
         '                                xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"',
         '                                xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"',
         '                                xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations">',
-        '    <ssd:System name="station" description="The controller and plant of the arm on a station module carrying its mount">',
+        f'    <ssd:System name="station" description="{SSD_DESCRIPTIONS.get(structure, SSD_DESCRIPTIONS[STRUCTURE])}">',
         "        <ssd:Elements>",
     ]
     for sim in root.find(_tag("Simulators")):
@@ -381,8 +389,10 @@ def main_spatial7(args):
         try:
             series = run(structure, args.seconds, RECORD_SPATIAL7)
         except RuntimeError as e:
-            # NONE leaves the base to the springs: on the default station its rotation passes
-            # the plant's divergence bound (0.05 rad) at 6.6 s, which stops the run.
+            # NONE leaves the base to the springs while it follows the worksite on the moving
+            # station: its base's rotation grows, fed by its torques' work (README, "In 3-D"),
+            # and passes the plant's divergence bound (0.05 rad) at 6.6 s, which stops the run.
+            # MBDF, BEDP, LQR and COUPLED act on the base and survive the 100 s.
             print(f"{law:4s} stopped: {e}")
             continue
         every = max(1, int(round(args.csv_interval / (series["time"][1] - series["time"][0]))))
@@ -403,15 +413,16 @@ def main():
     parser.add_argument("--csv-interval", type=float, default=0.01, help="time between the CSV rows (s), a multiple of the step")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "out" / "station", help="directory of the CSV files, the structures run and the plot")
     parser.add_argument("--png", type=pathlib.Path, default=None, help="the plot (default OUT/station_motion.png)")
-    parser.add_argument("--write-ssd", action="store_true", help=f"only (re)write {SSD.relative_to(ROOT)} from the OSP structure")
+    parser.add_argument("--write-ssd", action="store_true", help=f"only (re)write {SSD.relative_to(ROOT)} (with --scenario spatial7 {SSD_SPATIAL7.relative_to(ROOT)}) from its OSP structure")
     parser.add_argument("--scenario", choices=["planar", "spatial7"], default="planar", help="the planar example (OspSystemStructure.xml) or the 3-D one (OspSystemStructure_spatial7.xml)")
     args = parser.parse_args()
+    if args.write_ssd:
+        ssd, structure = (SSD_SPATIAL7, STRUCTURE_SPATIAL7) if args.scenario == "spatial7" else (SSD, STRUCTURE)
+        ssd.write_text(ssd_text(structure))
+        print(f"wrote {ssd}")
+        return
     if args.scenario == "spatial7":
         return main_spatial7(args)
-    if args.write_ssd:
-        SSD.write_text(ssd_text())
-        print(f"wrote {SSD}")
-        return
     fmu_dirs = {"none": ROOT / "out" / "fmu-none", "lqr": ROOT / "out" / "fmu"}
     for law, directory in fmu_dirs.items():
         if not (directory / "FBRMS_Station.fmu").is_file():

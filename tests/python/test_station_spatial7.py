@@ -2,8 +2,10 @@
 coupled by examples/station/OspSystemStructure_spatial7.xml under libcosim's fixed-step
 master. It runs as written, every input has an output of its name, the station moves in all
 six coordinates while the arm tracks, the passive arm and the station keep their total
-energy to first order in the communication step, and libcosim's run is the Jacobi scheme written over
-fmpy (`station_osp.run_jacobi`), bit for bit."""
+energy to first order in the communication step, libcosim's run is the Jacobi scheme written over
+fmpy (`station_osp.run_jacobi`), bit for bit, and the committed SSP file
+(SystemStructure_spatial7.ssd, generated from the OSP file) is valid SSP 1.0 and runs under
+libcosim as the OSP file does, bit for bit."""
 
 import os
 import pathlib
@@ -70,3 +72,27 @@ def test_the_passive_arm_on_the_6_dof_station_keeps_its_energy_to_first_order(tm
         drifts.append(np.max(np.abs(total - total[0])) / total[0])
     orders = [np.log2(a / b) for a, b in zip(drifts, drifts[1:])]
     assert drifts[-1] < 1e-3 and all(abs(o - 1.0) < 0.05 for o in orders), (drifts, orders)
+
+
+def test_the_committed_3d_ssp_file_is_generated_from_its_structure_and_valid_ssp():
+    from fmpy.ssp.ssd import validate_tree
+    from lxml import etree
+
+    assert station_osp.SSD_SPATIAL7.read_text() == station_osp.ssd_text(station_osp.STRUCTURE_SPATIAL7), (
+        "examples/station/SystemStructure_spatial7.ssd is stale: regenerate it with "
+        "`.venv/bin/python examples/python/station_osp.py --scenario spatial7 --write-ssd`")
+    validate_tree(etree.parse(str(station_osp.SSD_SPATIAL7)).getroot(), "SystemStructureDescription.xsd")
+
+
+def test_the_3d_ssp_file_runs_the_same_system_under_libcosim():
+    """libcosim's SSP parser builds from SystemStructure_spatial7.ssd the system its OSP parser
+    builds from OspSystemStructure_spatial7.xml (both the committed files, on the FMUs of
+    out/fmu-spatial7): the same numbers to the bit, the station moving in all six coordinates."""
+    osp = station_osp.run(station_osp.STRUCTURE_SPATIAL7, SECONDS, station_osp.RECORD_SPATIAL7)
+    ssp = station_osp.run_ssd(station_osp.SSD_SPATIAL7, SECONDS, 1e-3, station_osp.RECORD_SPATIAL7)
+    assert set(osp) == set(ssp)
+    for name, values in osp.items():
+        assert np.array_equal(values, ssp[name]), name
+    for n in station_osp.SIX:
+        assert np.max(np.abs(ssp[f"station.{n}"])) > 0.0, n
+
