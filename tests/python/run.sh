@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the FMUs (the default arm; the 4-link arm of examples/params/four_links.json; the
-# spatial7 arm; the default arm with the law none) and runs the fmpy and libcosim tests in a virtual
-# environment at the repo root.
+# spatial7 arm; the default arm, spatial7 and planar6 with the law none) and runs the fmpy
+# and libcosim tests in a virtual environment at the repo root.
 # Honours CARGO_TARGET_DIR. Extra arguments go to pytest.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -25,6 +25,10 @@ cargo run --release --quiet -- fmu --params examples/params/four_links.json --ou
 cargo run --release --quiet -- fmu --scenario spatial7 --out out/fmu-spatial7
 # The station example's NONE run: libcosim cannot set the law's enumeration, so it is built in.
 cargo run --release --quiet -- fmu --law none --out out/fmu-none
+# The 3-D example's NONE run, and planar6's (the planar arm on the 6-DoF base) that checks the
+# 3-D station path against the planar one in the plane.
+cargo run --release --quiet -- fmu --scenario spatial7 --law none --out out/fmu-spatial7-none
+cargo run --release --quiet -- fmu --scenario planar6 --law none --out out/fmu-planar6-none
 # Native metrics are computed fresh for every test run, so they always match this build.
 rm -rf out/fmu-native
 exec .venv/bin/python -m pytest tests/python "$@"

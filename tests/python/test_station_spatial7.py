@@ -96,3 +96,63 @@ def test_the_3d_ssp_file_runs_the_same_system_under_libcosim():
     for n in station_osp.SIX:
         assert np.max(np.abs(ssp[f"station.{n}"])) > 0.0, n
 
+
+# NONE on the 6-DoF station (README, "In 3-D"): its run passes the base-rotation bound at
+# 6.6 s. These pin down that this is the law's, not a fault of the coupling.
+FMU7_NONE_DIR = pathlib.Path(os.environ.get("FBRMS_FMU7_NONE_DIR", ROOT / "out" / "fmu-spatial7-none"))
+FMU_PLANAR6_NONE_DIR = pathlib.Path(os.environ.get("FBRMS_FMU_PLANAR6_NONE_DIR", ROOT / "out" / "fmu-planar6-none"))
+FMU_NONE_DIR = pathlib.Path(os.environ.get("FBRMS_FMU_NONE_DIR", ROOT / "out" / "fmu-none"))
+
+
+def test_under_none_the_3d_systems_energy_grows_by_the_joint_torques_work_alone(tmp_path):
+    """Plant and station are undamped and nothing else acts on them, so their total energy
+    changes by the work of the controller's torques on the joints, sum tau . qd_m dt (tau
+    held over each step, qd_m by the trapezoid), up to the exchange's first-order error: a
+    wrench of the wrong sign, point or axes would put energy in or take it out besides."""
+    torques = [f"tau[{i}]" for i in range(1, 8)]
+    rates = [f"qd_m[{i}]" for i in range(1, 8)]
+    record = {"plant": ["mechanical_energy"] + torques + rates, "station": ["station_energy"]}
+    residuals = []
+    for h in [1e-3, 5e-4]:
+        path = station_osp.variant(tmp_path / f"none_{h}.xml", fmu_dir=FMU7_NONE_DIR, structure=station_osp.STRUCTURE_SPATIAL7, step=h)
+        s = station_osp.run_jacobi(path, 2.0, record)
+        energy = s["plant.mechanical_energy"] + s["station.station_energy"]
+        tau = np.array([s[f"plant.{n}"] for n in torques])
+        qd = np.array([s[f"plant.{n}"] for n in rates])
+        work = np.sum(tau[:, :-1] * (qd[:, :-1] + qd[:, 1:]) / 2.0) * h
+        assert work > 1e-3, "the torques work on the arm"
+        residuals.append(abs(energy[-1] - energy[0] - work) / work)
+    # 7.1e-4 and 3.8e-4 of the work: first order in the step.
+    assert residuals[0] < 1e-3 and 1.7 < residuals[0] / residuals[1] < 2.3, residuals
+
+
+def _connected_where_both_have(path):
+    """Drops the connections of names either FMU lacks (the 3-D structure on a smaller arm)."""
+    ET.register_namespace("", station_osp.NAMESPACE)
+    tree = ET.parse(path)
+    root = tree.getroot()
+    tag = station_osp._tag
+    names = {s.get("name"): {v.name for v in read_model_description(s.get("source")).modelVariables} for s in root.find(tag("Simulators"))}
+    connections = root.find(tag("Connections"))
+    for c in list(connections):
+        (a, an), (b, bn) = [(v.get("simulator"), v.get("name")) for v in c]
+        if an not in names[a] or bn not in names[b]:
+            connections.remove(c)
+    tree.write(path, encoding="utf-8", xml_declaration=True)
+    return path
+
+
+def test_in_the_plane_the_3d_station_path_is_the_planar_one_under_none(tmp_path):
+    """planar6 (the planar arm on the 6-DoF base: the spatial model, the spatial controller's
+    mount handling, the 6-DoF station and wrench) under NONE on the 3-D structure is the
+    planar NONE run on the planar station (the planar code throughout), to rounding: the
+    3-D coupling has no fault in the plane, where NONE survives."""
+    six = _connected_where_both_have(station_osp.variant(tmp_path / "planar6.xml", fmu_dir=FMU_PLANAR6_NONE_DIR, structure=station_osp.STRUCTURE_SPATIAL7))
+    three = station_osp.variant(tmp_path / "planar.xml", fmu_dir=FMU_NONE_DIR)
+    seconds = 5.0
+    s6 = station_osp.run(six, seconds, {"station": ["mount_x", "mount_y", "mount_rz", "mount_z", "mount_rx", "mount_ry"], "plant": ["q_b[6]", "base_energy"], "controller": ["tracking_error"]})
+    s3 = station_osp.run(three, seconds, {"station": ["mount_x", "mount_y", "mount_theta"], "plant": ["q_b[3]", "base_energy"], "controller": ["tracking_error"]})
+    for a, b in [("station.mount_x", "station.mount_x"), ("station.mount_y", "station.mount_y"), ("station.mount_rz", "station.mount_theta"),
+                 ("plant.q_b[6]", "plant.q_b[3]"), ("plant.base_energy", "plant.base_energy"), ("controller.tracking_error", "controller.tracking_error")]:
+        assert np.max(np.abs(s6[a] - s3[b])) <= 1e-9 * np.max(np.abs(s3[b])), a
+    assert all(np.max(np.abs(s6[f"station.mount_{n}"])) == 0.0 for n in ("z", "rx", "ry")), "nothing leaves the plane"
