@@ -19,7 +19,7 @@ SONAME := $(shell readelf -d $(FBRMS_LIB_DIR)/libfbrms.so 2>/dev/null | sed -n '
 RUNTIME := $(BUILD)/lib
 LINK := -L$(FBRMS_LIB_DIR) -Wl,-rpath,$(RUNTIME) -lfbrms -lm -pthread
 
-PROGRAMS := $(BUILD)/test_capi $(BUILD)/test_spatial $(BUILD)/test_c $(BUILD)/example_c $(BUILD)/example_cpp $(BUILD)/bench_capi $(BUILD)/fmu_dlopen
+PROGRAMS := $(BUILD)/test_capi $(BUILD)/test_spatial $(BUILD)/test_c $(BUILD)/example_c $(BUILD)/example_cpp $(BUILD)/example_spatial_deck $(BUILD)/bench_capi $(BUILD)/fmu_dlopen
 
 all: $(PROGRAMS) $(RUNTIME)/$(SONAME)
 
@@ -43,6 +43,9 @@ $(BUILD)/example_c: $(ROOT)/examples/c/scenario.c $(ROOT)/include/fbrms.h | $(BU
 	$(CC) $(C99FLAGS) $(INCLUDES) $< -o $@ $(LINK)
 
 $(BUILD)/example_cpp: $(ROOT)/examples/cpp/scenario.cpp $(ROOT)/include/fbrms.h | $(BUILD)
+	$(CXX) $(CXXFLAGS) $(INCLUDES) $(EIGEN_CFLAGS) $< -o $@ $(LINK)
+
+$(BUILD)/example_spatial_deck: $(ROOT)/examples/cpp/spatial_deck.cpp $(ROOT)/include/fbrms.h | $(BUILD)
 	$(CXX) $(CXXFLAGS) $(INCLUDES) $(EIGEN_CFLAGS) $< -o $@ $(LINK)
 
 $(BUILD)/bench_capi: $(HERE)/bench_capi.cpp $(ROOT)/include/fbrms.h | $(BUILD)

@@ -4,7 +4,7 @@
 #   - the C++17 tests against Debian's Eigen, with the Rust run's metrics as reference,
 #   - the spatial C++17 test: the 7-joint arm of `fbrms defaults --scenario spatial7`,
 #   - the C99 test, and both under valgrind (no error, no leak),
-#   - the C and C++ examples, the install into a temporary prefix with pkg-config,
+#   - the C and C++ examples (the spatial one on spatial7), the install into a temporary prefix with pkg-config,
 #   - the FMU dlopen example when `fbrms fmu` can build the FMU.
 # Installs what it needs (Eigen, valgrind, pkg-config, make, g++) when missing, as root on
 # Debian. Exits non-zero on any failure; the last line is "N passed, N failed".
@@ -90,6 +90,36 @@ check_example_output() { # the four laws' lines, with the scenario's RMS errors 
 }
 step "C example: scenario through the ABI (100 s)" check_example_output "$BUILD/example_c" 100
 step "C++ example: scenario with Eigen::Map (10 s)" check_example_output "$BUILD/example_cpp" 10
+
+# The spatial C++ example (its own checks: the worksite on the deck's Isometry3d, the tip, the
+# tracking bound on the deck), and its ground runs against the Rust core's spatial7 figures
+# over the same 5 s, to the 9 decimals of a millimetre it prints.
+check_spatial_example() {
+    local out
+    out="$("$BUILD/example_spatial_deck" "$SPATIAL_SYSTEM" 5)" || { echo "$out"; return 1; }
+    echo "$out"
+    printf '%s\n' "$out" > "$WORK/spatial_example.txt"
+    python3 - "$SPATIAL_REF_FULL" "$WORK/spatial_example.txt" <<'PY'
+import re, sys
+ref = {}
+for line in open(sys.argv[1]):
+    law, key, value = line.split()
+    ref[(law, key)] = float(value)
+seen = 0
+for line in open(sys.argv[2]):
+    m = re.match(r"(\w+)\s+ground: rms ([0-9.]+) mm, max ([0-9.]+) mm", line)
+    if m:
+        law = m.group(1).lower()
+        for key, printed in (("rms_error", m.group(2)), ("max_error", m.group(3))):
+            if abs(float(printed) - ref[(law, key)] * 1e3) > 1e-9:
+                sys.exit(f"{law} {key}: the example printed {printed} mm, the Rust core gives {ref[(law, key)] * 1e3:.9f} mm")
+        seen += 1
+if seen != 5:
+    sys.exit(f"{seen} laws' ground lines, expected 5")
+print("the ground runs equal the Rust core's spatial7 figures (5 laws)")
+PY
+}
+step "C++ example: spatial7 on a rolling deck, Eigen::Isometry3d mount, Eigen::Map (5 s)" check_spatial_example
 
 install_test() {
     local prefix="$WORK/prefix"

@@ -61,11 +61,14 @@ FbrmsGains gains_for(const Model& m) {
 }
 
 // The pose (x, y, z, rx, ry, rz) of a rigid transform in q_b's convention,
-// Trans(x, y, z) Rx(rx) Ry(ry) Rz(rz): the XYZ Euler angles of its rotation.
+// Trans(x, y, z) Rx(rx) Ry(ry) Rz(rz): the XYZ Euler angles of its rotation with ry in
+// [-pi/2, pi/2] (Eigen's eulerAngles(0, 1, 2) puts rx in [0, pi], so a small negative roll
+// would come out near (pi, pi, -pi)).
 Eigen::Matrix<double, 6, 1> pose_of(const Eigen::Isometry3d& mount) {
+    const Eigen::Matrix3d r = mount.rotation();
     Eigen::Matrix<double, 6, 1> pose;
     pose.head<3>() = mount.translation();
-    pose.tail<3>() = mount.rotation().eulerAngles(0, 1, 2);
+    pose.tail<3>() << std::atan2(-r(1, 2), r(2, 2)), std::asin(std::fmax(-1.0, std::fmin(1.0, r(0, 2)))), std::atan2(-r(0, 1), r(0, 0));
     return pose;
 }
 
