@@ -21,7 +21,10 @@ fn instance(kind: Kind, params: &RunParams<SpatialSystemParams>, label: &str) ->
 }
 
 /// The tracking error at every step of the closed loop and of the Gauss-Seidel pair, the
-/// mount inputs set once at initialization.
+/// mount inputs set once at initialization. Each at the state the step reached: the closed
+/// loop publishes the error at the end of its step, the controller the error of the sample
+/// it took at the step's start, so the pair's error at the end of step `k` is the controller's
+/// output after step `k + 1` (the last step's is not read).
 fn tracking_on_a_mount(law: Law, mount: &[(&str, f64)], label: &str, seconds: f64) -> (Vec<f64>, Vec<f64>) {
     let run = spatial7_run();
     let label = format!("{label}-{}", law.name());
@@ -46,7 +49,14 @@ fn tracking_on_a_mount(law: Law, mount: &[(&str, f64)], label: &str, seconds: f6
         }
         assert_eq!(plant.step(t, next - t), OK, "{label} at {t}: {}", plant.last_message());
     }
+    b.remove(0);
+    a.pop();
     (a, b)
+}
+
+/// Whether the two series are the same to the bit.
+fn bitwise(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 fn worst(a: &[f64], b: &[f64]) -> f64 {
@@ -61,15 +71,15 @@ fn a_turned_or_gliding_spatial_mount_with_everything_relative_to_it_changes_no_t
     for law in Law::ALL {
         let (fixed, fixed_pair) = tracking_on_a_mount(law, &[], "fixed", seconds);
         assert!(fixed.iter().any(|e| *e > 1e-6), "{law}: the figure-eight is tracked with some error");
+        assert!(bitwise(&fixed, &fixed_pair), "{law}: the pair must reproduce the closed loop to the bit");
         for (label, mount) in [("turned", turned), ("gliding", gliding)] {
             let (closed, pair) = tracking_on_a_mount(law, mount, label, seconds);
             println!("{law} {label}: largest tracking-error change {:.1e} m (closed loop), {:.1e} m (pair)", worst(&fixed, &closed), worst(&fixed_pair, &pair));
-            // COUPLED's linearisation takes the springs as J_d^T K J_d and leaves out the
-            // geometric term (dJ_d/dq_b)^T K d, first order in the deflection, which a turned
-            // mount brings in: its gain differs a little, so does its tracking.
-            let bound = if law == Law::Coupled && label == "turned" { 1e-9 } else { 1e-12 };
-            assert!(worst(&fixed, &closed) < bound, "{law} {label}: closed loop {:e}", worst(&fixed, &closed));
-            assert!(worst(&fixed_pair, &pair) < bound, "{law} {label}: controller and plant {:e}", worst(&fixed_pair, &pair));
+            // COUPLED too: on a turned mount it linearises the loop as seen from the mount
+            // (before, linearised in q_b on the deflection's curved chart, its gain moved with
+            // the mount's orientation and its tracking by 9.6e-11 m).
+            assert!(worst(&fixed, &closed) < 1e-12, "{law} {label}: closed loop {:e}", worst(&fixed, &closed));
+            assert!(bitwise(&closed, &pair), "{law} {label}: the pair must reproduce the closed loop to the bit");
         }
     }
 }
@@ -77,8 +87,11 @@ fn a_turned_or_gliding_spatial_mount_with_everything_relative_to_it_changes_no_t
 #[test]
 fn a_steadily_turning_mount_changes_the_tracking_only_by_the_rotating_frames_forces() {
     // A frame turning at constant angular velocity is not inertial: the springs' far end
-    // carries the base round, centrifugal and Coriolis forces act on it, and the sampled
-    // torque's error over each step differs. The tracking error stays of its own size.
+    // carries the base round, centrifugal and Coriolis forces act on it and change its
+    // deflection and the arm's joint rates, on which D_mc's torque acts (the one term of the
+    // torque law that is not the exact resolved acceleration; `tests/spatial_mount.rs` shows
+    // the rest exact on a turning mount and the change dt-independent with D_mc, of first
+    // order in dt without it). The tracking error stays of its own size.
     let seconds = 3.0;
     let turning: &[(&str, f64)] = &[("mount_wx", 0.01), ("mount_wy", -0.005), ("mount_wz", 0.02)];
     for law in [Law::None, Law::Lqr] {
@@ -87,9 +100,10 @@ fn a_steadily_turning_mount_changes_the_tracking_only_by_the_rotating_frames_for
         let peak = fixed.iter().cloned().fold(0.0, f64::max);
         println!("{law} turning: largest tracking-error change {:.2e} m against a peak error of {:.2e} m; closed loop and pair differ by {:.1e} m", worst(&fixed, &closed), peak, worst(&closed, &pair));
         assert!(worst(&fixed, &closed) < peak, "{law}: {:e} against {peak:e}", worst(&fixed, &closed));
-        // Not to the bit (unlike the fixed, turned and gliding mounts): an open finding, the
-        // pair drifts from the closed loop by 1.3e-8 m over these 3 s with NONE.
-        assert!(worst(&closed, &pair) < 1e-6, "{law}: the pair must follow the closed loop on a turning mount: {:e}", worst(&closed, &pair));
+        // To the bit, as on every other mount: the controller FMU moves its measured mount on
+        // exactly as the plant moves its own (the 1.3e-8 m seen before was the pair's error
+        // read one step early, the controller's output being its sample at the step's start).
+        assert!(bitwise(&closed, &pair), "{law}: the pair must reproduce the closed loop on a turning mount: {:e}", worst(&closed, &pair));
     }
 }
 

@@ -80,27 +80,26 @@ fn worst_differences(mount: Mount, law: Law, params: &RunParams<SpatialSystemPar
 const TURNED: [f64; 6] = [0.7, -0.4, 0.3, 0.2, -0.3, 0.5];
 
 #[test]
-fn a_constant_turned_mount_with_everything_relative_to_it_changes_nothing_but_coupleds_linearisation() {
+fn a_constant_turned_mount_with_everything_relative_to_it_changes_nothing() {
     // No gravity: the system turned and shifted as a whole moves the same way relative to
     // its mount. NONE's torque is the physical one (it eliminates the base's acceleration
     // from the equations of motion, whatever the coordinates). The reaction laws pose their
     // least squares on the deflection, with the reaction as the deflection's coordinates
     // have it: `J_d^-T` of the base's, less the chart's curvature term (`J_d` depends on `q_b`
     // once the mount is turned; without that term MBDF's tracking error moved by 2.8e-7 m).
-    // All four are the same to rounding and RK4 in another chart. COUPLED's linearisation
-    // takes the springs as `J_d^T K_b J_d`, leaving out the load's geometric term
-    // `(dJ_d/dq_b)^T K_b d` (zero on the ground, of the order of `|d|` relative once `J_d`
-    // depends on `q_b`), and linearises the base's velocity terms in the absolute angles:
-    // its gain differs at that order.
+    // COUPLED linearises the loop as seen from the mount (the base at its deflection on the
+    // fixed mount); linearised in `q_b` on the curved chart, which adds the chart's
+    // curvature and the springs' geometric term `(dJ_d/dq_b)^T K_b d`, its gain moved with
+    // the mount's orientation: tracking error 5.3e-7 m, deflection 6.6e-4, E_b 1.9e-2
+    // relative over these 5 s. All five are the same to rounding and RK4 in another chart.
     let params = RunParams { duration: 5.0, ..spatial7_run() };
     let mount = Mount::new(Vector6::from(TURNED), Vector6::zeros());
     for law in Law::ALL {
         let worst = worst_differences(mount, law, &params);
         println!("turned mount, {law}: |d tracking error| {:.1e} m, |d deflection| {:.1e}, relative d E_b {:.1e}", worst[0], worst[1], worst[2]);
-        let bounds = if law == Law::Coupled { [1e-6, 2e-3, 5e-2] } else { [1e-12, 1e-9, 1e-9] };
-        assert!(worst[0] < bounds[0], "{law}: tracking error differs by {:e} m", worst[0]);
-        assert!(worst[1] < bounds[1], "{law}: deflection, rate or arm angles differ by {:e}", worst[1]);
-        assert!(worst[2] < bounds[2], "{law}: base energy differs by {:e} relative", worst[2]);
+        assert!(worst[0] < 1e-12, "{law}: tracking error differs by {:e} m", worst[0]);
+        assert!(worst[1] < 1e-9, "{law}: deflection, rate or arm angles differ by {:e}", worst[1]);
+        assert!(worst[2] < 1e-9, "{law}: base energy differs by {:e} relative", worst[2]);
     }
 }
 
@@ -145,6 +144,121 @@ fn a_turning_mount_brings_its_frames_forces_and_they_are_reported() {
     let angle = ((turned.trace() - 1.0) / 2.0).acos();
     assert!((angle - 5.0 * w.norm()).abs() < 1e-12, "turned by {angle}");
     assert!((turned * w - w).norm() < 1e-12, "about w");
+}
+
+#[test]
+fn on_a_turning_mount_the_torque_law_is_exact_at_the_plants_accelerations() {
+    // What a turning mount leaves of the invariance in continuous time: the controller's
+    // model takes the mount's velocity into the springs and dampers and the base's bias
+    // forces are the plant's C(q, qd) at the inertial rates, so the plant under the law's
+    // torque (D_mc = 0, the one term the torque adds on purpose) gives
+    // `qdd_m + Gamma qdd_b = ydd` and `J qdd + Jdot qd = xdd_r`; and `xdd_r` carries the
+    // reference's true inertial acceleration on the moving frame (its Coriolis and
+    // centripetal terms, against second differences of the point the mount carries). So
+    // the inertial tracking error obeys `e'' + K_d e' + K_p e = 0` whatever the mount does.
+    let params = spatial7_run();
+    let model = Spatial7::new(&params.system).unwrap();
+    let gains = fbrms::GainParams { joint_damping: vec![0.0; 7], ..params.gains.clone() };
+    let config = fbrms::ControllerConfig { relative_health_floor: 0.0, ..fbrms::ControllerConfig::default() };
+    let rows = model.task_rows();
+    let mut rng = Rng::new(21);
+    let (mut worst_identity, mut worst_reference) = (0.0f64, 0.0f64);
+    for _ in 0..10 {
+        let w = Vector3::from_fn(|_, _| rng.range(-0.3, 0.3));
+        let mount = Mount::new(Vector6::new(0.3, -0.2, 0.1, rng.range(-0.5, 0.5), rng.range(-0.5, 0.5), rng.range(-3.0, 3.0)), Vector6::new(0.05, -0.03, 0.02, w.x, w.y, w.z));
+        let base = mount.base_pose(&Vector6::from_fn(|_, _| rng.range(-0.003, 0.003)));
+        let arm = SVector::<f64, 7>::from_iterator(params.initial_arm_angles.iter().map(|a| a + rng.range(-0.2, 0.2)));
+        let qd = Coordinates { base: mount.velocity(&base) + Vector6::from_fn(|_, _| rng.range(-0.02, 0.02)), arm: SVector::from_fn(|_, _| rng.range(-0.2, 0.2)) };
+        let state = State { q: Coordinates { base, arm }, qd };
+        let mut data = spatial::Data::<3, 7>::new();
+        model.compute_all_terms(&mut data, &state);
+        let local = fbrms::TaskPoint { position: mount.point_to_mount(&rows, &data.tip) + rng.vector::<3>(0.01), velocity: rng.vector::<3>(0.05), acceleration: rng.vector::<3>(0.1) };
+        for law in Law::ALL {
+            let mut controller = fbrms::Controller::new(&model, law, &gains, config).unwrap();
+            let out = *controller.compute_on(&model, &mut data, &state, &mount, &local, 0.0).unwrap();
+            let mut plant = spatial::Data::<3, 7>::new();
+            let qdd = fbrms::multibody::forward_dynamics(&model, &mut plant, &state, &out.tau, &Vector6::zeros(), &mount).unwrap();
+            let gamma = fbrms::linalg::redundancy::ArmPseudoInverse::new(&data.j_m, 0.0).unwrap().pinv * data.j_b;
+            let redefined = qdd.arm + gamma * qdd.base;
+            let xdd = data.j_b * qdd.base + data.j_m * qdd.arm + data.jdot_qd;
+            let error = ((redefined - out.ydd).norm() / (1.0 + out.ydd.norm())).max((xdd - out.xdd_r).norm() / (1.0 + out.xdd_r.norm()));
+            worst_identity = worst_identity.max(error);
+            assert!(error < 1e-10, "{law}: the output redefinition misses by {error:e} on a turning mount");
+        }
+        // The reference point carried by the mount, p_m(t) + R_m(t) p(t), its velocity and
+        // acceleration by central differences along the mount moving on.
+        let carried = |t: f64| {
+            let p = local.position + local.velocity * t + local.acceleration * (0.5 * t * t);
+            fbrms::multibody::TaskFrame::point_to_inertial(&mount.moved(t), &rows, &p, &SVector::zeros(), &SVector::zeros()).0
+        };
+        let (_, v, a) = fbrms::multibody::TaskFrame::point_to_inertial(&mount, &rows, &local.position, &local.velocity, &local.acceleration);
+        let h = 1e-3;
+        let (numeric_v, numeric_a) = ((carried(h) - carried(-h)) / (2.0 * h), (carried(h) - carried(0.0) * 2.0 + carried(-h)) / (h * h));
+        let error = ((numeric_v - v).norm() / (1.0 + v.norm())).max((numeric_a - a).norm() / (1.0 + a.norm()));
+        worst_reference = worst_reference.max(error);
+        assert!(error < 1e-6, "the carried reference's rate or acceleration is off by {error:e}");
+    }
+    println!("turning mounts: output redefinition exact to {worst_identity:.1e}, the carried reference's acceleration to {worst_reference:.1e}");
+}
+
+/// The largest change of the tracking error over 3 s of spatial7 from the fixed mount to
+/// `mount` (compared at the same times, every millisecond), with the controller's period
+/// `dt`, the arm's joint damping `D_mc` as the run has it or zero; and the fixed mount's peak error.
+fn tracking_change(law: Law, mount: Mount, dt: f64, joint_damping: bool) -> (f64, f64) {
+    let mut params = RunParams { duration: 3.0, dt, ..spatial7_run() };
+    if !joint_damping {
+        params.gains.joint_damping = vec![0.0; 7];
+    }
+    let run = |mount: Mount| {
+        let model = Spatial7::new(&params.system).unwrap();
+        let trajectory = FigureEight::new(scenario::start_tip(&params, &model).unwrap(), params.trajectory).unwrap();
+        let start = LoopStart { start_time: 0.0, base_deflection: &params.initial_base_deflection, mount, check_reach_until: None, energy_checkpoints: &[] };
+        let mut sim: Simulation<Spatial7, FigureEight<3>, 6, 3, 7> = scenario::closed_loop(&params, law, scenario::sim_config(&params), trajectory, start).unwrap();
+        let mut errors = Vec::new();
+        for k in 1..=(params.duration / dt).round() as u64 {
+            sim.step().unwrap();
+            if k % (1e-3 / dt).round() as u64 == 0 {
+                errors.push(sim.snapshot().control.tracking_error());
+            }
+        }
+        errors
+    };
+    let (fixed, moving) = (run(Mount::FIXED), run(mount));
+    let change = fixed.iter().zip(&moving).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    (change, fixed.iter().cloned().fold(0.0, f64::max))
+}
+
+#[test]
+fn a_turning_mount_changes_the_tracking_only_through_d_mc_and_the_sampling() {
+    // What invariance a mount turning at constant angular velocity leaves (the FMUs' case:
+    // w = (0.01, -0.005, 0.02) rad/s from zero angles). The torque law is exact on it (the
+    // test above), so in continuous time the inertial error obeys `e'' + K_d e' + K_p e = f`,
+    // `f` the tip acceleration of D_mc's torque `-D_mc qd_m`. Without D_mc, f = 0: the error
+    // is the held torque's alone (the fixed mount's peak 8.2e-9, 4.1e-9, 2.1e-9 m at 1, 0.5,
+    // 0.25 ms) and so is its change, which halves with dt. With D_mc, the rotating frame's
+    // forces move the base and the arm's joint rates relative to the mount, D_mc's torque on
+    // them differs, and the change is that of the continuous-time loop, the same at every dt:
+    //
+    //   largest tracking-error change over 3 s, m   dt = 1 ms    0.5 ms     0.25 ms
+    //   NONE, D_mc as the run has it (peak 1.9e-5)   2.281e-6    2.286e-6   2.288e-6
+    //   NONE, D_mc = 0                               1.231e-9    6.236e-10  3.144e-10
+    //   LQR,  D_mc as the run has it (peak 4.0e-5)   1.467e-5    1.467e-5   1.467e-5
+    //   LQR,  D_mc = 0                               1.069e-10   5.397e-11  2.713e-11
+    let turning = Mount::new(Vector6::zeros(), Vector6::new(0.0, 0.0, 0.0, 0.01, -0.005, 0.02));
+    for law in [Law::None, Law::Lqr] {
+        for joint_damping in [true, false] {
+            let changes: Vec<(f64, f64)> = [1e-3, 5e-4, 2.5e-4].iter().map(|dt| tracking_change(law, turning, *dt, joint_damping)).collect();
+            println!("{law}, D_mc {}: tracking-error change {:.3e} {:.3e} {:.3e} m at dt = 1, 0.5, 0.25 ms (fixed mount's peak {:.2e} m)", if joint_damping { "on" } else { "off" }, changes[0].0, changes[1].0, changes[2].0, changes[0].1);
+            for pair in changes.windows(2) {
+                let ratio = pair[0].0 / pair[1].0;
+                if joint_damping {
+                    assert!((ratio - 1.0).abs() < 0.01 && pair[1].0 > 1e-6, "{law}: with D_mc the change is the continuous loop's, not the sampling's: {changes:?}");
+                } else {
+                    assert!((ratio - 2.0).abs() < 0.1, "{law}: without D_mc the change is the sampling's, first order in dt: {changes:?}");
+                }
+            }
+        }
+    }
 }
 
 // ---- independent rotations for the finite differences ----

@@ -153,6 +153,8 @@ pub(crate) struct Evaluation<'a, M: Multibody<NB, NT, NM>, const NB: usize, cons
     pub deflection_rate: SVector<f64, NB>,
     /// The reference in the inertial frame.
     pub reference: &'a TaskPoint<NT>,
+    /// The reference as given, in the mount's frame.
+    pub local_reference: &'a TaskPoint<NT>,
     pub time: f64,
     pub gains: &'a Gains<NM>,
     pub arm: &'a ArmPseudoInverse<NT, NM>,
@@ -346,6 +348,7 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
             return Err(Error::NonFinite { name: format!("mount at t = {time}") });
         }
         model.check_mount(mount)?;
+        let local_reference = reference;
         let (position, velocity, acceleration) = mount.point_to_inertial(&model.task_rows(), &reference.position, &reference.velocity, &reference.acceleration);
         let reference = &TaskPoint { position, velocity, acceleration };
         // The base's deflection from the mount and its rate, in the mount's axes: the frame
@@ -372,7 +375,7 @@ impl<const NB: usize, const NT: usize, const NM: usize> Controller<NB, NT, NM> {
         let h_bm_norm = h_bm.norm();
         let relative_health = if h_bm_norm > 0.0 { reaction.health / h_bm_norm } else { 0.0 };
 
-        let evaluation = Evaluation { model, data, state, mount, deflection, deflection_rate, reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
+        let evaluation = Evaluation { model, data, state, mount, deflection, deflection_rate, reference, local_reference, time, gains: g, arm: &arm, xdd_r, task_acceleration: a };
         let (xi, target) = match self.state.act(&evaluation)? {
             Action::Nothing => (SVector::zeros(), None),
             Action::Reaction(target) => {

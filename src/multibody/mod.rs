@@ -304,6 +304,15 @@ pub trait MountFrame<const NB: usize>: Copy + Debug + PartialEq + Default + Send
     /// A base pose given relative to the mount (a deflection in its axes) in the inertial frame.
     fn base_pose(&self, deflection: &SVector<f64, NB>) -> SVector<f64, NB>;
 
+    /// Whether the deflection is a curved chart of the base coordinates on this mount, now or
+    /// along a step: `J_d` depends on `q_b` (a 6-DoF mount turned, or turning, out of its
+    /// zero angles). A linearisation in `q_b` is then not the one in the deflection carried
+    /// over by a constant map (the chart's curvature adds terms of the order of the
+    /// deflection and its rate), so the coupled law linearises the loop as seen from the
+    /// mount instead. `false` where the deflection is affine in `q_b` (the plane, a 6-DoF
+    /// mount at zero angles and not turning).
+    fn curves_the_chart(&self) -> bool;
+
     /// Its numbers, for saved states.
     fn export_plain(&self, out: &mut impl crate::state_io::PlainSink);
 
@@ -322,6 +331,10 @@ pub trait TaskFrame<const NT: usize> {
 
     /// The opposite of [`TaskFrame::point_to_inertial`] for a position.
     fn point_to_mount(&self, rows: &[usize; NT], p: &SVector<f64, NT>) -> SVector<f64, NT>;
+
+    /// A task vector (a difference of points, a velocity) in inertial axes turned into the
+    /// mount's axes: `R_m^T v` on the rows.
+    fn vector_to_mount_axes(&self, rows: &[usize; NT], v: &SVector<f64, NT>) -> SVector<f64, NT>;
 }
 
 /// One model of the flexible-base system: its constants and the algorithms over them. See

@@ -14,7 +14,9 @@
 //! mount's axes, so their stiffness and damping enter as the base coordinates feel them
 //! (`J_d^T K_b J_d`, [`Multibody::springs_in_inertial_axes`](crate::multibody::Multibody::springs_in_inertial_axes):
 //! `R K_b R^T` in the plane), and the mount itself, held over a step, is a constant of the
-//! linearisation.
+//! linearisation. That is exact where the deflection is affine in `q_b`; on a mount that
+//! curves the chart (a turned 6-DoF mount) the law hands this module the loop as seen from
+//! the mount instead, on the fixed mount (`Coupled::seen_from_the_mount`).
 
 use nalgebra::{SMatrix, SVector};
 
@@ -150,7 +152,7 @@ pub fn closed_loop_jacobians<M: Multibody<NB, NT, NM>, const NB: usize, const NT
     let (xdd_r, arm, a) = task_step(data, reference, &task_gains, ControllerConfig::default().kinematic_floor, 0.0)?;
     let mount = M::Mount::FIXED;
     let (deflection, deflection_rate) = mount.deflection(state);
-    let e = Evaluation { model, data, state, mount: &mount, deflection, deflection_rate, reference, time: 0.0, gains: &task_gains, arm: &arm, xdd_r, task_acceleration: a };
+    let e = Evaluation { model, data, state, mount: &mount, deflection, deflection_rate, reference, local_reference: reference, time: 0.0, gains: &task_gains, arm: &arm, xdd_r, task_acceleration: a };
     let (t, t_inv) = task_coordinates(&e, basis);
     Ok((joint_linearization(&e, basis)?, t, t_inv))
 }

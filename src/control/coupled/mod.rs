@@ -27,10 +27,10 @@ pub mod linearize;
 use nalgebra::{SMatrix, SVector};
 
 use super::registry::{Law, LawInfo, PlotStyle};
-use super::{require_positive_stiffness, ControllerConfig, Evaluation};
+use super::{require_positive_stiffness, task_step, ControllerConfig, Evaluation};
 use crate::linalg::care::{Care, CareTracker, RiccatiStats};
 use crate::error::{Error, Result};
-use crate::multibody::{MountFrame, Multibody};
+use crate::multibody::{Coordinates, DataOf, MountFrame, Multibody, State, TaskFrame};
 use crate::params::GainParams;
 use crate::{MAX_ARM_LINKS, MAX_SPATIAL_JOINTS};
 
@@ -333,14 +333,26 @@ impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
 
     /// `z = (q_b, e, phi, qd_b, edot, phidot)` at the evaluation, padded; `q_b` and `qd_b` are
     /// the deflection from the mount and its rate, in the inertial axes (`q_b` itself on the
-    /// fixed mount).
+    /// fixed mount). On a mount that curves the chart, the loop as seen from the mount
+    /// ([`Coupled::seen_from_the_mount`]): the deflection and its rate as they are, the tip's
+    /// error and its rate in the mount's frame (the tip's velocity less what a base moving
+    /// with the mount gives it, `J_b` times [`MountFrame::velocity`], turned into the mount's
+    /// axes: the rate the loop seen from the mount has).
     fn coordinates<M: Multibody<NB, NT, NM>>(&self, e: &Evaluation<M, NB, NT, NM>, basis: &SMatrix<f64, NM, NM>, anchor: &SVector<f64, NM>) -> SVector<f64, MAX_Z> {
         let nq = NB + NM;
         let mut z = SVector::<f64, MAX_Z>::zeros();
-        let error = e.data.tip - e.reference.position;
-        let error_rate = e.data.tip_velocity - e.reference.velocity;
         let posture = e.state.q.arm - anchor;
-        let (deflection, rate) = e.mount.inertial_deflection(e.state);
+        let (error, error_rate, (deflection, rate)) = if e.mount.curves_the_chart() {
+            let rows = e.model.task_rows();
+            let carried = e.data.j_b * e.mount.velocity(&e.state.q.base);
+            (
+                e.mount.point_to_mount(&rows, &e.data.tip) - e.local_reference.position,
+                e.mount.vector_to_mount_axes(&rows, &(e.data.tip_velocity - carried)) - e.local_reference.velocity,
+                (e.deflection, e.deflection_rate),
+            )
+        } else {
+            (e.data.tip - e.reference.position, e.data.tip_velocity - e.reference.velocity, e.mount.inertial_deflection(e.state))
+        };
         for i in 0..NB {
             z[i] = deflection[i];
             z[nq + i] = rate[i];
@@ -354,6 +366,45 @@ impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
             z[nq + NB + NT + k] = basis.column(k).dot(&e.state.qd.arm);
         }
         z
+    }
+
+    /// Runs `f` on the evaluation of the loop as seen from the evaluation's mount: the base at
+    /// its deflection, moving at its deflection's rate, on the fixed mount, the reference as
+    /// given (in the mount's frame). Without gravity a system turned and shifted as a whole
+    /// moves the same way relative to its mount, so for a mount at rest or gliding this is
+    /// the same loop in the mount's frame, and its linearisation is the one the fixed mount
+    /// has at the same deflection, to rounding; linearised in `q_b` on a turned mount, the
+    /// deflection's curved chart (`J_d` depending on `q_b`) would add the chart's curvature
+    /// and the springs' geometric term `(dJ_d/dq_b)^T K_b d`, of the order of the deflection,
+    /// and the gain would change with the mount's orientation (spatial7's tracking error by
+    /// 9.6e-11 m over 3 s through the FMUs, by 5.3e-7 m over 5 s on a mount turned further,
+    /// against under 5e-15 m seen from the mount). A turning mount's frame
+    /// forces are left out, as the linearisation on any moving mount leaves out the mount's
+    /// motion. One more evaluation of the terms at each refresh, on turned mounts only.
+    fn seen_from_the_mount<M: Multibody<NB, NT, NM>, R>(e: &Evaluation<M, NB, NT, NM>, f: impl FnOnce(&Evaluation<M, NB, NT, NM>) -> Result<R>) -> Result<R> {
+        let state = State { q: Coordinates { base: e.deflection, arm: e.state.q.arm }, qd: Coordinates { base: e.deflection_rate, arm: e.state.qd.arm } };
+        let mut data = DataOf::<M, NB, NT, NM>::new();
+        e.model.compute_all_terms(&mut data, &state);
+        // The measured evaluation passed the kinematic floor; J_m seen from the mount is R_m^T
+        // J_m, of the same singular values, so no floor is applied again.
+        let (xdd_r, arm, task_acceleration) = task_step(&data, e.local_reference, e.gains, 0.0, e.time)?;
+        let fixed = M::Mount::FIXED;
+        let seen = Evaluation {
+            model: e.model,
+            data: &data,
+            state: &state,
+            mount: &fixed,
+            deflection: e.deflection,
+            deflection_rate: e.deflection_rate,
+            reference: e.local_reference,
+            local_reference: e.local_reference,
+            time: e.time,
+            gains: e.gains,
+            arm: &arm,
+            xdd_r,
+            task_acceleration,
+        };
+        f(&seen)
     }
 
     /// The null-space acceleration `xi = N u`, `u = u_ff - K z`, re-linearising when due.
@@ -373,8 +424,15 @@ impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
             moved.is_nan() || moved >= self.gains.refresh_period * (1.0 - 1e-9)
         });
         if due {
-            let z = self.coordinates(e, &basis, &anchor);
-            let system = linearize::coupled_system(e, &basis, &self.gains, &z)?;
+            let system = if e.mount.curves_the_chart() {
+                Self::seen_from_the_mount(e, |seen| {
+                    let z = self.coordinates(seen, &basis, &anchor);
+                    linearize::coupled_system(seen, &basis, &self.gains, &z)
+                })?
+            } else {
+                let z = self.coordinates(e, &basis, &anchor);
+                linearize::coupled_system(e, &basis, &self.gains, &z)?
+            };
             // Continue P's drift when the last two refreshes went forward in time (not after a jump or a restart).
             // A regular schedule continues it by exactly one interval: times that reach the same
             // instant by other sums (an FMU's split communication steps) give the same P.

@@ -173,6 +173,11 @@ impl MountFrame<N_B> for Mount {
         Mount::base_pose(self, deflection)
     }
 
+    /// Never: turning the plane's mount turns the deflection's axes by a constant rotation.
+    fn curves_the_chart(&self) -> bool {
+        false
+    }
+
     fn export_plain(&self, out: &mut impl PlainSink) {
         out.put_all(self.pose.as_slice());
         out.put_all(self.velocity.as_slice());
@@ -196,5 +201,10 @@ impl TaskFrame<N_T> for Mount {
 
     fn point_to_mount(&self, _rows: &[usize; N_T], p: &Vector2<f64>) -> Vector2<f64> {
         Mount::point_to_mount(self, p)
+    }
+
+    fn vector_to_mount_axes(&self, _rows: &[usize; N_T], v: &Vector2<f64>) -> Vector2<f64> {
+        let w = self.to_mount_axes(&Vector3::new(v.x, v.y, 0.0));
+        Vector2::new(w.x, w.y)
     }
 }

@@ -420,6 +420,20 @@ impl Mount {
         (pick(&position), pick(&velocity), pick(&acceleration))
     }
 
+    /// A task vector in inertial axes (rows `rows` of a 3-D vector, the others zero) in the
+    /// mount's axes: `R_m^T v`.
+    pub fn vector_to_mount_axes<const NT: usize>(&self, rows: &[usize; NT], v: &SVector<f64, NT>) -> SVector<f64, NT> {
+        let Some(r_m) = self.rotation() else {
+            return *v;
+        };
+        let mut embedded = Vector3::zeros();
+        for (i, r) in rows.iter().enumerate() {
+            embedded[*r] = v[i];
+        }
+        let back = r_m.tr_mul(&embedded);
+        SVector::from_fn(|i, _| back[rows[i]])
+    }
+
     /// The opposite of [`Mount::point_to_inertial`] for a position.
     pub fn point_to_mount<const NT: usize>(&self, rows: &[usize; NT], p: &SVector<f64, NT>) -> SVector<f64, NT> {
         let mut relative = Vector3::zeros();
@@ -486,6 +500,10 @@ impl MountFrame<N_B> for Mount {
         Mount::base_pose(self, deflection)
     }
 
+    fn curves_the_chart(&self) -> bool {
+        self.angles() != Vector3::zeros() || self.angular_velocity() != Vector3::zeros()
+    }
+
     fn export_plain(&self, out: &mut impl PlainSink) {
         out.put_all(self.pose.as_slice());
         out.put_all(self.velocity.as_slice());
@@ -510,6 +528,10 @@ impl<const NT: usize> TaskFrame<NT> for Mount {
 
     fn point_to_mount(&self, rows: &[usize; NT], p: &SVector<f64, NT>) -> SVector<f64, NT> {
         Mount::point_to_mount(self, rows, p)
+    }
+
+    fn vector_to_mount_axes(&self, rows: &[usize; NT], v: &SVector<f64, NT>) -> SVector<f64, NT> {
+        Mount::vector_to_mount_axes(self, rows, v)
     }
 }
 
