@@ -380,7 +380,7 @@ impl<const NB: usize, const NT: usize, const NM: usize> Coupled<NB, NT, NM> {
     /// 9.6e-11 m over 3 s through the FMUs, by 5.3e-7 m over 5 s on a mount turned further,
     /// against under 5e-15 m seen from the mount). A turning mount's frame
     /// forces are left out, as the linearisation on any moving mount leaves out the mount's
-    /// motion. One more evaluation of the terms at each refresh, on turned mounts only.
+    /// motion. One more evaluation of the terms at each refresh, on turned or turning mounts only.
     fn seen_from_the_mount<M: Multibody<NB, NT, NM>, R>(e: &Evaluation<M, NB, NT, NM>, f: impl FnOnce(&Evaluation<M, NB, NT, NM>) -> Result<R>) -> Result<R> {
         let state = State { q: Coordinates { base: e.deflection, arm: e.state.q.arm }, qd: Coordinates { base: e.deflection_rate, arm: e.state.qd.arm } };
         let mut data = DataOf::<M, NB, NT, NM>::new();
