@@ -533,3 +533,76 @@ fn cold_solves_at_coupled_sizes_up_to_26_states() {
     check::<26, 5, 52>(4);
     check::<26, 2, 52>(5);
 }
+
+/// The closed form gain of a cold start ([`Care::base_closed_form_gain`]): where `H_b` and
+/// `K_b` share principal axes (turned so that nothing is diagonal) it is the optimal gain of
+/// the closed-form solution; on the coupled bases of the paths, with and without damping,
+/// it stabilizes (the closed loop's eigenvalues, by nalgebra's Schur form) and
+/// Newton-Kleinman from it reaches the solution from the damping gain in fewer steps.
+#[test]
+fn closed_form_gain_is_optimal_on_shared_axes_and_stabilizes_coupled_bases() {
+    let mut rng = Rng::new(5);
+    for case in 0..4 {
+        let h = Vector6::from_fn(|i, _| if i < 3 { 1100.0 } else { 1900.0 + 600.0 * i as f64 } * rng.range(0.8, 1.2));
+        let kd = Vector6::new(1748.0, 751.0, 1000.0, 60000.0, 39321.0, 39321.0).map(|v| v * rng.range(0.5, 2.0));
+        let r = if case == 0 { Matrix6::identity() } else { Matrix6::from_fn(|_, _| rng.range(-1.0, 1.0)).qr().q() };
+        let h_b = r * Matrix6::from_diagonal(&h) * r.transpose();
+        let k = r * Matrix6::from_diagonal(&kd) * r.transpose();
+        let (h_b, k) = ((h_b + h_b.transpose()) * 0.5, (k + k.transpose()) * 0.5);
+        let mut truth_modal = Matrix12::zeros();
+        for i in 0..6 {
+            let (p1, p2, p3) = axis_solution(h[i], kd[i], W);
+            truth_modal[(i, i)] = p1;
+            truth_modal[(i, 6 + i)] = p2;
+            truth_modal[(6 + i, i)] = p2;
+            truth_modal[(6 + i, 6 + i)] = p3;
+        }
+        let mut t = Matrix12::zeros();
+        t.fixed_view_mut::<6, 6>(0, 0).copy_from(&r);
+        t.fixed_view_mut::<6, 6>(6, 6).copy_from(&r);
+        let care = BaseCare6::base(&h_b, &k, &Matrix6::zeros(), W).unwrap();
+        let optimal = care.gain(&(t * truth_modal * t.transpose()));
+        let gain = care.base_closed_form_gain(&Matrix6::zeros()).unwrap();
+        let err = (gain - optimal).norm() / optimal.norm();
+        assert!(err < 1e-9, "case {case}: the closed form gain is off the optimum by {err:e}");
+    }
+    let spatial7 = {
+        let run = spatial7_run();
+        let sim = scenario::tracking::<spatial::Model<3, 7>, 6, 3, 7>(&run, Law::Lqr, scenario::sim_config(&run)).unwrap();
+        *sim.controller().spatial_riccati_regulator().unwrap().problem().0
+    };
+    for (index, h_b) in sample_inertias().into_iter().chain([spatial7]).enumerate() {
+        for d in [Matrix6::zeros(), Matrix6::from_diagonal(&Vector6::new(30.0, 12.0, 20.0, 900.0, 400.0, 400.0))] {
+            let care = BaseCare6::base(&h_b, &stiffness(), &d, W).unwrap();
+            let gain = care.base_closed_form_gain(&d).unwrap();
+            let closed = dense(&(care.a - care.b * gain));
+            let abscissa = closed.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max);
+            assert!(abscissa < 0.0, "base {index}: the closed form gain leaves an eigenvalue at {abscissa}");
+            let (from_damping, damping_steps) = care.solve_from_gain::<SchurLyapunov<12>>(&care.base_damping_gain()).unwrap();
+            let (from_closed_form, closed_form_steps) = care.solve_from_gain::<SchurLyapunov<12>>(&gain).unwrap();
+            let diff = (from_closed_form - from_damping).norm() / from_damping.norm();
+            assert!(diff < 1e-12, "base {index}: the two starts' solutions differ by {diff:e}");
+            assert!(closed_form_steps < damping_steps, "base {index}: {closed_form_steps} steps from the closed form gain, {damping_steps} from the damping gain");
+            eprintln!("base {index}, damping {}: {closed_form_steps} Newton-Kleinman steps from the closed form gain, {damping_steps} from the damping gain", d[(0, 0)]);
+        }
+    }
+}
+
+/// The regulator's cold solve at spatial7's initial `H_b` (from the closed form gain) leaves
+/// the residual at rounding, as the solve from the damping gain with one more Newton step
+/// (the regulator's former path, here through the public solver) does, and both agree.
+#[test]
+fn spatial7_cold_solve_keeps_its_residual_at_rounding() {
+    let run = spatial7_run();
+    let sim = scenario::tracking::<spatial::Model<3, 7>, 6, 3, 7>(&run, Law::Lqr, scenario::sim_config(&run)).unwrap();
+    let (h_b, k, d, w) = sim.controller().spatial_riccati_regulator().unwrap().problem();
+    let regulator = BaseRegulator6::new(h_b, k, d, w, TOLERANCE).unwrap();
+    let care = BaseCare6::base(h_b, k, d, w).unwrap();
+    let (from_damping, _) = care.solve_from_gain::<PreparedSchurLyapunov<12>>(&care.base_damping_gain()).unwrap();
+    let (former, _) = care.newton_step_over::<PreparedSchurLyapunov<12>>(&care.gain(&from_damping)).unwrap();
+    let relative_residual = |p: &Matrix12| care.residual(p).norm() / p.norm();
+    let (now, then) = (relative_residual(regulator.solution()), relative_residual(&former));
+    let diff = (regulator.solution() - former).norm() / former.norm();
+    eprintln!("spatial7 cold solve: relative residual {now:e} (damping-gain path {then:e}), difference {diff:e}, proven bound {:e}", regulator.error_bound());
+    assert!(now < 1e-13 && then < 1e-13 && diff < 1e-12, "residuals {now:e}, {then:e}, difference {diff:e}");
+}

@@ -9,7 +9,9 @@
 //! real Schur form ([`SchurLyapunov`], any closed loop) or the second-order solver of the
 //! base's loops `[[0, I], [X, Y]]` ([`crate::linalg::lyapunov::SecondOrderLyapunov`]). It converges quadratically
 //! from any stabilizing gain. A cold start needs one: the base always has one in closed form
-//! (pure damping, [`Care::base_damping_gain`], [`Care::solve_from_gain`]); the coupled loop
+//! (pure damping, [`Care::base_damping_gain`], [`Care::solve_from_gain`], or nearer the
+//! optimum, the scalar base's optimum written with matrix square roots,
+//! [`Care::base_closed_form_gain`]); the coupled loop
 //! does not (its self-motion is a free integrator), so its gain comes from the matrix sign
 //! function of the Hamiltonian, then Newton polishes it ([`Care::solve_cold`]). Along a run
 //! the previous `P` is the warm start: one Newton step per re-linearisation, sometimes none
@@ -185,6 +187,14 @@ impl<const N: usize, const U: usize> Care<N, U> {
     /// equation solved by `S`, to convergence (a relative change below 1e-14, or below 1e-10
     /// and no longer shrinking: rounding noise). Returns `P` and the iterations used.
     pub fn solve_from_gain<S: LyapunovOperator<N>>(&self, k0: &SMatrix<f64, U, N>) -> Result<(SMatrix<f64, N, N>, usize)> {
+        self.solve_from_gain_to::<S>(k0, 1e-14)
+    }
+
+    /// [`Care::solve_from_gain`] stopped at a relative change below `converged` (or below
+    /// 1e-10 and no longer shrinking), for a caller that polishes with a Newton step of its
+    /// own: from a change `c` the next step's error is of the order of `c^2` (quadratic
+    /// convergence), so such a step from a change of 1e-6 lands at rounding.
+    pub fn solve_from_gain_to<S: LyapunovOperator<N>>(&self, k0: &SMatrix<f64, U, N>, converged: f64) -> Result<(SMatrix<f64, N, N>, usize)> {
         let mut k = *k0;
         let mut p = SMatrix::<f64, N, N>::zeros();
         let mut last_change = f64::INFINITY;
@@ -195,7 +205,7 @@ impl<const N: usize, const U: usize> Care<N, U> {
             k = self.gain(&p);
             // Quadratic convergence: once the change is small and stops shrinking, it is rounding
             // noise (which can sit above 1e-14 for a badly scaled H_b) and P is converged.
-            if change < 1e-14 || (change < 1e-10 && change >= last_change) {
+            if change < converged || (change < 1e-10 && change >= last_change) {
                 return Ok((p, iteration));
             }
             last_change = change;
@@ -300,6 +310,39 @@ impl<const N: usize, const U: usize> Care<N, U> {
         let g = (self.q.fixed_view::<U, U>(0, 0).trace() * self.q.fixed_view::<U, U>(U, U).trace()).sqrt().max(1e-12);
         self.damping_gain(g)
     }
+
+    /// A stabilizing gain of the base near the optimum, for the base's damping `damping`: the
+    /// LQR's closed form were `H`, `K` and `D` to commute. A scalar base `h qdd + d qd + k q = -u`
+    /// has the optimal `u = k_p q + k_d qd` with `k + k_p = sqrt(k^2 + k / w)` and
+    /// `d + k_d = sqrt(d^2 + h / w + 2 h k_p)`; here those are symmetric matrix square roots,
+    /// `K + K_p = (K^2 + K / w)^(1/2)` and `D + K_d = (D^T D + H / w + H K_p + K_p H)^(1/2)`.
+    /// Whatever `H` is, that feedback adds to the base a symmetric positive definite stiffness
+    /// and damping, so that the closed loop's energy `(qd^T H qd + q^T (K + K_p) q) / 2` decays
+    /// and the gain stabilizes. On spatial7's base Newton-Kleinman from it takes 5 steps to a
+    /// change of 1e-6 and 10 to rounding, against 13 from [`Care::base_damping_gain`] (the
+    /// linear phase from the overdamped start: its `g` is tens of times the optimal rate gain). It
+    /// is the optimal gain where `H`, `K` and `D` commute. `None` when a square root's
+    /// argument is not positive definite (the damping gain then serves).
+    pub fn base_closed_form_gain(&self, damping: &SMatrix<f64, U, U>) -> Option<SMatrix<f64, U, N>> {
+        let () = Self::BASE_SIZES;
+        let stiffness = self.q.fixed_view::<U, U>(0, 0).into_owned();
+        let h = self.q.fixed_view::<U, U>(U, U).into_owned();
+        let w = self.r;
+        let kp = spd_sqrt(&(stiffness * stiffness + stiffness / w))? - stiffness;
+        let kd = spd_sqrt(&(damping.transpose() * damping + h / w + h * kp + kp * h))? - damping;
+        let mut k = SMatrix::<f64, U, N>::zeros();
+        k.fixed_view_mut::<U, U>(0, 0).copy_from(&(-kp));
+        k.fixed_view_mut::<U, U>(0, U).copy_from(&(-kd));
+        k.iter().all(|v| v.is_finite()).then_some(k)
+    }
+}
+
+/// The symmetric positive definite square root of the symmetric part of `m`; `None` unless
+/// `m` is positive definite (and finite).
+fn spd_sqrt<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<SMatrix<f64, M, M>> {
+    let (values, vectors) = crate::linalg::eigen::symmetric_eigen(&((m + m.transpose()) * 0.5));
+    let positive = values.iter().all(|&v| v.is_finite() && v > 0.0);
+    positive.then(|| vectors * SMatrix::<f64, M, M>::from_diagonal(&values.map(f64::sqrt)) * vectors.transpose())
 }
 
 /// The planar base's problem: 6 states, 3 inputs.

@@ -130,9 +130,23 @@ where
     M::Params: SystemDescription,
     T: Trajectory<NT>,
 {
+    closed_loop_from(params, law, config, |_: &M| Ok(reference), start)
+}
+
+/// [`closed_loop`] with the reference made by `reference` from the controller's model, once
+/// the builder has it: a reference centred on the controller's idea of the tip needs no model
+/// of its own, so the parameters are validated and each model built once per run (a spatial7
+/// model costs about 65 000 instructions).
+pub fn closed_loop_from<M, T, const NB: usize, const NT: usize, const NM: usize>(params: &RunParams<M::Params>, law: Law, config: SimConfig, reference: impl FnOnce(&M) -> Result<T>, start: LoopStart<'_, M::Mount>) -> Result<Simulation<M, T, NB, NT, NM>>
+where
+    M: Multibody<NB, NT, NM>,
+    M::Params: SystemDescription,
+    T: Trajectory<NT>,
+{
     params.validate()?;
     let plant_model = M::from_params(&params.system)?;
     let controller_model = params.controller_system.as_ref().map(M::from_params).transpose()?;
+    let reference = reference(controller_model.as_ref().unwrap_or(&plant_model))?;
     check_start_posture(controller_model.as_ref().unwrap_or(&plant_model), params, config.controller.kinematic_floor)?;
     if let Some(until) = start.check_reach_until {
         // The controller aims the arm; its own idea of the arm's reach is the one that matters.
@@ -177,12 +191,9 @@ pub fn tracking<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, cons
 where
     M::Params: SystemDescription,
 {
-    params.validate()?;
-    let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
-    let trajectory = FigureEight::new(start_tip(params, &model)?, params.trajectory)?;
     let checkpoints = [params.trajectory.period.min(params.duration), params.duration];
     let start = LoopStart { start_time: 0.0, base_deflection: &params.initial_base_deflection, mount: M::Mount::FIXED, check_reach_until: Some(params.duration), energy_checkpoints: &checkpoints };
-    closed_loop(params, law, config, trajectory, start)
+    closed_loop_from(params, law, config, |model: &M| FigureEight::new(start_tip(params, model)?, params.trajectory), start)
 }
 
 /// The free-vibration case: base deflected by the run's `free_vibration_deflection`
@@ -192,11 +203,9 @@ pub fn free_vibration<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize
 where
     M::Params: SystemDescription,
 {
-    params.validate()?;
-    let model = M::from_params(params.controller_system.as_ref().unwrap_or(&params.system))?;
     let deflection = &params.free_vibration_deflection[..];
-    let hold = HoldPoint(tip_position(&model, &initial_state::<M::Params, M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?));
+    let hold = |model: &M| Ok(HoldPoint(tip_position(model, &initial_state::<M::Params, M::Mount, NB, NM>(params, deflection, &M::Mount::FIXED)?)));
     let checkpoints = [0.0, 40.0, FREE_VIBRATION_DURATION];
     let start = LoopStart { start_time: 0.0, base_deflection: deflection, mount: M::Mount::FIXED, check_reach_until: Some(FREE_VIBRATION_DURATION), energy_checkpoints: &checkpoints };
-    closed_loop(params, law, config, hold, start)
+    closed_loop_from(params, law, config, hold, start)
 }

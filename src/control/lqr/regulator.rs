@@ -62,10 +62,11 @@
 //! tables (packing, directions, packed index) are computed by const fns for any `M`.
 //!
 //! The planar regulator's arithmetic and decisions are pinned bit for bit by recorded runs.
-//! Other sizes differ in seven places, each for speed at `M = 6` and none weakening what is
-//! proven: the Frobenius proof with the sharp drift (above), Bartels-Stewart on the closed
-//! loop's Schur form for the operator ([`BaseRegulator6`]), the prediction's curvature kept
-//! along the path in one column instead of one per direction ([`Expansion`]), sums in
+//! Other sizes differ in eight places, each for speed at `M = 6` and none weakening what is
+//! proven: a cold solve from the closed form gain ([`BaseRegulator::cold`]), the Frobenius
+//! proof with the sharp drift (above), Bartels-Stewart on the closed loop's Schur form for
+//! the operator ([`BaseRegulator6`]), the prediction's curvature kept along the path in one
+//! column instead of one per direction ([`Expansion`]), sums in
 //! interleaved partial sums ([`sequential_sums`]), a proof that fails only for the
 //! anchor's drift taking an operator refresh before a Newton step
 //! ([`BaseRegulator::REFRESH_BEFORE_NEWTON`]), a pair of residual references (the bound
@@ -77,12 +78,15 @@ use nalgebra::{Matrix3, SMatrix, SVector};
 
 use crate::error::{Error, Result};
 use crate::linalg::care::{Care, RiccatiStats};
-use crate::linalg::lyapunov::{PreparedSchurLyapunov, SecondOrderLyapunov3, SecondOrderOperator};
+use crate::linalg::lyapunov::{PreparedSchurLyapunov, SchurLyapunov, SecondOrderLyapunov3, SecondOrderOperator};
 
 type Square<const K: usize> = SMatrix<f64, K, K>;
 
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
+/// The relative change at which a cold solve from the closed form gain stops, the Newton step
+/// that makes the expansion following (see [`BaseRegulator::cold`]).
+const COLD_POLISHED_CHANGE: f64 = 1e-6;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
 const MAX_OPERATOR_DRIFT: f64 = 0.95;
 /// How far ahead a refreshed operator is anchored, as a fraction of the closed loop's change
@@ -1265,6 +1269,10 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     /// failed proofs at a small part of a Newton step's cost.
     const REFRESH_BEFORE_NEWTON: bool = M != 3;
 
+    /// Whether a cold solve starts from the closed form gain (see [`Self::cold`]); the planar
+    /// regulator keeps the damping gain, whose bits its recorded runs pin.
+    const CLOSED_FORM_START: bool = M != 3;
+
     /// Compile-time check of the derived sizes (evaluated where a regulator is made).
     const SIZES: () = assert!(M > 0 && N == 2 * M && D == M * (M + 1) / 2 && S == N * (N + 1) / 2, "BaseRegulator<M, N, D, S, _> needs N = 2 M, D = M (M + 1) / 2 and S = N (N + 1) / 2");
 
@@ -1364,13 +1372,24 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         true
     }
 
-    /// A cold solve at the current blocks (Newton-Kleinman from the damping gain,
-    /// [`Care::solve_from_gain`] over `Op`) and one more Newton step from it, for the
-    /// operator and expansion (after the current one if `chained`).
+    /// A cold solve at the current blocks (Newton-Kleinman, [`Care::solve_from_gain`]) and
+    /// one more Newton step from it, for the operator and expansion (after the current one if
+    /// `chained`). The planar base starts from the damping gain, its steps solved by `Op`, to
+    /// a change of 1e-14 (its recorded runs pin those bits); the other sizes from the closed
+    /// form gain ([`Care::base_closed_form_gain`]), by Bartels-Stewart on the closed loop's
+    /// Schur form (one right-hand side each: `Op`'s preparation for many would be wasted), to
+    /// a change of 1e-6 that the step after squares to rounding (on spatial7 5 steps and
+    /// that one, against 13 and that one from the damping gain: the cold solve's 3.85 M
+    /// instructions became 1.47 M, of which that last step, with the operator's bounds and
+    /// the expansion, is 0.64 M); the damping gain serves if the closed form does not.
     fn cold(&mut self, chained: bool) -> Result<()> {
         let b = &self.blocks;
         let care = Care::<N, M>::base(&b.h_b, &self.stiffness, &self.damping, self.w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
-        let (p, _) = care.solve_from_gain::<Op>(&care.base_damping_gain())?;
+        let closed_form = if Self::CLOSED_FORM_START { care.base_closed_form_gain(&self.damping).and_then(|k0| care.solve_from_gain_to::<SchurLyapunov<N>>(&k0, COLD_POLISHED_CHANGE).ok()) } else { None };
+        let p = match closed_form {
+            Some((p, _)) => p,
+            None => care.solve_from_gain::<Op>(&care.base_damping_gain())?.0,
+        };
         if !self.newton_step(&p, chained) {
             return Err(Error::Riccati { reason: "the converged closed loop is not provably stable".into() });
         }

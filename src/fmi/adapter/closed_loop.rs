@@ -1,4 +1,4 @@
-//! The closed loop: `Simulation<M, Reference<NT>, ..>` from the one builder `scenario::closed_loop`,
+//! The closed loop: `Simulation<M, Reference<NT>, ..>` from the one builder `scenario::closed_loop_from`,
 //! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
 //! check, same configuration), so an FMU run and a native run take the same steps.
 
@@ -21,23 +21,26 @@ pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
 
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ClosedLoopRun<M, NB, NT, NM> {
     pub fn start(params: &FmuParams, signals: &Signals, start_time: f64, stop_time: Option<f64>) -> Result<Self> {
-        let run = params.validated_run_of::<M, NB, NT, NM>()?;
+        // The one builder validates the run and builds each model once (the figure-eight is
+        // centred through its controller model).
+        let run = params.run_of::<M, NB, NT, NM>()?;
         let config = scenario::sim_config(&run);
-        let (reference, check_reach_until) = match params.reference_source {
-            ReferenceSource::FigureEight => {
-                let model = M::from_params(run.controller_system.as_ref().unwrap_or(&run.system))?;
-                (figure_eight(&run, &model)?, Some(reach_check_end(&run, start_time, stop_time, run.dt)))
-            }
+        let check_reach_until = match params.reference_source {
+            ReferenceSource::FigureEight => Some(reach_check_end(&run, start_time, stop_time, run.dt)),
             ReferenceSource::External => {
                 if !signals.reference.is_finite() {
                     return Err(Error::NonFinite { name: "external reference".into() });
                 }
-                (Reference::External(signals.reference.to_point()), None)
+                None
             }
+        };
+        let reference = |model: &M| match params.reference_source {
+            ReferenceSource::FigureEight => figure_eight(&run, model),
+            ReferenceSource::External => Ok(Reference::External(signals.reference.to_point())),
         };
         let mount = M::mount_from(&signals.mount)?;
         let start = LoopStart { start_time, base_deflection: &run.initial_base_deflection, mount, check_reach_until, energy_checkpoints: &[] };
-        let mut sim = scenario::closed_loop::<M, _, NB, NT, NM>(&run, params.law, config, reference, start)?;
+        let mut sim = scenario::closed_loop_from::<M, _, NB, NT, NM>(&run, params.law, config, reference, start)?;
         // Only a non-zero force re-evaluates the initial state, so a run without one is
         // bitwise the native run.
         let base_force = head::<NB>(&signals.base_force);

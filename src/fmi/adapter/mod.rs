@@ -182,12 +182,26 @@ impl FmuParams {
     /// The run parameters a model is built from: validated with the station's, with a
     /// duration RunParams accepts (the FMU's span is the master's business).
     pub fn validated_run(&self) -> Result<AnyRunParams> {
-        let mut run = self.run.clone();
-        let (dt, period) = (run.dt(), run.trajectory().period);
-        run.set_duration(dt.max(period));
+        let run = self.spanned_run();
         run.validate()?;
         self.station.validate()?;
         Ok(run)
+    }
+
+    /// The run parameters with a duration RunParams accepts, not validated.
+    fn spanned_run(&self) -> AnyRunParams {
+        let mut run = self.run.clone();
+        let (dt, period) = (run.dt(), run.trajectory().period);
+        run.set_duration(dt.max(period));
+        run
+    }
+
+    /// [`FmuParams::validated_run_of`] for a builder that validates the run itself
+    /// ([`crate::sim::scenario::closed_loop_from`]): only the station's are validated here.
+    pub fn run_of<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(&self) -> Result<RunParams<M::Params>> {
+        let run = self.spanned_run();
+        self.station.validate()?;
+        M::run_params(run)
     }
 
     /// [`FmuParams::validated_run`] as the run parameters of model type `M`.
