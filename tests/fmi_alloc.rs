@@ -1,11 +1,12 @@
 //! A master's per-step calls (set inputs, fmi2DoStep, get outputs) allocate nothing, for
-//! every kind of FMU.
+//! every kind of FMU; nor do a Model Exchange master's per-evaluation calls on the plant
+//! (set time, states and inputs, get derivatives and outputs, completed integrator step).
 
 use std::ffi::CString;
 use std::ptr::null_mut;
 
 use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, FMI2_CO_SIMULATION};
+use fbrms::fmi::ffi::{CallbackFunctions, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE};
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::variables::Causality;
@@ -53,4 +54,49 @@ fn per_step_calls_allocate_nothing() {
         assert_eq!(count, 0, "{kind:?} {law_and_source:?}: {count} allocations in 200 steps");
         unsafe { fmi2FreeInstance(c) };
     }
+}
+
+#[test]
+fn model_exchange_evaluations_allocate_nothing() {
+    let interface = Interface::default_of(Kind::Plant);
+    let n = interface.state_count();
+    let vrs = |causality: Causality| -> Vec<u32> { interface.variables.iter().filter(|v| v.causality == causality).map(|v| v.value_reference).collect() };
+    let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+    let g = CString::new(interface.guid()).unwrap();
+    let c = unsafe { fmi2Instantiate(c"alloc-me".as_ptr(), FMI2_MODEL_EXCHANGE, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
+    assert!(!c.is_null());
+    assert_eq!(fmi2EnterInitializationMode(c), 0);
+    assert_eq!(fmi2ExitInitializationMode(c), 0);
+    assert_eq!(fmi2EnterContinuousTimeMode(c), 0);
+    let (inputs, outputs) = (vrs(Causality::Input), vrs(Causality::Output));
+    let mut start = vec![0.0; inputs.len()];
+    unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), start.as_mut_ptr()) };
+    let mut input_values = start.clone();
+    let mut output_values = vec![0.0; outputs.len()];
+    let mut x0 = vec![0.0; n];
+    unsafe { fmi2GetContinuousStates(c, x0.as_mut_ptr(), n) };
+    let (mut x, mut dx) = (x0.clone(), vec![0.0; n]);
+    let (mut enter, mut terminate) = (0, 0);
+    let mut status = 0;
+    let (count, ()) = allocations_in(|| {
+        for k in 0..200u32 {
+            // What an explicit solver does per stage: time, states, (inputs), derivatives.
+            status |= fmi2SetTime(c, f64::from(k) * 1e-4);
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = x0[i] + 1e-5 * f64::from((k + i as u32) % 5);
+            }
+            status |= unsafe { fmi2SetContinuousStates(c, x.as_ptr(), n) };
+            for (v, s) in input_values.iter_mut().zip(&start) {
+                *v = s + 1e-6 * f64::from(k % 7);
+            }
+            status |= unsafe { fmi2SetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_ptr()) };
+            status |= unsafe { fmi2GetDerivatives(c, dx.as_mut_ptr(), n) };
+            status |= unsafe { fmi2GetReal(c, outputs.as_ptr(), outputs.len(), output_values.as_mut_ptr()) };
+            status |= unsafe { fmi2CompletedIntegratorStep(c, 1, &mut enter, &mut terminate) };
+        }
+    });
+    assert_eq!(status, 0);
+    assert!(dx.iter().all(|v| v.is_finite()));
+    assert_eq!(count, 0, "{count} allocations in 200 Model Exchange evaluations");
+    unsafe { fmi2FreeInstance(c) };
 }

@@ -128,7 +128,16 @@ fn variables_are_unique_and_legal() {
                     assert_eq!(v.initial, Some(Initial::Calculated));
                     assert!(v.start.is_none());
                 }
+                Causality::Local => {
+                    // Model Exchange's der(x): continuous, calculated, of an output state x.
+                    assert_eq!((v.variability, v.initial), (Variability::Continuous, Some(Initial::Calculated)));
+                    assert!(v.start.is_none());
+                    let state = &vars[v.derivative_of.expect("the only locals are state derivatives") as usize];
+                    assert_eq!(v.name, format!("der({})", state.name));
+                    assert_eq!(state.causality, Causality::Output);
+                }
             }
+            assert_eq!(v.derivative_of.is_some(), v.causality == Causality::Local);
             if let VarType::Real = v.ty {
                 if v.causality != Causality::Output {
                     assert!(v.unit.is_some(), "{} has no unit", v.name);
@@ -220,7 +229,12 @@ fn output_dependencies(interface: &Interface) -> Vec<(String, String)> {
 
 /// The names of the inputs an output's `dependencies` cite.
 fn cited(interface: &Interface, deps: &str) -> HashSet<String> {
-    deps.split_whitespace().map(|i| interface.variables[i.parse::<usize>().unwrap() - 1].name.clone()).collect()
+    cited_of(interface, deps, Causality::Input)
+}
+
+/// The names of the knowns of `causality` (inputs, or the states: outputs) that `deps` cite.
+fn cited_of(interface: &Interface, deps: &str, causality: Causality) -> HashSet<String> {
+    deps.split_whitespace().map(|i| &interface.variables[i.parse::<usize>().unwrap() - 1]).filter(|v| v.causality == causality).map(|v| v.name.clone()).collect()
 }
 
 #[test]
@@ -245,7 +259,23 @@ fn output_dependencies_say_what_feeds_through() {
             } else {
                 panic!("unexpected output {n}");
             }
+            // Model Exchange's knowns include the states: a state output depends on itself,
+            // the tip on the positions, everything else on every state.
+            let states = cited_of(&interface, &deps, Causality::Output);
+            match kind {
+                Kind::ClosedLoop => assert!(states.is_empty(), "{n}: the closed loop has no continuous states"),
+                _ if n.starts_with("q") => assert_eq!(states, HashSet::from([n.to_string()])),
+                _ if n.ends_with("_E") => assert!(states.len() == 6 && states.iter().all(|s| s.starts_with("q_")), "{n}: {states:?}"),
+                _ => assert_eq!(states.len(), 12, "{n}: {states:?}"),
+            }
         }
+    }
+    // Only the plant has Model Exchange, and the others' descriptions know nothing of it.
+    for kind in Kind::ALL {
+        let xml = Interface::default_of(kind).model_description_xml().to_string();
+        assert_eq!(xml.contains("<ModelExchange modelIdentifier=\"FBRMS_Plant\""), kind == Kind::Plant, "{kind:?}");
+        assert_eq!(xml.contains("<Derivatives>"), kind == Kind::Plant, "{kind:?}");
+        assert_eq!(xml.contains("rad/s2"), kind == Kind::Plant, "{kind:?}");
     }
     // Sampled-data: no input set at a communication point reaches a controller output; the
     // station's outputs are its state and energy.
@@ -267,8 +297,12 @@ fn model_structure_lists_every_output_in_order() {
             let end = xml.find(&format!("</{tag}>")).unwrap();
             xml[start..end].matches("index=\"").count()
         };
+        let derivatives = interface.variables.iter().filter(|v| v.derivative_of.is_some()).count();
+        assert_eq!(derivatives, interface.state_count());
+        assert_eq!(derivatives > 0, interface.kind.has_model_exchange());
         assert_eq!(section("Outputs"), outputs.len());
-        assert_eq!(section("InitialUnknowns"), outputs.len());
+        // The state derivatives are initial unknowns too (initial="calculated").
+        assert_eq!(section("InitialUnknowns"), outputs.len() + derivatives);
         let body = &xml[xml.find("<Outputs>").unwrap()..];
         let mut last = 0;
         for chunk in body.split("index=\"").skip(1).take(outputs.len()) {

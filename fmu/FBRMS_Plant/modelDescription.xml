@@ -1,5 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{ef4f7d52-7e85-dfcb-cd84-40c3a79da852}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; joint torques, base force and mount held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Plant" guid="{16987f90-cb59-2acd-f6ed-fd097b9b740e}" description="Plant of the flexible-base redundant manipulator: a 3-link planar arm on a 3-DoF spring base whose far end is a mount port; Co-Simulation: joint torques, base force and mount held over each step; Model Exchange: states (q, qd), their derivatives from the forward dynamics, every input (the mount's pose too) the master's to set at each time" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <ModelExchange modelIdentifier="FBRMS_Plant" needsExecutionTool="false" completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="FBRMS_Plant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -70,6 +71,9 @@
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -275,32 +279,82 @@
     <ScalarVariable name="max_base_rotation" valueReference="64" description="Divergence bound on the base's rotation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" min="0" start="0.05"/>
     </ScalarVariable>
+    <ScalarVariable name="der(q_b[1])" valueReference="65" description="Derivative of q_b[1]: the base root's velocity, x axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="42"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_b[2])" valueReference="66" description="Derivative of q_b[2]: the base root's velocity, y axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="43"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_b[3])" valueReference="67" description="Derivative of q_b[3]: the base root's velocity, rotation axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="44"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[1])" valueReference="68" description="Derivative of q_m[1]: the rate of joint 1" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="45"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[2])" valueReference="69" description="Derivative of q_m[2]: the rate of joint 2" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="46"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[3])" valueReference="70" description="Derivative of q_m[3]: the rate of joint 3" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="47"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[1])" valueReference="71" description="Derivative of qd_b[1]: the base root's acceleration, x axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="48"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[2])" valueReference="72" description="Derivative of qd_b[2]: the base root's acceleration, y axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="49"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[3])" valueReference="73" description="Derivative of qd_b[3]: the base root's acceleration, rotation axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="50"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[1])" valueReference="74" description="Derivative of qd_m[1]: the acceleration of joint 1 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="51"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[2])" valueReference="75" description="Derivative of qd_m[2]: the acceleration of joint 2 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="52"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[3])" valueReference="76" description="Derivative of qd_m[3]: the acceleration of joint 3 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="53"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="42" dependencies=""/>
-      <Unknown index="43" dependencies=""/>
-      <Unknown index="44" dependencies=""/>
-      <Unknown index="45" dependencies=""/>
-      <Unknown index="46" dependencies=""/>
-      <Unknown index="47" dependencies=""/>
-      <Unknown index="48" dependencies=""/>
-      <Unknown index="49" dependencies=""/>
-      <Unknown index="50" dependencies=""/>
-      <Unknown index="51" dependencies=""/>
-      <Unknown index="52" dependencies=""/>
-      <Unknown index="53" dependencies=""/>
-      <Unknown index="54" dependencies=""/>
-      <Unknown index="55" dependencies=""/>
-      <Unknown index="56" dependencies="30 31 32 33 34 35 36 37 38 39 40 41"/>
-      <Unknown index="57" dependencies="30 31 32 33 34 35 36 37 38 39 40 41"/>
-      <Unknown index="58" dependencies="30 31 32 33 34 35 36 37 38 39 40 41"/>
-      <Unknown index="59" dependencies="36 37 38 39 40 41"/>
-      <Unknown index="60" dependencies="36 37 38 39 40 41"/>
-      <Unknown index="61" dependencies="36 37 38 39 40 41"/>
-      <Unknown index="62" dependencies="36 37 38 39 40 41"/>
-      <Unknown index="63" dependencies="36 37 38 39 40 41"/>
+      <Unknown index="42" dependencies="42"/>
+      <Unknown index="43" dependencies="43"/>
+      <Unknown index="44" dependencies="44"/>
+      <Unknown index="45" dependencies="45"/>
+      <Unknown index="46" dependencies="46"/>
+      <Unknown index="47" dependencies="47"/>
+      <Unknown index="48" dependencies="48"/>
+      <Unknown index="49" dependencies="49"/>
+      <Unknown index="50" dependencies="50"/>
+      <Unknown index="51" dependencies="51"/>
+      <Unknown index="52" dependencies="52"/>
+      <Unknown index="53" dependencies="53"/>
+      <Unknown index="54" dependencies="42 43 44 45 46 47"/>
+      <Unknown index="55" dependencies="42 43 44 45 46 47"/>
+      <Unknown index="56" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="57" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="58" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="59" dependencies="36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="60" dependencies="36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="61" dependencies="36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="62" dependencies="36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="63" dependencies="36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="66" dependencies="48"/>
+      <Unknown index="67" dependencies="49"/>
+      <Unknown index="68" dependencies="50"/>
+      <Unknown index="69" dependencies="51"/>
+      <Unknown index="70" dependencies="52"/>
+      <Unknown index="71" dependencies="53"/>
+      <Unknown index="72" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="73" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="74" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="75" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="76" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+      <Unknown index="77" dependencies="30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="42"/>
       <Unknown index="43"/>
@@ -324,6 +378,18 @@
       <Unknown index="61"/>
       <Unknown index="62"/>
       <Unknown index="63"/>
+      <Unknown index="66" dependencies=""/>
+      <Unknown index="67" dependencies=""/>
+      <Unknown index="68" dependencies=""/>
+      <Unknown index="69" dependencies=""/>
+      <Unknown index="70" dependencies=""/>
+      <Unknown index="71" dependencies=""/>
+      <Unknown index="72" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="73" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="74" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="75" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="76" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="77" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 30 31 32 33 34 35 36 37 38 39 40 41"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::kind::Kind;
 use super::logging::Category;
-use super::variables::{Causality, EnumType, InitialDependencies, VarType, Variable};
+use super::variables::{Causality, EnumType, InitialDependencies, StateDependencies, VarType, Variable};
 
 /// Where the committed copy of a kind's default description lives, relative to the crate root.
 pub fn committed_path(kind: Kind) -> &'static str {
@@ -37,6 +37,8 @@ struct ModelDescription {
     naming: &'static str,
     #[serde(rename = "@numberOfEventIndicators")]
     event_indicators: u32,
+    #[serde(rename = "ModelExchange", skip_serializing_if = "Option::is_none")]
+    model_exchange: Option<ModelExchange>,
     #[serde(rename = "CoSimulation")]
     co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions")]
@@ -77,6 +79,41 @@ struct CoSimulation {
     serialize_state: bool,
     #[serde(rename = "@providesDirectionalDerivative")]
     directional_derivative: bool,
+}
+
+#[derive(Serialize)]
+struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: &'static str,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded")]
+    completed_integrator_step_not_needed: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    only_once: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    no_memory_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    get_set_state: bool,
+    #[serde(rename = "@canSerializeFMUstate")]
+    serialize_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    directional_derivative: bool,
+}
+
+/// The Model Exchange capabilities of the kinds that provide it (the same binary and
+/// modelIdentifier as their co-simulation); `fmi2CompletedIntegratorStep` does nothing.
+fn model_exchange(kind: Kind) -> Option<ModelExchange> {
+    kind.has_model_exchange().then(|| ModelExchange {
+        model_identifier: kind.model_identifier(),
+        needs_execution_tool: false,
+        completed_integrator_step_not_needed: true,
+        only_once: false,
+        no_memory_functions: true,
+        get_set_state: true,
+        serialize_state: true,
+        directional_derivative: false,
+    })
 }
 
 /// The capabilities the binary implements for every kind; the exported functions answer accordingly.
@@ -154,9 +191,13 @@ const UNITS: [(&str, [i32; 4]); 22] = [
 ];
 /// The joule, declared apart because it shares its base units with the newton metre.
 const JOULE: (&str, [i32; 4]) = ("J", [1, 2, -2, 0]);
+/// Units declared only by the tables that use them (Model Exchange's accelerations), so
+/// the descriptions, and GUIDs, of the kinds without them stay as they were.
+const UNITS_WHEN_USED: [(&str, [i32; 4]); 1] = [("rad/s2", [0, 0, -2, 1])];
 
-fn all_units() -> impl Iterator<Item = (&'static str, [i32; 4])> {
-    UNITS.into_iter().chain(std::iter::once(JOULE))
+fn all_units(variables: &[Variable]) -> impl Iterator<Item = (&'static str, [i32; 4])> + '_ {
+    let used = move |(name, _): &(&'static str, [i32; 4])| variables.iter().any(|v| v.unit == Some(*name));
+    UNITS.into_iter().chain(std::iter::once(JOULE)).chain(UNITS_WHEN_USED.into_iter().filter(used))
 }
 
 #[derive(Serialize)]
@@ -251,6 +292,9 @@ struct RealAttributes {
     max: Option<String>,
     #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
     start: Option<String>,
+    /// A state derivative's state (1-based index in `ModelVariables`).
+    #[serde(rename = "@derivative", skip_serializing_if = "Option::is_none")]
+    derivative: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -265,6 +309,8 @@ struct EnumerationAttributes {
 struct ModelStructure {
     #[serde(rename = "Outputs")]
     outputs: Unknowns,
+    #[serde(rename = "Derivatives", skip_serializing_if = "Option::is_none")]
+    derivatives: Option<Unknowns>,
     #[serde(rename = "InitialUnknowns")]
     initial_unknowns: Unknowns,
 }
@@ -290,7 +336,10 @@ fn number(v: f64) -> String {
 
 fn scalar_variable(v: &Variable) -> ScalarVariable {
     let (real, enumeration) = match v.ty {
-        VarType::Real => (Some(RealAttributes { unit: v.unit, min: v.min.map(number), max: v.max.map(number), start: v.start.map(number) }), None),
+        VarType::Real => (
+            Some(RealAttributes { unit: v.unit, min: v.min.map(number), max: v.max.map(number), start: v.start.map(number), derivative: v.derivative_of.map(|vr| vr as usize + 1) }),
+            None,
+        ),
         VarType::Enumeration(e) => (None, Some(EnumerationAttributes { declared_type: e.name, start: v.start.expect("enumerations are parameters") as i32 })),
     };
     ScalarVariable {
@@ -316,27 +365,39 @@ fn index_list(mut indices: Vec<usize>) -> String {
 }
 
 fn model_structure(variables: &[Variable]) -> ModelStructure {
-    let outputs: Vec<(usize, &Variable)> = variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).map(|(i, v)| (i + 1, v)).collect();
-    // The inputs of the groups an output names.
-    let feedthrough = |v: &Variable| {
-        let inputs = variables.iter().enumerate().filter(|(_, i)| i.causality == Causality::Input && v.output_dependencies.contains(&i.group));
-        index_list(inputs.map(|(k, _)| k + 1).collect())
+    let numbered = || variables.iter().enumerate().map(|(i, v)| (i + 1, v));
+    let outputs: Vec<(usize, &Variable)> = numbered().filter(|(_, v)| v.causality == Causality::Output).collect();
+    let derivatives: Vec<(usize, &Variable)> = numbered().filter(|(_, v)| v.derivative_of.is_some()).collect();
+    // The continuous states (Model Exchange): the variables a derivative names.
+    let states: Vec<usize> = derivatives.iter().map(|(_, v)| v.derivative_of.expect("filtered") as usize + 1).collect();
+    // The knowns an unknown depends on: the inputs of the groups it names and, in a table
+    // with continuous states, the states it names.
+    let dependencies = |v: &Variable| {
+        let mut knowns: Vec<usize> = numbered().filter(|(_, i)| i.causality == Causality::Input && v.output_dependencies.contains(&i.group)).map(|(k, _)| k).collect();
+        match &v.state_dependencies {
+            StateDependencies::All => knowns.extend(&states),
+            StateDependencies::On(names) => knowns.extend(names.iter().map(|n| index_of(variables, n)).filter(|k| states.contains(k))),
+        }
+        index_list(knowns)
     };
+    // The knowns of initialization mode: the parameters (all `initial="exact"`) and the inputs.
+    let initial_knowns = || numbered().filter(|(_, v)| matches!(v.causality, Causality::Parameter | Causality::Input)).map(|(k, _)| k);
+    let initial_dependencies = |v: &Variable| match &v.initial_dependencies {
+        InitialDependencies::All => None,
+        InitialDependencies::On(names) => Some(index_list(names.iter().map(|n| index_of(variables, n)).collect())),
+        InitialDependencies::AllExcept(names) => {
+            let excluded: Vec<usize> = names.iter().map(|n| index_of(variables, n)).collect();
+            Some(index_list(initial_knowns().filter(|k| !excluded.contains(k)).collect()))
+        }
+    };
+    // Every output and every state derivative is `initial="calculated"`, so each is an
+    // initial unknown (the states are outputs), in the order of their indices.
+    let mut initial: Vec<(usize, &Variable)> = outputs.iter().chain(&derivatives).copied().collect();
+    initial.sort_by_key(|(i, _)| *i);
     ModelStructure {
-        outputs: Unknowns { unknowns: outputs.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(feedthrough(v)) }).collect() },
-        // Every output is `initial="calculated"`, so every output is an initial unknown.
-        initial_unknowns: Unknowns {
-            unknowns: outputs
-                .iter()
-                .map(|(i, v)| Unknown {
-                    index: *i,
-                    dependencies: match &v.initial_dependencies {
-                        InitialDependencies::All => None,
-                        InitialDependencies::On(names) => Some(index_list(names.iter().map(|n| index_of(variables, n)).collect())),
-                    },
-                })
-                .collect(),
-        },
+        outputs: Unknowns { unknowns: outputs.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(dependencies(v)) }).collect() },
+        derivatives: (!derivatives.is_empty()).then(|| Unknowns { unknowns: derivatives.iter().map(|(i, v)| Unknown { index: *i, dependencies: Some(dependencies(v)) }).collect() }),
+        initial_unknowns: Unknowns { unknowns: initial.iter().map(|(i, v)| Unknown { index: *i, dependencies: initial_dependencies(v) }).collect() },
     }
 }
 
@@ -371,9 +432,10 @@ fn description_with_guid(kind: Kind, arm: &str, variables: &[Variable], guid: St
         generation_tool: format!("fbrms {}", env!("CARGO_PKG_VERSION")),
         naming: "structured",
         event_indicators: 0,
+        model_exchange: model_exchange(kind),
         co_simulation: capabilities(kind),
         units: UnitDefinitions {
-            units: all_units().map(|(name, [kg, m, s, rad])| Unit { name, base: BaseUnit { kg, m, s, rad } }).collect(),
+            units: all_units(variables).map(|(name, [kg, m, s, rad])| Unit { name, base: BaseUnit { kg, m, s, rad } }).collect(),
         },
         types: enum_types(variables),
         log_categories: LogCategories { categories: Category::ALL.iter().map(|c| CategoryEntry { name: c.name(), description: c.description() }).collect() },

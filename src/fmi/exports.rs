@@ -1,4 +1,4 @@
-//! The FMI 2.0 common and co-simulation functions with their C signatures. Every body runs
+//! The FMI 2.0 common, co-simulation and model-exchange functions with their C signatures. Every body runs
 //! under the shared [`crate::ffi_guard`], as the C ABI's do: a component or FMU-state pointer
 //! is used only while it is a live handle of this library (a stale or foreign pointer gives
 //! `fmi2Error` instead of undefined behaviour), arrays are checked for null, alignment and
@@ -14,7 +14,7 @@
 use std::ffi::{c_char, c_int, CStr, CString};
 
 use super::ffi::*;
-use super::instance::{Instance, ModelState, Phase};
+use super::instance::{FmuType, Instance, ModelState, Phase};
 use super::interface::Interface;
 use super::logging::{emit, Category, Log};
 use super::saved_state;
@@ -146,9 +146,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
             std::ptr::null_mut()
         };
         let Some(name) = name.clone().filter(|n| !n.as_bytes().is_empty()) else { return fail("instanceName is NULL or empty") };
-        if fmu_type != FMI2_CO_SIMULATION {
-            return fail(&format!("this FMU supports co-simulation only (fmi2CoSimulation = 1), got fmuType {fmu_type}"));
-        }
+        let fmu_type = match fmu_type {
+            FMI2_CO_SIMULATION => FmuType::CoSimulation,
+            FMI2_MODEL_EXCHANGE => FmuType::ModelExchange,
+            other => return fail(&format!("fmuType {other} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)")),
+        };
         if fmu_guid.is_null() {
             return fail("fmuGUID is NULL");
         }
@@ -159,8 +161,11 @@ pub unsafe extern "C" fn fmi2Instantiate(
             Ok(interface) => interface,
             Err(reason) => return fail(&reason),
         };
-        let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE), interface);
-        instance.trace(|| format!("fmi2Instantiate: {}, GUID {given}", instance.interface().label()));
+        if fmu_type == FmuType::ModelExchange && !interface.kind.has_model_exchange() {
+            return fail(&format!("{} provides Co-Simulation only (fmi2CoSimulation = 1), not Model Exchange", interface.label()));
+        }
+        let instance = Instance::new(Log::new(callbacks.logger, callbacks.component_environment, name, logging_on != FMI2_FALSE), interface, fmu_type);
+        instance.trace(|| format!("fmi2Instantiate: {} for {}, GUID {given}", instance.interface().label(), fmu_type.name()));
         let ptr = Box::into_raw(Box::new(instance));
         ffi_guard::register(ptr, Kind::FmuInstance, std::ptr::null());
         ptr as Fmi2Component
@@ -514,4 +519,102 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: Fmi2Component, kind: c_int, val
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: Fmi2Component, _kind: c_int, value: *mut Fmi2String) -> c_int {
     with_instance(c, "fmi2GetStringStatus", |inst| if let Err(r) = ffi_guard::check_ptr(value, "value") { inst.refuse("fmi2GetStringStatus", &r.to_string()) } else { no_pending_step(inst, "fmi2GetStringStatus") })
+}
+
+// ---------------------------------------------------------------- model exchange
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> c_int {
+    with_instance(c, "fmi2EnterEventMode", |inst| inst.enter_event_mode())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: Fmi2Component, event_info: *mut EventInfo) -> c_int {
+    with_instance(c, "fmi2NewDiscreteStates", |inst| {
+        if let Err(r) = ffi_guard::check_ptr(event_info, "fmi2eventInfo") {
+            return inst.refuse("fmi2NewDiscreteStates", &r.to_string());
+        }
+        let mut info = super::instance::EventInfo::default();
+        let status = inst.new_discrete_states(&mut info);
+        if status == Status::Ok {
+            let flag = |b: bool| if b { FMI2_TRUE } else { FMI2_FALSE };
+            *event_info = EventInfo {
+                new_discrete_states_needed: flag(info.new_discrete_states_needed),
+                terminate_simulation: flag(info.terminate_simulation),
+                nominals_of_continuous_states_changed: flag(info.nominals_changed),
+                values_of_continuous_states_changed: flag(info.values_changed),
+                next_event_time_defined: flag(info.next_event_time.is_some()),
+                next_event_time: info.next_event_time.unwrap_or(0.0),
+            };
+        }
+        status
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> c_int {
+    with_instance(c, "fmi2EnterContinuousTimeMode", |inst| inst.enter_continuous_time_mode())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(c: Fmi2Component, _no_set_fmu_state_prior: Fmi2Boolean, enter_event_mode: *mut Fmi2Boolean, terminate_simulation: *mut Fmi2Boolean) -> c_int {
+    with_instance(c, "fmi2CompletedIntegratorStep", |inst| {
+        let pointers = ffi_guard::check_ptr(enter_event_mode, "enterEventMode").and_then(|_| ffi_guard::check_ptr(terminate_simulation, "terminateSimulation"));
+        if let Err(r) = pointers {
+            return inst.refuse("fmi2CompletedIntegratorStep", &r.to_string());
+        }
+        match inst.completed_integrator_step() {
+            Ok((enter, terminate)) => {
+                *enter_event_mode = if enter { FMI2_TRUE } else { FMI2_FALSE };
+                *terminate_simulation = if terminate { FMI2_TRUE } else { FMI2_FALSE };
+                Status::Ok
+            }
+            Err(status) => status,
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> c_int {
+    with_instance(c, "fmi2SetTime", |inst| inst.set_time(time))
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: Fmi2Component, x: *const Fmi2Real, nx: usize) -> c_int {
+    with_instance(c, "fmi2SetContinuousStates", |inst| match slice(x, nx, "x") {
+        Ok(x) => inst.set_continuous_states(x),
+        Err(r) => inst.refuse("fmi2SetContinuousStates", &r.to_string()),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: Fmi2Component, x: *mut Fmi2Real, nx: usize) -> c_int {
+    with_instance(c, "fmi2GetContinuousStates", |inst| match slice_mut(x, nx, "x") {
+        Ok(x) => inst.get_continuous_states(x),
+        Err(r) => inst.refuse("fmi2GetContinuousStates", &r.to_string()),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(c: Fmi2Component, derivatives: *mut Fmi2Real, nx: usize) -> c_int {
+    with_instance(c, "fmi2GetDerivatives", |inst| match slice_mut(derivatives, nx, "derivatives") {
+        Ok(dx) => inst.get_derivatives(dx),
+        Err(r) => inst.refuse("fmi2GetDerivatives", &r.to_string()),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: Fmi2Component, x_nominal: *mut Fmi2Real, nx: usize) -> c_int {
+    with_instance(c, "fmi2GetNominalsOfContinuousStates", |inst| match slice_mut(x_nominal, nx, "x_nominal") {
+        Ok(x) => inst.get_nominals(x),
+        Err(r) => inst.refuse("fmi2GetNominalsOfContinuousStates", &r.to_string()),
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: Fmi2Component, event_indicators: *mut Fmi2Real, ni: usize) -> c_int {
+    with_instance(c, "fmi2GetEventIndicators", |inst| match slice_mut(event_indicators, ni, "eventIndicators") {
+        Ok(_) => inst.get_event_indicators(ni),
+        Err(r) => inst.refuse("fmi2GetEventIndicators", &r.to_string()),
+    })
 }

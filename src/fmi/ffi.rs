@@ -63,3 +63,15 @@ pub struct CallbackFunctions {
     pub step_finished: Option<unsafe extern "C" fn(Fmi2ComponentEnvironment, c_int)>,
     pub component_environment: Fmi2ComponentEnvironment,
 }
+
+/// `fmi2EventInfo`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: Fmi2Boolean,
+    pub terminate_simulation: Fmi2Boolean,
+    pub nominals_of_continuous_states_changed: Fmi2Boolean,
+    pub values_of_continuous_states_changed: Fmi2Boolean,
+    pub next_event_time_defined: Fmi2Boolean,
+    pub next_event_time: Fmi2Real,
+}

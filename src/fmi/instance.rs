@@ -1,5 +1,5 @@
-//! One FMU instance of any kind: the FMI 2.0 co-simulation state machine (§4.2.4) around a
-//! kind's running model. Safe Rust only; the C boundary is in `exports`. Which calls each
+//! One FMU instance of any kind: the FMI 2.0 state machines, co-simulation (§4.2.4) and,
+//! for the kinds that provide it, model exchange (§3.2.3), around a kind's running model. Safe Rust only; the C boundary is in `exports`. Which calls each
 //! phase allows is one mask per function (as in the Reference FMUs). Every refused call
 //! returns `fmi2Error` with a logged reason and leaves the instance as it was; only a
 //! failing step changes the phase.
@@ -23,10 +23,25 @@ pub enum Phase {
     Terminated = 4,
     Error = 5,
     Fatal = 6,
+    /// Model Exchange: after initialization and `fmi2EnterEventMode` (this FMU has no
+    /// events: nothing changes there but what the master sets).
+    EventMode = 7,
+    /// Model Exchange: the master integrates the states.
+    ContinuousTimeMode = 8,
 }
 
 impl Phase {
-    const ALL: [Phase; 7] = [Phase::Instantiated, Phase::InitializationMode, Phase::StepComplete, Phase::StepFailed, Phase::Terminated, Phase::Error, Phase::Fatal];
+    const ALL: [Phase; 9] = [
+        Phase::Instantiated,
+        Phase::InitializationMode,
+        Phase::StepComplete,
+        Phase::StepFailed,
+        Phase::Terminated,
+        Phase::Error,
+        Phase::Fatal,
+        Phase::EventMode,
+        Phase::ContinuousTimeMode,
+    ];
 
     pub fn from_code(code: u64) -> Option<Phase> {
         Phase::ALL.into_iter().find(|p| *p as u64 == code)
@@ -41,27 +56,54 @@ impl Phase {
             Phase::Terminated => "terminated",
             Phase::Error => "error",
             Phase::Fatal => "fatal",
+            Phase::EventMode => "event mode",
+            Phase::ContinuousTimeMode => "continuous-time mode",
+        }
+    }
+
+    /// The phases only one interface reaches: a saved state of the other cannot be restored.
+    fn interface(self) -> Option<FmuType> {
+        match self {
+            Phase::StepComplete | Phase::StepFailed => Some(FmuType::CoSimulation),
+            Phase::EventMode | Phase::ContinuousTimeMode => Some(FmuType::ModelExchange),
+            _ => None,
+        }
+    }
+}
+
+/// The interface an instance was instantiated for (`fmi2Type`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmuType {
+    ModelExchange,
+    CoSimulation,
+}
+
+impl FmuType {
+    pub fn name(self) -> &'static str {
+        match self {
+            FmuType::ModelExchange => "Model Exchange",
+            FmuType::CoSimulation => "Co-Simulation",
         }
     }
 }
 
 /// A set of phases: the states in which one function may be called.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Phases(u8);
+pub struct Phases(u16);
 
 impl Phases {
     pub const fn of(phases: &[Phase]) -> Phases {
-        let mut bits = 0u8;
+        let mut bits = 0u16;
         let mut i = 0;
         while i < phases.len() {
-            bits |= 1 << phases[i] as u8;
+            bits |= 1 << phases[i] as u16;
             i += 1;
         }
         Phases(bits)
     }
 
     pub fn contains(self, phase: Phase) -> bool {
-        self.0 & (1 << phase as u8) != 0
+        self.0 & (1 << phase as u16) != 0
     }
 
     fn names(self) -> Vec<&'static str> {
@@ -69,7 +111,9 @@ impl Phases {
     }
 }
 
-/// The phases each function is allowed in (FMI 2.0 §4.2.4, FMI-NOTES.md).
+/// The phases each function is allowed in (FMI 2.0 §4.2.4 and §3.2.3, FMI-NOTES.md). One
+/// mask serves both interfaces: an instance only ever reaches its own interface's phases
+/// (and the interface's own functions are refused on the other's instances before the mask).
 pub mod allowed {
     use super::Phase::*;
     use super::Phases;
@@ -78,15 +122,36 @@ pub mod allowed {
     pub const ENTER_INITIALIZATION: Phases = Phases::of(&[Instantiated]);
     pub const EXIT_INITIALIZATION: Phases = Phases::of(&[InitializationMode]);
     pub const DO_STEP: Phases = Phases::of(&[StepComplete]);
-    pub const TERMINATE: Phases = Phases::of(&[StepComplete, StepFailed]);
-    pub const RESET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
+    pub const TERMINATE: Phases = Phases::of(&[StepComplete, StepFailed, EventMode, ContinuousTimeMode]);
+    pub const RESET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
     /// Outputs from initialization on; failed and error states for debugging.
-    pub const GET: Phases = Phases::of(&[InitializationMode, StepComplete, StepFailed, Terminated, Error]);
+    pub const GET: Phases = Phases::of(&[InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
     /// Which variables may be set in which of these is `Instance::check_settable`'s business.
-    pub const SET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete]);
+    pub const SET: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]);
     pub const STATUS: Phases = Phases::of(&[StepComplete, StepFailed, Terminated, Error]);
-    pub const GET_FMU_STATE: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
-    pub const SET_FMU_STATE: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]);
+    pub const GET_FMU_STATE: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
+    pub const SET_FMU_STATE: Phases = Phases::of(&[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode]);
+    // Model Exchange (the Reference FMUs' masks).
+    pub const ENTER_EVENT_MODE: Phases = Phases::of(&[EventMode, ContinuousTimeMode]);
+    pub const NEW_DISCRETE_STATES: Phases = Phases::of(&[EventMode]);
+    pub const ENTER_CONTINUOUS_TIME_MODE: Phases = Phases::of(&[EventMode]);
+    pub const COMPLETED_INTEGRATOR_STEP: Phases = Phases::of(&[ContinuousTimeMode]);
+    pub const SET_TIME: Phases = Phases::of(&[EventMode, ContinuousTimeMode]);
+    pub const SET_CONTINUOUS_STATES: Phases = Phases::of(&[ContinuousTimeMode]);
+    pub const GET_EVENT_INDICATORS: Phases = Phases::of(&[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]);
+    pub const GET_CONTINUOUS_STATES: Phases = GET_EVENT_INDICATORS;
+    pub const GET_DERIVATIVES: Phases = GET_EVENT_INDICATORS;
+    pub const GET_NOMINALS: Phases = Phases::of(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
+}
+
+/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`): this FMU has no events.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: bool,
+    pub terminate_simulation: bool,
+    pub nominals_changed: bool,
+    pub values_changed: bool,
+    pub next_event_time: Option<f64>,
 }
 
 /// Everything an FMU state saves: the interface it belongs to, the phase, every parameter
@@ -126,6 +191,7 @@ impl ModelState {
 pub struct Instance {
     pub log: Log,
     pub state: ModelState,
+    pub fmu_type: FmuType,
 }
 
 /// Why a call was refused: logged, then returned as `fmi2Error`.
@@ -139,8 +205,10 @@ fn time_slack(t: f64) -> f64 {
 }
 
 impl Instance {
-    pub fn new(log: Log, interface: Arc<Interface>) -> Self {
-        Instance { log, state: ModelState::new(interface) }
+    /// An instance of `interface` for `fmu_type`, which the interface must provide
+    /// (checked by `fmi2Instantiate`).
+    pub fn new(log: Log, interface: Arc<Interface>, fmu_type: FmuType) -> Self {
+        Instance { log, state: ModelState::new(interface), fmu_type }
     }
 
     pub fn interface(&self) -> &Arc<Interface> {
@@ -225,7 +293,10 @@ impl Instance {
                 self.log.log(Status::Warning, Category::Warning, &format!("fmi2ExitInitializationMode: the measured state at t = {} cannot be judged ({note}): the outputs are zero until the first fmi2DoStep samples the inputs set by then", self.state.start_time));
             }
             self.state.running = Some(running);
-            self.state.phase = Phase::StepComplete;
+            self.state.phase = match self.fmu_type {
+                FmuType::CoSimulation => Phase::StepComplete,
+                FmuType::ModelExchange => Phase::EventMode,
+            };
             Ok(Status::Ok)
         })();
         self.finish("fmi2ExitInitializationMode", result)
@@ -276,7 +347,7 @@ impl Instance {
             self.require(allowed::GET)?;
             let mut any_output = false;
             for vr in vrs {
-                any_output |= self.lookup(*vr, accept, kind)?.causality == Causality::Output;
+                any_output |= matches!(self.lookup(*vr, accept, kind)?.causality, Causality::Output | Causality::Local);
             }
             if any_output {
                 self.publish_outputs()?;
@@ -299,8 +370,9 @@ impl Instance {
         match (self.state.phase, v.causality) {
             (_, Causality::Output) => Err(format!("`{}` is an output and cannot be set", v.name)),
             (Phase::Instantiated | Phase::InitializationMode, _) => Ok(()),
-            (Phase::StepComplete, Causality::Input) => Ok(()),
-            (Phase::StepComplete, Causality::Parameter) => Err(format!("`{}` is a fixed parameter: it can only be set before fmi2ExitInitializationMode", v.name)),
+            (_, Causality::Local) => Err(format!("`{}` is a state derivative and cannot be set", v.name)),
+            (Phase::StepComplete | Phase::EventMode | Phase::ContinuousTimeMode, Causality::Input) => Ok(()),
+            (Phase::StepComplete | Phase::EventMode | Phase::ContinuousTimeMode, Causality::Parameter) => Err(format!("`{}` is a fixed parameter: it can only be set before fmi2ExitInitializationMode", v.name)),
             (phase, _) => Err(format!("`{}` cannot be set in state {}", v.name, phase.name())),
         }
     }
@@ -327,7 +399,7 @@ impl Instance {
                     None => v.set(&mut self.state.params, &mut signals, *value),
                 }
             }
-            if self.state.phase == Phase::StepComplete {
+            if matches!(self.state.phase, Phase::StepComplete | Phase::EventMode | Phase::ContinuousTimeMode) {
                 if let Some(running) = self.state.running.as_mut() {
                     running.consume(&signals).map_err(|e| e.to_string())?;
                 }
@@ -346,6 +418,7 @@ impl Instance {
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
         let checked = (|| {
+            self.require_type(FmuType::CoSimulation)?;
             self.require(allowed::DO_STEP)?;
             if !(t.is_finite() && h.is_finite() && h > 0.0) {
                 return Err(format!("needs a finite time and a positive finite step, got t = {t}, h = {h}"));
@@ -389,6 +462,9 @@ impl Instance {
     pub fn restore(&mut self, saved: &ModelState) -> Status {
         let result = (|| {
             self.require(allowed::SET_FMU_STATE)?;
+            if let Some(other) = saved.phase.interface().filter(|t| *t != self.fmu_type) {
+                return Err(format!("the FMU state was saved by a {} instance (state {}); this instance is {}", other.name(), saved.phase.name(), self.fmu_type.name()));
+            }
             if saved.interface.guid() != self.state.interface.guid() {
                 return Err(format!(
                     "the FMU state belongs to another FMU ({}, GUID {}); this instance is {}, GUID {}",
@@ -412,5 +488,157 @@ impl Instance {
         self.require(allowed::STATUS)
             .and_then(|_| self.state.running.as_ref().map(|s| s.time()).ok_or_else(|| "no simulation".to_string()))
             .map_err(|r| self.refuse("fmi2GetRealStatus", &r))
+    }
+
+    // ------------------------------------------------------------ Model Exchange
+
+    /// Refuses a function of the other interface.
+    pub fn require_type(&self, fmu_type: FmuType) -> Result<(), Refusal> {
+        if self.fmu_type == fmu_type {
+            Ok(())
+        } else {
+            Err(format!("a {} function; this instance was instantiated for {}", fmu_type.name(), self.fmu_type.name()))
+        }
+    }
+
+    fn require_me(&self, allowed: Phases) -> Result<(), Refusal> {
+        self.require_type(FmuType::ModelExchange)?;
+        self.require(allowed)
+    }
+
+    /// The number of continuous states: the table's state derivatives.
+    pub fn state_count(&self) -> usize {
+        self.state.interface.state_count()
+    }
+
+    fn check_count(&self, n: usize, what: &str) -> Result<(), Refusal> {
+        let expected = self.state_count();
+        if n == expected {
+            Ok(())
+        } else {
+            Err(format!("{what} has {n} entries; this FMU has {expected} continuous states"))
+        }
+    }
+
+    /// The running model as an ODE, a preview built in initialization mode (as for outputs).
+    fn continuous(&mut self) -> Result<&mut dyn super::adapter::Continuous, Refusal> {
+        if self.state.running.is_none() {
+            if self.state.phase != Phase::InitializationMode {
+                return Err("no simulation exists in this state".into());
+            }
+            let preview = self.build().map_err(|e| format!("cannot evaluate the initial state: {e}"))?;
+            self.state.running = Some(preview);
+        }
+        self.state.running.as_mut().expect("built above").continuous().ok_or_else(|| "this kind has no continuous states (internal error)".to_string())
+    }
+
+    fn me_call(&mut self, function: &str, allowed: Phases, body: impl FnOnce(&mut Self) -> Result<Status, Refusal>) -> Status {
+        let result = self.require_me(allowed).and_then(|_| body(self));
+        self.finish(function, result)
+    }
+
+    pub fn enter_event_mode(&mut self) -> Status {
+        self.me_call("fmi2EnterEventMode", allowed::ENTER_EVENT_MODE, |inst| {
+            inst.state.phase = Phase::EventMode;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// No events: nothing to update, no next time event.
+    pub fn new_discrete_states(&mut self, info: &mut EventInfo) -> Status {
+        self.me_call("fmi2NewDiscreteStates", allowed::NEW_DISCRETE_STATES, |_| {
+            *info = EventInfo::default();
+            Ok(Status::Ok)
+        })
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> Status {
+        self.me_call("fmi2EnterContinuousTimeMode", allowed::ENTER_CONTINUOUS_TIME_MODE, |inst| {
+            inst.state.phase = Phase::ContinuousTimeMode;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// Returns (enter event mode, terminate simulation): never either (no events; the
+    /// divergence bounds are judged by `fmi2GetDerivatives`).
+    pub fn completed_integrator_step(&mut self) -> Result<(bool, bool), Status> {
+        match self.me_call("fmi2CompletedIntegratorStep", allowed::COMPLETED_INTEGRATOR_STEP, |_| Ok(Status::Ok)) {
+            Status::Ok => Ok((false, false)),
+            refused => Err(refused),
+        }
+    }
+
+    pub fn set_time(&mut self, t: f64) -> Status {
+        self.me_call("fmi2SetTime", allowed::SET_TIME, |inst| {
+            if !t.is_finite() {
+                return Err(format!("time must be finite, got {t}"));
+            }
+            inst.continuous()?.set_time(t).map_err(|e| e.to_string())?;
+            Ok(Status::Ok)
+        })
+    }
+
+    /// All or nothing: a non-finite entry is refused with the states left as they were.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> Status {
+        self.me_call("fmi2SetContinuousStates", allowed::SET_CONTINUOUS_STATES, |inst| {
+            inst.check_count(x.len(), "x")?;
+            if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+                return Err(format!("x[{i}] = {}: states must be finite", x[i]));
+            }
+            inst.continuous()?.set_states(x).map_err(|e| e.to_string())?;
+            Ok(Status::Ok)
+        })
+    }
+
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> Status {
+        self.me_call("fmi2GetContinuousStates", allowed::GET_CONTINUOUS_STATES, |inst| {
+            inst.check_count(x.len(), "x")?;
+            inst.continuous()?.states(x);
+            Ok(Status::Ok)
+        })
+    }
+
+    /// The derivatives at the current time, states and inputs. A state the model cannot go
+    /// on from (past the divergence bounds, a singular mass matrix) is `fmi2Discard` with
+    /// the reason logged and nothing written (a variable-step solver may retry a smaller
+    /// step); other failures are `fmi2Error`. Never a non-finite value behind `fmi2OK`.
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> Status {
+        let result = self.require_me(allowed::GET_DERIVATIVES).and_then(|_| self.check_count(dx.len(), "derivatives"));
+        if let Err(reason) = result {
+            return self.refuse("fmi2GetDerivatives", &reason);
+        }
+        let time = self.state.running.as_ref().map_or(self.state.start_time, |r| r.time());
+        let evaluated = match self.continuous() {
+            Ok(model) => model.derivatives(dx),
+            Err(reason) => return self.refuse("fmi2GetDerivatives", &reason),
+        };
+        match evaluated {
+            Ok(()) => Status::Ok,
+            Err(e) if is_run_failure(&e) => {
+                self.log.log(Status::Discard, Category::Discard, &format!("fmi2GetDerivatives: no derivatives at t = {time}: {e}"));
+                Status::Discard
+            }
+            Err(e) => self.refuse("fmi2GetDerivatives", &e.to_string()),
+        }
+    }
+
+    /// Nominal values of the states: 1 (the FMI default; the states are angles, small
+    /// deflections in metres and their rates).
+    pub fn get_nominals(&mut self, x: &mut [f64]) -> Status {
+        self.me_call("fmi2GetNominalsOfContinuousStates", allowed::GET_NOMINALS, |inst| {
+            inst.check_count(x.len(), "x_nominal")?;
+            x.fill(1.0);
+            Ok(Status::Ok)
+        })
+    }
+
+    /// This FMU has no event indicators: only `ni = 0` is accepted.
+    pub fn get_event_indicators(&mut self, ni: usize) -> Status {
+        self.me_call("fmi2GetEventIndicators", allowed::GET_EVENT_INDICATORS, |_| {
+            if ni != 0 {
+                return Err(format!("this FMU has no event indicators (numberOfEventIndicators=\"0\"), {ni} were asked for"));
+            }
+            Ok(Status::Ok)
+        })
     }
 }

@@ -24,6 +24,8 @@ pub struct Interface {
     pub params: FmuParams,
     pub signals: Signals,
     pub variables: Vec<Variable>,
+    /// Model Exchange's continuous states (the table's state derivatives; 0 without).
+    state_count: usize,
     guid: String,
     xml: String,
 }
@@ -100,7 +102,8 @@ impl Interface {
         // The station knows no arm, only the mount's coordinates.
         let phrase = if kind == Kind::Station { station_phrase(model).to_string() } else { arm_phrase(model, joints) };
         let (guid, xml) = description::generate(kind, &phrase, &variables);
-        Ok(Interface { kind, params, signals, variables, guid, xml })
+        let state_count = variables.iter().filter(|v| v.derivative_of.is_some()).count();
+        Ok(Interface { kind, params, signals, variables, state_count, guid, xml })
     }
 
     /// The interface of `kind` with the reference scenario's 3-link arm (cached).
@@ -121,6 +124,11 @@ impl Interface {
             (true, ModelKind::Spatial) => format!("{} FMU ({}-joint spatial arm)", self.kind.model_identifier(), self.links()),
             (false, _) => format!("{} FMU", self.kind.model_identifier()),
         }
+    }
+
+    /// The number of continuous states (Model Exchange); 0 for a kind without.
+    pub fn state_count(&self) -> usize {
+        self.state_count
     }
 
     /// The GUID the binary accepts for this interface.

@@ -6,7 +6,7 @@ use crate::control::Law;
 use crate::params::{AnyRunParams, AnyStationParams, ModelKind};
 
 use super::adapter::{FmuParams, ReferenceSource};
-use super::variables::{Causality, Group, InitialDependencies, Row, TableBuilder, LAW_TYPE, REFERENCE_SOURCE_TYPE};
+use super::variables::{Causality, Group, InitialDependencies, Row, StateDependencies, TableBuilder, LAW_TYPE, REFERENCE_SOURCE_TYPE};
 
 /// The names and units of one dimension's base coordinates, as the rows spell them.
 pub struct BaseNames {
@@ -673,27 +673,72 @@ pub fn state(b: &mut TableBuilder, l: &Layout, causality: Causality) {
     let g = Group::MeasuredState;
     let on = |names: Vec<String>| InitialDependencies::On(names);
     let chain = if l.planar() { "" } else { " (PX PY PZ RX RY RZ chain coordinate)" };
+    // As outputs they are the continuous states themselves (Model Exchange): each depends on itself.
+    let own = |b: &mut TableBuilder, name: String| {
+        if causality == Causality::Output {
+            b.depending_on_states(StateDependencies::On(vec![name]));
+        }
+    };
     for i in 0..l.base_coordinates() {
         let row = Row::new(indexed("q_b", i), l.base.position_units[i], format!("Base root pose, {} axis, inertial frame (the deflection on the fixed mount){chain}", l.base.axes[i]));
         b.signal(causality, row, g, &[], InitialDependencies::All, move |s| s.state.q_b[i], move |s, v| s.state.q_b[i] = v);
+        own(b, indexed("q_b", i));
     }
     for i in 0..l.joints {
         let row = Row::new(indexed("q_m", i), "rad", format!("Angle of joint {}", i + 1));
         b.signal(causality, row, g, &[], on(vec![indexed(Q_M_START, i)]), move |s| s.state.q_m[i], move |s, v| s.state.q_m[i] = v);
+        own(b, indexed("q_m", i));
     }
     for i in 0..l.base_coordinates() {
         let row = Row::new(indexed("qd_b", i), l.base.rate_units[i], format!("Base root velocity, {} axis, inertial frame{chain}", l.base.axes[i]));
         b.signal(causality, row, g, &[], on(vec![]), move |s| s.state.qd_b[i], move |s, v| s.state.qd_b[i] = v);
+        own(b, indexed("qd_b", i));
     }
     for i in 0..l.joints {
         let row = Row::new(indexed("qd_m", i), "rad/s", format!("Rate of joint {}", i + 1));
         b.signal(causality, row, g, &[], on(vec![]), move |s| s.state.qd_m[i], move |s, v| s.state.qd_m[i] = v);
+        own(b, indexed("qd_m", i));
+    }
+}
+
+/// The names of the position states `q_b, q_m`.
+fn position_states(l: &Layout) -> Vec<String> {
+    (0..l.base_coordinates()).map(|i| indexed("q_b", i)).chain((0..l.joints).map(|i| indexed("q_m", i))).collect()
+}
+
+/// The plant's state derivatives for Model Exchange, `der(q_b[i]) .. der(qd_m[j])` in the
+/// order of the states (which is the order of `fmi2GetContinuousStates`): `der(q) = qd`
+/// depends on its rate alone; `der(qd) = qdd`, the forward dynamics, on every state and on
+/// the torque, the base force and the mount (springs and dampers act on the deflection and
+/// its rate; the inverse mass matrix couples every coordinate). At initialization the
+/// rates start at rest (no dependency), the accelerations depend on every known but the
+/// step size and the divergence bounds, which do not reach them.
+pub fn state_derivatives(b: &mut TableBuilder, l: &Layout) {
+    let inputs = [Group::Torque, Group::BaseForce, Group::Mount];
+    let unreached = || InitialDependencies::AllExcept(["dt", "max_base_translation", "max_base_rotation"].map(String::from).to_vec());
+    for i in 0..l.base_coordinates() {
+        let row = Row::new(format!("der({})", indexed("q_b", i)), l.base.rate_units[i], format!("Derivative of q_b[{}]: the base root's velocity, {} axis", i + 1, l.base.axes[i]));
+        b.state_derivative(row, &indexed("q_b", i), &[], StateDependencies::On(vec![indexed("qd_b", i)]), InitialDependencies::On(vec![]), move |s| s.derivative.q_b[i]);
+    }
+    for i in 0..l.joints {
+        let row = Row::new(format!("der({})", indexed("q_m", i)), "rad/s", format!("Derivative of q_m[{}]: the rate of joint {}", i + 1, i + 1));
+        b.state_derivative(row, &indexed("q_m", i), &[], StateDependencies::On(vec![indexed("qd_m", i)]), InitialDependencies::On(vec![]), move |s| s.derivative.q_m[i]);
+    }
+    let acceleration_units: &[&str] = if l.planar() { &["m/s2", "m/s2", "rad/s2"] } else { &["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"] };
+    for i in 0..l.base_coordinates() {
+        let row = Row::new(format!("der({})", indexed("qd_b", i)), acceleration_units[i], format!("Derivative of qd_b[{}]: the base root's acceleration, {} axis (forward dynamics)", i + 1, l.base.axes[i]));
+        b.state_derivative(row, &indexed("qd_b", i), &inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_b[i]);
+    }
+    for i in 0..l.joints {
+        let row = Row::new(format!("der({})", indexed("qd_m", i)), "rad/s2", format!("Derivative of qd_m[{}]: the acceleration of joint {} (forward dynamics)", i + 1, i + 1));
+        b.state_derivative(row, &indexed("qd_m", i), &inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_m[i]);
     }
 }
 
 pub fn tip(b: &mut TableBuilder, l: &Layout) {
     for (k, axis) in l.task.iter().enumerate() {
         b.output(Row::new(format!("{axis}_E"), "m", format!("End-effector (tip) {axis} position, inertial frame")), &[], InitialDependencies::All, move |s| s.tip[k]);
+        b.depending_on_states(StateDependencies::On(position_states(l)));
     }
 }
 

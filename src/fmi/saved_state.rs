@@ -37,7 +37,7 @@ fn payload(state: &ModelState) -> Vec<f64> {
     out.put_bool(state.tolerance.is_some());
     out.put(state.tolerance.unwrap_or(0.0));
     out.put_bool(state.terminated);
-    for v in state.interface.variables.iter().filter(|v| v.causality != Causality::Output) {
+    for v in state.interface.variables.iter().filter(|v| !matches!(v.causality, Causality::Output | Causality::Local)) {
         out.put(v.get(&state.params, &state.signals));
     }
     out.put_bool(state.running.is_some());
@@ -131,7 +131,7 @@ pub fn deserialize(interface: &Arc<Interface>, bytes: &[u8]) -> Result<ModelStat
     let tolerance = input.take().map_err(e)?;
     state.tolerance = tolerance_defined.then_some(tolerance);
     state.terminated = input.take_bool().map_err(e)?;
-    for v in interface.variables.iter().filter(|v| v.causality != Causality::Output) {
+    for v in interface.variables.iter().filter(|v| !matches!(v.causality, Causality::Output | Causality::Local)) {
         let value = input.take().map_err(e)?;
         v.check_value(value)?;
         v.set(&mut state.params, &mut state.signals, value);

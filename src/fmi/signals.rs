@@ -116,6 +116,9 @@ pub struct Signals {
     pub mount: FlatMount,
     /// The state: output of the closed loop and the plant, the controller's measurement input.
     pub state: FlatState,
+    /// The state's derivative `(qd, qdd)` in the state's layout (the plant's `der(..)`
+    /// locals, Model Exchange).
+    pub derivative: FlatState,
     /// Joint torques: output of the closed loop and the controller, the plant's input.
     pub tau: [f64; MAX_JOINTS],
     /// Tip position, the task rows `x_E ..` (output).
@@ -150,6 +153,7 @@ impl Signals {
             base_force: [0.0; MAX_BASE],
             mount: FlatMount::default(),
             state: initial,
+            derivative: FlatState::default(),
             tau: [0.0; MAX_JOINTS],
             tip: [0.0; MAX_TASK],
             reference_position: [0.0; MAX_TASK],

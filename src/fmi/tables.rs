@@ -78,6 +78,8 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::mount_force(&mut b, l, Causality::Output, &[Group::Mount]);
             rows::mechanical_energy(&mut b, &[Group::Mount]);
             rows::divergence_bounds(&mut b);
+            // Model Exchange (appended last, so the co-simulation interface's value references stay).
+            rows::state_derivatives(&mut b, l);
         }
         Kind::Station => {
             rows::station(&mut b, l);

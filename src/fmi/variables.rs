@@ -12,6 +12,8 @@ pub enum Causality {
     Parameter,
     Input,
     Output,
+    /// A state derivative `der(x)` (Model Exchange): read like an output, never set.
+    Local,
 }
 
 impl Causality {
@@ -20,6 +22,7 @@ impl Causality {
             Causality::Parameter => "parameter",
             Causality::Input => "input",
             Causality::Output => "output",
+            Causality::Local => "local",
         }
     }
 }
@@ -113,6 +116,17 @@ pub enum InitialDependencies {
     All,
     /// On exactly these variables (names), possibly none.
     On(Vec<String>),
+    /// On every known but these (names): the parameters that do not reach it.
+    AllExcept(Vec<String>),
+}
+
+/// Which continuous states an output or a state derivative depends on (Model Exchange's
+/// `ModelStructure`; meaningless in a table without states).
+#[derive(Debug, Clone)]
+pub enum StateDependencies {
+    All,
+    /// On exactly these states (names), possibly none.
+    On(Vec<String>),
 }
 
 pub struct Variable {
@@ -135,6 +149,11 @@ pub struct Variable {
     pub output_dependencies: Vec<Group>,
     /// Outputs: dependencies at initialization (`ModelStructure/InitialUnknowns`).
     pub initial_dependencies: InitialDependencies,
+    /// Outputs and state derivatives: the continuous states they depend on (with
+    /// `output_dependencies`' inputs, `ModelStructure/Outputs` and `Derivatives`).
+    pub state_dependencies: StateDependencies,
+    /// A state derivative `der(x)`: the value reference of its state `x`.
+    pub derivative_of: Option<u32>,
 }
 
 impl Variable {
@@ -232,7 +251,7 @@ impl<'a> TableBuilder<'a> {
         let (variability, initial) = match causality {
             Causality::Parameter => (Variability::Fixed, Some(Initial::Exact)),
             Causality::Input => (Variability::Continuous, None),
-            Causality::Output => (Variability::Continuous, Some(Initial::Calculated)),
+            Causality::Output | Causality::Local => (Variability::Continuous, Some(Initial::Calculated)),
         };
         let start = match (&access, causality) {
             (Access::Parameter { get, .. }, _) => Some(get(self.start_params)),
@@ -256,6 +275,8 @@ impl<'a> TableBuilder<'a> {
             access,
             output_dependencies: Vec::new(),
             initial_dependencies: InitialDependencies::All,
+            state_dependencies: StateDependencies::All,
+            derivative_of: None,
         });
         self.rows.last_mut().expect("just pushed")
     }
@@ -282,6 +303,22 @@ impl<'a> TableBuilder<'a> {
         v.initial_dependencies = initial;
     }
 
+    /// Gives the output just added its dependencies on the continuous states.
+    pub fn depending_on_states(&mut self, states: StateDependencies) {
+        self.rows.last_mut().expect("an output was added").state_dependencies = states;
+    }
+
+    /// The state derivative `der(state)` of the state variable called `state` (added
+    /// before), depending on the input groups `depends_on` and the states `states`.
+    pub fn state_derivative(&mut self, row: Row, state: &str, depends_on: &[Group], states: StateDependencies, initial: InitialDependencies, get: impl Fn(&Signals) -> f64 + Send + Sync + 'static) {
+        let of = self.rows.iter().find(|v| v.name == state).unwrap_or_else(|| panic!("der({state}) before its state")).value_reference;
+        let v = self.push(row, VarType::Real, Causality::Local, Group::None, (None, None), Access::Signal { get: Box::new(get), set: Box::new(|_, _| {}) });
+        v.output_dependencies = depends_on.to_vec();
+        v.initial_dependencies = initial;
+        v.state_dependencies = states;
+        v.derivative_of = Some(of);
+    }
+
     /// An input of `group` or an output depending on `depends_on`, by `causality`: the
     /// row groups whose quantity is one kind's input and another's output.
     #[allow(clippy::too_many_arguments)]
@@ -298,7 +335,7 @@ impl<'a> TableBuilder<'a> {
         match causality {
             Causality::Input => self.input(row, group, get, set),
             Causality::Output => self.output(row, depends_on, initial, get),
-            Causality::Parameter => unreachable!("signals are inputs or outputs"),
+            Causality::Parameter | Causality::Local => unreachable!("signals are inputs or outputs"),
         }
     }
 }

@@ -99,6 +99,11 @@ pub struct Plant<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, con
     outputs: PlantOutputs<NB, NT, NM>,
     /// The inputs or the state changed since `outputs` were evaluated.
     stale: bool,
+    /// While `stale`: `forward_dynamics` has filled the workspace at the current state and
+    /// inputs and `pending_qdd` holds its accelerations (Model Exchange evaluates only those;
+    /// the outputs are completed from them when asked, without a second evaluation).
+    accelerations_fresh: bool,
+    pending_qdd: Coordinates<NB, NM>,
 }
 
 /// The planar system's plant (arm of `NM` links).
@@ -113,7 +118,18 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         if !time.is_finite() {
             return Err(Error::NonFinite { name: "start time".into() });
         }
-        Ok(Plant { model, data: DataOf::<M, NB, NT, NM>::new(), state: initial, time, inputs: PlantInputs::default(), limits, outputs: PlantOutputs::zeros(), stale: true })
+        Ok(Plant {
+            model,
+            data: DataOf::<M, NB, NT, NM>::new(),
+            state: initial,
+            time,
+            inputs: PlantInputs::default(),
+            limits,
+            outputs: PlantOutputs::zeros(),
+            stale: true,
+            accelerations_fresh: false,
+            pending_qdd: Coordinates::zeros(),
+        })
     }
 
     pub fn model(&self) -> &M {
@@ -144,7 +160,7 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         }
         if inputs != self.inputs {
             self.inputs = inputs;
-            self.stale = true;
+            self.mark_stale();
         }
         Ok(())
     }
@@ -164,10 +180,63 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
     /// The outputs at the current state, evaluated if an input or the state changed.
     pub fn outputs(&mut self) -> Result<&PlantOutputs<NB, NT, NM>> {
         if self.stale {
-            let qdd = forward_dynamics(&self.model, &mut self.data, &self.state, &self.inputs.tau, &self.inputs.base_force, &self.inputs.mount)?;
+            let qdd = if self.accelerations_fresh {
+                self.pending_qdd
+            } else {
+                forward_dynamics(&self.model, &mut self.data, &self.state, &self.inputs.tau, &self.inputs.base_force, &self.inputs.mount)?
+            };
             self.commit_outputs(qdd, self.time)?;
         }
         Ok(&self.outputs)
+    }
+
+    fn mark_stale(&mut self) {
+        self.stale = true;
+        self.accelerations_fresh = false;
+    }
+
+    /// Model Exchange: takes `state` as the current one, set by a master that integrates the
+    /// plant itself (no step: torque, base force and mount stay as they are set, the mount's
+    /// pose included; a master moves it by setting it).
+    pub fn set_state(&mut self, state: State<NB, NM>) -> Result<()> {
+        if !state.is_finite() {
+            return Err(Error::NonFinite { name: "continuous states".into() });
+        }
+        if state != self.state {
+            self.state = state;
+            self.mark_stale();
+        }
+        Ok(())
+    }
+
+    /// Model Exchange: the master's time. The dynamics do not depend on it (the inputs are
+    /// the master's to hold or interpolate), so it moves nothing, the mount included.
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
+        if !time.is_finite() {
+            return Err(Error::NonFinite { name: "time".into() });
+        }
+        self.time = time;
+        Ok(())
+    }
+
+    /// Model Exchange: the accelerations `qdd` at the current state under the current inputs,
+    /// `forward_dynamics` alone (one RK4 stage's work; the outputs' energies and reaction are
+    /// left for when they are asked). A state past the divergence bounds is refused
+    /// (`Diverged`), as are non-finite accelerations, so no NaN leaves as a derivative.
+    pub fn accelerations(&mut self) -> Result<Coordinates<NB, NM>> {
+        self.check_limits(&self.state, &self.inputs.mount, self.time)?;
+        if !self.stale {
+            return Ok(self.outputs.qdd);
+        }
+        if !self.accelerations_fresh {
+            let qdd = forward_dynamics(&self.model, &mut self.data, &self.state, &self.inputs.tau, &self.inputs.base_force, &self.inputs.mount)?;
+            if !qdd.is_finite() {
+                return Err(Error::Diverged { time: self.time, cause: "non-finite acceleration".into() });
+            }
+            self.pending_qdd = qdd;
+            self.accelerations_fresh = true;
+        }
+        Ok(self.pending_qdd)
     }
 
     /// What the springs and dampers put on the mount at the current state (see
@@ -189,6 +258,8 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
     /// For a controller whose model is this plant's: the model and workspace, to be filled at
     /// `state` (see [`Plant::commit_evaluated`]), so the plant does not compute `H` and `C` again.
     pub(crate) fn model_and_workspace(&mut self) -> (&M, &mut DataOf<M, NB, NT, NM>) {
+        // The caller overwrites the workspace: pending accelerations no longer match it.
+        self.accelerations_fresh = false;
         (&self.model, &mut self.data)
     }
 
@@ -212,12 +283,14 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         self.inputs.mount = mount;
         self.outputs = outputs;
         self.stale = false;
+        self.accelerations_fresh = false;
         Ok(())
     }
 
     fn commit_outputs(&mut self, qdd: Coordinates<NB, NM>, time: f64) -> Result<()> {
         self.outputs = self.evaluate_outputs(&self.state, &self.inputs.mount, qdd, time)?;
         self.stale = false;
+        self.accelerations_fresh = false;
         Ok(())
     }
 
@@ -277,7 +350,7 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         self.inputs.mount = self.mount_at(time);
         self.state = next;
         self.time = time;
-        self.stale = true;
+        self.mark_stale();
     }
 
     /// One RK4 step to `t_next` with the inputs held. An error leaves the plant as it was.
@@ -341,6 +414,7 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
         self.outputs.mechanical_energy = input.take()?;
         input.take_into(self.outputs.reaction.as_mut_slice())?;
         self.stale = input.take_bool()?;
+        self.accelerations_fresh = false;
         Ok(())
     }
 }

@@ -64,11 +64,16 @@ pub struct Fmu {
 impl Fmu {
     /// `fmi2Instantiate` with this GUID and resource location: the instance, or the last logged message.
     pub fn try_instantiate(guid: &str, location: Option<&str>, logging_on: bool) -> Result<Fmu, String> {
+        Fmu::try_instantiate_as(FMI2_CO_SIMULATION, guid, location, logging_on)
+    }
+
+    /// As [`Fmu::try_instantiate`], for the interface `fmu_type` (`fmi2ModelExchange` or `fmi2CoSimulation`).
+    pub fn try_instantiate_as(fmu_type: c_int, guid: &str, location: Option<&str>, logging_on: bool) -> Result<Fmu, String> {
         let sink = Box::new(Sink(Mutex::new(Vec::new())));
         let callbacks = callbacks(&sink);
         let g = CString::new(guid).unwrap();
         let loc = location.map(|l| CString::new(l).unwrap());
-        let c = unsafe { fmi2Instantiate(c"test".as_ptr(), FMI2_CO_SIMULATION, g.as_ptr(), loc.as_ref().map_or(std::ptr::null(), |l| l.as_ptr()), &callbacks, 0, logging_on as c_int) };
+        let c = unsafe { fmi2Instantiate(c"test".as_ptr(), fmu_type, g.as_ptr(), loc.as_ref().map_or(std::ptr::null(), |l| l.as_ptr()), &callbacks, 0, logging_on as c_int) };
         let last = sink.0.lock().unwrap().last().map(|m| m.2.clone()).unwrap_or_default();
         if c.is_null() {
             return Err(last);

@@ -276,6 +276,25 @@ pub trait Running: Send {
         None
     }
     fn clone_box(&self) -> Box<dyn Running>;
+    /// The model as an ODE for Model Exchange, for the kinds that provide it (the plant).
+    fn continuous(&mut self) -> Option<&mut dyn Continuous> {
+        None
+    }
+}
+
+/// A running model as the ODE `x' = f(x, u)` a Model Exchange master integrates: the
+/// continuous states, their derivatives from the model's dynamics, no integrator of its own.
+/// The order of the states is the table's (`rows::state_derivatives`): `q_b, q_m, qd_b, qd_m`.
+/// Callers pass slices of exactly [`Continuous::state_count`] entries. Nothing here
+/// allocates unless it fails.
+pub trait Continuous {
+    fn state_count(&self) -> usize;
+    /// The master's time (the dynamics are autonomous: the inputs are held by the master).
+    fn set_time(&mut self, t: f64) -> Result<()>;
+    fn states(&self, x: &mut [f64]);
+    fn set_states(&mut self, x: &[f64]) -> Result<()>;
+    /// `dx/dt` at the current time, state and inputs; an error rather than a non-finite value.
+    fn derivatives(&mut self, dx: &mut [f64]) -> Result<()>;
 }
 
 impl Clone for Box<dyn Running> {

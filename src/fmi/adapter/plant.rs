@@ -11,7 +11,8 @@ use crate::sim::scenario;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, Signals};
-use super::{split_step, FmuModel, FmuParams, Running};
+use super::{split_step, Continuous, FmuModel, FmuParams, Running};
+use crate::multibody::{Coordinates, State};
 
 #[derive(Debug, Clone)]
 pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -50,7 +51,9 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
         let outputs = *self.plant.outputs()?;
-        signals.state = FlatState::from_state(self.plant.state());
+        let state = *self.plant.state();
+        signals.state = FlatState::from_state(&state);
+        signals.derivative = FlatState::from_state(&State { q: state.qd, qd: outputs.qdd });
         signals.tip = flat(&outputs.tip);
         signals.base_energy = outputs.base_energy;
         signals.mechanical_energy = outputs.mechanical_energy;
@@ -80,5 +83,52 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn clone_box(&self) -> Box<dyn Running> {
         Box::new(self.clone())
+    }
+
+    fn continuous(&mut self) -> Option<&mut dyn Continuous> {
+        Some(self)
+    }
+}
+
+/// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries).
+fn put_pair<const NB: usize, const NM: usize>(a: &Coordinates<NB, NM>, b: &Coordinates<NB, NM>, out: &mut [f64]) {
+    let n = NB + NM;
+    out[..NB].copy_from_slice(a.base.as_slice());
+    out[NB..n].copy_from_slice(a.arm.as_slice());
+    out[n..n + NB].copy_from_slice(b.base.as_slice());
+    out[n + NB..2 * n].copy_from_slice(b.arm.as_slice());
+}
+
+/// Model Exchange: the plant's state `(q, qd)` and its derivative `(qd, qdd)` from
+/// `forward_dynamics` under the inputs as the master set them. The mount is an input like
+/// the others: its pose is not moved on with its velocity (there is no step to move it
+/// over); a master integrating plant and station together sets both at each evaluation.
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Continuous for PlantRun<M, NB, NT, NM> {
+    fn state_count(&self) -> usize {
+        2 * (NB + NM)
+    }
+
+    fn set_time(&mut self, t: f64) -> Result<()> {
+        self.plant.set_time(t)
+    }
+
+    fn states(&self, x: &mut [f64]) {
+        let s = self.plant.state();
+        put_pair(&s.q, &s.qd, x);
+    }
+
+    fn set_states(&mut self, x: &[f64]) -> Result<()> {
+        let n = NB + NM;
+        if x.len() != 2 * n {
+            return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
+        }
+        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
+        self.plant.set_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })
+    }
+
+    fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
+        let qdd = self.plant.accelerations()?;
+        put_pair(&self.plant.state().qd, &qdd, dx);
+        Ok(())
     }
 }
