@@ -1,7 +1,9 @@
 """The plant FMU's two interfaces under fmpy: one FBRMS_Plant.fmu validates with both
 Model Exchange and Co-Simulation, and fmpy's own CVode integration of the Model Exchange
-plant (relative tolerance 1e-10) under a held torque agrees with the Co-Simulation plant's
-RK4 at dt = 1e-4 s to the solvers' accuracy, for the planar arm and spatial7."""
+plant under a held torque agrees with the Co-Simulation plant's RK4 at dt = 1e-4 s to the
+solvers' accuracy, for the planar arm and spatial7: the gap is CVode's global error (it
+shrinks with CVode's tolerance; RK4's error at 1e-4 s is below 1e-12, halving dt moves
+nothing at 1e-12)."""
 
 import os
 import pathlib
@@ -20,10 +22,11 @@ PLANT = {"planar": FMU_DIR / "FBRMS_Plant.fmu", "spatial7": FMU7_DIR / "FBRMS_Pl
 TORQUE = {"planar": [2.0, -1.0, 0.5], "spatial7": [1.0, -0.5, 0.3, 0.2, -0.2, 0.1, 0.05]}
 SECONDS = 2.0
 DT = 1e-4
-# What the comparison measured (max |x_ME - x_CS| over the states at 0.01 s output points):
-# planar 2.3e-10, spatial7 4.6e-10, against states of order 0.1 to 1; both solvers' errors
-# (CVode's relative 1e-10, RK4's O(dt^4)) are below this bound, anything wrong is far above.
-AGREEMENT = 5e-8
+# What the comparison measured (max |x_ME - x_CS| over the states at the 0.01 s output
+# points, states of order 1 rad): at CVode's relative tolerance 1e-10, planar 9.95e-8,
+# spatial7 1.01e-7 (CVode's global error: its gap to itself at 1e-12 is the same); at 1e-12,
+# planar 1.88e-9, spatial7 1.26e-9. The bounds keep a factor of 3 to 5.
+AGREEMENT = {1e-10: 3e-7, 1e-12: 1e-8}
 
 
 def states(md):
@@ -54,14 +57,18 @@ def test_model_exchange_under_cvode_is_the_co_simulation_plant(arm):
     md = read_model_description(path)
     names = states(md)
     held = {f"tau[{i + 1}]": t for i, t in enumerate(TORQUE[arm])}
-    me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10, stop_time=SECONDS, output_interval=0.01, start_values=held, output=names, timeout=TIMEOUT_S)
     cs = simulate_fmu(path, fmi_type="CoSimulation", stop_time=SECONDS, step_size=DT, output_interval=DT, start_values={**held, "dt": DT}, output=names, timeout=TIMEOUT_S)
-    assert me["time"][-1] == pytest.approx(SECONDS) and cs["time"][-1] == pytest.approx(SECONDS)
-    # The CS samples at the ME output points (every 100th step).
-    at = np.searchsorted(cs["time"], me["time"] - 1e-9)
-    assert np.allclose(cs["time"][at], me["time"], atol=1e-9)
+    assert cs["time"][-1] == pytest.approx(SECONDS)
     moved = max(np.max(np.abs(cs[n] - cs[n][0])) for n in names)
     assert moved > 1e-2, f"the held torque moves the arm ({moved})"
-    worst = max(np.max(np.abs(me[n] - cs[n][at])) for n in names)
-    print(f"{arm}: max |x_ME - x_CS| = {worst:.3g} over {SECONDS} s (states move by {moved:.3g})")
-    assert worst < AGREEMENT, f"{arm}: Model Exchange and Co-Simulation differ by {worst}"
+    gaps = {}
+    for rtol, bound in AGREEMENT.items():
+        me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=rtol, stop_time=SECONDS, output_interval=0.01, start_values=held, output=names, timeout=TIMEOUT_S)
+        assert me["time"][-1] == pytest.approx(SECONDS)
+        # The CS samples at the ME output points (every 100th step).
+        at = np.searchsorted(cs["time"], me["time"] - 1e-9)
+        assert np.allclose(cs["time"][at], me["time"], atol=1e-9)
+        gaps[rtol] = max(np.max(np.abs(me[n] - cs[n][at])) for n in names)
+        print(f"{arm}: CVode rtol {rtol:g}: max |x_ME - x_CS| = {gaps[rtol]:.3g} over {SECONDS} s (states move by {moved:.3g})")
+        assert gaps[rtol] < bound, f"{arm}: Model Exchange (CVode, rtol {rtol}) and Co-Simulation differ by {gaps[rtol]}"
+    assert gaps[1e-12] < 0.1 * gaps[1e-10], f"{arm}: the gap is the ME solver's error, so it shrinks with its tolerance: {gaps}"
