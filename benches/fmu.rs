@@ -14,6 +14,12 @@
 //! cargo bench --bench fmu -- "split pair"   # the pair's criterion group (its ratio is printed anyway)
 //! ```
 //!
+//! Model Exchange: one `fmi2SetContinuousStates` + `fmi2GetDerivatives` (what a solver pays
+//! per evaluation: a new state each time) against one RK4 stage of the native plant
+//! (`forward_dynamics` at the same states, the stage's vector sums left out), for the planar
+//! plant and spatial7's, best of alternating blocks; the ratio is printed (target: at most
+//! 1.3). `FBRMS_BENCH_RUN=derivatives` runs this part alone.
+//!
 //! Timings on a shared machine are noisy; instruction counts are not. With
 //! `FBRMS_BENCH_RUN=native` (or `adapted`: the FMU's simulation type stepped natively,
 //! `fmu`, `closed_master` or `pair_master`) the bench binary makes one 100 s LQR run that
@@ -31,7 +37,7 @@ use fbrms::fmi::adapter::FmuParams;
 use fbrms::fmi::interface::Interface;
 use fbrms::fmi::kind::Kind;
 use fbrms::fmi::exports::*;
-use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION};
+use fbrms::fmi::ffi::{CallbackFunctions, Fmi2Component, Fmi2FmuState, FMI2_CO_SIMULATION, FMI2_MODEL_EXCHANGE};
 use fbrms::sim::scenario;
 use fbrms::{Law, RunParams};
 
@@ -359,7 +365,87 @@ fn alternating_whole_runs() -> (f64, f64) {
     (native, fmu)
 }
 
+/// A plant Model Exchange instance for `run`, in continuous-time mode, its resources in a
+/// scratch directory.
+fn me_plant(run: &fbrms::params::AnyRunParams) -> Fmi2Component {
+    let interface = Interface::new(Kind::Plant, run).unwrap();
+    let dir = std::env::temp_dir().join(format!("fbrms-bench-me-{}-{}", std::process::id(), run.arm_joints())).join("resources");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(fbrms::fmi::resources::RESOURCE_FILE), fbrms::fmi::resources::ResourceFile::new(Kind::Plant, run.clone()).to_json()).unwrap();
+    let location = CString::new(format!("file://{}", dir.display())).unwrap();
+    let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+    let g = CString::new(interface.guid()).unwrap();
+    let c = unsafe { fmi2Instantiate(c"bench-me".as_ptr(), FMI2_MODEL_EXCHANGE, g.as_ptr(), location.as_ptr(), &callbacks, 0, 0) };
+    assert!(!c.is_null());
+    assert_eq!(fmi2EnterInitializationMode(c), 0);
+    assert_eq!(fmi2ExitInitializationMode(c), 0);
+    assert_eq!(fmi2EnterContinuousTimeMode(c), 0);
+    c
+}
+
+/// ns per evaluation (best of 200 alternating blocks of 1000 states): the native RK4 stage
+/// and the FMU's, on the same states near the start posture under a torque.
+fn derivative_cost<M: fbrms::fmi::adapter::FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(c: &mut Criterion, label: &str, run: fbrms::params::AnyRunParams) -> (f64, f64) {
+    use fbrms::multibody::{forward_dynamics, Coordinates, DataOf, MountFrame, State};
+    let native_run = M::run_params(run.clone()).unwrap();
+    let model = M::from_params(&native_run.system).unwrap();
+    let mut data = DataOf::<M, NB, NT, NM>::new();
+    let fmu = me_plant(&run);
+    let n = 2 * (NB + NM);
+    let mut x0 = vec![0.0; n];
+    assert_eq!(unsafe { fmi2GetContinuousStates(fmu, x0.as_mut_ptr(), n) }, 0);
+    let tau = nalgebra::SVector::<f64, NM>::from_element(1.0);
+    let torque: Vec<u32> = (1..=NM).map(|i| Interface::new(Kind::Plant, &run).unwrap().by_name(&format!("tau[{i}]")).unwrap().value_reference).collect();
+    assert_eq!(unsafe { fmi2SetReal(fmu, torque.as_ptr(), NM, tau.as_slice().as_ptr()) }, 0);
+    let (force, mount) = (nalgebra::SVector::<f64, NB>::zeros(), <M::Mount as MountFrame<NB>>::FIXED);
+    // Deterministic small perturbations of the start state.
+    let flats: Vec<Vec<f64>> = (0..STEPS).map(|k| x0.iter().enumerate().map(|(i, v)| v + 1e-3 * (((k as usize * 7 + i * 13) % 17) as f64 - 8.0) / 8.0).collect()).collect();
+    let states: Vec<State<NB, NM>> = flats
+        .iter()
+        .map(|x| {
+            let part = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..NB + NM]) };
+            State { q: part(&x[..NB + NM]), qd: part(&x[NB + NM..]) }
+        })
+        .collect();
+    let mut dx = vec![0.0; n];
+    let native_block = |data: &mut DataOf<M, NB, NT, NM>| {
+        for s in &states {
+            black_box(forward_dynamics(&model, data, black_box(s), &tau, &force, &mount).unwrap());
+        }
+    };
+    let fmu_block = |dx: &mut [f64]| {
+        for x in &flats {
+            assert_eq!(unsafe { fmi2SetContinuousStates(fmu, x.as_ptr(), n) }, 0);
+            assert_eq!(unsafe { fmi2GetDerivatives(fmu, dx.as_mut_ptr(), n) }, 0);
+            black_box(&dx);
+        }
+    };
+    let mut group = c.benchmark_group(format!("one derivative evaluation, {label} plant"));
+    group.measurement_time(Duration::from_secs(5));
+    group.bench_function("native RK4 stage (forward_dynamics)", |b| b.iter(|| native_block(&mut data)));
+    group.bench_function("fmi2SetContinuousStates + fmi2GetDerivatives", |b| b.iter(|| fmu_block(&mut dx)));
+    group.finish();
+    let (mut native_ns, mut fmu_ns) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..200 {
+        let t = Instant::now();
+        native_block(&mut data);
+        native_ns = native_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+        let t = Instant::now();
+        fmu_block(&mut dx);
+        fmu_ns = fmu_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+    }
+    unsafe { fmi2FreeInstance(fmu) };
+    println!("\none derivative evaluation, {label} plant (best of 200 alternating blocks of {STEPS} states): native RK4 stage {native_ns:.0} ns, fmi2SetContinuousStates + fmi2GetDerivatives {fmu_ns:.0} ns: ratio {:.2} (target <= 1.3)", fmu_ns / native_ns);
+    (native_ns, fmu_ns)
+}
+
+fn derivatives(c: &mut Criterion) {
+    derivative_cost::<planar::Model<3>, 3, 2, 3>(c, "planar", RunParams::default().into());
+    derivative_cost::<fbrms::multibody::spatial::Model<3, 7>, 6, 3, 7>(c, "spatial7", fbrms::params::spatial::spatial7_run().into());
+}
+
 fn benches(c: &mut Criterion) {
+    derivatives(c);
     let (closed_ns, pair_ns) = split_pair(c);
     per_step(c);
     whole_run(c);
@@ -375,6 +461,7 @@ fn benches(c: &mut Criterion) {
 
 fn one_run(kind: &str) {
     match kind {
+        "derivatives" => derivatives(&mut Criterion::default()),
         "native" => {
             let params = RunParams::default();
             let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(&params, Law::Lqr, scenario::sim_config(&params)).unwrap();
@@ -393,7 +480,7 @@ fn one_run(kind: &str) {
         }
         "closed_master" => Prepared::new(ClosedLoopMaster::new(), 100_000).free(),
         "pair_master" => Prepared::new(PairMaster::new(), 100_000).free(),
-        other => panic!("FBRMS_BENCH_RUN must be native, adapted, fmu, closed_master or pair_master, got {other}"),
+        other => panic!("FBRMS_BENCH_RUN must be derivatives, native, adapted, fmu, closed_master or pair_master, got {other}"),
     }
 }
 
