@@ -187,6 +187,21 @@ reproduce the closed loop exactly. An input set at a communication point re-eval
 outputs there: the reaction and the mount force feel it at once, the state does not. A
 diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
 <code>fmi2Terminated</code> true.</p>
+<h2>Model Exchange</h2>
+<p>The same FMU (the same binary and model identifier) also provides Model Exchange
+(<code>fmi_type='ModelExchange'</code> in fmpy): the master integrates the plant with its own
+solver. The continuous states are <code>q_b</code>, <code>q_m</code>, <code>qd_b</code>,
+<code>qd_m</code> in that order, their derivatives <code>der(q_b[1])</code>..
+<code>der(qd_m[N])</code> (the rates, then the accelerations of the forward dynamics); there is
+no internal integrator, no event and no event indicator. Every input is the master's to hold or
+interpolate, and the mount is no exception: under Model Exchange its pose and velocity are
+inputs the master sets at each time it evaluates (there is no step to hold the velocity over,
+so the pose is not moved on with it as in co-simulation; a master coupling a station sets both
+from the station's state at every evaluation). <code>fmi2GetDerivatives</code> at a state past
+the divergence bounds (<code>max_base_translation</code>, <code>max_base_rotation</code>) or where
+the dynamics cannot be solved returns <code>fmi2Discard</code> with the reason logged and
+writes nothing; a non-finite state is refused by <code>fmi2SetContinuousStates</code>. The
+<code>dt</code> parameter is not used.</p>
 {mount_text}"#
         ),
         Kind::Station if model == ModelKind::Spatial => format!(
@@ -305,7 +320,7 @@ pub fn documentation(interface: &Interface) -> String {
 <html lang="en"><head><meta charset="utf-8"><title>{identifier} FMU</title>
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}td,th{{border-bottom:1px solid #ccc;padding:2px 6px;text-align:left}}</style>
 </head><body>
-<h1>{identifier}: flexible-base redundant manipulator (FMI 2.0 co-simulation)</h1>
+<h1>{identifier}: flexible-base redundant manipulator (FMI 2.0 {interfaces})</h1>
 {text}
 <h2>Example (Python, fmpy)</h2>
 <pre>
@@ -319,5 +334,6 @@ result = simulate_fmu('{identifier}.fmu', stop_time=100.0, step_size=1e-3, outpu
 </body></html>
 "#,
         text = kind_text(interface.kind, interface.params.model(), interface.links(), &inputs.join(", ")),
+        interfaces = if interface.kind.has_model_exchange() { "co-simulation and model exchange" } else { "co-simulation" },
     )
 }
