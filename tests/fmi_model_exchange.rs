@@ -253,6 +253,7 @@ fn a_state_past_the_divergence_bounds_is_discarded_with_its_reason() {
     let mut dx = vec![f64::NAN; n];
     assert_eq!(unsafe { fmi2GetDerivatives(fmu.c, dx.as_mut_ptr(), n) }, DISCARD);
     assert!(fmu.last_message().contains("base translation 2 m exceeds the bound 1 m"), "{}", fmu.last_message());
+    assert!(dx.iter().all(|v| v.is_nan()), "nothing is written on a discard");
     // The master may go back: a good state evaluates again.
     x[0] = 0.0;
     assert_eq!(unsafe { fmi2SetContinuousStates(fmu.c, x.as_ptr(), n) }, OK);
@@ -317,6 +318,8 @@ fn the_state_machine_refuses_what_fmi_forbids() {
     let mut z = [0.0; 1];
     assert_eq!(unsafe { fmi2GetEventIndicators(fmu.c, z.as_mut_ptr(), 1) }, ERROR);
     assert_eq!(fmi2CompletedIntegratorStep_checked(&fmu), OK);
+    assert_eq!(fmi2SetTime(fmu.c, f64::NAN), ERROR);
+    assert!(fmu.last_message().contains("time must be finite"), "{}", fmu.last_message());
     // Parameters stay fixed, der(..) is never set, inputs are.
     assert_eq!(fmu.try_set_real("m_base", 1.0), ERROR);
     assert_eq!(fmu.try_set_real("der(qd_m[1])", 1.0), ERROR);
