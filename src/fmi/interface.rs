@@ -40,8 +40,7 @@ impl std::fmt::Debug for Interface {
 /// (`controller_system`) for the controller, the truth (`system`) for the plant. The closed
 /// loop declares one set of system parameters, so it refuses a separate controller model
 /// rather than hide it behind them.
-fn one_model(kind: Kind, run: &AnyRunParams) -> Result<AnyRunParams> {
-    let mut run = run.clone();
+fn one_model(kind: Kind, mut run: AnyRunParams) -> Result<AnyRunParams> {
     crate::params::either!(&mut run, r => match (kind, r.controller_system.take()) {
         (Kind::Controller, Some(own)) => r.system = own,
         (Kind::ClosedLoop, Some(_)) => {
@@ -90,7 +89,7 @@ impl Interface {
             let what = if model == ModelKind::Planar { "links" } else { "joints" };
             return Err(Error::InvalidParameter { name: what.into(), reason: format!("{} arms of {joints} {what} are not supported ({smallest}..={largest})", model.name()) });
         }
-        let mut params = FmuParams::from_run(one_model(kind, &run)?);
+        let mut params = FmuParams::from_run(one_model(kind, run)?);
         if let Some(law) = law {
             if law != Law::None && joints <= rows && matches!(kind, Kind::ClosedLoop | Kind::Controller) {
                 return Err(Error::InvalidParameter { name: "law".into(), reason: format!("{law} needs a redundant arm (more joints than task rows), this one has {joints} for {rows}") });

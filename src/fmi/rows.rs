@@ -487,15 +487,15 @@ fn reference_input_names(l: &Layout) -> Vec<(String, &'static str)> {
 pub fn reference_inputs(b: &mut TableBuilder, l: &Layout) {
     let g = Group::Reference;
     let what = ["position", "velocity", "acceleration"];
+    let rows = l.task.len();
     // The planar order interleaves the rows of each quantity: x_d, y_d, vx_d, vy_d, ax_d, ay_d.
-    for (q, (prefix, unit)) in REFERENCE_QUANTITIES.into_iter().enumerate() {
-        for (k, axis) in l.task.iter().enumerate() {
-            let row = Row::new(format!("{prefix}{axis}_d"), unit, format!("External reference: desired tip {axis} {}", what[q]));
-            match q {
-                0 => b.input(row, g, move |s| s.reference.position[k], move |s, v| s.reference.position[k] = v),
-                1 => b.input(row, g, move |s| s.reference.velocity[k], move |s, v| s.reference.velocity[k] = v),
-                _ => b.input(row, g, move |s| s.reference.acceleration[k], move |s, v| s.reference.acceleration[k] = v),
-            }
+    for (i, (name, unit)) in reference_input_names(l).into_iter().enumerate() {
+        let (q, k) = (i / rows, i % rows);
+        let row = Row::new(name, unit, format!("External reference: desired tip {} {}", l.task[k], what[q]));
+        match q {
+            0 => b.input(row, g, move |s| s.reference.position[k], move |s, v| s.reference.position[k] = v),
+            1 => b.input(row, g, move |s| s.reference.velocity[k], move |s, v| s.reference.velocity[k] = v),
+            _ => b.input(row, g, move |s| s.reference.acceleration[k], move |s, v| s.reference.acceleration[k] = v),
         }
     }
 }
