@@ -279,6 +279,52 @@ fn prepared_schur_solver_matches_bartels_stewart_and_its_adjoint() {
     }
 }
 
+/// The prepared solver's spectral abscissa against nalgebra's eigenvalues, and the cold
+/// Newton-Kleinman of the spatial regulator in one workspace refactored in place
+/// ([`Care::solve_from_gain_in`]) against the general Bartels-Stewart steps: the same
+/// iterations to the same `P` from the closed form gain, and a gain that destabilizes the
+/// base refused by both.
+#[test]
+fn newton_kleinman_in_a_workspace_matches_bartels_stewart_steps() {
+    let mut rng = Rng::new(23);
+    for case in 0..10 {
+        let stiff = Matrix6::from_fn(|r, c| if r == c { -(2.0 + 3.0 * rng.unit()) } else { 0.4 * rng.range(-1.0, 1.0) });
+        let damp = 1.0 + if case < 3 { 6.0 } else { 0.5 * case as f64 };
+        let y = Matrix6::from_fn(|r, c| if r == c { -damp } else { 0.2 * rng.range(-1.0, 1.0) });
+        let mut ac = Matrix12::zeros();
+        ac.fixed_view_mut::<6, 6>(0, 6).copy_from(&Matrix6::identity());
+        ac.fixed_view_mut::<6, 6>(6, 0).copy_from(&stiff);
+        ac.fixed_view_mut::<6, 6>(6, 6).copy_from(&y);
+        let abscissa = ac.complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
+        let prepared = <PreparedSchurLyapunov<12> as LyapunovOperator<12>>::factor(&ac).unwrap();
+        assert!(abscissa < 0.0 && (prepared.spectral_abscissa() - abscissa).abs() <= 1e-9 * abscissa.abs(), "case {case}: abscissa {} against {abscissa}", prepared.spectral_abscissa());
+    }
+    let mut workspace = PreparedSchurLyapunov::<12>::unfactored();
+    for (i, h_b) in sample_inertias().into_iter().enumerate() {
+        for d in [Matrix6::zeros(), Matrix6::from_diagonal(&Vector6::new(30.0, 12.0, 20.0, 900.0, 400.0, 400.0))] {
+            let care = BaseCare6::base(&h_b, &stiffness(), &d, W).unwrap();
+            let k0 = care.base_closed_form_gain(&d).unwrap();
+            let (general, _) = care.solve_from_gain_to::<SchurLyapunov<12>>(&k0, 1e-14).unwrap();
+            let (in_place, _) = care.solve_from_gain_in(&k0, 1e-14, &mut workspace).unwrap();
+            let diff = (in_place - general).norm() / general.norm();
+            assert!(diff < 1e-12, "inertia {i}: {diff:e}");
+            let residual = care.residual(&in_place).norm() / in_place.norm();
+            assert!(residual < 1e-12, "inertia {i}: relative residual {residual:e}");
+            // To the regulator's change of 1e-3, far above rounding: the same iterations and
+            // the same P up to rounding.
+            let (general, n_general) = care.solve_from_gain_to::<SchurLyapunov<12>>(&k0, 1e-3).unwrap();
+            let (in_place, n_in_place) = care.solve_from_gain_in(&k0, 1e-3, &mut workspace).unwrap();
+            let diff = (in_place - general).norm() / general.norm();
+            assert!(diff < 1e-12 && n_in_place == n_general, "inertia {i}: {diff:e}, {n_in_place} against {n_general} iterations");
+            // Damping gain -1000 against the base's damping of at most 900: negative net
+            // damping, an unstable closed loop.
+            let destabilizing = care.damping_gain(-1000.0);
+            assert!(care.solve_from_gain_in(&destabilizing, 1e-14, &mut workspace).is_err(), "inertia {i}: an unstable closed loop was solved");
+            assert!(care.solve_from_gain_to::<SchurLyapunov<12>>(&destabilizing, 1e-14).is_err(), "inertia {i}");
+        }
+    }
+}
+
 /// A sample of `H_b` along both paths.
 fn sample_inertias() -> Vec<Matrix6> {
     [Path::Composite, Path::Entrywise].into_iter().flat_map(|path| [0.0, 31.0, 77.0].map(|t| path_inertia(path, t))).collect()

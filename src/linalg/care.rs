@@ -21,7 +21,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Result};
-use crate::linalg::lyapunov::{solve_quasi_triangular, LyapunovOperator, SchurLyapunov};
+use crate::linalg::lyapunov::{solve_quasi_triangular, LyapunovOperator, PreparedSchurLyapunov, SchurLyapunov};
 use crate::linalg::schur::RealSchur;
 
 /// How a tracked Riccati solution was kept up to date: counts over the tracker's life.
@@ -195,11 +195,35 @@ impl<const N: usize, const U: usize> Care<N, U> {
     /// own: from a change `c` the next step's error is of the order of `c^2` (quadratic
     /// convergence), so such a step from a change of 1e-6 lands at rounding.
     pub fn solve_from_gain_to<S: LyapunovOperator<N>>(&self, k0: &SMatrix<f64, U, N>, converged: f64) -> Result<(SMatrix<f64, N, N>, usize)> {
+        self.newton_kleinman(k0, converged, |k| self.newton_step_over::<S>(k).map(|(p, _)| p))
+    }
+
+    /// [`Care::solve_from_gain_to`] with each step's Lyapunov equation solved by
+    /// Bartels-Stewart in `workspace`, factored again in place at each closed loop (which its
+    /// Schur form must show stable, as [`SchurLyapunov`]'s does), on the prepared solver's
+    /// fixed-size kernels: for one right-hand side per closed loop, without the solver moved
+    /// by value from each step. The LQR regulator's cold solve off the planar base (whose
+    /// recorded runs, and the coupled law's, pin [`SchurLyapunov`]'s bits).
+    pub fn solve_from_gain_in(&self, k0: &SMatrix<f64, U, N>, converged: f64, workspace: &mut PreparedSchurLyapunov<N>) -> Result<(SMatrix<f64, N, N>, usize)> {
+        self.newton_kleinman(k0, converged, |k| {
+            let closed = self.a - self.b * k;
+            // NaN fails too.
+            if !(workspace.refactor_closed_loop(&closed) && workspace.spectral_abscissa() < 0.0) {
+                return None;
+            }
+            workspace.solve(&(self.q + k.transpose() * k * self.r))
+        })
+    }
+
+    /// Newton-Kleinman from `k0` with `step` taking a gain to the next `P` (`None` when its
+    /// closed loop is not stable or the solve fails), to a relative change below `converged`
+    /// (or below 1e-10 and no longer shrinking).
+    fn newton_kleinman(&self, k0: &SMatrix<f64, U, N>, converged: f64, mut step: impl FnMut(&SMatrix<f64, U, N>) -> Option<SMatrix<f64, N, N>>) -> Result<(SMatrix<f64, N, N>, usize)> {
         let mut k = *k0;
         let mut p = SMatrix::<f64, N, N>::zeros();
         let mut last_change = f64::INFINITY;
         for iteration in 1..=100 {
-            let (next, _) = self.newton_step_over::<S>(&k).ok_or_else(|| Error::Riccati { reason: "closed loop lost stability during Newton-Kleinman".into() })?;
+            let next = step(&k).ok_or_else(|| Error::Riccati { reason: "closed loop lost stability during Newton-Kleinman".into() })?;
             let change = (next - p).norm() / next.norm();
             p = next;
             k = self.gain(&p);

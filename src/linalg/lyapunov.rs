@@ -566,6 +566,19 @@ impl<const N: usize> LyapunovOperator<N> for PreparedSchurLyapunov<N> {
     }
 }
 
+impl<const N: usize> PreparedSchurLyapunov<N> {
+    /// Largest real part of the eigenvalues of the factored closed loop (those of `T`'s
+    /// diagonal blocks: a 2 x 2 block holds a complex pair of real part its mean diagonal).
+    pub fn spectral_abscissa(&self) -> f64 {
+        let mut abscissa = f64::NEG_INFINITY;
+        for &(i, size) in &self.blocks[..self.count] {
+            let re = if size == 1 { self.t[i][i] } else { 0.5 * (self.t[i][i] + self.t[i + 1][i + 1]) };
+            abscissa = abscissa.max(re);
+        }
+        abscissa
+    }
+}
+
 impl<const M: usize, const N: usize> SecondOrderOperator<M, N> for PreparedSchurLyapunov<N> {
     fn unfactored() -> Self {
         PreparedSchurLyapunov::unfactored()

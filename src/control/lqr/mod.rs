@@ -101,7 +101,8 @@ impl SpatialMemory {
         let (slots, place) = self.full.take().unwrap_or_else(|| (RegulatorSlots6::new(), Box::new_uninit()));
         // The 12-state regulator never hands back to the split pair.
         self.split = None;
-        Ok(Box::write(place, BaseRegulator6::new_in(slots, h_b, stiffness, damping, w, tolerance)?))
+        // The model's H_b: its translational block, the total mass, never moves.
+        Ok(Box::write(place, BaseRegulator6::new_in_presuming(slots, h_b, stiffness, damping, w, tolerance)?))
     }
 
     fn split(&mut self) -> SplitMemory {

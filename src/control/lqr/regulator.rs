@@ -78,15 +78,15 @@ use nalgebra::{Matrix3, SMatrix, SVector};
 
 use crate::error::{Error, Result};
 use crate::linalg::care::{Care, RiccatiStats};
-use crate::linalg::lyapunov::{PreparedSchurLyapunov, SchurLyapunov, SecondOrderLyapunov3, SecondOrderOperator};
+use crate::linalg::lyapunov::{PreparedSchurLyapunov, SecondOrderLyapunov3, SecondOrderOperator};
 
 type Square<const K: usize> = SMatrix<f64, K, K>;
 
 /// Newton steps tried before a cold solve.
 const MAX_WARM_ITERATIONS: usize = 8;
-/// The relative change at which a cold solve from the closed form gain stops, the Newton step
-/// that makes the expansion following (see [`BaseRegulator::cold`]).
-const COLD_POLISHED_CHANGE: f64 = 1e-6;
+/// The relative change at which a cold solve from the closed form gain stops, the refined
+/// Newton step that makes the expansion following (see [`BaseRegulator::cold`]).
+const COLD_POLISHED_CHANGE: f64 = 1e-3;
 /// Largest `2 s0 ||Ac~ - Ac0||` for which a candidate is judged against the factored operator.
 const MAX_OPERATOR_DRIFT: f64 = 0.95;
 /// How far ahead a refreshed operator is anchored, as a fraction of the closed loop's change
@@ -905,7 +905,8 @@ struct Expansion<const M: usize, const N: usize, const D: usize, const S: usize>
     /// Whether each direction's derivative was solved: off the planar base, a Newton step
     /// skips the directions along which `H_b` did not move since the previous expansion
     /// (a spatial base's translational block, its total mass, never moves: 6 of the 21
-    /// solves), their columns zero; a prediction that would need one takes a Newton step.
+    /// solves), their columns zero, and a cold expansion skips that block
+    /// ([`Expansion::presumed_constant`]); a prediction that would need one takes a Newton step.
     solved: [bool; D],
     /// `||delta||_F^2` (derived, not saved): each prediction's projection on `delta` needs it.
     delta_sq: f64,
@@ -976,7 +977,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
     /// [`Self::renew`] for a solver with a basis of its own (`U`, [`SecondOrderOperator::HAS_BASIS`]):
     /// each direction's `dR` is a sum of symmetrized outer products, which enter the basis
     /// through `U^T` of their few vectors instead of a congruence with `U` each.
-    fn renew_in_basis<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>) -> bool {
+    fn renew_in_basis<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>, presume_constant: bool) -> bool {
         let solver = &op.lyapunov;
         let (x, y) = b.closed_loop(p);
         // The closed loop's lower block rows r_i = [x_i., y_i.] and V = P[:, M..] H^-1's
@@ -986,7 +987,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         let vs: [[f64; N]; M] = std::array::from_fn(|j| solver.basis_vector(&std::array::from_fn(|r| v[(r, j)])));
         let units: [[f64; N]; M] = std::array::from_fn(|i| solver.basis_vector(&std::array::from_fn(|r| if r == M + i { 1.0 } else { 0.0 })));
         let mut derivatives = [Square::<N>::zeros(); D];
-        let solved = Self::directions_to_solve(&b.h_b, previous);
+        let solved = Self::directions_to_solve(&b.h_b, previous, presume_constant);
         for ((derivative, &(i, j)), _) in derivatives.iter_mut().zip(&Self::DIRECTIONS).zip(&solved).filter(|(_, &solve)| solve) {
             // dR = -(v_j r_i^T + r_i v_j^T) [- (v_i r_j^T + r_j v_i^T)] + (e_i e_j^T + e_j e_i^T) / (1 + [i = j]).
             let mut c = [[0.0; N]; N];
@@ -1012,20 +1013,33 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
     }
 
     /// The directions whose derivative an expansion at `h_b` after `previous` solves: all on
-    /// the planar base (its recorded runs pin the arithmetic) and without a previous
-    /// expansion; else those along which `h_b` moved since the previous expansion (those the
-    /// previous one solved when it is at the same `h_b`, another iteration there).
-    fn directions_to_solve(h_b: &Square<M>, previous: Option<&Self>) -> [bool; D] {
+    /// the planar base (its recorded runs pin the arithmetic); else those along which `h_b`
+    /// moved since the previous expansion (those the previous one solved when it is at the
+    /// same `h_b`, another iteration there), and without a previous expansion all, or all but
+    /// those of [`Self::presumed_constant`] if `presume_constant`.
+    fn directions_to_solve(h_b: &Square<M>, previous: Option<&Self>, presume_constant: bool) -> [bool; D] {
         match previous {
-            Some(prev) if M != 3 => {
+            _ if M == 3 => [true; D],
+            None if !presume_constant => [true; D],
+            Some(prev) => {
                 if prev.h_b == *h_b {
                     prev.solved
                 } else {
                     std::array::from_fn(|k| h_b[Self::DIRECTIONS[k]] != prev.h_b[Self::DIRECTIONS[k]])
                 }
             }
-            _ => [true; D],
+            None => std::array::from_fn(|k| !Self::presumed_constant(Self::DIRECTIONS[k])),
         }
+    }
+
+    /// Whether the entry `(i, j)` of a spatial base's `H_b` is presumed not to move: its
+    /// translational block, the total mass times the identity for every posture of a
+    /// multibody model. A cold expansion of a regulator made to presume it
+    /// ([`BaseRegulator::new_in_presuming`], the LQR law's) skips those derivatives (6 of the
+    /// 21 solves); should such an entry move after all, [`Self::covers`] refuses the
+    /// prediction and a Newton step solves them, so nothing proven rests on the presumption.
+    const fn presumed_constant((i, j): (usize, usize)) -> bool {
+        M == 6 && i < 3 && j < 3
     }
 
     /// Whether the expansion's prediction at `h_b` has every derivative it needs: `h_b`
@@ -1203,6 +1217,10 @@ pub struct BaseRegulator<const M: usize, const N: usize, const D: usize, const S
     pair: Option<ReferencePair<M, N>>,
     expansion: Box<Expansion<M, N, D, S>>,
     spare_expansion: Box<Expansion<M, N, D, S>>,
+    /// Whether a cold expansion presumes `H_b`'s translational block constant (see
+    /// [`Expansion::presumed_constant`]); not saved (a restored regulator's cold solves
+    /// follow an expansion, which they do not need it for).
+    presume_constant: bool,
     pub stats: RiccatiStats,
 }
 
@@ -1294,6 +1312,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
             pair: None,
             expansion,
             spare_expansion,
+            presume_constant: false,
             stats: RiccatiStats::default(),
         }
     }
@@ -1305,12 +1324,32 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
 
     /// [`BaseRegulator::new`] in slots allocated before: allocates nothing.
     pub fn new_in(slots: RegulatorSlots<M, N, D, S, Op>, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
+        Self::new_in_with(slots, h_b, stiffness, damping, w, tolerance, false)
+    }
+
+    /// [`BaseRegulator::new_in`] for the `H_b` of a multibody model, whose translational
+    /// block (the total mass) never moves: its cold expansion skips those derivatives
+    /// ([`Expansion::presumed_constant`]; a spatial base's 6 of 21 solves, on spatial7 about
+    /// 0.1 M instructions of its initialisation). Proven as any other: a prediction that finds
+    /// the block moved takes a Newton step.
+    pub fn new_in_presuming(slots: RegulatorSlots<M, N, D, S, Op>, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64) -> Result<Self> {
+        Self::new_in_with(slots, h_b, stiffness, damping, w, tolerance, true)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn new_in_with(slots: RegulatorSlots<M, N, D, S, Op>, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64, tolerance: f64, presume_constant: bool) -> Result<Self> {
         let blocks = BaseBlocks::new(h_b, stiffness, damping, w)?;
         let mut reg = Self::unsolved(slots, blocks, stiffness, damping, w, tolerance);
+        reg.presume_constant = presume_constant;
         reg.cold(false)?;
         reg.p = reg.expansion.p;
         reg.stats.cold_solves += 1;
-        reg.accept_expansion()?;
+        if reg.accept_expansion().is_err() {
+            // Not proven (a problem on which the cold solve's refined step fell short of the
+            // tolerance): Newton steps from it, as an update's.
+            let p = reg.expansion.p;
+            reg.newton_from(&p)?;
+        }
         Ok(reg)
     }
 
@@ -1346,6 +1385,16 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     /// `chained`), swapped in. `false` (nothing changed) when `from` is not provably
     /// stabilizing or a solve fails.
     fn newton_step(&mut self, from: &Square<N>, chained: bool) -> bool {
+        self.newton_step_refined(from, chained, false)
+    }
+
+    /// [`Self::newton_step`], its result corrected once more through the same factored
+    /// operator if `refine`: `P + L0^-1(R(P))` (`L0` of `from`'s closed loop, `R` the
+    /// residual), whose error is that of `P` times the operator's relative distance from
+    /// `P`'s own (the change from `from` to `P`): the cold solve's last step from a change of
+    /// 1e-3 (see [`Self::cold`]) then lands at rounding for one solve instead of a
+    /// Newton-Kleinman step.
+    fn newton_step_refined(&mut self, from: &Square<N>, chained: bool, refine: bool) -> bool {
         let b = &self.blocks;
         let (x, y) = b.closed_loop(from);
         if !self.spare_operator.refactor(&x, &y) {
@@ -1360,9 +1409,20 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         m.fixed_view_mut::<M, M>(0, M).copy_from(&m12);
         m.fixed_view_mut::<M, M>(M, 0).copy_from(&m12.transpose());
         m.fixed_view_mut::<M, M>(M, M).copy_from(&(b.h_b + p22 * b.hi2 * p22));
-        let Some(p) = self.spare_operator.lyapunov.solve(&m) else { return false };
+        let Some(mut p) = self.spare_operator.lyapunov.solve(&m) else { return false };
+        if refine {
+            let (r, _, _) = b.residual_and_closed_loop(&self.stiffness, &p);
+            let mut residual = Square::<N>::zeros();
+            residual.fixed_view_mut::<M, M>(0, 0).copy_from(&r[0]);
+            residual.fixed_view_mut::<M, M>(0, M).copy_from(&r[1]);
+            residual.fixed_view_mut::<M, M>(M, 0).copy_from(&r[1].transpose());
+            residual.fixed_view_mut::<M, M>(M, M).copy_from(&r[2]);
+            // Both terms exactly symmetric, so is their sum.
+            let Some(correction) = self.spare_operator.lyapunov.solve(&residual) else { return false };
+            p += correction;
+        }
         let previous = if chained { Some(&*self.expansion) } else { None };
-        let renewed = if Op::HAS_BASIS { self.spare_expansion.renew_in_basis(b, &self.spare_operator, &p, previous) } else { self.spare_expansion.renew(b, &self.spare_operator, &p, previous) };
+        let renewed = if Op::HAS_BASIS { self.spare_expansion.renew_in_basis(b, &self.spare_operator, &p, previous, self.presume_constant) } else { self.spare_expansion.renew(b, &self.spare_operator, &p, previous) };
         if !renewed {
             return false;
         }
@@ -1377,20 +1437,27 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     /// `chained`). The planar base starts from the damping gain, its steps solved by `Op`, to
     /// a change of 1e-14 (its recorded runs pin those bits); the other sizes from the closed
     /// form gain ([`Care::base_closed_form_gain`]), by Bartels-Stewart on the closed loop's
-    /// Schur form (one right-hand side each: `Op`'s preparation for many would be wasted), to
-    /// a change of 1e-6 that the step after squares to rounding (on spatial7 5 steps and
-    /// that one, against 13 and that one from the damping gain: the cold solve's 3.85 M
-    /// instructions became 1.47 M, of which that last step, with the operator's bounds and
-    /// the expansion, is 0.64 M); the damping gain serves if the closed form does not.
+    /// Schur form ([`Care::solve_from_gain_in`], on the prepared solver's kernels), to a change of 1e-3 (an error of the order of 1e-6), which the
+    /// step after squares and its refinement ([`Self::newton_step_refined`]) takes to
+    /// rounding. On spatial7: 4 steps and that one, against 13 and one from the damping
+    /// gain, and 5 and one before the refinement; the damping gain serves if the closed form
+    /// does not.
     fn cold(&mut self, chained: bool) -> Result<()> {
         let b = &self.blocks;
         let care = Care::<N, M>::base(&b.h_b, &self.stiffness, &self.damping, self.w).ok_or_else(|| Error::NotPositiveDefinite { what: "base mass matrix H_b".into() })?;
-        let closed_form = if Self::CLOSED_FORM_START { care.base_closed_form_gain(&self.damping).and_then(|k0| care.solve_from_gain_to::<SchurLyapunov<N>>(&k0, COLD_POLISHED_CHANGE).ok()) } else { None };
-        let p = match closed_form {
-            Some((p, _)) => p,
-            None => care.solve_from_gain::<Op>(&care.base_damping_gain())?.0,
+        let closed_form = if Self::CLOSED_FORM_START {
+            // One workspace refactored in place for every step (a prepared solver returned by
+            // value from each step moved its 22 KB several times over).
+            let mut workspace = PreparedSchurLyapunov::<N>::unfactored();
+            care.base_closed_form_gain(&self.damping).and_then(|k0| care.solve_from_gain_in(&k0, COLD_POLISHED_CHANGE, &mut workspace).ok())
+        } else {
+            None
         };
-        if !self.newton_step(&p, chained) {
+        let (p, refine) = match closed_form {
+            Some((p, _)) => (p, true),
+            None => (care.solve_from_gain::<Op>(&care.base_damping_gain())?.0, false),
+        };
+        if !self.newton_step_refined(&p, chained, refine) {
             return Err(Error::Riccati { reason: "the converged closed loop is not provably stable".into() });
         }
         Ok(())
@@ -1880,7 +1947,7 @@ mod tests {
             assert!(op.refactor(&x, &y));
             let (mut by_congruence, mut in_basis) = (Expansion::<6, 12, 21, 78>::zeroed(), Expansion::<6, 12, 21, 78>::zeroed());
             assert!(by_congruence.renew(&b, &op, &p, None));
-            assert!(in_basis.renew_in_basis(&b, &op, &p, None));
+            assert!(in_basis.renew_in_basis(&b, &op, &p, None, false));
             let difference = (by_congruence.terms - in_basis.terms).norm() / by_congruence.terms.norm();
             assert!(difference < 1e-12, "damping {}: the derivatives differ by {difference:e}", d[(0, 0)]);
             assert_eq!(by_congruence.p, in_basis.p);
