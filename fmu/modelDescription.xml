@@ -1,5 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{7e467b08-c379-3565-4374-c16d4c38c424}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED)" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS" guid="{45331114-a514-6e3a-143c-0354bb7bec74}" description="Flexible-base redundant manipulator (3-link planar arm on a 3-DoF spring base) under null-space reaction control (NONE, MBDF, BEDP, LQR, COUPLED); Model Exchange: states (q, qd), the sampled-data controller as time events at t_start + k dt, its torque held in between" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <ModelExchange modelIdentifier="FBRMS" needsExecutionTool="false" completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <CoSimulation modelIdentifier="FBRMS" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -70,6 +71,9 @@
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
     </Unit>
   </UnitDefinitions>
   <TypeDefinitions>
@@ -409,46 +413,96 @@
     <ScalarVariable name="max_base_rotation" valueReference="103" description="Divergence bound on the base's rotation from the mount: beyond it the run stops as diverged" causality="parameter" variability="fixed" initial="exact">
       <Real unit="rad" min="0" start="0.05"/>
     </ScalarVariable>
+    <ScalarVariable name="der(q_b[1])" valueReference="104" description="Derivative of q_b[1]: the base root's velocity, x axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="65"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_b[2])" valueReference="105" description="Derivative of q_b[2]: the base root's velocity, y axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="66"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_b[3])" valueReference="106" description="Derivative of q_b[3]: the base root's velocity, rotation axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="67"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[1])" valueReference="107" description="Derivative of q_m[1]: the rate of joint 1" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="68"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[2])" valueReference="108" description="Derivative of q_m[2]: the rate of joint 2" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="69"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_m[3])" valueReference="109" description="Derivative of q_m[3]: the rate of joint 3" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="70"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[1])" valueReference="110" description="Derivative of qd_b[1]: the base root's acceleration, x axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="71"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[2])" valueReference="111" description="Derivative of qd_b[2]: the base root's acceleration, y axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="72"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_b[3])" valueReference="112" description="Derivative of qd_b[3]: the base root's acceleration, rotation axis (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="73"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[1])" valueReference="113" description="Derivative of qd_m[1]: the acceleration of joint 1 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="74"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[2])" valueReference="114" description="Derivative of qd_m[2]: the acceleration of joint 2 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="75"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_m[3])" valueReference="115" description="Derivative of qd_m[3]: the acceleration of joint 3 (forward dynamics)" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="76"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="65" dependencies=""/>
-      <Unknown index="66" dependencies=""/>
-      <Unknown index="67" dependencies=""/>
-      <Unknown index="68" dependencies=""/>
-      <Unknown index="69" dependencies=""/>
-      <Unknown index="70" dependencies=""/>
-      <Unknown index="71" dependencies=""/>
-      <Unknown index="72" dependencies=""/>
-      <Unknown index="73" dependencies=""/>
-      <Unknown index="74" dependencies=""/>
-      <Unknown index="75" dependencies=""/>
-      <Unknown index="76" dependencies=""/>
-      <Unknown index="77" dependencies=""/>
-      <Unknown index="78" dependencies=""/>
+      <Unknown index="65" dependencies="65"/>
+      <Unknown index="66" dependencies="66"/>
+      <Unknown index="67" dependencies="67"/>
+      <Unknown index="68" dependencies="68"/>
+      <Unknown index="69" dependencies="69"/>
+      <Unknown index="70" dependencies="70"/>
+      <Unknown index="71" dependencies="71"/>
+      <Unknown index="72" dependencies="72"/>
+      <Unknown index="73" dependencies="73"/>
+      <Unknown index="74" dependencies="74"/>
+      <Unknown index="75" dependencies="75"/>
+      <Unknown index="76" dependencies="76"/>
+      <Unknown index="77" dependencies="65 66 67 68 69 70"/>
+      <Unknown index="78" dependencies="65 66 67 68 69 70"/>
       <Unknown index="79" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
       <Unknown index="80" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="81" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="82" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
-      <Unknown index="83" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
-      <Unknown index="84" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64"/>
-      <Unknown index="85" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="86" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="87" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="88" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="89" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="90" dependencies=""/>
-      <Unknown index="91" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="92" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="93" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="94" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="95" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="96" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="97" dependencies="59 60 61 62 63 64"/>
-      <Unknown index="98" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="99" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
-      <Unknown index="100" dependencies="50 51 52 53 54 55 59 60 61 62 63 64"/>
+      <Unknown index="81" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70"/>
+      <Unknown index="82" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="83" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="84" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="85" dependencies="59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="86" dependencies="59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="87" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="88" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="89" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="90" dependencies="65 66 67 68 69 70"/>
+      <Unknown index="91" dependencies="59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="92" dependencies="59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="93" dependencies="59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="94" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70"/>
+      <Unknown index="95" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70"/>
+      <Unknown index="96" dependencies="59 60 61 62 63 64 65 66 67"/>
+      <Unknown index="97" dependencies="59 60 61 62 63 64 65 66 67"/>
+      <Unknown index="98" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="99" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="100" dependencies="50 51 52 53 54 55 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="105" dependencies="71"/>
+      <Unknown index="106" dependencies="72"/>
+      <Unknown index="107" dependencies="73"/>
+      <Unknown index="108" dependencies="74"/>
+      <Unknown index="109" dependencies="75"/>
+      <Unknown index="110" dependencies="76"/>
+      <Unknown index="111" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="112" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="113" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="114" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="115" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+      <Unknown index="116" dependencies="50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71 72 73 74 75 76"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="65"/>
       <Unknown index="66"/>
@@ -486,6 +540,18 @@
       <Unknown index="98"/>
       <Unknown index="99"/>
       <Unknown index="100"/>
+      <Unknown index="105" dependencies=""/>
+      <Unknown index="106" dependencies=""/>
+      <Unknown index="107" dependencies=""/>
+      <Unknown index="108" dependencies=""/>
+      <Unknown index="109" dependencies=""/>
+      <Unknown index="110" dependencies=""/>
+      <Unknown index="111"/>
+      <Unknown index="112"/>
+      <Unknown index="113"/>
+      <Unknown index="114"/>
+      <Unknown index="115"/>
+      <Unknown index="116"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -100,3 +100,68 @@ fn model_exchange_evaluations_allocate_nothing() {
     assert_eq!(count, 0, "{count} allocations in 200 Model Exchange evaluations");
     unsafe { fmi2FreeInstance(c) };
 }
+
+/// The closed loop's Model Exchange: per stage (time, states, inputs, derivatives, outputs)
+/// and per time event (event mode, the controller's sample in fmi2NewDiscreteStates,
+/// continuous-time mode) nothing is allocated, for every law.
+#[test]
+fn closed_loop_model_exchange_evaluations_and_events_allocate_nothing() {
+    use fbrms::fmi::ffi::EventInfo;
+    let interface = Interface::default_of(Kind::ClosedLoop);
+    let n = interface.state_count();
+    let vrs = |causality: Causality| -> Vec<u32> { interface.variables.iter().filter(|v| v.causality == causality).map(|v| v.value_reference).collect() };
+    for law in 0..5 {
+        let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
+        let g = CString::new(interface.guid()).unwrap();
+        let c = unsafe { fmi2Instantiate(c"alloc-loop-me".as_ptr(), FMI2_MODEL_EXCHANGE, g.as_ptr(), c"file:///tmp".as_ptr(), &callbacks, 0, 0) };
+        assert!(!c.is_null());
+        let law_vr = interface.by_name("controller").unwrap().value_reference;
+        assert_eq!(unsafe { fmi2SetInteger(c, &law_vr, 1, &law) }, 0);
+        assert_eq!(fmi2EnterInitializationMode(c), 0);
+        assert_eq!(fmi2ExitInitializationMode(c), 0);
+        let mut info = EventInfo { new_discrete_states_needed: 0, terminate_simulation: 0, nominals_of_continuous_states_changed: 0, values_of_continuous_states_changed: 0, next_event_time_defined: 0, next_event_time: 0.0 };
+        assert_eq!(unsafe { fmi2NewDiscreteStates(c, &mut info) }, 0);
+        assert_eq!(fmi2EnterContinuousTimeMode(c), 0);
+        let (inputs, outputs) = (vrs(Causality::Input), vrs(Causality::Output));
+        let mut start = vec![0.0; inputs.len()];
+        unsafe { fmi2GetReal(c, inputs.as_ptr(), inputs.len(), start.as_mut_ptr()) };
+        let mut input_values = start.clone();
+        let mut output_values = vec![0.0; outputs.len()];
+        let mut x = vec![0.0; n];
+        unsafe { fmi2GetContinuousStates(c, x.as_mut_ptr(), n) };
+        let mut dx = vec![0.0; n];
+        let (mut enter, mut terminate) = (0, 0);
+        let mut status = 0;
+        let mut events = 0;
+        let (count, ()) = allocations_in(|| {
+            // Explicit Euler at 1e-4 s with an event every 10 steps (dt = 1e-3 s).
+            for k in 0..300u32 {
+                status |= fmi2SetTime(c, f64::from(k) * 1e-4);
+                status |= unsafe { fmi2SetContinuousStates(c, x.as_ptr(), n) };
+                for (v, s) in input_values.iter_mut().zip(&start) {
+                    *v = s + 1e-7 * f64::from(k % 3);
+                }
+                status |= unsafe { fmi2SetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_ptr()) };
+                status |= unsafe { fmi2GetDerivatives(c, dx.as_mut_ptr(), n) };
+                status |= unsafe { fmi2GetReal(c, outputs.as_ptr(), outputs.len(), output_values.as_mut_ptr()) };
+                for (xi, di) in x.iter_mut().zip(&dx) {
+                    *xi += 1e-4 * di;
+                }
+                status |= unsafe { fmi2CompletedIntegratorStep(c, 1, &mut enter, &mut terminate) };
+                let t1 = f64::from(k + 1) * 1e-4;
+                if info.next_event_time_defined != 0 && t1 >= info.next_event_time - 1e-12 {
+                    status |= fmi2SetTime(c, info.next_event_time);
+                    status |= unsafe { fmi2SetContinuousStates(c, x.as_ptr(), n) };
+                    status |= fmi2EnterEventMode(c);
+                    status |= unsafe { fmi2NewDiscreteStates(c, &mut info) };
+                    status |= fmi2EnterContinuousTimeMode(c);
+                    events += 1;
+                }
+            }
+        });
+        assert_eq!(status, 0, "law {law}");
+        assert!(events >= 29 && info.terminate_simulation == 0, "law {law}: {events} events");
+        assert_eq!(count, 0, "law {law}: {count} allocations in 300 Model Exchange evaluations and {events} events");
+        unsafe { fmi2FreeInstance(c) };
+    }
+}

@@ -57,7 +57,9 @@ fn instantiate_checks_its_arguments() {
         assert!(fmi2Instantiate(name, FMI2_CO_SIMULATION, good.as_ptr(), null(), null(), 0, 0).is_null(), "NULL callbacks");
         assert!(fmi2Instantiate(name, FMI2_CO_SIMULATION, c"{00000000-0000-0000-0000-000000000000}".as_ptr(), null(), &callbacks, 0, 0).is_null());
         assert!(sink.0.lock().unwrap().last().unwrap().2.contains("GUID"), "a GUID mismatch is logged");
-        assert!(fmi2Instantiate(name, FMI2_MODEL_EXCHANGE, good.as_ptr(), null(), &callbacks, 0, 0).is_null());
+        // The controller has no continuous states: no Model Exchange.
+        let controller = CString::new(Interface::default_of(Kind::Controller).guid()).unwrap();
+        assert!(fmi2Instantiate(name, FMI2_MODEL_EXCHANGE, controller.as_ptr(), null(), &callbacks, 0, 0).is_null());
         assert!(fmi2Instantiate(null(), FMI2_CO_SIMULATION, good.as_ptr(), null(), &callbacks, 0, 0).is_null());
         assert!(fmi2Instantiate(name, FMI2_CO_SIMULATION, null(), null(), &callbacks, 0, 0).is_null());
         let c = fmi2Instantiate(name, FMI2_CO_SIMULATION, good.as_ptr(), null(), &callbacks, 0, 0);

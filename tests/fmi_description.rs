@@ -260,12 +260,18 @@ fn output_dependencies_say_what_feeds_through() {
                 panic!("unexpected output {n}");
             }
             // Model Exchange's knowns include the states: a state output depends on itself,
-            // the tip on the positions, everything else on every state.
+            // the tip on the positions, everything else on every state; the closed loop's
+            // controller outputs on the states their event sample reads (the tracking error,
+            // its figures and the health the positions, the base's peaks its pose, the
+            // reference none).
             let states = cited_of(&interface, &deps, Causality::Output);
+            let positions = states.len() == 6 && states.iter().all(|s| s.starts_with("q_"));
             match kind {
-                Kind::ClosedLoop => assert!(states.is_empty(), "{n}: the closed loop has no continuous states"),
                 _ if n.starts_with("q") => assert_eq!(states, HashSet::from([n.to_string()])),
-                _ if n.ends_with("_E") => assert!(states.len() == 6 && states.iter().all(|s| s.starts_with("q_")), "{n}: {states:?}"),
+                _ if n.ends_with("_E") => assert!(positions, "{n}: {states:?}"),
+                Kind::ClosedLoop if n.ends_with("tracking_error") || n == "redundancy_health" => assert!(positions, "{n}: {states:?}"),
+                Kind::ClosedLoop if n.starts_with("peak_base_") => assert!(states.len() == 3 && states.iter().all(|s| s.starts_with("q_b")), "{n}: {states:?}"),
+                Kind::ClosedLoop if n.ends_with("_ref") => assert!(states.is_empty(), "{n}: {states:?}"),
                 _ => assert_eq!(states.len(), 12, "{n}: {states:?}"),
             }
         }
@@ -273,9 +279,11 @@ fn output_dependencies_say_what_feeds_through() {
     // Only the plant has Model Exchange, and the others' descriptions know nothing of it.
     for kind in Kind::ALL {
         let xml = Interface::default_of(kind).model_description_xml().to_string();
-        assert_eq!(xml.contains("<ModelExchange modelIdentifier=\"FBRMS_Plant\""), kind == Kind::Plant, "{kind:?}");
-        assert_eq!(xml.contains("<Derivatives>"), kind == Kind::Plant, "{kind:?}");
-        assert_eq!(xml.contains("rad/s2"), kind == Kind::Plant, "{kind:?}");
+        let me = matches!(kind, Kind::Plant | Kind::ClosedLoop);
+        assert_eq!(kind.has_model_exchange(), me, "{kind:?}");
+        assert_eq!(xml.contains(&format!("<ModelExchange modelIdentifier=\"{}\"", kind.model_identifier())), me, "{kind:?}");
+        assert_eq!(xml.contains("<Derivatives>"), me, "{kind:?}");
+        assert_eq!(xml.contains("rad/s2"), me, "{kind:?}");
     }
     // Sampled-data: no input set at a communication point reaches a controller output; the
     // station's outputs are its state and energy.

@@ -285,3 +285,93 @@ fn a_master_that_initialises_the_controller_first_runs_the_gauss_seidel_scenario
         }
     }
 }
+
+/// How a master brings the plant and the station out of initialisation.
+#[derive(Clone, Copy, Debug)]
+enum PairOrder {
+    /// The station first, its mount outputs set on the plant before the plant exits.
+    StationFirst,
+    /// The plant first with every input at zero (the station's mount not connected yet).
+    PlantFirstAtZero,
+}
+
+/// The plant and a station module that starts displaced (the mount away from the inertial
+/// origin and turned) under a Gauss-Seidel master at 1 ms initialised in `order`: the bits of
+/// every output of both at every communication point.
+fn plant_station_run(order: PairOrder, seconds: f64) -> Vec<Vec<u64>> {
+    let label = format!("pair-{order:?}");
+    let plant = instance(Kind::Plant, &label, false);
+    let station = instance(Kind::Station, &label, false);
+    let displaced = [("q_station_start[1]", 0.05), ("q_station_start[2]", -0.03), ("q_station_start[3]", 0.01)];
+    let mount: Vec<String> = names_of(&station, Causality::Output).into_iter().filter(|n| n.starts_with("mount_")).collect();
+    assert_eq!(mount.len(), 6, "{mount:?}");
+    let force: Vec<String> = names_of(&station, Causality::Input);
+    let enter_station = || {
+        enter(&station, &[], seconds);
+        station.set_reals(&displaced);
+        assert_eq!(exit(&station), OK, "{:?}", station.messages());
+    };
+    match order {
+        PairOrder::StationFirst => {
+            enter_station();
+            enter(&plant, &[], seconds);
+            for name in &mount {
+                assert_eq!(plant.try_set_real(name, station.real(name)), OK);
+            }
+            assert_eq!(exit(&plant), OK);
+        }
+        PairOrder::PlantFirstAtZero => {
+            enter(&plant, &[], seconds);
+            zero_inputs(&plant);
+            assert_eq!(exit(&plant), OK);
+            enter_station();
+        }
+    }
+    let outputs: Vec<(&Fmu, Vec<String>)> = vec![(&plant, names_of(&plant, Causality::Output)), (&station, names_of(&station, Causality::Output))];
+    let mut series = Vec::new();
+    let h = 1e-3;
+    for k in 0..(seconds / h).round() as u64 {
+        let (t, next) = (k as f64 * h, (k + 1) as f64 * h);
+        for name in &mount {
+            assert_eq!(plant.try_set_real(name, station.real(name)), OK);
+        }
+        for name in &force {
+            assert_eq!(station.try_set_real(name, plant.real(name)), OK);
+        }
+        series.push(outputs.iter().flat_map(|(fmu, names)| names.iter().map(|n| fmu.real(n).to_bits())).collect());
+        assert_eq!(plant.step(t, next - t), OK, "{order:?} step {k}: {}", plant.last_message());
+        assert_eq!(station.step(t, next - t), OK, "{order:?} step {k}: {}", station.last_message());
+    }
+    series
+}
+
+/// The plant's start state is relative to the mount as it first knows it: a master that
+/// initialises the plant before the station's mount output has reached it runs the pair to
+/// the same bits as one that initialises the station first; the base starts at its start
+/// deflection from the displaced mount.
+#[test]
+fn a_master_that_initialises_the_plant_before_the_station_runs_the_pair_bit_for_bit() {
+    let seconds = 1.0;
+    let today = plant_station_run(PairOrder::StationFirst, seconds);
+    let other = plant_station_run(PairOrder::PlantFirstAtZero, seconds);
+    assert_eq!(today.len(), 1000);
+    assert!(today.iter().any(|row| row != &today[0]), "the pair moves");
+    let first_difference = today.iter().zip(&other).position(|(a, b)| a != b);
+    assert_eq!(first_difference, None, "the orders part at communication point {first_difference:?}");
+    // The base starts on the displaced mount (q_b_start is zero: the base at the mount).
+    let plant = instance(Kind::Plant, "pair-start", false);
+    enter(&plant, &[], seconds);
+    zero_inputs(&plant);
+    assert_eq!(exit(&plant), OK);
+    assert_eq!(plant.real("q_b[1]"), 0.0);
+    for (name, v) in [("mount_x", 0.05), ("mount_y", -0.03), ("mount_theta", 0.01)] {
+        assert_eq!(plant.try_set_real(name, v), OK);
+    }
+    assert_eq!((plant.real("q_b[1]"), plant.real("q_b[2]"), plant.real("q_b[3]")), (0.05, -0.03, 0.01), "placed on the mount before the first step");
+    assert_eq!(plant.real("base_energy"), 0.0, "no deflection");
+    assert_eq!(plant.step(0.0, 1e-3), OK);
+    let moved_to = plant.real("q_b[1]");
+    assert_eq!(plant.try_set_real("mount_x", 0.0), OK);
+    assert_eq!(plant.real("q_b[1]").to_bits(), moved_to.to_bits(), "the state stays");
+    assert!(plant.real("base_energy") > 0.0, "after the first step the mount moves the springs' far end, not the base");
+}

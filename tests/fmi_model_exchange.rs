@@ -275,8 +275,10 @@ fn the_state_machine_refuses_what_fmi_forbids() {
     let n = plant.state_count();
     let run: AnyRunParams = RunParams::default().into();
     assert_eq!(n, 12);
-    // Only the plant provides Model Exchange.
-    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Station] {
+    // Only the kinds with continuous states provide Model Exchange (the plant, the closed
+    // loop: tests/fmi_loop_exchange.rs); the controller has none.
+    assert!(!Kind::Controller.has_model_exchange());
+    for kind in Kind::ALL.into_iter().filter(|k| !k.has_model_exchange()) {
         let guid = Interface::default_of(kind).guid().to_string();
         let refused = Fmu::try_instantiate_as(FMI2_MODEL_EXCHANGE, &guid, Some("file:///tmp"), true).err().unwrap();
         assert!(refused.contains("provides Co-Simulation only"), "{refused}");

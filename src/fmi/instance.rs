@@ -23,8 +23,8 @@ pub enum Phase {
     Terminated = 4,
     Error = 5,
     Fatal = 6,
-    /// Model Exchange: after initialization and `fmi2EnterEventMode` (this FMU has no
-    /// events: nothing changes there but what the master sets).
+    /// Model Exchange: after initialization and `fmi2EnterEventMode` (the closed loop's
+    /// controller samples there at its time events; the plant has none).
     EventMode = 7,
     /// Model Exchange: the master integrates the states.
     ContinuousTimeMode = 8,
@@ -144,7 +144,7 @@ pub mod allowed {
     pub const GET_NOMINALS: Phases = Phases::of(&[Instantiated, EventMode, ContinuousTimeMode, Terminated, Error]);
 }
 
-/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`): this FMU has no events.
+/// What `fmi2NewDiscreteStates` reports (`fmi2EventInfo`): the next time event, if any.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EventInfo {
     pub new_discrete_states_needed: bool,
@@ -281,7 +281,11 @@ impl Instance {
     }
 
     fn build(&self) -> Result<Box<dyn Running>, crate::Error> {
-        start(self.state.interface.kind, &self.state.params, &self.state.signals, self.state.start_time, self.state.stop_time)
+        let mut running = start(self.state.interface.kind, &self.state.params, &self.state.signals, self.state.start_time, self.state.stop_time)?;
+        if self.fmu_type == FmuType::ModelExchange {
+            running.use_model_exchange();
+        }
+        Ok(running)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
@@ -544,11 +548,27 @@ impl Instance {
         })
     }
 
-    /// No events: nothing to update, no next time event.
+    /// The model's discrete update at the current time (the closed loop's controller
+    /// samples at its time events `t_start + k dt`) and its next time event; the plant has
+    /// none. A run that cannot go on from the event (a singular state the controller cannot
+    /// judge) asks the master to terminate (`terminateSimulation`, `fmi2Warning`, the reason logged).
     pub fn new_discrete_states(&mut self, info: &mut EventInfo) -> Status {
-        self.me_call("fmi2NewDiscreteStates", allowed::NEW_DISCRETE_STATES, |_| {
+        self.me_call("fmi2NewDiscreteStates", allowed::NEW_DISCRETE_STATES, |inst| {
+            let time = inst.state.running.as_ref().map_or(inst.state.start_time, |r| r.time());
             *info = EventInfo::default();
-            Ok(Status::Ok)
+            match inst.continuous()?.event_update() {
+                Ok(next) => {
+                    info.next_event_time = next;
+                    Ok(Status::Ok)
+                }
+                Err(e) if is_run_failure(&e) => {
+                    inst.state.terminated = true;
+                    info.terminate_simulation = true;
+                    inst.log.log(Status::Warning, Category::Warning, &format!("fmi2NewDiscreteStates: the run cannot go on from t = {time}: {e}"));
+                    Ok(Status::Warning)
+                }
+                Err(e) => Err(e.to_string()),
+            }
         })
     }
 
@@ -559,8 +579,9 @@ impl Instance {
         })
     }
 
-    /// Returns (enter event mode, terminate simulation): never either (no events; the
-    /// divergence bounds are judged by `fmi2GetDerivatives`).
+    /// Returns (enter event mode, terminate simulation): never either (no step events: the
+    /// closed loop's time events are announced by `nextEventTime`; the divergence bounds are
+    /// judged by `fmi2GetDerivatives`).
     pub fn completed_integrator_step(&mut self) -> Result<(bool, bool), Status> {
         match self.me_call("fmi2CompletedIntegratorStep", allowed::COMPLETED_INTEGRATOR_STEP, |_| Ok(Status::Ok)) {
             Status::Ok => Ok((false, false)),

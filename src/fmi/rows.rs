@@ -714,8 +714,19 @@ fn position_states(l: &Layout) -> Vec<String> {
 /// rates start at rest (no dependency), the accelerations depend on every known but the
 /// step size and the divergence bounds, which do not reach them.
 pub fn state_derivatives(b: &mut TableBuilder, l: &Layout) {
-    let inputs = [Group::Torque, Group::BaseForce, Group::Mount];
     let unreached = || InitialDependencies::AllExcept(["dt", "max_base_translation", "max_base_rotation"].map(String::from).to_vec());
+    state_derivatives_on(b, l, &[Group::Torque, Group::BaseForce, Group::Mount], unreached);
+}
+
+/// The closed loop's state derivatives: as the plant's, the torque being the controller's
+/// discrete state, recomputed at each time event from the state, the reference and the
+/// mount (so `der(qd)` depends on the reference through the event); at initialization on
+/// every known (the initial torque reads the law, its gains, the reference and the step).
+pub fn closed_loop_state_derivatives(b: &mut TableBuilder, l: &Layout) {
+    state_derivatives_on(b, l, &[Group::Reference, Group::BaseForce, Group::Mount], || InitialDependencies::All);
+}
+
+fn state_derivatives_on(b: &mut TableBuilder, l: &Layout, inputs: &[Group], unreached: impl Fn() -> InitialDependencies) {
     for i in 0..l.base_coordinates() {
         let row = Row::new(format!("der({})", indexed("q_b", i)), l.base.rate_units[i], format!("Derivative of q_b[{}]: the base root's velocity, {} axis", i + 1, l.base.axes[i]));
         b.state_derivative(row, &indexed("q_b", i), &[], StateDependencies::On(vec![indexed("qd_b", i)]), InitialDependencies::On(vec![]), move |s| s.derivative.q_b[i]);
@@ -727,11 +738,11 @@ pub fn state_derivatives(b: &mut TableBuilder, l: &Layout) {
     let acceleration_units: &[&str] = if l.planar() { &["m/s2", "m/s2", "rad/s2"] } else { &["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"] };
     for i in 0..l.base_coordinates() {
         let row = Row::new(format!("der({})", indexed("qd_b", i)), acceleration_units[i], format!("Derivative of qd_b[{}]: the base root's acceleration, {} axis (forward dynamics)", i + 1, l.base.axes[i]));
-        b.state_derivative(row, &indexed("qd_b", i), &inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_b[i]);
+        b.state_derivative(row, &indexed("qd_b", i), inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_b[i]);
     }
     for i in 0..l.joints {
         let row = Row::new(format!("der({})", indexed("qd_m", i)), "rad/s2", format!("Derivative of qd_m[{}]: the acceleration of joint {} (forward dynamics)", i + 1, i + 1));
-        b.state_derivative(row, &indexed("qd_m", i), &inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_m[i]);
+        b.state_derivative(row, &indexed("qd_m", i), inputs, StateDependencies::All, unreached(), move |s| s.derivative.qd_m[i]);
     }
 }
 
@@ -747,8 +758,10 @@ pub fn tracking(b: &mut TableBuilder, l: &Layout, depends_on: &[Group]) {
     for (k, axis) in l.task.iter().enumerate() {
         let row = Row::new(format!("{axis}_ref"), "m", format!("Reference tip {axis} position in use, mount frame (internal figure-eight or {axis}_d)"));
         b.output(row, depends_on, InitialDependencies::All, move |s| s.reference_position[k]);
+        b.depending_on_states(StateDependencies::On(vec![]));
     }
     b.output(Row::new("tracking_error", "m", "Tracking error norm |x - x_d| (the reference carried with the mount)"), depends_on, InitialDependencies::All, |s| s.tracking_error);
+    b.depending_on_states(StateDependencies::On(position_states(l)));
 }
 
 pub fn reaction(b: &mut TableBuilder, l: &Layout, depends_on: &[Group]) {
@@ -776,13 +789,15 @@ pub fn torque(b: &mut TableBuilder, l: &Layout, causality: Causality, depends_on
     }
 }
 
-pub fn redundancy_health(b: &mut TableBuilder) {
+pub fn redundancy_health(b: &mut TableBuilder, l: &Layout) {
     b.output(
         Row::new("redundancy_health", "", "Health of the redundancy resolution: smallest kept singular value of H_bm S over ||H_bm||_F (dimensionless); the reaction laws stop below 5e-3"),
         &[],
         InitialDependencies::All,
         |s| s.redundancy_health,
     );
+    // H_bm and the null-space basis S are functions of the positions.
+    b.depending_on_states(StateDependencies::On(position_states(l)));
 }
 
 /// The closed loop's figures of merit over its internal steps since the start, the start
@@ -797,10 +812,17 @@ pub fn run_metrics(b: &mut TableBuilder, l: &Layout, tracking_depends_on: &[Grou
         true => ("|(x_b, y_b)|", "|theta_b|"),
         false => ("|(x, y, z)|", "|(rx, ry, rz)|"),
     };
+    // Model Exchange: each figure takes its latest sample at a time event, from the
+    // tracking error (the positions), the deflection (the base's pose) or the torque (all).
+    let base_pose = || StateDependencies::On((0..l.base_coordinates()).map(|i| indexed("q_b", i)).collect());
     b.output(Row::new(RMS_TRACKING_ERROR, "m", "RMS of the tracking error |x - x_d| over the internal steps since the start"), tracking_depends_on, all(), |s| s.run_metrics.rms_error);
+    b.depending_on_states(StateDependencies::On(position_states(l)));
     b.output(Row::new(MAX_TRACKING_ERROR, "m", "Largest tracking error |x - x_d| since the start"), tracking_depends_on, all(), |s| s.run_metrics.max_error);
+    b.depending_on_states(StateDependencies::On(position_states(l)));
     b.output(Row::new(PEAK_BASE_TRANSLATION, "m", format!("Largest base translation {translation} from the mount since the start")), deflection_depends_on, all(), |s| s.run_metrics.peak_base_translation);
+    b.depending_on_states(base_pose());
     b.output(Row::new(PEAK_BASE_ROTATION, "rad", format!("Largest base rotation {rotation} from the mount since the start")), deflection_depends_on, all(), |s| s.run_metrics.peak_base_rotation);
+    b.depending_on_states(base_pose());
     for i in 0..l.joints {
         let row = Row::new(indexed(PEAK_TAU, i), "N.m", format!("Largest |torque| of joint {} since the start", i + 1));
         b.output(row, tracking_depends_on, all(), move |s| s.run_metrics.peak_tau[i]);

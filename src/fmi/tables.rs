@@ -40,11 +40,13 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             rows::base_energy(&mut b, &[Group::Mount]);
             rows::base_energy_integral(&mut b, &[Group::Mount]);
             rows::torque(&mut b, l, Causality::Output, &[Group::Reference, Group::Mount]);
-            rows::redundancy_health(&mut b);
+            rows::redundancy_health(&mut b, l);
             rows::mount_force(&mut b, l, Causality::Output, &[Group::Mount]);
             rows::run_metrics(&mut b, l, &[Group::Reference, Group::Mount], &[Group::Mount]);
             rows::floors(&mut b);
             rows::divergence_bounds(&mut b);
+            // Model Exchange (appended last, so the co-simulation interface's value references stay).
+            rows::closed_loop_state_derivatives(&mut b, l);
         }
         Kind::Controller => {
             // Its own model of the system goes by the closed loop's names.
@@ -58,7 +60,7 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             // input set at a communication point reaches an output before the next step.
             rows::torque(&mut b, l, Causality::Output, &[]);
             rows::tracking(&mut b, l, &[]);
-            rows::redundancy_health(&mut b);
+            rows::redundancy_health(&mut b, l);
             rows::floors(&mut b);
         }
         Kind::Plant => {

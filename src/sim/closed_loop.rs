@@ -226,6 +226,42 @@ impl<M: Multibody<NB, NT, NM>, T: Trajectory<NT>, const NB: usize, const NT: usi
         Ok(())
     }
 
+    /// Model Exchange: takes `state` as the plant's current one, set by a master that
+    /// integrates the plant between the controller's samples; the torque stays held (the
+    /// controller samples only at [`Simulation::sample_now`]).
+    pub fn set_plant_state(&mut self, state: State<NB, NM>) -> Result<()> {
+        self.plant.set_state(state)
+    }
+
+    /// Model Exchange: the master's time (moves nothing: the mount is the master's input).
+    pub fn set_plant_time(&mut self, time: f64) -> Result<()> {
+        self.plant.set_time(time)
+    }
+
+    /// Model Exchange: the plant's accelerations at its current state under the held torque
+    /// and the current base force and mount ([`Plant::accelerations`]).
+    pub fn plant_accelerations(&mut self) -> Result<Coordinates<NB, NM>> {
+        self.plant.accelerations()
+    }
+
+    /// Model Exchange: the plant's outputs at its current state under the held torque.
+    pub fn plant_outputs(&mut self) -> Result<&crate::sim::plant::PlantOutputs<NB, NT, NM>> {
+        self.plant.outputs()
+    }
+
+    /// Model Exchange: the controller's sample at the current time and state (a time event):
+    /// what [`Simulation::advance_to`] does at the state its step reached, the state here
+    /// being the master's. The torque is recomputed and held, the sample enters the metrics.
+    /// On an error nothing changes.
+    pub fn sample_now(&mut self) -> Result<()> {
+        let (state, time) = (*self.plant.state(), self.plant.time());
+        self.evaluate_and_commit(state, time)?;
+        self.steps += 1;
+        self.metrics.record(self.sample());
+        self.observe_joint_limits();
+        Ok(())
+    }
+
     /// The first point of the grid `start + k dt` after the current time. A run that landed
     /// between grid points (see [`Simulation::run_until`]) goes back onto the grid with a
     /// shorter step: no step is ever longer than `dt`.

@@ -72,3 +72,53 @@ def test_model_exchange_under_cvode_is_the_co_simulation_plant(arm):
         print(f"{arm}: CVode rtol {rtol:g}: max |x_ME - x_CS| = {gaps[rtol]:.3g} over {SECONDS} s (states move by {moved:.3g})")
         assert gaps[rtol] < bound, f"{arm}: Model Exchange (CVode, rtol {rtol}) and Co-Simulation differ by {gaps[rtol]}"
     assert gaps[1e-12] < 0.1 * gaps[1e-10], f"{arm}: the gap is the ME solver's error, so it shrinks with its tolerance: {gaps}"
+
+
+# The closed loop (FBRMS.fmu): the sampled-data controller as time events at t_start + k dt.
+LOOP = {"planar": FMU_DIR / "FBRMS.fmu", "spatial7": FMU7_DIR / "FBRMS.fmu"}
+LAW_CODES = {"NONE": 0, "MBDF": 1, "BEDP": 2, "LQR": 3, "COUPLED": 4}
+LOOP_SECONDS = {"planar": 1.0, "spatial7": 0.3}
+# What the comparison measured, max |x_ME - x_CS| over the states at the 0.01 s output
+# points (see the README's FMU section for the figures); the bound keeps a margin.
+LOOP_AGREEMENT = 1e-7
+
+
+@pytest.mark.parametrize("arm", LOOP)
+def test_one_closed_loop_fmu_validates_with_both_interfaces(arm):
+    path = LOOP[arm]
+    assert path.is_file(), f"{path} missing: run tests/python/run.sh"
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert md.modelExchange is not None and md.coSimulation is not None
+    assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "FBRMS", "one binary"
+    joints = len(TORQUE[arm])
+    base = 3 if arm == "planar" else 6
+    names = states(md)
+    assert len(names) == 2 * (base + joints) and md.numberOfEventIndicators == 0
+    assert names[:base] == [f"q_b[{i + 1}]" for i in range(base)] and names[-1] == f"qd_m[{joints}]"
+
+
+@pytest.mark.parametrize("arm", LOOP)
+@pytest.mark.parametrize("law", LAW_CODES)
+def test_closed_loop_model_exchange_under_cvode_is_the_co_simulation(arm, law):
+    path = str(LOOP[arm])
+    md = read_model_description(path)
+    names = states(md)
+    seconds = LOOP_SECONDS[arm]
+    start = {"controller": LAW_CODES[law], "dt": DT}
+    outputs = names + ["tau[1]", "base_energy_integral", "rms_tracking_error"]
+    cs = simulate_fmu(path, fmi_type="CoSimulation", stop_time=seconds, step_size=DT, output_interval=DT, start_values=start, output=outputs, timeout=TIMEOUT_S)
+    me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12, stop_time=seconds, output_interval=0.01, start_values=start, output=outputs, timeout=TIMEOUT_S)
+    assert cs["time"][-1] == pytest.approx(seconds) and me["time"][-1] == pytest.approx(seconds)
+    moved = max(np.max(np.abs(cs[n] - cs[n][0])) for n in names)
+    assert moved > 1e-3, f"the loop moves ({moved})"
+    # fmpy records an event's time twice (before and after the event): the states agree at
+    # both; compare every ME point with the CS sample at its time.
+    at = np.searchsorted(cs["time"], me["time"] - 1e-9)
+    assert np.allclose(cs["time"][at], me["time"], atol=1e-9)
+    gap = max(np.max(np.abs(me[n] - cs[n][at])) for n in names)
+    # The metrics are sampled at the events, the co-simulation's samples.
+    metrics_gap = {m: abs(me[m][-1] - cs[m][-1]) / max(abs(cs[m][-1]), 1e-30) for m in ("base_energy_integral", "rms_tracking_error")}
+    print(f"{arm} {law}: CVode rtol 1e-12 vs RK4 dt {DT:g} over {seconds} s: max |x_ME - x_CS| = {gap:.3g} (states move by {moved:.3g}); metrics' relative gaps {metrics_gap}")
+    assert gap < LOOP_AGREEMENT, f"{arm} {law}: Model Exchange (CVode) and Co-Simulation differ by {gap}"
+    assert all(g < 1e-5 for g in metrics_gap.values()), metrics_gap

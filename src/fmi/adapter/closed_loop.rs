@@ -1,6 +1,15 @@
 //! The closed loop: `Simulation<M, Reference<NT>, ..>` from the one builder `scenario::closed_loop_from`,
 //! as `scenario::tracking` builds it for the internal figure-eight (same centre, same reach
 //! check, same configuration), so an FMU run and a native run take the same steps.
+//!
+//! Model Exchange: the sampled-data controller as time events at `t_start + k dt` (the
+//! grid the co-simulation steps on): at each one `fmi2NewDiscreteStates` samples the
+//! plant's state the master reached, recomputes the torque, holds it until the next event
+//! and folds the sample into the metrics (the co-simulation's samples, so the metrics are
+//! the same figures); in between the master integrates the plant's `(q, qd)` under the
+//! held torque, the base force and the mount it sets. The controller's outputs (torque,
+//! tip, reference, tracking error, health, metrics) are those of the last event; the
+//! plant's (state, reaction, base energy, mount force, `der(..)`) follow the state.
 
 use crate::error::{Error, Result};
 use crate::multibody::MountFrame;
@@ -9,7 +18,8 @@ use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, RunMetricSignals, Signals};
-use super::{figure_eight, reach_check_end, split_step, FmuModel, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, reach_check_end, split_step, Continuous, FmuModel, FmuParams, Reference, ReferenceSource, Running};
+use crate::multibody::{Coordinates, State};
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -17,6 +27,11 @@ pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
     applied_mount: M::Mount,
+    /// Model Exchange: the controller samples at time events only (see the module's header).
+    model_exchange: bool,
+    /// Model Exchange: the grid index `k` of the last sample (`t_start + k dt`); the build's
+    /// sample at the start is 0.
+    sampled: u64,
 }
 
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ClosedLoopRun<M, NB, NT, NM> {
@@ -48,7 +63,13 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             sim.set_base_force(base_force)?;
             sim.refresh()?;
         }
-        Ok(ClosedLoopRun { sim, applied_mount: mount })
+        Ok(ClosedLoopRun { sim, applied_mount: mount, model_exchange: false, sampled: 0 })
+    }
+
+    /// The time of the grid point `k`, from the anchor (never accumulated): the points
+    /// `split_step` and `Simulation::step` land on.
+    fn grid_time(&self, k: u64) -> f64 {
+        self.sim.start_time() + k as f64 * self.sim.config().dt
     }
 }
 
@@ -72,15 +93,19 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn publish(&mut self, signals: &mut Signals) -> Result<()> {
-        self.sim.refresh()?;
+        // Model Exchange: the controller's outputs stay those of the last event, the plant's
+        // are evaluated at the master's state under the held torque.
+        let plant = if self.model_exchange { Some(*self.sim.plant_outputs()?) } else { self.sim.refresh().map(|_| None)? };
         let metrics = self.sim.metrics();
         let snap = self.sim.snapshot();
+        let (reaction, base_energy, qdd) = plant.map_or((snap.reaction, snap.base_energy, *snap.qdd), |o| (o.reaction, o.base_energy, o.qdd));
         signals.state = FlatState::from_state(snap.state);
+        signals.derivative = FlatState::from_state(&State { q: snap.state.qd, qd: qdd });
         signals.tip = flat(&snap.control.tip);
         signals.reference_position = flat(&snap.reference.position);
         signals.tracking_error = snap.control.tracking_error();
-        signals.reaction = flat(&snap.reaction);
-        signals.base_energy = snap.base_energy;
+        signals.reaction = flat(&reaction);
+        signals.base_energy = base_energy;
         signals.base_energy_integral = metrics.base_energy_integral;
         signals.run_metrics = RunMetricSignals::from_metrics(&metrics);
         signals.set_torque(&snap.control.tau);
@@ -99,6 +124,8 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     fn export_plain(&self, out: &mut Vec<f64>) {
         self.sim.trajectory().export_plain(out);
         self.applied_mount.export_plain(out);
+        crate::state_io::PlainSink::put_bool(out, self.model_exchange);
+        crate::state_io::PlainSink::put_u64(out, self.sampled);
         self.sim.export_plain(out);
     }
 
@@ -107,6 +134,8 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         reference.import_plain(input)?;
         *self.sim.trajectory_mut() = reference;
         self.applied_mount = M::Mount::import_plain(input)?;
+        self.model_exchange = input.take_bool()?;
+        self.sampled = input.take_u64()?;
         self.sim.import_plain(input)?;
         if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
             return Err(Error::NonFinite { name: "saved simulation state".into() });
@@ -116,5 +145,75 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn clone_box(&self) -> Box<dyn Running> {
         Box::new(self.clone())
+    }
+
+    fn continuous(&mut self) -> Option<&mut dyn Continuous> {
+        Some(self)
+    }
+
+    fn use_model_exchange(&mut self) {
+        self.model_exchange = true;
+    }
+}
+
+/// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries).
+fn put_pair<const NB: usize, const NM: usize>(a: &Coordinates<NB, NM>, b: &Coordinates<NB, NM>, out: &mut [f64]) {
+    let n = NB + NM;
+    out[..NB].copy_from_slice(a.base.as_slice());
+    out[NB..n].copy_from_slice(a.arm.as_slice());
+    out[n..n + NB].copy_from_slice(b.base.as_slice());
+    out[n + NB..2 * n].copy_from_slice(b.arm.as_slice());
+}
+
+/// Model Exchange: the plant's `(q, qd)` under the torque held since the last time event;
+/// the events at `t_start + k dt` sample the controller.
+impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Continuous for ClosedLoopRun<M, NB, NT, NM> {
+    fn state_count(&self) -> usize {
+        2 * (NB + NM)
+    }
+
+    fn set_time(&mut self, t: f64) -> Result<()> {
+        self.sim.set_plant_time(t)
+    }
+
+    fn states(&self, x: &mut [f64]) {
+        let s = self.sim.state();
+        put_pair(&s.q, &s.qd, x);
+    }
+
+    fn set_states(&mut self, x: &[f64]) -> Result<()> {
+        let n = NB + NM;
+        if x.len() != 2 * n {
+            return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
+        }
+        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
+        self.sim.set_plant_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })
+    }
+
+    fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
+        let qdd = self.sim.plant_accelerations()?;
+        put_pair(&self.sim.state().qd, &qdd, dx);
+        Ok(())
+    }
+
+    /// The time event `k` is due once the master's time is within `1e-9 dt` of
+    /// `t_start + k dt` (the tolerance of the co-simulation's grid); a master that went past
+    /// it has the sample taken at its own time. At the time of the last sample an input
+    /// changed since (the reference, the base force, the mount) re-samples there, as a
+    /// co-simulation step's start does.
+    fn event_update(&mut self) -> Result<Option<f64>> {
+        let dt = self.sim.config().dt;
+        let t = self.sim.time();
+        let eps = 1e-9 * dt;
+        let due = ((t - self.sim.start_time() + eps) / dt).floor();
+        if due > self.sampled as f64 {
+            // Bounded by the time being finite; `as` saturates.
+            let k = due as u64;
+            self.sim.sample_now()?;
+            self.sampled = k;
+        } else if (t - self.grid_time(self.sampled)).abs() <= eps {
+            self.sim.refresh()?;
+        }
+        Ok(Some(self.grid_time(self.sampled + 1)))
     }
 }

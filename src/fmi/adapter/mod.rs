@@ -290,10 +290,15 @@ pub trait Running: Send {
         None
     }
     fn clone_box(&self) -> Box<dyn Running>;
-    /// The model as an ODE for Model Exchange, for the kinds that provide it (the plant).
+    /// The model as an ODE for Model Exchange, for the kinds that provide it (the plant,
+    /// the closed loop).
     fn continuous(&mut self) -> Option<&mut dyn Continuous> {
         None
     }
+    /// Called once on a model built for a Model Exchange instance, before any other call:
+    /// a kind whose outputs differ between the interfaces (the closed loop's controller
+    /// samples only at its time events) switches here.
+    fn use_model_exchange(&mut self) {}
 }
 
 /// A running model as the ODE `x' = f(x, u)` a Model Exchange master integrates: the
@@ -309,6 +314,12 @@ pub trait Continuous {
     fn set_states(&mut self, x: &[f64]) -> Result<()>;
     /// `dx/dt` at the current time, state and inputs; an error rather than a non-finite value.
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()>;
+    /// `fmi2NewDiscreteStates` at the current time: updates the discrete states that are
+    /// due (a time event reached) and returns the next time event, if any. A model without
+    /// events (the plant) has none.
+    fn event_update(&mut self) -> Result<Option<f64>> {
+        Ok(None)
+    }
 }
 
 impl Clone for Box<dyn Running> {

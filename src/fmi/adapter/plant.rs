@@ -3,6 +3,12 @@
 //! is split into RK4 steps of at most `dt`, and the mount's pose moves on with its velocity
 //! (first-order hold); an input set at a communication point re-evaluates the outputs there
 //! (the reaction and the mount force feel it at once, the state does not).
+//!
+//! The start state is relative to the mount: the base at `q_b_start` from the mount, moving
+//! with it. Until the plant has moved (its first step, or in Model Exchange the master's
+//! first `fmi2SetContinuousStates`) a changed mount input places the start state again on
+//! the new mount, so a master that initialises the plant before the station's mount output
+//! has reached it starts from the same state as one that initialises it after.
 
 use crate::error::{Error, Result};
 use crate::multibody::MountFrame;
@@ -21,6 +27,11 @@ pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, c
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
     applied_mount: M::Mount,
+    /// The base's start deflection from the mount (`q_b_start`).
+    deflection: nalgebra::SVector<f64, NB>,
+    /// The plant has moved from its start state (a step, or a state set by the master):
+    /// a mount input no longer places it.
+    moved: bool,
 }
 
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> PlantRun<M, NB, NT, NM> {
@@ -31,7 +42,17 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         let mut plant = scenario::plant::<M, NB, NT, NM>(&run, start_time, &mount, &config)?;
         plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
         plant.outputs()?;
-        Ok(PlantRun { plant, dt: run.dt, applied_mount: mount })
+        let deflection = nalgebra::SVector::from_column_slice(&run.initial_base_deflection);
+        Ok(PlantRun { plant, dt: run.dt, applied_mount: mount, deflection, moved: false })
+    }
+
+    /// The start state on `mount`: the base at the start deflection from it, moving with
+    /// it, the arm as it started (see [`crate::sim::scenario::initial_state`]).
+    fn start_state_on(&self, mount: &M::Mount) -> State<NB, NM> {
+        let arm = self.plant.state().q.arm;
+        let mut state = State::at_rest(mount.base_pose(&self.deflection), arm);
+        state.qd.base = mount.velocity(&state.q.base);
+        state
     }
 }
 
@@ -45,6 +66,9 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         let applied = if changed { M::mount_from(&signals.mount)? } else { self.applied_mount };
         let mount = if changed { applied } else { self.plant.inputs().mount };
         self.plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
+        if changed && !self.moved {
+            self.plant.set_state(self.start_state_on(&applied))?;
+        }
         self.applied_mount = applied;
         Ok(())
     }
@@ -64,16 +88,20 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
         let plant = &mut self.plant;
-        split_step(t, t, h, self.dt, |t_next| plant.advance_to(t_next))
+        split_step(t, t, h, self.dt, |t_next| plant.advance_to(t_next))?;
+        self.moved = true;
+        Ok(())
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {
         self.applied_mount.export_plain(out);
+        crate::state_io::PlainSink::put_bool(out, self.moved);
         self.plant.export_plain(out);
     }
 
     fn import_plain(&mut self, input: &mut PlainSource) -> Result<()> {
         self.applied_mount = M::Mount::import_plain(input)?;
+        self.moved = input.take_bool()?;
         self.plant.import_plain(input)?;
         if !self.plant.state().is_finite() || !self.plant.time().is_finite() {
             return Err(Error::NonFinite { name: "saved plant state".into() });
@@ -123,7 +151,9 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
         }
         let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
-        self.plant.set_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })
+        self.plant.set_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })?;
+        self.moved = true;
+        Ok(())
     }
 
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
