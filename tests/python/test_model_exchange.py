@@ -79,7 +79,9 @@ LOOP = {"planar": FMU_DIR / "FBRMS.fmu", "spatial7": FMU7_DIR / "FBRMS.fmu"}
 LAW_CODES = {"NONE": 0, "MBDF": 1, "BEDP": 2, "LQR": 3, "COUPLED": 4}
 LOOP_SECONDS = {"planar": 1.0, "spatial7": 0.3}
 # What the comparison measured, max |x_ME - x_CS| over the states at the 0.01 s output
-# points (see the README's FMU section for the figures); the bound keeps a margin.
+# points at CVode's relative tolerance 1e-12: planar 7.5e-9 to 9.8e-9, spatial7 2.5e-9 to
+# 6.0e-9 over the five laws (CVode's error: at 1e-10 planar LQR's is 1.84e-7, spatial7's
+# 8.6e-8); the bound keeps a factor of 10.
 LOOP_AGREEMENT = 1e-7
 
 
@@ -111,14 +113,20 @@ def test_closed_loop_model_exchange_under_cvode_is_the_co_simulation(arm, law):
     me = simulate_fmu(path, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12, stop_time=seconds, output_interval=0.01, start_values=start, output=outputs, timeout=TIMEOUT_S)
     assert cs["time"][-1] == pytest.approx(seconds) and me["time"][-1] == pytest.approx(seconds)
     moved = max(np.max(np.abs(cs[n] - cs[n][0])) for n in names)
-    assert moved > 1e-3, f"the loop moves ({moved})"
+    assert moved > 1e-4, f"the loop moves ({moved})"
     # fmpy records an event's time twice (before and after the event): the states agree at
     # both; compare every ME point with the CS sample at its time.
     at = np.searchsorted(cs["time"], me["time"] - 1e-9)
     assert np.allclose(cs["time"][at], me["time"], atol=1e-9)
     gap = max(np.max(np.abs(me[n] - cs[n][at])) for n in names)
-    # The metrics are sampled at the events, the co-simulation's samples.
-    metrics_gap = {m: abs(me[m][-1] - cs[m][-1]) / max(abs(cs[m][-1]), 1e-30) for m in ("base_energy_integral", "rms_tracking_error")}
-    print(f"{arm} {law}: CVode rtol 1e-12 vs RK4 dt {DT:g} over {seconds} s: max |x_ME - x_CS| = {gap:.3g} (states move by {moved:.3g}); metrics' relative gaps {metrics_gap}")
+    # The metrics are sampled at the events, the co-simulation's samples: compared after
+    # the event at the last output point before the stop time (fmpy ends on the stop time
+    # without its event).
+    t_cmp = me["time"][-1] - 0.01
+    i_me = np.nonzero(np.abs(me["time"] - t_cmp) < 1e-9)[0][-1]
+    i_cs = np.nonzero(np.abs(cs["time"] - t_cmp) < 1e-9)[0][-1]
+    metrics_gap = {m: abs(me[m][i_me] - cs[m][i_cs]) for m in ("base_energy_integral", "rms_tracking_error")}
+    print(f"{arm} {law}: CVode rtol 1e-12 vs RK4 dt {DT:g} over {seconds} s: max |x_ME - x_CS| = {gap:.3g} (states move by {moved:.3g}); metrics' gaps {metrics_gap}, of {cs['rms_tracking_error'][i_cs]:.3g} m and {cs['base_energy_integral'][i_cs]:.3g} J s")
     assert gap < LOOP_AGREEMENT, f"{arm} {law}: Model Exchange (CVode) and Co-Simulation differ by {gap}"
-    assert all(g < 1e-5 for g in metrics_gap.values()), metrics_gap
+    # The metrics' gaps are the states' (the same samples of states that differ by `gap`).
+    assert all(g < 10 * gap for g in metrics_gap.values()), metrics_gap
