@@ -134,6 +134,10 @@ fn the_spatial_mount_wrench_is_the_springs_energy_gradient_in_the_mounts_pose() 
     start.extend(pose_inputs(&p0, &r0).map(|(n, v)| (n.to_string(), v)));
     let start: Vec<(&str, f64)> = start.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     let plant = instance(Kind::Plant, &run, "gradient").start(&start, &[], 1.0);
+    // Until its first step the plant's start state is placed on the mount as it is set (so
+    // that the order a master initialises plant and station in does not matter): one step of
+    // 1 ns (the base moves by ~1e-18 m) and the mount inputs move only the springs' far end.
+    assert_eq!(plant.step(0.0, 1e-9), fmu::OK, "{}", plant.last_message());
     let wrench: Vec<f64> = ["mount_force_x", "mount_force_y", "mount_force_z", "mount_moment_x", "mount_moment_y", "mount_moment_z"].iter().map(|n| plant.real(n)).collect();
     assert!(wrench.iter().all(|w| w.is_finite()) && wrench.iter().any(|w| w.abs() > 1.0), "{wrench:?}");
     let energy_at = |p: &Vector3<f64>, r: &Matrix3<f64>| {
