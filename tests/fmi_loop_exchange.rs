@@ -289,3 +289,29 @@ fn wrong_state_null_and_non_finite_calls_are_refused() {
     assert!(status == OK || status == fbrms::fmi::ffi::Status::Warning as c_int, "{status}");
     assert_eq!(fmi2Terminate(fmu.c), OK);
 }
+
+/// An input set at an event's time after its sample (here the mount) samples again
+/// there, as a co-simulation step's start re-evaluates: the torque equals the co-simulation
+/// closed loop's with the same mount set at the same communication point, bit for bit.
+#[test]
+fn an_input_set_at_the_event_samples_again_as_the_cosimulation_does() {
+    let run: AnyRunParams = RunParams::default().into();
+    let dt = run.dt();
+    let (me, _) = closed_loop("loop-resample-me", &run, FMI2_MODEL_EXCHANGE, 3, 0.0, 1.0);
+    let (cs, _) = closed_loop("loop-resample-cs", &run, FMI2_CO_SIMULATION, 3, 0.0, 1.0);
+    let n = me.interface.state_count();
+    let mut x = get_states(&me, n);
+    rk4_step(&me, 0.0, dt, &mut x, |_, _| {});
+    assert_eq!(cs.step(0.0, dt), OK);
+    let taus = torque_refs(&me);
+    let names: Vec<&str> = taus.iter().map(String::as_str).collect();
+    let before = me.bits(&names);
+    assert_eq!(before, cs.bits(&names));
+    assert_eq!(fmi2EnterEventMode(me.c), OK);
+    assert_eq!(me.try_set_real("mount_x", 0.01), OK);
+    assert_eq!(me.bits(&names), before, "held until the event iteration");
+    assert_eq!(event(&me).to_bits(), (2.0 * dt).to_bits());
+    assert_eq!(cs.try_set_real("mount_x", 0.01), OK);
+    assert_ne!(me.bits(&names), before, "sampled again on the moved mount");
+    assert_eq!(me.bits(&names), cs.bits(&names));
+}
