@@ -434,8 +434,38 @@ fn derivative_cost<M: fbrms::fmi::adapter::FmuModel<NB, NT, NM>, const NB: usize
         fmu_block(&mut dx);
         fmu_ns = fmu_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
     }
+    // One directional derivative of every der(..) along every state and input at once (a
+    // new state each time, so it evaluates the accelerations too), against one derivative
+    // evaluation at the same states.
+    let interface = Interface::new(Kind::Plant, &run).unwrap();
+    let der: Vec<u32> = interface.variables.iter().filter(|v| v.derivative_of.is_some()).map(|v| v.value_reference).collect();
+    let knowns: Vec<u32> = interface.variables.iter().filter_map(|v| v.derivative_of).chain(interface.variables.iter().filter(|v| v.causality == fbrms::fmi::variables::Causality::Input).map(|v| v.value_reference)).collect();
+    let seed: Vec<f64> = (0..knowns.len()).map(|i| (((i * 5) % 11) as f64 - 5.0) / 5.0).collect();
+    let mut tangent = vec![0.0; n];
+    let directional_block = |tangent: &mut [f64]| {
+        for x in &flats {
+            assert_eq!(unsafe { fmi2SetContinuousStates(fmu, x.as_ptr(), n) }, 0);
+            assert_eq!(unsafe { fmi2GetDirectionalDerivative(fmu, der.as_ptr(), n, knowns.as_ptr(), knowns.len(), seed.as_ptr(), tangent.as_mut_ptr()) }, 0);
+            black_box(&tangent);
+        }
+    };
+    let mut directional_ns = f64::INFINITY;
+    let mut derivative_ns = f64::INFINITY;
+    for _ in 0..200 {
+        let t = Instant::now();
+        fmu_block(&mut dx);
+        derivative_ns = derivative_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+        let t = Instant::now();
+        directional_block(&mut tangent);
+        directional_ns = directional_ns.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
+    }
     unsafe { fmi2FreeInstance(fmu) };
     println!("\none derivative evaluation, {label} plant (best of 200 alternating blocks of {STEPS} states): native RK4 stage {native_ns:.0} ns, fmi2SetContinuousStates + fmi2GetDerivatives {fmu_ns:.0} ns: ratio {:.2} (target <= 1.3)", fmu_ns / native_ns);
+    println!(
+        "one directional derivative, {label} plant (every der(..) along all {} states and inputs; best of 200 alternating blocks of {STEPS} states): fmi2SetContinuousStates + fmi2GetDirectionalDerivative {directional_ns:.0} ns, fmi2SetContinuousStates + fmi2GetDerivatives {derivative_ns:.0} ns: ratio {:.2} (target <= 3)",
+        knowns.len(),
+        directional_ns / derivative_ns
+    );
     (native_ns, fmu_ns)
 }
 

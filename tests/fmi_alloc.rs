@@ -58,7 +58,15 @@ fn per_step_calls_allocate_nothing() {
 
 #[test]
 fn model_exchange_evaluations_allocate_nothing() {
-    let interface = Interface::default_of(Kind::Plant);
+    for kind in [Kind::Plant, Kind::Station] {
+        model_exchange_evaluations_of(kind);
+    }
+}
+
+/// 200 stages of an implicit solver (time, states, inputs, derivatives, outputs, the
+/// Jacobian-vector product over every state and input) allocate nothing.
+fn model_exchange_evaluations_of(kind: Kind) {
+    let interface = Interface::default_of(kind);
     let n = interface.state_count();
     let vrs = |causality: Causality| -> Vec<u32> { interface.variables.iter().filter(|v| v.causality == causality).map(|v| v.value_reference).collect() };
     let callbacks = CallbackFunctions { logger: None, allocate_memory: None, free_memory: None, step_finished: None, component_environment: null_mut() };
@@ -78,6 +86,10 @@ fn model_exchange_evaluations_allocate_nothing() {
     let (mut x, mut dx) = (x0.clone(), vec![0.0; n]);
     let (mut enter, mut terminate) = (0, 0);
     let mut status = 0;
+    let der: Vec<u32> = interface.variables.iter().filter(|v| v.derivative_of.is_some()).map(|v| v.value_reference).collect();
+    let knowns: Vec<u32> = interface.variables.iter().filter_map(|v| v.derivative_of).chain(inputs.iter().copied()).collect();
+    let seed: Vec<f64> = (0..knowns.len()).map(|i| 0.1 + 0.01 * i as f64).collect();
+    let mut tangent = vec![0.0; n];
     let (count, ()) = allocations_in(|| {
         for k in 0..200u32 {
             // What an explicit solver does per stage: time, states, (inputs), derivatives.
@@ -91,12 +103,14 @@ fn model_exchange_evaluations_allocate_nothing() {
             }
             status |= unsafe { fmi2SetReal(c, inputs.as_ptr(), inputs.len(), input_values.as_ptr()) };
             status |= unsafe { fmi2GetDerivatives(c, dx.as_mut_ptr(), n) };
+            status |= unsafe { fmi2GetDirectionalDerivative(c, der.as_ptr(), n, knowns.as_ptr(), knowns.len(), seed.as_ptr(), tangent.as_mut_ptr()) };
             status |= unsafe { fmi2GetReal(c, outputs.as_ptr(), outputs.len(), output_values.as_mut_ptr()) };
             status |= unsafe { fmi2CompletedIntegratorStep(c, 1, &mut enter, &mut terminate) };
         }
     });
-    assert_eq!(status, 0);
-    assert!(dx.iter().all(|v| v.is_finite()));
-    assert_eq!(count, 0, "{count} allocations in 200 Model Exchange evaluations");
+    assert_eq!(status, 0, "{kind:?}");
+    assert!(dx.iter().chain(&tangent).all(|v| v.is_finite()));
+    assert!(tangent.iter().any(|v| *v != 0.0));
+    assert_eq!(count, 0, "{kind:?}: {count} allocations in 200 Model Exchange evaluations");
     unsafe { fmi2FreeInstance(c) };
 }

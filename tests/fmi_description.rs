@@ -194,7 +194,9 @@ fn every_kind_has_its_interface_under_the_shared_names() {
     let station_inputs = names_of(Kind::Station, Causality::Input);
     let station_outputs = names_of(Kind::Station, Causality::Output);
     assert_eq!(station_inputs, mount_force.iter().cloned().collect::<HashSet<_>>());
-    assert_eq!(station_outputs, mount.iter().cloned().chain(["station_energy".to_string()]).collect::<HashSet<_>>());
+    // Its own coordinates and rates are outputs too: its continuous states (Model Exchange).
+    let station_states = ["q_station[1]", "q_station[2]", "q_station[3]", "qd_station[1]", "qd_station[2]", "qd_station[3]"].map(String::from);
+    assert_eq!(station_outputs, mount.iter().cloned().chain(["station_energy".to_string()]).chain(station_states).collect::<HashSet<_>>());
     assert!(plant_outputs.contains("mechanical_energy"));
     for name in ["M_station[1]", "M_station[3]", "K_station[2]", "D_station[3]", "q_station_start[1]", "dt"] {
         assert!(names_of(Kind::Station, Causality::Parameter).contains(name), "station: missing parameter {name}");
@@ -270,12 +272,35 @@ fn output_dependencies_say_what_feeds_through() {
             }
         }
     }
-    // Only the plant has Model Exchange, and the others' descriptions know nothing of it.
+    // Only the plant and the station have Model Exchange (with directional derivatives),
+    // and the others' descriptions know nothing of it.
     for kind in Kind::ALL {
         let xml = Interface::default_of(kind).model_description_xml().to_string();
-        assert_eq!(xml.contains("<ModelExchange modelIdentifier=\"FBRMS_Plant\""), kind == Kind::Plant, "{kind:?}");
-        assert_eq!(xml.contains("<Derivatives>"), kind == Kind::Plant, "{kind:?}");
-        assert_eq!(xml.contains("rad/s2"), kind == Kind::Plant, "{kind:?}");
+        let me = matches!(kind, Kind::Plant | Kind::Station);
+        assert_eq!(xml.contains(&format!("<ModelExchange modelIdentifier=\"{}\"", kind.model_identifier())), me, "{kind:?}");
+        assert_eq!(xml.contains("<Derivatives>"), me, "{kind:?}");
+        assert_eq!(xml.contains("rad/s2"), me, "{kind:?}");
+        let me_part = xml.find("<ModelExchange").map(|i| &xml[i..i + xml[i..].find('>').unwrap()]);
+        assert_eq!(me_part.map(|p| p.contains("providesDirectionalDerivative=\"true\"")), me.then_some(true), "{kind:?}");
+        let cs_part = &xml[xml.find("<CoSimulation").unwrap()..];
+        assert!(cs_part[..cs_part.find('>').unwrap()].contains("providesDirectionalDerivative=\"false\""), "{kind:?}: Co-Simulation has no directional derivatives");
+    }
+    // The station's outputs depend on the states they read: its own coordinate (and rate)
+    // in the plane; the 6-DoF mount on the angles too.
+    let station = Interface::default_of(Kind::Station);
+    for (n, deps) in output_dependencies(&station) {
+        let states = cited_of(&station, &deps, Causality::Output);
+        let expected: HashSet<String> = match n.as_str() {
+            "mount_x" | "q_station[1]" => ["q_station[1]"].map(String::from).into(),
+            "mount_y" | "q_station[2]" => ["q_station[2]"].map(String::from).into(),
+            "mount_theta" | "q_station[3]" => ["q_station[3]"].map(String::from).into(),
+            "mount_vx" | "qd_station[1]" => ["qd_station[1]"].map(String::from).into(),
+            "mount_vy" | "qd_station[2]" => ["qd_station[2]"].map(String::from).into(),
+            "mount_omega" | "qd_station[3]" => ["qd_station[3]"].map(String::from).into(),
+            "station_energy" => station.variables.iter().filter_map(|v| v.derivative_of).map(|vr| station.variables[vr as usize].name.clone()).collect(),
+            other => panic!("unexpected station output {other}"),
+        };
+        assert_eq!(states, expected, "station {n}");
     }
     // Sampled-data: no input set at a communication point reaches a controller output; the
     // station's outputs are its state and energy.
@@ -283,7 +308,9 @@ fn output_dependencies_say_what_feeds_through() {
         let interface = Interface::default_of(kind);
         let deps = output_dependencies(&interface);
         assert_eq!(deps.len(), names_of(kind, Causality::Output).len());
-        assert!(deps.iter().all(|(_, d)| d.is_empty()), "{kind:?}: {deps:?}");
+        // No input; the station's (Model Exchange) name the states they read, checked above.
+        assert!(deps.iter().all(|(_, d)| cited(&interface, d).is_empty()), "{kind:?}: {deps:?}");
+        assert_eq!(deps.iter().all(|(_, d)| d.is_empty()), kind == Kind::Controller, "{kind:?}: {deps:?}");
     }
 }
 

@@ -275,8 +275,8 @@ fn the_state_machine_refuses_what_fmi_forbids() {
     let n = plant.state_count();
     let run: AnyRunParams = RunParams::default().into();
     assert_eq!(n, 12);
-    // Only the plant provides Model Exchange.
-    for kind in [Kind::ClosedLoop, Kind::Controller, Kind::Station] {
+    // Only the plant and the station provide Model Exchange.
+    for kind in [Kind::ClosedLoop, Kind::Controller] {
         let guid = Interface::default_of(kind).guid().to_string();
         let refused = Fmu::try_instantiate_as(FMI2_MODEL_EXCHANGE, &guid, Some("file:///tmp"), true).err().unwrap();
         assert!(refused.contains("provides Co-Simulation only"), "{refused}");

@@ -1,5 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Station" guid="{522af734-4935-2e94-fdf6-0b99ad72cd88}" description="Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; the mount force held over each step" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FBRMS_Station" guid="{abe3ca46-7796-da81-9578-f565f2d01b4e}" description="Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame (x, y, rotation) carrying the arm's mount; Co-Simulation: the mount force held over each step; Model Exchange: states (q_station, qd_station), their derivatives from its dynamics, the mount force the master's to set at each time" version="0.1.0" generationTool="fbrms 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <ModelExchange modelIdentifier="FBRMS_Station" needsExecutionTool="false" completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
   <CoSimulation modelIdentifier="FBRMS_Station" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1">
@@ -70,6 +71,9 @@
     </Unit>
     <Unit name="J">
       <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="rad/s2">
+      <BaseUnit s="-2" rad="1"/>
     </Unit>
   </UnitDefinitions>
   <LogCategories>
@@ -149,17 +153,67 @@
     <ScalarVariable name="station_energy" valueReference="22" description="Station module's energy: kinetic plus its springs' (with the plant's mechanical_energy, the coupled system's energy)" causality="output" variability="continuous" initial="calculated">
       <Real unit="J"/>
     </ScalarVariable>
+    <ScalarVariable name="q_station[1]" valueReference="23" description="Station module's pose, x axis, inertial frame" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_station[2]" valueReference="24" description="Station module's pose, y axis, inertial frame" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <ScalarVariable name="q_station[3]" valueReference="25" description="Station module's pose, rotation axis, inertial frame" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_station[1]" valueReference="26" description="Station module's rate of q_station[1], x axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_station[2]" valueReference="27" description="Station module's rate of q_station[2], y axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="qd_station[3]" valueReference="28" description="Station module's rate of q_station[3], rotation axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_station[1])" valueReference="29" description="Derivative of q_station[1]: the station module's rate, x axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="24"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_station[2])" valueReference="30" description="Derivative of q_station[2]: the station module's rate, y axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s" derivative="25"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(q_station[3])" valueReference="31" description="Derivative of q_station[3]: the station module's rate, rotation axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s" derivative="26"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_station[1])" valueReference="32" description="Derivative of qd_station[1]: the station module's acceleration, x axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="27"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_station[2])" valueReference="33" description="Derivative of qd_station[2]: the station module's acceleration, y axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="m/s2" derivative="28"/>
+    </ScalarVariable>
+    <ScalarVariable name="der(qd_station[3])" valueReference="34" description="Derivative of qd_station[3]: the station module's acceleration, rotation axis" causality="local" variability="continuous" initial="calculated">
+      <Real unit="rad/s2" derivative="29"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies=""/>
-      <Unknown index="20" dependencies=""/>
-      <Unknown index="21" dependencies=""/>
-      <Unknown index="22" dependencies=""/>
-      <Unknown index="23" dependencies=""/>
+      <Unknown index="17" dependencies="24"/>
+      <Unknown index="18" dependencies="27"/>
+      <Unknown index="19" dependencies="25"/>
+      <Unknown index="20" dependencies="28"/>
+      <Unknown index="21" dependencies="26"/>
+      <Unknown index="22" dependencies="29"/>
+      <Unknown index="23" dependencies="24 25 26 27 28 29"/>
+      <Unknown index="24" dependencies="24"/>
+      <Unknown index="25" dependencies="25"/>
+      <Unknown index="26" dependencies="26"/>
+      <Unknown index="27" dependencies="27"/>
+      <Unknown index="28" dependencies="28"/>
+      <Unknown index="29" dependencies="29"/>
     </Outputs>
+    <Derivatives>
+      <Unknown index="30" dependencies="27"/>
+      <Unknown index="31" dependencies="28"/>
+      <Unknown index="32" dependencies="29"/>
+      <Unknown index="33" dependencies="14 24 27"/>
+      <Unknown index="34" dependencies="15 25 28"/>
+      <Unknown index="35" dependencies="16 26 29"/>
+    </Derivatives>
     <InitialUnknowns>
       <Unknown index="17" dependencies="10"/>
       <Unknown index="18" dependencies=""/>
@@ -168,6 +222,18 @@
       <Unknown index="21" dependencies="12"/>
       <Unknown index="22" dependencies=""/>
       <Unknown index="23"/>
+      <Unknown index="24" dependencies="10"/>
+      <Unknown index="25" dependencies="11"/>
+      <Unknown index="26" dependencies="12"/>
+      <Unknown index="27" dependencies=""/>
+      <Unknown index="28" dependencies=""/>
+      <Unknown index="29" dependencies=""/>
+      <Unknown index="30" dependencies=""/>
+      <Unknown index="31" dependencies=""/>
+      <Unknown index="32" dependencies=""/>
+      <Unknown index="33" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 14 15 16"/>
+      <Unknown index="34" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 14 15 16"/>
+      <Unknown index="35" dependencies="1 2 3 4 5 6 7 8 9 10 11 12 14 15 16"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -112,7 +112,7 @@ fn model_exchange(kind: Kind) -> Option<ModelExchange> {
         no_memory_functions: true,
         get_set_state: true,
         serialize_state: true,
-        directional_derivative: false,
+        directional_derivative: kind.has_directional_derivative(),
     })
 }
 
@@ -373,7 +373,7 @@ fn model_structure(variables: &[Variable]) -> ModelStructure {
     // The knowns an unknown depends on: the inputs of the groups it names and, in a table
     // with continuous states, the states it names.
     let dependencies = |v: &Variable| {
-        let mut knowns: Vec<usize> = numbered().filter(|(_, i)| i.causality == Causality::Input && v.output_dependencies.contains(&i.group)).map(|(k, _)| k).collect();
+        let mut knowns: Vec<usize> = numbered().filter(|(_, i)| i.causality == Causality::Input && v.output_dependencies.contains(&i.group) && v.only_inputs.as_ref().map_or(true, |names| names.contains(&i.name))).map(|(k, _)| k).collect();
         match &v.state_dependencies {
             StateDependencies::All => knowns.extend(&states),
             StateDependencies::On(names) => knowns.extend(names.iter().map(|n| index_of(variables, n)).filter(|k| states.contains(k))),

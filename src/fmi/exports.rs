@@ -419,17 +419,29 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: Fmi2Component, bytes: *const
     })
 }
 
+/// # Safety
+/// `v_unknown` and `dv_unknown` must hold `n_unknown` entries, `v_known` and `dv_known`
+/// `n_known` (checked for NULL and alignment, not for length).
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: Fmi2Component,
-    _v_unknown: *const Fmi2ValueReference,
-    _n_unknown: usize,
-    _v_known: *const Fmi2ValueReference,
-    _n_known: usize,
-    _dv_known: *const Fmi2Real,
-    _dv_unknown: *mut Fmi2Real,
+    v_unknown: *const Fmi2ValueReference,
+    n_unknown: usize,
+    v_known: *const Fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const Fmi2Real,
+    dv_unknown: *mut Fmi2Real,
 ) -> c_int {
-    with_instance(c, "fmi2GetDirectionalDerivative", |inst| inst.refuse("fmi2GetDirectionalDerivative", "not provided (providesDirectionalDerivative=\"false\")"))
+    const F: &str = "fmi2GetDirectionalDerivative";
+    with_instance(c, F, |inst| {
+        // SAFETY: the caller's arrays, checked for NULL and alignment by `slice`/`slice_mut`.
+        let knowns = both(inst, F, slice(v_known, n_known, "vKnown_ref"), slice(dv_known, n_known, "dvKnown"));
+        let unknowns = both(inst, F, slice(v_unknown, n_unknown, "vUnknown_ref"), slice_mut(dv_unknown, n_unknown, "dvUnknown"));
+        match (knowns, unknowns) {
+            (Ok((vk, dk)), Ok((vu, du))) => inst.get_directional_derivative(vu, vk, dk, du),
+            (Err(status), _) | (_, Err(status)) => status,
+        }
+    })
 }
 
 // ---------------------------------------------------------------- co-simulation

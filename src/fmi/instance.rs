@@ -6,6 +6,8 @@
 
 use std::sync::Arc;
 
+mod directional;
+
 use super::adapter::{is_run_failure, start, FmuParams, Running};
 use super::ffi::Status;
 use super::interface::Interface;

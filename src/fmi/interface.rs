@@ -26,6 +26,9 @@ pub struct Interface {
     pub variables: Vec<Variable>,
     /// Model Exchange's continuous states (the table's state derivatives; 0 without).
     state_count: usize,
+    /// By value reference: which continuous state a variable is, or whose derivative.
+    state_index: Vec<Option<u16>>,
+    derivative_index: Vec<Option<u16>>,
     guid: String,
     xml: String,
 }
@@ -103,7 +106,12 @@ impl Interface {
         let phrase = if kind == Kind::Station { station_phrase(model).to_string() } else { arm_phrase(model, joints) };
         let (guid, xml) = description::generate(kind, &phrase, &variables);
         let state_count = variables.iter().filter(|v| v.derivative_of.is_some()).count();
-        Ok(Interface { kind, params, signals, variables, state_count, guid, xml })
+        let (mut state_index, mut derivative_index) = (vec![None; variables.len()], vec![None; variables.len()]);
+        for (k, d) in variables.iter().filter(|v| v.derivative_of.is_some()).enumerate() {
+            derivative_index[d.value_reference as usize] = Some(k as u16);
+            state_index[d.derivative_of.expect("filtered") as usize] = Some(k as u16);
+        }
+        Ok(Interface { kind, params, signals, variables, state_count, state_index, derivative_index, guid, xml })
     }
 
     /// The interface of `kind` with the reference scenario's 3-link arm (cached).
@@ -124,6 +132,17 @@ impl Interface {
             (true, ModelKind::Spatial) => format!("{} FMU ({}-joint spatial arm)", self.kind.model_identifier(), self.links()),
             (false, _) => format!("{} FMU", self.kind.model_identifier()),
         }
+    }
+
+    /// The continuous state (its index in `fmi2GetContinuousStates`' order) the variable
+    /// `vr` is, if any.
+    pub fn state_index(&self, vr: u32) -> Option<usize> {
+        self.state_index.get(vr as usize).copied().flatten().map(usize::from)
+    }
+
+    /// The continuous state whose derivative `der(..)` the variable `vr` is, if any.
+    pub fn derivative_index(&self, vr: u32) -> Option<usize> {
+        self.derivative_index.get(vr as usize).copied().flatten().map(usize::from)
     }
 
     /// The number of continuous states (Model Exchange); 0 for a kind without.

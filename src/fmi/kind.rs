@@ -52,7 +52,13 @@ impl Kind {
     /// Whether the kind provides Model Exchange beside Co-Simulation (its table has
     /// continuous states and their `der(..)` variables): the plant.
     pub fn has_model_exchange(self) -> bool {
-        self == Kind::Plant
+        matches!(self, Kind::Plant | Kind::Station)
+    }
+
+    /// Whether its Model Exchange interface provides `fmi2GetDirectionalDerivative` (exact
+    /// tangents of the derivatives): every kind with Model Exchange.
+    pub fn has_directional_derivative(self) -> bool {
+        self.has_model_exchange()
     }
 
     /// One sentence for `modelDescription.xml`, for the arm `arm` ([`arm_phrase`]; the
@@ -62,7 +68,7 @@ impl Kind {
             Kind::ClosedLoop => format!("Flexible-base redundant manipulator ({arm}) under null-space reaction control ({})", Law::labels_text()),
             Kind::Controller => format!("Null-space reaction controller ({}) of a {arm}: sampled-data, the torque computed from the inputs at the start of a step is held over it", Law::labels_text()),
             Kind::Plant => format!("Plant of the flexible-base redundant manipulator: a {arm} whose far end is a mount port; Co-Simulation: joint torques, base force and mount held over each step; Model Exchange: states (q, qd), their derivatives from the forward dynamics, every input (the mount's pose too) the master's to set at each time"),
-            Kind::Station => format!("Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame ({arm}) carrying the arm's mount; the mount force held over each step"),
+            Kind::Station => format!("Station module for the flexible-base redundant manipulator: a rigid body on springs to the inertial frame ({arm}) carrying the arm's mount; Co-Simulation: the mount force held over each step; Model Exchange: states (q_station, qd_station), their derivatives from its dynamics, the mount force the master's to set at each time"),
         }
     }
 }

@@ -201,7 +201,10 @@ from the station's state at every evaluation). <code>fmi2GetDerivatives</code> a
 the divergence bounds (<code>max_base_translation</code>, <code>max_base_rotation</code>) or where
 the dynamics cannot be solved returns <code>fmi2Discard</code> with the reason logged and
 writes nothing; a non-finite state is refused by <code>fmi2SetContinuousStates</code>. The
-<code>dt</code> parameter is not used.</p>
+<code>dt</code> parameter is not used. <code>fmi2GetDirectionalDerivative</code> gives the
+exact tangent of the derivatives (the forward dynamics' derivative from the chain's exact
+tangents, no finite differences) along any direction of the states and the inputs, the
+mount's pose and velocity included: the Jacobian an implicit solver needs.</p>
 {mount_text}"#
         ),
         Kind::Station if model == ModelKind::Spatial => format!(
@@ -226,7 +229,16 @@ coordinates); no gravity. A pose within 0.08 degrees of the chain's singularity
 over the whole communication step. The outputs are the module's state: no input reaches
 them before the next step, so plant and station coupled either way have no algebraic loop.
 A diverging run makes <code>fmi2DoStep</code> return <code>fmi2Discard</code> with
-<code>fmi2Terminated</code> true. FMU states can be saved, restored and serialized.</p>"#
+<code>fmi2Terminated</code> true. FMU states can be saved, restored and serialized.</p>
+<h2>Model Exchange</h2>
+<p>The same FMU (the same binary and model identifier) also provides Model Exchange: the
+continuous states are the module's own coordinates <code>q_station</code> and rates
+<code>qd_station</code> (outputs), their derivatives <code>der(q_station[1])</code>..
+<code>der(qd_station[N])</code> the rates and the accelerations every RK4 stage of the
+co-simulation evaluates, under the mount force the master sets at each time (a master
+integrating plant and station as one system passes the mount and its force inside every
+evaluation). <code>fmi2GetDirectionalDerivative</code> gives their exact tangent along any
+direction of the states and the mount force.</p>"#
         ),
         Kind::Station => format!(
             r#"<p>A station module for the flexible-base redundant manipulator: one rigid body (x, y,
@@ -246,7 +258,16 @@ algebraic loop. With no damping anywhere and the arm passive, the plant's
 <code>mechanical_energy</code> plus <code>station_energy</code> is conserved up to the
 exchange's hold, first order in the communication step. A diverging run makes
 <code>fmi2DoStep</code> return <code>fmi2Discard</code> with <code>fmi2Terminated</code>
-true. FMU states can be saved, restored and serialized.</p>"#
+true. FMU states can be saved, restored and serialized.</p>
+<h2>Model Exchange</h2>
+<p>The same FMU (the same binary and model identifier) also provides Model Exchange: the
+continuous states are the module's own coordinates <code>q_station</code> and rates
+<code>qd_station</code> (outputs), their derivatives <code>der(q_station[1])</code>..
+<code>der(qd_station[N])</code> the rates and the accelerations every RK4 stage of the
+co-simulation evaluates, under the mount force the master sets at each time (a master
+integrating plant and station as one system passes the mount and its force inside every
+evaluation). <code>fmi2GetDirectionalDerivative</code> gives their exact tangent along any
+direction of the states and the mount force.</p>"#
         ),
     }
 }

@@ -541,8 +541,76 @@ pub fn mount(b: &mut TableBuilder, l: &Layout, causality: Causality) {
         };
         let pose = Row::new(l.base.mount_pose[i], l.base.position_units[i], pose_text);
         b.signal(causality, pose, g, &[], InitialDependencies::On(vec![indexed(Q_STATION_START, i)]), move |s| s.mount.pose[i], move |s, v| s.mount.pose[i] = v);
+        if causality == Causality::Output {
+            b.depending_on_states(StateDependencies::On(mount_state_dependencies(l, i, false)));
+        }
         let velocity = Row::new(l.base.mount_rate[i], l.base.rate_units[i], rate_text);
         b.signal(causality, velocity, g, &[], InitialDependencies::On(vec![]), move |s| s.mount.velocity[i], move |s, v| s.mount.velocity[i] = v);
+        if causality == Causality::Output {
+            b.depending_on_states(StateDependencies::On(mount_state_dependencies(l, i, true)));
+        }
+    }
+}
+
+/// The station's states the mount output `i` (its pose, or its velocity when `rate`) reads:
+/// the planar module's coordinate `i` (or its rate); for the 6-DoF module the mount frame's
+/// origin is the body's plus its offset turned by the angles, its angles the body's turned
+/// by the mount's rotation, its velocity the body's plus `w x offset`, `w = R E(r) rdot`.
+fn mount_state_dependencies(l: &Layout, i: usize, rate: bool) -> Vec<String> {
+    let q = |k: usize| indexed(STATION_STATE, k);
+    let qd = |k: usize| indexed(STATION_RATE, k);
+    match (l.planar(), rate) {
+        (true, false) => vec![q(i)],
+        (true, true) => vec![qd(i)],
+        (false, false) => (i < 3).then(|| q(i)).into_iter().chain((3..6).map(q)).collect(),
+        (false, true) => (i < 3).then(|| qd(i)).into_iter().chain((3..6).map(q)).chain((3..6).map(qd)).collect(),
+    }
+}
+
+const STATION_STATE: &str = "q_station";
+const STATION_RATE: &str = "qd_station";
+
+/// The station module's own coordinates and rates, its continuous states for Model
+/// Exchange (outputs, each depending on itself): the planar module's `(x, y, theta)`, the
+/// 6-DoF module's chain coordinates `(x, y, z, rx, ry, rz)`. At initialization the pose is
+/// `q_station_start`, the rates zero.
+pub fn station_states(b: &mut TableBuilder, l: &Layout) {
+    let chain = if l.planar() { "" } else { " (PX PY PZ RX RY RZ chain coordinate)" };
+    for i in 0..l.base_coordinates() {
+        let row = Row::new(indexed(STATION_STATE, i), l.base.position_units[i], format!("Station module's pose, {} axis, inertial frame{chain}", l.base.axes[i]));
+        b.output(row, &[], InitialDependencies::On(vec![indexed(Q_STATION_START, i)]), move |s| s.station.pose[i]);
+        b.depending_on_states(StateDependencies::On(vec![indexed(STATION_STATE, i)]));
+    }
+    for i in 0..l.base_coordinates() {
+        let row = Row::new(indexed(STATION_RATE, i), l.base.rate_units[i], format!("Station module's rate of q_station[{}], {} axis", i + 1, l.base.axes[i]));
+        b.output(row, &[], InitialDependencies::On(vec![]), move |s| s.station.velocity[i]);
+        b.depending_on_states(StateDependencies::On(vec![indexed(STATION_RATE, i)]));
+    }
+}
+
+/// The station's state derivatives for Model Exchange, in the order of its states:
+/// `der(q_station) = qd_station`, each on its own rate; `der(qd_station)` its dynamics under
+/// the mount force the master sets: the planar module's axes are uncoupled (coordinate `i`,
+/// its rate and the force's entry `i`), the 6-DoF module's Newton-Euler map couples every
+/// state and every entry of the wrench. At initialization the rates start at rest; the
+/// accelerations depend on every known but the step size.
+pub fn station_derivatives(b: &mut TableBuilder, l: &Layout) {
+    let n = l.base_coordinates();
+    for i in 0..n {
+        let row = Row::new(format!("der({})", indexed(STATION_STATE, i)), l.base.rate_units[i], format!("Derivative of q_station[{}]: the station module's rate, {} axis", i + 1, l.base.axes[i]));
+        b.state_derivative(row, &indexed(STATION_STATE, i), &[], StateDependencies::On(vec![indexed(STATION_RATE, i)]), InitialDependencies::On(vec![]), move |s| s.station_derivative.pose[i]);
+    }
+    let acceleration_units: &[&str] = if l.planar() { &["m/s2", "m/s2", "rad/s2"] } else { &["m/s2", "m/s2", "m/s2", "rad/s2", "rad/s2", "rad/s2"] };
+    for i in 0..n {
+        let row = Row::new(format!("der({})", indexed(STATION_RATE, i)), acceleration_units[i], format!("Derivative of qd_station[{}]: the station module's acceleration, {} axis", i + 1, l.base.axes[i]));
+        let states = match l.planar() {
+            true => StateDependencies::On(vec![indexed(STATION_STATE, i), indexed(STATION_RATE, i)]),
+            false => StateDependencies::All,
+        };
+        b.state_derivative(row, &indexed(STATION_RATE, i), &[Group::MountForce], states, InitialDependencies::AllExcept(vec!["dt".to_string()]), move |s| s.station_derivative.velocity[i]);
+        if l.planar() {
+            b.only_on_inputs(vec![l.base.mount_force[i].to_string()]);
+        }
     }
 }
 

@@ -137,6 +137,11 @@ pub struct Signals {
     pub mechanical_energy: f64,
     /// The station module's kinetic plus spring energy (output).
     pub station_energy: f64,
+    /// The station module's own coordinates and rates (its continuous states, outputs):
+    /// planar `(x, y, theta)`, the 6-DoF module's chain `(x, y, z, rx, ry, rz)`.
+    pub station: FlatMount,
+    /// Their derivatives `(rates, accelerations)` (the station's `der(..)` locals).
+    pub station_derivative: FlatMount,
     pub redundancy_health: f64,
     /// What the springs and dampers put on the mount `mount_force_*`, `mount_moment_*`
     /// (output; the station's input).
@@ -164,6 +169,8 @@ impl Signals {
             run_metrics: RunMetricSignals::default(),
             mechanical_energy: 0.0,
             station_energy: 0.0,
+            station: FlatMount::default(),
+            station_derivative: FlatMount::default(),
             redundancy_health: 0.0,
             mount_force: [0.0; MAX_BASE],
         }

@@ -88,6 +88,9 @@ pub fn table(kind: Kind, params: &FmuParams, signals: &Signals) -> Vec<Variable>
             // Its outputs are its state and its energy: nothing feeds through.
             rows::mount(&mut b, l, Causality::Output);
             rows::station_energy(&mut b);
+            // Model Exchange (appended last, so the co-simulation interface's value references stay).
+            rows::station_states(&mut b, l);
+            rows::station_derivatives(&mut b, l);
         }
     }
     b.finish()

@@ -154,6 +154,8 @@ pub struct Variable {
     pub state_dependencies: StateDependencies,
     /// A state derivative `der(x)`: the value reference of its state `x`.
     pub derivative_of: Option<u32>,
+    /// When set, only these inputs (by name) of `output_dependencies`' groups reach it.
+    pub only_inputs: Option<Vec<String>>,
 }
 
 impl Variable {
@@ -277,6 +279,7 @@ impl<'a> TableBuilder<'a> {
             initial_dependencies: InitialDependencies::All,
             state_dependencies: StateDependencies::All,
             derivative_of: None,
+            only_inputs: None,
         });
         self.rows.last_mut().expect("just pushed")
     }
@@ -301,6 +304,11 @@ impl<'a> TableBuilder<'a> {
         let v = self.push(row, VarType::Real, Causality::Output, Group::None, (None, None), Access::Signal { get: Box::new(get), set: Box::new(|_, _| {}) });
         v.output_dependencies = depends_on.to_vec();
         v.initial_dependencies = initial;
+    }
+
+    /// Narrows the row just added to these inputs of its groups (by name).
+    pub fn only_on_inputs(&mut self, names: Vec<String>) {
+        self.rows.last_mut().expect("a row was added").only_inputs = Some(names);
     }
 
     /// Gives the output just added its dependencies on the continuous states.

@@ -449,6 +449,10 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// mount, in the inertial frame: the generalized force they exert on the base is its negative.
     fn base_spring_force(&self, state: &State<NB, NM>, mount: &Self::Mount) -> SVector<f64, NB>;
 
+    /// The exact tangent of [`Multibody::base_spring_force`] along the base's `(dq_b, dqd_b)`
+    /// and the mount's pose and velocity (`dmount`'s fields, read as a direction).
+    fn base_spring_force_tangent(&self, state: &State<NB, NM>, mount: &Self::Mount, dq_b: &SVector<f64, NB>, dqd_b: &SVector<f64, NB>, dmount: &Self::Mount) -> SVector<f64, NB>;
+
     /// Spring energy `1/2 d^T K_b d` of the deflection `d` from the mount.
     fn spring_energy(&self, state: &State<NB, NM>, mount: &Self::Mount) -> f64;
 
@@ -533,6 +537,39 @@ pub fn accelerations_from_terms<M: Multibody<NB, NT, NM>, const NB: usize, const
 ) -> Result<Coordinates<NB, NM>> {
     let rhs = Coordinates { base: f_base - model.base_spring_force(state, mount) - data.c_b, arm: tau - data.c_m };
     solve_mass_matrix::<M, NB, NT, NM>(data, &rhs)
+}
+
+/// A direction of the plant's state and inputs: the knowns of a directional derivative of
+/// the forward dynamics (`dmount`'s pose and velocity read as a direction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynamicsDirection<Mt, const NB: usize, const NM: usize> {
+    pub state: State<NB, NM>,
+    pub tau: SVector<f64, NM>,
+    pub base_force: SVector<f64, NB>,
+    pub mount: Mt,
+}
+
+/// The exact directional derivative of [`forward_dynamics`] at `state` (with `qdd` its
+/// accelerations there) along `direction`: from `H qdd + C = [f_base - S; tau]`,
+/// `d qdd = H^-1 ([d f_base - dS; d tau] - dH qdd - dC)`, with `dH`, `dC` the chain's
+/// [`Multibody::terms_tangent`] and `dS` [`Multibody::base_spring_force_tangent`]. `data`
+/// must hold the kinematics, `H` and `C` at `state` ([`Multibody::compute_dynamics_terms`]) and `factor` its mass
+/// matrix's factorisation. No finite differences, nothing allocated.
+pub fn forward_dynamics_tangent<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(
+    model: &M,
+    data: &DataOf<M, NB, NT, NM>,
+    factor: &M::MassFactor,
+    state: &State<NB, NM>,
+    mount: &M::Mount,
+    qdd: &Coordinates<NB, NM>,
+    direction: &DynamicsDirection<M::Mount, NB, NM>,
+) -> Coordinates<NB, NM> {
+    let cache = model.tangent_cache(data);
+    let t = model.terms_tangent(data, &cache, &state.qd, &direction.state.q, &direction.state.qd);
+    let d_springs = model.base_spring_force_tangent(state, mount, &direction.state.q.base, &direction.state.qd.base, &direction.mount);
+    let base = direction.base_force - d_springs - t.c_b - t.h_b * qdd.base - t.h_bm * qdd.arm;
+    let arm = direction.tau - t.c_m - t.h_bm.transpose() * qdd.base - t.h_m * qdd.arm;
+    factor.solve(&Coordinates { base, arm })
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b` (eq 25), with `H_b` from

@@ -10,7 +10,7 @@
 use nalgebra::SVector;
 
 use crate::error::{check_all_finite, g, Error, Result};
-use crate::multibody::{accelerations_from_terms, base_energy, forward_dynamics, total_energy, Coordinates, DataOf, MountFrame, Multibody, State};
+use crate::multibody::{accelerations_from_terms, base_energy, forward_dynamics, forward_dynamics_tangent, total_energy, Coordinates, DataOf, DynamicsDirection, MassMatrixSolver, MountFrame, Multibody, State};
 
 /// Bounds past which a run is declared diverged.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -237,6 +237,40 @@ impl<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize
             self.accelerations_fresh = true;
         }
         Ok(self.pending_qdd)
+    }
+
+    /// Model Exchange: the exact directional derivative of [`Plant::accelerations`] along
+    /// `direction` (of the state and the inputs), from the chain's tangents
+    /// ([`forward_dynamics_tangent`]); refused as [`Plant::accelerations`] is. Fills the
+    /// workspace with every term at the current state (the accelerations, when not already
+    /// evaluated, come from the same terms).
+    pub fn acceleration_tangent(&mut self, direction: &DynamicsDirection<M::Mount, NB, NM>) -> Result<Coordinates<NB, NM>> {
+        self.check_limits(&self.state, &self.inputs.mount, self.time)?;
+        if !(direction.state.is_finite() && direction.tau.iter().chain(direction.base_force.iter()).all(|v| v.is_finite()) && direction.mount.is_finite()) {
+            return Err(Error::NonFinite { name: "direction".into() });
+        }
+        // Kinematics, H and C: what the tangents read (J and Jdot qd are not needed).
+        self.model.compute_dynamics_terms(&mut self.data, &self.state);
+        let factor = M::MassFactor::factor(&self.data)?;
+        let qdd = if !self.stale {
+            self.outputs.qdd
+        } else if self.accelerations_fresh {
+            self.pending_qdd
+        } else {
+            let rhs = Coordinates { base: self.inputs.base_force - self.model.base_spring_force(&self.state, &self.inputs.mount) - self.data.c_b, arm: self.inputs.tau - self.data.c_m };
+            let qdd = factor.solve(&rhs);
+            if !qdd.is_finite() {
+                return Err(Error::Diverged { time: self.time, cause: "non-finite acceleration".into() });
+            }
+            self.pending_qdd = qdd;
+            self.accelerations_fresh = true;
+            qdd
+        };
+        let dqdd = forward_dynamics_tangent(&self.model, &self.data, &factor, &self.state, &self.inputs.mount, &qdd, direction);
+        if !dqdd.is_finite() {
+            return Err(Error::Diverged { time: self.time, cause: "non-finite acceleration tangent".into() });
+        }
+        Ok(dqdd)
     }
 
     /// What the springs and dampers put on the mount at the current state (see

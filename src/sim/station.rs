@@ -69,6 +69,36 @@ impl Station {
         (self.force - Vector3::from(p.stiffness).component_mul(pose) - Vector3::from(p.damping).component_mul(velocity)).component_div(&Vector3::from(p.inertia))
     }
 
+    /// Model Exchange: takes the master's time (the dynamics are autonomous; nothing moves).
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
+        if !time.is_finite() {
+            return Err(Error::NonFinite { name: "time".into() });
+        }
+        self.time = time;
+        Ok(())
+    }
+
+    /// Model Exchange: takes the master's state, checked.
+    pub fn set_state(&mut self, pose: Vector3<f64>, velocity: Vector3<f64>) -> Result<()> {
+        check_all_finite("station pose", pose.as_slice())?;
+        check_all_finite("station velocity", velocity.as_slice())?;
+        self.pose = pose;
+        self.velocity = velocity;
+        Ok(())
+    }
+
+    /// The acceleration at the current state with the held force: what each RK4 stage of
+    /// [`Station::advance_to`] evaluates.
+    pub fn acceleration_now(&self) -> Vector3<f64> {
+        self.acceleration(&self.pose, &self.velocity)
+    }
+
+    /// Its exact tangent along `(dpose, dvelocity, dforce)` (the dynamics are linear).
+    pub fn acceleration_tangent(&self, dpose: &Vector3<f64>, dvelocity: &Vector3<f64>, dforce: &Vector3<f64>) -> Vector3<f64> {
+        let p = &self.params;
+        (dforce - Vector3::from(p.stiffness).component_mul(dpose) - Vector3::from(p.damping).component_mul(dvelocity)).component_div(&Vector3::from(p.inertia))
+    }
+
     /// One RK4 step to `t_next` with the force held. An error leaves the station as it was.
     pub fn advance_to(&mut self, t_next: f64) -> Result<()> {
         let h = t_next - self.time;

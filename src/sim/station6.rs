@@ -203,6 +203,87 @@ impl Station6 {
         Ok(sdd)
     }
 
+    /// Model Exchange: takes the master's time (the dynamics are autonomous; nothing moves).
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
+        if !time.is_finite() {
+            return Err(Error::NonFinite { name: "time".into() });
+        }
+        self.time = time;
+        Ok(())
+    }
+
+    /// The accelerations `sddot` at the current state with the held wrench: what each RK4
+    /// stage of [`Station6::advance_to`] evaluates.
+    pub fn acceleration_now(&self) -> Result<Vector6<f64>> {
+        self.acceleration(&self.pose, &self.velocity)
+    }
+
+    /// The exact tangent of [`Station6::acceleration_now`] along `(ds, dsdot, dwrench)`,
+    /// forward-mode through every line of the Newton-Euler map: the rotation turns by
+    /// `R [E ds_r]x` (body axes), `E^-1` by `-E^-1 dE E^-1`, the rate terms by the product rule.
+    pub fn acceleration_tangent(&self, ds: &Vector6<f64>, dsd: &Vector6<f64>, dwrench: &Vector6<f64>) -> Result<Vector6<f64>> {
+        let p = &self.params;
+        let (s, sd) = (&self.pose, &self.velocity);
+        let r = s.fixed_rows::<3>(3).into_owned();
+        let rd = sd.fixed_rows::<3>(3).into_owned();
+        if r.y.cos().abs() < STATION_SINGULARITY_COS {
+            return Err(singular(r.y));
+        }
+        let (dr, drd) = (ds.fixed_rows::<3>(3).into_owned(), dsd.fixed_rows::<3>(3).into_owned());
+        let rot = chain_rotation(&r);
+        let e = body_rate_map(&r);
+        let e_inv = e.try_inverse().ok_or_else(|| singular(r.y))?;
+        let (sb, cb) = r.y.sin_cos();
+        let (sc, cc) = r.z.sin_cos();
+        // dE along dr (E depends on ry, rz).
+        let de = Matrix3::new(-cc * sb * dr.y - sc * cb * dr.z, cc * dr.z, 0.0, sc * sb * dr.y - cc * cb * dr.z, -sc * dr.z, 0.0, cb * dr.y, 0.0, 0.0);
+        let de_inv = -(e_inv * de * e_inv);
+        let dth = e * dr; // body axes
+        let w = e * rd;
+        let dw = de * rd + e * drd;
+        // The rate terms and their tangent.
+        let y = Vector3::y();
+        let w1 = Vector3::new(cb * rd.x, 0.0, sb * rd.x);
+        let dw1 = Vector3::new(-sb * dr.y * rd.x + cb * drd.x, 0.0, cb * dr.y * rd.x + sb * drd.x);
+        let bias_y = w1.cross(&(y * rd.y));
+        let dbias_y = dw1.cross(&(y * rd.y)) + w1.cross(&(y * drd.y));
+        let rz_t = |v: &Vector3<f64>| Vector3::new(cc * v.x + sc * v.y, -sc * v.x + cc * v.y, v.z);
+        let rz_t_rate = |v: &Vector3<f64>| Vector3::new(-sc * v.x + cc * v.y, -cc * v.x - sc * v.y, 0.0) * dr.z;
+        let w2 = rz_t(&(w1 + y * rd.y));
+        let dw2 = rz_t_rate(&(w1 + y * rd.y)) + rz_t(&(dw1 + y * drd.y));
+        let beta = rz_t(&bias_y) + w2.cross(&(Vector3::z() * rd.z));
+        let dbeta = rz_t_rate(&bias_y) + rz_t(&dbias_y) + dw2.cross(&(Vector3::z() * rd.z)) + w2.cross(&(Vector3::z() * drd.z));
+        // Generalized spring and damper forces and the wrench, to a body wrench.
+        let (k, d) = (Vector6::from(p.stiffness), Vector6::from(p.damping));
+        let q = -(k.component_mul(s) + d.component_mul(sd));
+        let dq = -(k.component_mul(ds) + d.component_mul(dsd));
+        let (q_p, q_r, dq_p, dq_r) = (q.fixed_rows::<3>(0).into_owned(), q.fixed_rows::<3>(3).into_owned(), dq.fixed_rows::<3>(0).into_owned(), dq.fixed_rows::<3>(3).into_owned());
+        let (force_w, moment_w) = (self.wrench.fixed_rows::<3>(0).into_owned(), self.wrench.fixed_rows::<3>(3).into_owned());
+        let (dforce_w, dmoment_w) = (dwrench.fixed_rows::<3>(0).into_owned(), dwrench.fixed_rows::<3>(3).into_owned());
+        // d(R^T v) = -dth x (R^T v) + R^T dv.
+        let turn_back = |v: &Vector3<f64>, dv: &Vector3<f64>| -dth.cross(&rot.tr_mul(v)) + rot.tr_mul(dv);
+        let dforce_b = turn_back(&(q_p + force_w), &(dq_p + dforce_w));
+        let dmoment_b = de_inv.tr_mul(&q_r) + e_inv.tr_mul(&dq_r) + turn_back(&moment_w, &dmoment_w) + self.mount_offset.cross(&turn_back(&force_w, &dforce_w));
+        let body = p.body();
+        let c = Vector3::from(body.com);
+        let i_o = self.inertia.fixed_view::<3, 3>(3, 3).into_owned();
+        let force_b = rot.tr_mul(&(q_p + force_w));
+        let moment_b = e_inv.tr_mul(&q_r) + rot.tr_mul(&moment_w) + self.mount_offset.cross(&rot.tr_mul(&force_w));
+        let mut rhs = Vector6::zeros();
+        rhs.fixed_rows_mut::<3>(0).copy_from(&(force_b - w.cross(&w.cross(&c)) * body.mass));
+        rhs.fixed_rows_mut::<3>(3).copy_from(&(moment_b - w.cross(&(i_o * w))));
+        let mut drhs = Vector6::zeros();
+        drhs.fixed_rows_mut::<3>(0).copy_from(&(dforce_b - (dw.cross(&w.cross(&c)) + w.cross(&dw.cross(&c))) * body.mass));
+        drhs.fixed_rows_mut::<3>(3).copy_from(&(dmoment_b - dw.cross(&(i_o * w)) - w.cross(&(i_o * dw))));
+        let a = self.inverse_inertia * rhs;
+        let da = self.inverse_inertia * drhs;
+        let (a_lin, a_ang, da_lin, da_ang) = (a.fixed_rows::<3>(0).into_owned(), a.fixed_rows::<3>(3).into_owned(), da.fixed_rows::<3>(0).into_owned(), da.fixed_rows::<3>(3).into_owned());
+        let mut dsdd = Vector6::zeros();
+        dsdd.fixed_rows_mut::<3>(0).copy_from(&(rot * (dth.cross(&a_lin) + da_lin)));
+        dsdd.fixed_rows_mut::<3>(3).copy_from(&(de_inv * (a_ang - beta) + e_inv * (da_ang - dbeta)));
+        Ok(dsdd)
+    }
+
     /// One RK4 step to `t_next` with the wrench held. An error leaves the station as it was.
     pub fn advance_to(&mut self, t_next: f64) -> Result<()> {
         let h = t_next - self.time;

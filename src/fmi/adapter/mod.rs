@@ -309,6 +309,13 @@ pub trait Continuous {
     fn set_states(&mut self, x: &[f64]) -> Result<()>;
     /// `dx/dt` at the current time, state and inputs; an error rather than a non-finite value.
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()>;
+    /// The exact directional derivative of `dx/dt` at the current time, state and inputs
+    /// along the state direction `dx` and the inputs' direction `du` (the input fields of a
+    /// [`Signals`] record; the others are not read), into `ddx`; an error rather than a
+    /// non-finite value. Refused unless the model provides it.
+    fn directional_derivatives(&mut self, _dx: &[f64], _du: &Signals, _ddx: &mut [f64]) -> Result<()> {
+        Err(Error::InvalidParameter { name: "directional derivative".into(), reason: "not provided by this model".into() })
+    }
 }
 
 impl Clone for Box<dyn Running> {

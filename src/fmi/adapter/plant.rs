@@ -12,7 +12,7 @@ use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, Signals};
 use super::{split_step, Continuous, FmuModel, FmuParams, Running};
-use crate::multibody::{Coordinates, State};
+use crate::multibody::{Coordinates, DynamicsDirection, State};
 
 #[derive(Debug, Clone)]
 pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -129,6 +129,18 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
         let qdd = self.plant.accelerations()?;
         put_pair(&self.plant.state().qd, &qdd, dx);
+        Ok(())
+    }
+
+    /// `d(qd, qdd)`: the rates' direction itself, and the forward dynamics' exact tangent
+    /// along the state's and the inputs' (torque, base force, the mount's pose and velocity).
+    fn directional_derivatives(&mut self, dx: &[f64], du: &Signals, ddx: &mut [f64]) -> Result<()> {
+        let n = NB + NM;
+        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
+        let state = State { q: coordinates(&dx[..n]), qd: coordinates(&dx[n..2 * n]) };
+        let direction = DynamicsDirection { state, tau: du.torque(), base_force: head(&du.base_force), mount: M::mount_from(&du.mount)? };
+        let dqdd = self.plant.acceleration_tangent(&direction)?;
+        put_pair(&state.qd, &dqdd, ddx);
         Ok(())
     }
 }

@@ -130,6 +130,23 @@ impl<const NM: usize> Model<NM> {
         mount.to_inertial(&(self.stiffness.component_mul(&d) + self.damping.component_mul(&d_rate)))
     }
 
+    /// The exact tangent of [`Model::base_spring_force`], `R (K R^T e + D R^T r)` with
+    /// `e = q_b - pose`, `r = qd_b - velocity` and `R` the mount's rotation (xy block), along
+    /// `(dq_b, dqd_b)` and the mount's `(dpose, dvelocity)`: `dR = R S dtheta_m`,
+    /// `S = [[0, -1], [1, 0]]` on the xy block.
+    pub fn base_spring_force_tangent(&self, state: &State<NM>, mount: &Mount, dq_b: &Vector3<f64>, dqd_b: &Vector3<f64>, dmount: &Mount) -> Vector3<f64> {
+        let (e, r) = (state.q.base - mount.pose, state.qd.base - mount.velocity);
+        let (s, c) = mount.pose.z.sin_cos();
+        let turn = |v: &Vector3<f64>| Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z);
+        let back = |v: &Vector3<f64>| Vector3::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z);
+        let spin = |v: &Vector3<f64>| Vector3::new(-v.y, v.x, 0.0);
+        let load = |e: &Vector3<f64>, r: &Vector3<f64>| self.stiffness.component_mul(&back(e)) + self.damping.component_mul(&back(r));
+        let direct = turn(&load(&(dq_b - dmount.pose), &(dqd_b - dmount.velocity)));
+        // d(R^T v) = -S R^T v dtheta, d(R w) = R S w dtheta (S commutes with the xy rotation).
+        let turned = turn(&spin(&load(&e, &r))) - turn(&(self.stiffness.component_mul(&spin(&back(&e))) + self.damping.component_mul(&spin(&back(&r)))));
+        direct + turned * dmount.pose.z
+    }
+
     /// Spring energy `1/2 d^T K_b d` of the deflection `d` from the mount.
     #[inline]
     pub fn spring_energy(&self, state: &State<NM>, mount: &Mount) -> f64 {
@@ -236,6 +253,10 @@ impl<const NM: usize> Multibody<N_B, N_T, NM> for Model<NM> {
     #[inline]
     fn base_spring_force(&self, state: &State<NM>, mount: &Mount) -> Vector3<f64> {
         Model::base_spring_force(self, state, mount)
+    }
+
+    fn base_spring_force_tangent(&self, state: &State<NM>, mount: &Mount, dq_b: &Vector3<f64>, dqd_b: &Vector3<f64>, dmount: &Mount) -> Vector3<f64> {
+        Model::base_spring_force_tangent(self, state, mount, dq_b, dqd_b, dmount)
     }
 
     #[inline]

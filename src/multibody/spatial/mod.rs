@@ -838,6 +838,10 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
         Model::base_spring_force(self, state, mount)
     }
 
+    fn base_spring_force_tangent(&self, state: &State<NM>, mount: &Mount, dq_b: &Vector6<f64>, dqd_b: &Vector6<f64>, dmount: &Mount) -> Vector6<f64> {
+        mount.spring_force_tangent(&state.q.base, &state.qd.base, dq_b, dqd_b, dmount, |d, rate| self.spring_load(d, rate))
+    }
+
     #[inline]
     fn spring_energy(&self, state: &State<NM>, mount: &Mount) -> f64 {
         Model::spring_energy(self, state, mount)

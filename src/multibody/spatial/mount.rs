@@ -392,6 +392,49 @@ impl Mount {
         }
     }
 
+    /// The exact tangent of the springs' and dampers' generalized force on `q_b`,
+    /// `J_d^T L(d, d')` with `L` the linear `load` map, along the base's `(dq_b, dqd_b)` and the
+    /// mount's `(dpose, dvelocity)` (`dmount`'s fields). Written from the deflection's
+    /// definition: with `R_d = R_m^T R_b`, a change of the angles turns `R_m` by
+    /// `dth_m = E(r_m) dr_m` (inertial axes) and `R_b` by `dth_b = E(r_b) dr_b`, so `R_d` turns by
+    /// `R_m^T (dth_b - dth_m)` in the mount's axes and `d(d_r) = E(d_r)^-1` of that; every
+    /// `E^-1` moves by `-E^-1 dE E^-1`. One formula for every mount (zero angles are
+    /// `R_m = I`, `d_r = r_b`, which the fast paths of [`Mount::deflection`] reproduce).
+    pub fn spring_force_tangent(&self, q_b: &Vector6<f64>, qd_b: &Vector6<f64>, dq_b: &Vector6<f64>, dqd_b: &Vector6<f64>, dmount: &Mount, load: impl Fn(&Vector6<f64>, &Vector6<f64>) -> Vector6<f64>) -> Vector6<f64> {
+        let (r_m, r_b) = (self.angles(), tail(q_b));
+        let rot_m = chain_rotation(&r_m);
+        let (rot_b, e_b) = base_frame(r_b.x, r_b.y, r_b.z);
+        let rot_d = rot_m.tr_mul(&rot_b);
+        let d_r = chain_angles(&rot_d);
+        let e_d_inv = rate_axes_inverse(&d_r);
+        let (rel_p, rel_v) = (head(q_b) - self.position(), head(qd_b) - self.linear_velocity());
+        let w_rel = e_b * tail(qd_b) - self.angular_velocity();
+        // The deflection, its rate and the load at the state (as `deflection` computes them).
+        let d = join(&rot_m.tr_mul(&rel_p), &d_r);
+        let rate_r = e_d_inv * rot_m.tr_mul(&w_rel);
+        let rate = join(&rot_m.tr_mul(&rel_v), &rate_r);
+        let l = load(&d, &rate);
+        // Their tangents.
+        let dth_m = rate_axes(&r_m) * tail(&dmount.pose);
+        let (dr_b, drd_b) = (tail(dq_b), tail(dqd_b));
+        let dth_b = e_b * dr_b;
+        let dd_p = rot_m.tr_mul(&(head(dq_b) - head(&dmount.pose) - dth_m.cross(&rel_p)));
+        let dd_r = e_d_inv * rot_m.tr_mul(&(dth_b - dth_m));
+        let drate_p = rot_m.tr_mul(&(head(dqd_b) - head(&dmount.velocity) - dth_m.cross(&rel_v)));
+        let dw_rel = rate_axes_rate(&r_b, &dr_b) * tail(qd_b) + e_b * drd_b - tail(&dmount.velocity);
+        let d_omega = rot_m.tr_mul(&(dw_rel - dth_m.cross(&w_rel)));
+        let drate_r = e_d_inv * (d_omega - rate_axes_rate(&d_r, &dd_r) * rate_r);
+        let dl = load(&join(&dd_p, &dd_r), &join(&drate_p, &drate_r));
+        // F = (R_m L_p, E_b^T R_m E_d^-T L_r).
+        let (l_p, l_r) = (head(&l), tail(&l));
+        let u = e_d_inv.tr_mul(&l_r);
+        let rm_u = rot_m * u;
+        let df_p = dth_m.cross(&(rot_m * l_p)) + rot_m * head(&dl);
+        let du = e_d_inv.tr_mul(&(tail(&dl) - rate_axes_rate(&d_r, &dd_r).tr_mul(&u)));
+        let df_r = rate_axes_rate(&r_b, &dr_b).tr_mul(&rm_u) + e_b.tr_mul(&(dth_m.cross(&rm_u))) + e_b.tr_mul(&(rot_m * du));
+        join(&df_p, &df_r)
+    }
+
     /// A task point, velocity and acceleration given in the mount frame (a worksite on the
     /// station) in the inertial frame, rows `rows` of the 3-D point (the others zero, which
     /// [`Mount::check`] makes harmless). The mount's own acceleration is not an input, so the
