@@ -260,6 +260,12 @@ fn the_spatial_station_fmu_has_the_6_dof_port() {
     assert_eq!(
         names(Causality::Output),
         ["mount_x", "mount_vx", "mount_y", "mount_vy", "mount_z", "mount_vz", "mount_rx", "mount_wx", "mount_ry", "mount_wy", "mount_rz", "mount_wz", "station_energy"]
+            .iter()
+            .map(|n| n.to_string())
+            // Its continuous states for Model Exchange, after the co-simulation outputs.
+            .chain((1..=6).map(|i| format!("q_station[{i}]")))
+            .chain((1..=6).map(|i| format!("qd_station[{i}]")))
+            .collect::<Vec<_>>()
     );
     let parameters = names(Causality::Parameter);
     for name in ["station.mass", "station.com[3]", "station.inertia[6]", "K_station[6]", "D_station[6]", "station.mount_at.xyz[3]", "station.mount_at.rpy[3]", "q_station_start[6]", "dt"] {
@@ -267,7 +273,7 @@ fn the_spatial_station_fmu_has_the_6_dof_port() {
     }
     // The plant takes in what the station gives out, by name.
     let plant = Interface::new(Kind::Plant, &spatial7_run()).unwrap();
-    for v in interface.variables.iter().filter(|v| v.causality == Causality::Output && v.name != "station_energy") {
+    for v in interface.variables.iter().filter(|v| v.causality == Causality::Output && v.name.starts_with("mount_")) {
         assert_eq!(plant.by_name(&v.name).map(|p| p.causality), Some(Causality::Input), "{}", v.name);
     }
     for v in interface.variables.iter().filter(|v| v.causality == Causality::Input) {
