@@ -42,7 +42,10 @@ def test_the_6_dof_station_validates_and_speaks_the_plants_port():
     by = {v.name: v for v in md.modelVariables}
     assert "(x, y, z, rx, ry, rz)" in md.description
     assert [n for n, v in by.items() if v.causality == "input"] == WRENCH
-    assert {n for n, v in by.items() if v.causality == "output"} == set(POSE + RATE + ["station_energy"])
+    # Its own coordinates and rates are outputs too: its continuous states (Model Exchange).
+    states = [f"q_station[{i}]" for i in range(1, 7)] + [f"qd_station[{i}]" for i in range(1, 7)]
+    assert {n for n, v in by.items() if v.causality == "output"} == set(POSE + RATE + ["station_energy"] + states)
+    assert [d.variable.derivative.name for d in md.derivatives] == states and md.modelExchange.providesDirectionalDerivative
     assert {"station.mass", "station.inertia[6]", "station.mount_at.rpy[3]", "K_station[6]", "q_station_start[6]"} <= set(by)
     plant = {v.name: v.causality for v in read_model_description(str(FMU7_DIR / "FBRMS_Plant.fmu")).modelVariables}
     assert all(plant[n] == "input" for n in POSE + RATE) and all(plant[n] == "output" for n in WRENCH)
