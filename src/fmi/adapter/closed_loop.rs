@@ -18,8 +18,8 @@ use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, RunMetricSignals, Signals};
-use super::{figure_eight, reach_check_end, split_step, Continuous, FmuModel, FmuParams, Reference, ReferenceSource, Running};
-use crate::multibody::{Coordinates, State};
+use super::{continuous_state, figure_eight, put_pair, reach_check_end, split_step, Continuous, FmuModel, FmuParams, Reference, ReferenceSource, Running};
+use crate::multibody::State;
 
 #[derive(Debug, Clone)]
 pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -156,15 +156,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 }
 
-/// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries).
-fn put_pair<const NB: usize, const NM: usize>(a: &Coordinates<NB, NM>, b: &Coordinates<NB, NM>, out: &mut [f64]) {
-    let n = NB + NM;
-    out[..NB].copy_from_slice(a.base.as_slice());
-    out[NB..n].copy_from_slice(a.arm.as_slice());
-    out[n..n + NB].copy_from_slice(b.base.as_slice());
-    out[n + NB..2 * n].copy_from_slice(b.arm.as_slice());
-}
-
 /// Model Exchange: the plant's `(q, qd)` under the torque held since the last time event;
 /// the events at `t_start + k dt` sample the controller.
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> Continuous for ClosedLoopRun<M, NB, NT, NM> {
@@ -182,12 +173,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn set_states(&mut self, x: &[f64]) -> Result<()> {
-        let n = NB + NM;
-        if x.len() != 2 * n {
-            return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
-        }
-        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
-        self.sim.set_plant_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })
+        self.sim.set_plant_state(continuous_state(x)?)
     }
 
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {

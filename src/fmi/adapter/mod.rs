@@ -301,6 +301,33 @@ pub trait Running: Send {
     fn use_model_exchange(&mut self) {}
 }
 
+/// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries): a state
+/// `(q, qd)` or its derivative `(qd, qdd)` in the continuous states' order.
+pub(super) fn put_pair<const NB: usize, const NM: usize>(a: &crate::multibody::Coordinates<NB, NM>, b: &crate::multibody::Coordinates<NB, NM>, out: &mut [f64]) {
+    let n = NB + NM;
+    out[..NB].copy_from_slice(a.base.as_slice());
+    out[NB..n].copy_from_slice(a.arm.as_slice());
+    out[n..n + NB].copy_from_slice(b.base.as_slice());
+    out[n + NB..2 * n].copy_from_slice(b.arm.as_slice());
+}
+
+/// The state `(q, qd)` (or a direction of it) from the first `2 (NB + NM)` entries of `x`,
+/// in the continuous states' order.
+pub(super) fn pair_state<const NB: usize, const NM: usize>(x: &[f64]) -> crate::multibody::State<NB, NM> {
+    let n = NB + NM;
+    let coordinates = |v: &[f64]| crate::multibody::Coordinates { base: SVector::from_column_slice(&v[..NB]), arm: SVector::from_column_slice(&v[NB..n]) };
+    crate::multibody::State { q: coordinates(&x[..n]), qd: coordinates(&x[n..2 * n]) }
+}
+
+/// The master's continuous states as `(q, qd)`, refused unless there are exactly `2 (NB + NM)`.
+pub(super) fn continuous_state<const NB: usize, const NM: usize>(x: &[f64]) -> Result<crate::multibody::State<NB, NM>> {
+    let n = NB + NM;
+    if x.len() != 2 * n {
+        return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
+    }
+    Ok(pair_state(x))
+}
+
 /// A running model as the ODE `x' = f(x, u)` a Model Exchange master integrates: the
 /// continuous states, their derivatives from the model's dynamics, no integrator of its own.
 /// The order of the states is the table's (`rows::state_derivatives`): `q_b, q_m, qd_b, qd_m`.

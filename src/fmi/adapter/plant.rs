@@ -17,8 +17,8 @@ use crate::sim::scenario;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, Signals};
-use super::{split_step, Continuous, FmuModel, FmuParams, Running};
-use crate::multibody::{Coordinates, DynamicsDirection, State};
+use super::{continuous_state, pair_state, put_pair, split_step, Continuous, FmuModel, FmuParams, Running};
+use crate::multibody::{DynamicsDirection, State};
 
 #[derive(Debug, Clone)]
 pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -118,15 +118,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 }
 
-/// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries).
-fn put_pair<const NB: usize, const NM: usize>(a: &Coordinates<NB, NM>, b: &Coordinates<NB, NM>, out: &mut [f64]) {
-    let n = NB + NM;
-    out[..NB].copy_from_slice(a.base.as_slice());
-    out[NB..n].copy_from_slice(a.arm.as_slice());
-    out[n..n + NB].copy_from_slice(b.base.as_slice());
-    out[n + NB..2 * n].copy_from_slice(b.arm.as_slice());
-}
-
 /// Model Exchange: the plant's state `(q, qd)` and its derivative `(qd, qdd)` from
 /// `forward_dynamics` under the inputs as the master set them. The mount is an input like
 /// the others: its pose is not moved on with its velocity (there is no step to move it
@@ -146,12 +137,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn set_states(&mut self, x: &[f64]) -> Result<()> {
-        let n = NB + NM;
-        if x.len() != 2 * n {
-            return Err(Error::InvalidParameter { name: "continuous states".into(), reason: format!("{} values for {} states", x.len(), 2 * n) });
-        }
-        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
-        self.plant.set_state(State { q: coordinates(&x[..n]), qd: coordinates(&x[n..]) })?;
+        self.plant.set_state(continuous_state(x)?)?;
         self.moved = true;
         Ok(())
     }
@@ -165,9 +151,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     /// `d(qd, qdd)`: the rates' direction itself, and the forward dynamics' exact tangent
     /// along the state's and the inputs' (torque, base force, the mount's pose and velocity).
     fn directional_derivatives(&mut self, dx: &[f64], du: &Signals, ddx: &mut [f64]) -> Result<()> {
-        let n = NB + NM;
-        let coordinates = |v: &[f64]| Coordinates { base: nalgebra::SVector::from_column_slice(&v[..NB]), arm: nalgebra::SVector::from_column_slice(&v[NB..n]) };
-        let state = State { q: coordinates(&dx[..n]), qd: coordinates(&dx[n..2 * n]) };
+        let state = pair_state::<NB, NM>(dx);
         let direction = DynamicsDirection { state, tau: du.torque(), base_force: head(&du.base_force), mount: M::mount_from(&du.mount)? };
         let dqdd = self.plant.acceleration_tangent(&direction)?;
         put_pair(&state.qd, &dqdd, ddx);
