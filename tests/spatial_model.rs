@@ -4,7 +4,7 @@
 //! plant, SCENARIO-3D's start numbers, `planar6` against the planar model, and the refusal
 //! of bad parameters.
 
-use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache, TermsTangent};
+use fbrms::multibody::spatial::tangent::{coordinate_tangent, inverse_dynamics_tangent, rate_tangent, terms_tangent, TangentCache, TermsTangent};
 use fbrms::multibody::spatial::{
     self, arm_reach, base_energy, compute_all_terms, compute_dynamics_terms, compute_kinematics, compute_mass_matrix, compute_task_terms, compute_velocity_terms, forward_dynamics,
     kinetic_energy, shoulder, total_energy, Coordinates, Data, JointParams, Model,
@@ -476,6 +476,44 @@ fn tangents_match_central_differences_of_the_terms() {
             assert!(worst_unit[i] < 1e-7, "unit tangent of {}: {:e}", TERM_NAMES[i], worst_unit[i]);
             assert!(worst_agree[i] < 1e-12, "unit and general tangents of {} differ: {:e}", TERM_NAMES[i], worst_agree[i]);
         }
+    }
+    for_each_system!(check);
+}
+
+/// The O(n) tangent of inverse dynamics `H(q) qdd + C(q, qd)` (what the Model Exchange
+/// directional derivative uses) against two independent truths: central differences of
+/// `H qdd + C` and `dH qdd + dC` from the general terms tangent.
+#[test]
+fn inverse_dynamics_tangent_matches_differences_and_the_terms_tangent() {
+    fn check<const NT: usize, const NM: usize>(model: &Model<NT, NM>, seed: u64) {
+        let inverse = |s: &State<NM>, qdd: &DVector<f64>| {
+            let d = terms(model, s);
+            full_h(&d) * qdd + full_c(&d)
+        };
+        let mut rng = Rng::new(seed);
+        let (mut worst_difference, mut worst_agree) = (0.0f64, 0.0f64);
+        for _ in 0..6 {
+            let s = random_state::<NM>(&mut rng);
+            let qdd = random_direction::<NM>(&mut rng);
+            let data = terms(model, &s);
+            let cache = TangentCache::new(model, &data);
+            for kind in 0..3 {
+                let dq = if kind != 1 { random_direction::<NM>(&mut rng) } else { Coordinates::zeros() };
+                let dqd = if kind != 0 { random_direction::<NM>(&mut rng) } else { Coordinates::zeros() };
+                let fast = to_dvector(&inverse_dynamics_tangent(model, &data, &s.qd, &qdd, &dq, &dqd));
+                let t = terms_tangent(model, &data, &cache, &s.qd, &dq, &dqd);
+                let general = to_dvector(&Coordinates { base: t.c_b + t.h_b * qdd.base + t.h_bm * qdd.arm, arm: t.c_m + t.h_bm.transpose() * qdd.base + t.h_m * qdd.arm });
+                let h = 1e-6;
+                let shifted = |sign: f64| State { q: s.q.add_scaled(sign * h, &dq), qd: s.qd.add_scaled(sign * h, &dqd) };
+                let difference = (inverse(&shifted(1.0), &to_dvector(&qdd)) - inverse(&shifted(-1.0), &to_dvector(&qdd))) / (2.0 * h);
+                let scale = inverse(&s, &to_dvector(&qdd)).norm().max(difference.norm()).max(1.0);
+                worst_difference = worst_difference.max((&fast - &difference).norm() / scale);
+                worst_agree = worst_agree.max((&fast - &general).norm() / general.norm().max(1e-300));
+            }
+        }
+        eprintln!("N_m = {NM}: inverse dynamics tangent vs differences {worst_difference:.1e}, vs dH qdd + dC {worst_agree:.1e}");
+        assert!(worst_difference < 1e-7, "inverse dynamics tangent vs central differences: {worst_difference:e}");
+        assert!(worst_agree < 1e-12, "inverse dynamics tangent vs dH qdd + dC: {worst_agree:e}");
     }
     for_each_system!(check);
 }

@@ -419,6 +419,15 @@ pub trait Multibody<const NB: usize, const NT: usize, const NM: usize>: Clone + 
     /// along `(dq, dqd)`.
     fn terms_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>) -> TermsTangent<NB, NT, NM>;
 
+    /// `d(H qdd + C)` along `(dq, dqd)` at fixed `qdd` (the tangent of inverse dynamics), with
+    /// `data` as [`Multibody::compute_dynamics_terms`] left it at `(q, qd)`. By default from
+    /// [`Multibody::terms_tangent`]; a model may differentiate its Newton-Euler pass directly.
+    fn inverse_dynamics_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, qd: &Coordinates<NB, NM>, qdd: &Coordinates<NB, NM>, dq: &Coordinates<NB, NM>, dqd: &Coordinates<NB, NM>) -> Coordinates<NB, NM> {
+        let cache = self.tangent_cache(data);
+        let t = self.terms_tangent(data, &cache, qd, dq, dqd);
+        Coordinates { base: t.c_b + t.h_b * qdd.base + t.h_bm * qdd.arm, arm: t.c_m + t.h_bm.transpose() * qdd.base + t.h_m * qdd.arm }
+    }
+
     /// [`Multibody::terms_tangent`] along coordinate `j` of `q` (`dq = e_j`, `dqd = 0`), the
     /// columns a linearisation asks for: a model may compute them faster than a general direction.
     fn coordinate_tangent(&self, data: &Data<Self::Kinematics, NB, NT, NM>, cache: &Self::TangentCache, qd: &Coordinates<NB, NM>, j: usize) -> TermsTangent<NB, NT, NM> {
@@ -551,8 +560,8 @@ pub struct DynamicsDirection<Mt, const NB: usize, const NM: usize> {
 
 /// The exact directional derivative of [`forward_dynamics`] at `state` (with `qdd` its
 /// accelerations there) along `direction`: from `H qdd + C = [f_base - S; tau]`,
-/// `d qdd = H^-1 ([d f_base - dS; d tau] - dH qdd - dC)`, with `dH`, `dC` the chain's
-/// [`Multibody::terms_tangent`] and `dS` [`Multibody::base_spring_force_tangent`]. `data`
+/// `d qdd = H^-1 ([d f_base - dS; d tau] - d(H qdd + C))`, with `d(H qdd + C)` the chain's
+/// [`Multibody::inverse_dynamics_tangent`] and `dS` [`Multibody::base_spring_force_tangent`]. `data`
 /// must hold the kinematics, `H` and `C` at `state` ([`Multibody::compute_dynamics_terms`]) and `factor` its mass
 /// matrix's factorisation. No finite differences, nothing allocated.
 pub fn forward_dynamics_tangent<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(
@@ -564,12 +573,9 @@ pub fn forward_dynamics_tangent<M: Multibody<NB, NT, NM>, const NB: usize, const
     qdd: &Coordinates<NB, NM>,
     direction: &DynamicsDirection<M::Mount, NB, NM>,
 ) -> Coordinates<NB, NM> {
-    let cache = model.tangent_cache(data);
-    let t = model.terms_tangent(data, &cache, &state.qd, &direction.state.q, &direction.state.qd);
+    let d_inverse = model.inverse_dynamics_tangent(data, &state.qd, qdd, &direction.state.q, &direction.state.qd);
     let d_springs = model.base_spring_force_tangent(state, mount, &direction.state.q.base, &direction.state.qd.base, &direction.mount);
-    let base = direction.base_force - d_springs - t.c_b - t.h_b * qdd.base - t.h_bm * qdd.arm;
-    let arm = direction.tau - t.c_m - t.h_bm.transpose() * qdd.base - t.h_m * qdd.arm;
-    factor.solve(&Coordinates { base, arm })
+    factor.solve(&Coordinates { base: direction.base_force - d_springs - d_inverse.base, arm: direction.tau - d_inverse.arm })
 }
 
 /// Base energy `E_b = 1/2 qd_b^T H_b qd_b + 1/2 q_b^T K_b q_b` (eq 25), with `H_b` from

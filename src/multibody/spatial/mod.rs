@@ -800,6 +800,10 @@ impl<const NT: usize, const NM: usize> Multibody<N_B, NT, NM> for Model<NT, NM> 
         tangent::terms_tangent(self, data, cache, qd, dq, dqd)
     }
 
+    fn inverse_dynamics_tangent(&self, data: &Data<NT, NM>, qd: &Coordinates<NM>, qdd: &Coordinates<NM>, dq: &Coordinates<NM>, dqd: &Coordinates<NM>) -> Coordinates<NM> {
+        tangent::inverse_dynamics_tangent(self, data, qd, qdd, dq, dqd)
+    }
+
     fn coordinate_tangent(&self, data: &Data<NT, NM>, cache: &tangent::TangentCache<NM>, _qd: &Coordinates<NM>, j: usize) -> TermsTangent<N_B, NT, NM> {
         tangent::coordinate_tangent(self, data, cache, j)
     }

@@ -366,3 +366,86 @@ pub fn terms_tangent<const NT: usize, const NM: usize>(
     out.jdot_qd = rows(&model.task_rows, &d_acceleration);
     out
 }
+
+/// Body `i` of the chain (chain index) if it has mass: its inertia and momentum, as the
+/// Newton-Euler pass left them.
+#[inline(always)]
+fn body<'a, const NT: usize, const NM: usize>(model: &Model<NT, NM>, data: &'a Data<NT, NM>, i: usize) -> Option<(&'a SpatialInertia, &'a SpatialVector)> {
+    let k = &data.kinematics;
+    if i == N_B - 1 {
+        Some((&k.base_inertia, &k.base_momentum))
+    } else if i >= N_B && model.joints[i - N_B].body.is_some() {
+        Some((&k.body_inertia[i - N_B], &k.momentum[i - N_B]))
+    } else {
+        None
+    }
+}
+
+/// `d(H qdd + C)` along `(dq, dqd)` at fixed `qdd`: the tangent of inverse dynamics, what
+/// forward dynamics' tangent needs (`d qdd = H^-1 (d rhs - d(H qdd + C))`). One
+/// differentiated Newton-Euler pass with the accelerations included, O(n): no `dH` (O(n^2)
+/// dot products and a matrix product with `qdd`), no `J` or tip tangents, no
+/// [`TangentCache`]. `data` must hold the kinematics, `H` and `C` at `(q, qd)`
+/// ([`compute_dynamics_terms`](super::compute_dynamics_terms)). Equal to
+/// `dH qdd + dC` of [`terms_tangent`] up to rounding (asserted in the tests).
+pub fn inverse_dynamics_tangent<const NT: usize, const NM: usize>(
+    model: &Model<NT, NM>,
+    data: &Data<NT, NM>,
+    qd: &Coordinates<NM>,
+    qdd: &Coordinates<NM>,
+    dq: &Coordinates<NM>,
+    dqd: &Coordinates<NM>,
+) -> Coordinates<NM> {
+    let n = N_B + NM;
+    let kin = &data.kinematics;
+    let axes = &kin.axes;
+    let zero = SpatialVector::ZERO;
+
+    // Forward: as in `terms_tangent`, plus the joints' accelerations `sum s_l qdd_l` up to
+    // each body and their tangent `sum ds_l qdd_l`.
+    let mut d_axis = Chain::<SpatialVector, NM>::filled(zero);
+    let mut displacement = Chain::<SpatialVector, NM>::filled(zero);
+    let mut d_velocity = Chain::<SpatialVector, NM>::filled(zero);
+    let mut joint_acceleration = Chain::<SpatialVector, NM>::filled(zero);
+    let mut d_acceleration = Chain::<SpatialVector, NM>::filled(zero);
+    let (mut delta, mut dv, mut da, mut a) = (zero, zero, zero, zero);
+    for j in 0..n {
+        let s = &axes[j];
+        let ds = delta.cross_motion(s);
+        let v_parent = if j == 0 { zero } else { kin.velocity[j - 1] };
+        let d_rate = dv.cross_motion(s) + v_parent.cross_motion(&ds);
+        let qdd_j = qdd.get(j);
+        da += d_rate * qd.get(j) + kin.axis_rate[j] * dqd.get(j) + ds * qdd_j;
+        a += *s * qdd_j;
+        dv += ds * qd.get(j) + *s * dqd.get(j);
+        delta += *s * dq.get(j);
+        d_axis[j] = ds;
+        displacement[j] = delta;
+        d_velocity[j] = dv;
+        joint_acceleration[j] = a;
+        d_acceleration[j] = da;
+    }
+
+    // Backward: each joint's force with the accelerations in (`joint_force` plus the
+    // bodies' `I a_qdd`) and its tangent.
+    let mut out = Coordinates::<NM>::zeros();
+    let (mut d_force, mut force_of_qdd) = (zero, zero);
+    for j in (0..n).rev() {
+        if let Some((inertia, momentum)) = body(model, data, j) {
+            let d_inertia = inertia.rate(&displacement[j]);
+            let v = &kin.velocity[j];
+            let d_momentum = d_inertia.apply(v) + inertia.apply(&d_velocity[j]);
+            let force_part = inertia.apply(&joint_acceleration[j]);
+            d_force += d_inertia.apply(&(joint_acceleration[j] + kin.bias[j])) + inertia.apply(&d_acceleration[j]) + d_velocity[j].cross_force(momentum) + v.cross_force(&d_momentum);
+            force_of_qdd += force_part;
+        }
+        let joint_force = if j < N_B { kin.base_force } else { kin.joint_force[j - N_B] };
+        let value = d_axis[j].dot(&(joint_force + force_of_qdd)) + axes[j].dot(&d_force);
+        if j < N_B {
+            out.base[j] = value;
+        } else {
+            out.arm[j - N_B] = value;
+        }
+    }
+    out
+}
