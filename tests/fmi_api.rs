@@ -333,7 +333,7 @@ fn an_external_base_force_acts_as_on_the_plant_alone() {
 
 #[test]
 fn a_run_that_cannot_go_on_is_discarded_with_finite_outputs() {
-    // An external reference 3 m beyond reach stretches the arm into its singularity.
+    // An external reference 3 m beyond reach: the first step judges it out of reach.
     let f = started(&[("x_d", 9.0), ("y_d", 0.0)], &[("reference_source", 1), ("controller", 3)], 20.0);
     let mut status = OK;
     let mut t = 0.0;
@@ -342,7 +342,7 @@ fn a_run_that_cannot_go_on_is_discarded_with_finite_outputs() {
         t += 1e-2;
     }
     assert_eq!(status, DISCARD, "the run must stop");
-    assert!(f.last_message().contains("cannot go on"), "{}", f.last_message());
+    assert!(f.last_message().contains("cannot go on") && f.last_message().contains("trajectory unreachable at t = 0 s"), "{}", f.last_message());
     let mut terminated = 0;
     assert_eq!(unsafe { fmi2GetBooleanStatus(f.c, FMI2_TERMINATED, &mut terminated) }, OK);
     assert_eq!(terminated, 1);

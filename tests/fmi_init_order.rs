@@ -298,9 +298,9 @@ enum PairOrder {
 /// The plant and a station module that starts displaced (the mount away from the inertial
 /// origin and turned) under a Gauss-Seidel master at 1 ms initialised in `order`: the bits of
 /// every output of both at every communication point.
-fn plant_station_run(order: PairOrder, seconds: f64) -> Vec<Vec<u64>> {
-    let label = format!("pair-{order:?}");
-    let plant = instance(Kind::Plant, &label, false);
+fn plant_station_run(kind: Kind, ints: &[(&str, i32)], order: PairOrder, seconds: f64) -> Vec<Vec<u64>> {
+    let label = format!("pair-{order:?}-{}-{ints:?}", kind.name());
+    let plant = instance(kind, &label, false);
     let station = instance(Kind::Station, &label, false);
     let displaced = [("q_station_start[1]", 0.05), ("q_station_start[2]", -0.03), ("q_station_start[3]", 0.01)];
     let mount: Vec<String> = names_of(&station, Causality::Output).into_iter().filter(|n| n.starts_with("mount_")).collect();
@@ -314,14 +314,14 @@ fn plant_station_run(order: PairOrder, seconds: f64) -> Vec<Vec<u64>> {
     match order {
         PairOrder::StationFirst => {
             enter_station();
-            enter(&plant, &[], seconds);
+            enter(&plant, ints, seconds);
             for name in &mount {
                 assert_eq!(plant.try_set_real(name, station.real(name)), OK);
             }
             assert_eq!(exit(&plant), OK);
         }
         PairOrder::PlantFirstAtZero => {
-            enter(&plant, &[], seconds);
+            enter(&plant, ints, seconds);
             zero_inputs(&plant);
             assert_eq!(exit(&plant), OK);
             enter_station();
@@ -352,8 +352,8 @@ fn plant_station_run(order: PairOrder, seconds: f64) -> Vec<Vec<u64>> {
 #[test]
 fn a_master_that_initialises_the_plant_before_the_station_runs_the_pair_bit_for_bit() {
     let seconds = 1.0;
-    let today = plant_station_run(PairOrder::StationFirst, seconds);
-    let other = plant_station_run(PairOrder::PlantFirstAtZero, seconds);
+    let today = plant_station_run(Kind::Plant, &[], PairOrder::StationFirst, seconds);
+    let other = plant_station_run(Kind::Plant, &[], PairOrder::PlantFirstAtZero, seconds);
     assert_eq!(today.len(), 1000);
     assert!(today.iter().any(|row| row != &today[0]), "the pair moves");
     let first_difference = today.iter().zip(&other).position(|(a, b)| a != b);
@@ -374,4 +374,103 @@ fn a_master_that_initialises_the_plant_before_the_station_runs_the_pair_bit_for_
     assert_eq!(plant.try_set_real("mount_x", 0.0), OK);
     assert_eq!(plant.real("q_b[1]").to_bits(), moved_to.to_bits(), "the state stays");
     assert!(plant.real("base_energy") > 0.0, "after the first step the mount moves the springs' far end, not the base");
+}
+
+/// The closed loop on the displaced station, as the plant: its start (the base at its start
+/// deflection from the mount, the figure-eight centred on the tip in the mount's frame, the
+/// controller's first sample and memory) is built on the mount as it stands before the
+/// first step, so initialising the loop before the station's mount output has reached it
+/// runs to the same bits, for the laws with memory (LQR's Riccati tracker, COUPLED's
+/// null-space basis) and without.
+#[test]
+fn a_master_that_initialises_the_closed_loop_before_the_station_runs_it_bit_for_bit() {
+    // Short: the start is what the orders could part on (the displaced light station swings
+    // the tracking loop's base past its rotation bound after about 0.19 s).
+    let seconds = 0.15;
+    for law in [Law::None, Law::Mbdf, Law::Lqr, Law::Coupled] {
+        let ints = [("controller", law.code())];
+        let today = plant_station_run(Kind::ClosedLoop, &ints, PairOrder::StationFirst, seconds);
+        let other = plant_station_run(Kind::ClosedLoop, &ints, PairOrder::PlantFirstAtZero, seconds);
+        assert_eq!(today.len(), 150);
+        assert!(today.iter().any(|row| row != &today[0]), "the loop moves");
+        let first_difference = today.iter().zip(&other).position(|(a, b)| a != b);
+        assert_eq!(first_difference, None, "{}: the orders part at communication point {first_difference:?}", law.name());
+    }
+    // After the first step a mount input moves the springs' far end, not the loop's start.
+    let lp = instance(Kind::ClosedLoop, "loop-start", false);
+    enter(&lp, &[], seconds);
+    zero_inputs(&lp);
+    assert_eq!(exit(&lp), OK);
+    let tip_at_zero = (lp.real("x_E"), lp.real("y_E"));
+    for (name, v) in [("mount_x", 0.05), ("mount_y", -0.03), ("mount_theta", 0.01)] {
+        assert_eq!(lp.try_set_real(name, v), OK);
+    }
+    assert_eq!((lp.real("q_b[1]"), lp.real("q_b[2]"), lp.real("q_b[3]")), (0.05, -0.03, 0.01), "placed on the mount before the first step");
+    assert_eq!(lp.real("base_energy"), 0.0, "no deflection");
+    assert!((lp.real("x_E") - tip_at_zero.0).abs() > 0.01, "the tip moved with the mount");
+    assert!(lp.real("tracking_error") < 1e-12, "the reference moved with it: {}", lp.real("tracking_error"));
+    assert_eq!(lp.step(0.0, 1e-3), OK);
+    let moved_to = lp.real("q_b[1]");
+    assert_eq!(lp.try_set_real("mount_x", 0.0), OK);
+    assert_eq!(lp.real("q_b[1]").to_bits(), moved_to.to_bits(), "the state stays");
+    assert!(lp.real("base_energy") > 0.0, "after the first step the mount moves the springs' far end");
+}
+
+/// An external reference is an input like the measured state: the controller and the
+/// closed loop exit initialisation whatever it is (at zero, or beyond reach), and each
+/// sample judges it, one out of reach being `fmi2Discard` naming the point; a reachable
+/// one set before the first step runs.
+#[test]
+fn an_external_reference_is_judged_at_each_sample_not_at_initialisation() {
+    let external = [("reference_source", 1)];
+    let beyond = [("x_d", 9.0), ("y_d", 0.0)];
+    let discards = |fmu: &Fmu, what: &str| {
+        assert_eq!(fmu.step(0.0, 1e-3), DISCARD, "{what}: {:?}", fmu.messages());
+        let text = fmu.last_message();
+        assert!(text.contains("fmi2DoStep") && text.contains("trajectory unreachable at t = 0 s") && text.contains("(9, 0) m"), "{what}: {text}");
+        assert!(terminated(fmu), "{what}");
+        for name in names_of(fmu, Causality::Output) {
+            assert!(fmu.real(&name).is_finite(), "{what}: {name}");
+        }
+    };
+    // Every input at zero, then beyond reach.
+    for kind in [Kind::ClosedLoop, Kind::Controller] {
+        let fmu = instance(kind, "external-zero", false);
+        enter(&fmu, &external, 1.0);
+        zero_inputs(&fmu);
+        assert_eq!(exit(&fmu), OK, "{}: {:?}", kind.name(), fmu.messages());
+        let fmu = instance(kind, "external-beyond", false);
+        enter(&fmu, &external, 1.0);
+        fmu.set_reals(&beyond);
+        assert_eq!(exit(&fmu), OK, "{}: {:?}", kind.name(), fmu.messages());
+        discards(&fmu, kind.name());
+    }
+    // The controller measuring the closed loop's start: initialised on the reference beyond
+    // reach it shows zero torque; the loop's own reference set before the first step runs,
+    // to the closed loop's torque.
+    let closed = instance(Kind::ClosedLoop, "external-reachable", false).start(&[], &[], 1.0);
+    let controller = instance(Kind::Controller, "external-late", false);
+    enter(&controller, &external, 1.0);
+    for name in state_names(3) {
+        assert_eq!(controller.try_set_real(&name, closed.real(&name)), OK);
+    }
+    controller.set_reals(&beyond);
+    assert_eq!(exit(&controller), OK, "{:?}", controller.messages());
+    assert_eq!((controller.real("tau[1]"), controller.real("redundancy_health")), (0.0, 0.0), "a reference out of reach cannot be judged: zero torque and health");
+    let (x, y) = (closed.real("x_ref"), closed.real("y_ref"));
+    controller.set_reals(&[("x_d", x), ("y_d", y)]);
+    assert_eq!(controller.step(0.0, 1e-3), OK, "{}", controller.last_message());
+    assert!(controller.real("redundancy_health") > 0.0 && controller.real("tracking_error") < 1e-12, "judged, on the reference");
+    // The closed loop initialised beyond reach runs once the reference is back in reach
+    // before its first step.
+    let lp = instance(Kind::ClosedLoop, "external-back", false);
+    enter(&lp, &external, 1.0);
+    lp.set_reals(&beyond);
+    assert_eq!(exit(&lp), OK);
+    lp.set_reals(&[("x_d", x), ("y_d", y)]);
+    assert_eq!(lp.step(0.0, 1e-3), OK, "{}", lp.last_message());
+    // And one that leaves the reach later is discarded at that sample.
+    lp.set_reals(&beyond);
+    assert_eq!(lp.step(1e-3, 1e-3), DISCARD);
+    assert!(lp.last_message().contains("trajectory unreachable at t = 0.001 s"), "{}", lp.last_message());
 }

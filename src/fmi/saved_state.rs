@@ -24,8 +24,10 @@ use super::variables::Causality;
 const MAGIC: &[u8; 8] = b"FBRMSFMU";
 /// 2: the LQR regulator saves its expansion and operator (proven predictions) instead of a
 /// measured sensitivity; 3: and its residual reference (the tighter proof), without the chord
-/// counter; 4: the controller FMU saves no staleness flag (every step samples its inputs).
-const VERSION: u32 = 5;
+/// counter; 4: the controller FMU saves no staleness flag (every step samples its inputs);
+/// 5: the controller keeps its mount inputs as last taken; 6: the plant and the closed loop
+/// save whether they have moved from their start (until then an input places it again).
+const VERSION: u32 = 6;
 const CHECKSUM_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 
 fn payload(state: &ModelState) -> Vec<f64> {

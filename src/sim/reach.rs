@@ -86,6 +86,23 @@ pub fn check_reach_counted<M: Multibody<NB, NT, NM>, const NB: usize, const NT: 
     }
 }
 
+/// One point of the reference at time `t` (an external reference, given sample by sample:
+/// no path to prove) against the same shell as [`check_reach`]:
+/// [`Error::Unreachable`] naming it when it lies outside.
+pub fn check_point_reach<M: Multibody<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, point: &SVector<f64, NT>, t: f64, margin: f64) -> Result<()> {
+    if !point.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFinite { name: format!("reference position at t = {} s", g(t)) });
+    }
+    let workspace = model.workspace();
+    let annulus = Annulus { shoulder: workspace.shoulder, inner: workspace.inner_reach + workspace.reach * margin, outer: workspace.reach * (1.0 - margin) };
+    let sample = Sample { t, point: *point, d: (point - annulus.shoulder).norm() };
+    if annulus.contains(sample.d) {
+        Ok(())
+    } else {
+        Err(annulus.refusal(&sample))
+    }
+}
+
 struct Sampler<'a, const NT: usize, T: Trajectory<NT>> {
     annulus: Annulus<NT>,
     trajectory: &'a T,

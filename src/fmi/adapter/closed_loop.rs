@@ -10,6 +10,12 @@
 //! held torque, the base force and the mount it sets. The controller's outputs (torque,
 //! tip, reference, tracking error, health, metrics) are those of the last event; the
 //! plant's (state, reaction, base energy, mount force, `der(..)`) follow the state.
+//!
+//! The start is relative to the mount and to the external reference: until the loop has
+//! moved (its first step, a state set by a Model Exchange master, or a sample after the
+//! start) a changed mount or reference input builds the loop again from the inputs as they
+//! stand, so a master that initialises the loop before a station's mount output (or a
+//! reference source's output) has reached it runs bitwise as one that initialises it after.
 
 use crate::error::{Error, Result};
 use crate::multibody::MountFrame;
@@ -18,7 +24,7 @@ use crate::sim::Simulation;
 use crate::state_io::PlainSource;
 
 use super::super::signals::{flat, head, FlatState, RunMetricSignals, Signals};
-use super::{continuous_state, figure_eight, put_pair, reach_check_end, split_step, Continuous, FmuModel, FmuParams, Reference, ReferenceSource, Running};
+use super::{continuous_state, figure_eight, judge_external_reach, put_pair, reach_check_end, split_step, Continuous, FmuModel, FmuParams, Reference, ReferenceSource, Running};
 use crate::multibody::State;
 
 #[derive(Debug, Clone)]
@@ -32,6 +38,17 @@ pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
     /// Model Exchange: the grid index `k` of the last sample (`t_start + k dt`); the build's
     /// sample at the start is 0.
     sampled: u64,
+    /// What the loop was built from, to build it again on a changed input until it moves.
+    start: Box<StartArguments>,
+    /// The loop has moved from its start: an input no longer places it.
+    moved: bool,
+}
+
+#[derive(Debug, Clone)]
+struct StartArguments {
+    params: FmuParams,
+    start_time: f64,
+    stop_time: Option<f64>,
 }
 
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ClosedLoopRun<M, NB, NT, NM> {
@@ -63,7 +80,21 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             sim.set_base_force(base_force)?;
             sim.refresh()?;
         }
-        Ok(ClosedLoopRun { sim, applied_mount: mount, model_exchange: false, sampled: 0 })
+        let start = Box::new(StartArguments { params: params.clone(), start_time, stop_time });
+        Ok(ClosedLoopRun { sim, applied_mount: mount, model_exchange: false, sampled: 0, start, moved: false })
+    }
+
+    /// The external reference, held over the step from `t`, inside the arm's reach (the
+    /// controller's model, as the internal reference's proof at initialisation).
+    fn judge_reference(&self, t: f64) -> Result<()> {
+        judge_external_reach(self.sim.controller_model(), self.sim.trajectory(), t, self.sim.config().reach_margin)
+    }
+
+    /// Before the loop has moved: whether `signals` carry another mount or external
+    /// reference than the loop was built on.
+    fn start_inputs_changed(&self, signals: &Signals) -> bool {
+        let mut reference = *self.sim.trajectory();
+        signals.mount != M::mount_to(&self.applied_mount) || reference.take_input(&signals.reference.to_point())
     }
 
     /// The time of the grid point `k`, from the anchor (never accumulated): the points
@@ -79,6 +110,13 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
+        if !self.moved && self.start_inputs_changed(signals) {
+            // Built again as at initialisation with these inputs; on an error the loop stays as it was.
+            let mut rebuilt = Self::start(&self.start.params, signals, self.start.start_time, self.start.stop_time)?;
+            rebuilt.model_exchange = self.model_exchange;
+            *self = rebuilt;
+            return Ok(());
+        }
         let mut reference = *self.sim.trajectory();
         if reference.take_input(&signals.reference.to_point()) {
             *self.sim.trajectory_mut() = reference;
@@ -117,8 +155,11 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     fn communication_step(&mut self, t: f64, h: f64) -> Result<()> {
         // On the run's own grid, so that a sweep's few long steps (to each energy
         // checkpoint) take the steps of `fbrms simulate`'s one run.
+        self.judge_reference(t)?;
         let (grid_start, dt) = (self.sim.start_time(), self.sim.config().dt);
-        split_step(grid_start, t, h, dt, |t_next| self.sim.advance_to(t_next))
+        split_step(grid_start, t, h, dt, |t_next| self.sim.advance_to(t_next))?;
+        self.moved = true;
+        Ok(())
     }
 
     fn export_plain(&self, out: &mut Vec<f64>) {
@@ -126,6 +167,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         self.applied_mount.export_plain(out);
         crate::state_io::PlainSink::put_bool(out, self.model_exchange);
         crate::state_io::PlainSink::put_u64(out, self.sampled);
+        crate::state_io::PlainSink::put_bool(out, self.moved);
         self.sim.export_plain(out);
     }
 
@@ -136,6 +178,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         self.applied_mount = M::Mount::import_plain(input)?;
         self.model_exchange = input.take_bool()?;
         self.sampled = input.take_u64()?;
+        self.moved = input.take_bool()?;
         self.sim.import_plain(input)?;
         if !self.sim.state().is_finite() || !self.sim.time().is_finite() {
             return Err(Error::NonFinite { name: "saved simulation state".into() });
@@ -173,7 +216,9 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn set_states(&mut self, x: &[f64]) -> Result<()> {
-        self.sim.set_plant_state(continuous_state(x)?)
+        self.sim.set_plant_state(continuous_state(x)?)?;
+        self.moved = true;
+        Ok(())
     }
 
     fn derivatives(&mut self, dx: &mut [f64]) -> Result<()> {
@@ -195,8 +240,10 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         if due > self.sampled as f64 {
             // Bounded by the time being finite; `as` saturates.
             let k = due as u64;
+            self.judge_reference(t)?;
             self.sim.sample_now()?;
             self.sampled = k;
+            self.moved = true;
         } else if (t - self.grid_time(self.sampled)).abs() <= eps {
             self.sim.refresh()?;
         }

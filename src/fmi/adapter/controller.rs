@@ -14,7 +14,7 @@ use crate::state_io::{PlainSink, PlainSource};
 use crate::sim::trajectory::{TaskPoint, Trajectory};
 
 use super::super::signals::{flat, Signals};
-use super::{figure_eight, is_run_failure, reach_check_end, FmuModel, FmuParams, Reference, ReferenceSource, Running};
+use super::{figure_eight, is_run_failure, judge_external_reach, reach_check_end, FmuModel, FmuParams, Reference, ReferenceSource, Running};
 
 #[derive(Debug, Clone)]
 pub struct ControllerRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> {
@@ -37,6 +37,8 @@ pub struct ControllerRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
     /// When the held output was computed.
     sample_time: f64,
     output: ControlOutput<NB, NT, NM>,
+    /// The reach margin an external reference is judged with at each sample.
+    reach_margin: f64,
     /// The reference of the held output as the trajectory gives it (mount frame).
     sampled_reference: TaskPoint<NT>,
     /// Why the inputs at initialisation could not be judged, when they could not.
@@ -77,6 +79,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             output: ControlOutput::zeros(),
             sampled_reference: reference.sample(start_time),
             unjudged_at_start: None,
+            reach_margin: config.reach_margin,
         };
         run.preview(start_time)?;
         Ok(run)
@@ -115,6 +118,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     /// it (a preview leaves the law's memory as it was); the held output and its time
     /// change only when it succeeds.
     fn sample_by(&mut self, by: By, t: f64) -> Result<()> {
+        judge_external_reach(&self.model, &self.reference, t, self.reach_margin)?;
         let reference = self.reference.sample(t);
         let mount = self.mount;
         let mut copy;

@@ -259,6 +259,15 @@ fn start_signals_of<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, c
 /// The end of the span over which the internal figure-eight must be reachable: its period
 /// (it holds still afterwards, so that covers any run), or the stop time when earlier (the
 /// FMU refuses to step past it), at least one step.
+/// An external reference is an input: its reach is judged at each sample
+/// ([`check_point_reach`], a run failure), an internal one's proven at initialisation.
+pub fn judge_external_reach<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>(model: &M, reference: &Reference<NT>, t: f64, margin: f64) -> Result<()> {
+    match reference {
+        Reference::External(point) => crate::sim::reach::check_point_reach(model, &point.position, t, margin),
+        Reference::FigureEight(_) => Ok(()),
+    }
+}
+
 pub fn reach_check_end<S: crate::params::SystemDescription>(run: &RunParams<S>, start_time: f64, stop_time: Option<f64>, dt: f64) -> f64 {
     let end = stop_time.map_or(run.trajectory.period, |stop| stop.min(run.trajectory.period));
     end.max(start_time + dt)
@@ -401,6 +410,13 @@ pub fn split_step(grid_start: f64, t: f64, h: f64, dt: f64, mut advance_to: impl
 pub fn is_run_failure(e: &Error) -> bool {
     matches!(
         e,
-        Error::Diverged { .. } | Error::RedundancySingular { .. } | Error::KinematicSingularity { .. } | Error::NotPositiveDefinite { .. } | Error::Riccati { .. }
+        Error::Diverged { .. }
+            | Error::RedundancySingular { .. }
+            | Error::KinematicSingularity { .. }
+            | Error::NotPositiveDefinite { .. }
+            | Error::Riccati { .. }
+            // An external reference sampled out of reach (see `check_point_reach`); the
+            // internal one's reach is proven at initialisation, before any run.
+            | Error::Unreachable { .. }
     )
 }
