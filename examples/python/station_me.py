@@ -131,12 +131,14 @@ class Coupled:
         return self.plant.fmu.getReal([self.plant.vr["mechanical_energy"]])[0] + self.station.fmu.getReal([self.station.vr["station_energy"]])[0]
 
 
-def passive_energy(fmu_dir, seconds, rtol, workdir=None):
+def passive_energy(fmu_dir, seconds, rtol, workdir=None, start=None):
     """The passive system under solve_ivp (DOP853) at relative tolerance `rtol`: the
     largest relative energy drift over the span (at 1 ms output points) and the number of
-    derivative evaluations."""
-    plant = Unit(fmu_dir / "FBRMS_Plant.fmu", "plant", True, PASSIVE["plant"], workdir)
-    station = Unit(fmu_dir / "FBRMS_Station.fmu", "station", True, PASSIVE["station"], workdir)
+    derivative evaluations. `start`: the start values of the plant and the station
+    (`PASSIVE`, the planar case, by default; a spatial pair takes six coordinates each)."""
+    start = start or PASSIVE
+    plant = Unit(fmu_dir / "FBRMS_Plant.fmu", "plant", True, start["plant"], workdir)
+    station = Unit(fmu_dir / "FBRMS_Station.fmu", "station", True, start["station"], workdir)
     initialize_pair(plant, station)
     system = Coupled(plant, station)
     x0 = system.initial_state()

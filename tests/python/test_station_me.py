@@ -12,6 +12,8 @@ The measured figures go to out/station/model_exchange.json."""
 
 import json
 import math
+import os
+import pathlib
 import sys
 
 import numpy as np
@@ -61,6 +63,34 @@ def test_the_passive_system_as_one_ode_keeps_its_energy_to_the_solvers_tolerance
     assert drifts[1e-8] < 0.1 * drifts[1e-6] and drifts[1e-10] < 0.1 * drifts[1e-8], drifts
     assert drifts[1e-10] < 1e-8, drifts
     # Against the Co-Simulation exchange's 4.9e-3 at 8 ms (README): no exchange error at all.
+    assert drifts[1e-6] < 1e-4, drifts
+
+
+# The 6-DoF pair: spatial7's plant on the 6-DoF station, released from the deflections of
+# test_station_spatial7.py's passive case (both undamped, the arm's torque zero).
+FMU7_DIR = pathlib.Path(os.environ.get("FBRMS_FMU7_DIR", ROOT / "out" / "fmu-spatial7"))
+PASSIVE_6DOF = {
+    "plant": {f"q_b_start[{i + 1}]": v for i, v in enumerate([0.01, 0.01, 0.01, 0.001, 0.001, 0.001])},
+    "station": {f"q_station_start[{i + 1}]": v for i, v in enumerate([0.004, -0.002, 0.003, 0.0008, -0.0005, 0.0008])},
+}
+SECONDS_6DOF = 2.0
+
+
+def test_the_passive_6_dof_system_as_one_ode_keeps_its_energy_to_the_solvers_tolerance(tmp_path):
+    """As the planar pair: the spatial7 plant and the 6-DoF station as one ODE, 26 + 12
+    states; the drift is the solver's (the Co-Simulation run of test_station_spatial7.py
+    drifts to first order in the exchange step instead)."""
+    for name in ("FBRMS_Plant.fmu", "FBRMS_Station.fmu"):
+        assert (FMU7_DIR / name).is_file(), f"{FMU7_DIR / name} missing: run tests/python/run.sh"
+    drifts = {}
+    for rtol in (1e-6, 1e-8, 1e-10):
+        drift, evaluations, e0 = station_me.passive_energy(FMU7_DIR, SECONDS_6DOF, rtol, workdir=tmp_path, start=PASSIVE_6DOF)
+        drifts[rtol] = drift
+        print(f"6-DoF, rtol {rtol:g}: relative energy drift {drift:.3e} over {SECONDS_6DOF} s, {evaluations} evaluations")
+        assert e0 > 0.0
+    FIGURES["passive_energy_6dof"] = {"seconds": SECONDS_6DOF, "solver": "DOP853", "relative_drift_by_rtol": {f"{k:g}": v for k, v in drifts.items()}}
+    assert drifts[1e-8] < 0.1 * drifts[1e-6] and drifts[1e-10] < 0.1 * drifts[1e-8], drifts
+    assert drifts[1e-10] < 1e-8, drifts
     assert drifts[1e-6] < 1e-4, drifts
 
 
