@@ -85,6 +85,13 @@ def port_names(plant, station):
     return mount, force
 
 
+def mount_pose_names(station):
+    """The station's mount pose outputs (planar `mount_x, mount_y, mount_theta`; 6-DoF
+    `mount_x .. mount_z, mount_rx .. mount_rz`), without the velocities."""
+    names = [v.name for v in station.md.modelVariables if v.causality == "output" and v.name.startswith("mount_")]
+    return [n for n in names if not (n.startswith("mount_v") or n.startswith("mount_w") or n == "mount_omega")]
+
+
 def ptr(a):
     """A C double pointer to a contiguous float64 array (what fmpy's low-level calls take)."""
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
@@ -185,7 +192,7 @@ def example_me(fmu_dir, seconds, period, rtol, workdir=None, max_step=np.inf):
     state_names = plant.states
     tau_names = [n for n in plant.vr if n.startswith("tau[")]
     tau_c, tau_p = controller.refs(tau_names), plant.refs(tau_names)
-    pose = [station.vr[n] for n in ("mount_x", "mount_y", "mount_theta")]
+    pose = station.refs(mount_pose_names(station))
     x = system.initial_state()
     steps = int(round(seconds / period))
     rows = []
@@ -216,7 +223,7 @@ def example_cs(fmu_dir, seconds, period, exchanges, workdir=None):
     mount_names, force_names = port_names(plant, station)
     state_names = [v.name for v in controller.md.modelVariables if v.causality == "input" and v.name.split("[")[0] in ("q_b", "q_m", "qd_b", "qd_m")]
     tau_names = [n for n in plant.vr if n.startswith("tau[")]
-    pose = [station.vr[n] for n in ("mount_x", "mount_y", "mount_theta")]
+    pose = station.refs(mount_pose_names(station))
     h = period / exchanges
     steps = int(round(seconds / period))
     rows = []

@@ -111,3 +111,25 @@ def test_the_station_example_is_the_co_simulation_run_in_the_limit_of_small_exch
         assert 0.9 < order < 1.1, (gaps, orders)
     # The one-ODE run is the limit: its own solver error is far below the finest gap.
     assert solver < 1e-2 * gaps[-1], (solver, gaps)
+
+
+def test_the_3d_station_example_is_the_co_simulation_run_in_the_limit_of_small_exchange_steps(tmp_path):
+    """As the planar example, for spatial7's controller, plant and the 6-DoF station: the
+    Co-Simulation run's gap to the one-ODE run is first order in the exchange step and the
+    one-ODE run's own solver error is far below the finest gap (every one of the station's
+    six pose coordinates, relative to its peak)."""
+    period, seconds = 1e-3, 1.0
+    me = station_me.example_me(FMU7_DIR, seconds, period, 1e-10, workdir=tmp_path)
+    me_fine = station_me.example_me(FMU7_DIR, seconds, period, 1e-12, workdir=tmp_path, max_step=period / 8)
+    assert me.shape[1] == 6
+    print("6-DoF: peak of each pose coordinate", np.max(np.abs(me), axis=0))
+    assert np.min(np.max(np.abs(me), axis=0)) > 1e-9, "the arm moves the station in every coordinate"
+    exchanges = [1, 2, 4, 8]
+    gaps = [station_me.relative_distance(station_me.example_cs(FMU7_DIR, seconds, period, m, workdir=tmp_path), me) for m in exchanges]
+    solver = station_me.relative_distance(me, me_fine)
+    orders = [math.log(a / b, 2) for a, b in zip(gaps, gaps[1:])]
+    FIGURES["example_6dof"] = {"seconds": seconds, "controller_period_s": period, "exchange_steps_s": [period / m for m in exchanges], "relative_gap_to_one_ode": gaps, "observed_orders": orders, "one_ode_vs_finer_steps": solver}
+    print(f"6-DoF: gaps {gaps}, orders {orders}, ME solver's own {solver:.2e}")
+    for order in orders:
+        assert 0.9 < order < 1.1, (gaps, orders)
+    assert solver < 1e-2 * gaps[-1], (solver, gaps)
