@@ -283,7 +283,12 @@ impl Instance {
     }
 
     fn build(&self) -> Result<Box<dyn Running>, crate::Error> {
-        let mut running = start(self.state.interface.kind, &self.state.params, &self.state.signals, self.state.start_time, self.state.stop_time)?;
+        self.build_from(&self.state.signals)
+    }
+
+    /// The model built from the parameters and `signals`, as initialisation builds it.
+    fn build_from(&self, signals: &super::signals::Signals) -> Result<Box<dyn Running>, crate::Error> {
+        let mut running = start(self.state.interface.kind, &self.state.params, signals, self.state.start_time, self.state.stop_time)?;
         if self.fmu_type == FmuType::ModelExchange {
             running.use_model_exchange();
         }
@@ -406,7 +411,11 @@ impl Instance {
                 }
             }
             if matches!(self.state.phase, Phase::StepComplete | Phase::EventMode | Phase::ContinuousTimeMode) {
-                if let Some(running) = self.state.running.as_mut() {
+                if self.state.running.as_ref().is_some_and(|running| running.start_follows(&signals)) {
+                    // Not moved yet, and an input its start was placed on changed: built
+                    // again from the inputs as they stand (on an error the model stays).
+                    self.state.running = Some(self.build_from(&signals).map_err(|e| e.to_string())?);
+                } else if let Some(running) = self.state.running.as_mut() {
                     running.consume(&signals).map_err(|e| e.to_string())?;
                 }
             } else {

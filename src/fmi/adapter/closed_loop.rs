@@ -13,8 +13,8 @@
 //!
 //! The start is relative to the mount and to the external reference: until the loop has
 //! moved (its first step, a state set by a Model Exchange master, or a sample after the
-//! start) a changed mount or reference input builds the loop again from the inputs as they
-//! stand, so a master that initialises the loop before a station's mount output (or a
+//! start) a changed mount or reference input has the instance build the loop again from
+//! the inputs as they stand ([`Running::start_follows`]), so a master that initialises the loop before a station's mount output (or a
 //! reference source's output) has reached it runs bitwise as one that initialises it after.
 
 use crate::error::{Error, Result};
@@ -38,17 +38,8 @@ pub struct ClosedLoopRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usi
     /// Model Exchange: the grid index `k` of the last sample (`t_start + k dt`); the build's
     /// sample at the start is 0.
     sampled: u64,
-    /// What the loop was built from, to build it again on a changed input until it moves.
-    start: Box<StartArguments>,
     /// The loop has moved from its start: an input no longer places it.
     moved: bool,
-}
-
-#[derive(Debug, Clone)]
-struct StartArguments {
-    params: FmuParams,
-    start_time: f64,
-    stop_time: Option<f64>,
 }
 
 impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize> ClosedLoopRun<M, NB, NT, NM> {
@@ -80,8 +71,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
             sim.set_base_force(base_force)?;
             sim.refresh()?;
         }
-        let start = Box::new(StartArguments { params: params.clone(), start_time, stop_time });
-        Ok(ClosedLoopRun { sim, applied_mount: mount, model_exchange: false, sampled: 0, start, moved: false })
+        Ok(ClosedLoopRun { sim, applied_mount: mount, model_exchange: false, sampled: 0, moved: false })
     }
 
     /// The external reference, held over the step from `t`, inside the arm's reach (the
@@ -90,12 +80,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         judge_external_reach(self.sim.controller_model(), self.sim.trajectory(), t, self.sim.config().reach_margin)
     }
 
-    /// Before the loop has moved: whether `signals` carry another mount or external
-    /// reference than the loop was built on.
-    fn start_inputs_changed(&self, signals: &Signals) -> bool {
-        let mut reference = *self.sim.trajectory();
-        signals.mount != M::mount_to(&self.applied_mount) || reference.take_input(&signals.reference.to_point())
-    }
 
     /// The time of the grid point `k`, from the anchor (never accumulated): the points
     /// `split_step` and `Simulation::step` land on.
@@ -110,13 +94,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     }
 
     fn consume(&mut self, signals: &Signals) -> Result<()> {
-        if !self.moved && self.start_inputs_changed(signals) {
-            // Built again as at initialisation with these inputs; on an error the loop stays as it was.
-            let mut rebuilt = Self::start(&self.start.params, signals, self.start.start_time, self.start.stop_time)?;
-            rebuilt.model_exchange = self.model_exchange;
-            *self = rebuilt;
-            return Ok(());
-        }
         let mut reference = *self.sim.trajectory();
         if reference.take_input(&signals.reference.to_point()) {
             *self.sim.trajectory_mut() = reference;
@@ -196,6 +173,12 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn use_model_exchange(&mut self) {
         self.model_exchange = true;
+    }
+
+    /// Another mount or external reference than the loop was built on, before it moved.
+    fn start_follows(&self, signals: &Signals) -> bool {
+        let mut reference = *self.sim.trajectory();
+        !self.moved && (signals.mount != M::mount_to(&self.applied_mount) || reference.take_input(&signals.reference.to_point()))
     }
 }
 

@@ -308,6 +308,14 @@ pub trait Running: Send {
     /// a kind whose outputs differ between the interfaces (the closed loop's controller
     /// samples only at its time events) switches here.
     fn use_model_exchange(&mut self) {}
+    /// Whether the model has not moved from its start (no step, no state set by a Model
+    /// Exchange master, no sample after the start) and `signals` change an input its start
+    /// is placed on (the mount, an external reference): the instance then builds it again
+    /// from them, so a master may set those inputs after initialisation and before the
+    /// first step, in any order, and run as if it had set them before.
+    fn start_follows(&self, _signals: &Signals) -> bool {
+        false
+    }
 }
 
 /// Writes `(a.base, a.arm, b.base, b.arm)` into `out` (`2 (NB + NM)` entries): a state

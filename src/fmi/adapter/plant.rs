@@ -6,8 +6,8 @@
 //!
 //! The start state is relative to the mount: the base at `q_b_start` from the mount, moving
 //! with it. Until the plant has moved (its first step, or in Model Exchange the master's
-//! first `fmi2SetContinuousStates`) a changed mount input places the start state again on
-//! the new mount, so a master that initialises the plant before the station's mount output
+//! first `fmi2SetContinuousStates`) a changed mount input has the instance build the plant
+//! again on the new mount ([`Running::start_follows`]), so a master that initialises the plant before the station's mount output
 //! has reached it starts from the same state as one that initialises it after.
 
 use crate::error::{Error, Result};
@@ -27,8 +27,6 @@ pub struct PlantRun<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, c
     /// The mount inputs as last taken: the plant moves the pose on with the velocity, so
     /// only a changed input is handed over (an unchanged one would pull the mount back).
     applied_mount: M::Mount,
-    /// The base's start deflection from the mount (`q_b_start`).
-    deflection: nalgebra::SVector<f64, NB>,
     /// The plant has moved from its start state (a step, or a state set by the master):
     /// a mount input no longer places it.
     moved: bool,
@@ -42,17 +40,7 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         let mut plant = scenario::plant::<M, NB, NT, NM>(&run, start_time, &mount, &config)?;
         plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
         plant.outputs()?;
-        let deflection = nalgebra::SVector::from_column_slice(&run.initial_base_deflection);
-        Ok(PlantRun { plant, dt: run.dt, applied_mount: mount, deflection, moved: false })
-    }
-
-    /// The start state on `mount`: the base at the start deflection from it, moving with
-    /// it, the arm as it started (see [`crate::sim::scenario::initial_state`]).
-    fn start_state_on(&self, mount: &M::Mount) -> State<NB, NM> {
-        let arm = self.plant.state().q.arm;
-        let mut state = State::at_rest(mount.base_pose(&self.deflection), arm);
-        state.qd.base = mount.velocity(&state.q.base);
-        state
+        Ok(PlantRun { plant, dt: run.dt, applied_mount: mount, moved: false })
     }
 }
 
@@ -66,9 +54,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
         let applied = if changed { M::mount_from(&signals.mount)? } else { self.applied_mount };
         let mount = if changed { applied } else { self.plant.inputs().mount };
         self.plant.set_inputs(PlantInputs { tau: signals.torque(), base_force: head(&signals.base_force), mount })?;
-        if changed && !self.moved {
-            self.plant.set_state(self.start_state_on(&applied))?;
-        }
         self.applied_mount = applied;
         Ok(())
     }
@@ -115,6 +100,12 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
 
     fn continuous(&mut self) -> Option<&mut dyn Continuous> {
         Some(self)
+    }
+
+    /// Another mount than the plant was built on, before it moved: the start state is
+    /// relative to the mount.
+    fn start_follows(&self, signals: &Signals) -> bool {
+        !self.moved && signals.mount != M::mount_to(&self.applied_mount)
     }
 }
 
