@@ -144,14 +144,8 @@ fn massive<'a, const NT: usize, const NM: usize>(
     cache: &'a TangentCache<NM>,
     i: usize,
 ) -> Option<(&'a SpatialInertia, &'a SpatialInertia, &'a SpatialVector)> {
-    let k = &data.kinematics;
-    if i == N_B - 1 {
-        Some((&k.base_inertia, &cache.base_inertia_rate, &k.base_momentum))
-    } else if i >= N_B && model.joints[i - N_B].body.is_some() {
-        Some((&k.body_inertia[i - N_B], &cache.inertia_rate[i - N_B], &k.momentum[i - N_B]))
-    } else {
-        None
-    }
+    // `body` has one only for the base body (N_B - 1) and the arm's (N_B on).
+    body(model, data, i).map(|(inertia, momentum)| (inertia, if i == N_B - 1 { &cache.base_inertia_rate } else { &cache.inertia_rate[i - N_B] }, momentum))
 }
 
 /// Composite inertia of the bodies after joint `i` (chain index).
