@@ -22,6 +22,9 @@ use fbrms::sim::trajectory::FigureEight;
 use fbrms::sim::scenario;
 use fbrms::{Controller, Law, RunParams, PlanarSimulation, TaskPoint, Trajectory};
 
+#[path = "shared/alternating.rs"]
+mod alternating;
+
 /// `count` consecutive (state, reference, time) of the LQR tracking run from `from` seconds on.
 fn recorded_states(params: &RunParams, from: f64, count: usize) -> Vec<(State<3>, TaskPoint, f64)> {
     let mut sim = scenario::tracking::<planar::Model<3>, 3, 2, 3>(params, Law::Lqr, scenario::sim_config(params)).unwrap();
@@ -99,27 +102,15 @@ fn step(c: &mut Criterion) {
     step_ratio(&params);
 }
 
-/// LQR step / NONE step as the best of alternating blocks over the same stretch of the run:
-/// on a shared machine, sequential criterion groups can see different loads, and a ratio of
-/// two minima taken side by side is the robust figure.
+/// LQR step / NONE step as the best of alternating blocks over the same stretch of the run
+/// (see `shared/alternating.rs`).
 fn step_ratio(params: &RunParams) {
     const BLOCKS: usize = 15;
     // The step group's stretch, 5 s to 35 s of the tracking phase, whole in every block.
     const STEPS: usize = 30_000;
     let none = simulation_at(params, Law::None, 5.0);
     let lqr = simulation_at(params, Law::Lqr, 5.0);
-    let (mut none_ns, mut lqr_ns) = (f64::INFINITY, f64::INFINITY);
-    for _ in 0..BLOCKS {
-        for (start, best) in [(&none, &mut none_ns), (&lqr, &mut lqr_ns)] {
-            let mut sim = start.clone();
-            let t = std::time::Instant::now();
-            for _ in 0..STEPS {
-                sim.step().unwrap();
-            }
-            *best = best.min(t.elapsed().as_nanos() as f64 / STEPS as f64);
-            black_box(sim.state());
-        }
-    }
+    let [none_ns, lqr_ns] = alternating::best_ns_per_step(&[&none, &lqr], BLOCKS, STEPS)[..] else { unreachable!("two starts") };
     println!("\nstep ratio (best of {BLOCKS} alternating blocks of the steps from 5 s to 35 s): NONE {none_ns:.0} ns, LQR {lqr_ns:.0} ns, LQR / NONE = {:.3}", lqr_ns / none_ns);
 }
 

@@ -9,6 +9,9 @@
 //! cargo bench --bench spatial
 //! cargo bench --bench spatial -- step/    # the closed-loop steps alone
 //! ```
+//!
+//! After the criterion groups, the step ratios the targets are stated in (LQR / NONE at most
+//! 1.4, COUPLED / LQR at most 2) as the best of alternating blocks over the same stretch.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -21,6 +24,9 @@ use fbrms::{Law, RunParams};
 use fbrms::multibody::spatial::tangent::{coordinate_tangent, rate_tangent, terms_tangent, TangentCache};
 use fbrms::multibody::spatial::{self, accelerations_from_terms, compute_all_terms, compute_dynamics_terms, Coordinates, Data, Mount, Model, State, N_B};
 use nalgebra::{SVector, Vector6};
+
+#[path = "shared/alternating.rs"]
+mod alternating;
 
 /// A moving, deflected state near the start configuration.
 fn state() -> State<7> {
@@ -105,12 +111,29 @@ fn step(c: &mut Criterion) {
     planar_none.run_until(5.0, |_| {}).unwrap();
     step_bench!(group, "planar/none", planar_none);
     let params = spatial7_run();
-    for law in [Law::None, Law::Mbdf, Law::Lqr, Law::Coupled] {
+    let at_5s = |law| {
         let mut sim = scenario::tracking::<Model<3, 7>, _, _, _>(&params, law, scenario::sim_config(&params)).unwrap();
         sim.run_until(5.0, |_| {}).unwrap();
-        step_bench!(group, format!("spatial7/{}", law.name()), sim);
+        sim
+    };
+    for law in [Law::None, Law::Mbdf, Law::Lqr, Law::Coupled] {
+        step_bench!(group, format!("spatial7/{}", law.name()), at_5s(law));
     }
     group.finish();
+    step_ratios(&at_5s(Law::None), &at_5s(Law::Lqr), &at_5s(Law::Coupled));
+}
+
+/// The spatial7 step ratios, best of alternating blocks of the criterion group's stretch
+/// (5 s to 35 s), each law's block run in turn.
+fn step_ratios<T: fbrms::Trajectory<3> + Clone>(none: &fbrms::Simulation<Model<3, 7>, T, 6, 3, 7>, lqr: &fbrms::Simulation<Model<3, 7>, T, 6, 3, 7>, coupled: &fbrms::Simulation<Model<3, 7>, T, 6, 3, 7>) {
+    const BLOCKS: usize = 15;
+    const STEPS: usize = 30_000;
+    let [none_ns, lqr_ns, coupled_ns] = alternating::best_ns_per_step(&[none, lqr, coupled], BLOCKS, STEPS)[..] else { unreachable!("three starts") };
+    println!(
+        "\nspatial7 step (best of {BLOCKS} alternating blocks of the steps from 5 s to 35 s): NONE {none_ns:.0} ns, LQR {lqr_ns:.0} ns, COUPLED {coupled_ns:.0} ns: LQR / NONE = {:.3} (target <= 1.4), COUPLED / LQR = {:.3} (target <= 2)",
+        lqr_ns / none_ns,
+        coupled_ns / lqr_ns
+    );
 }
 
 criterion_group! {

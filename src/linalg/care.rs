@@ -84,7 +84,7 @@ fn invert<const M: usize>(m: &SMatrix<f64, M, M>) -> Option<(SMatrix<f64, M, M>,
             }
         }
     }
-    inv.iter().all(|v| v.is_finite()).then_some((inv, log_det))
+    inv.as_slice().iter().all(|v| v.is_finite()).then_some((inv, log_det))
 }
 
 /// `m x = b` by Gaussian elimination with partial pivoting; `None` when a pivot vanishes.
@@ -112,7 +112,7 @@ fn solve_linear<const M: usize>(m: &SMatrix<f64, M, M>, b: &SVector<f64, M>) -> 
         let s: f64 = (k + 1..M).map(|c| a[(k, c)] * x[c]).sum();
         x[k] = (x[k] - s) / a[(k, k)];
     }
-    x.iter().all(|v| v.is_finite()).then_some(x)
+    x.as_slice().iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// One linear-quadratic problem: `xdot = A x + B u`, cost `x^T Q x + r u^T u`.
@@ -357,7 +357,7 @@ impl<const N: usize, const U: usize> Care<N, U> {
         let mut k = SMatrix::<f64, U, N>::zeros();
         k.fixed_view_mut::<U, U>(0, 0).copy_from(&(-kp));
         k.fixed_view_mut::<U, U>(0, U).copy_from(&(-kd));
-        k.iter().all(|v| v.is_finite()).then_some(k)
+        k.as_slice().iter().all(|v| v.is_finite()).then_some(k)
     }
 }
 

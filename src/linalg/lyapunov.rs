@@ -47,7 +47,7 @@ pub fn solve_schur<const N: usize>(schur: &RealSchur<N>, m: &SMatrix<f64, N, N>)
     let y = solve_quasi_triangular(&schur.t, &c)?;
     let x = schur.u * y * schur.u.transpose();
     let x = (x + x.transpose()) * 0.5;
-    x.iter().all(|v| v.is_finite()).then_some(x)
+    x.as_slice().iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Solves `Ac^T X + X Ac + M = 0` for any `Ac` (stable or not) whose operator is regular,
@@ -255,6 +255,7 @@ pub struct PreparedSchurLyapunov<const N: usize> {
 /// (`p, q <= 2`) on `Y`'s entries `(a, b)` in the slots `2 a + b`, by Gauss-Jordan
 /// elimination with partial pivoting; the unused slots' rows and columns are zero. `None`
 /// when singular.
+#[inline(always)]
 fn small_sylvester_inverse(a: &[[f64; 2]; 2], p: usize, b: &[[f64; 2]; 2], q: usize) -> Option<[[f64; 4]; 4]> {
     // The unused slots carry the identity through the elimination.
     let mut k = [[0.0; 4]; 4];
@@ -323,9 +324,15 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
         PreparedSchurLyapunov { u: [[0.0; N]; N], ut: [[0.0; N]; N], t: [[0.0; N]; N], blocks: [(0, 0); N], count: 0, pair_inverse: [[[[0.0; 4]; 4]; N]; N] }
     }
 
-    /// Prepares the operator of `ac` in place; `false` when its Schur form does not converge
-    /// or the operator is singular (two eigenvalues with `a + b = 0`).
-    pub fn refactor_closed_loop(&mut self, ac: &SMatrix<f64, N, N>) -> bool {
+    crate::linalg::isa::avx2_twin! {
+        /// Prepares the operator of `ac` in place; `false` when its Schur form does not converge
+        /// or the operator is singular (two eigenvalues with `a + b = 0`).
+        pub fn refactor_closed_loop(&mut self, ac: &SMatrix<f64, N, N>) -> bool = refactor_closed_loop_avx2 / refactor_closed_loop_inline(self, ac)
+    }
+
+    /// [`Self::refactor_closed_loop`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn refactor_closed_loop_inline(&mut self, ac: &SMatrix<f64, N, N>) -> bool {
         let Some(schur) = RealSchur::new(ac) else { return false };
         self.u = schur.u.data.0;
         self.ut = schur.u.transpose().data.0;
@@ -402,6 +409,7 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
 
     /// `U^T m U` (symmetric `m`), by columns, exactly symmetric (the upper triangle mirrored,
     /// so that the lower one is not computed).
+    #[inline(always)]
     fn to_schur_basis(&self, m: &[[f64; N]; N]) -> [[f64; N]; N] {
         let mut c = Self::product_upper(&self.ut, &Self::product(m, &self.u));
         mirror_upper(&mut c);
@@ -409,6 +417,7 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
     }
 
     /// `U y U^T` (symmetric `y`), exactly symmetric (likewise).
+    #[inline(always)]
     fn from_schur_basis(&self, y: &[[f64; N]; N]) -> SMatrix<f64, N, N> {
         let mut x = Self::product_upper(&Self::product(&self.u, y), &self.ut);
         mirror_upper(&mut x);
@@ -416,6 +425,7 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
     }
 
     /// `T^T Y + Y T + c = 0` (`T^T Y + Y T^T + c` if `adjoint`... see [`Self::solve_triangular_adjoint`]) for symmetric `c` (by columns) with the prepared block inverses.
+    #[inline(always)]
     fn solve_triangular(&self, c: &[[f64; N]; N]) -> [[f64; N]; N] {
         let t = &self.t;
         let mut y = [[0.0; N]; N];
@@ -451,6 +461,7 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
 
     /// `T Y + Y T^T + c = 0` for symmetric `c` (by columns), from the last block up; the
     /// block operators `Y -> T_II Y + Y T_JJ^T` are the transposes of the prepared ones.
+    #[inline(always)]
     fn solve_triangular_adjoint(&self, c: &[[f64; N]; N]) -> [[f64; N]; N] {
         let t = &self.t;
         let mut y = [[0.0; N]; N];
@@ -490,6 +501,7 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
 
     /// `U^T m U` as [`Self::to_schur_basis`] gives it, for `m = I` without its first product
     /// (`I U` is `U`).
+    #[inline(always)]
     fn in_schur_basis(&self, m: &SMatrix<f64, N, N>) -> [[f64; N]; N] {
         if *m == SMatrix::<f64, N, N>::identity() {
             let mut c = Self::product_upper(&self.ut, &self.u);
@@ -499,18 +511,42 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
         self.to_schur_basis(&m.data.0)
     }
 
-    /// The symmetric `X` with `Ac^T X + X Ac + m = 0`; `None` if it is not finite.
-    pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
-        let c = self.in_schur_basis(m);
-        let x = self.from_schur_basis(&self.solve_triangular(&c));
-        x.iter().all(|v| v.is_finite()).then_some(x)
+    crate::linalg::isa::avx2_twin! {
+        /// The symmetric `X` with `Ac^T X + X Ac + m = 0`; `None` if it is not finite.
+        pub fn solve(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> = solve_avx2 / solve_inline(self, m)
     }
 
-    /// The symmetric `X` with `Ac X + X Ac^T + m = 0`; `None` if it is not finite.
-    pub fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    /// [`Self::solve`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn solve_inline(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+        let c = self.in_schur_basis(m);
+        let x = self.from_schur_basis(&self.solve_triangular(&c));
+        x.as_slice().iter().all(|v| v.is_finite()).then_some(x)
+    }
+
+    crate::linalg::isa::avx2_twin! {
+        /// The symmetric `X` with `Ac X + X Ac^T + m = 0`; `None` if it is not finite.
+        pub fn solve_adjoint(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> = solve_adjoint_avx2 / solve_adjoint_inline(self, m)
+    }
+
+    /// [`Self::solve_adjoint`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn solve_adjoint_inline(&self, m: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
         let c = self.in_schur_basis(m);
         let x = self.from_schur_basis(&self.solve_triangular_adjoint(&c));
-        x.iter().all(|v| v.is_finite()).then_some(x)
+        x.as_slice().iter().all(|v| v.is_finite()).then_some(x)
+    }
+
+    crate::linalg::isa::avx2_twin! {
+        /// The symmetric `X` with `T^T X~ + X~ T + c = 0` in the Schur basis (`c` by columns), as `X = U X~ U^T`; `None` if it is not finite.
+        fn solve_in_schur_basis(&self, c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> = solve_in_schur_basis_avx2 / solve_in_schur_basis_inline(self, c)
+    }
+
+    /// [`Self::solve_in_schur_basis`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn solve_in_schur_basis_inline(&self, c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> {
+        let x = self.from_schur_basis(&self.solve_triangular(c));
+        x.as_slice().iter().all(|v| v.is_finite()).then_some(x)
     }
 }
 
@@ -623,8 +659,7 @@ impl<const M: usize, const N: usize> SecondOrderOperator<M, N> for PreparedSchur
     }
 
     fn solve_in_basis(&self, c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> {
-        let x = self.from_schur_basis(&self.solve_triangular(c));
-        x.iter().all(|v| v.is_finite()).then_some(x)
+        self.solve_in_schur_basis(c)
     }
 }
 
@@ -826,7 +861,7 @@ impl<const M: usize, const N: usize, const L: usize> SecondOrderLyapunov<M, N, L
         let p22m = out.fixed_view::<M, M>(M, M).into_owned();
         let e = -(self.x.transpose() * p22m + p12m * self.y + m.fixed_view::<M, M>(0, M));
         out.fixed_view_mut::<M, M>(0, 0).copy_from(&((e + e.transpose()) * 0.5));
-        out.iter().all(|v| v.is_finite()).then_some(out)
+        out.as_slice().iter().all(|v| v.is_finite()).then_some(out)
     }
 }
 

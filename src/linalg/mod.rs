@@ -3,6 +3,7 @@
 
 pub mod care;
 pub mod eigen;
+pub mod isa;
 pub mod lyapunov;
 pub mod redundancy;
 pub mod schur;

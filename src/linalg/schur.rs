@@ -24,9 +24,15 @@ impl<const N: usize> RealSchur<N> {
     /// take forty steps before the shifts settle on one of them.
     const MAX_STEPS_PER_EIGENVALUE: usize = 30 * if N > 10 { N } else { 10 };
 
-    /// `None` if `a` has a non-finite entry or the QR iteration does not converge.
-    pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> {
-        if !a.iter().all(|v| v.is_finite()) {
+    crate::linalg::isa::avx2_twin! {
+        /// `None` if `a` has a non-finite entry or the QR iteration does not converge.
+        pub fn new(a: &SMatrix<f64, N, N>) -> Option<Self> = new_avx2 / new_inline(a)
+    }
+
+    /// [`Self::new`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn new_inline(a: &SMatrix<f64, N, N>) -> Option<Self> {
+        if !a.as_slice().iter().all(|v| v.is_finite()) {
             return None;
         }
         let mut s = RealSchur { u: SMatrix::identity(), t: *a };
@@ -36,6 +42,7 @@ impl<const N: usize> RealSchur<N> {
     }
 
     /// Householder reflections `H_k` with `T = H_k T H_k`, `U = U H_k`, zeroing column `k` below the subdiagonal.
+    #[inline(always)]
     fn reduce_to_hessenberg(&mut self) {
         let t = &mut self.t;
         let mut v = [0.0; N];
@@ -84,6 +91,7 @@ impl<const N: usize> RealSchur<N> {
     }
 
     /// Francis double-shift QR on the Hessenberg `T`, deflating from the bottom.
+    #[inline(always)]
     fn francis_qr(&mut self) -> Option<()> {
         if N == 0 {
             return Some(());
@@ -125,6 +133,7 @@ impl<const N: usize> RealSchur<N> {
 
     /// One implicit double-shift step on the window `l..=hi` (at least 3x3), applied to the
     /// whole of `T` and to `U`. Exceptional shifts at the 10th and 20th step break cycles.
+    #[inline(always)]
     fn francis_step(&mut self, l: usize, hi: usize, steps: usize) {
         let t = &mut self.t;
         let (trace, det) = if steps % 10 == 0 {
@@ -182,6 +191,7 @@ impl<const N: usize> RealSchur<N> {
 
     /// Makes a converged 2x2 block at `m, m+1` upper triangular if its eigenvalues are real
     /// (a rotation onto an eigenvector, as LAPACK's dlanv2), so that 2x2 blocks mean complex pairs.
+    #[inline(always)]
     fn split_real_pair(&mut self, m: usize) {
         let t = &mut self.t;
         let (a, b, c, d) = (t[(m, m)], t[(m, m + 1)], t[(m + 1, m)], t[(m + 1, m + 1)]);
@@ -256,6 +266,7 @@ fn householder3(x: f64, y: f64, z: f64) -> Option<(f64, f64, f64)> {
 }
 
 /// Rows `i`, `j` of `m` <- `[c s; -s c]` times them, from column `from` on.
+#[inline(always)]
 fn rotate_rows<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, c: f64, s: f64, from: usize) {
     for column in m.data.0[from..].iter_mut() {
         let (a, b) = (column[i], column[j]);
@@ -265,6 +276,7 @@ fn rotate_rows<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, c
 }
 
 /// Columns `i`, `j` (`i < j`) of `m` <- them times `[c -s; s c]`, rows `0..rows`.
+#[inline(always)]
 fn rotate_columns<const N: usize>(m: &mut SMatrix<f64, N, N>, i: usize, j: usize, c: f64, s: f64, rows: usize) {
     let (left, right) = m.data.0.split_at_mut(j);
     for (a, b) in left[i][..rows].iter_mut().zip(&mut right[0][..rows]) {

@@ -122,6 +122,7 @@ fn spd_inverse3(h: &Matrix3<f64>) -> Option<Matrix3<f64>> {
 /// cofactors for `M = 3`, else `L^-T L^-1` from the Cholesky factor `H = L L^T` (on plain
 /// arrays: nalgebra's generic decomposition cost a third of the spatial update), exactly
 /// symmetric.
+#[inline(always)]
 fn spd_inverse<const M: usize>(h: &Square<M>) -> Option<Square<M>> {
     if M == 3 {
         let inv = spd_inverse3(&h.fixed_view::<3, 3>(0, 0).into_owned())?;
@@ -259,6 +260,7 @@ impl<const M: usize, const N: usize> BaseBlocks<M, N> {
 
     /// The blocks at a new `h_b`, in place (the stiffness, damping and `w` those of
     /// [`Self::new`]); unchanged on an error.
+    #[inline(always)]
     fn renew(&mut self, h_b: &Square<M>, stiffness: &Square<M>, damping: &Square<M>, w: f64) -> Result<()> {
         // Symmetric up to rounding (a rotation into the mount's axes leaves ~1e-16 of skew).
         let h_b = symmetric_part(h_b);
@@ -346,6 +348,7 @@ fn blocks_norm<const M: usize>(r: &[Square<M>; 3]) -> f64 {
 }
 
 /// Frobenius inner product of two symmetric matrices given by their blocks `(11, 12, 22)`.
+#[inline(always)]
 fn blocks_dot<const M: usize>(a: &[Square<M>; 3], b: &[Square<M>; 3]) -> f64 {
     dot::<M>(a[0].as_slice(), b[0].as_slice()) + 2.0 * dot::<M>(a[1].as_slice(), b[1].as_slice()) + dot::<M>(a[2].as_slice(), b[2].as_slice())
 }
@@ -626,9 +629,15 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         Operator { closed_loop: (Square::<M>::zeros(), Square::<M>::zeros()), lyapunov: Op::unfactored(), inverse_norm: f64::INFINITY, scale: f64::INFINITY, adjoint_norm: f64::INFINITY, adjoint_factor: [[0.0; N]; N], adjoint_cover: f64::INFINITY, adjoint_factor_sq: f64::INFINITY, drift_point: DriftPoint::anchor() }
     }
 
-    /// Factors the operator of `[[0, I], [x, y]]` in place; `false` (the slot then unusable)
-    /// unless `Ac0` is proven stable.
-    fn refactor(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
+    crate::linalg::isa::avx2_twin! {
+        /// Factors the operator of `[[0, I], [x, y]]` in place; `false` (the slot then unusable)
+        /// unless `Ac0` is proven stable.
+        fn refactor(&mut self, x: &Square<M>, y: &Square<M>) -> bool = refactor_avx2 / refactor_inline(self, x, y)
+    }
+
+    /// [`Self::refactor`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn refactor_inline(&mut self, x: &Square<M>, y: &Square<M>) -> bool {
         if !self.lyapunov.refactor(x, y) {
             return false;
         }
@@ -676,9 +685,15 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
         true
     }
 
-    /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
-    /// bound on its norm (the proof's).
-    fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M, N>> {
+    crate::linalg::isa::avx2_twin! {
+        /// The reference of the residual blocks `r` (symmetric): `L0^-1(R)` solved, and a proven
+        /// bound on its norm (the proof's).
+        fn reference(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M, N>> = reference_avx2 / reference_inline(self, r)
+    }
+
+    /// [`Self::reference`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn reference_inline(&self, r: &[Square<M>; 3]) -> Option<ResidualReference<M, N>> {
         let mut minus_r = Square::<N>::zeros();
         minus_r.fixed_view_mut::<M, M>(0, 0).copy_from(&-r[0]);
         minus_r.fixed_view_mut::<M, M>(0, M).copy_from(&-r[1]);
@@ -701,6 +716,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
     /// A proven bound on `||L0^-1(R)||` (the proof's norm) for the (symmetric, computed)
     /// residual blocks `r` of Frobenius norm `r_norm`: `scale ||R||`, or through `reference`
     /// when that is tighter.
+    #[inline(always)]
     fn image_bound(&self, r: &[Square<M>; 3], r_norm: f64, reference: Option<&ResidualReference<M, N>>, pair: Option<&ReferencePair<M, N>>) -> f64 {
         let plain = self.scale * r_norm;
         let Some(reference) = reference else { return plain };
@@ -745,6 +761,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
     /// the first norm and the rest's from their Gram entries (each sum's rounding within the
     /// allowance of its terms' sizes, as for one reference), `c` the least-squares projection
     /// of `R` on the pair's span (the newer reference alone when the two are nearly parallel).
+    #[inline(always)]
     fn image_bound_through_pair(&self, r: &[Square<M>; 3], r_norm: f64, newer: &ResidualReference<M, N>, pair: &ReferencePair<M, N>) -> f64 {
         let older = &pair.older;
         let (d_old, d_new) = (blocks_dot(r, &older.residual), blocks_dot(r, &newer.residual));
@@ -824,6 +841,7 @@ impl<const M: usize, const N: usize, Op: SecondOrderOperator<M, N>> Operator<M, 
     /// the line through the anchor and `V1`, small while it moves along that line, as it does
     /// between nearby drift points: far tighter than `beta = 1` (the closed loop's whole step
     /// times `k`, some twenty times the sharp drift's measure of that step).
+    #[inline(always)]
     fn drift_near(&self, x: &Square<M>, y: &Square<M>, closed_loop_rounding: f64) -> f64 {
         let point = &self.drift_point;
         let v = self.offset(x, y);
@@ -974,10 +992,16 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
         self.finish(b, p, previous, &derivatives)
     }
 
-    /// [`Self::renew`] for a solver with a basis of its own (`U`, [`SecondOrderOperator::HAS_BASIS`]):
-    /// each direction's `dR` is a sum of symmetrized outer products, which enter the basis
-    /// through `U^T` of their few vectors instead of a congruence with `U` each.
-    fn renew_in_basis<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>, presume_constant: bool) -> bool {
+    crate::linalg::isa::avx2_twin! {
+        /// [`Self::renew`] for a solver with a basis of its own (`U`, [`SecondOrderOperator::HAS_BASIS`]):
+        /// each direction's `dR` is a sum of symmetrized outer products, which enter the basis
+        /// through `U^T` of their few vectors instead of a congruence with `U` each.
+        fn renew_in_basis[Op: SecondOrderOperator<M, N>](&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>, presume_constant: bool) -> bool = renew_in_basis_avx2 / renew_in_basis_inline(self, b, op, p, previous, presume_constant)
+    }
+
+    /// [`Self::renew_in_basis`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn renew_in_basis_inline<Op: SecondOrderOperator<M, N>>(&mut self, b: &BaseBlocks<M, N>, op: &Operator<M, N, Op>, p: &Square<N>, previous: Option<&Self>, presume_constant: bool) -> bool {
         let solver = &op.lyapunov;
         let (x, y) = b.closed_loop(p);
         // The closed loop's lower block rows r_i = [x_i., y_i.] and V = P[:, M..] H^-1's
@@ -1050,10 +1074,16 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize> Expansion<M
     }
 
     /// The rest of [`Self::renew`] from the derivatives `dP` along the directions.
+    #[inline(always)]
     fn finish(&mut self, b: &BaseBlocks<M, N>, p: &Square<N>, previous: Option<&Self>, derivatives: &[Square<N>; D]) -> bool {
+        // Packed row by row over the upper triangle, (r, c) for c >= r.
         for (column, dp) in self.terms.data.0.iter_mut().zip(derivatives) {
-            for (entry, &(r, c)) in column.iter_mut().zip(&Self::PACKING.0) {
-                *entry = dp[(r, c)];
+            let mut entries = column.iter_mut();
+            for r in 0..N {
+                // The shorter iterator first: zip asks it before taking an entry.
+                for (dp_column, entry) in dp.data.0[r..].iter().zip(entries.by_ref()) {
+                    *entry = dp_column[r];
+                }
             }
         }
         match previous {
@@ -1478,6 +1508,7 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
     /// [`Self::judge_residual`] for the update's prediction: off the planar base the drift
     /// is first bounded from the drift point ([`Operator::drift_near`]), and evaluated (the
     /// candidate then the new drift point) only when that bound does not prove the candidate.
+    #[inline(always)]
     fn judge_prediction(&mut self, p: &Square<N>, blocks: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Verdict {
         let evidence = self.evidence(p, blocks);
         if !Operator::<M, N, Op>::FROBENIUS {
@@ -1581,10 +1612,15 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         }
     }
 
-    /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
-    /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
-    #[inline(never)]
-    pub fn update(&mut self, h_b: &Square<M>) -> Result<()> {
+    crate::linalg::isa::avx2_twin! {
+        /// Brings `P` to the Riccati solution at `h_b`, proven within the tolerance, as cheaply
+        /// as it can: the expansion's prediction, else warm Newton steps from it, else a cold solve.
+        pub fn update(&mut self, h_b: &Square<M>) -> Result<()> = update_avx2 / update_inline(self, h_b)
+    }
+
+    /// [`Self::update`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn update_inline(&mut self, h_b: &Square<M>) -> Result<()> {
         self.blocks.renew(h_b, &self.stiffness, &self.damping, self.w)?;
         let predicted = self.expansion.predict(h_b);
         if !self.expansion.covers(h_b) {
@@ -1602,13 +1638,19 @@ impl<const M: usize, const N: usize, const D: usize, const S: usize, Op: SecondO
         }
     }
 
-    /// [`Self::update`] once the prediction `predicted` (residual blocks `r`, closed loop
-    /// `(x, y)`) did not prove with the current operator and reference: a fresh reference,
-    /// after an operator refresh if the verdict is `Drifted`, else Newton steps. Out of line,
-    /// so that the proven path stays small.
-    #[cold]
-    #[inline(never)]
-    fn update_unproven(&mut self, verdict: Verdict, predicted: &Square<N>, r: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Result<()> {
+    crate::linalg::isa::avx2_twin! {
+        /// [`Self::update`] once the prediction `predicted` (residual blocks `r`, closed loop
+        /// `(x, y)`) did not prove with the current operator and reference: a fresh reference,
+        /// after an operator refresh if the verdict is `Drifted`, else Newton steps. Out of
+        /// line, so that the proven path stays small.
+        #[cold]
+        #[inline(never)]
+        fn update_unproven(&mut self, verdict: Verdict, predicted: &Square<N>, r: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Result<()> = update_unproven_avx2 / update_unproven_inline(self, verdict, predicted, r, x, y)
+    }
+
+    /// [`Self::update_unproven`]'s body, inlined into each of its compiled copies.
+    #[inline(always)]
+    fn update_unproven_inline(&mut self, verdict: Verdict, predicted: &Square<N>, r: &[Square<M>; 3], x: &Square<M>, y: &Square<M>) -> Result<()> {
         let operator_ready = match verdict {
             Verdict::Drifted => self.refresh_operator(x, y),
             _ => true,
