@@ -538,7 +538,8 @@ impl<const N: usize> PreparedSchurLyapunov<N> {
     }
 
     crate::linalg::isa::avx2_twin! {
-        /// The symmetric `X` with `T^T X~ + X~ T + c = 0` in the Schur basis (`c` by columns), as `X = U X~ U^T`; `None` if it is not finite.
+        /// The symmetric `X = U X~ U^T` with `T^T X~ + X~ T + c = 0` in the Schur basis (`c` by
+        /// columns); `None` if it is not finite.
         fn solve_in_schur_basis(&self, c: &[[f64; N]; N]) -> Option<SMatrix<f64, N, N>> = solve_in_schur_basis_avx2 / solve_in_schur_basis_inline(self, c)
     }
 

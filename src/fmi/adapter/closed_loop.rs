@@ -14,8 +14,9 @@
 //! The start is relative to the mount and to the external reference: until the loop has
 //! moved (its first step, a state set by a Model Exchange master, or a sample after the
 //! start) a changed mount or reference input has the instance build the loop again from
-//! the inputs as they stand ([`Running::start_follows`]), so a master that initialises the loop before a station's mount output (or a
-//! reference source's output) has reached it runs bitwise as one that initialises it after.
+//! the inputs as they stand ([`Running::start_follows`]), so a master that initialises the
+//! loop before a station's mount output (or a reference source's output) has reached it
+//! runs bitwise as one that initialises it after.
 
 use crate::error::{Error, Result};
 use crate::multibody::MountFrame;
@@ -79,7 +80,6 @@ impl<M: FmuModel<NB, NT, NM>, const NB: usize, const NT: usize, const NM: usize>
     fn judge_reference(&self, t: f64) -> Result<()> {
         judge_external_reach(self.sim.controller_model(), self.sim.trajectory(), t, self.sim.config().reach_margin)
     }
-
 
     /// The time of the grid point `k`, from the anchor (never accumulated): the points
     /// `split_step` and `Simulation::step` land on.

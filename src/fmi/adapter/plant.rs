@@ -7,8 +7,9 @@
 //! The start state is relative to the mount: the base at `q_b_start` from the mount, moving
 //! with it. Until the plant has moved (its first step, or in Model Exchange the master's
 //! first `fmi2SetContinuousStates`) a changed mount input has the instance build the plant
-//! again on the new mount ([`Running::start_follows`]), so a master that initialises the plant before the station's mount output
-//! has reached it starts from the same state as one that initialises it after.
+//! again on the new mount ([`Running::start_follows`]), so a master that initialises the
+//! plant before the station's mount output has reached it starts from the same state as one
+//! that initialises it after.
 
 use crate::error::{Error, Result};
 use crate::multibody::MountFrame;
